@@ -1,0 +1,132 @@
+"""Clamped B-splines in pure JAX, differentiable in control points and knots (SPEC §4).
+
+A spline of degree ``p`` with ``n`` control points ``ctrl (n, d)`` lives on a knot vector
+``knots (n + p + 1,)`` (non-decreasing; clamped means the first and last ``p + 1`` knots
+coincide, so the curve starts at ``ctrl[0]`` and ends at ``ctrl[-1]``). Knots carry the
+unit of the curve parameter (here time, s); control points carry the unit of the curve.
+
+Everything is written for one spline and one parameter value with fixed-size arrays, so
+callers ``jax.vmap`` over times and over batches of splines, ``jax.jit`` anything, and
+``jax.grad`` reaches both the control points and the knots (the motion time intervals are
+decision variables of the planner). Gradients with respect to knots are exact wherever
+``t`` is not itself a knot.
+
+Evaluation is de Boor's algorithm; derivatives are exact B-splines of one degree less
+on the derived control points (thesis Eq. 3-16/3-17).
+"""
+
+import dataclasses
+import functools
+
+import jax
+import jax.numpy as jnp
+
+
+def _span(knots: jax.Array, n_ctrl: int, degree: int, t: jax.Array) -> jax.Array:
+    """Index ``k`` with ``knots[k] <= t < knots[k + 1]``, clipped to ``[degree, n_ctrl - 1]``.
+
+    The clip makes ``t == knots[-1]`` use the last non-empty span, so a clamped spline
+    returns its last control point there.
+    """
+    k = jnp.searchsorted(knots, t, side="right", method="compare_all") - 1
+    return jnp.clip(k, degree, n_ctrl - 1)
+
+
+def _safe_ratio(numerator: jax.Array, denominator: jax.Array) -> jax.Array:
+    """``numerator / denominator``, and 0 where the denominator is 0, with finite gradients."""
+    nonzero = denominator != 0
+    return jnp.where(nonzero, numerator / jnp.where(nonzero, denominator, 1.0), 0.0)
+
+
+def evaluate(knots: jax.Array, ctrl: jax.Array, degree: int, t: jax.Array) -> jax.Array:
+    """Point of a B-spline at one parameter value (de Boor's algorithm).
+
+    Args:
+      knots: (n + degree + 1,) non-decreasing knot vector, s.
+      ctrl: (n, d) control points.
+      degree: spline degree p >= 0 (static).
+      t: () parameter value, s. Values outside ``[knots[degree], knots[n]]`` are clamped
+        to that interval, so a clamped spline holds its end points.
+
+    Returns:
+      (d,) point of the curve, in the unit of ``ctrl``.
+    """
+    n_ctrl = ctrl.shape[0]
+    if knots.shape != (n_ctrl + degree + 1,):
+        raise ValueError(f"{knots.shape} knots do not fit {n_ctrl} points of degree {degree}")
+    t = jnp.clip(t, knots[degree], knots[n_ctrl])
+    k = _span(knots, n_ctrl, degree, t)
+    points = jax.lax.dynamic_slice_in_dim(ctrl, k - degree, degree + 1)
+    for r in range(1, degree + 1):
+        # points[m] for m = 0 .. degree - r blends control points k - degree + r + m - 1 and
+        # k - degree + r + m over knots u_i .. u_{i + degree + 1 - r}, i = k - degree + r + m.
+        left = jax.lax.dynamic_slice_in_dim(knots, k - degree + r, degree + 1 - r)
+        right = jax.lax.dynamic_slice_in_dim(knots, k + 1, degree + 1 - r)
+        alpha = _safe_ratio(t - left, right - left)[:, None]
+        points = (1.0 - alpha) * points[:-1] + alpha * points[1:]
+    return points[0]
+
+
+def derivative(knots: jax.Array, ctrl: jax.Array, degree: int) -> tuple[jax.Array, jax.Array]:
+    """Derivative of a B-spline as a B-spline of one degree less (thesis Eq. 3-16/3-17).
+
+    ``Q_i = p (P_{i+1} - P_i) / (u_{i+p+1} - u_{i+1})`` on the knots without the first and
+    last one. A zero-length denominator (``p + 1`` repeated knots) gives ``Q_i = 0``.
+
+    Args:
+      knots: (n + degree + 1,) knot vector, s.
+      ctrl: (n, d) control points.
+      degree: spline degree p >= 1 (static).
+
+    Returns:
+      ``(knots', ctrl')``: (n + degree - 1,) knots and (n - 1, d) control points, in the
+      unit of ``ctrl`` per s; the derivative has degree ``degree - 1``.
+    """
+    if degree < 1:
+        raise ValueError("a spline of degree 0 has no spline derivative")
+    spans = knots[degree + 1 : -1] - knots[1 : -degree - 1]
+    ctrl_diff = degree * (ctrl[1:] - ctrl[:-1])
+    return knots[1:-1], _safe_ratio(ctrl_diff, spans[:, None])
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass, data_fields=["knots", "ctrl"], meta_fields=["degree"]
+)
+@dataclasses.dataclass(frozen=True)
+class BSpline:
+    """A B-spline as a pytree; ``degree`` is static metadata.
+
+    Attributes:
+      knots: (n + degree + 1,) non-decreasing knot vector, s.
+      ctrl: (n, d) control points.
+      degree: spline degree.
+    """
+
+    knots: jax.Array
+    ctrl: jax.Array
+    degree: int
+
+    def value(self, t: jax.Array) -> jax.Array:
+        """(d,) point at the parameter value ``t`` () s; see `evaluate`."""
+        return evaluate(self.knots, self.ctrl, self.degree, t)
+
+    def derivative(self) -> "BSpline":
+        """The derivative spline, of degree ``degree - 1``; see `derivative`."""
+        knots, ctrl = derivative(self.knots, self.ctrl, self.degree)
+        return BSpline(knots, ctrl, self.degree - 1)
+
+
+def sample(spline: BSpline, ts: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Value, first and second derivative of a spline of degree >= 2 at many times.
+
+    Args:
+      spline: spline of degree >= 2 with (n, d) control points.
+      ts: (N,) parameter values, s.
+
+    Returns:
+      ``(values, first, second)``, each (N, d): the curve, its derivative per s and its
+      second derivative per s².
+    """
+    velocity = spline.derivative()
+    acceleration = velocity.derivative()
+    return tuple(jax.vmap(s.value)(ts) for s in (spline, velocity, acceleration))
