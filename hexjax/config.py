@@ -1,0 +1,398 @@
+"""Configuration: YAML in, a validated, frozen `Config` out, SI units inside.
+
+Every physical value in YAML carries its unit in its key: `crank_length_mm: 60` or
+`crank_length_m: 0.06`, `angle_limit_deg: 80` or `angle_limit_rad: 1.4`. The loader converts
+once, here, to SI; everything after it is SI. A bad value raises one `ConfigError` naming the
+field (as written in the YAML), the value and what is allowed.
+"""
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, ClassVar
+
+import jax.numpy as jnp
+import numpy as np
+import pydantic
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from hexjax.geometry import Geometry, level_home_height
+
+# Unit kinds: accepted key suffixes and their factor to SI. The first suffix is the one
+# written when a config is saved.
+UNITS: dict[str, dict[str, float]] = {
+    "length": {"mm": 1e-3, "m": 1.0},
+    "angle": {"deg": math.pi / 180, "rad": 1.0},
+    "angular_speed": {"deg_s": math.pi / 180, "rad_s": 1.0},
+    "angular_acceleration": {"deg_s2": math.pi / 180, "rad_s2": 1.0},
+    "mass": {"kg": 1.0},
+    "inertia": {"kg_m2": 1.0},
+    "torque": {"N_m": 1.0},
+    "acceleration": {"m_s2": 1.0},
+    "damping": {"N_m_s_rad": 1.0},
+    "time": {"s": 1.0},
+}
+
+
+class ConfigError(ValueError):
+    """A config value outside what is allowed; the message names field, value and range."""
+
+
+def quantity(kind: str, default: Any = ..., **constraints) -> Any:
+    """A config field whose YAML key carries a unit of `kind` (see `UNITS`).
+
+    Range constraints (`gt`, `ge`, `lt`, `le`) are given in SI.
+    """
+    return Field(default, json_schema_extra={"unit": kind}, **constraints)
+
+
+class Section(BaseModel):
+    """Base of config sections: frozen, unknown keys rejected, unit keys converted to SI."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid")
+
+    @classmethod
+    def unit_of(cls, name: str) -> str | None:
+        field = cls.model_fields.get(name)
+        extra = field.json_schema_extra if field is not None else None
+        return extra.get("unit") if isinstance(extra, dict) else None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _to_si(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        out = {}
+        for key, value in data.items():
+            name, factor = cls._split_unit_key(key)
+            if name in out:
+                raise ValueError(f"{name!r} given twice (as {key!r} and another unit)")
+            out[name] = _scale(value, factor) if factor is not None else value
+        return out
+
+    @classmethod
+    def _split_unit_key(cls, key: str) -> tuple[str, float | None]:
+        if not isinstance(key, str):
+            return key, None
+        for name in cls.model_fields:
+            kind = cls.unit_of(name)
+            if kind is None:
+                continue
+            for suffix, factor in UNITS[kind].items():
+                if key == f"{name}_{suffix}":
+                    return name, factor
+            if key == name:
+                units = ", ".join(f"{name}_{s}" for s in UNITS[kind])
+                raise ValueError(f"{key!r} needs a unit in its key: one of {units}")
+        return key, None
+
+    def to_yaml_dict(self) -> dict[str, Any]:
+        """This section with unit keys in display units (mm, deg), ready to dump as YAML."""
+        out = {}
+        for name in type(self).model_fields:
+            value = getattr(self, name)
+            kind = self.unit_of(name)
+            if isinstance(value, Section):
+                out[name] = value.to_yaml_dict()
+            elif kind is None:
+                out[name] = value
+            else:
+                suffix, factor = next(iter(UNITS[kind].items()))
+                out[f"{name}_{suffix}"] = _scale(value, 1.0 / factor)
+        return out
+
+
+def _scale(value: Any, factor: float) -> Any:
+    """value × factor for a number or a (nested) list of numbers; others pass to validation."""
+    if isinstance(value, bool) or value is None:
+        return value
+    if isinstance(value, (int, float)):
+        return value * factor
+    if isinstance(value, (list, tuple)):
+        return [_scale(v, factor) for v in value]
+    return value
+
+
+Positive = Annotated[float, Field(gt=0)]
+NonNegative = Annotated[float, Field(ge=0)]
+Interval = Annotated[tuple[float, float], Field()]
+
+
+class GeometrySpec(Section):
+    """Kinematic dimensions (SPEC §1). See `hexjax.geometry` for the layout they define."""
+
+    base_radius: float = quantity("length", gt=0)  # r_b, servo shaft circle
+    platform_radius: float = quantity("length", gt=0)  # r_p, platform joint circle
+    base_pair_angle: float = quantity("angle", ge=0, lt=2 * math.pi / 3)  # μ
+    platform_pair_angle: float = quantity("angle", ge=0, lt=2 * math.pi / 3)  # ζ
+    crank_length: float = quantity("length", gt=0)  # a
+    rod_length: float = quantity("length", gt=0)  # s
+    crank_plane_angle: float = quantity("angle", ge=-math.pi, le=math.pi)  # c, from radial
+    # h0; null: the height at which every crank is horizontal at home.
+    home_height: float | None = quantity("length", None, gt=0)
+    branch: int = Field(1, description="IK assembly branch, +1 or -1")
+
+    @model_validator(mode="after")
+    def _check(self) -> "GeometrySpec":
+        if self.branch not in (1, -1):
+            raise ValueError(f"branch = {self.branch}: must be +1 or -1")
+        return self
+
+
+class InertiaSpec(Section):
+    """Masses and inertias of the moving bodies (SPEC §3)."""
+
+    platform_mass: float = quantity("mass", gt=0)
+    platform_inertia: tuple[Positive, Positive, Positive] = quantity("inertia")  # body axes
+    platform_com: tuple[float, float, float] = quantity("length", (0.0, 0.0, 0.0))  # body frame
+    crank_mass: float = quantity("mass", ge=0)
+    crank_com: float = quantity("length", ge=0)  # COM distance from the shaft along the arm
+    crank_inertia: float = quantity("inertia", ge=0)  # arm about its shaft
+    rotor_inertia: float = quantity("inertia", 0.0, ge=0)  # servo rotor, reflected to output
+    rod_mass: float = quantity("mass", ge=0)  # uniform thin rod
+    gravity: float = quantity("acceleration", 9.81, ge=0)  # along −z of the base frame
+
+
+class FrictionSpec(Section):
+    """Servo joint friction `F(q̇) = b q̇ + F_c tanh(q̇ / v_c)` (SPEC §3)."""
+
+    viscous: float = quantity("damping", 0.0, ge=0)  # b
+    coulomb: float = quantity("torque", 0.0, ge=0)  # F_c
+    coulomb_speed: float = quantity("angular_speed", 0.01, gt=0)  # v_c smoothing speed
+
+
+class ServoSpec(Section):
+    """Limits of the servo at each crank."""
+
+    model: str = "unnamed"
+    angle_limit: float = quantity("angle", gt=0, le=math.pi)  # |λ| ≤ this, from horizontal
+    speed_limit: float = quantity("angular_speed", gt=0)
+    acceleration_limit: float = quantity("angular_acceleration", gt=0)
+    torque_limit: float = quantity("torque", gt=0)
+
+
+class JointSpec(Section):
+    """Spherical joints: the largest deflection of the rod from the housing axis."""
+
+    cone_limit: float = quantity("angle", gt=0, lt=math.pi / 2)
+
+
+class SingularitySpec(Section):
+    """Singularity measures (hexjax.singularity)."""
+
+    # Homogenises rotation and translation in the type II measure; null: platform radius.
+    characteristic_length: float | None = quantity("length", None, gt=0)
+    type2_threshold: float = Field(0.05, ge=0, lt=1)  # least allowed type II measure
+
+
+class WorkspaceSpec(Section):
+    """The task-space box the platform must stay in (thesis Chapter 3.1)."""
+
+    x: Interval = quantity("length")
+    y: Interval = quantity("length")
+    z: Interval = quantity("length")
+    roll: Interval = quantity("angle")
+    pitch: Interval = quantity("angle")
+    yaw: Interval = quantity("angle")
+
+    AXES: ClassVar[tuple[str, ...]] = ("x", "y", "z", "roll", "pitch", "yaw")
+
+    @model_validator(mode="after")
+    def _check(self) -> "WorkspaceSpec":
+        for axis in self.AXES:
+            lo, hi = getattr(self, axis)
+            if not lo < 0 < hi:
+                raise ValueError(f"{axis} = [{lo}, {hi}] (SI): must contain home, lo < 0 < hi")
+        return self
+
+    def bounds(self) -> np.ndarray:
+        """(6, 2) [lo, hi] of each pose coordinate, SI."""
+        return np.array([getattr(self, axis) for axis in self.AXES])
+
+
+class Config(Section):
+    """A whole hexjax configuration, validated and frozen; SI inside.
+
+    `config.geometry` is the `Geometry` pytree the kinematics take.
+    """
+
+    geometry_spec: GeometrySpec = Field(alias="geometry")
+    inertia: InertiaSpec
+    friction: FrictionSpec = FrictionSpec()
+    servo: ServoSpec
+    joints: JointSpec
+    singularity: SingularitySpec = SingularitySpec()
+    workspace: WorkspaceSpec
+
+    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
+
+    @property
+    def geometry(self) -> Geometry:
+        """The kinematic parameters as a JAX pytree (float64 leaves if x64 is on)."""
+        g = self.geometry_spec
+        geom = Geometry(
+            base_radius=jnp.asarray(g.base_radius),
+            platform_radius=jnp.asarray(g.platform_radius),
+            base_pair_angle=jnp.asarray(g.base_pair_angle),
+            platform_pair_angle=jnp.asarray(g.platform_pair_angle),
+            crank_length=jnp.asarray(g.crank_length),
+            rod_length=jnp.asarray(g.rod_length),
+            crank_plane_angle=jnp.asarray(g.crank_plane_angle),
+            home_height=jnp.asarray(np.nan),
+            branch=g.branch,
+        )
+        h0 = level_home_height(geom) if g.home_height is None else jnp.asarray(g.home_height)
+        return geom.replace(home_height=h0)
+
+    @property
+    def characteristic_length(self) -> float:
+        """Length, m, that homogenises rotations and translations (type II measure, path length)."""
+        length = self.singularity.characteristic_length
+        return self.geometry_spec.platform_radius if length is None else length
+
+    @model_validator(mode="after")
+    def _check_home_reachable(self) -> "Config":
+        # Local import: kinematics sits above config in the layering.
+        from hexjax.kinematics import ik_margin, inverse_kinematics
+
+        geom = self.geometry
+        if not np.isfinite(float(geom.home_height)):
+            raise ValueError(
+                "geometry: rod_length is too short to reach the plate with the cranks horizontal; "
+                "lengthen the rod or set geometry.home_height_mm"
+            )
+        home = jnp.zeros(6)
+        margin = np.asarray(ik_margin(geom, home))
+        if not np.all(margin > 0):
+            legs = ", ".join(f"leg {i + 1} margin {margin[i]:+.3f}" for i in np.flatnonzero(margin <= 0))
+            raise ValueError(f"geometry: the rods cannot reach the home pose ({legs})")
+        q_home = np.abs(np.asarray(inverse_kinematics(geom, home)))
+        if np.max(q_home) > self.servo.angle_limit:
+            raise ValueError(
+                f"servo.angle_limit_deg = {math.degrees(self.servo.angle_limit):.3f}: the home pose "
+                f"needs |λ| = {math.degrees(np.max(q_home)):.3f} deg, beyond the limit"
+            )
+        return self
+
+    def to_yaml_dict(self) -> dict[str, Any]:
+        out = super().to_yaml_dict()
+        out["geometry"] = out.pop("geometry_spec")
+        return out
+
+    def dump(self, path: str | Path) -> None:
+        """Write this config as YAML (mm, deg) that `load_config` reads back to the same values."""
+        Path(path).write_text(yaml.safe_dump(self.to_yaml_dict(), sort_keys=False))
+
+
+def _error_message(err: pydantic.ValidationError, root: type[Section]) -> str:
+    lines = []
+    for e in err.errors():
+        loc = [str(p) for p in e["loc"]]
+        key, shown = _yaml_key(root, loc), e.get("input")
+        msg = e["msg"].removeprefix("Value error, ")
+        ctx = e.get("ctx") or {}
+        unit = _unit_at(root, loc)
+        if unit is not None and ctx:
+            suffix, factor = next(iter(UNITS[unit].items()))
+            bounds = {k: v / factor for k, v in ctx.items() if isinstance(v, (int, float))}
+            if bounds:
+                msg = "must be " + " and ".join(f"{_OPS[k]} {v:g} {suffix}" for k, v in bounds.items() if k in _OPS)
+            if isinstance(shown, (int, float)) and not isinstance(shown, bool):
+                shown = shown / factor
+        if e["type"] == "extra_forbidden":
+            lines.append(f"{key}: unknown key; allowed here: {_allowed_keys(root, loc[:-1])}")
+        elif e["type"] == "missing":
+            lines.append(f"{key}: missing; {_describe(root, loc)}")
+        else:
+            lines.append(f"{key} = {shown!r}: {msg}")
+    return "invalid config:\n  " + "\n  ".join(lines)
+
+
+_OPS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+
+
+def _model_at(root: type[Section], loc: list[str]) -> type[Section] | None:
+    model: Any = root
+    for part in loc:
+        field = _field_by_alias(model, part)
+        if field is None:
+            return None
+        ann = model.model_fields[field].annotation
+        if isinstance(ann, type) and issubclass(ann, Section):
+            model = ann
+        else:
+            return None
+    return model
+
+
+def _field_by_alias(model: type[Section], part: str) -> str | None:
+    for name, field in model.model_fields.items():
+        if part in (name, field.alias):
+            return name
+    return None
+
+
+def _unit_at(root: type[Section], loc: list[str]) -> str | None:
+    if not loc:
+        return None
+    parent = _model_at(root, loc[:-1]) if len(loc) > 1 else root
+    if parent is None:
+        # A list element: loc ends with an index.
+        return _unit_at(root, loc[:-1]) if loc[-1].isdigit() else None
+    name = _field_by_alias(parent, loc[-1])
+    return parent.unit_of(name) if name else None
+
+
+def _yaml_key(root: type[Section], loc: list[str]) -> str:
+    parts = []
+    for i, part in enumerate(loc):
+        unit = _unit_at(root, loc[: i + 1]) if not part.isdigit() else None
+        parts.append(f"{part}_{next(iter(UNITS[unit]))}" if unit else part)
+    return ".".join(parts) or "(top level)"
+
+
+def _allowed_keys(root: type[Section], loc: list[str]) -> str:
+    model = _model_at(root, loc) if loc else root
+    if model is None:
+        return "?"
+    keys = []
+    for name, field in model.model_fields.items():
+        unit = model.unit_of(name)
+        shown = field.alias or name
+        keys.append(f"{shown}_{'|'.join(UNITS[unit])}" if unit else shown)
+    return ", ".join(keys)
+
+
+def _describe(root: type[Section], loc: list[str]) -> str:
+    unit = _unit_at(root, loc)
+    if unit is None:
+        return "this field is required"
+    return "give it with a unit key: " + " or ".join(f"{loc[-1]}_{s}" for s in UNITS[unit])
+
+
+def parse_config(data: Any) -> Config:
+    """Validate a config given as a dict (as read from YAML).
+
+    Raises:
+      ConfigError: naming each bad field, its value and what is allowed.
+    """
+    if not isinstance(data, dict):
+        raise ConfigError(f"invalid config: expected a mapping at the top level, got {type(data).__name__}")
+    try:
+        return Config.model_validate(data)
+    except pydantic.ValidationError as err:
+        raise ConfigError(_error_message(err, Config)) from None
+
+
+def load_config(path: str | Path) -> Config:
+    """Read and validate a YAML config file.
+
+    Raises:
+      ConfigError: on unreadable YAML or any invalid field.
+    """
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f"cannot read config {path}: {err}") from None
+    return parse_config(data)

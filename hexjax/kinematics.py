@@ -1,0 +1,255 @@
+"""Kinematics of the 6-RSS platform (SPEC §2, thesis Eq. 2-13…2-37).
+
+A pose is `X = [x, y, z, γ, β, α]` (m, rad): the platform frame's offset from its home
+position `[0, 0, h0]` and its ZYX Euler angles. Joint coordinates `q` (6,) are crank angles
+λ_i, rad, 0 with the crank horizontal, positive turning the tip upwards. Every function acts
+on one pose; callers batch with `jax.vmap`.
+"""
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax.geometry import Geometry, base_joints, crank_directions, platform_joints_local
+from hexjax.rotations import euler_zyx_to_matrix
+
+__all__ = [
+    "FKInfo",
+    "UnreachablePoseError",
+    "base_joints",
+    "check_reachable",
+    "crank_tips",
+    "forward_kinematics",
+    "ik_margin",
+    "inverse_kinematics",
+    "jacobian",
+    "jacobian_dot",
+    "joint_cone_angles",
+    "joint_motion",
+    "platform_joints",
+    "wrap_angle",
+]
+
+
+def wrap_angle(angle: jax.Array) -> jax.Array:
+    """Angles wrapped to (−π, π], rad, any shape."""
+    return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
+
+
+def platform_position(geom: Geometry, pose: jax.Array) -> jax.Array:
+    """(3,) origin of the platform frame in the base frame, `[x, y, h0 + z]`, m."""
+    return pose[:3] + jnp.stack([0.0, 0.0, geom.home_height]).astype(pose.dtype)
+
+
+def platform_joints(geom: Geometry, pose: jax.Array) -> jax.Array:
+    """(6, 3) platform joint centres B_i in the base frame, m, for pose (6,)."""
+    rotation = euler_zyx_to_matrix(pose[3:])
+    return platform_position(geom, pose)[None, :] + platform_joints_local(geom) @ rotation.T
+
+
+def crank_tips(geom: Geometry, q: jax.Array) -> jax.Array:
+    """(6, 3) crank-tip joint centres D_i in the base frame, m, for crank angles q (6,) rad."""
+    beta = crank_directions(geom)
+    arm = jnp.stack([jnp.cos(q) * jnp.cos(beta), jnp.cos(q) * jnp.sin(beta), jnp.sin(q)], axis=-1)
+    return base_joints(geom) + geom.crank_length * arm
+
+
+class _LegEquation(NamedTuple):
+    """Per-leg terms of `n cos λ + m sin λ = Δ` (thesis Eq. 2-24), each (6,) in m²."""
+
+    delta: jax.Array
+    m: jax.Array
+    n: jax.Array
+
+
+def _leg_equation(geom: Geometry, pose: jax.Array) -> _LegEquation:
+    leg = platform_joints(geom, pose) - base_joints(geom)
+    beta = crank_directions(geom)
+    a = geom.crank_length
+    delta = jnp.sum(leg**2, axis=-1) + a**2 - geom.rod_length**2
+    m = 2 * a * leg[:, 2]
+    n = 2 * a * (leg[:, 0] * jnp.cos(beta) + leg[:, 1] * jnp.sin(beta))
+    return _LegEquation(delta, m, n)
+
+
+def _reach_ratio(eq: _LegEquation) -> jax.Array:
+    return eq.delta / jnp.sqrt(eq.m**2 + eq.n**2)
+
+
+def inverse_kinematics(geom: Geometry, pose: jax.Array) -> jax.Array:
+    """Crank angles that place the platform at `pose`, in closed form (SPEC §2).
+
+    `λ_i = asin(Δ_i/ρ_i) − atan2(n_i, m_i)` on branch +1, `π − asin(Δ_i/ρ_i) − atan2(n_i, m_i)`
+    on branch −1, with `ρ_i = sqrt(m_i² + n_i²)`. Unreachable legs (|Δ/ρ| > 1) get the angle at
+    the clipped ratio; check `ik_margin`.
+
+    Args:
+      geom: hexapod geometry.
+      pose: (6,) [x, y, z] m, [γ, β, α] rad.
+
+    Returns:
+      (6,) crank angles λ_i in (−π, π], rad.
+    """
+    eq = _leg_equation(geom, pose)
+    reach = jnp.arcsin(jnp.clip(_reach_ratio(eq), -1.0, 1.0))
+    b = geom.branch
+    return wrap_angle(0.5 * np.pi * (1 - b) + b * reach - jnp.arctan2(eq.n, eq.m))
+
+
+def ik_margin(geom: Geometry, pose: jax.Array) -> jax.Array:
+    """(6,) reachability margin `1 − |Δ_i/ρ_i|` (thesis Eq. 2-27): > 0 iff leg i reaches."""
+    return 1.0 - jnp.abs(_reach_ratio(_leg_equation(geom, pose)))
+
+
+def joint_cone_angles(geom: Geometry, pose: jax.Array) -> jax.Array:
+    """Deflection of each spherical joint from its housing axis, rad.
+
+    The crank-tip joint's axis is the crank's normal in its plane (vertical at λ = 0); the
+    platform joint's axis is the plate normal. Each angle is between that axis and the rod.
+
+    Args:
+      geom: hexapod geometry.
+      pose: (6,) pose.
+
+    Returns:
+      (6, 2) angles, rad: column 0 the crank-tip joints, column 1 the platform joints.
+    """
+    q = inverse_kinematics(geom, pose)
+    rod = (platform_joints(geom, pose) - crank_tips(geom, q)) / geom.rod_length
+    beta = crank_directions(geom)
+    crank_normal = jnp.stack(
+        [-jnp.sin(q) * jnp.cos(beta), -jnp.sin(q) * jnp.sin(beta), jnp.cos(q)], axis=-1
+    )
+    plate_normal = euler_zyx_to_matrix(pose[3:])[:, 2]
+    cos_tip = jnp.sum(rod * crank_normal, axis=-1)
+    cos_plate = rod @ plate_normal
+    return jnp.arccos(jnp.clip(jnp.stack([cos_tip, cos_plate], axis=-1), -1.0, 1.0))
+
+
+def jacobian(geom: Geometry, pose: jax.Array) -> jax.Array:
+    """(6, 6) `J = ∂q/∂X` (rad per m / rad per rad), exact by forward-mode autodiff."""
+    return jax.jacfwd(inverse_kinematics, argnums=1)(geom, pose)
+
+
+def jacobian_dot(geom: Geometry, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
+    """(6, 6) `dJ/dt` along a motion through `pose` (6,) with velocity `pose_dot` (6,)."""
+    return jax.jvp(lambda x: jacobian(geom, x), (pose,), (pose_dot,))[1]
+
+
+def joint_motion(
+    geom: Geometry, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Crank angles, speeds and accelerations along a task-space motion.
+
+    `q̇ = J Ẋ`, `q̈ = J Ẍ + J̇ Ẋ`, evaluated by nested forward-mode autodiff of the IK.
+
+    Args:
+      geom: hexapod geometry.
+      pose, pose_dot, pose_ddot: (6,) pose and its first two time derivatives (SI).
+
+    Returns:
+      q (6,) rad, q̇ (6,) rad/s, q̈ (6,) rad/s².
+    """
+
+    def speed(x, x_dot):
+        return jax.jvp(lambda y: inverse_kinematics(geom, y), (x,), (x_dot,))
+
+    (q, q_dot), (_, q_ddot) = jax.jvp(speed, (pose, pose_dot), (pose_dot, pose_ddot))
+    return q, q_dot, q_ddot
+
+
+class FKInfo(NamedTuple):
+    """Diagnostics of a forward-kinematics solve.
+
+    Attributes:
+      converged: () bool, max |IK(X) − q| below tolerance.
+      residual: () max |IK(X) − q| at the solution, rad.
+      iterations: () int, Newton iterations taken.
+    """
+
+    converged: jax.Array
+    residual: jax.Array
+    iterations: jax.Array
+
+
+def forward_kinematics(
+    geom: Geometry,
+    q: jax.Array,
+    guess: jax.Array | None = None,
+    *,
+    max_iterations: int = 30,
+    tolerance: float | None = None,
+) -> tuple[jax.Array, FKInfo]:
+    """Platform pose from crank angles, by Newton iteration on the closed-form IK.
+
+    Newton steps `X ← X − J(X)⁻¹ (IK(X) − q)` from `guess` (home if None). The solution is
+    differentiable in `q` and in `geom` through the implicit function theorem
+    (`lax.custom_root`), not by unrolling the iteration.
+
+    Args:
+      geom: hexapod geometry.
+      q: (6,) crank angles, rad.
+      guess: (6,) starting pose; home (zeros) if None.
+      max_iterations: Newton iteration cap.
+      tolerance: convergence threshold on max |IK(X) − q|, rad; default 1e4·eps of q's dtype.
+
+    Returns:
+      pose (6,), and an `FKInfo`.
+    """
+    q = jnp.asarray(q)
+    if guess is None:
+        guess = jnp.zeros(6, q.dtype)
+    tol = 1e4 * jnp.finfo(q.dtype).eps if tolerance is None else tolerance
+
+    def residual(pose):
+        return wrap_angle(inverse_kinematics(geom, pose) - q)
+
+    def newton(f, x0):
+        def keep_going(carry):
+            _, r, k = carry
+            return (jnp.max(jnp.abs(r)) > tol) & (k < max_iterations)
+
+        def step(carry):
+            x, r, k = carry
+            x = x - jnp.linalg.solve(jax.jacfwd(f)(x), r)
+            return x, f(x), k + 1
+
+        x, r, k = jax.lax.while_loop(keep_going, step, (x0, f(x0), jnp.asarray(0)))
+        # Diagnostics travel as floats: custom_root's JVP cannot carry bool or int aux.
+        return x, (jnp.max(jnp.abs(r)), k.astype(x.dtype))
+
+    def tangent_solve(g, y):
+        return jnp.linalg.solve(jax.jacfwd(g)(y), y)
+
+    pose, (err, iterations) = jax.lax.custom_root(
+        residual, guess, newton, tangent_solve, has_aux=True
+    )
+    err = jax.lax.stop_gradient(err)
+    info = FKInfo(converged=err <= tol, residual=err, iterations=iterations.astype(int))
+    return pose, info
+
+
+class UnreachablePoseError(ValueError):
+    """A pose that one or more legs cannot reach; names the legs (1-based) and margins."""
+
+
+def check_reachable(geom: Geometry, pose) -> None:
+    """Raise `UnreachablePoseError` naming each leg whose IK margin is ≤ 0 at `pose`.
+
+    For input checking at the edges (CLI, files); never call inside traced code.
+
+    Args:
+      geom: hexapod geometry.
+      pose: (6,) pose, SI.
+    """
+    margin = np.asarray(ik_margin(geom, jnp.asarray(pose, dtype=float)))
+    bad = np.flatnonzero(~(margin > 0))
+    if bad.size:
+        legs = ", ".join(f"leg {i + 1} (margin {margin[i]:+.4f})" for i in bad)
+        shown = np.round(np.concatenate([np.asarray(pose[:3]) * 1e3, np.degrees(pose[3:])]), 3)
+        raise UnreachablePoseError(
+            f"pose [x, y, z mm, roll, pitch, yaw deg] = {shown.tolist()} is unreachable: "
+            f"{legs}; a leg reaches only where its margin 1 − |Δ/ρ| is > 0"
+        )

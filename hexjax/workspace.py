@@ -1,0 +1,235 @@
+"""Workspace analysis (thesis Chapter 3.1, and beyond it).
+
+A pose is *feasible* when every leg reaches (IK margin > 0), every crank is within the
+servo's angle limit, every spherical joint within its cone, and the type II measure above
+its threshold. This module gives those margins per pose, the thesis's single-axis scan
+(one coordinate moves, the others stay at home), a Monte-Carlo estimate of the 6-D
+feasible volume, and constant-orientation slices.
+"""
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax.geometry import Geometry
+from hexjax.kinematics import ik_margin, inverse_kinematics, joint_cone_angles
+from hexjax.singularity import type1_measure, type2_measure
+
+AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+
+
+class PoseLimits(NamedTuple):
+    """What bounds the feasible poses, SI; leaves may be arrays (differentiable).
+
+    Attributes:
+      angle_limit: () largest |λ_i|, rad.
+      cone_limit: () largest spherical-joint deflection, rad.
+      type2_threshold: () least type II measure.
+      characteristic_length: () L of the type II measure, m.
+    """
+
+    angle_limit: jax.Array
+    cone_limit: jax.Array
+    type2_threshold: jax.Array
+    characteristic_length: jax.Array
+
+
+class PoseMargins(NamedTuple):
+    """Margins of one pose, each () and > 0 iff that limit holds.
+
+    Attributes:
+      reach: least IK margin `1 − |Δ/ρ|` over the legs.
+      servo_angle: `angle_limit − max |λ_i|`, rad.
+      joint_cone: `cone_limit − max deflection`, rad.
+      type2: `type2_measure − type2_threshold`.
+    """
+
+    reach: jax.Array
+    servo_angle: jax.Array
+    joint_cone: jax.Array
+    type2: jax.Array
+
+
+LIMIT_NAMES = PoseMargins._fields
+
+
+def pose_limits(config) -> PoseLimits:
+    """The `PoseLimits` of a `hexjax.config.Config`."""
+    return PoseLimits(
+        angle_limit=jnp.asarray(config.servo.angle_limit),
+        cone_limit=jnp.asarray(config.joints.cone_limit),
+        type2_threshold=jnp.asarray(config.singularity.type2_threshold),
+        characteristic_length=jnp.asarray(config.characteristic_length),
+    )
+
+
+def pose_margins(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> PoseMargins:
+    """The `PoseMargins` of pose (6,)."""
+    q = inverse_kinematics(geom, pose)
+    return PoseMargins(
+        reach=jnp.min(ik_margin(geom, pose)),
+        servo_angle=limits.angle_limit - jnp.max(jnp.abs(q)),
+        joint_cone=limits.cone_limit - jnp.max(joint_cone_angles(geom, pose)),
+        type2=type2_measure(geom, pose, limits.characteristic_length) - limits.type2_threshold,
+    )
+
+
+def is_feasible(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> jax.Array:
+    """() bool: every margin of pose (6,) is > 0 (NaN counts as infeasible)."""
+    return jnp.all(jnp.stack(pose_margins(geom, limits, pose)) > 0)
+
+
+class AxisBounds(NamedTuple):
+    """Single-axis scan result.
+
+    Attributes:
+      bounds: (6, 2) [lo, hi] per pose coordinate, SI (m, rad).
+      limited_by: (6, 2) int, index into `LIMIT_NAMES` of the limit met at each bound
+        (−1 where the scan reached its range without meeting one).
+    """
+
+    bounds: np.ndarray
+    limited_by: np.ndarray
+
+
+def single_axis_bounds(
+    geom: Geometry,
+    limits: PoseLimits,
+    *,
+    max_translation: float = 1.0,
+    max_rotation: float = np.pi / 2,
+    n_grid: int = 2001,
+    n_bisect: int = 30,
+) -> AxisBounds:
+    """The thesis's workspace scan: move one coordinate from home, the others at 0.
+
+    Along each of the 12 half-axes a grid of `n_grid` points finds the first infeasible
+    pose; bisection between it and the last feasible one refines the bound to
+    `range / n_grid / 2**n_bisect`. The bound is the extent of the feasible interval that
+    contains home.
+
+    Args:
+      geom: hexapod geometry.
+      limits: the limits that define feasibility.
+      max_translation: scan range of x, y, z, m.
+      max_rotation: scan range of roll, pitch, yaw, rad.
+      n_grid: grid points per half-axis.
+      n_bisect: bisection steps.
+
+    Returns:
+      `AxisBounds`.
+    """
+    return _single_axis_bounds(geom, limits, max_translation, max_rotation, n_grid, n_bisect)
+
+
+@jax.jit(static_argnums=(4, 5))
+def _scan_half_axes(geom, limits, max_translation, max_rotation, n_grid, n_bisect):
+    extent = jnp.array([max_translation] * 3 + [max_rotation] * 3)
+    directions = jnp.concatenate([-jnp.eye(6), jnp.eye(6)]) * jnp.tile(extent, 2)[:, None]
+
+    def feasible_at(direction, s):
+        return is_feasible(geom, limits, s * direction)
+
+    def one_half_axis(direction):
+        s = jnp.linspace(0.0, 1.0, n_grid)
+        ok = jax.vmap(lambda si: feasible_at(direction, si))(s)
+        first_bad = jnp.argmin(ok)  # first False; 0 if all True
+        all_ok = jnp.all(ok)
+        lo = s[jnp.maximum(first_bad - 1, 0)]
+        hi = s[first_bad]
+
+        def bisect(_, bracket):
+            a, b = bracket
+            mid = 0.5 * (a + b)
+            good = feasible_at(direction, mid)
+            return jnp.where(good, mid, a), jnp.where(good, b, mid)
+
+        lo, hi = jax.lax.fori_loop(0, n_bisect, bisect, (lo, hi))
+        reach = jnp.where(all_ok, 1.0, lo)
+        margins = jnp.stack(pose_margins(geom, limits, hi * direction))
+        limited = jnp.where(all_ok | ~ok[0], -1, jnp.argmin(jnp.nan_to_num(margins, nan=-1.0)))
+        return reach * jnp.sum(direction), limited
+
+    return jax.vmap(one_half_axis)(directions)
+
+
+def _single_axis_bounds(geom, limits, max_translation, max_rotation, n_grid, n_bisect):
+    signed, limited = _scan_half_axes(geom, limits, max_translation, max_rotation, n_grid, n_bisect)
+    signed, limited = np.asarray(signed), np.asarray(limited)
+    return AxisBounds(
+        bounds=np.stack([signed[:6], signed[6:]], axis=-1),
+        limited_by=np.stack([limited[:6], limited[6:]], axis=-1),
+    )
+
+
+def sample_box(key: jax.Array, box: jax.Array, n: int) -> jax.Array:
+    """(n, 6) poses uniform in box (6, 2) [lo, hi]."""
+    u = jax.random.uniform(key, (n, 6), dtype=box.dtype)
+    return box[:, 0] + u * (box[:, 1] - box[:, 0])
+
+
+@jax.jit
+def feasible_fraction(geom: Geometry, limits: PoseLimits, poses: jax.Array) -> jax.Array:
+    """() fraction of poses (n, 6) that are feasible."""
+    return jnp.mean(jax.vmap(lambda p: is_feasible(geom, limits, p))(poses))
+
+
+class SliceMaps(NamedTuple):
+    """Measures on a plane of poses at constant orientation.
+
+    Attributes:
+      u, v: (nu,), (nv,) grid coordinates along the two axes, SI.
+      type1, type2: (nv, nu) measures, NaN where infeasible.
+    """
+
+    u: np.ndarray
+    v: np.ndarray
+    type1: np.ndarray
+    type2: np.ndarray
+
+
+def slice_maps(
+    geom: Geometry,
+    limits: PoseLimits,
+    axes: tuple[int, int],
+    extent: tuple[tuple[float, float], tuple[float, float]],
+    n: int = 161,
+) -> SliceMaps:
+    """Type I and II measures on a grid over two pose coordinates, the others at 0.
+
+    Args:
+      geom: hexapod geometry.
+      limits: feasibility limits; infeasible grid points are NaN.
+      axes: the two pose coordinates spanned, e.g. (0, 1) for XY, (0, 2) for XZ.
+      extent: [lo, hi] of each, SI.
+      n: grid points per axis.
+    """
+    u = np.linspace(*extent[0], n)
+    v = np.linspace(*extent[1], n)
+    uu, vv = np.meshgrid(u, v)
+    poses = np.zeros((uu.size, 6))
+    poses[:, axes[0]] = uu.ravel()
+    poses[:, axes[1]] = vv.ravel()
+    t1, t2, ok = _measures(geom, limits, jnp.asarray(poses))
+    ok = np.asarray(ok)
+    shape = uu.shape
+    return SliceMaps(
+        u=u,
+        v=v,
+        type1=np.where(ok, np.asarray(t1), np.nan).reshape(shape),
+        type2=np.where(ok, np.asarray(t2), np.nan).reshape(shape),
+    )
+
+
+@jax.jit
+def _measures(geom, limits, poses):
+    def one(p):
+        return (
+            type1_measure(geom, p),
+            type2_measure(geom, p, limits.characteristic_length),
+            is_feasible(geom, limits, p),
+        )
+
+    return jax.vmap(one)(poses)
