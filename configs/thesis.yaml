@@ -1,0 +1,33 @@
+# PROVISIONAL geometry: being fitted by scripts/fit_geometry.py; values will change.
+geometry:
+  base_radius_mm: 200
+  platform_radius_mm: 150
+  base_pair_angle_deg: 20
+  platform_pair_angle_deg: 80
+  crank_length_mm: 100
+  rod_length_mm: 300
+  crank_plane_angle_deg: 90
+inertia:
+  platform_mass_kg: 2.2639
+  platform_inertia_kg_m2: [0.015, 0.015, 0.03]
+  crank_mass_kg: 0.05
+  crank_com_mm: 40
+  crank_inertia_kg_m2: 1.0e-4
+  rod_mass_kg: 0.03
+servo:
+  model: test
+  angle_limit_deg: 80
+  speed_limit_rad_s: 5
+  acceleration_limit_rad_s2: 40
+  torque_limit_N_m: 8
+singularity:
+  type2_threshold: 0.02
+joints:
+  cone_limit_deg: 40
+workspace:
+  x_mm: [-200, 200]
+  y_mm: [-200, 200]
+  z_mm: [-50, 140]
+  roll_deg: [-15, 15]
+  pitch_deg: [-15, 15]
+  yaw_deg: [-15, 15]
