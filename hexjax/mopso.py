@@ -1,0 +1,507 @@
+"""Multi-objective particle swarm optimisation, one compiled scan per run (SPEC §5).
+
+C. A. Coello Coello, G. Toscano Pulido and M. Salazar Lechuga, "Handling multiple
+objectives with particle swarm optimization", IEEE Transactions on Evolutionary
+Computation 8(3):256-279, 2004.
+
+The algorithm follows the widespread MATLAB implementation of that paper (Yarpiz,
+M. K. Heris), whose parameters the thesis used (Table 5-3): an external repository of
+non-dominated solutions on an adaptive grid, leaders drawn by roulette over grid cells
+(sparser cells likelier), crowded cells thinned by roulette when the repository is full,
+Coello's shrinking one-dimension mutation, and the velocity update of Eq. 3-21 with
+clamping and velocity reversal at the bounds. Constraints enter through constraint
+domination (Deb): feasible beats infeasible, the smaller total violation wins between
+infeasible candidates, Pareto dominance decides between feasible ones.
+
+The layout follows evosax: `Sizes` holds the static array sizes, `Params` the scalar
+hyperparameters (a pytree, so changing them does not recompile), `State` everything that
+changes, passed explicitly through the pure functions `init` and `step`, with the PRNG key
+inside. Every array has a fixed size; the repository is a fixed-capacity buffer with a
+validity mask. `run` scans `step` in chunks of one jitted function and calls back to the
+host between chunks (progress, checkpoints). A `State` converted to numpy and passed back
+as ``run(..., state=...)`` resumes bit-identically.
+"""
+
+import dataclasses
+import functools
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass, data_fields=["lower", "upper"], meta_fields=["evaluate"]
+)
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """A box-bounded problem; ``evaluate`` is static (hashed by identity under jit).
+
+    Attributes:
+      evaluate: one candidate ``x (d,)`` to ``(f (m,), cv ())``: objectives, all minimised,
+        and total constraint violation (0 when feasible). NaN objectives count as +inf and
+        make the candidate infeasible; NaN violation counts as +inf.
+      lower: (d,) lower bounds of the decision variables.
+      upper: (d,) upper bounds.
+    """
+
+    evaluate: Callable[[jax.Array], tuple[jax.Array, jax.Array]]
+    lower: jax.Array
+    upper: jax.Array
+
+
+class Sizes(NamedTuple):
+    """Static array sizes."""
+
+    n_particles: int = 200  # nPop, swarm size
+    n_repository: int = 100  # nRep, capacity of the non-dominated repository
+
+
+class Params(NamedTuple):
+    """Hyperparameters; defaults are the thesis's Table 5-3 (= the MATLAB code's)."""
+
+    n_iterations: int = 200  # MaxIt, sets the mutation schedule
+    w: float = 0.5  # inertia weight
+    w_damp: float = 0.99  # inertia damping factor per iteration
+    c1: float = 1.0  # cognitive (personal best) acceleration coefficient
+    c2: float = 2.0  # social (leader) acceleration coefficient
+    n_grid: int = 7  # grid cells per objective
+    alpha: float = 0.1  # grid inflation, fraction of the repository's range per side
+    beta: float = 2.0  # leader selection pressure (sparse cells likelier)
+    gamma: float = 2.0  # deletion selection pressure (crowded cells likelier)
+    mu: float = 0.1  # mutation rate: probability (1 - it / (MaxIt - 1)) ** (1 / mu)
+
+
+class Points(NamedTuple):
+    """Candidates with their evaluations."""
+
+    x: jax.Array  # (k, d) decision vectors
+    f: jax.Array  # (k, m) objectives, +inf where NaN
+    cv: jax.Array  # (k,) total constraint violation, 0 when feasible
+
+
+class Repository(NamedTuple):
+    """Fixed-capacity archive of mutually non-dominated points."""
+
+    members: Points  # (n_repository, ...) ; rows where ``valid`` is False are stale
+    cell: jax.Array  # (n_repository, m) int32 grid cell per objective, 0 .. n_grid + 1
+    valid: jax.Array  # (n_repository,) bool, which rows hold members
+
+
+class State(NamedTuple):
+    """Everything a run carries from one iteration to the next."""
+
+    key: jax.Array  # (2,) uint32 raw PRNG key data, so the state round-trips through numpy
+    iteration: jax.Array  # () int32, iterations completed
+    n_evaluations: jax.Array  # () int32, objective evaluations so far, mutants included
+    swarm: Points  # (n_particles, ...) current positions
+    velocity: jax.Array  # (n_particles, d)
+    best: Points  # (n_particles, ...) personal bests
+    repository: Repository
+
+
+class History(NamedTuple):
+    """Per-iteration diagnostics, one entry per iteration."""
+
+    repository_size: jax.Array  # () int32, members after the update
+    feasible_fraction: jax.Array  # () fraction of the swarm that is feasible
+
+
+class Result(NamedTuple):
+    """Outcome of `run`, as numpy arrays (the final ``state`` is on the device)."""
+
+    X: np.ndarray  # (k, d) decision vectors of the final repository
+    F: np.ndarray  # (k, m) their objectives
+    CV: np.ndarray  # (k,) their constraint violation
+    history: dict[str, np.ndarray]  # `History` fields, (iterations run by this call,)
+    evaluations: int  # objective evaluations in total, mutants included
+    state: State  # final state; pass it back as ``run(..., state=...)`` to continue
+
+
+def constrained_dominates(
+    fa: jax.Array, cva: jax.Array, fb: jax.Array, cvb: jax.Array
+) -> jax.Array:
+    """Whether a dominates b under Deb's constraint domination.
+
+    Args:
+      fa: (m,) objectives of a, minimised.
+      cva: () total constraint violation of a (<= 0 means feasible).
+      fb: (m,) objectives of b.
+      cvb: () violation of b.
+
+    Returns:
+      () bool: Pareto dominance if both are feasible, otherwise ``cva < cvb`` (feasible
+      beats infeasible; the smaller violation wins between infeasible ones).
+    """
+    pareto = jnp.all(fa <= fb) & jnp.any(fa < fb)
+    return jnp.where((cva <= 0) & (cvb <= 0), pareto, cva < cvb)
+
+
+def _dominance_matrix(f: jax.Array, cv: jax.Array) -> jax.Array:
+    """(k, k) bool, ``[a, b]`` = a dominates b, for points ``f (k, m)``, ``cv (k,)``."""
+    rows = jax.vmap(constrained_dominates, in_axes=(0, 0, None, None))
+    return jax.vmap(rows, in_axes=(None, None, 0, 0), out_axes=1)(f, cv, f, cv)
+
+
+def nondominated_mask(f: jax.Array, cv: jax.Array) -> jax.Array:
+    """Which points no other point dominates (constraint domination).
+
+    Args:
+      f: (k, m) objectives, minimised.
+      cv: (k,) total constraint violation.
+
+    Returns:
+      (k,) bool; exact duplicates are all kept.
+    """
+    return ~jnp.any(_dominance_matrix(f, cv), axis=0)
+
+
+def _first_occurrences(points: Points, valid: jax.Array) -> jax.Array:
+    """(k,) bool: valid rows whose (f, cv) no earlier valid row repeats exactly."""
+    same = jnp.all(points.f[:, None, :] == points.f[None, :, :], axis=-1)
+    same = same & (points.cv[:, None] == points.cv[None, :])
+    k = valid.shape[0]
+    earlier = jnp.arange(k)[None, :] < jnp.arange(k)[:, None]
+    return valid & ~jnp.any(same & earlier & valid[None, :], axis=1)
+
+
+def _evaluate(problem: Problem, x: jax.Array) -> Points:
+    """Evaluates ``x (k, d)``; NaN objectives become +inf and infeasible, NaN cv +inf."""
+    f, cv = jax.vmap(problem.evaluate)(x)
+    broken = jnp.any(jnp.isnan(f), axis=1) | jnp.isnan(cv)
+    return Points(x, jnp.where(jnp.isnan(f), jnp.inf, f), jnp.where(broken, jnp.inf, cv))
+
+
+def _where_rows(take_first: jax.Array, first: Points, second: Points) -> Points:
+    """Row-wise choice between two `Points` of equal shapes by ``take_first (k,)``."""
+    return jax.tree.map(
+        lambda a, b: jnp.where(take_first.reshape((-1,) + (1,) * (a.ndim - 1)), a, b),
+        first,
+        second,
+    )
+
+
+def _prefer_new(key: jax.Array, new: Points, old: Points) -> jax.Array:
+    """(k,) bool: ``new`` if it dominates ``old``, not if ``old`` dominates, else a coin."""
+    dominates = jax.vmap(constrained_dominates)
+    new_wins = dominates(new.f, new.cv, old.f, old.cv)
+    old_wins = dominates(old.f, old.cv, new.f, new.cv)
+    return new_wins | (~old_wins & jax.random.bernoulli(key, 0.5, new_wins.shape))
+
+
+def _grid_cells(f: jax.Array, valid: jax.Array, n_grid: int, alpha: float) -> jax.Array:
+    """Adaptive-grid cell of each point per objective.
+
+    The grid spans the valid points' range inflated by ``alpha`` times the range on either
+    side, ``n_grid`` equal cells per objective; cell 0 lies below it and ``n_grid + 1`` at
+    or above its top (where a zero range puts everything).
+
+    Args:
+      f: (k, m) objectives.
+      valid: (k,) bool, points that set the grid bounds.
+      n_grid: cells per objective.
+      alpha: inflation.
+
+    Returns:
+      (k, m) int32 cell indices in ``0 .. n_grid + 1``.
+    """
+    lowest = jnp.min(jnp.where(valid[:, None], f, jnp.inf), axis=0)
+    highest = jnp.max(jnp.where(valid[:, None], f, -jnp.inf), axis=0)
+    spread = highest - lowest
+    bottom = lowest - alpha * spread
+    width = (1 + 2 * alpha) * spread / n_grid
+    index = jnp.floor((f - bottom[None, :]) / width[None, :]) + 1
+    return jnp.where(jnp.isnan(index), n_grid + 1, jnp.clip(index, 0, n_grid + 1)).astype(jnp.int32)
+
+
+def _same_cell(cell: jax.Array) -> jax.Array:
+    """(k, k) bool, whether two points share a grid cell; ``cell (k, m)``."""
+    return jnp.all(cell[:, None, :] == cell[None, :, :], axis=-1)
+
+
+def _cell_roulette_logits(same_cell: jax.Array, valid: jax.Array, pressure: jax.Array) -> jax.Array:
+    """Log-probabilities of picking each member by the two-stage grid roulette.
+
+    The MATLAB code picks an occupied cell with probability ∝ ``exp(pressure · count)``,
+    then a uniform member of it; a member's probability is therefore ∝
+    ``exp(pressure · count) / count``, which is sampled here in one draw.
+
+    Args:
+      same_cell: (k, k) bool from `_same_cell`.
+      valid: (k,) bool, current members.
+      pressure: () ``-beta`` for leader selection, ``+gamma`` for deletion.
+
+    Returns:
+      (k,) unnormalised logits, -inf for non-members.
+    """
+    count = jnp.sum(same_cell & valid[None, :], axis=1)
+    return jnp.where(valid, pressure * count - jnp.log(jnp.maximum(count, 1)), -jnp.inf)
+
+
+def _truncate(
+    key: jax.Array, same_cell: jax.Array, valid: jax.Array, capacity: int, gamma: jax.Array
+) -> jax.Array:
+    """Deletes members one at a time by crowded-cell roulette until ``capacity`` remain.
+
+    As the MATLAB code's ``DeleteOneRepMemebr`` loop: cell counts shrink with each
+    deletion, the grid itself is not recomputed.
+
+    Args:
+      key: PRNG key.
+      same_cell: (k, k) bool from `_same_cell`.
+      valid: (k,) bool, current members.
+      capacity: members to keep at most.
+      gamma: deletion pressure.
+
+    Returns:
+      (k,) bool, the members that remain.
+    """
+
+    def over_capacity(carry):
+        return jnp.sum(carry[1]) > capacity
+
+    def delete_one(carry):
+        key, valid = carry
+        key, draw = jax.random.split(key)
+        victim = jax.random.categorical(draw, _cell_roulette_logits(same_cell, valid, gamma))
+        return key, valid.at[victim].set(False)
+
+    return jax.lax.while_loop(over_capacity, delete_one, (key, valid))[1]
+
+
+def _update_repository(
+    key: jax.Array, repository: Repository, swarm: Points, params: Params
+) -> Repository:
+    """Repository ∪ swarm → non-dominated, deduplicated, regridded, thinned to capacity.
+
+    Exact duplicates (same objectives and violation) keep their first occurrence, so an
+    existing member wins over a swarm copy of it.
+    """
+    capacity = repository.valid.shape[0]
+    merged = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), repository.members, swarm)
+    valid = jnp.concatenate([repository.valid, jnp.ones(swarm.cv.shape, bool)])
+    # Stale rows get infinite violation, so they dominate nothing.
+    nondominated = nondominated_mask(merged.f, jnp.where(valid, merged.cv, jnp.inf))
+    valid = _first_occurrences(merged, valid & nondominated)
+    cell = _grid_cells(merged.f, valid, params.n_grid, params.alpha)
+    valid = _truncate(key, _same_cell(cell), valid, capacity, params.gamma)
+    rows = jnp.argsort(~valid, stable=True)[:capacity]
+    return Repository(jax.tree.map(lambda a: a[rows], merged), cell[rows], valid[rows])
+
+
+def _select_leaders(key: jax.Array, repository: Repository, n: int, beta: jax.Array) -> jax.Array:
+    """(n, d) leaders, one per particle, by sparse-cell roulette over the repository."""
+    logits = _cell_roulette_logits(_same_cell(repository.cell), repository.valid, -beta)
+    return repository.members.x[jax.random.categorical(key, logits, shape=(n,))]
+
+
+def _move(
+    key: jax.Array,
+    problem: Problem,
+    params: Params,
+    state: State,
+    leaders: jax.Array,
+) -> tuple[jax.Array, jax.Array]:
+    """Velocity update (thesis Eq. 3-21) and bounds: clamp, and reverse where clamped.
+
+    Returns:
+      ``(x, v)``, each (n_particles, d).
+    """
+    x, v = state.swarm.x, state.velocity
+    r1, r2 = jax.random.uniform(key, (2,) + x.shape, x.dtype)
+    inertia = params.w * params.w_damp**state.iteration
+    v = inertia * v + params.c1 * r1 * (state.best.x - x) + params.c2 * r2 * (leaders - x)
+    x = x + v
+    lower, upper = problem.lower[None, :], problem.upper[None, :]
+    outside = (x < lower) | (x > upper)
+    return jnp.clip(x, lower, upper), jnp.where(outside, -v, v)
+
+
+def _mutate(
+    key: jax.Array, x: jax.Array, probability: jax.Array, problem: Problem
+) -> tuple[jax.Array, jax.Array]:
+    """Coello's mutation: with ``probability``, redraw one random coordinate uniformly
+    within ``probability`` times its range of its value (clipped to the bounds).
+
+    Args:
+      key: PRNG key.
+      x: (n, d) positions.
+      probability: () mutation probability, also the relative reach.
+      problem: for the bounds.
+
+    Returns:
+      ``(mutants (n, d), mutated (n,) bool)``; rows not mutated are to be ignored.
+    """
+    key_apply, key_dim, key_value = jax.random.split(key, 3)
+    n, d = x.shape
+    mutated = jax.random.uniform(key_apply, (n,)) < probability
+    dim = jax.random.randint(key_dim, (n,), 0, d)
+    lower, upper = problem.lower[dim], problem.upper[dim]
+    value = jnp.take_along_axis(x, dim[:, None], axis=1)[:, 0]
+    reach = probability * (upper - lower)
+    low, high = jnp.maximum(value - reach, lower), jnp.minimum(value + reach, upper)
+    value = jax.random.uniform(key_value, (n,), x.dtype, low, high)
+    return jnp.where(dim[:, None] == jnp.arange(d)[None, :], value[:, None], x), mutated
+
+
+def _mutation_probability(iteration: jax.Array, n_iterations: jax.Array, mu: jax.Array):
+    """() ``(1 - it / (MaxIt - 1)) ** (1 / mu)`` for 0-based ``it``, as the MATLAB code."""
+    progress = iteration / jnp.maximum(n_iterations - 1, 1)
+    return jnp.maximum(1 - progress, 0.0) ** (1 / mu)
+
+
+def init(problem: Problem, key: jax.Array, sizes: Sizes, params: Params) -> State:
+    """Uniform random swarm at rest; personal bests are the start; repository from the swarm.
+
+    Args:
+      problem: the problem.
+      key: PRNG key, typed or raw.
+      sizes: static sizes.
+      params: hyperparameters.
+
+    Returns:
+      The state before the first iteration.
+    """
+    if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        key = jax.random.key_data(key)
+    key, key_x, key_repository = jax.random.split(key, 3)
+    shape = (sizes.n_particles, problem.lower.shape[0])
+    x = jax.random.uniform(key_x, shape, minval=problem.lower[None], maxval=problem.upper[None])
+    swarm = _evaluate(problem, x)
+    capacity = sizes.n_repository
+    empty = Repository(
+        Points(
+            jnp.zeros((capacity,) + x.shape[1:], x.dtype),
+            jnp.zeros((capacity,) + swarm.f.shape[1:], swarm.f.dtype),
+            jnp.full((capacity,), jnp.inf, swarm.cv.dtype),
+        ),
+        jnp.zeros((capacity, swarm.f.shape[1]), jnp.int32),
+        jnp.zeros((capacity,), bool),
+    )
+    return State(
+        key=key,
+        iteration=jnp.zeros((), jnp.int32),
+        n_evaluations=jnp.asarray(sizes.n_particles, jnp.int32),
+        swarm=swarm,
+        velocity=jnp.zeros_like(x),
+        best=swarm,
+        repository=_update_repository(key_repository, empty, swarm, params),
+    )
+
+
+def step(problem: Problem, params: Params, state: State) -> State:
+    """One MOPSO iteration: leaders, move, evaluate, mutate, personal bests, repository.
+
+    Args:
+      problem: the problem.
+      params: hyperparameters.
+      state: state after ``state.iteration`` iterations.
+
+    Returns:
+      The state after one more iteration.
+    """
+    key, key_leaders, key_move, key_mutate, key_accept, key_best, key_repository = jax.random.split(
+        state.key, 7
+    )
+    n_particles = state.swarm.x.shape[0]
+    leaders = _select_leaders(key_leaders, state.repository, n_particles, params.beta)
+    x, velocity = _move(key_move, problem, params, state, leaders)
+    swarm = _evaluate(problem, x)
+
+    probability = _mutation_probability(state.iteration, params.n_iterations, params.mu)
+    mutant_x, mutated = _mutate(key_mutate, x, probability, problem)
+    # Late in a run nobody mutates: skip the second evaluation of the swarm.
+    mutants = jax.lax.cond(jnp.any(mutated), lambda: _evaluate(problem, mutant_x), lambda: swarm)
+    swarm = _where_rows(mutated & _prefer_new(key_accept, mutants, swarm), mutants, swarm)
+
+    best = _where_rows(_prefer_new(key_best, swarm, state.best), swarm, state.best)
+    return State(
+        key=key,
+        iteration=state.iteration + 1,
+        n_evaluations=state.n_evaluations + n_particles + jnp.sum(mutated, dtype=jnp.int32),
+        swarm=swarm,
+        velocity=velocity,
+        best=best,
+        repository=_update_repository(key_repository, state.repository, swarm, params),
+    )
+
+
+@functools.partial(jax.jit, static_argnames="length")
+def _run_chunk(
+    problem: Problem, params: Params, state: State, length: int
+) -> tuple[State, History]:
+    """``length`` iterations in one scan; iterations past ``params.n_iterations`` are no-ops."""
+
+    def body(state, _):
+        state = jax.lax.cond(
+            state.iteration < params.n_iterations,
+            lambda s: step(problem, params, s),
+            lambda s: s,
+            state,
+        )
+        feasible = jnp.mean(state.swarm.cv <= 0)
+        return state, History(jnp.sum(state.repository.valid, dtype=jnp.int32), feasible)
+
+    return jax.lax.scan(body, state, length=length)
+
+
+_init = jax.jit(init, static_argnames="sizes")
+
+
+def run(
+    problem: Problem,
+    key: jax.Array,
+    n_particles: int = 200,
+    n_repository: int = 100,
+    n_iterations: int = 200,
+    *,
+    callback: Callable[[int, State], None] | None = None,
+    chunk: int = 10,
+    state: State | None = None,
+    **params,
+) -> Result:
+    """Runs MOPSO for ``n_iterations`` iterations, ``chunk`` iterations per device call.
+
+    The chunk function compiles once per problem, sizes and ``chunk`` (a shorter last
+    chunk is padded with no-op iterations), and is reused across calls.
+
+    Args:
+      problem: the problem.
+      key: PRNG key, typed or raw; ignored when resuming.
+      n_particles: swarm size; ignored when resuming.
+      n_repository: repository capacity; ignored when resuming.
+      n_iterations: total iterations of the run (also sets the mutation schedule); a
+        resumed run goes on until ``state.iteration`` reaches it.
+      callback: called on the host as ``callback(iterations_done, state)`` after each
+        chunk, e.g. to report progress or save ``jax.tree.map(np.asarray, state)``.
+      chunk: iterations per device call.
+      state: a state from a previous run or callback (numpy arrays are fine), to resume.
+      **params: `Params` fields other than ``n_iterations``.
+
+    Returns:
+      The final repository and diagnostics; see `Result`.
+    """
+    params = Params(n_iterations=n_iterations, **params)
+    if state is None:
+        state = _init(problem, key, Sizes(n_particles, n_repository), params)
+    chunks = [History(np.zeros(0, np.int32), np.zeros(0))]
+    while (done := int(state.iteration)) < n_iterations:
+        state, history = _run_chunk(problem, params, state, chunk)
+        n_run = n_iterations - done
+        chunks.append(History(*[np.asarray(h)[:n_run] for h in history]))
+        if callback is not None:
+            callback(int(state.iteration), state)
+    valid = np.asarray(state.repository.valid)
+    members = jax.tree.map(lambda a: np.asarray(a)[valid], state.repository.members)
+    return Result(
+        X=members.x,
+        F=members.f,
+        CV=members.cv,
+        history={
+            name: np.concatenate([getattr(c, name) for c in chunks]) for name in History._fields
+        },
+        evaluations=int(state.n_evaluations),
+        state=state,
+    )

@@ -1,0 +1,199 @@
+"""MOPSO on standard benchmarks against pymoo's reference fronts, plus its invariants.
+
+Problems are written in JAX here (pymoo only supplies the reference fronts and IGD). The
+budget is 100 particles x 100 iterations, repository 100, seeds 0-4; ZDT problems use
+d = 10 variables, DTLZ2 d = 12 with 3 objectives, SRN (Deb's constrained problem) d = 2.
+"""
+
+import functools
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from numpy.testing import assert_array_equal
+from pymoo.indicators.igd import IGD
+from pymoo.problems import get_problem
+from pymoo.util.ref_dirs import get_reference_directions
+
+from hexjax import mopso
+
+N_PARTICLES = 100
+N_REPOSITORY = 100
+N_ITERATIONS = 100
+SEEDS = range(5)
+N_ZDT = 10
+
+
+def zdt(front_shape):
+    """ZDT-style problem: f1 = x0, f2 = g h(f1 / g), g = 1 + 9 mean(x1..)."""
+
+    def evaluate(x):
+        g = 1 + 9 * jnp.mean(x[1:])
+        return jnp.stack([x[0], g * front_shape(x[0], x[0] / g)]), jnp.zeros(())
+
+    return mopso.Problem(evaluate, jnp.zeros(N_ZDT), jnp.ones(N_ZDT))
+
+
+def dtlz2(x):
+    g = jnp.sum((x[2:] - 0.5) ** 2)
+    a, b = x[0] * jnp.pi / 2, x[1] * jnp.pi / 2
+    f = jnp.stack([jnp.cos(a) * jnp.cos(b), jnp.cos(a) * jnp.sin(b), jnp.sin(a)])
+    return (1 + g) * f, jnp.zeros(())
+
+
+def srn(x):
+    """Srinivas & Deb's SRN; both constraints are active at the ends of its front."""
+    f = jnp.stack([2 + (x[0] - 2) ** 2 + (x[1] - 1) ** 2, 9 * x[0] - (x[1] - 1) ** 2])
+    g = jnp.stack([x[0] ** 2 + x[1] ** 2 - 225, x[0] - 3 * x[1] + 10])
+    return f, jnp.sum(jnp.maximum(g, 0))
+
+
+class Benchmark(NamedTuple):
+    problem: mopso.Problem
+    front: np.ndarray  # (K, m) reference Pareto front
+    igd_threshold: float
+
+
+DAS_DENNIS = get_reference_directions("das-dennis", 3, n_partitions=12)
+BENCHMARKS = {
+    # IGD measured for seeds 0-4 (pymoo IGD; the initial random swarm is at IGD > 1):
+    # zdt1 0.0140 0.0095 0.0092 0.0090 0.0099
+    "zdt1": Benchmark(
+        zdt(lambda f1, r: 1 - jnp.sqrt(r)), get_problem("zdt1").pareto_front(), 0.025
+    ),
+    # zdt2 0.0082 0.0090 0.0092 0.0105 0.0082
+    "zdt2": Benchmark(zdt(lambda f1, r: 1 - r**2), get_problem("zdt2").pareto_front(), 0.02),
+    # zdt3 0.0097 0.0094 0.0114 0.0102 0.0107
+    "zdt3": Benchmark(
+        zdt(lambda f1, r: 1 - jnp.sqrt(r) - r * jnp.sin(10 * jnp.pi * f1)),
+        get_problem("zdt3").pareto_front(),
+        0.02,
+    ),
+    # dtlz2 0.0961 0.0997 0.0857 0.0948 0.0893
+    "dtlz2": Benchmark(
+        mopso.Problem(dtlz2, jnp.zeros(12), jnp.ones(12)),
+        get_problem("dtlz2", n_var=12, n_obj=3).pareto_front(DAS_DENNIS),
+        0.15,
+    ),
+    # srn 1.750 1.802 1.826 1.581 1.922 (objectives span ~200)
+    "srn": Benchmark(
+        mopso.Problem(srn, jnp.full(2, -20.0), jnp.full(2, 20.0)),
+        get_problem("srn").pareto_front(),
+        3.0,
+    ),
+}
+
+
+@functools.cache
+def results(name: str) -> tuple[mopso.Result, ...]:
+    problem = BENCHMARKS[name].problem
+    return tuple(
+        mopso.run(problem, jax.random.key(seed), N_PARTICLES, N_REPOSITORY, N_ITERATIONS)
+        for seed in SEEDS
+    )
+
+
+@pytest.mark.parametrize("name", BENCHMARKS)
+def test_reaches_reference_front(name):
+    benchmark = BENCHMARKS[name]
+    igd = [IGD(benchmark.front)(result.F) for result in results(name)]
+    assert max(igd) < benchmark.igd_threshold, f"{name} IGD per seed {np.round(igd, 4)}"
+
+
+def test_constrained_front_is_feasible():
+    for result in results("srn"):
+        assert np.all(result.CV <= 0), f"violations in the repository: {result.CV.max()}"
+
+
+@pytest.mark.parametrize("name", BENCHMARKS)
+def test_repository_fills_to_capacity_with_distinct_nondominated_members(name):
+    for result in results(name):
+        sizes = result.history["repository_size"]
+        assert sizes.shape == (N_ITERATIONS,), "one history entry per iteration"
+        assert sizes.max() == N_REPOSITORY == result.F.shape[0], "filled, then truncated"
+        assert bool(jnp.all(mopso.nondominated_mask(result.F, result.CV))), "mutually nondominated"
+        assert np.unique(result.F, axis=0).shape[0] == result.F.shape[0], "no duplicates"
+        # Every particle is evaluated once per iteration and once at the start, plus mutants.
+        assert (
+            N_PARTICLES * (N_ITERATIONS + 1)
+            < result.evaluations
+            < N_PARTICLES * (2 * N_ITERATIONS + 1)
+        ), "evaluations"
+
+
+def test_resume_from_numpy_checkpoint_is_bit_identical():
+    problem = BENCHMARKS["zdt1"].problem
+    checkpoints = {}
+
+    def save(iteration, state):
+        checkpoints[iteration] = jax.tree.map(np.asarray, state)
+
+    key = jax.random.key(7)
+    whole = mopso.run(problem, key, N_PARTICLES, N_REPOSITORY, 20, chunk=10, callback=save)
+    assert sorted(checkpoints) == [10, 20], "callback after every chunk"
+    resumed = mopso.run(problem, None, n_iterations=20, chunk=10, state=checkpoints[10])
+    for name in ("X", "F", "CV"):
+        assert_array_equal(getattr(resumed, name), getattr(whole, name), err_msg=name)
+    assert resumed.evaluations == whole.evaluations, "evaluation count"
+    assert_array_equal(
+        resumed.history["repository_size"], whole.history["repository_size"][10:], "history"
+    )
+
+
+def test_chunk_function_compiles_once():
+    traces = []
+
+    def sphere_pair(x):  # a fresh function, so nothing is cached yet
+        traces.append(None)
+        return jnp.stack([jnp.sum(x**2), jnp.sum((x - 1) ** 2)]), jnp.zeros(())
+
+    problem = mopso.Problem(sphere_pair, -jnp.ones(3), jnp.ones(3))
+    checkpoints = []
+    mopso.run(problem, jax.random.key(0), 16, 8, 10, chunk=10)
+    traced_once = len(traces)  # init, and one chunk (swarm and mutant evaluations)
+    mopso.run(
+        problem,
+        jax.random.key(1),
+        16,
+        8,
+        25,  # three chunks, the last one partly no-op
+        chunk=10,
+        callback=lambda it, state: checkpoints.append(jax.tree.map(np.asarray, state)),
+    )
+    mopso.run(problem, None, n_iterations=25, chunk=10, state=checkpoints[0])
+    assert len(traces) == traced_once, "no retrace across chunks, runs and a numpy resume"
+
+
+def test_nan_objectives_are_treated_as_infeasible():
+    def half_nan(x):
+        f = jnp.stack([x[0], 1 - x[0] + x[1]])
+        return jnp.where(x[0] > 0.5, jnp.nan, f), jnp.zeros(())
+
+    problem = mopso.Problem(half_nan, jnp.zeros(2), jnp.ones(2))
+    result = mopso.run(problem, jax.random.key(0), 16, 8, 10)
+    assert np.all(np.isfinite(result.F)) and np.all(result.CV <= 0), "no NaN members kept"
+    assert np.all(result.X[:, 0] <= 0.5), "members come from the defined half"
+
+
+def test_constrained_dominates_truth_table():
+    f_good, f_bad, f_other = (
+        jnp.asarray([0.0, 0.0]),
+        jnp.asarray([1.0, 1.0]),
+        jnp.asarray([-1.0, 2.0]),
+    )
+    cases = [  # (fa, cva, fb, cvb, a dominates b)
+        (f_good, 0.0, f_bad, 0.0, True),  # both feasible, Pareto better
+        (f_bad, 0.0, f_good, 0.0, False),  # both feasible, Pareto worse
+        (f_good, 0.0, f_good, 0.0, False),  # equal
+        (f_good, 0.0, f_other, 0.0, False),  # incomparable
+        (f_bad, 0.0, f_good, 0.5, True),  # feasible beats infeasible
+        (f_good, 0.5, f_bad, 0.0, False),  # infeasible loses to feasible
+        (f_bad, 0.2, f_good, 0.5, True),  # smaller violation wins
+        (f_good, 0.5, f_bad, 0.2, False),  # larger violation loses
+        (f_good, 0.5, f_bad, 0.5, False),  # equal violation: neither
+    ]
+    for fa, cva, fb, cvb, expected in cases:
+        got = bool(mopso.constrained_dominates(fa, jnp.asarray(cva), fb, jnp.asarray(cvb)))
+        assert got is expected, f"dominates({fa}, {cva}; {fb}, {cvb})"
