@@ -322,8 +322,10 @@ def _move(
 def _mutate(
     key: jax.Array, x: jax.Array, probability: jax.Array, problem: Problem
 ) -> tuple[jax.Array, jax.Array]:
-    """Coello's mutation: with ``probability``, redraw one random coordinate uniformly
-    within ``probability`` times its range of its value (clipped to the bounds).
+    """Coello's mutation: one random coordinate redrawn near its value, with ``probability``.
+
+    The new value is uniform within ``probability`` times the coordinate's range of the old
+    one, clipped to the bounds.
 
     Args:
       key: PRNG key.
@@ -346,7 +348,9 @@ def _mutate(
     return jnp.where(dim[:, None] == jnp.arange(d)[None, :], value[:, None], x), mutated
 
 
-def _mutation_probability(iteration: jax.Array, n_iterations: jax.Array, mu: jax.Array):
+def _mutation_probability(
+    iteration: jax.Array, n_iterations: jax.Array, mu: jax.Array
+) -> jax.Array:
     """() ``(1 - it / (MaxIt - 1)) ** (1 / mu)`` for 0-based ``it``, as the MATLAB code."""
     progress = iteration / jnp.maximum(n_iterations - 1, 1)
     return jnp.maximum(1 - progress, 0.0) ** (1 / mu)
@@ -372,13 +376,9 @@ def init(problem: Problem, key: jax.Array, sizes: Sizes, params: Params) -> Stat
     swarm = _evaluate(problem, x)
     capacity = sizes.n_repository
     empty = Repository(
-        Points(
-            jnp.zeros((capacity,) + x.shape[1:], x.dtype),
-            jnp.zeros((capacity,) + swarm.f.shape[1:], swarm.f.dtype),
-            jnp.full((capacity,), jnp.inf, swarm.cv.dtype),
-        ),
-        jnp.zeros((capacity, swarm.f.shape[1]), jnp.int32),
-        jnp.zeros((capacity,), bool),
+        members=jax.tree.map(lambda a: jnp.zeros((capacity,) + a.shape[1:], a.dtype), swarm),
+        cell=jnp.zeros((capacity, swarm.f.shape[1]), jnp.int32),
+        valid=jnp.zeros((capacity,), bool),
     )
     return State(
         key=key,
@@ -441,7 +441,7 @@ def _run_chunk(
             lambda s: s,
             state,
         )
-        feasible = jnp.mean(state.swarm.cv <= 0)
+        feasible = jnp.mean(state.swarm.cv <= 0, dtype=state.swarm.cv.dtype)
         return state, History(jnp.sum(state.repository.valid, dtype=jnp.int32), feasible)
 
     return jax.lax.scan(body, state, length=length)

@@ -58,7 +58,8 @@ class Benchmark(NamedTuple):
 
 DAS_DENNIS = get_reference_directions("das-dennis", 3, n_partitions=12)
 BENCHMARKS = {
-    # IGD measured for seeds 0-4 (pymoo IGD; the initial random swarm is at IGD > 1):
+    # IGD measured for seeds 0-4 (pymoo IGD). Without swarm moves (w = c1 = c2 = 0, mutation
+    # only) the worst seed reaches zdt1 1.15, zdt3 0.99, dtlz2 0.40, srn 3.09.
     # zdt1 0.0140 0.0095 0.0092 0.0090 0.0099
     "zdt1": Benchmark(
         zdt(lambda f1, r: 1 - jnp.sqrt(r)), get_problem("zdt1").pareto_front(), 0.025
@@ -77,11 +78,13 @@ BENCHMARKS = {
         get_problem("dtlz2", n_var=12, n_obj=3).pareto_front(DAS_DENNIS),
         0.15,
     ),
-    # srn 1.750 1.802 1.826 1.581 1.922 (objectives span ~200)
+    # srn 1.750 1.802 1.826 1.581 1.922 (objectives span ~200; mutation alone reaches 3.1).
+    # pymoo's front is Deb's x0 = -2.5 segment; the true front goes on along the g[1] = 0
+    # boundary to f0 ~ 10, which MOPSO finds too, so fewer members cover the reference.
     "srn": Benchmark(
         mopso.Problem(srn, jnp.full(2, -20.0), jnp.full(2, 20.0)),
         get_problem("srn").pareto_front(),
-        3.0,
+        2.5,
     ),
 }
 
