@@ -37,7 +37,10 @@ import numpy as np
 )
 @dataclasses.dataclass(frozen=True)
 class Problem:
-    """A box-bounded problem; ``evaluate`` is static (hashed by identity under jit).
+    """A box-bounded problem.
+
+    ``evaluate`` is static metadata, hashed by identity under jit: reuse one function
+    object per problem and `run` compiles once.
 
     Attributes:
       evaluate: one candidate ``x (d,)`` to ``(f (m,), cv ())``: objectives, all minimised,
@@ -95,7 +98,7 @@ class State(NamedTuple):
 
     key: jax.Array  # (2,) uint32 raw PRNG key data, so the state round-trips through numpy
     iteration: jax.Array  # () int32, iterations completed
-    n_evaluations: jax.Array  # () int32, objective evaluations so far, mutants included
+    n_evaluations: jax.Array  # () int32, evaluations so far, mutants of mutated particles included
     swarm: Points  # (n_particles, ...) current positions
     velocity: jax.Array  # (n_particles, d)
     best: Points  # (n_particles, ...) personal bests
