@@ -202,7 +202,11 @@ class WorkspaceSpec(Section):
         for axis in self.AXES:
             lo, hi = getattr(self, axis)
             if not lo < 0 < hi:
-                raise ValueError(f"{axis} = [{lo}, {hi}] (SI): must contain home, lo < 0 < hi")
+                suffix, factor = next(iter(UNITS[self.unit_of(axis)].items()))
+                raise ValueError(
+                    f"{axis}_{suffix} = [{lo / factor:g}, {hi / factor:g}]: "
+                    "must contain home, lo < 0 < hi"
+                )
         return self
 
     def bounds(self) -> np.ndarray:
@@ -290,13 +294,10 @@ def _error_message(err: pydantic.ValidationError, root: type[Section]) -> str:
         loc = [str(p) for p in e["loc"]]
         key, shown = _yaml_key(root, loc), e.get("input")
         msg = e["msg"].removeprefix("Value error, ")
-        ctx = e.get("ctx") or {}
         unit = _unit_at(root, loc)
-        if unit is not None and ctx:
+        if unit is not None and e.get("ctx"):
             suffix, factor = next(iter(UNITS[unit].items()))
-            bounds = {k: v / factor for k, v in ctx.items() if isinstance(v, (int, float))}
-            if bounds:
-                msg = "must be " + " and ".join(f"{_OPS[k]} {v:g} {suffix}" for k, v in bounds.items() if k in _OPS)
+            msg = "must be " + _allowed_range(root, loc, factor, suffix)
             if isinstance(shown, (int, float)) and not isinstance(shown, bool):
                 shown = shown / factor
         if e["type"] == "extra_forbidden":
@@ -309,6 +310,23 @@ def _error_message(err: pydantic.ValidationError, root: type[Section]) -> str:
 
 
 _OPS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+
+
+def _allowed_range(root: type[Section], loc: list[str], factor: float, suffix: str) -> str:
+    """The bounds of the field at loc, in the unit the message shows, e.g. '> 0 deg and < 90 deg'."""
+    while loc and loc[-1].isdigit():  # an element of a list field: the field's own bounds
+        loc = loc[:-1]
+    parent = _model_at(root, loc[:-1]) if len(loc) > 1 else root
+    field = parent.model_fields[_field_by_alias(parent, loc[-1])]
+    args = getattr(field.annotation, "__args__", ())
+    metadata = list(field.metadata) + [m for a in args for m in getattr(a, "__metadata__", ())]
+    bounds = [
+        f"{_OPS[op]} {getattr(m, op) / factor:g} {suffix}"
+        for m in metadata
+        for op in _OPS
+        if getattr(m, op, None) is not None
+    ]
+    return " and ".join(bounds) or "a number"
 
 
 def _model_at(root: type[Section], loc: list[str]) -> type[Section] | None:

@@ -160,6 +160,9 @@ def joint_motion(
     return q, q_dot, q_ddot
 
 
+_STEP_SCALES = 0.5 ** np.arange(7)
+
+
 class FKInfo(NamedTuple):
     """Diagnostics of a forward-kinematics solve.
 
@@ -184,7 +187,8 @@ def forward_kinematics(
 ) -> tuple[jax.Array, FKInfo]:
     """Platform pose from crank angles, by Newton iteration on the closed-form IK.
 
-    Newton steps `X ← X − J(X)⁻¹ (IK(X) − q)` from `guess` (home if None). The solution is
+    Newton steps `X ← X − J(X)⁻¹ (IK(X) − q)` from `guess` (home if None), halved up to six
+    times until the residual falls (`FKInfo.iterations` counts Newton steps). The solution is
     differentiable in `q` and in `geom` through the implicit function theorem
     (`lax.custom_root`), not by unrolling the iteration.
 
@@ -213,7 +217,13 @@ def forward_kinematics(
 
         def step(carry):
             x, r, k = carry
-            x = x - jnp.linalg.solve(jax.jacfwd(f)(x), r)
+            direction = jnp.linalg.solve(jax.jacfwd(f)(x), r)
+            # Backtracking: the longest of the steps 1, 1/2, …, 1/64 that lowers the residual
+            # (a full step can leave the reachable region, where the IK is clipped).
+            trials = x[None, :] - _STEP_SCALES[:, None].astype(x.dtype) * direction[None, :]
+            norms = jax.vmap(lambda xt: jnp.max(jnp.abs(f(xt))))(trials)
+            better = jnp.isfinite(norms) & (norms < jnp.max(jnp.abs(r)))
+            x = trials[jnp.where(jnp.any(better), jnp.argmax(better), _STEP_SCALES.size - 1)]
             return x, f(x), k + 1
 
         x, r, k = jax.lax.while_loop(keep_going, step, (x0, f(x0), jnp.asarray(0)))

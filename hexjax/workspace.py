@@ -121,11 +121,30 @@ def single_axis_bounds(
     Returns:
       `AxisBounds`.
     """
-    return _single_axis_bounds(geom, limits, max_translation, max_rotation, n_grid, n_bisect)
+    signed, limited = _half_axis_extents_jit(
+        geom, limits, max_translation, max_rotation, n_grid, n_bisect
+    )
+    signed, limited = np.asarray(signed), np.asarray(limited)
+    return AxisBounds(
+        bounds=np.stack([signed[:6], signed[6:]], axis=-1),
+        limited_by=np.stack([limited[:6], limited[6:]], axis=-1),
+    )
 
 
-@jax.jit(static_argnums=(4, 5))
-def _scan_half_axes(geom, limits, max_translation, max_rotation, n_grid, n_bisect):
+def half_axis_extents(
+    geom: Geometry,
+    limits: PoseLimits,
+    max_translation: float,
+    max_rotation: float,
+    n_grid: int,
+    n_bisect: int,
+) -> tuple[jax.Array, jax.Array]:
+    """Traceable core of `single_axis_bounds` (vmap it over geometries or limits).
+
+    Returns:
+      signed (12,) extents along −x…−yaw then +x…+yaw, SI, and limited (12,) int indices
+      into `LIMIT_NAMES` (−1: none met in range).
+    """
     extent = jnp.array([max_translation] * 3 + [max_rotation] * 3)
     directions = jnp.concatenate([-jnp.eye(6), jnp.eye(6)]) * jnp.tile(extent, 2)[:, None]
 
@@ -155,19 +174,13 @@ def _scan_half_axes(geom, limits, max_translation, max_rotation, n_grid, n_bisec
     return jax.vmap(one_half_axis)(directions)
 
 
-def _single_axis_bounds(geom, limits, max_translation, max_rotation, n_grid, n_bisect):
-    signed, limited = _scan_half_axes(geom, limits, max_translation, max_rotation, n_grid, n_bisect)
-    signed, limited = np.asarray(signed), np.asarray(limited)
-    return AxisBounds(
-        bounds=np.stack([signed[:6], signed[6:]], axis=-1),
-        limited_by=np.stack([limited[:6], limited[6:]], axis=-1),
-    )
+_half_axis_extents_jit = jax.jit(half_axis_extents, static_argnums=(4, 5))
 
 
 def sample_box(key: jax.Array, box: jax.Array, n: int) -> jax.Array:
     """(n, 6) poses uniform in box (6, 2) [lo, hi]."""
     u = jax.random.uniform(key, (n, 6), dtype=box.dtype)
-    return box[:, 0] + u * (box[:, 1] - box[:, 0])
+    return box[None, :, 0] + u * (box[None, :, 1] - box[None, :, 0])
 
 
 @jax.jit

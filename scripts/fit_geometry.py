@@ -3,7 +3,7 @@
 The thesis's table of dimensions is lost; its workspace (Chapter 3.1) is not:
 x, y ±200 mm, z −50…+140 mm, roll/pitch/yaw ±15°. This script searches geometry and limit
 values for a design whose `hexjax.workspace.single_axis_bounds` reproduces those bounds:
-a vmapped random search over a box of plausible values, then Nelder–Mead from the best few,
+an elitist evolution strategy whose every generation is one vmapped, jitted call,
 minimising the summed squared log-ratio of the 12 scanned bounds to the thesis's.
 
     python scripts/fit_geometry.py --config configs/thesis.yaml
@@ -16,11 +16,9 @@ import argparse
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy.optimize import minimize
 
 from hexjax.config import load_config
-from hexjax.geometry import level_home_height
-from hexjax.workspace import PoseLimits, single_axis_bounds
+from hexjax.workspace import PoseLimits, half_axis_extents, single_axis_bounds
 
 jax.config.update("jax_enable_x64", True)
 
@@ -36,31 +34,60 @@ SPACE = [
     ("crank_length", 0.03, 0.25),
     ("rod_length", 0.15, 0.70),
     ("crank_plane_angle", np.radians(-180), np.radians(180)),
+    ("home_height", 0.08, 0.70),
     ("angle_limit", np.radians(40), np.radians(90)),
     ("cone_limit", np.radians(20), np.radians(50)),
 ]
-GEOMETRY_FIELDS = [name for name, *_ in SPACE[:7]]
+GEOMETRY_FIELDS = [name for name, *_ in SPACE[:8]]
 
 
-def _design(geom, x):
-    fields = dict(zip(GEOMETRY_FIELDS, x[:7], strict=True))
-    g = geom.replace(**fields)
-    g = g.replace(home_height=level_home_height(g))
-    return g
+def _design(geom, threshold, length_ratio, x):
+    g = geom.replace(**dict(zip(GEOMETRY_FIELDS, x[:8], strict=True)))
+    return g, PoseLimits(x[8], x[9], jnp.asarray(threshold), length_ratio * x[1])
 
 
-def loss_fn(geom, threshold, length_ratio, x):
-    g = _design(geom, x)
-    limits = PoseLimits(x[7], x[8], threshold, length_ratio * x[1])
-    bounds = single_axis_bounds(g, limits, n_grid=401, n_bisect=12).bounds
-    err = np.log(np.maximum(np.abs(bounds), 1e-6) / np.abs(TARGET))
-    return float(np.sum(err**2)), bounds
+def _loss(signed):
+    """Summed squared log-ratio of the 12 scanned extents to the thesis's."""
+    target = np.concatenate([TARGET[:, 0], TARGET[:, 1]])
+    err = jnp.log(jnp.maximum(signed / target, 1e-6))
+    return jnp.sum(err**2)
+
+
+def batched_loss(geom, threshold, length_ratio, n_grid=201, n_bisect=10):
+    """jit(vmap) loss of candidates x (n, 10) -> (n,)."""
+
+    def one(x):
+        g, limits = _design(geom, threshold, length_ratio, x)
+        signed, _ = half_axis_extents(g, limits, 1.0, np.pi / 2, n_grid, n_bisect)
+        return _loss(signed)
+
+    return jax.jit(jax.vmap(one))
+
+
+def evolve(loss, lo, hi, rng, n_population, n_generations, n_elite=32):
+    """Elitist evolution strategy over the box [lo, hi]; returns the best candidate found."""
+    population = lo + rng.random((n_population, lo.size)) * (hi - lo)
+    best_x, best_f = None, np.inf
+    for generation in range(n_generations):
+        f = np.asarray(loss(jnp.asarray(population)))
+        f = np.where(np.isfinite(f), f, np.inf)
+        order = np.argsort(f)
+        if f[order[0]] < best_f:
+            best_x, best_f = population[order[0]], f[order[0]]
+        print(f"generation {generation:3d}: best loss {best_f:.5f}", flush=True)
+        elites = population[order[:n_elite]]
+        step = 0.1 * (0.02 / 0.1) ** (generation / max(n_generations - 1, 1))
+        parents = elites[rng.integers(0, n_elite, n_population - n_elite)]
+        children = parents + step * (hi - lo) * rng.standard_normal(parents.shape)
+        population = np.clip(np.concatenate([elites, children]), lo, hi)
+    return best_x
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", default="configs/thesis.yaml")
-    parser.add_argument("--samples", type=int, default=3000)
+    parser.add_argument("--samples", type=int, default=256, help="population size")
+    parser.add_argument("--generations", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     config = load_config(args.config)
@@ -68,31 +95,14 @@ def main():
     threshold = config.singularity.type2_threshold
     length_ratio = config.characteristic_length / config.geometry_spec.platform_radius
 
-    rng = np.random.default_rng(args.seed)
     lo = np.array([s[1] for s in SPACE])
     hi = np.array([s[2] for s in SPACE])
-    candidates = lo + rng.random((args.samples, len(SPACE))) * (hi - lo)
-    scored = []
-    for x in candidates:
-        loss, _ = loss_fn(geom, threshold, length_ratio, x)
-        if np.isfinite(loss):
-            scored.append((loss, x))
-    scored.sort(key=lambda t: t[0])
-    best = None
-    for loss0, x0 in scored[:5]:
-        res = minimize(
-            lambda x: loss_fn(geom, threshold, length_ratio, np.clip(x, lo, hi))[0],
-            x0,
-            method="Nelder-Mead",
-            options=dict(maxiter=600, xatol=1e-5, fatol=1e-7),
-        )
-        print(f"start loss {loss0:.4f} -> {res.fun:.5f}")
-        if best is None or res.fun < best.fun:
-            best = res
-    x = np.clip(best.x, lo, hi)
-    _, bounds = loss_fn(geom, threshold, length_ratio, x)
+    loss = batched_loss(geom, threshold, length_ratio)
+    x = evolve(loss, lo, hi, np.random.default_rng(args.seed), args.samples, args.generations)
+    g, limits = _design(geom, threshold, length_ratio, jnp.asarray(x))
+    bounds = single_axis_bounds(g, limits).bounds
     for (name, *_), v in zip(SPACE, x, strict=True):
-        unit, f = ("deg", np.degrees(v)) if "angle" in name else ("mm", v * 1e3)
+        unit, f = ("deg", np.degrees(v)) if ("angle" in name or "limit" in name) else ("mm", v * 1e3)
         print(f"{name}_{unit}: {f:.3f}")
     shown = bounds.copy()
     shown[:3] *= 1e3

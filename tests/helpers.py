@@ -1,0 +1,39 @@
+"""Shared test fixtures: the default config, and random reachable poses."""
+
+from functools import lru_cache
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax.config import Config, load_config
+from hexjax.workspace import is_feasible, pose_limits, sample_box
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_CONFIG = ROOT / "configs" / "thesis.yaml"
+
+# Box of test poses: |x|, |y| ≤ 60 mm, |z| ≤ 40 mm, |angles| ≤ 8°.
+TEST_BOX = np.array([[-0.06, 0.06]] * 2 + [[-0.04, 0.04]] + [[-np.radians(8), np.radians(8)]] * 3)
+
+
+@lru_cache
+def default_config() -> Config:
+    return load_config(DEFAULT_CONFIG)
+
+
+def random_feasible_poses(n: int, seed: int = 0, box: np.ndarray = TEST_BOX) -> jax.Array:
+    """(n, 6) poses uniform in `box` and feasible for the default config (rejection sampling)."""
+    config = default_config()
+    geom, limits = config.geometry, pose_limits(config)
+    key = jax.random.PRNGKey(seed)
+    box = jnp.asarray(box)
+    found = []
+    count = 0
+    while count < n:
+        key, sub = jax.random.split(key)
+        poses = sample_box(sub, box, 2 * n)
+        ok = np.asarray(jax.vmap(lambda p: is_feasible(geom, limits, p))(poses))
+        found.append(np.asarray(poses)[ok])
+        count += int(ok.sum())
+    return jnp.asarray(np.concatenate(found)[:n])

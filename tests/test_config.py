@@ -1,0 +1,148 @@
+"""Config loading: round trips, unit keys, and one clear error for each kind of bad value."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hexjax.config import ConfigError, load_config, parse_config
+
+from .helpers import DEFAULT_CONFIG
+
+
+@pytest.fixture(scope="module")
+def raw():
+    return yaml.safe_load(DEFAULT_CONFIG.read_text())
+
+
+def with_value(raw, section, key, value):
+    data = copy.deepcopy(raw)
+    data[section][key] = value
+    return data
+
+
+def test_default_config_is_si_inside(raw):
+    config = load_config(DEFAULT_CONFIG)
+    assert config.inertia.platform_mass == pytest.approx(2.2639), "thesis plate mass"
+    mm = raw["geometry"]["crank_length_mm"]
+    assert config.geometry_spec.crank_length == pytest.approx(mm / 1000), "mm → m"
+    deg = raw["servo"]["angle_limit_deg"]
+    assert config.servo.angle_limit == pytest.approx(math.radians(deg)), "deg → rad"
+
+
+def test_dump_round_trips(tmp_path):
+    config = load_config(DEFAULT_CONFIG)
+    config.dump(tmp_path / "config.yaml")
+    again = load_config(tmp_path / "config.yaml")
+    assert again == config, "dump → load gives the same config"
+
+
+def test_si_and_display_units_agree(raw):
+    data = copy.deepcopy(raw)
+    mm = data["geometry"].pop("rod_length_mm")
+    data["geometry"]["rod_length_m"] = mm / 1000
+    assert parse_config(data) == parse_config(raw), "rod_length_m and rod_length_mm"
+
+
+def test_geometry_is_a_pytree_with_array_leaves():
+    import jax
+
+    geom = load_config(DEFAULT_CONFIG).geometry
+    leaves = jax.tree_util.tree_leaves(geom)
+    assert len(leaves) == 8, "eight array leaves; branch is static"
+    assert all(hasattr(leaf, "shape") for leaf in leaves), "leaves are arrays"
+
+
+@pytest.mark.parametrize(
+    "section, key, value, expected",
+    [
+        ("geometry", "crank_length_mm", -5.0, r"geometry\.crank_length_mm = -5\.0: must be > 0 mm"),
+        ("geometry", "rod_length_mm", 1.0, r"rod_length is too short"),
+        ("geometry", "branch", 3, r"branch = 3: must be \+1 or -1"),
+        ("geometry", "crank_length_mmm", 5.0, r"crank_length_mmm: unknown key; allowed here"),
+        ("geometry", "crank_length", 5.0, r"needs a unit in its key: one of crank_length_mm"),
+        ("geometry", "crank_length_m", 0.05, r"'crank_length' given twice"),
+        ("joints", "cone_limit_deg", 95.0, r"joints\.cone_limit_deg = 95\.0: must be > 0 deg and < 90"),
+        ("servo", "torque_limit_N_m", "lots", r"servo\.torque_limit_N_m = 'lots'"),
+        ("workspace", "z_mm", [10, 140], r"z_mm = \[10, 140\]: must contain home"),
+        ("singularity", "type2_threshold", 1.5, r"type2_threshold = 1\.5: .*less than 1"),
+        ("inertia", "platform_inertia_kg_m2", [0.01, -1, 0.02], r"platform_inertia_kg_m2\.1 = -1"),
+    ],
+)
+def test_bad_values_name_field_value_and_range(raw, section, key, value, expected):
+    with pytest.raises(ConfigError, match=expected):
+        parse_config(with_value(raw, section, key, value))
+
+
+def test_servo_limit_below_home_angles(raw):
+    data = with_value(raw, "geometry", "home_height_mm", raw_home_height_mm(raw) + 20)
+    parse_config(data)
+    data["servo"]["angle_limit_deg"] = 0.5
+    with pytest.raises(ConfigError, match=r"servo\.angle_limit_deg = 0\.500: the home pose needs"):
+        parse_config(data)
+
+
+def raw_home_height_mm(raw):
+    return 1e3 * float(parse_config(raw).geometry.home_height)
+
+
+def test_missing_field_says_how_to_give_it(raw):
+    data = copy.deepcopy(raw)
+    del data["servo"]["torque_limit_N_m"]
+    with pytest.raises(ConfigError, match=r"servo\.torque_limit_N_m: missing; give it with a unit"):
+        parse_config(data)
+
+
+def test_unreadable_file_is_a_config_error(tmp_path):
+    (tmp_path / "bad.yaml").write_text("geometry: [unclosed")
+    with pytest.raises(ConfigError, match="cannot read config"):
+        load_config(tmp_path / "bad.yaml")
+    with pytest.raises(ConfigError, match="cannot read config"):
+        load_config(tmp_path / "absent.yaml")
+
+
+def _leaf_paths(data, prefix=()):
+    for key, value in data.items():
+        if isinstance(value, dict):
+            yield from _leaf_paths(value, prefix + (key,))
+        else:
+            yield prefix + (key,)
+
+
+_VALUES = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-10**6, 10**6),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5),
+    st.lists(st.floats(-1e3, 1e3), max_size=4),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=st.data())
+def test_fuzzed_configs_give_only_clear_errors(raw, data):
+    mutated = copy.deepcopy(raw)
+    paths = list(_leaf_paths(raw))
+    for _ in range(data.draw(st.integers(1, 3))):
+        path = data.draw(st.sampled_from(paths))
+        node = mutated
+        for part in path[:-1]:
+            node = node[part]
+        if data.draw(st.booleans()):
+            node[path[-1]] = data.draw(_VALUES)
+        else:
+            node[data.draw(st.sampled_from([path[-1] + "x", "extra", path[-1].split("_")[0]]))] = 1.0
+    try:
+        config = parse_config(mutated)
+    except ConfigError as err:
+        message = str(err)
+        assert message.startswith("invalid config"), message
+        assert "\n  " in message, "each problem on its own line"
+    else:
+        assert np.isfinite(float(config.geometry.home_height)), "accepted config has a home pose"
