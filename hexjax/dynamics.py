@@ -1,0 +1,321 @@
+"""Rigid-body dynamics of the 6-RSS platform in task space (SPEC §3, thesis Eq. 2-47, 4-1).
+
+The Lagrangian `L = T(X, Ẋ) − V(X)` is written in the platform pose `X` (SPEC §1); every body's
+motion follows from `X` through the closed-form inverse kinematics, and every term of the
+equations of motion comes from the two energies by automatic differentiation — no finite
+differences and no hand-derived Jacobians. The task-space equation is
+
+    M_t(X) Ẍ + h(X, Ẋ) = Jᵀ (τ − F(q̇) + τ_d),
+
+with `M_t = ∂²T/∂Ẋ²`, `h = (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X + ∂V/∂X` (Euler–Lagrange), `J = ∂q/∂X` and
+`τ·q̇ = (Jᵀτ)·Ẋ` (virtual power). Bodies:
+
+- plate: mass, inertia about its COM in body axes, COM offset; `ω` read off `Ṙ Rᵀ`;
+- crank i: inertia about its shaft plus the servo rotor reflected to the output, `½ I λ̇_i²`;
+  its weight acts at its COM, `crank_com` along the arm;
+- rod i: uniform thin rod from crank tip `D_i` to platform joint `B_i`,
+  `T = m/6 (|v_D|² + v_D·v_B + |v_B|²)`, its weight at its midpoint;
+- joint friction `F(q̇) = b q̇ + F_c tanh(q̇ / v_c)` at each servo (viscous + smooth Coulomb).
+
+**Disturbance sign.** `tau_dist` is a torque at the cranks that adds to the actuator torque,
+as the thesis simulates it ("disturbance torque added to the output of the controller",
+Eq. 4-39, Case 1) and as SPEC §3 writes `+ Jᵀ τ_d`. The joint-space form of thesis Eq. 4-1,
+`M q̈ + C q̇ + G = τ − F − τ_d`, names the same disturbance with the opposite sign:
+its `τ_d` is `−tau_dist`.
+
+Every function acts on one state; callers `jax.vmap`.
+"""
+
+import dataclasses
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax.scipy.linalg import cho_factor, cho_solve
+
+from hexjax.config import Config
+from hexjax.geometry import Geometry, base_joints
+from hexjax.kinematics import (
+    crank_tips,
+    inverse_kinematics,
+    jacobian,
+    joint_motion,
+    platform_joints,
+    platform_position,
+)
+from hexjax.rotations import euler_zyx_to_matrix, vee
+
+__all__ = [
+    "JointSpaceDynamics",
+    "Model",
+    "bias_forces",
+    "build_model",
+    "forward_dynamics",
+    "friction_torque",
+    "gravity_forces",
+    "inverse_dynamics",
+    "joint_space",
+    "kinetic_energy",
+    "mass_matrix",
+    "potential_energy",
+]
+
+
+@jax.tree_util.register_dataclass
+@dataclasses.dataclass(frozen=True)
+class Model:
+    """Geometry and inertial parameters of the hexapod; every field a pytree leaf.
+
+    Attributes:
+      geometry: kinematic parameters.
+      platform_mass: () m_p, plate (with payload), kg.
+      platform_inertia: (3, 3) plate inertia about its COM, platform-frame axes, kg·m².
+      platform_com: (3,) plate COM in the platform frame, m.
+      crank_mass: () one crank arm, kg.
+      crank_com: () distance of the crank COM from the shaft axis along the arm, m.
+      crank_inertia: () one crank arm about its shaft, kg·m².
+      rotor_inertia: () servo rotor inertia reflected to the output shaft, kg·m².
+      rod_mass: () one rod, kg (uniform thin rod).
+      gravity: () gravitational acceleration along −z of the base frame, m/s².
+      viscous_friction: () b, servo viscous friction, N·m·s/rad.
+      coulomb_friction: () F_c, servo Coulomb friction, N·m.
+      coulomb_speed: () v_c, speed that smooths the Coulomb term, rad/s.
+    """
+
+    geometry: Geometry
+    platform_mass: jax.Array
+    platform_inertia: jax.Array
+    platform_com: jax.Array
+    crank_mass: jax.Array
+    crank_com: jax.Array
+    crank_inertia: jax.Array
+    rotor_inertia: jax.Array
+    rod_mass: jax.Array
+    gravity: jax.Array
+    viscous_friction: jax.Array
+    coulomb_friction: jax.Array
+    coulomb_speed: jax.Array
+
+    def replace(self, **changes) -> "Model":
+        """A copy with some fields changed (e.g. a heavier plate for a mismatched plant)."""
+        return dataclasses.replace(self, **changes)
+
+
+def build_model(config: Config) -> Model:
+    """The dynamic model of a config: its geometry and `inertia` and `friction` sections."""
+    inertia, friction = config.inertia, config.friction
+    return Model(
+        geometry=config.geometry,
+        platform_mass=jnp.asarray(inertia.platform_mass),
+        platform_inertia=jnp.diag(jnp.asarray(inertia.platform_inertia)),
+        platform_com=jnp.asarray(inertia.platform_com),
+        crank_mass=jnp.asarray(inertia.crank_mass),
+        crank_com=jnp.asarray(inertia.crank_com),
+        crank_inertia=jnp.asarray(inertia.crank_inertia),
+        rotor_inertia=jnp.asarray(inertia.rotor_inertia),
+        rod_mass=jnp.asarray(inertia.rod_mass),
+        gravity=jnp.asarray(inertia.gravity),
+        viscous_friction=jnp.asarray(friction.viscous),
+        coulomb_friction=jnp.asarray(friction.coulomb),
+        coulomb_speed=jnp.asarray(friction.coulomb_speed),
+    )
+
+
+class _BodyPoints(NamedTuple):
+    """Configuration of every moving body at one pose (base frame, m and rad)."""
+
+    crank_angles: jax.Array  # (6,) λ_i
+    plate_rotation: jax.Array  # (3, 3) R
+    plate_com: jax.Array  # (3,)
+    crank_coms: jax.Array  # (6, 3)
+    crank_tips: jax.Array  # (6, 3) D_i
+    platform_joints: jax.Array  # (6, 3) B_i
+
+
+def _body_points(model: Model, pose: jax.Array) -> _BodyPoints:
+    geom = model.geometry
+    q = inverse_kinematics(geom, pose)
+    tips = crank_tips(geom, q)
+    shafts = base_joints(geom)
+    rotation = euler_zyx_to_matrix(pose[3:])
+    return _BodyPoints(
+        crank_angles=q,
+        plate_rotation=rotation,
+        plate_com=platform_position(geom, pose) + rotation @ model.platform_com,
+        crank_coms=shafts + (model.crank_com / geom.crank_length) * (tips - shafts),
+        crank_tips=tips,
+        platform_joints=platform_joints(geom, pose),
+    )
+
+
+def kinetic_energy(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
+    """Kinetic energy of plate, cranks (with rotors) and rods (SPEC §3).
+
+    Args:
+      model: dynamic model.
+      pose: (6,) [x, y, z] m, [γ, β, α] rad.
+      pose_dot: (6,) its time derivative, m/s and rad/s.
+
+    Returns:
+      () T in J.
+    """
+    points, vel = jax.jvp(lambda x: _body_points(model, x), (pose,), (pose_dot,))
+    omega_body = vee(points.plate_rotation.T @ vel.plate_rotation)
+    plate = 0.5 * model.platform_mass * jnp.sum(vel.plate_com**2) + 0.5 * (
+        omega_body @ model.platform_inertia @ omega_body
+    )
+    cranks = 0.5 * (model.crank_inertia + model.rotor_inertia) * jnp.sum(vel.crank_angles**2)
+    v_d, v_b = vel.crank_tips, vel.platform_joints
+    rods = model.rod_mass / 6 * jnp.sum(v_d**2 + v_d * v_b + v_b**2)
+    return plate + cranks + rods
+
+
+def potential_energy(model: Model, pose: jax.Array) -> jax.Array:
+    """() gravitational potential energy V, J, zero with every body at base height.
+
+    Args:
+      model: dynamic model.
+      pose: (6,) pose, SI.
+    """
+    points = _body_points(model, pose)
+    heights = (
+        model.platform_mass * points.plate_com[2]
+        + model.crank_mass * jnp.sum(points.crank_coms[:, 2])
+        + 0.5 * model.rod_mass * jnp.sum(points.crank_tips[:, 2] + points.platform_joints[:, 2])
+    )
+    return model.gravity * heights
+
+
+def mass_matrix(model: Model, pose: jax.Array) -> jax.Array:
+    """(6, 6) task-space mass matrix `M_t = ∂²T/∂Ẋ²` (SI), symmetric positive definite.
+
+    Args:
+      model: dynamic model.
+      pose: (6,) pose, SI.
+    """
+    return jax.hessian(kinetic_energy, argnums=2)(model, pose, jnp.zeros_like(pose))
+
+
+def gravity_forces(model: Model, pose: jax.Array) -> jax.Array:
+    """(6,) gravity term of `h`, `∂V/∂X`: N on [x, y, z], N·m on [γ, β, α]."""
+    return jax.grad(potential_energy, argnums=1)(model, pose)
+
+
+def _inertial_forces(
+    model: Model, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
+) -> jax.Array:
+    """(6,) `d/dt ∂T/∂Ẋ − ∂T/∂X = M_t Ẍ + (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X` (Euler–Lagrange), SI.
+
+    The time derivative of the momentum is one forward-mode product along (Ẋ, Ẍ).
+    """
+    momentum = jax.grad(kinetic_energy, argnums=2)
+    _, momentum_rate = jax.jvp(
+        lambda x, x_dot: momentum(model, x, x_dot), (pose, pose_dot), (pose_dot, pose_ddot)
+    )
+    return momentum_rate - jax.grad(kinetic_energy, argnums=1)(model, pose, pose_dot)
+
+
+def bias_forces(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
+    """(6,) `h(X, Ẋ)`: Coriolis, centrifugal and gravity terms of the task-space equation.
+
+    `h = (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X + ∂V/∂X`; N on [x, y, z], N·m on [γ, β, α].
+
+    Args:
+      model: dynamic model.
+      pose, pose_dot: (6,) pose and velocity, SI.
+    """
+    velocity_forces = _inertial_forces(model, pose, pose_dot, jnp.zeros_like(pose))
+    return velocity_forces + gravity_forces(model, pose)
+
+
+def friction_torque(model: Model, q_dot: jax.Array) -> jax.Array:
+    """(6,) servo friction `F(q̇) = b q̇ + F_c tanh(q̇ / v_c)`, N·m, for crank speeds (6,) rad/s."""
+    coulomb = model.coulomb_friction * jnp.tanh(q_dot / model.coulomb_speed)
+    return model.viscous_friction * q_dot + coulomb
+
+
+def _crank_speeds(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
+    """(6,) `q̇ = J Ẋ`, rad/s, by a forward-mode product through the IK."""
+    ik = lambda x: inverse_kinematics(model.geometry, x)
+    return jax.jvp(ik, (pose,), (pose_dot,))[1]
+
+
+def inverse_dynamics(
+    model: Model, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
+) -> jax.Array:
+    """Crank torques that produce a task-space motion: `τ = J⁻ᵀ (M_t Ẍ + h) + F(q̇)`.
+
+    Args:
+      model: dynamic model.
+      pose, pose_dot, pose_ddot: (6,) pose and its first two time derivatives, SI.
+
+    Returns:
+      (6,) τ, N·m, one per crank.
+    """
+    wrench = _inertial_forces(model, pose, pose_dot, pose_ddot) + gravity_forces(model, pose)
+    tau_rigid = jnp.linalg.solve(jacobian(model.geometry, pose).T, wrench)
+    return tau_rigid + friction_torque(model, _crank_speeds(model, pose, pose_dot))
+
+
+def forward_dynamics(
+    model: Model,
+    pose: jax.Array,
+    pose_dot: jax.Array,
+    tau: jax.Array,
+    tau_dist: jax.Array | None = None,
+) -> jax.Array:
+    """Task-space acceleration under crank torques: `Ẍ = M_t⁻¹ (Jᵀ(τ − F(q̇) + τ_d) − h)`.
+
+    Args:
+      model: dynamic model.
+      pose, pose_dot: (6,) pose and velocity, SI.
+      tau: (6,) actuator torques, N·m.
+      tau_dist: (6,) disturbance torques at the cranks, N·m, added to `tau` (the module
+        docstring gives the sign convention); none if None.
+
+    Returns:
+      (6,) Ẍ, m/s² on [x, y, z], rad/s² on [γ, β, α].
+    """
+    crank_torque = tau - friction_torque(model, _crank_speeds(model, pose, pose_dot))
+    if tau_dist is not None:
+        crank_torque = crank_torque + tau_dist
+    wrench = jacobian(model.geometry, pose).T @ crank_torque - bias_forces(model, pose, pose_dot)
+    return cho_solve(cho_factor(mass_matrix(model, pose)), wrench)
+
+
+class JointSpaceDynamics(NamedTuple):
+    """Terms of `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ − F(q̇) + τ_d` (thesis Eq. 4-1; sign of τ_d as
+    in the module docstring), in crank coordinates, SI.
+
+    Attributes:
+      mass_matrix: (6, 6) `M = J⁻ᵀ M_t J⁻¹`, kg·m².
+      coriolis_forces: (6,) `C q̇ = J⁻ᵀ (h_v − M_t J⁻¹ J̇ Ẋ)`, N·m, with `h_v` the velocity part of h.
+      gravity_forces: (6,) `G = J⁻ᵀ ∂V/∂X`, N·m.
+    """
+
+    mass_matrix: jax.Array
+    coriolis_forces: jax.Array
+    gravity_forces: jax.Array
+
+
+def joint_space(model: Model, pose: jax.Array, pose_dot: jax.Array) -> JointSpaceDynamics:
+    """The dynamics in crank coordinates at a state, for the controllers (SPEC §7).
+
+    Args:
+      model: dynamic model.
+      pose, pose_dot: (6,) pose and velocity, SI.
+
+    Returns:
+      `JointSpaceDynamics` (M, C q̇, G).
+    """
+    jac_inv = jnp.linalg.inv(jacobian(model.geometry, pose))
+    task_mass = mass_matrix(model, pose)
+    zero = jnp.zeros_like(pose)
+    # J̇ Ẋ is the crank acceleration of a motion with Ẍ = 0.
+    _, _, q_ddot_drift = joint_motion(model.geometry, pose, pose_dot, zero)
+    velocity_forces = _inertial_forces(model, pose, pose_dot, zero)
+    return JointSpaceDynamics(
+        mass_matrix=jac_inv.T @ task_mass @ jac_inv,
+        coriolis_forces=jac_inv.T @ (velocity_forces - task_mass @ jac_inv @ q_ddot_drift),
+        gravity_forces=jac_inv.T @ gravity_forces(model, pose),
+    )

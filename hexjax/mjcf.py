@@ -1,0 +1,180 @@
+"""MJCF model of the hexapod from a config (SPEC §6): an independent plant for the dynamics.
+
+Per leg i (1-based names): body `crank{i}` on a hinge `crank{i}` at the shaft centre `A_i`,
+axis `crank_axes(geom)[i]`, driven by the motor `servo{i}`; body `rod{i}` on a ball joint
+`tip{i}` at the crank tip `D_i`; the plate `plate` is a free body; each loop is closed by an
+equality `connect` of the rod's far end to the platform joint `B_i`. Contacts are off (every
+geom is visual).
+
+The bodies are defined in the home configuration, and each hinge's `ref` is its home crank
+angle, so the model's reference configuration `qpos0` is the home pose at rest and a hinge's
+`qpos` is the crank angle λ_i of SPEC §1 itself.
+
+Inertias match `hexjax.dynamics` exactly:
+- plate: mass, COM offset and body-axis inertia of the config;
+- crank: mass at `crank_com` along the arm; isotropic inertia about the COM of
+  `crank_inertia − crank_mass·crank_com²`, so its inertia about the shaft is `crank_inertia`
+  (only that component matters for a body turning on a fixed axis); the rotor inertia is the
+  hinge `armature`;
+- rod: uniform thin rod, `m s²/12` about its midpoint across its axis. A thin rod has no
+  inertia about its own axis, which MuJoCo cannot take; it gets `ROD_AXIAL_INERTIA_RATIO`
+  times its transverse inertia. Spin of a rod about its axis is a degree of freedom of this
+  model that the analytic model has not; nothing torques it (frictionless ball joints, all
+  forces through the axis), so its momentum stays zero from rest and it has no effect on the
+  mechanism beyond conditioning.
+- friction: viscous `b` as hinge `damping`; Coulomb `F_c` as hinge `frictionloss`, MuJoCo's
+  dry friction (a constraint, not the analytic model's tanh smoothing).
+"""
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from hexjax.config import Config
+from hexjax.geometry import N_LEGS, base_joints, crank_axes, platform_joints_local
+from hexjax.kinematics import crank_tips, inverse_kinematics, platform_joints
+
+__all__ = [
+    "LOOP_SOLIMP",
+    "LOOP_SOLREF",
+    "MODEL_NAME",
+    "ROD_AXIAL_INERTIA_RATIO",
+    "build",
+    "write",
+]
+
+MODEL_NAME = "hexapod"
+# Inertia of a rod about its own axis, as a fraction of its transverse inertia.
+ROD_AXIAL_INERTIA_RATIO = 1e-3
+# Stiff loop closure: time constant 2 ms, critical damping; impedance 0.999 → 0.9999 over 1 mm.
+LOOP_SOLREF = (0.002, 1.0)
+LOOP_SOLIMP = (0.999, 0.9999, 0.001)
+# Size of the visual geoms, relative to the crank length.
+_VISUAL_RADIUS = 0.06
+
+
+def _fmt(*values) -> str:
+    """Space-separated numbers, each the shortest text that reads back to the same double."""
+    return " ".join(repr(float(v)) for v in np.ravel(values))
+
+
+def _sub(parent: ET.Element, tag: str, **attrs) -> ET.Element:
+    return ET.SubElement(parent, tag, {k: str(v) for k, v in attrs.items()})
+
+
+def build(
+    config: Config,
+    *,
+    timestep: float = 1e-3,
+    integrator: str = "implicitfast",
+    solver: str = "Newton",
+) -> str:
+    """MJCF text of the hexapod of `config`, at home and at rest in its reference configuration.
+
+    Args:
+      config: hexjax config (geometry, inertia, friction, servo torque limit).
+      timestep: MuJoCo time step, s.
+      integrator: MuJoCo integrator (`Euler`, `RK4`, `implicit`, `implicitfast`).
+      solver: MuJoCo constraint solver (`Newton`, `CG`, `PGS`).
+
+    Returns:
+      MJCF XML.
+
+    Raises:
+      ValueError: where the crank's inertia about its shaft is below that of its mass at its COM.
+    """
+    geom, inertia, friction = config.geometry, config.inertia, config.friction
+    a, s = float(geom.crank_length), float(geom.rod_length)
+    crank_inertia_com = inertia.crank_inertia - inertia.crank_mass * inertia.crank_com**2
+    if crank_inertia_com <= 0:
+        raise ValueError(
+            f"inertia.crank_inertia = {inertia.crank_inertia:g} kg m² must exceed "
+            f"crank_mass·crank_com² = {inertia.crank_mass * inertia.crank_com**2:g} kg m²"
+        )
+    home = np.zeros(6)
+    q_home = np.asarray(inverse_kinematics(geom, home))
+    shafts = np.asarray(base_joints(geom))
+    tips = np.asarray(crank_tips(geom, q_home))
+    plate_joints = np.asarray(platform_joints(geom, home))
+    axes = np.asarray(crank_axes(geom))
+    rod_transverse = inertia.rod_mass * s**2 / 12
+    rod_inertia = (rod_transverse, rod_transverse, ROD_AXIAL_INERTIA_RATIO * rod_transverse)
+    radius = _VISUAL_RADIUS * a
+
+    root = ET.Element("mujoco", model=MODEL_NAME)
+    _sub(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    _sub(
+        root,
+        "option",
+        timestep=_fmt(timestep),
+        gravity=_fmt(0.0, 0.0, -inertia.gravity),
+        integrator=integrator,
+        solver=solver,
+    )
+    default = _sub(root, "default")
+    _sub(default, "geom", contype=0, conaffinity=0, group=1, rgba="0.7 0.7 0.75 1")
+    _sub(default, "equality", solref=_fmt(*LOOP_SOLREF), solimp=_fmt(*LOOP_SOLIMP))
+
+    world = _sub(root, "worldbody")
+    _sub(world, "light", pos=_fmt(0, 0, 3 * s), dir="0 0 -1")
+    base_radius = float(geom.base_radius)
+    _sub(world, "geom", name="base", type="cylinder", size=_fmt(1.2 * base_radius, radius / 2),
+         pos=_fmt(0, 0, -radius), rgba="0.3 0.3 0.35 1")
+
+    for i in range(N_LEGS):
+        leg = i + 1
+        arm = tips[i] - shafts[i]
+        crank = _sub(world, "body", name=f"crank{leg}", pos=_fmt(shafts[i]))
+        _sub(crank, "joint", name=f"crank{leg}", type="hinge", axis=_fmt(axes[i]),
+             ref=_fmt(q_home[i]), armature=_fmt(inertia.rotor_inertia),
+             damping=_fmt(friction.viscous), frictionloss=_fmt(friction.coulomb))
+        _sub(crank, "inertial", pos=_fmt(inertia.crank_com / a * arm),
+             mass=_fmt(inertia.crank_mass), diaginertia=_fmt(*[crank_inertia_com] * 3))
+        _sub(crank, "geom", type="capsule", fromto=_fmt(np.zeros(3), arm), size=_fmt(radius))
+
+        rod = _sub(crank, "body", name=f"rod{leg}", pos=_fmt(arm),
+                   zaxis=_fmt((plate_joints[i] - tips[i]) / s))
+        _sub(rod, "joint", name=f"tip{leg}", type="ball")
+        _sub(rod, "inertial", pos=_fmt(0, 0, s / 2), mass=_fmt(inertia.rod_mass),
+             diaginertia=_fmt(*rod_inertia))
+        _sub(rod, "geom", type="capsule", fromto=_fmt(0, 0, 0, 0, 0, s), size=_fmt(radius / 2),
+             rgba="0.8 0.5 0.2 1")
+
+    plate = _sub(world, "body", name="plate", pos=_fmt(0, 0, geom.home_height))
+    _sub(plate, "freejoint", name="plate")
+    _sub(plate, "inertial", pos=_fmt(inertia.platform_com), mass=_fmt(inertia.platform_mass),
+         diaginertia=_fmt(inertia.platform_inertia))
+    _sub(plate, "geom", type="cylinder", size=_fmt(float(geom.platform_radius), radius / 2),
+         rgba="0.2 0.5 0.8 0.8")
+    for i, joint in enumerate(np.asarray(platform_joints_local(geom))):
+        _sub(plate, "geom", name=f"platform_joint{i + 1}", type="sphere", pos=_fmt(joint),
+             size=_fmt(radius))
+
+    equality = _sub(root, "equality")
+    for leg in range(1, N_LEGS + 1):
+        _sub(equality, "connect", name=f"loop{leg}", body1=f"rod{leg}", body2="plate",
+             anchor=_fmt(0, 0, s))
+
+    actuator = _sub(root, "actuator")
+    torque_limit = config.servo.torque_limit
+    for leg in range(1, N_LEGS + 1):
+        _sub(actuator, "motor", name=f"servo{leg}", joint=f"crank{leg}", gear="1",
+             ctrlrange=_fmt(-torque_limit, torque_limit))
+
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
+def write(config: Config, out_dir: str | Path, **options) -> Path:
+    """Write `build(config, **options)` to `out_dir/hexapod.xml` (directories made as needed).
+
+    Returns:
+      the path written.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{MODEL_NAME}.xml"
+    path.write_text(build(config, **options))
+    return path
+
