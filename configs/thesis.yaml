@@ -23,7 +23,8 @@ servo:
 singularity:
   type2_threshold: 0.02
 joints:
-  cone_limit_deg: 40
+  crank_cone_limit_deg: 40
+  platform_cone_limit_deg: 40
 workspace:
   x_mm: [-200, 200]
   y_mm: [-200, 200]

@@ -172,9 +172,10 @@ class ServoSpec(Section):
 
 
 class JointSpec(Section):
-    """Spherical joints: the largest deflection of the rod from the housing axis."""
+    """Spherical joints: the largest deflection of the rod from each joint's housing axis."""
 
-    cone_limit: float = quantity("angle", gt=0, lt=math.pi / 2)
+    crank_cone_limit: float = quantity("angle", gt=0, lt=math.pi / 2)  # crank-tip joints
+    platform_cone_limit: float = quantity("angle", gt=0, lt=math.pi / 2)  # platform joints
 
 
 class SingularitySpec(Section):

@@ -25,7 +25,7 @@ class PoseLimits(NamedTuple):
 
     Attributes:
       angle_limit: () largest |λ_i|, rad.
-      cone_limit: () largest spherical-joint deflection, rad.
+      cone_limit: (2,) largest spherical-joint deflection, rad: crank-tip joints, platform joints.
       type2_threshold: () least type II measure.
       characteristic_length: () L of the type II measure, m.
     """
@@ -42,7 +42,7 @@ class PoseMargins(NamedTuple):
     Attributes:
       reach: least IK margin `1 − |Δ/ρ|` over the legs.
       servo_angle: `angle_limit − max |λ_i|`, rad.
-      joint_cone: `cone_limit − max deflection`, rad.
+      joint_cone: least `cone_limit − deflection` over the 12 joints, rad.
       type2: `type2_measure − type2_threshold`.
     """
 
@@ -59,7 +59,7 @@ def pose_limits(config) -> PoseLimits:
     """The `PoseLimits` of a `hexjax.config.Config`."""
     return PoseLimits(
         angle_limit=jnp.asarray(config.servo.angle_limit),
-        cone_limit=jnp.asarray(config.joints.cone_limit),
+        cone_limit=jnp.asarray([config.joints.crank_cone_limit, config.joints.platform_cone_limit]),
         type2_threshold=jnp.asarray(config.singularity.type2_threshold),
         characteristic_length=jnp.asarray(config.characteristic_length),
     )
@@ -71,7 +71,7 @@ def pose_margins(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> PoseMar
     return PoseMargins(
         reach=jnp.min(ik_margin(geom, pose)),
         servo_angle=limits.angle_limit - jnp.max(jnp.abs(q)),
-        joint_cone=limits.cone_limit - jnp.max(joint_cone_angles(geom, pose)),
+        joint_cone=jnp.min(limits.cone_limit[None, :] - joint_cone_angles(geom, pose)),
         type2=type2_measure(geom, pose, limits.characteristic_length) - limits.type2_threshold,
     )
 
@@ -246,3 +246,59 @@ def _measures(geom, limits, poses):
         )
 
     return jax.vmap(one)(poses)
+
+
+class VolumeEstimate(NamedTuple):
+    """Monte-Carlo estimate of the feasible set inside a box.
+
+    Attributes:
+      box: (6, 2) the sampled box, SI.
+      fraction: feasible fraction of the samples.
+      volume: fraction × box volume, m³·rad³.
+      standard_error: binomial standard error of `fraction`.
+      n_samples: number of poses sampled.
+    """
+
+    box: np.ndarray
+    fraction: float
+    volume: float
+    standard_error: float
+    n_samples: int
+
+
+def feasible_volume(
+    geom: Geometry,
+    limits: PoseLimits,
+    box: np.ndarray,
+    key: jax.Array,
+    n_samples: int = 1_000_000,
+    chunk: int = 100_000,
+    progress=None,
+) -> VolumeEstimate:
+    """Monte-Carlo feasible volume of the 6-D box, `n_samples` poses in vmapped chunks.
+
+    Args:
+      geom, limits: the hexapod and its limits.
+      box: (6, 2) [lo, hi] per coordinate, SI.
+      key: PRNG key.
+      n_samples: poses sampled in all (rounded up to whole chunks).
+      chunk: poses per vmapped call.
+      progress: optional callable `progress(done, total)` called after each chunk.
+    """
+    box = np.asarray(box, dtype=float)
+    n_chunks = -(-n_samples // chunk)
+    hits = 0.0
+    for i, sub in enumerate(jax.random.split(key, n_chunks)):
+        poses = sample_box(sub, jnp.asarray(box), chunk)
+        hits += float(feasible_fraction(geom, limits, poses)) * chunk
+        if progress is not None:
+            progress(i + 1, n_chunks)
+    n = n_chunks * chunk
+    fraction = hits / n
+    return VolumeEstimate(
+        box=box,
+        fraction=fraction,
+        volume=fraction * float(np.prod(box[:, 1] - box[:, 0])),
+        standard_error=float(np.sqrt(fraction * (1 - fraction) / n)),
+        n_samples=n,
+    )

@@ -27,44 +27,47 @@ TARGET = np.array(
 )
 # name, lo, hi (SI); the search space.
 SPACE = [
-    ("base_radius", 0.10, 0.40),
-    ("platform_radius", 0.08, 0.40),
+    ("base_radius", 0.10, 0.80),
+    ("platform_radius", 0.08, 0.80),
     ("base_pair_angle", np.radians(5), np.radians(60)),
     ("platform_pair_angle", np.radians(5), np.radians(110)),
     ("crank_length", 0.03, 0.25),
-    ("rod_length", 0.15, 0.70),
+    ("rod_length", 0.15, 1.00),
     ("crank_plane_angle", np.radians(-180), np.radians(180)),
-    ("home_height", 0.08, 0.70),
+    ("home_height", 0.08, 1.00),
     ("angle_limit", np.radians(40), np.radians(90)),
-    ("cone_limit", np.radians(20), np.radians(50)),
+    ("crank_cone_limit", np.radians(20), np.radians(60)),
+    ("platform_cone_limit", np.radians(20), np.radians(60)),
+    ("type2_threshold", 0.005, 0.3),
 ]
 GEOMETRY_FIELDS = [name for name, *_ in SPACE[:8]]
 
 
-def _design(geom, threshold, length_ratio, x):
+def _design(geom, length_ratio, x):
     g = geom.replace(**dict(zip(GEOMETRY_FIELDS, x[:8], strict=True)))
-    return g, PoseLimits(x[8], x[9], jnp.asarray(threshold), length_ratio * x[1])
+    return g, PoseLimits(x[8], x[9:11], x[11], length_ratio * x[1])
 
 
 def _loss(signed):
-    """Summed squared log-ratio of the 12 scanned extents to the thesis's."""
+    """Summed squared log-ratio of the 12 scanned extents to the thesis's, plus a steep
+    penalty on any extent more than 8% off (the acceptance band is 10%)."""
     target = np.concatenate([TARGET[:, 0], TARGET[:, 1]])
     err = jnp.log(jnp.maximum(signed / target, 1e-6))
-    return jnp.sum(err**2)
+    return jnp.sum(err**2) + 10 * jnp.sum(jnp.maximum(jnp.abs(err) - 0.08, 0.0) ** 2)
 
 
-def batched_loss(geom, threshold, length_ratio, n_grid=201, n_bisect=10):
-    """jit(vmap) loss of candidates x (n, 10) -> (n,)."""
+def batched_loss(geom, length_ratio, n_grid=201, n_bisect=10):
+    """jit(vmap) loss of candidates x (n, 12) -> (n,)."""
 
     def one(x):
-        g, limits = _design(geom, threshold, length_ratio, x)
+        g, limits = _design(geom, length_ratio, x)
         signed, _ = half_axis_extents(g, limits, 1.0, np.pi / 2, n_grid, n_bisect)
         return _loss(signed)
 
     return jax.jit(jax.vmap(one))
 
 
-def evolve(loss, lo, hi, rng, n_population, n_generations, n_elite=32):
+def evolve(loss, lo, hi, rng, n_population, n_generations, n_elite=64):
     """Elitist evolution strategy over the box [lo, hi]; returns the best candidate found."""
     population = lo + rng.random((n_population, lo.size)) * (hi - lo)
     best_x, best_f = None, np.inf
@@ -76,7 +79,7 @@ def evolve(loss, lo, hi, rng, n_population, n_generations, n_elite=32):
             best_x, best_f = population[order[0]], f[order[0]]
         print(f"generation {generation:3d}: best loss {best_f:.5f}", flush=True)
         elites = population[order[:n_elite]]
-        step = 0.1 * (0.02 / 0.1) ** (generation / max(n_generations - 1, 1))
+        step = 0.1 * (0.005 / 0.1) ** (generation / max(n_generations - 1, 1))
         parents = elites[rng.integers(0, n_elite, n_population - n_elite)]
         children = parents + step * (hi - lo) * rng.standard_normal(parents.shape)
         population = np.clip(np.concatenate([elites, children]), lo, hi)
@@ -92,18 +95,21 @@ def main():
     args = parser.parse_args()
     config = load_config(args.config)
     geom = config.geometry
-    threshold = config.singularity.type2_threshold
     length_ratio = config.characteristic_length / config.geometry_spec.platform_radius
 
     lo = np.array([s[1] for s in SPACE])
     hi = np.array([s[2] for s in SPACE])
-    loss = batched_loss(geom, threshold, length_ratio)
+    loss = batched_loss(geom, length_ratio)
     x = evolve(loss, lo, hi, np.random.default_rng(args.seed), args.samples, args.generations)
-    g, limits = _design(geom, threshold, length_ratio, jnp.asarray(x))
+    g, limits = _design(geom, length_ratio, jnp.asarray(x))
     bounds = single_axis_bounds(g, limits).bounds
     for (name, *_), v in zip(SPACE, x, strict=True):
+        if name == "type2_threshold":
+            print(f"{name}: {v:.4f}")
+            continue
         unit, f = ("deg", np.degrees(v)) if ("angle" in name or "limit" in name) else ("mm", v * 1e3)
         print(f"{name}_{unit}: {f:.3f}")
+    print("limited by:", single_axis_bounds(g, limits).limited_by.tolist())
     shown = bounds.copy()
     shown[:3] *= 1e3
     shown[3:] = np.degrees(shown[3:])

@@ -66,7 +66,7 @@ def test_geometry_is_a_pytree_with_array_leaves():
         ("geometry", "crank_length_mmm", 5.0, r"crank_length_mmm: unknown key; allowed here"),
         ("geometry", "crank_length", 5.0, r"needs a unit in its key: one of crank_length_mm"),
         ("geometry", "crank_length_m", 0.05, r"'crank_length' given twice"),
-        ("joints", "cone_limit_deg", 95.0, r"joints\.cone_limit_deg = 95\.0: must be > 0 deg and < 90"),
+        ("joints", "platform_cone_limit_deg", 95.0, r"joints\.platform_cone_limit_deg = 95\.0: must be > 0 deg and < 90"),
         ("servo", "torque_limit_N_m", "lots", r"servo\.torque_limit_N_m = 'lots'"),
         ("workspace", "z_mm", [10, 140], r"z_mm = \[10, 140\]: must contain home"),
         ("singularity", "type2_threshold", 1.5, r"type2_threshold = 1\.5: .*less than 1"),

@@ -1,0 +1,148 @@
+"""The `hexjax` command line: parse, run a job, write the run directory. Nothing else."""
+
+import argparse
+import sys
+from pathlib import Path
+
+import jax
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from hexjax.config import ConfigError, load_config
+from hexjax.runs import run_directory, write_json
+
+DEFAULT_CONFIG = "configs/thesis.yaml"
+console = Console()
+
+
+def progress_bar() -> Progress:
+    """A rich progress bar with elapsed and remaining time."""
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+    )
+
+
+def _display(values: np.ndarray, axis: int) -> np.ndarray:
+    """SI → mm for translations (axes 0–2), deg for rotations (3–5)."""
+    return np.asarray(values) * 1e3 if axis < 3 else np.degrees(values)
+
+
+def cmd_workspace(args) -> None:
+    from hexjax import plots, workspace
+
+    config = load_config(args.config)
+    geom, limits = config.geometry, workspace.pose_limits(config)
+    with run_directory("workspace", args.out, config, seed=args.seed) as out:
+        scan = workspace.single_axis_bounds(geom, limits)
+        thesis_box = config.workspace.bounds()
+        table = Table(title="Single-axis workspace (others at home)")
+        for column in ["axis", "lower", "upper", "limited by (lower / upper)", "thesis"]:
+            table.add_column(column)
+        bounds = {}
+        for i, axis in enumerate(workspace.AXES):
+            unit = "mm" if i < 3 else "deg"
+            lo, hi = _display(scan.bounds[i], i)
+            t_lo, t_hi = _display(thesis_box[i], i)
+            names = [workspace.LIMIT_NAMES[k] if k >= 0 else "scan range" for k in scan.limited_by[i]]
+            table.add_row(f"{axis} [{unit}]", f"{lo:.1f}", f"{hi:.1f}", " / ".join(names),
+                          f"{t_lo:.0f} … {t_hi:.0f}")
+            bounds[f"{axis}_{unit}"] = [lo, hi]
+        console.print(table)
+
+        key = jax.random.PRNGKey(args.seed)
+        key_scan, key_box = jax.random.split(key)
+        enclosing = np.stack([1.25 * scan.bounds[:, 0], 1.25 * scan.bounds[:, 1]], axis=-1)
+        with progress_bar() as bar:
+            task = bar.add_task("Monte-Carlo 6-D volume", total=args.samples)
+            chunk = min(args.samples, 100_000)
+
+            def advance(done, total):
+                bar.update(task, completed=min(done * chunk, args.samples))
+
+            volume = workspace.feasible_volume(geom, limits, enclosing, key_scan, args.samples,
+                                               chunk, advance)
+            box_task = bar.add_task("thesis box", total=args.samples)
+            in_box = workspace.feasible_volume(
+                geom, limits, thesis_box, key_box, args.samples, chunk,
+                lambda done, total: bar.update(box_task, completed=min(done * chunk, args.samples)),
+            )
+        console.print(
+            f"6-D feasible volume ≈ {volume.volume:.4g} m³·rad³ "
+            f"({volume.fraction:.2%} ± {volume.standard_error:.2%} of the 1.25× scan box); "
+            f"thesis box feasible: {in_box.fraction:.2%} ± {in_box.standard_error:.2%}"
+        )
+
+        extent = 1.25 * np.max(np.abs(scan.bounds[:3]))
+        xy = workspace.slice_maps(geom, limits, (0, 1), ((-extent, extent),) * 2)
+        z_lo, z_hi = 1.25 * scan.bounds[2]
+        xz = workspace.slice_maps(geom, limits, (0, 2), ((-extent, extent), (z_lo, z_hi)))
+        plots.workspace_slices(
+            [("XY at z = 0", "x", "y", xy.u, xy.v, xy.type1, xy.type2),
+             ("XZ at y = 0", "x", "z", xz.u, xz.v, xz.type1, xz.type2)],
+            out / "slices.png",
+            boxes=[thesis_box[[0, 1]], thesis_box[[0, 2]]],
+        )
+        write_json(out / "summary.json", {
+            "bounds": bounds,
+            "limited_by": {
+                f"{axis}": [workspace.LIMIT_NAMES[k] if k >= 0 else None for k in scan.limited_by[i]]
+                for i, axis in enumerate(workspace.AXES)
+            },
+            "monte_carlo": {
+                "n_samples": volume.n_samples,
+                "box": volume.box,
+                "feasible_fraction": volume.fraction,
+                "volume_m3_rad3": volume.volume,
+                "standard_error": volume.standard_error,
+            },
+            "thesis_box_feasible_fraction": in_box.fraction,
+            "thesis_box_standard_error": in_box.standard_error,
+        })
+        console.print(f"wrote {out}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hexjax",
+        description="Model, plan and control a 6-RSS rotary Stewart platform, in JAX.",
+    )
+    sub = parser.add_subparsers(dest="verb", required=True)
+
+    def verb(name, func, help):
+        p = sub.add_parser(name, help=help, description=help)
+        p.add_argument("--config", default=DEFAULT_CONFIG, help="YAML config (default %(default)s)")
+        p.add_argument("--out", default=None, help="run directory (default runs/<verb>-<time>)")
+        p.add_argument("--seed", type=int, default=0, help="PRNG seed (default %(default)s)")
+        p.set_defaults(func=func)
+        return p
+
+    ws = verb("workspace", cmd_workspace, "Workspace analysis: single-axis bounds, 6-D volume, slices.")
+    ws.add_argument("--samples", type=int, default=1_000_000,
+                    help="Monte-Carlo poses (default %(default)s)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `hexjax` console script; returns the exit status."""
+    jax.config.update("jax_enable_x64", True)
+    args = build_parser().parse_args(argv)
+    try:
+        args.func(args)
+    except ConfigError as err:
+        console.print(f"[red]{err}[/red]")
+        return 2
+    except KeyboardInterrupt:
+        console.print("[yellow]interrupted[/yellow]")
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
