@@ -52,4 +52,3 @@ def type2_measure(geom: Geometry, pose: jax.Array, length: jax.Array) -> jax.Arr
     """
     sigma = jnp.linalg.svd(plucker_matrix(geom, pose, length), compute_uv=False)
     return sigma[-1] / sigma[0]
-

@@ -27,18 +27,18 @@ TARGET = np.array(
 )
 # name, lo, hi (SI); the search space.
 SPACE = [
-    ("base_radius", 0.10, 0.80),
-    ("platform_radius", 0.08, 0.80),
+    ("base_radius", 0.20, 0.80),
+    ("platform_radius", 0.20, 0.80),
     ("base_pair_angle", np.radians(5), np.radians(60)),
     ("platform_pair_angle", np.radians(5), np.radians(110)),
-    ("crank_length", 0.03, 0.25),
-    ("rod_length", 0.15, 1.00),
+    ("crank_length", 0.05, 0.30),
+    ("rod_length", 0.20, 1.00),
     ("crank_plane_angle", np.radians(-180), np.radians(180)),
     ("home_height", 0.08, 1.00),
     ("angle_limit", np.radians(40), np.radians(90)),
     ("crank_cone_limit", np.radians(20), np.radians(60)),
     ("platform_cone_limit", np.radians(20), np.radians(60)),
-    ("type2_threshold", 0.005, 0.3),
+    ("type2_threshold", 0.0, 0.3),
 ]
 GEOMETRY_FIELDS = [name for name, *_ in SPACE[:8]]
 
@@ -56,12 +56,13 @@ def _loss(signed):
     return jnp.sum(err**2) + 10 * jnp.sum(jnp.maximum(jnp.abs(err) - 0.08, 0.0) ** 2)
 
 
-def batched_loss(geom, length_ratio, n_grid=201, n_bisect=10):
+def batched_loss(geom, length_ratio, n_grid=61, n_bisect=8):
     """jit(vmap) loss of candidates x (n, 12) -> (n,)."""
 
     def one(x):
         g, limits = _design(geom, length_ratio, x)
-        signed, _ = half_axis_extents(g, limits, 1.0, np.pi / 2, n_grid, n_bisect)
+        # Scan ranges just past the thesis's: a larger extent scores the same as the range.
+        signed, _ = half_axis_extents(g, limits, 0.4, np.radians(40), n_grid, n_bisect)
         return _loss(signed)
 
     return jax.jit(jax.vmap(one))
@@ -107,7 +108,9 @@ def main():
         if name == "type2_threshold":
             print(f"{name}: {v:.4f}")
             continue
-        unit, f = ("deg", np.degrees(v)) if ("angle" in name or "limit" in name) else ("mm", v * 1e3)
+        unit, f = (
+            ("deg", np.degrees(v)) if ("angle" in name or "limit" in name) else ("mm", v * 1e3)
+        )
         print(f"{name}_{unit}: {f:.3f}")
     print("limited by:", single_axis_bounds(g, limits).limited_by.tolist())
     shown = bounds.copy()

@@ -66,7 +66,12 @@ def test_geometry_is_a_pytree_with_array_leaves():
         ("geometry", "crank_length_mmm", 5.0, r"crank_length_mmm: unknown key; allowed here"),
         ("geometry", "crank_length", 5.0, r"needs a unit in its key: one of crank_length_mm"),
         ("geometry", "crank_length_m", 0.05, r"'crank_length' given twice"),
-        ("joints", "platform_cone_limit_deg", 95.0, r"joints\.platform_cone_limit_deg = 95\.0: must be > 0 deg and < 90"),
+        (
+            "joints",
+            "platform_cone_limit_deg",
+            95.0,
+            r"joints\.platform_cone_limit_deg = 95\.0: must be > 0 deg and < 90",
+        ),
         ("servo", "torque_limit_N_m", "lots", r"servo\.torque_limit_N_m = 'lots'"),
         ("workspace", "z_mm", [10, 140], r"z_mm = \[10, 140\]: must contain home"),
         ("singularity", "type2_threshold", 1.5, r"type2_threshold = 1\.5: .*less than 1"),
@@ -116,7 +121,7 @@ def _leaf_paths(data, prefix=()):
 _VALUES = st.one_of(
     st.none(),
     st.booleans(),
-    st.integers(-10**6, 10**6),
+    st.integers(-(10**6), 10**6),
     st.floats(allow_nan=True, allow_infinity=True),
     st.text(max_size=5),
     st.lists(st.floats(-1e3, 1e3), max_size=4),
@@ -124,7 +129,9 @@ _VALUES = st.one_of(
 )
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(
+    max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
 @given(data=st.data())
 def test_fuzzed_configs_give_only_clear_errors(raw, data):
     mutated = copy.deepcopy(raw)
@@ -137,7 +144,9 @@ def test_fuzzed_configs_give_only_clear_errors(raw, data):
         if data.draw(st.booleans()):
             node[path[-1]] = data.draw(_VALUES)
         else:
-            node[data.draw(st.sampled_from([path[-1] + "x", "extra", path[-1].split("_")[0]]))] = 1.0
+            node[data.draw(st.sampled_from([path[-1] + "x", "extra", path[-1].split("_")[0]]))] = (
+                1.0
+            )
     try:
         config = parse_config(mutated)
     except ConfigError as err:

@@ -28,7 +28,9 @@ def test_plucker_rows_are_the_twist_derivative_of_the_loop_closure():
     geom, length = config.geometry, config.characteristic_length
     for pose in random_feasible_poses(10, seed=4):
         q = K.inverse_kinematics(geom, pose)
-        dphi = jax.jacfwd(lambda d: loop_closure(geom, q, twist(pose, d)))(jnp.zeros(6))
+        dphi = jax.jacfwd(lambda d, q=q, pose=pose: loop_closure(geom, q, twist(pose, d)))(
+            jnp.zeros(6)
+        )
         # ∂φ/∂(δp, δθ) = 2 s [û, R b × û]; scaling the rotation columns by 1/L gives the matrix.
         scale = jnp.concatenate([jnp.ones(3), jnp.full(3, 1.0 / length)])
         expected = dphi / (2 * geom.rod_length) * scale[None, :]
@@ -41,10 +43,14 @@ def test_type1_measure_is_the_normalised_dphi_dq():
     geom = default_config().geometry
     for pose in random_feasible_poses(10, seed=5):
         q = K.inverse_kinematics(geom, pose)
-        diag = jnp.diag(jax.jacfwd(lambda qq: loop_closure(geom, qq, pose))(q))
+        diag = jnp.diag(jax.jacfwd(lambda qq, pose=pose: loop_closure(geom, qq, pose))(q))
         expected = jnp.min(jnp.abs(diag)) / (2 * geom.crank_length * geom.rod_length)
-        np.testing.assert_allclose(type1_measure(geom, pose), expected, rtol=1e-10,
-                                   err_msg="type I measure = min |∂φ_i/∂q_i| / (2 a s)")
+        np.testing.assert_allclose(
+            type1_measure(geom, pose),
+            expected,
+            rtol=1e-10,
+            err_msg="type I measure = min |∂φ_i/∂q_i| / (2 a s)",
+        )
 
 
 def test_type1_measure_vanishes_where_a_leg_stretches_out():
@@ -75,8 +81,9 @@ def test_type2_measure_vanishes_at_a_parallel_singularity():
     config = default_config()
     length = config.characteristic_length
     geom = vertical_rod_geometry(config.geometry)
-    np.testing.assert_allclose(K.inverse_kinematics(geom, jnp.zeros(6)), 0.0, atol=1e-12,
-                               err_msg="cranks level at home")
+    np.testing.assert_allclose(
+        K.inverse_kinematics(geom, jnp.zeros(6)), 0.0, atol=1e-12, err_msg="cranks level at home"
+    )
     # Six parallel rods: the plate can slide sideways, ∂φ/∂X has rank 3.
     assert float(type2_measure(geom, jnp.zeros(6), length)) < 1e-9, "type II at vertical rods"
     assert float(type1_measure(geom, jnp.zeros(6))) > 1 - 1e-9, "rods ⟂ cranks: type I = 1"
