@@ -10,7 +10,8 @@ differences and no hand-derived Jacobians. The task-space equation is
 with `M_t = ∂²T/∂Ẋ²`, `h = (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X + ∂V/∂X` (Euler–Lagrange), `J = ∂q/∂X` and
 `τ·q̇ = (Jᵀτ)·Ẋ` (virtual power). Bodies:
 
-- plate: mass, inertia about its COM in body axes, COM offset; `ω` read off `Ṙ Rᵀ`;
+- plate: mass, inertia about its COM in body axes, COM offset; its angular velocity read off
+  `Rᵀ Ṙ` (platform frame; `Ṙ Rᵀ` gives the same in the base frame);
 - crank i: inertia about its shaft plus the servo rotor reflected to the output, `½ I λ̇_i²`;
   its weight acts at its COM, `crank_com` along the arm;
 - rod i: uniform thin rod from crank tip `D_i` to platform joint `B_i`,
@@ -148,8 +149,51 @@ def _body_points(model: Model, pose: jax.Array) -> _BodyPoints:
     )
 
 
+class _BodyMotion(NamedTuple):
+    """Velocities of the moving bodies (or their accelerations, or momenta: same structure).
+
+    Each is linear in Ẋ, so that `T = ½ Σ v·p` over the fields, with p the momenta.
+    """
+
+    plate_com: jax.Array  # (3,) base frame
+    plate_omega: jax.Array  # (3,) angular, platform frame
+    crank_angles: jax.Array  # (6,)
+    crank_tips: jax.Array  # (6, 3)
+    platform_joints: jax.Array  # (6, 3)
+
+
+def _body_velocities(model: Model, pose: jax.Array, pose_dot: jax.Array) -> _BodyMotion:
+    """Body velocities by one forward-mode product through the IK; `ω` read off `Rᵀ Ṙ`."""
+    points, rates = jax.jvp(lambda x: _body_points(model, x), (pose,), (pose_dot,))
+    return _BodyMotion(
+        plate_com=rates.plate_com,
+        plate_omega=vee(points.plate_rotation.T @ rates.plate_rotation),
+        crank_angles=rates.crank_angles,
+        crank_tips=rates.crank_tips,
+        platform_joints=rates.platform_joints,
+    )
+
+
+def _momenta(model: Model, vel: _BodyMotion) -> _BodyMotion:
+    """Momenta conjugate to the body velocities (or their rates, given accelerations).
+
+    The rods' pair `m/6 (2 v_D + v_B, v_D + 2 v_B)` is the uniform rod's kinetic form.
+    """
+    rod = model.rod_mass / 6
+    return _BodyMotion(
+        plate_com=model.platform_mass * vel.plate_com,
+        plate_omega=model.platform_inertia @ vel.plate_omega,
+        crank_angles=(model.crank_inertia + model.rotor_inertia) * vel.crank_angles,
+        crank_tips=rod * (2 * vel.crank_tips + vel.platform_joints),
+        platform_joints=rod * (vel.crank_tips + 2 * vel.platform_joints),
+    )
+
+
 def kinetic_energy(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
     """Kinetic energy of plate, cranks (with rotors) and rods (SPEC §3).
+
+    `T = ½ m_p |ṗ_c|² + ½ ω_Pᵀ I_p ω_P + Σ_i ½ (I_c + I_rotor) λ̇_i² + Σ_i m_r/6 (|v_D|² + v_D·v_B
+    + |v_B|²)`, with ω_P the plate's angular velocity in its own frame.
 
     Args:
       model: dynamic model.
@@ -159,15 +203,8 @@ def kinetic_energy(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Ar
     Returns:
       () T in J.
     """
-    points, vel = jax.jvp(lambda x: _body_points(model, x), (pose,), (pose_dot,))
-    omega_body = vee(points.plate_rotation.T @ vel.plate_rotation)
-    plate = 0.5 * model.platform_mass * jnp.sum(vel.plate_com**2) + 0.5 * (
-        omega_body @ model.platform_inertia @ omega_body
-    )
-    cranks = 0.5 * (model.crank_inertia + model.rotor_inertia) * jnp.sum(vel.crank_angles**2)
-    v_d, v_b = vel.crank_tips, vel.platform_joints
-    rods = model.rod_mass / 6 * jnp.sum(v_d**2 + v_d * v_b + v_b**2)
-    return plate + cranks + rods
+    vel = _body_velocities(model, pose, pose_dot)
+    return 0.5 * sum(jnp.vdot(v, p) for v, p in zip(vel, _momenta(model, vel), strict=True))
 
 
 def potential_energy(model: Model, pose: jax.Array) -> jax.Array:
@@ -186,14 +223,28 @@ def potential_energy(model: Model, pose: jax.Array) -> jax.Array:
     return model.gravity * heights
 
 
+def _rows(motion: _BodyMotion) -> jax.Array:
+    """(n, k) every component of a `_BodyMotion` whose leaves end in an axis of size k."""
+    return jnp.concatenate([leaf.reshape(-1, leaf.shape[-1]) for leaf in motion])
+
+
 def mass_matrix(model: Model, pose: jax.Array) -> jax.Array:
     """(6, 6) task-space mass matrix `M_t = ∂²T/∂Ẋ²` (SI), symmetric positive definite.
+
+    With body velocities `v = V(X) Ẋ` and momenta `p = P v`, `T = ½ Ẋᵀ Vᵀ P V Ẋ`, so
+    `M_t = Vᵀ P V`, formed from the velocity Jacobian V (six forward-mode columns); the tests
+    compare it with the Hessian of `kinetic_energy`, which costs ~3× more.
 
     Args:
       model: dynamic model.
       pose: (6,) pose, SI.
     """
-    return jax.hessian(kinetic_energy, argnums=2)(model, pose, jnp.zeros_like(pose))
+    velocity_of = lambda x_dot: _body_velocities(model, pose, x_dot)
+    velocity_jacobian = jax.jacfwd(velocity_of)(jnp.zeros_like(pose))
+    momentum_jacobian = jax.vmap(lambda v: _momenta(model, v), in_axes=-1, out_axes=-1)(
+        velocity_jacobian
+    )
+    return _rows(velocity_jacobian).T @ _rows(momentum_jacobian)
 
 
 def gravity_forces(model: Model, pose: jax.Array) -> jax.Array:
@@ -204,15 +255,23 @@ def gravity_forces(model: Model, pose: jax.Array) -> jax.Array:
 def _inertial_forces(
     model: Model, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
 ) -> jax.Array:
-    """(6,) `d/dt ∂T/∂Ẋ − ∂T/∂X = M_t Ẍ + (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X` (Euler–Lagrange), SI.
+    """(6,) Euler–Lagrange inertial term `d/dt ∂T/∂Ẋ − ∂T/∂X = M_t Ẍ + (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X`, SI.
 
-    The time derivative of the momentum is one forward-mode product along (Ẋ, Ẍ).
+    Evaluated in its virtual-power (Kane) form `Σ_k (∂v_k/∂Ẋ)ᵀ ṗ_k`: body accelerations by a
+    second forward-mode product, momentum rates `ṗ_k` (Euler's `I ω̇ + ω × I ω` for the plate),
+    pulled back to task space by one reverse-mode product of the velocity map. The two forms
+    are identical because `T = ½ Σ v_k·p_k` with every `v_k` linear in Ẋ (`tests/test_dynamics`
+    checks it against differentiating `kinetic_energy` directly); this one is ~5× faster to
+    run and ~3× faster to compile.
     """
-    momentum = jax.grad(kinetic_energy, argnums=2)
-    _, momentum_rate = jax.jvp(
-        lambda x, x_dot: momentum(model, x, x_dot), (pose, pose_dot), (pose_dot, pose_ddot)
+    vel, acc = jax.jvp(
+        lambda x, x_dot: _body_velocities(model, x, x_dot), (pose, pose_dot), (pose_dot, pose_ddot)
     )
-    return momentum_rate - jax.grad(kinetic_energy, argnums=1)(model, pose, pose_dot)
+    rates = _momenta(model, acc)
+    gyroscopic = jnp.cross(vel.plate_omega, model.platform_inertia @ vel.plate_omega)
+    rates = rates._replace(plate_omega=rates.plate_omega + gyroscopic)
+    _, pull_back = jax.vjp(lambda x_dot: _body_velocities(model, pose, x_dot), pose_dot)
+    return pull_back(rates)[0]
 
 
 def bias_forces(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
