@@ -1,0 +1,292 @@
+"""The thesis's trajectory parametrisation and the planner's objectives (SPEC §4–§5).
+
+A candidate motion from a pose ``P_0`` to a pose ``P_e`` is a quintic clamped B-spline per
+pose coordinate with 11 control points on the time knots (thesis Eq. 3-11)
+
+    {0, 0, 0, 0, 0, 0, t_1, t_2, t_3, t_4, t_5, t_6, t_6, t_6, t_6, t_6, t_6},
+
+``t_k = Δt_1 + … + Δt_k``. Its decision vector (`decode`) holds, per pose coordinate, five
+positive increments ``C_3 … C_7`` that place the inner control points by the summation
+method (Eq. 3-13), then the six time intervals ``Δt_1 … Δt_6``.
+
+For one candidate, `evaluate_motion` samples the pose, its derivatives, the crank angles,
+speeds and accelerations (`kinematics.joint_motion`) and torques
+(`dynamics.inverse_dynamics`) at ``N`` instants evenly spaced over ``[0, t_6]``, all exact
+(autodiff, no finite differences); `objectives` and `margins` reduce them to the three
+objectives and the per-sample constraint margins. Everything acts on one candidate;
+`problem` wraps it for `hexjax.mopso`, which vmaps it over the swarm.
+"""
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax.bspline import BSpline, sample
+from hexjax.dynamics import Model, inverse_dynamics
+from hexjax.kinematics import joint_motion
+from hexjax.mopso import Problem
+from hexjax.workspace import PoseLimits, pose_limits, pose_margins
+
+DEGREE = 5  # quintic (thesis Eq. 3-7)
+N_DOF = 6  # pose coordinates x, y, z, γ, β, α
+N_REPEATED = 3  # control points pinned at each end: start and stop at rest (Eq. 3-9/3-10)
+N_INCREMENTS = 5  # C_3 … C_7 per pose coordinate (Eq. 3-13)
+N_INTERVALS = 6  # Δt_1 … Δt_6 (Eq. 3-12)
+N_CTRL = 2 * N_REPEATED + N_INCREMENTS  # 11 control points d_0 … d_10
+N_DECISION = N_DOF * N_INCREMENTS + N_INTERVALS  # 36
+OBJECTIVE_NAMES = ("time_s", "path_length", "mean_abs_torque_Nm")
+
+
+def decode(decision: jax.Array, start: jax.Array, end: jax.Array) -> BSpline:
+    """The B-spline of a decision vector (thesis Eq. 3-9…3-13).
+
+    Layout: ``decision[5 j : 5 j + 5]`` are the increments ``C_3 … C_7`` of pose
+    coordinate j (j = 0 … 5: x, y, z, γ, β, α), ``decision[30:36]`` the intervals
+    ``Δt_1 … Δt_6``. Per coordinate the cumulative sums ``D_i = C_3 + … + C_i``
+    (i = 3 … 7) place the inner control points at
+
+        d_i = P_0 + (D_i / D_7) (P_e − P_0),      i = 3 … 7,
+
+    so ``P_0 = d_0 = d_1 = d_2 ≤ d_3 ≤ … ≤ d_7 = d_8 = d_9 = d_10 = P_e`` (in the direction
+    of ``P_e − P_0``): each coordinate moves monotonically, without retrogression, and
+    only the ratios of the increments matter (``d_7 = P_e`` always, as in the thesis).
+    Time knots are the cumulative sums ``t_k`` of the intervals (Eq. 3-11).
+
+    Args:
+      decision: (36,) increments (> 0, dimensionless) and intervals (> 0, s).
+      start: (6,) ``P_0``, [x, y, z] m and [γ, β, α] rad.
+      end: (6,) ``P_e``, same units.
+
+    Returns:
+      Degree-5 `BSpline` with (17,) knots, s, and (11, 6) control points (pose units).
+    """
+    increments = decision[: N_DOF * N_INCREMENTS].reshape(N_DOF, N_INCREMENTS)
+    cumulative = jnp.cumsum(increments, axis=1)
+    fraction = cumulative / cumulative[:, -1:]  # (6, 5) D_i / D_7
+    inner = start[None, :] + fraction.T * (end - start)[None, :]
+    pinned = (N_REPEATED, N_DOF)
+    ctrl = jnp.concatenate([jnp.broadcast_to(start, pinned), inner, jnp.broadcast_to(end, pinned)])
+    times = jnp.cumsum(decision[N_DOF * N_INCREMENTS :])
+    knots = jnp.concatenate(
+        [jnp.zeros(DEGREE + 1, times.dtype), times[:-1], jnp.broadcast_to(times[-1], (DEGREE + 1,))]
+    )
+    return BSpline(knots, ctrl, DEGREE)
+
+
+def decision_bounds(
+    increment: tuple[float, float], interval: tuple[float, float]
+) -> tuple[np.ndarray, np.ndarray]:
+    """(36,) lower and upper bounds of the decision vector.
+
+    Args:
+      increment: [lo, hi] of each ``C_n``, dimensionless, 0 < lo < hi.
+      interval: [lo, hi] of each ``Δt_j``, s, 0 < lo < hi.
+    """
+    n = N_DOF * N_INCREMENTS
+    lower = np.concatenate([np.full(n, increment[0]), np.full(N_INTERVALS, interval[0])])
+    upper = np.concatenate([np.full(n, increment[1]), np.full(N_INTERVALS, interval[1])])
+    return lower, upper
+
+
+class MotionLimits(NamedTuple):
+    """Everything a motion must respect, SI; a pytree of arrays.
+
+    Attributes:
+      pose: reach, servo angle, spherical-joint cone and type II limits (per pose).
+      box: (6, 2) [lo, hi] of each pose coordinate, the task-space workspace box.
+      speed: () largest |λ̇_i|, rad/s.
+      acceleration: () largest |λ̈_i|, rad/s².
+      torque: () largest |τ_i|, N·m.
+    """
+
+    pose: PoseLimits
+    box: jax.Array
+    speed: jax.Array
+    acceleration: jax.Array
+    torque: jax.Array
+
+
+def motion_limits(config) -> MotionLimits:
+    """The `MotionLimits` of a `hexjax.config.Config`: its servo, joints, singularity and
+    workspace sections."""
+    servo = config.servo
+    return MotionLimits(
+        pose=pose_limits(config),
+        box=jnp.asarray(config.workspace.bounds()),
+        speed=jnp.asarray(servo.speed_limit),
+        acceleration=jnp.asarray(servo.acceleration_limit),
+        torque=jnp.asarray(servo.torque_limit),
+    )
+
+
+class Motion(NamedTuple):
+    """A motion sampled at N instants; every field has N rows, SI.
+
+    Attributes:
+      t: (N,) time, s.
+      pose, pose_dot, pose_ddot: (N, 6) pose and its first two time derivatives.
+      q, q_dot, q_ddot: (N, 6) crank angles rad, speeds rad/s, accelerations rad/s².
+      tau: (N, 6) crank torques, N·m.
+    """
+
+    t: jax.Array
+    pose: jax.Array
+    pose_dot: jax.Array
+    pose_ddot: jax.Array
+    q: jax.Array
+    q_dot: jax.Array
+    q_ddot: jax.Array
+    tau: jax.Array
+
+
+class Margins(NamedTuple):
+    """Normalised margins of each constraint at each sample, each (N,); > 0 where it holds.
+
+    Attributes:
+      reach: least IK margin ``1 − |Δ/ρ|`` over the legs (thesis Eq. 2-27).
+      servo_angle: ``1 − max_i |λ_i| / λ_max``.
+      joint_cone: least ``1 − deflection / cone limit`` over the 12 spherical joints.
+      type2: type II measure minus its threshold.
+      workspace: least distance to a face of the box over the coordinates, as a fraction
+        of that coordinate's box width.
+      speed: ``1 − max_i |λ̇_i| / λ̇_max``.
+      acceleration: ``1 − max_i |λ̈_i| / λ̈_max``.
+      torque: ``1 − max_i |τ_i| / τ_max``.
+    """
+
+    reach: jax.Array
+    servo_angle: jax.Array
+    joint_cone: jax.Array
+    type2: jax.Array
+    workspace: jax.Array
+    speed: jax.Array
+    acceleration: jax.Array
+    torque: jax.Array
+
+
+def sample_times(spline: BSpline, n_samples: int) -> jax.Array:
+    """(N,) instants evenly spaced over ``[0, t_6]`` (normalised time ``k / (N − 1)``), s."""
+    return jnp.linspace(0.0, 1.0, n_samples, dtype=spline.knots.dtype) * spline.knots[-1]
+
+
+def evaluate_motion(model: Model, spline: BSpline, n_samples: int) -> Motion:
+    """Pose, crank motion and torques of a trajectory at ``n_samples`` instants.
+
+    Args:
+      model: dynamic model (its geometry gives the kinematics).
+      spline: pose trajectory, (6,)-valued, of degree >= 2.
+      n_samples: N >= 2 (static).
+
+    Returns:
+      The `Motion`.
+    """
+    t = sample_times(spline, n_samples)
+    pose, pose_dot, pose_ddot = sample(spline, t)
+
+    def crank_motion(x, x_dot, x_ddot):
+        q, q_dot, q_ddot = joint_motion(model.geometry, x, x_dot, x_ddot)
+        return q, q_dot, q_ddot, inverse_dynamics(model, x, x_dot, x_ddot)
+
+    q, q_dot, q_ddot, tau = jax.vmap(crank_motion)(pose, pose_dot, pose_ddot)
+    return Motion(t, pose, pose_dot, pose_ddot, q, q_dot, q_ddot, tau)
+
+
+def _trapezoid(y: jax.Array, t: jax.Array) -> jax.Array:
+    """() ∫ y dt by the trapezoid rule, for samples y (N,) at t (N,)."""
+    return jnp.sum(0.5 * (y[1:] + y[:-1]) * jnp.diff(t))
+
+
+def path_length(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
+    """() arc length of the pose curve, m, rotations weighted by a length L (SPEC §5).
+
+    ``∫ sqrt(|ṗ|² + L² |θ̇|²) dt`` with ṗ the translation rate and θ̇ the Euler-angle rates,
+    by the trapezoid rule over the samples.
+    """
+    squared = motion.pose_dot**2
+    speed = jnp.sqrt(
+        jnp.sum(squared[:, :3], axis=1) + characteristic_length**2 * jnp.sum(squared[:, 3:], axis=1)
+    )
+    return _trapezoid(speed, motion.t)
+
+
+def objectives(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
+    """(3,) the planner's objectives, all minimised (thesis Eq. 3-18…3-20, SPEC §5).
+
+    ``[t_6 s, path length m (see `path_length`), mean |τ| N·m over samples and servos]``.
+    """
+    return jnp.stack(
+        [motion.t[-1], path_length(motion, characteristic_length), jnp.mean(jnp.abs(motion.tau))]
+    )
+
+
+def margins(model: Model, limits: MotionLimits, motion: Motion) -> Margins:
+    """The normalised constraint `Margins` of every sample of a motion."""
+    pose = jax.vmap(lambda x: pose_margins(model.geometry, limits.pose, x))(motion.pose)
+    lo, hi = limits.box[:, 0], limits.box[:, 1]
+    to_faces = jnp.minimum(motion.pose - lo[None, :], hi[None, :] - motion.pose)
+
+    def usage(values, limit):
+        return 1.0 - jnp.max(jnp.abs(values), axis=1) / limit
+
+    return Margins(
+        reach=pose.reach,
+        servo_angle=pose.servo_angle / limits.pose.angle_limit,
+        joint_cone=pose.joint_cone / jnp.min(limits.pose.cone_limit),
+        type2=pose.type2,
+        workspace=jnp.min(to_faces / (hi - lo)[None, :], axis=1),
+        speed=usage(motion.q_dot, limits.speed),
+        acceleration=usage(motion.q_ddot, limits.acceleration),
+        torque=usage(motion.tau, limits.torque),
+    )
+
+
+def constraint_violation(margins: Margins) -> jax.Array:
+    """() total violation: ``Σ max(0, −margin)`` over every constraint and sample."""
+    return sum(jnp.sum(jnp.maximum(-m, 0.0)) for m in margins)
+
+
+def evaluate(
+    model: Model,
+    limits: MotionLimits,
+    start: jax.Array,
+    end: jax.Array,
+    n_samples: int,
+    decision: jax.Array,
+) -> tuple[jax.Array, jax.Array]:
+    """Objectives and constraint violation of one candidate.
+
+    Args:
+      model: dynamic model.
+      limits: motion limits.
+      start, end: (6,) ``P_0`` and ``P_e``, SI.
+      n_samples: samples per trajectory (static).
+      decision: (36,) decision vector (see `decode`).
+
+    Returns:
+      ``(f (3,), cv ())``: `objectives` and `constraint_violation`.
+    """
+    motion = evaluate_motion(model, decode(decision, start, end), n_samples)
+    length = limits.pose.characteristic_length
+    return objectives(motion, length), constraint_violation(margins(model, limits, motion))
+
+
+def problem(
+    model: Model,
+    limits: MotionLimits,
+    start: jax.Array,
+    end: jax.Array,
+    n_samples: int,
+    lower: jax.Array,
+    upper: jax.Array,
+) -> Problem:
+    """The planning problem from ``start`` to ``end`` as a `hexjax.mopso.Problem`.
+
+    Each call makes a new evaluation function, so a new compilation: build it once per plan.
+    """
+
+    def evaluate_candidate(decision):
+        return evaluate(model, limits, start, end, n_samples, decision)
+
+    return Problem(evaluate_candidate, jnp.asarray(lower), jnp.asarray(upper))
