@@ -123,6 +123,24 @@ class Result(NamedTuple):
     state: State  # final state; pass it back as ``run(..., state=...)`` to continue
 
 
+def state_arrays(state: State) -> dict[str, np.ndarray]:
+    """The state as numpy arrays named by their path (``".swarm.x"``…), e.g. for `np.savez`.
+
+    `state_from_arrays` inverts it; the resumed state continues bit-identically.
+    """
+    leaves, _ = jax.tree_util.tree_flatten_with_path(state)
+    return {jax.tree_util.keystr(path): np.asarray(leaf) for path, leaf in leaves}
+
+
+def state_from_arrays(arrays) -> State:
+    """The `State` of a mapping written by `state_arrays` (e.g. an opened `np.load` file)."""
+    points = Points(0, 0, 0)
+    layout = State(0, 0, 0, points, 0, points, Repository(points, 0, 0))
+    paths, treedef = jax.tree_util.tree_flatten_with_path(layout)
+    leaves = [np.asarray(arrays[jax.tree_util.keystr(path)]) for path, _ in paths]
+    return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
 def constrained_dominates(
     fa: jax.Array, cva: jax.Array, fb: jax.Array, cvb: jax.Array
 ) -> jax.Array:

@@ -126,17 +126,20 @@ def test_repository_fills_to_capacity_with_distinct_nondominated_members(name):
         ), "evaluations"
 
 
-def test_resume_from_numpy_checkpoint_is_bit_identical():
+def test_resume_from_npz_checkpoint_is_bit_identical(tmp_path):
     problem = BENCHMARKS["zdt1"].problem
     checkpoints = {}
 
     def save(iteration, state):
-        checkpoints[iteration] = jax.tree.map(np.asarray, state)
+        checkpoints[iteration] = tmp_path / f"state-{iteration}.npz"
+        np.savez(checkpoints[iteration], **mopso.state_arrays(state))
 
     key = jax.random.key(7)
     whole = mopso.run(problem, key, N_PARTICLES, N_REPOSITORY, 20, chunk=10, callback=save)
     assert sorted(checkpoints) == [10, 20], "callback after every chunk"
-    resumed = mopso.run(problem, None, n_iterations=20, chunk=10, state=checkpoints[10])
+    with np.load(checkpoints[10]) as arrays:
+        state = mopso.state_from_arrays(arrays)
+    resumed = mopso.run(problem, None, n_iterations=20, chunk=10, state=state)
     for name in ("X", "F", "CV"):
         assert_array_equal(getattr(resumed, name), getattr(whole, name), err_msg=name)
     assert resumed.evaluations == whole.evaluations, "evaluation count"
