@@ -32,3 +32,15 @@ workspace:
   roll_deg: [-15, 15]
   pitch_deg: [-15, 15]
   yaw_deg: [-15, 15]
+planner:
+  # Thesis Chapter 5.1: from home to [-50, 50, -20 mm, -4, -6, -5 deg].
+  target: {x_mm: -50, y_mm: 50, z_mm: -20, roll_deg: -4, pitch_deg: -6, yaw_deg: -5}
+  interval_s: [0.05, 1.0]  # bounds of each knot interval
+  increment: [0.01, 1.0]  # bounds of each summation increment
+  n_particles: 200
+  n_repository: 100
+  n_iterations: 200
+  n_samples: 1000  # per candidate trajectory
+  check_step_s: 0.001  # the pick is re-checked at 1 kHz
+  weights: [1, 1, 1]  # pick: time, path length, mean torque
+  checkpoint_every: 10

@@ -108,6 +108,68 @@ def cmd_workspace(args) -> None:
         console.print(f"wrote {out}")
 
 
+def _pose_mm_deg(text: str) -> list[float]:
+    """Six comma-separated numbers: x, y, z mm and roll, pitch, yaw deg."""
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 6:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected x,y,z,roll,pitch,yaw (mm, deg)")
+    return values
+
+
+def cmd_plan(args) -> None:
+    from hexjax import plan
+    from hexjax.kinematics import UnreachablePoseError
+
+    if args.resume is not None:
+        out, config = args.resume, load_config(f"{args.resume}/config.yaml")
+        seed = plan.checkpoint_seed(out)
+    else:
+        out, seed = args.out, args.seed
+        config = plan.with_overrides(
+            load_config(args.config),
+            target_mm_deg=args.target,
+            n_particles=args.particles,
+            n_iterations=args.iterations,
+        )
+    try:
+        plan.planning_problem(config)
+    except UnreachablePoseError as err:
+        console.print(f"[red]target rejected: {err}[/red]")
+        raise SystemExit(2) from None
+    spec = config.planner
+    # A resumed run keeps its directory's config.yaml; a new one plans with the config.yaml
+    # it writes, so that a resume from that file continues exactly the same problem.
+    recorded = None if args.resume is not None else config
+    with run_directory("plan", out, recorded, seed=seed) as out, progress_bar() as bar:
+        config = load_config(out / "config.yaml")
+        task = bar.add_task(
+            f"MOPSO {spec.n_particles}×{spec.n_iterations}", total=spec.n_iterations
+        )
+        result = plan.run(
+            config,
+            out,
+            seed,
+            resume=args.resume is not None,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
+    summary = result.summary
+    table = Table(title=f"Optimal path: the pick of {summary['pareto_size']} on the front")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for name, value in summary["pick"]["objectives"].items():
+        table.add_row(name, f"{value:.4g}")
+    table.add_row("feasible at 1 kHz", str(summary["pick"]["feasible"]))
+    for name, value in summary["pick"]["min_margins"].items():
+        table.add_row(f"least margin: {name}", f"{value:+.3f}")
+    table.add_row("evaluations", str(summary["evaluations"]))
+    table.add_row("wall [s]", f"{summary['wall_s']:.1f}")
+    console.print(table)
+    console.print(f"wrote {out}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hexjax",
@@ -126,6 +188,19 @@ def build_parser() -> argparse.ArgumentParser:
     ws = verb("workspace", cmd_workspace, "Workspace analysis: single-axis bounds, 6-D volume, slices.")
     ws.add_argument("--samples", type=int, default=1_000_000,
                     help="Monte-Carlo poses (default %(default)s)")
+
+    pl = verb("plan", cmd_plan, "Optimal path planning: B-spline trajectories by MOPSO.")
+    pl.add_argument(
+        "--target",
+        type=_pose_mm_deg,
+        default=None,
+        help="target pose x,y,z,roll,pitch,yaw in mm and deg (default: the config's)",
+    )
+    pl.add_argument("--particles", type=int, default=None, help="swarm size (default: config)")
+    pl.add_argument("--iterations", type=int, default=None, help="iterations (default: config)")
+    pl.add_argument(
+        "--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint"
+    )
     return parser
 
 

@@ -215,6 +215,68 @@ class WorkspaceSpec(Section):
         return np.array([getattr(self, axis) for axis in self.AXES])
 
 
+class PoseSpec(Section):
+    """A platform pose: offset from home and ZYX Euler angles (SPEC §1)."""
+
+    x: float = quantity("length", 0.0)
+    y: float = quantity("length", 0.0)
+    z: float = quantity("length", 0.0)
+    roll: float = quantity("angle", 0.0)  # γ
+    pitch: float = quantity("angle", 0.0)  # β
+    yaw: float = quantity("angle", 0.0)  # α
+
+    def array(self) -> np.ndarray:
+        """(6,) [x, y, z] m, [γ, β, α] rad."""
+        return np.array([self.x, self.y, self.z, self.roll, self.pitch, self.yaw])
+
+
+class MopsoSpec(Section):
+    """MOPSO hyperparameters (`hexjax.mopso.Params`); defaults are the thesis's Table 5-3."""
+
+    w: float = Field(0.5, ge=0)  # inertia weight
+    w_damp: float = Field(0.99, gt=0, le=1)  # inertia damping per iteration
+    c1: float = Field(1.0, ge=0)  # cognitive coefficient
+    c2: float = Field(2.0, ge=0)  # social coefficient
+    n_grid: int = Field(7, ge=1)  # grid cells per objective
+    alpha: float = Field(0.1, ge=0)  # grid inflation
+    beta: float = Field(2.0, ge=0)  # leader selection pressure
+    gamma: float = Field(2.0, ge=0)  # deletion selection pressure
+    mu: float = Field(0.1, gt=0)  # mutation rate
+
+
+class PlannerSpec(Section):
+    """The optimal path planner (SPEC §4–§5, thesis Chapter 3.2 and Tables 5-2, 5-3).
+
+    Defaults: the thesis's test case, home to [−50, 50, −20 mm, −4, −6, −5°], with its
+    swarm, repository and iteration counts.
+    """
+
+    start: PoseSpec = PoseSpec()  # P_0
+    target: PoseSpec = PoseSpec(
+        x_mm=-50, y_mm=50, z_mm=-20, roll_deg=-4, pitch_deg=-6, yaw_deg=-5
+    )  # P_e
+    interval: Interval = quantity("time", (0.05, 1.0))  # bounds of each knot interval Δt_j
+    increment: Interval = (0.01, 1.0)  # bounds of each summation increment C_n (Eq. 3-13)
+    n_particles: int = Field(200, ge=2)  # nPop
+    n_repository: int = Field(100, ge=1)  # nRep
+    n_iterations: int = Field(200, ge=1)  # MaxIt
+    n_samples: int = Field(1000, ge=2)  # samples per candidate trajectory in the swarm
+    check_step: float = quantity("time", 1e-3, gt=0)  # re-check step of the pick (Table 5-2)
+    weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 1.0)  # pick (t, L, τ)
+    checkpoint_every: int = Field(10, ge=1)  # iterations between MOPSO checkpoints
+    mopso: MopsoSpec = MopsoSpec()
+
+    @model_validator(mode="after")
+    def _check(self) -> "PlannerSpec":
+        for name in ("interval", "increment"):
+            lo, hi = getattr(self, name)
+            if not 0 < lo < hi:
+                raise ValueError(f"{name} = [{lo:g}, {hi:g}]: must be 0 < lo < hi")
+        if sum(self.weights) <= 0:
+            raise ValueError(f"weights = {list(self.weights)}: need one > 0")
+        return self
+
+
 class Config(Section):
     """A whole hexjax configuration, validated and frozen; SI inside.
 
@@ -228,6 +290,7 @@ class Config(Section):
     joints: JointSpec
     singularity: SingularitySpec = SingularitySpec()
     workspace: WorkspaceSpec
+    planner: PlannerSpec = PlannerSpec()
 
     model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
 

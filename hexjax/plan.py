@@ -1,0 +1,287 @@
+"""The optimal path planner job (SPEC §4–§5, thesis Chapter 3.2 and 5.1).
+
+`run` builds the planning problem of a config (`config.planner`), runs the whole-swarm
+MOPSO with a checkpoint of its state every ``checkpoint_every`` iterations, picks the
+"average best" member of the final repository (equal weights on objectives normalised over
+the repository, or the config's weights), re-samples the pick every ``check_step`` (1 ms)
+and re-checks it against every constraint in float64, and writes the run directory:
+
+- ``summary.json``: the pick's objectives, feasibility and least margins, the front size,
+  evaluations, wall seconds;
+- ``pareto.csv``: the final repository, objectives then decision variables;
+- ``trajectory.csv``: the pick at 1 kHz, ``t, x … yaw, q1…q6, qd1…qd6, qdd1…qdd6,
+  tau1…tau6`` in SI units;
+- ``pareto_front.png``, ``task_space.png``, ``joint_space.png`` (thesis Figs 5.15–5.18);
+- ``checkpoint.npz``: the latest MOPSO state and the seed; `run` with ``resume=True``
+  continues from it and ends with exactly the front of an uninterrupted run.
+"""
+
+import functools
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax import mopso, plots, trajectory
+from hexjax.dynamics import Model, build_model
+from hexjax.kinematics import check_reachable
+from hexjax.runs import write_json
+from hexjax.trajectory import OBJECTIVE_NAMES, Margins, Motion, MotionLimits
+
+CHECKPOINT = "checkpoint.npz"
+AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+DECISION_NAMES = tuple(
+    f"c{n}_{axis}" for axis in AXES for n in range(3, 3 + trajectory.N_INCREMENTS)
+) + tuple(f"dt{j}_s" for j in range(1, trajectory.N_INTERVALS + 1))
+TRAJECTORY_COLUMNS = (
+    ("t",) + AXES + tuple(f"{name}{i}" for name in ("q", "qd", "qdd", "tau") for i in range(1, 7))
+)
+
+
+class Planning(NamedTuple):
+    """A config's planning problem and what it is built from."""
+
+    problem: mopso.Problem
+    model: Model
+    limits: MotionLimits
+    start: np.ndarray  # (6,) P_0, SI
+    end: np.ndarray  # (6,) P_e, SI
+
+
+class Pick(NamedTuple):
+    """The chosen repository member, re-sampled every ``check_step`` and re-checked.
+
+    Attributes:
+      index: its row in the repository (and in ``pareto.csv``).
+      decision: (36,) its decision vector.
+      motion: the `Motion` at the re-check samples, numpy.
+      objectives: (3,) objectives recomputed from those samples.
+      margins: per-sample `Margins` at those samples, numpy.
+    """
+
+    index: int
+    decision: np.ndarray
+    motion: Motion
+    objectives: np.ndarray
+    margins: Margins
+
+    @property
+    def min_margins(self) -> dict[str, float]:
+        """Least margin of each constraint over the samples (> 0: it holds throughout)."""
+        return {name: float(np.min(m)) for name, m in self.margins._asdict().items()}
+
+    @property
+    def feasible(self) -> bool:
+        """Whether every constraint holds at every re-check sample."""
+        return all(m > 0 for m in self.min_margins.values())
+
+
+class Plan(NamedTuple):
+    """Outcome of `run`."""
+
+    front: mopso.Result  # the final repository and the run's history
+    pick: Pick
+    seed: int
+    wall_s: float  # seconds of this call, compilation included
+    summary: dict  # what summary.json holds
+
+
+def with_overrides(
+    config,
+    *,
+    target_mm_deg=None,
+    n_particles: int | None = None,
+    n_iterations: int | None = None,
+):
+    """``config`` with another target pose (mm, deg) or budget in its planner section."""
+    updates = {}
+    if target_mm_deg is not None:
+        keys = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
+        updates["target"] = dict(zip(keys, target_mm_deg, strict=True))
+    if n_particles is not None:
+        updates["n_particles"] = n_particles
+    if n_iterations is not None:
+        updates["n_iterations"] = n_iterations
+    planner = config.planner.to_yaml_dict() | updates
+    return config.model_copy(update={"planner": type(config.planner).model_validate(planner)})
+
+
+@functools.lru_cache(maxsize=8)
+def planning_problem(config) -> Planning:
+    """The planning problem of ``config.planner`` (cached: one compilation per config).
+
+    Raises:
+      UnreachablePoseError: if a leg cannot reach the start or the target pose.
+    """
+    spec = config.planner
+    model = build_model(config)
+    start, end = spec.start.array(), spec.target.array()
+    for pose in (start, end):
+        check_reachable(model.geometry, pose)
+    limits = trajectory.motion_limits(config)
+    lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
+    problem = trajectory.problem(
+        model, limits, jnp.asarray(start), jnp.asarray(end), spec.n_samples, lower, upper
+    )
+    return Planning(problem, model, limits, start, end)
+
+
+def pick_index(objectives: np.ndarray, weights) -> int:
+    """Row of the "average best" member: least weighted sum of min-max normalised objectives.
+
+    Args:
+      objectives: (k, m) objectives of the repository, k >= 1.
+      weights: (m,) non-negative weights (the thesis: equal).
+
+    Returns:
+      The row index.
+    """
+    lowest, highest = objectives.min(axis=0), objectives.max(axis=0)
+    spread = np.where(highest > lowest, highest - lowest, 1.0)
+    return int(np.argmin(((objectives - lowest) / spread) @ np.asarray(weights, float)))
+
+
+@functools.partial(jax.jit, static_argnames="n_samples")
+def _recheck(model, limits, start, end, decision, n_samples):
+    motion = trajectory.evaluate_motion(model, trajectory.decode(decision, start, end), n_samples)
+    length = limits.pose.characteristic_length
+    return motion, trajectory.objectives(motion, length), trajectory.margins(model, limits, motion)
+
+
+def recheck(
+    planning: Planning, decision: np.ndarray, step: float
+) -> tuple[Motion, np.ndarray, Margins]:
+    """A decision's motion sampled at most ``step`` apart, its objectives and margins (numpy).
+
+    The samples are ``ceil(t_6 / step) + 1`` instants evenly spread over ``[0, t_6]``.
+    """
+    duration = float(np.sum(decision[-trajectory.N_INTERVALS :]))
+    n_samples = math.ceil(round(duration / step, 9)) + 1
+    out = _recheck(
+        planning.model, planning.limits, planning.start, planning.end, decision, n_samples
+    )
+    return jax.tree.map(np.asarray, out)
+
+
+def _save_checkpoint(path: Path, state: mopso.State, seed: int) -> None:
+    partial = path.with_suffix(".partial.npz")
+    np.savez(partial, seed=seed, **mopso.state_arrays(state))
+    partial.replace(path)  # atomic: an interrupted save leaves the last checkpoint intact
+
+
+def _load_checkpoint(path: Path) -> tuple[mopso.State, int]:
+    with np.load(path) as arrays:
+        return mopso.state_from_arrays(arrays), int(arrays["seed"])
+
+
+def checkpoint_seed(out: str | Path) -> int:
+    """The seed of the run whose checkpoint is in run directory ``out``."""
+    with np.load(Path(out) / CHECKPOINT) as arrays:
+        return int(arrays["seed"])
+
+
+def run(
+    config,
+    out: str | Path,
+    seed: int = 0,
+    *,
+    resume: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> Plan:
+    """Plans the motion of ``config.planner`` and writes the run directory ``out``.
+
+    Args:
+      config: a `hexjax.config.Config`.
+      out: existing run directory.
+      seed: PRNG seed; with ``resume`` the checkpoint's seed is used.
+      resume: continue from ``out/checkpoint.npz``.
+      progress: called as ``progress(iterations_done, n_iterations)`` after each chunk of
+        ``checkpoint_every`` iterations, once the checkpoint is written.
+
+    Returns:
+      The `Plan`.
+    """
+    started = time.perf_counter()
+    out = Path(out)
+    spec = config.planner
+    planning = planning_problem(config)
+    state = None
+    if resume:
+        state, seed = _load_checkpoint(out / CHECKPOINT)
+
+    def on_chunk(done: int, state: mopso.State) -> None:
+        _save_checkpoint(out / CHECKPOINT, state, seed)
+        if progress is not None:
+            progress(done, spec.n_iterations)
+
+    front = mopso.run(
+        planning.problem,
+        jax.random.key(seed),
+        spec.n_particles,
+        spec.n_repository,
+        spec.n_iterations,
+        callback=on_chunk,
+        chunk=spec.checkpoint_every,
+        state=state,
+        **spec.mopso.model_dump(),
+    )
+    index = pick_index(front.F, spec.weights)
+    motion, objectives, margins = recheck(planning, front.X[index], spec.check_step)
+    pick = Pick(index, front.X[index], motion, objectives, margins)
+    wall_s = time.perf_counter() - started
+    summary = _summary(front, pick, seed, wall_s, spec)
+    _write_outputs(out, planning, front, pick, summary)
+    return Plan(front, pick, seed, wall_s, summary)
+
+
+def _summary(front: mopso.Result, pick: Pick, seed: int, wall_s: float, spec) -> dict:
+    return {
+        "pick": {
+            "objectives": dict(zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)),
+            "swarm_objectives": dict(
+                zip(OBJECTIVE_NAMES, front.F[pick.index].tolist(), strict=True)
+            ),
+            "feasible": pick.feasible,
+            "min_margins": pick.min_margins,
+            "index": pick.index,
+            "weights": list(spec.weights),
+            "check_samples": int(pick.motion.t.shape[0]),
+            "check_step_s": float(pick.motion.t[1] - pick.motion.t[0]),
+            "decision": dict(zip(DECISION_NAMES, pick.decision.tolist(), strict=True)),
+        },
+        "pareto_size": int(front.F.shape[0]),
+        "pareto_feasible": int(np.sum(front.CV <= 0)),
+        "evaluations": front.evaluations,
+        "wall_s": wall_s,
+        "seed": seed,
+        "n_particles": spec.n_particles,
+        "n_iterations": spec.n_iterations,
+        "n_samples": spec.n_samples,
+        "history": front.history,
+    }
+
+
+def _write_csv(path: Path, columns, rows: np.ndarray) -> None:
+    np.savetxt(path, rows, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+
+
+def _write_outputs(out: Path, planning: Planning, front, pick: Pick, summary: dict) -> None:
+    write_json(out / "summary.json", summary)
+    _write_csv(out / "pareto.csv", OBJECTIVE_NAMES + DECISION_NAMES, np.hstack([front.F, front.X]))
+    m = pick.motion
+    rows = np.column_stack([m.t, m.pose, m.q, m.q_dot, m.q_ddot, m.tau])
+    _write_csv(out / "trajectory.csv", TRAJECTORY_COLUMNS, rows)
+    limits = planning.limits
+    plots.pareto_front(front.F, pick.index, out / "pareto_front.png")
+    plots.task_space_path(m.t, m.pose, planning.start, planning.end, out / "task_space.png")
+    plots.joint_space_motion(
+        m.t,
+        [m.q, m.q_dot, m.q_ddot, m.tau],
+        [limits.pose.angle_limit, limits.speed, limits.acceleration, limits.torque],
+        out / "joint_space.png",
+    )

@@ -1,0 +1,135 @@
+"""`hexjax plan` on a tiny budget: its files, their consistency, and checkpoint resume."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+from numpy.testing import assert_allclose, assert_array_equal
+
+from hexjax import cli, plan
+from hexjax.config import load_config
+from tests.helpers import DEFAULT_CONFIG
+
+TINY_PLANNER = dict(n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2)
+FILES = (
+    "config.yaml",
+    "manifest.json",
+    "summary.json",
+    "pareto.csv",
+    "trajectory.csv",
+    "checkpoint.npz",
+    "pareto_front.png",
+    "task_space.png",
+    "joint_space.png",
+)
+CSV_RTOL = 1e-8  # trajectory.csv holds 10 significant digits
+ARC_RTOL = 1e-5  # trapezoid of exact speeds against the polyline through 1 ms samples
+
+
+@pytest.fixture(scope="module")
+def tiny_config(tmp_path_factory):
+    data = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    data["planner"] = data.get("planner", {}) | TINY_PLANNER
+    path = tmp_path_factory.mktemp("config") / "tiny.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.fixture(scope="module")
+def whole_run(tiny_config, tmp_path_factory):
+    out = tmp_path_factory.mktemp("plan")
+    assert cli.main(["plan", "--config", str(tiny_config), "--out", str(out)]) == 0
+    return out
+
+
+def read_csv(path):
+    header = path.read_text().splitlines()[0].split(",")
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def test_writes_every_file(whole_run):
+    missing = [name for name in FILES if not (whole_run / name).is_file()]
+    assert not missing, f"missing outputs: {missing}"
+    summary = json.loads((whole_run / "summary.json").read_text())
+    assert set(summary["pick"]["objectives"]) == set(plan.OBJECTIVE_NAMES)
+    for key in ("feasible", "min_margins"):
+        assert key in summary["pick"], key
+    for key in ("pareto_size", "evaluations", "wall_s"):
+        assert key in summary, key
+    assert json.loads((whole_run / "manifest.json").read_text())["status"] == "ok"
+
+    header, rows = read_csv(whole_run / "pareto.csv")
+    assert tuple(header) == plan.OBJECTIVE_NAMES + plan.DECISION_NAMES, "pareto.csv columns"
+    assert rows.shape == (summary["pareto_size"], 3 + 36)
+
+
+def test_recorded_objectives_match_trajectory_csv(whole_run):
+    summary = json.loads((whole_run / "summary.json").read_text())
+    objectives = summary["pick"]["objectives"]
+    header, rows = read_csv(whole_run / "trajectory.csv")
+    assert tuple(header) == plan.TRAJECTORY_COLUMNS, "trajectory.csv columns"
+    column = {name: rows[:, i] for i, name in enumerate(header)}
+    t = column["t"]
+    assert np.max(np.diff(t)) <= 1e-3 + 1e-12, "sampled at 1 kHz or finer"
+    assert_allclose(objectives["time_s"], t[-1], rtol=CSV_RTOL, err_msg="time_s")
+
+    tau = np.stack([column[f"tau{i}"] for i in range(1, 7)], axis=1)
+    assert_allclose(
+        objectives["mean_abs_torque_Nm"], np.mean(np.abs(tau)), rtol=CSV_RTOL, err_msg="torque"
+    )
+
+    length = load_config(whole_run / "config.yaml").characteristic_length
+    pose = np.stack([column[a] for a in plan.AXES], axis=1)
+    steps = np.diff(pose, axis=0)
+    polyline = np.sum(
+        np.sqrt(np.sum(steps[:, :3] ** 2, axis=1) + length**2 * np.sum(steps[:, 3:] ** 2, axis=1))
+    )
+    assert_allclose(objectives["path_length"], polyline, rtol=ARC_RTOL, err_msg="path_length")
+
+    margins = summary["pick"]["min_margins"]
+    assert summary["pick"]["feasible"] == all(m > 0 for m in margins.values())
+
+
+def test_resumed_run_ends_with_the_front_of_an_uninterrupted_run(whole_run, tmp_path):
+    shutil.copy(whole_run / "config.yaml", tmp_path / "config.yaml")
+    config = load_config(tmp_path / "config.yaml")
+
+    def interrupt(done, total):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        plan.run(config, tmp_path, seed=0, progress=interrupt)
+    assert (tmp_path / plan.CHECKPOINT).is_file(), "checkpoint written before the interruption"
+    assert not (tmp_path / "pareto.csv").exists(), "interrupted before the end"
+
+    assert cli.main(["plan", "--resume", str(tmp_path)]) == 0
+    for name in ("pareto.csv", "trajectory.csv"):
+        assert_array_equal(read_csv(tmp_path / name)[1], read_csv(whole_run / name)[1], name)
+
+
+def test_unreachable_target_is_rejected_naming_the_legs(tiny_config, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(
+            [
+                "plan",
+                "--config",
+                str(tiny_config),
+                "--out",
+                str(tmp_path / "run"),
+                "--target",
+                "0,0,500,0,0,0",
+            ]
+        )
+    assert exit_info.value.code == 2
+    assert "leg 1" in capsys.readouterr().out
+    assert not (tmp_path / "run").exists(), "no run directory for a rejected target"
+
+
+def test_pick_is_the_least_equal_weight_sum_of_normalised_objectives():
+    objectives = np.array([[1.0, 10.0, 100.0], [2.0, 20.0, 50.0], [3.0, 12.0, 60.0]])
+    # Normalised: [0, 0, 1], [0.5, 1, 0], [1, 0.2, 0.2] → sums 1, 1.5, 1.4.
+    assert plan.pick_index(objectives, (1, 1, 1)) == 0
+    assert plan.pick_index(objectives, (0, 0, 1)) == 1
+    assert plan.pick_index(np.ones((3, 3)), (1, 1, 1)) == 0, "a degenerate front"
