@@ -44,3 +44,30 @@ planner:
   check_step_s: 0.001  # the pick is re-checked at 1 kHz
   weights: [1, 1, 1]  # pick: time, path length, mean torque
   checkpoint_every: 10
+control:  # adaptive sliding-mode control (SPEC §7); α, K_p(0), K_d(0), ω, ξ from thesis Table 5-4
+  controller: asmc
+  switching: tanh
+  boundary_layer_rad_s: 0.05
+  surface_slope_rad_s: 50
+  switching_gain_N_m: 0.1
+  kp_rate: 0.1
+  kd_rate: 0.01
+  kp_initial_N_m_rad: 5
+  kd_initial_N_m_s_rad: 0.005
+  natural_frequency_rad_s: 5
+  damping_ratio: 2
+  lyapunov_weight: 1
+simulation:  # closed loop: RK4 at 1 ms for 10 s (thesis: Simulink ode4)
+  duration_s: 10
+  time_step_s: 0.001
+  plant:
+    kind: analytic
+    platform_mass_scale: 1
+    payload_mass_kg: 0
+  reference: thesis
+  disturbance_amplitude_N_m: 0
+  disturbance_period_s: 1
+  encoder_resolution_deg: 0
+  encoder_noise_deg: 0
+  speed_noise_deg_s: 0
+  divergence_error_deg: 30

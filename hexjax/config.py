@@ -8,7 +8,7 @@ field (as written in the YAML), the value and what is allowed.
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, ClassVar
+from typing import Annotated, Any, ClassVar, Literal
 
 import jax.numpy as jnp
 import numpy as np
@@ -31,6 +31,8 @@ UNITS: dict[str, dict[str, float]] = {
     "acceleration": {"m_s2": 1.0},
     "damping": {"N_m_s_rad": 1.0},
     "time": {"s": 1.0},
+    "rate": {"rad_s": 1.0},  # rad/s or 1/s, written as given (frequencies, sliding variable)
+    "stiffness": {"N_m_rad": 1.0},
 }
 
 
@@ -215,6 +217,57 @@ class WorkspaceSpec(Section):
         return np.array([getattr(self, axis) for axis in self.AXES])
 
 
+JointValue = float | tuple[float, float, float, float, float, float]  # one for all joints, or six
+
+
+class ControlSpec(Section):
+    """Sliding-mode and adaptive sliding-mode controllers (SPEC §7, thesis Chapter 4).
+
+    Defaults are the thesis's Table 5-4 where it gives them (α1, α2, K_p(0), K_d(0), ω, ξ, all
+    × I); the switching gain K, surface slope Λ, boundary layer φ and Lyapunov weight Q are
+    not in the extract and are our choices. The thesis's switching function is `sign`
+    (Eq. 4-7); the default is `tanh`, because a sign term at 1 kHz makes the torque chatter and
+    the thesis reports its ASMC torque smooth. A value is one for all joints or a list of six.
+    """
+
+    controller: Literal["asmc", "smc", "adaptive_pd"] = "asmc"
+    switching: Literal["sign", "saturation", "tanh"] = "tanh"  # switch(s) of τ_SMC
+    boundary_layer: JointValue = quantity("rate", 0.05)  # φ of saturation / tanh, on s
+    surface_slope: JointValue = quantity("rate", 50.0)  # Λ in s = q̇_e + Λ q_e
+    switching_gain: JointValue = quantity("torque", 0.1)  # K
+    kp_rate: JointValue = 0.1  # α1 (Eq. 4-37)
+    kd_rate: JointValue = 0.01  # α2 (Eq. 4-37)
+    kp_initial: JointValue = quantity("stiffness", 5.0)  # K_p(0)
+    kd_initial: JointValue = quantity("damping", 0.005)  # K_d(0)
+    natural_frequency: JointValue = quantity("rate", 5.0)  # ω of the reference error model
+    damping_ratio: JointValue = 2.0  # ξ
+    lyapunov_weight: float = Field(1.0, gt=0)  # Q = this × I (12 × 12) in P D + Dᵀ P = −Q
+
+
+class PlantSpec(Section):
+    """The simulated plant; the controller keeps the nominal model of the config."""
+
+    kind: Literal["analytic", "mjx"] = "analytic"
+    platform_mass_scale: float = Field(1.0, gt=0)  # plate mass × this in the plant only
+    payload_mass: float = quantity("mass", 0.0, ge=0)  # unmodelled, at the plate COM
+
+
+class SimulationSpec(Section):
+    """Closed-loop runs (SPEC §7): RK4 at a fixed step, disturbance, sensors, divergence."""
+
+    duration: float = quantity("time", 10.0, gt=0)
+    time_step: float = quantity("time", 1e-3, gt=0)
+    plant: PlantSpec = PlantSpec()
+    # Desired path: "thesis" (the Chapter 5.2 test path) or a CSV of poses (t, x, …, yaw, SI).
+    reference: str = "thesis"
+    disturbance_amplitude: float = quantity("torque", 0.0, ge=0)  # τ_d on every servo
+    disturbance_period: float = quantity("time", 1.0, gt=0)
+    encoder_resolution: float = quantity("angle", 0.0, ge=0)  # quantisation step; 0: ideal
+    encoder_noise: float = quantity("angle", 0.0, ge=0)  # Gaussian σ on the angle
+    speed_noise: float = quantity("angular_speed", 0.0, ge=0)  # Gaussian σ on the speed
+    divergence_error: float = quantity("angle", math.radians(30), gt=0)  # |q_e| that ends a run
+
+
 class PoseSpec(Section):
     """A platform pose: offset from home and ZYX Euler angles (SPEC §1)."""
 
@@ -290,6 +343,8 @@ class Config(Section):
     joints: JointSpec
     singularity: SingularitySpec = SingularitySpec()
     workspace: WorkspaceSpec
+    control: ControlSpec = ControlSpec()
+    simulation: SimulationSpec = SimulationSpec()
     planner: PlannerSpec = PlannerSpec()
 
     model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)

@@ -46,8 +46,97 @@ def workspace_slices(
     return _save(fig, path)
 
 
+# --- Closed-loop runs (thesis Figs 5.21–5.46). -------------------------------------------------
+
 _POSE_LABELS = ("x [mm]", "y [mm]", "z [mm]", "roll [deg]", "pitch [deg]", "yaw [deg]")
 _POSE_SCALE = np.array([1e3, 1e3, 1e3, 180 / np.pi, 180 / np.pi, 180 / np.pi])  # SI → mm, deg
+
+
+def path_3d(desired: np.ndarray, actual: np.ndarray, path: str | Path, title: str = "") -> Path:
+    """3-D view of the plate position: desired (N, 3) m against the plant's (N, 3) m."""
+    fig = plt.figure(figsize=(6, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*(np.asarray(desired) * 1e3).T, "k--", lw=1, label="desired")
+    ax.plot(*(np.asarray(actual) * 1e3).T, "C0", lw=1, label="plant")
+    ax.set(xlabel="x [mm]", ylabel="y [mm]", zlabel="z [mm]", title=title)
+    ax.legend()
+    return _save(fig, path)
+
+
+def pose_tracking(
+    t: np.ndarray, desired: np.ndarray, actual: np.ndarray, path: str | Path, title: str = ""
+) -> Path:
+    """Per-axis tracking (left) and error (right) of the plate pose; poses (N, 6) SI, t (N,) s."""
+    desired, actual = np.asarray(desired) * _POSE_SCALE, np.asarray(actual) * _POSE_SCALE
+    fig, axes = plt.subplots(6, 2, figsize=(11, 13), sharex=True, layout="constrained")
+    for i, label in enumerate(_POSE_LABELS):
+        axes[i, 0].plot(t, desired[:, i], "k--", lw=1, label="desired")
+        axes[i, 0].plot(t, actual[:, i], "C0", lw=1, label="plant")
+        axes[i, 0].set_ylabel(label)
+        axes[i, 1].plot(t, actual[:, i] - desired[:, i], "C3", lw=1)
+        axes[i, 1].set_ylabel(f"error {label}")
+    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].set_title(title)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    return _save(fig, path)
+
+
+def joint_tracking(
+    t: np.ndarray, desired: np.ndarray, actual: np.ndarray, path: str | Path, title: str = ""
+) -> Path:
+    """Crank angles of the six servos: desired (N, 6) rad against the plant's (N, 6) rad."""
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True, layout="constrained")
+    for i, ax in enumerate(axes.flat):
+        ax.plot(t, np.degrees(desired[:, i]), "k--", lw=1, label="desired")
+        ax.plot(t, np.degrees(actual[:, i]), "C0", lw=1, label="plant")
+        ax.set(ylabel=f"q{i + 1} [deg]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    return _save(fig, path)
+
+
+def servo_response(
+    t: np.ndarray,
+    runs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+    path: str | Path,
+    servo: int = 1,
+) -> Path:
+    """One servo's angle, speed, acceleration and torque, for one or more runs (overlaid).
+
+    Args:
+      t: (N,) s.
+      runs: label -> (angle rad, speed rad/s, acceleration rad/s², torque N·m), each (N,).
+      path: PNG to write.
+      servo: the servo's number, for the labels.
+    """
+    labels = (f"q{servo} [deg]", f"q̇{servo} [deg/s]", f"q̈{servo} [deg/s²]", f"τ{servo} [N·m]")
+    scales = (180 / np.pi, 180 / np.pi, 180 / np.pi, 1.0)
+    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True, layout="constrained")
+    for name, signals in runs.items():
+        for ax, signal, scale in zip(axes, signals, scales, strict=True):
+            ax.plot(t, np.asarray(signal) * scale, lw=0.8, label=name)
+    for ax, label in zip(axes, labels, strict=True):
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    return _save(fig, path)
+
+
+def adaptive_gains(
+    t: np.ndarray, kp: np.ndarray, kd: np.ndarray, path: str | Path, title: str = ""
+) -> Path:
+    """Diagonals of the adaptive gains over time: K_p (N, 6) N·m/rad, K_d (N, 6) N·m·s/rad."""
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True, layout="constrained")
+    for i in range(np.shape(kp)[1]):
+        axes[0].plot(t, kp[:, i], lw=1, label=f"joint {i + 1}")
+        axes[1].plot(t, kd[:, i], lw=1)
+    axes[0].set(ylabel="K_p diagonal [N·m/rad]", title=title)
+    axes[1].set(ylabel="K_d diagonal [N·m·s/rad]", xlabel="t [s]")
+    axes[0].legend(fontsize=8, ncol=3)
+    return _save(fig, path)
 
 
 def pareto_front(objectives: np.ndarray, pick: int, path: str | Path) -> Path:

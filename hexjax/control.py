@@ -1,0 +1,314 @@
+"""Sliding-mode and adaptive sliding-mode control of the crank angles (SPEC §7, thesis Ch. 4).
+
+Joint tracking error `q_e = q_d − q`, sliding surface `s = q̇_e + Λ q_e`.
+
+- SMC (Eq. 4-7): `τ = τ_eq + K switch(s)`, `τ_eq = M̂ (q̈_d + Λ q̇_e) + Ĉq̇ + Ĝ` from the
+  *nominal* model. The model terms are evaluated along the desired motion `(X_d, Ẋ_d)`: the
+  controller reads only the crank encoders, and the measured pose would need forward
+  kinematics every step; along a tracked path the difference is of the order of the tracking
+  error, which the switching and PD terms absorb.
+- Adaptive PD (Eq. 4-9, 4-37/4-38): `τ = K_p(t) q_e + K_d(t) q̇_e` with
+  `K̇_p = α1 (P2 q_e + P3 q̇_e) q_eᵀ`, `K̇_d = α2 (P2 q_e + P3 q̇_e) q̇_eᵀ` — full 6×6 gain
+  matrices — and `P = [[P1, P2], [P2, P3]]` from `P D + Dᵀ P = −Q`, D the reference error
+  dynamics `q̈_e + 2ξω q̇_e + ω² q_e = 0` (Eq. 4-16/4-17, 4-28).
+- ASMC (Eq. 4-39): the sum of the two.
+
+A controller is a pair of pure functions, as an optax `GradientTransformation`:
+`init(params) -> state` and `update(params, state, measurement, reference, dt) -> (tau, state)`;
+params and state are NamedTuple pytrees of arrays, so a closed loop built on them is jitted,
+vmapped over parameter sets and differentiated in its gains. The adaptive gains are
+integrated by the forward Euler rule at the control rate: the torque at step k uses K(t_k).
+"""
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from hexjax.config import ControlSpec
+from hexjax.dynamics import Model, joint_space
+from hexjax.reference import Reference
+
+__all__ = [
+    "ASMCParams",
+    "AdaptivePDParams",
+    "AdaptivePDState",
+    "Controller",
+    "EmptyState",
+    "Measurement",
+    "SWITCHING_FUNCTIONS",
+    "SlidingModeParams",
+    "adaptive_pd",
+    "adaptive_sliding_mode",
+    "error_dynamics_matrix",
+    "make_controller",
+    "params_from_config",
+    "gain_diagonals",
+    "joint_errors",
+    "sliding_mode",
+    "switch",
+    "solve_lyapunov",
+]
+
+N_JOINTS = 6
+
+
+class Measurement(NamedTuple):
+    """What the controller reads: the crank encoders.
+
+    Attributes:
+      q: (6,) crank angles, rad.
+      q_dot: (6,) crank speeds, rad/s.
+    """
+
+    q: jax.Array
+    q_dot: jax.Array
+
+
+class SlidingModeParams(NamedTuple):
+    """Parameters of the SMC term (each (6,): a diagonal, one value per joint)."""
+
+    surface_slope: jax.Array  # Λ in s = q̇_e + Λ q_e, 1/s
+    switching_gain: jax.Array  # K, N·m
+    boundary_layer: jax.Array  # φ, width of saturation / tanh on s, rad/s
+
+
+class AdaptivePDParams(NamedTuple):
+    """Parameters of the adaptive PD term (Table 5-4; each (6,) a diagonal unless stated)."""
+
+    kp_rate: jax.Array  # α1
+    kd_rate: jax.Array  # α2
+    kp_initial: jax.Array  # K_p(0), N·m/rad
+    kd_initial: jax.Array  # K_d(0), N·m·s/rad
+    natural_frequency: jax.Array  # ω, rad/s
+    damping_ratio: jax.Array  # ξ
+    lyapunov_weight: jax.Array  # () Q = this × I₁₂
+
+
+class ASMCParams(NamedTuple):
+    """Parameters of the adaptive sliding-mode controller: both terms."""
+
+    sliding: SlidingModeParams
+    adaptive: AdaptivePDParams
+
+
+class EmptyState(NamedTuple):
+    """State of a memoryless controller."""
+
+
+class AdaptivePDState(NamedTuple):
+    """State of the adaptive PD term.
+
+    Attributes:
+      kp: (6, 6) K_p(t), N·m/rad.
+      kd: (6, 6) K_d(t), N·m·s/rad.
+      error_weights: (6, 12) `[P2 P3]`, the rows of P that weigh `z = [q_e; q̇_e]` (Eq. 4-26).
+    """
+
+    kp: jax.Array
+    kd: jax.Array
+    error_weights: jax.Array
+
+
+# update(params, state, measurement, reference, dt) -> (tau (6,) N·m, state).
+UpdateFn = Callable[[Any, Any, Measurement, Reference, float], tuple[jax.Array, Any]]
+
+
+class Controller(NamedTuple):
+    """A controller as a pair of pure functions (the optax pattern)."""
+
+    init: Callable[[Any], Any]
+    update: UpdateFn
+
+
+SWITCHING_FUNCTIONS = ("sign", "saturation", "tanh")
+
+
+def switch(s: jax.Array, boundary_layer: jax.Array, kind: str) -> jax.Array:
+    """Switching function of the sliding variable, elementwise, in [−1, 1].
+
+    Args:
+      s: (6,) sliding variable, rad/s.
+      boundary_layer: (6,) φ, rad/s; unused by `sign`.
+      kind: `sign` (thesis Eq. 4-7), `saturation` (sat(s/φ), linear inside the boundary layer)
+        or `tanh` (tanh(s/φ)).
+    """
+    if kind == "sign":
+        return jnp.sign(s)
+    if kind == "saturation":
+        return jnp.clip(s / boundary_layer, -1.0, 1.0)
+    if kind == "tanh":
+        return jnp.tanh(s / boundary_layer)
+    raise ValueError(f"switching function {kind!r}: one of {', '.join(SWITCHING_FUNCTIONS)}")
+
+
+def joint_errors(measurement: Measurement, reference: Reference) -> tuple[jax.Array, jax.Array]:
+    """Tracking errors `q_e = q_d − q` (6,) rad and `q̇_e` (6,) rad/s at one step."""
+    return reference.q - measurement.q, reference.q_dot - measurement.q_dot
+
+
+def error_dynamics_matrix(natural_frequency: jax.Array, damping_ratio: jax.Array) -> jax.Array:
+    """(12, 12) `D = [[0, I], [−ω² I, −2ξω I]]` of `ż = D z`, `z = [q_e; q̇_e]` (Eq. 4-17).
+
+    Args:
+      natural_frequency: (6,) ω_i, rad/s.
+      damping_ratio: (6,) ξ_i.
+    """
+    zero, eye = jnp.zeros((N_JOINTS, N_JOINTS)), jnp.eye(N_JOINTS)
+    stiffness = jnp.diag(natural_frequency**2)
+    damping = jnp.diag(2 * damping_ratio * natural_frequency)
+    return jnp.block([[zero, eye], [-stiffness, -damping]])
+
+
+def solve_lyapunov(a: jax.Array, q: jax.Array) -> jax.Array:
+    """The symmetric P of `P A + Aᵀ P = −Q` (Eq. 4-28), A (n, n) Hurwitz, Q (n, n) symmetric.
+
+    Solved as the linear system `(I ⊗ Aᵀ + Aᵀ ⊗ I) vec(P) = −vec(Q)` (row-major vec), so it is
+    differentiable in A and Q; n² unknowns, meant for small n (12 here).
+    """
+    n = a.shape[0]
+    eye = jnp.eye(n, dtype=a.dtype)
+    operator = jnp.kron(eye, a.T) + jnp.kron(a.T, eye)
+    p = jnp.linalg.solve(operator, -q.reshape(n * n)).reshape(n, n)
+    return 0.5 * (p + p.T)
+
+
+def _adaptive_init(params: AdaptivePDParams) -> AdaptivePDState:
+    d = error_dynamics_matrix(params.natural_frequency, params.damping_ratio)
+    p = solve_lyapunov(d, params.lyapunov_weight * jnp.eye(2 * N_JOINTS, dtype=d.dtype))
+    return AdaptivePDState(
+        kp=jnp.diag(params.kp_initial),
+        kd=jnp.diag(params.kd_initial),
+        error_weights=p[N_JOINTS:],
+    )
+
+
+def _adaptive_update(
+    params: AdaptivePDParams,
+    state: AdaptivePDState,
+    measurement: Measurement,
+    reference: Reference,
+    dt: float,
+) -> tuple[jax.Array, AdaptivePDState]:
+    q_e, q_e_dot = joint_errors(measurement, reference)
+    tau = state.kp @ q_e + state.kd @ q_e_dot
+    weighted = state.error_weights @ jnp.concatenate([q_e, q_e_dot])  # P2 q_e + P3 q̇_e
+    kp_rate = params.kp_rate[:, None] * jnp.outer(weighted, q_e)  # Eq. 4-37
+    kd_rate = params.kd_rate[:, None] * jnp.outer(weighted, q_e_dot)
+    return tau, state._replace(kp=state.kp + dt * kp_rate, kd=state.kd + dt * kd_rate)
+
+
+def adaptive_pd() -> Controller:
+    """The adaptive PD compensator alone (Eq. 4-9, 4-37); params `AdaptivePDParams`."""
+    return Controller(_adaptive_init, _adaptive_update)
+
+
+def _sliding_torque(
+    nominal: Model,
+    switching: str,
+    params: SlidingModeParams,
+    measurement: Measurement,
+    reference: Reference,
+) -> jax.Array:
+    """(6,) `τ_eq + K switch(s)`, N·m, with the nominal model along the desired motion."""
+    q_e, q_e_dot = joint_errors(measurement, reference)
+    surface = q_e_dot + params.surface_slope * q_e
+    model = joint_space(nominal, reference.pose, reference.pose_dot)
+    tau_eq = (
+        model.mass_matrix @ (reference.q_ddot + params.surface_slope * q_e_dot)
+        + model.coriolis_forces
+        + model.gravity_forces
+    )
+    return tau_eq + params.switching_gain * switch(surface, params.boundary_layer, switching)
+
+
+def sliding_mode(nominal: Model, switching: str = "sign") -> Controller:
+    """Conventional SMC (Eq. 4-7); params `SlidingModeParams`, state `EmptyState`.
+
+    Args:
+      nominal: the model the controller believes in (not the plant's, in mismatch cases).
+      switching: `sign`, `saturation` or `tanh` (see `switch`).
+    """
+    switch(jnp.zeros(1), jnp.ones(1), switching)  # fail early on an unknown kind
+
+    def update(params, state, measurement, reference, dt):
+        del dt
+        return _sliding_torque(nominal, switching, params, measurement, reference), state
+
+    return Controller(lambda params: EmptyState(), update)
+
+
+def adaptive_sliding_mode(nominal: Model, switching: str = "sign") -> Controller:
+    """ASMC, `τ_SMC + τ_adap` (Eq. 4-39); params `ASMCParams`, state `AdaptivePDState`.
+
+    Args:
+      nominal: the model the controller believes in.
+      switching: `sign`, `saturation` or `tanh` (see `switch`).
+    """
+    smc = sliding_mode(nominal, switching)
+
+    def update(params, state, measurement, reference, dt):
+        tau_smc, _ = smc.update(params.sliding, EmptyState(), measurement, reference, dt)
+        tau_adap, state = _adaptive_update(params.adaptive, state, measurement, reference, dt)
+        return tau_smc + tau_adap, state
+
+    return Controller(lambda params: _adaptive_init(params.adaptive), update)
+
+
+def _per_joint(value) -> jax.Array:
+    return jnp.broadcast_to(jnp.asarray(value, dtype=float), (N_JOINTS,))
+
+
+def make_controller(nominal: Model, kind: str, switching: str = "sign") -> Controller:
+    """The controller of a kind: `asmc`, `smc` or `adaptive_pd` (params as `params_from_config`).
+
+    Args:
+      nominal: the controller's model (unused by `adaptive_pd`).
+      kind: controller name, as the config's `control.controller`.
+      switching: switching function of the SMC term (see `switch`).
+    """
+    if kind == "smc":
+        return sliding_mode(nominal, switching)
+    if kind == "adaptive_pd":
+        return adaptive_pd()
+    if kind == "asmc":
+        return adaptive_sliding_mode(nominal, switching)
+    raise ValueError(f"controller {kind!r}: one of asmc, smc, adaptive_pd")
+
+
+def _per_joint(value) -> jax.Array:
+    return jnp.broadcast_to(jnp.asarray(value, dtype=float), (N_JOINTS,))
+
+
+def params_from_config(spec: ControlSpec) -> Any:
+    """The params pytree of the controller a `control` config section names.
+
+    Returns:
+      `SlidingModeParams` (smc), `AdaptivePDParams` (adaptive_pd) or `ASMCParams` (asmc).
+    """
+    sliding = SlidingModeParams(
+        surface_slope=_per_joint(spec.surface_slope),
+        switching_gain=_per_joint(spec.switching_gain),
+        boundary_layer=_per_joint(spec.boundary_layer),
+    )
+    adaptive = AdaptivePDParams(
+        kp_rate=_per_joint(spec.kp_rate),
+        kd_rate=_per_joint(spec.kd_rate),
+        kp_initial=_per_joint(spec.kp_initial),
+        kd_initial=_per_joint(spec.kd_initial),
+        natural_frequency=_per_joint(spec.natural_frequency),
+        damping_ratio=_per_joint(spec.damping_ratio),
+        lyapunov_weight=jnp.asarray(spec.lyapunov_weight, dtype=float),
+    )
+    return {"smc": sliding, "adaptive_pd": adaptive}.get(
+        spec.controller, ASMCParams(sliding, adaptive)
+    )
+
+
+def gain_diagonals(state: Any) -> tuple[jax.Array, jax.Array]:
+    """Diagonals (6,) of K_p and K_d in a controller state; zeros for a controller without them."""
+    if isinstance(state, AdaptivePDState):
+        return jnp.diagonal(state.kp), jnp.diagonal(state.kd)
+    zeros = jnp.zeros(N_JOINTS)
+    return zeros, zeros
