@@ -65,6 +65,7 @@ simulation:  # closed loop: RK4 at 1 ms for 10 s (thesis: Simulink ode4)
     platform_mass_scale: 1
     payload_mass_kg: 0
   reference: thesis
+  reference_scale: 1
   disturbance_amplitude_N_m: 0
   disturbance_period_s: 1
   encoder_resolution_deg: 0

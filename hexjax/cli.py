@@ -170,6 +170,48 @@ def cmd_plan(args) -> None:
     console.print(f"wrote {out}")
 
 
+def _summary_table(title: str, summary: dict) -> Table:
+    table = Table(title=title)
+    for column in ["axis", "RMSE", "max |error|"]:
+        table.add_column(column, justify="right")
+    for axis, rmse in summary["rmse"].items():
+        table.add_row(axis, f"{rmse:.4f}", f"{summary['max_error'][axis]:.4f}")
+    return table
+
+
+def cmd_simulate(args) -> None:
+    from hexjax import simulate
+    from hexjax.kinematics import UnreachablePoseError
+
+    if args.all:
+        with run_directory("simulate", args.out, None, seed=args.seed) as out:
+            simulate.run_cases(
+                args.config, out, plant=args.plant, seed=args.seed,
+                progress=lambda name: console.print(f"running {name}"),
+            )
+        console.print(f"wrote {out / 'report.md'}")
+        return
+    config, title = simulate.configure(
+        args.config, case=args.case, reference_csv=args.reference,
+        controller_params=args.controller_params, plant=args.plant,
+    )
+    with run_directory("simulate", args.out, config, seed=args.seed) as out:
+        try:
+            result = simulate.run_config(config, args.seed)
+        except (FileNotFoundError, UnreachablePoseError) as err:
+            console.print(f"[red]{err}[/red]")
+            raise SystemExit(2) from None
+        summary = simulate.write_run(out, result, title)
+    console.print(_summary_table(f"{title}: plate pose error (mm, deg)", summary))
+    state = f"diverged at {summary['diverged_at_s']:.3f} s" if summary["diverged"] else "bounded"
+    console.print(
+        f"{state}; chattering {summary['chattering']:.4g} N·m/s; max |τ| "
+        f"{summary['max_abs_torque_Nm']:.3g} N·m; compile {result.compile_s:.1f} s, "
+        f"run {result.run_s:.2f} s"
+    )
+    console.print(f"wrote {out}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hexjax",
@@ -201,6 +243,17 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument(
         "--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint"
     )
+
+    sim = verb("simulate", cmd_simulate, "Closed-loop SMC / ASMC runs (thesis Chapter 5.2).")
+    which = sim.add_mutually_exclusive_group()
+    which.add_argument("--case", default=None, help="case name in configs/cases/, or a case file")
+    which.add_argument("--all", action="store_true", help="every case, and a markdown report")
+    sim.add_argument("--reference", default=None, metavar="CSV",
+                     help="pose path to track (columns t, x, y, z, roll, pitch, yaw; SI)")
+    sim.add_argument("--controller-params", default=None, metavar="YAML",
+                     help="a `control:` section overriding the controller's parameters")
+    sim.add_argument("--plant", choices=["analytic", "mjx"], default=None,
+                     help="plant (default: the case's or config's)")
     return parser
 
 

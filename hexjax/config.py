@@ -260,6 +260,7 @@ class SimulationSpec(Section):
     plant: PlantSpec = PlantSpec()
     # Desired path: "thesis" (the Chapter 5.2 test path) or a CSV of poses (t, x, …, yaw, SI).
     reference: str = "thesis"
+    reference_scale: float = Field(1.0, gt=0)  # amplitude factor of the thesis test path
     disturbance_amplitude: float = quantity("torque", 0.0, ge=0)  # τ_d on every servo
     disturbance_period: float = quantity("time", 1.0, gt=0)
     encoder_resolution: float = quantity("angle", 0.0, ge=0)  # quantisation step; 0: ideal

@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 
 from hexjax import control, integrate, kinematics, mjx_plant, plots, reference
-from hexjax.config import Config, ConfigError, parse_config
+from hexjax.config import Config, ConfigError, load_config, parse_config
 from hexjax.dynamics import Model, build_model
 from hexjax.runs import write_json
 
@@ -309,25 +309,25 @@ def plant_config(config: Config) -> Config:
     )
 
 
-def build_reference(config: Config, csv: str | Path | None = None) -> reference.Reference:
-    """The desired motion of a run: the thesis test path or a CSV of poses, checked for reach.
+def build_reference(config: Config) -> reference.Reference:
+    """The desired motion of a run, checked for reach: the config's `simulation.reference`.
 
-    A CSV path (`csv`, else the config's `simulation.reference` unless "thesis") is
-    interpolated and held at its last pose; the run lasts the config's duration or the CSV's,
-    whichever is longer.
+    "thesis" is the Chapter 5.2 test path (amplitudes × `reference_scale`); anything else a
+    CSV of poses, interpolated and held at its last pose; the run lasts the config's duration
+    or the CSV's, whichever is longer.
 
     Raises:
       FileNotFoundError: the CSV is missing (for case 4: it needs `hexjax plan` output).
       kinematics.UnreachablePoseError: the path leaves the reachable workspace.
     """
     sim = config.simulation
-    source = sim.reference if csv is None else str(csv)
     dt = sim.time_step
-    if source == "thesis":
+    if sim.reference == "thesis":
         times = jnp.arange(round(sim.duration / dt)) * dt
-        poses = reference.sample_path(lambda t: reference.thesis_test_path(t, sim.duration), times)
+        path_at = lambda t: reference.thesis_test_path(t, sim.duration, sim.reference_scale)
+        poses = reference.sample_path(path_at, times)
     else:
-        path = Path(source)
+        path = Path(sim.reference)
         if not path.exists():
             raise FileNotFoundError(
                 f"reference {path} does not exist: a planned path needs `hexjax plan` output "
@@ -338,10 +338,9 @@ def build_reference(config: Config, csv: str | Path | None = None) -> reference.
         end = max(sim.duration, float(sample_times[-1] - sample_times[0]))
         times = sample_times[0] + np.arange(round(end / dt)) * dt
         poses = reference.interpolate_poses(sample_times, sample_poses, times)
-    desired = reference.joint_reference(
-        config.geometry, jnp.asarray(times), *map(jnp.asarray, poses)
-    )
-    reference.check_reachable(config.geometry, desired)
+    geom = config.geometry
+    desired = reference.joint_reference(geom, jnp.asarray(times), *map(jnp.asarray, poses))
+    reference.check_reachable(geom, desired)
     return desired
 
 
@@ -356,12 +355,10 @@ def load_case(path: str | Path, config: str | Path | None = None) -> Config:
       ConfigError: unreadable file or invalid merged config.
     """
     path = Path(path)
-    try:
-        overlay = yaml.safe_load(path.read_text()) or {}
-        base_path = Path(config) if config is not None else path.parent / overlay["base"]
-        base = yaml.safe_load(base_path.read_text())
-    except (OSError, yaml.YAMLError, KeyError) as err:
-        raise ConfigError(f"cannot read case {path}: {err!r}") from None
+    overlay = _read_yaml(path) or {}
+    if config is None and "base" not in overlay:
+        raise ConfigError(f"case {path}: no `base:` config named, and none given")
+    base = _read_yaml(Path(config) if config is not None else path.parent / overlay["base"])
     overlay.pop("base", None)
     overlay.pop("title", None)
     return parse_config(_merge(base, overlay))
@@ -369,8 +366,14 @@ def load_case(path: str | Path, config: str | Path | None = None) -> Config:
 
 def case_title(path: str | Path) -> str:
     """The `title:` of a case file, or its name."""
-    path = Path(path)
-    return (yaml.safe_load(path.read_text()) or {}).get("title", path.stem)
+    return (_read_yaml(path) or {}).get("title", Path(path).stem)
+
+
+def _read_yaml(path: str | Path) -> Any:
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as err:
+        raise ConfigError(f"cannot read {path}: {err}") from None
 
 
 def _merge(base: dict, overlay: dict) -> dict:
@@ -383,13 +386,56 @@ def _merge(base: dict, overlay: dict) -> dict:
     return out
 
 
-def with_controller_params(config: Config, overlay: dict) -> Config:
-    """The config with its `control` section overridden by `overlay` (`{control: {...}}`)."""
-    if set(overlay) - {"control"}:
-        raise ConfigError(
-            f"controller params: only a `control:` section is allowed, got {sorted(overlay)}"
-        )
-    return parse_config(_merge(config.to_yaml_dict(), overlay))
+CASE_DIR = Path("configs/cases")
+
+
+def case_path(case: str | Path) -> Path:
+    """A case file: `case` itself if it is a file, else `configs/cases/<case>.yaml`."""
+    path = Path(case)
+    return path if path.is_file() else CASE_DIR / f"{case}.yaml"
+
+
+def configure(
+    config: str | Path,
+    *,
+    case: str | Path | None = None,
+    reference_csv: str | Path | None = None,
+    controller_params: str | Path | None = None,
+    plant: str | None = None,
+) -> tuple[Config, str]:
+    """The config of one run, and its title: a base config, a case on it, then overrides.
+
+    Args:
+      config: base config YAML.
+      case: case name or file (see `load_case`); none: the base config as it is.
+      reference_csv: a pose CSV to track instead of the case's path.
+      controller_params: YAML file of a `control:` section overriding the controller's
+        parameters (as the tuning job writes them).
+      plant: "analytic" or "mjx", instead of the case's plant.
+
+    Raises:
+      ConfigError: unreadable files or an invalid result.
+    """
+    if case is None:
+        cfg, title = load_config(config), "ASMC, nominal analytic plant"
+    else:
+        cfg, title = load_case(case_path(case), config), case_title(case_path(case))
+    overlay: dict[str, Any] = {}
+    if controller_params is not None:
+        params = _read_yaml(controller_params)
+        if not isinstance(params, dict) or set(params) - {"control"}:
+            raise ConfigError(f"{controller_params}: expected only a `control:` section")
+        overlay.update(params)
+    simulation: dict[str, Any] = {}
+    if reference_csv is not None:
+        simulation["reference"] = str(reference_csv)
+    if plant is not None:
+        simulation["plant"] = {"kind": plant}
+    if simulation:
+        overlay["simulation"] = simulation
+    if overlay:
+        cfg = parse_config(_merge(cfg.to_yaml_dict(), overlay))
+    return cfg, title
 
 
 @dataclasses.dataclass(frozen=True)
@@ -413,10 +459,10 @@ class RunResult:
     run_s: float
 
 
-def run_config(config: Config, *, csv: str | Path | None = None, seed: int = 0) -> RunResult:
+def run_config(config: Config, seed: int = 0) -> RunResult:
     """Simulate what a config describes: its controller on its plant along its reference."""
     sim = config.simulation
-    desired = build_reference(config, csv)
+    desired = build_reference(config)
     plant_cfg = plant_config(config)
     if sim.plant.kind == "mjx":
         plant_arg = mjx_plant.make_plant(plant_cfg, timestep=sim.time_step)
@@ -629,3 +675,52 @@ def write_report(
     path = Path(out) / "report.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def run_cases(
+    config: str | Path,
+    out: Path,
+    *,
+    plant: str | None = None,
+    seed: int = 0,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[dict[str, dict], dict[str, str]]:
+    """Run every case of `CASE_TABLES` into `out/<case>/`, then write `out/report.md`.
+
+    A case that cannot run (case 4 without `hexjax plan` output, a path out of reach) is
+    reported, not fatal.
+
+    Args:
+      config: base config YAML of every case.
+      out: report folder.
+      plant: "analytic" or "mjx" for every case; none: each case's own.
+      seed: sensor-noise seed.
+      progress: called with each case name before it runs.
+
+    Returns:
+      case name -> summary of those that ran, and case name -> why the others did not.
+    """
+    summaries, problems, servo1 = {}, {}, {}
+    for _, names, _ in CASE_TABLES:
+        for name in names:
+            if progress is not None:
+                progress(name)
+            try:
+                cfg, title = configure(config, case=name, plant=plant)
+                result = run_config(cfg, seed)
+            except (FileNotFoundError, kinematics.UnreachablePoseError) as err:
+                problems[name] = str(err)
+                continue
+            case_out = Path(out) / name
+            case_out.mkdir(parents=True, exist_ok=True)
+            cfg.dump(case_out / "config.yaml")
+            summaries[name] = write_run(case_out, result, title)
+            if name.startswith("case3"):
+                servo1[title] = (result.desired.time, _servo_signals(result, 0))
+    if len(servo1) == 2:
+        (t, _), *_ = servo1.values()
+        signals = {title: run for title, (_, run) in servo1.items()}
+        plots.servo_response(t, signals, Path(out) / "case3_servo1.png", servo=1)
+    write_report(out, summaries, problems, plant or "case's own")
+    write_json(Path(out) / "summary.json", {"cases": summaries, "not_run": problems})
+    return summaries, problems
