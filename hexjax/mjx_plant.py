@@ -12,7 +12,8 @@ call). The plant defaults to the conjugate-gradient solver, which factors nothin
 forward-mode (`jax.jvp`, `jax.jacfwd`) works with any count.
 
 The plant reads `qpos`/`qvel`, never `xpos`/`xmat`: after a step those still hold the
-kinematics of the state before it.
+kinematics of the state before it. MJX relies on NumPy rank promotion, so its calls here run
+with `jax.numpy_rank_promotion("allow")` whatever the caller's setting.
 """
 
 import dataclasses
@@ -204,7 +205,8 @@ def init_data(plant: Plant, pose: jax.Array | None = None) -> mjx.Data:
     data = mjx.make_data(plant.model)
     if pose is not None:
         data = data.replace(qpos=qpos_at_pose(plant, jnp.asarray(pose, data.qpos.dtype)))
-    return mjx.forward(plant.model, data)
+    with jax.numpy_rank_promotion("allow"):
+        return mjx.forward(plant.model, data)
 
 
 def step(plant: Plant, data: mjx.Data, tau: jax.Array) -> mjx.Data:
@@ -213,7 +215,8 @@ def step(plant: Plant, data: mjx.Data, tau: jax.Array) -> mjx.Data:
     Torques beyond the servo's torque limit are clipped by the actuators' control range.
     Pure, for `lax.scan`; vmap with `in_axes=(None, 0, 0)`.
     """
-    return mjx.step(plant.model, data.replace(ctrl=tau))
+    with jax.numpy_rank_promotion("allow"):
+        return mjx.step(plant.model, data.replace(ctrl=tau))
 
 
 def plate_pose(plant: Plant, data: mjx.Data) -> jax.Array:
@@ -231,7 +234,8 @@ def crank_state(plant: Plant, data: mjx.Data) -> tuple[jax.Array, jax.Array]:
 def loop_violation(plant: Plant, data: mjx.Data) -> jax.Array:
     """(6,) distance, m, between each rod's far end and its platform joint, at `data.qpos`."""
     model = plant.model
-    data = mjx.kinematics(model, data)
+    with jax.numpy_rank_promotion("allow"):
+        data = mjx.kinematics(model, data)
     rods = np.asarray(plant.mj_model.eq_obj1id)
     plate = np.asarray(plant.mj_model.eq_obj2id)
     anchors = model.eq_data[:, :6]
