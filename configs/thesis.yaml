@@ -1,30 +1,63 @@
-# PROVISIONAL geometry: being fitted by scripts/fit_geometry.py; values will change.
+# hexjax default config: the hexapod of the 2021 thesis, as far as it can be rebuilt.
+#
+# The thesis's table of dimensions is lost from its text; its workspace (Chapter 3.1) and
+# plate mass are not. The geometry and the pose limits below were found by
+# `scripts/fit_geometry.py` (an evolution strategy over 12 parameters: radii, pair angles,
+# crank and rod lengths, crank-plane angle, home height, servo angle limit, the two joint
+# cone limits and the type II threshold) so that the single-axis workspace scan
+# (`hexjax workspace`) reproduces the thesis's bounds, x, y ±200 mm, z −50…+140 mm,
+# roll/pitch/yaw ±15°, each within 10%. Refine a changed design with
+#     python scripts/fit_geometry.py --config configs/thesis.yaml --refine
+# Every physical value carries its unit in its key (_mm or _m, _deg or _rad, ...).
+
 geometry:
-  base_radius_mm: 200
-  platform_radius_mm: 150
-  base_pair_angle_deg: 20
-  platform_pair_angle_deg: 80
-  crank_length_mm: 100
-  rod_length_mm: 300
-  crank_plane_angle_deg: 90
+  base_radius_mm: 535.244            # r_b, circle of servo shaft centres
+  platform_radius_mm: 417.652        # r_p, circle of platform joint centres
+  base_pair_angle_deg: 34.710        # μ, between the two shafts of a pair
+  platform_pair_angle_deg: 39.420    # ζ, between the two platform joints of a pair
+  crank_length_mm: 369.032           # a, shaft axis to crank-tip joint centre
+  rod_length_mm: 809.431             # s, joint centre to joint centre
+  crank_plane_angle_deg: -43.289     # crank plane direction from the radial direction
+  home_height_mm: 579.525            # h0; null would level the cranks at home
+  branch: 1                          # IK assembly branch (+1: asin, −1: π − asin)
+
 inertia:
-  platform_mass_kg: 2.2639
-  platform_inertia_kg_m2: [0.015, 0.015, 0.03]
-  crank_mass_kg: 0.05
-  crank_com_mm: 40
-  crank_inertia_kg_m2: 1.0e-4
-  rod_mass_kg: 0.03
+  platform_mass_kg: 2.2639           # thesis, Chapter 5.2
+  # Uniform disc of radius 450 mm: m r²/4, m r²/4, m r²/2.
+  platform_inertia_kg_m2: [0.1146, 0.1146, 0.2292]
+  platform_com_mm: [0.0, 0.0, 0.0]
+  crank_mass_kg: 0.18                # aluminium arm with hub
+  crank_com_mm: 150.0                # from the shaft, along the arm
+  crank_inertia_kg_m2: 0.0072        # arm about the shaft (≈ m a²/3)
+  rotor_inertia_kg_m2: 0.0           # servo rotor reflected to the output; 0: not modelled
+  rod_mass_kg: 0.10                  # carbon tube with two rod ends
+  gravity_m_s2: 9.81
+
+friction:
+  viscous_N_m_s_rad: 0.0
+  coulomb_N_m: 0.0
+  coulomb_speed_rad_s: 0.01
+
 servo:
-  model: test
-  angle_limit_deg: 80
-  speed_limit_rad_s: 5
-  acceleration_limit_rad_s2: 40
-  torque_limit_N_m: 8
-singularity:
-  type2_threshold: 0.02
+  # ROBOTIS Dynamixel MX-106 at 12 V (datasheet): stall torque 8.4 N·m, no-load speed
+  # 45 rpm = 4.712 rad/s; its profile acceleration tops out at 254 × 8.583 deg/s².
+  # It turns a full circle; the crank's travel is limited by mechanical stops at ±angle_limit.
+  model: Dynamixel MX-106 (12 V)
+  angle_limit_deg: 77.270
+  speed_limit_rad_s: 4.712
+  acceleration_limit_deg_s2: 2180.0
+  torque_limit_N_m: 8.4
+
 joints:
-  crank_cone_limit_deg: 40
-  platform_cone_limit_deg: 40
+  # Each ball joint's housing is aligned with its rod at home; these are the largest
+  # deflections from that axis (fitted; rod ends typically allow 15–30°).
+  crank_cone_limit_deg: 21.910
+  platform_cone_limit_deg: 18.254
+
+singularity:
+  characteristic_length_mm: null     # null: the platform radius
+  type2_threshold: 0.2378            # least allowed σ_min/σ_max of the Plücker matrix (fitted)
+
 workspace:
   x_mm: [-200, 200]
   y_mm: [-200, 200]

@@ -12,7 +12,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax.geometry import Geometry, base_joints, crank_directions, platform_joints_local
+from hexjax.geometry import (
+    Geometry,
+    base_joints,
+    crank_axes,
+    crank_directions,
+    platform_joints_local,
+)
 from hexjax.rotations import euler_zyx_to_matrix
 
 __all__ = [
@@ -103,11 +109,39 @@ def ik_margin(geom: Geometry, pose: jax.Array) -> jax.Array:
     return 1.0 - jnp.abs(_reach_ratio(_leg_equation(geom, pose)))
 
 
+def _rod_in_joint_frames(geom: Geometry, pose: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Unit rod directions (6, 3), crank tip → plate, in each crank's frame and the plate's.
+
+    A crank's frame has axes (arm, shaft axis, arm normal in the crank plane).
+    """
+    q = inverse_kinematics(geom, pose)
+    rod = (platform_joints(geom, pose) - crank_tips(geom, q)) / geom.rod_length
+    beta = crank_directions(geom)
+    arm = jnp.stack([jnp.cos(q) * jnp.cos(beta), jnp.cos(q) * jnp.sin(beta), jnp.sin(q)], axis=-1)
+    normal = jnp.stack(
+        [-jnp.sin(q) * jnp.cos(beta), -jnp.sin(q) * jnp.sin(beta), jnp.cos(q)], axis=-1
+    )
+    in_crank = jnp.stack(
+        [jnp.sum(rod * arm, -1), jnp.sum(rod * crank_axes(geom), -1), jnp.sum(rod * normal, -1)],
+        axis=-1,
+    )
+    in_plate = rod @ euler_zyx_to_matrix(pose[3:])
+    return in_crank, in_plate
+
+
+def _angle_between(u: jax.Array, v: jax.Array) -> jax.Array:
+    """Angles, rad, between unit vectors u, v (..., 3); differentiable at 0."""
+    sine = jnp.sqrt(jnp.maximum(jnp.sum(jnp.cross(u, v) ** 2, axis=-1), 1e-30))
+    return jnp.arctan2(sine, jnp.sum(u * v, axis=-1))
+
+
 def joint_cone_angles(geom: Geometry, pose: jax.Array) -> jax.Array:
     """Deflection of each spherical joint from its housing axis, rad.
 
-    The crank-tip joint's axis is the crank's normal in its plane (vertical at λ = 0); the
-    platform joint's axis is the plate normal. Each angle is between that axis and the rod.
+    Each joint's housing is mounted along the rod's direction at home (the usual practice,
+    which centres the joint's cone on the home pose): the crank-tip housing is fixed in its
+    crank, the platform housing in the plate. The deflection is the angle between the rod
+    and that axis, 0 at home.
 
     Args:
       geom: hexapod geometry.
@@ -116,16 +150,9 @@ def joint_cone_angles(geom: Geometry, pose: jax.Array) -> jax.Array:
     Returns:
       (6, 2) angles, rad: column 0 the crank-tip joints, column 1 the platform joints.
     """
-    q = inverse_kinematics(geom, pose)
-    rod = (platform_joints(geom, pose) - crank_tips(geom, q)) / geom.rod_length
-    beta = crank_directions(geom)
-    crank_normal = jnp.stack(
-        [-jnp.sin(q) * jnp.cos(beta), -jnp.sin(q) * jnp.sin(beta), jnp.cos(q)], axis=-1
-    )
-    plate_normal = euler_zyx_to_matrix(pose[3:])[:, 2]
-    cos_tip = jnp.sum(rod * crank_normal, axis=-1)
-    cos_plate = rod @ plate_normal
-    return jnp.arccos(jnp.clip(jnp.stack([cos_tip, cos_plate], axis=-1), -1.0, 1.0))
+    crank, plate = _rod_in_joint_frames(geom, pose)
+    crank_home, plate_home = _rod_in_joint_frames(geom, jnp.zeros_like(pose))
+    return jnp.stack([_angle_between(crank, crank_home), _angle_between(plate, plate_home)], -1)
 
 
 def jacobian(geom: Geometry, pose: jax.Array) -> jax.Array:

@@ -31,13 +31,13 @@ SPACE = [
     ("platform_radius", 0.20, 0.80),
     ("base_pair_angle", np.radians(5), np.radians(60)),
     ("platform_pair_angle", np.radians(5), np.radians(110)),
-    ("crank_length", 0.05, 0.30),
+    ("crank_length", 0.05, 0.45),
     ("rod_length", 0.20, 1.00),
     ("crank_plane_angle", np.radians(-180), np.radians(180)),
     ("home_height", 0.08, 1.00),
     ("angle_limit", np.radians(40), np.radians(90)),
-    ("crank_cone_limit", np.radians(20), np.radians(60)),
-    ("platform_cone_limit", np.radians(20), np.radians(60)),
+    ("crank_cone_limit", np.radians(8), np.radians(60)),
+    ("platform_cone_limit", np.radians(8), np.radians(60)),
     ("type2_threshold", 0.0, 0.3),
 ]
 GEOMETRY_FIELDS = [name for name, *_ in SPACE[:8]]
@@ -46,6 +46,19 @@ GEOMETRY_FIELDS = [name for name, *_ in SPACE[:8]]
 def _design(geom, length_ratio, x):
     g = geom.replace(**dict(zip(GEOMETRY_FIELDS, x[:8], strict=True)))
     return g, PoseLimits(x[8], x[9:11], x[11], length_ratio * x[1])
+
+
+def design_vector(config):
+    """The config's own values of the searched parameters, SI, in `SPACE` order."""
+    geom = config.geometry
+    values = {name: float(getattr(geom, name)) for name in GEOMETRY_FIELDS}
+    values.update(
+        angle_limit=config.servo.angle_limit,
+        crank_cone_limit=config.joints.crank_cone_limit,
+        platform_cone_limit=config.joints.platform_cone_limit,
+        type2_threshold=config.singularity.type2_threshold,
+    )
+    return np.array([values[name] for name, *_ in SPACE])
 
 
 def _loss(signed):
@@ -68,9 +81,17 @@ def batched_loss(geom, length_ratio, n_grid=61, n_bisect=8):
     return jax.jit(jax.vmap(one))
 
 
-def evolve(loss, lo, hi, rng, n_population, n_generations, n_elite=64):
-    """Elitist evolution strategy over the box [lo, hi]; returns the best candidate found."""
-    population = lo + rng.random((n_population, lo.size)) * (hi - lo)
+def evolve(loss, lo, hi, rng, n_population, n_generations, n_elite=64, start=None, spread=0.1):
+    """Elitist evolution strategy over the box [lo, hi]; returns the best candidate found.
+
+    The first population is uniform in the box, or Gaussian around `start` (spread × range);
+    the mutation step shrinks geometrically from `spread` to `spread / 20` of the range.
+    """
+    if start is None:
+        population = lo + rng.random((n_population, lo.size)) * (hi - lo)
+    else:
+        noise = spread * (hi - lo) * rng.standard_normal((n_population - 1, lo.size))
+        population = np.clip(np.concatenate([start[None], start + noise]), lo, hi)
     best_x, best_f = None, np.inf
     for generation in range(n_generations):
         f = np.asarray(loss(jnp.asarray(population)))
@@ -80,7 +101,7 @@ def evolve(loss, lo, hi, rng, n_population, n_generations, n_elite=64):
             best_x, best_f = population[order[0]], f[order[0]]
         print(f"generation {generation:3d}: best loss {best_f:.5f}", flush=True)
         elites = population[order[:n_elite]]
-        step = 0.1 * (0.005 / 0.1) ** (generation / max(n_generations - 1, 1))
+        step = spread * 0.05 ** (generation / max(n_generations - 1, 1))
         parents = elites[rng.integers(0, n_elite, n_population - n_elite)]
         children = parents + step * (hi - lo) * rng.standard_normal(parents.shape)
         population = np.clip(np.concatenate([elites, children]), lo, hi)
@@ -93,6 +114,9 @@ def main():
     parser.add_argument("--samples", type=int, default=256, help="population size")
     parser.add_argument("--generations", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--refine", action="store_true", help="start around the config's own design, not at random"
+    )
     args = parser.parse_args()
     config = load_config(args.config)
     geom = config.geometry
@@ -101,7 +125,12 @@ def main():
     lo = np.array([s[1] for s in SPACE])
     hi = np.array([s[2] for s in SPACE])
     loss = batched_loss(geom, length_ratio)
-    x = evolve(loss, lo, hi, np.random.default_rng(args.seed), args.samples, args.generations)
+    rng = np.random.default_rng(args.seed)
+    if args.refine:
+        x = evolve(loss, lo, hi, rng, args.samples, args.generations, start=design_vector(config),
+                   spread=0.02)
+    else:
+        x = evolve(loss, lo, hi, rng, args.samples, args.generations)
     g, limits = _design(geom, length_ratio, jnp.asarray(x))
     bounds = single_axis_bounds(g, limits).bounds
     for (name, *_), v in zip(SPACE, x, strict=True):

@@ -61,7 +61,7 @@ def test_geometry_is_a_pytree_with_array_leaves():
     "section, key, value, expected",
     [
         ("geometry", "crank_length_mm", -5.0, r"geometry\.crank_length_mm = -5\.0: must be > 0 mm"),
-        ("geometry", "rod_length_mm", 1.0, r"rod_length is too short"),
+        ("geometry", "rod_length_mm", 1.0, r"the rods cannot reach the home pose \(leg 1 margin"),
         ("geometry", "branch", 3, r"branch = 3: must be \+1 or -1"),
         ("geometry", "crank_length_mmm", 5.0, r"crank_length_mmm: unknown key; allowed here"),
         ("geometry", "crank_length", 5.0, r"needs a unit in its key: one of crank_length_mm"),
@@ -81,6 +81,15 @@ def test_geometry_is_a_pytree_with_array_leaves():
 def test_bad_values_name_field_value_and_range(raw, section, key, value, expected):
     with pytest.raises(ConfigError, match=expected):
         parse_config(with_value(raw, section, key, value))
+
+
+def test_level_home_needs_a_long_enough_rod(raw):
+    data = copy.deepcopy(raw)
+    data["geometry"]["home_height_mm"] = None
+    parse_config(data)
+    data["geometry"]["rod_length_mm"] = 1.0
+    with pytest.raises(ConfigError, match=r"rod_length is too short .* with the cranks horizontal"):
+        parse_config(data)
 
 
 def test_servo_limit_below_home_angles(raw):
