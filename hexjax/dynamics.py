@@ -2,13 +2,17 @@
 
 The Lagrangian `L = T(X, Ẋ) − V(X)` is written in the platform pose `X` (SPEC §1); every body's
 motion follows from `X` through the closed-form inverse kinematics, and every term of the
-equations of motion comes from the two energies by automatic differentiation — no finite
+equations of motion is an exact derivative by automatic differentiation — no finite
 differences and no hand-derived Jacobians. The task-space equation is
 
     M_t(X) Ẍ + h(X, Ẋ) = Jᵀ (τ − F(q̇) + τ_d),
 
 with `M_t = ∂²T/∂Ẋ²`, `h = (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X + ∂V/∂X` (Euler–Lagrange), `J = ∂q/∂X` and
-`τ·q̇ = (Jᵀτ)·Ẋ` (virtual power). Bodies:
+`τ·q̇ = (Jᵀτ)·Ẋ` (virtual power). `M_t` and the velocity terms of `h` are evaluated in the
+equivalent virtual-power form, body velocities and accelerations pushed forward through the IK
+and momentum rates pulled back (`mass_matrix`, `_inertial_forces`), several times cheaper than
+differentiating T twice; `tests/test_dynamics.py` checks them against the literal
+Euler–Lagrange derivatives of `kinetic_energy` and `potential_energy`. Bodies:
 
 - plate: mass, inertia about its COM in body axes, COM offset; its angular velocity read off
   `Rᵀ Ṙ` (platform frame; `Ṙ Rᵀ` gives the same in the base frame);
@@ -293,12 +297,6 @@ def friction_torque(model: Model, q_dot: jax.Array) -> jax.Array:
     return model.viscous_friction * q_dot + coulomb
 
 
-def _crank_speeds(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
-    """(6,) `q̇ = J Ẋ`, rad/s, by a forward-mode product through the IK."""
-    ik = lambda x: inverse_kinematics(model.geometry, x)
-    return jax.jvp(ik, (pose,), (pose_dot,))[1]
-
-
 def inverse_dynamics(
     model: Model, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
 ) -> jax.Array:
@@ -311,9 +309,9 @@ def inverse_dynamics(
     Returns:
       (6,) τ, N·m, one per crank.
     """
+    jac = jacobian(model.geometry, pose)
     wrench = _inertial_forces(model, pose, pose_dot, pose_ddot) + gravity_forces(model, pose)
-    tau_rigid = jnp.linalg.solve(jacobian(model.geometry, pose).T, wrench)
-    return tau_rigid + friction_torque(model, _crank_speeds(model, pose, pose_dot))
+    return jnp.linalg.solve(jac.T, wrench) + friction_torque(model, jac @ pose_dot)
 
 
 def forward_dynamics(
@@ -335,10 +333,11 @@ def forward_dynamics(
     Returns:
       (6,) Ẍ, m/s² on [x, y, z], rad/s² on [γ, β, α].
     """
-    crank_torque = tau - friction_torque(model, _crank_speeds(model, pose, pose_dot))
+    jac = jacobian(model.geometry, pose)
+    crank_torque = tau - friction_torque(model, jac @ pose_dot)
     if tau_dist is not None:
         crank_torque = crank_torque + tau_dist
-    wrench = jacobian(model.geometry, pose).T @ crank_torque - bias_forces(model, pose, pose_dot)
+    wrench = jac.T @ crank_torque - bias_forces(model, pose, pose_dot)
     return cho_solve(cho_factor(mass_matrix(model, pose)), wrench)
 
 

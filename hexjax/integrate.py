@@ -53,8 +53,8 @@ def rk4_step(
       y at t + dt.
     """
 
-    def axpy(a, dy, base):
-        return jax.tree.map(lambda b, d: b + a * d, base, dy)
+    def axpy(a, dy, base):  # base + a·dy, leaf by leaf, in the state's own dtypes
+        return jax.tree.map(lambda b, d: b + (a * d).astype(b.dtype), base, dy)
 
     def stage(carry, coefficients):
         k_prev, y_next = carry
