@@ -4,7 +4,8 @@ The thesis's table of dimensions is lost; its workspace (Chapter 3.1) is not:
 x, y ±200 mm, z −50…+140 mm, roll/pitch/yaw ±15°. This script searches geometry and limit
 values for a design whose `hexjax.workspace.single_axis_bounds` reproduces those bounds:
 an elitist evolution strategy whose every generation is one vmapped, jitted call,
-minimising the summed squared log-ratio of the 12 scanned bounds to the thesis's.
+minimising the summed squared log-ratio of the 12 scanned bounds to the thesis's, with
+penalties that keep the planner's target and the controller's test path inside the limits.
 
     python scripts/fit_geometry.py --config configs/thesis.yaml
 
@@ -18,13 +19,28 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import load_config
-from hexjax.workspace import PoseLimits, half_axis_extents, single_axis_bounds
+from hexjax.workspace import PoseLimits, half_axis_extents, pose_margins, single_axis_bounds
 
 jax.config.update("jax_enable_x64", True)
 
 TARGET = np.array(
     [[-0.200, 0.200], [-0.200, 0.200], [-0.050, 0.140]] + [[-np.radians(15), np.radians(15)]] * 3
 )
+# Poses the design must hold with room to spare: the planner's target (thesis Chapter 5.1)
+# and the controller's test path (Chapter 5.2, x = y = 100 sin δ mm, z = 40 sin δ mm).
+_DELTA = np.linspace(0, 2 * np.pi, 41)
+REQUIRED_POSES = np.concatenate(
+    [
+        np.array([[-0.05, 0.05, -0.02, *np.radians([-4.0, -6.0, -5.0])]]),
+        np.stack(
+            [0.1 * np.sin(_DELTA), 0.1 * np.sin(_DELTA), 0.04 * np.sin(_DELTA)]
+            + [np.zeros_like(_DELTA)] * 3,
+            axis=-1,
+        ),
+    ]
+)
+REQUIRED_MARGIN = 0.01  # least margin of every limit at the required poses
+
 # name, lo, hi (SI); the search space.
 SPACE = [
     ("base_radius", 0.20, 0.80),
@@ -76,7 +92,9 @@ def batched_loss(geom, length_ratio, n_grid=61, n_bisect=8):
         g, limits = _design(geom, length_ratio, x)
         # Scan ranges just past the thesis's: a larger extent scores the same as the range.
         signed, _ = half_axis_extents(g, limits, 0.4, np.radians(40), n_grid, n_bisect)
-        return _loss(signed)
+        margins = jax.vmap(lambda p: jnp.stack(pose_margins(g, limits, p)))(REQUIRED_POSES)
+        shortfall = jnp.maximum(REQUIRED_MARGIN - jnp.nan_to_num(margins, nan=-1.0), 0.0)
+        return _loss(signed) + 1e3 * jnp.sum(shortfall**2)
 
     return jax.jit(jax.vmap(one))
 
@@ -127,8 +145,16 @@ def main():
     loss = batched_loss(geom, length_ratio)
     rng = np.random.default_rng(args.seed)
     if args.refine:
-        x = evolve(loss, lo, hi, rng, args.samples, args.generations, start=design_vector(config),
-                   spread=0.02)
+        x = evolve(
+            loss,
+            lo,
+            hi,
+            rng,
+            args.samples,
+            args.generations,
+            start=design_vector(config),
+            spread=0.02,
+        )
     else:
         x = evolve(loss, lo, hi, rng, args.samples, args.generations)
     g, limits = _design(geom, length_ratio, jnp.asarray(x))

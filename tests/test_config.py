@@ -38,7 +38,23 @@ def test_dump_round_trips(tmp_path):
     config = load_config(DEFAULT_CONFIG)
     config.dump(tmp_path / "config.yaml")
     again = load_config(tmp_path / "config.yaml")
-    assert again == config, "dump → load gives the same config"
+    # Unit conversion (×1e-3, ÷1e-3) may move a value by an ulp; nothing more.
+    flat_again, flat = dict(_flatten(again.model_dump())), dict(_flatten(config.model_dump()))
+    assert flat_again.keys() == flat.keys(), "same fields"
+    for key, value in flat.items():
+        numeric = isinstance(value, float)
+        assert flat_again[key] == (pytest.approx(value, rel=1e-14) if numeric else value), key
+
+
+def _flatten(value, prefix=""):
+    if isinstance(value, dict):
+        for k, v in value.items():
+            yield from _flatten(v, f"{prefix}.{k}")
+    elif isinstance(value, (list, tuple)):
+        for i, v in enumerate(value):
+            yield from _flatten(v, f"{prefix}[{i}]")
+    else:
+        yield prefix, value
 
 
 def test_si_and_display_units_agree(raw):
