@@ -47,7 +47,9 @@ __all__ = [
 MODEL_NAME = "hexapod"
 # Inertia of a rod about its own axis, as a fraction of its transverse inertia.
 ROD_AXIAL_INERTIA_RATIO = 1e-3
-# Stiff loop closure: time constant 2 ms, critical damping; impedance 0.999 → 0.9999 over 1 mm.
+# Stiff loop closure: time constant 2 ms (2 steps at 1 ms), critical damping; impedance
+# 0.999 → 0.9999 over 1 mm. Measured with the default config at 1 ms: 0.4 µm loop violation
+# holding at home, ≤ 8 µm in a 1 Hz sway of 10 mm and 3°; impedance 0.99 leaves 10× more.
 LOOP_SOLREF = (0.002, 1.0)
 LOOP_SOLIMP = (0.999, 0.9999, 0.001)
 # Size of the visual geoms, relative to the crank length.
