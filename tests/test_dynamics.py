@@ -165,7 +165,9 @@ def test_power_balance_along_random_trajectory(model):
     work = h / 3 * (power[0] + 4 * jnp.sum(power[1:-1:2]) + 2 * jnp.sum(power[2:-1:2]) + power[-1])
     change = energy[-1] - energy[0]
     error = abs(float(work - change)) / abs(float(change))
-    assert error < POWER_TOL, f"∫τ·q̇ dt = {work:.9f} J against Δ(T+V) = {change:.9f} J"
+    assert error < POWER_TOL, (
+        f"∫τ·q̇ dt = {work:.9f} J against Δ(T+V) = {change:.9f} J: relative {error:.2e}"
+    )
 
 
 def test_holding_torques_do_the_virtual_work_of_gravity(model, states):
