@@ -11,14 +11,14 @@
 # Every physical value carries its unit in its key (_mm or _m, _deg or _rad, ...).
 
 geometry:
-  base_radius_mm: 535.244            # r_b, circle of servo shaft centres
-  platform_radius_mm: 417.652        # r_p, circle of platform joint centres
-  base_pair_angle_deg: 34.710        # μ, between the two shafts of a pair
-  platform_pair_angle_deg: 39.420    # ζ, between the two platform joints of a pair
-  crank_length_mm: 369.032           # a, shaft axis to crank-tip joint centre
-  rod_length_mm: 809.431             # s, joint centre to joint centre
-  crank_plane_angle_deg: -43.289     # crank plane direction from the radial direction
-  home_height_mm: 579.525            # h0; null would level the cranks at home
+  base_radius_mm: 540.810            # r_b, circle of servo shaft centres
+  platform_radius_mm: 421.259        # r_p, circle of platform joint centres
+  base_pair_angle_deg: 42.293        # μ, between the two shafts of a pair
+  platform_pair_angle_deg: 49.396    # ζ, between the two platform joints of a pair
+  crank_length_mm: 364.705           # a, shaft axis to crank-tip joint centre
+  rod_length_mm: 910.941             # s, joint centre to joint centre
+  crank_plane_angle_deg: -49.981     # crank plane direction from the radial direction
+  home_height_mm: 698.834            # h0; null would level the cranks at home
   branch: 1                          # IK assembly branch (+1: asin, −1: π − asin)
 
 inertia:
@@ -43,20 +43,20 @@ servo:
   # 45 rpm = 4.712 rad/s; its profile acceleration tops out at 254 × 8.583 deg/s².
   # It turns a full circle; the crank's travel is limited by mechanical stops at ±angle_limit.
   model: Dynamixel MX-106 (12 V)
-  angle_limit_deg: 77.270
+  angle_limit_deg: 74.698
   speed_limit_rad_s: 4.712
   acceleration_limit_deg_s2: 2180.0
   torque_limit_N_m: 8.4
 
 joints:
   # Each ball joint's housing is aligned with its rod at home; these are the largest
-  # deflections from that axis (fitted; rod ends typically allow 15–30°).
-  crank_cone_limit_deg: 21.910
-  platform_cone_limit_deg: 18.254
+  # deflections from that axis (fitted; rod ends and ball joints typically allow 15–30°).
+  crank_cone_limit_deg: 23.028
+  platform_cone_limit_deg: 15.437
 
 singularity:
   characteristic_length_mm: null     # null: the platform radius
-  type2_threshold: 0.2378            # least allowed σ_min/σ_max of the Plücker matrix (fitted)
+  type2_threshold: 0.2434            # least allowed σ_min/σ_max of the Plücker matrix (fitted)
 
 workspace:
   x_mm: [-200, 200]

@@ -79,10 +79,10 @@ def design_vector(config):
 
 def _loss(signed):
     """Summed squared log-ratio of the 12 scanned extents to the thesis's, plus a steep
-    penalty on any extent more than 8% off (the acceptance band is 10%)."""
+    penalty on any extent more than 6% off (the acceptance band is 10%)."""
     target = np.concatenate([TARGET[:, 0], TARGET[:, 1]])
     err = jnp.log(jnp.maximum(signed / target, 1e-6))
-    return jnp.sum(err**2) + 10 * jnp.sum(jnp.maximum(jnp.abs(err) - 0.08, 0.0) ** 2)
+    return jnp.sum(err**2) + 1e3 * jnp.sum(jnp.maximum(jnp.abs(err) - 0.06, 0.0) ** 2)
 
 
 def batched_loss(geom, length_ratio, n_grid=61, n_bisect=8):
