@@ -315,6 +315,7 @@ class PlannerSpec(Section):
     n_repository: int = Field(100, ge=1)  # nRep
     n_iterations: int = Field(200, ge=1)  # MaxIt
     n_samples: int = Field(1000, ge=2)  # samples per candidate trajectory in the swarm
+    evaluation_batch: int = Field(1, ge=1)  # candidates evaluated together (mopso.Problem)
     check_step: float = quantity("time", 1e-3, gt=0)  # re-check step of the pick (Table 5-2)
     weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 1.0)  # pick (t, L, τ)
     checkpoint_every: int = Field(10, ge=1)  # iterations between MOPSO checkpoints

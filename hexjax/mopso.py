@@ -33,7 +33,9 @@ import numpy as np
 
 
 @functools.partial(
-    jax.tree_util.register_dataclass, data_fields=["lower", "upper"], meta_fields=["evaluate"]
+    jax.tree_util.register_dataclass,
+    data_fields=["lower", "upper"],
+    meta_fields=["evaluate", "batch_size"],
 )
 @dataclasses.dataclass(frozen=True)
 class Problem:
@@ -48,11 +50,15 @@ class Problem:
         make the candidate infeasible; NaN violation counts as +inf.
       lower: (d,) lower bounds of the decision variables.
       upper: (d,) upper bounds.
+      batch_size: candidates evaluated together (`jax.lax.map`'s ``batch_size``); None
+        vmaps the whole swarm at once. Small batches suit expensive evaluations with large
+        intermediates (they stay in cache); None suits cheap ones.
     """
 
     evaluate: Callable[[jax.Array], tuple[jax.Array, jax.Array]]
     lower: jax.Array
     upper: jax.Array
+    batch_size: int | None = None
 
 
 class Sizes(NamedTuple):
@@ -190,9 +196,34 @@ def _first_occurrences(points: Points, valid: jax.Array) -> jax.Array:
 
 def _evaluate(problem: Problem, x: jax.Array) -> Points:
     """Evaluates ``x (k, d)``; NaN objectives become +inf and infeasible, NaN cv +inf."""
-    f, cv = jax.vmap(problem.evaluate)(x)
+    if problem.batch_size is None:
+        f, cv = jax.vmap(problem.evaluate)(x)
+    else:
+        f, cv = jax.lax.map(problem.evaluate, x, batch_size=problem.batch_size)
     broken = jnp.any(jnp.isnan(f), axis=1) | jnp.isnan(cv)
     return Points(x, jnp.where(jnp.isnan(f), jnp.inf, f), jnp.where(broken, jnp.inf, cv))
+
+
+def _evaluate_passes(
+    problem: Problem, xs: tuple[jax.Array, ...], active: tuple[jax.Array | bool, ...]
+) -> list[Points]:
+    """Evaluates each of ``xs`` (k, d) whose ``active`` flag is set, one after the other.
+
+    The passes run in one loop, so the compiled program holds the (expensive) evaluation
+    once rather than once per pass. Inactive passes return +inf objectives and violation.
+    """
+    f_shape, cv_shape = jax.eval_shape(problem.evaluate, xs[0][0])
+
+    def unevaluated(x):
+        f = jnp.full(x.shape[:1] + f_shape.shape, jnp.inf, f_shape.dtype)
+        return Points(x, f, jnp.full(x.shape[:1], jnp.inf, cv_shape.dtype))
+
+    def one_pass(args):
+        x, run = args
+        return jax.lax.cond(run, lambda: _evaluate(problem, x), lambda: unevaluated(x))
+
+    stacked = jax.lax.map(one_pass, (jnp.stack(xs), jnp.stack([jnp.asarray(a) for a in active])))
+    return [jax.tree.map(lambda a, i=i: a[i], stacked) for i in range(len(xs))]
 
 
 def _where_rows(take_first: jax.Array, first: Points, second: Points) -> Points:
@@ -429,12 +460,10 @@ def step(problem: Problem, params: Params, state: State) -> State:
     n_particles = state.swarm.x.shape[0]
     leaders = _select_leaders(key_leaders, state.repository, n_particles, params.beta)
     x, velocity = _move(key_move, problem, params, state, leaders)
-    swarm = _evaluate(problem, x)
-
     probability = _mutation_probability(state.iteration, params.n_iterations, params.mu)
     mutant_x, mutated = _mutate(key_mutate, x, probability, problem)
-    # Late in a run nobody mutates: skip the second evaluation of the swarm.
-    mutants = jax.lax.cond(jnp.any(mutated), lambda: _evaluate(problem, mutant_x), lambda: swarm)
+    # Late in a run nobody mutates: the second pass, the mutants', is skipped.
+    swarm, mutants = _evaluate_passes(problem, (x, mutant_x), (True, jnp.any(mutated)))
     swarm = _where_rows(mutated & _prefer_new(key_accept, mutants, swarm), mutants, swarm)
 
     best = _where_rows(_prefer_new(key_best, swarm, state.best), swarm, state.best)

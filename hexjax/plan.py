@@ -126,7 +126,14 @@ def planning_problem(config) -> Planning:
     limits = trajectory.motion_limits(config)
     lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
     problem = trajectory.problem(
-        model, limits, jnp.asarray(start), jnp.asarray(end), spec.n_samples, lower, upper
+        model,
+        limits,
+        jnp.asarray(start),
+        jnp.asarray(end),
+        spec.n_samples,
+        lower,
+        upper,
+        spec.evaluation_batch,
     )
     return Planning(problem, model, limits, start, end)
 

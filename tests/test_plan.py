@@ -119,7 +119,7 @@ def test_unreachable_target_is_rejected_naming_the_legs(tiny_config, tmp_path, c
                 "--out",
                 str(tmp_path / "run"),
                 "--target",
-                "0,0,500,0,0,0",
+                "0,0,5000,0,0,0",
             ]
         )
     assert exit_info.value.code == 2
