@@ -98,22 +98,21 @@ def test_jacobian_dot_and_joint_motion_match_finite_differences(geom):
 def test_gradients_through_fk_match_finite_differences(geom, poses):
     q0 = K.inverse_kinematics(geom, poses[3])
     weights = jnp.array([1.0, -2.0, 0.5, 3.0, 1.5, -1.0])
-    f = lambda q: weights @ K.forward_kinematics(geom, q)[0]
+    f = jax.jit(lambda g, q: weights @ K.forward_kinematics(g, q)[0])
+    grad_geom, grad_q = jax.jit(jax.grad(f, argnums=(0, 1)))(geom, q0)
     np.testing.assert_allclose(
-        jax.grad(f)(q0),
-        central_difference(lambda q: f(q)[None], q0)[0],
-        atol=1e-7,
-        err_msg="∂FK/∂q",
+        grad_q, central_difference(lambda q: f(geom, q)[None], q0)[0], atol=1e-7, err_msg="∂FK/∂q"
     )
     fields = ["base_radius", "platform_radius", "crank_length", "rod_length", "home_height"]
     for name in fields:
-        g = lambda value, name=name: (
-            weights @ K.forward_kinematics(geom.replace(**{name: value}), q0)[0]
-        )
         value = getattr(geom, name)
-        numeric = (g(value + FD_STEP) - g(value - FD_STEP)) / (2 * FD_STEP)
+
+        def at(v, name=name):
+            return f(geom.replace(**{name: v}), q0)
+
+        numeric = (at(value + FD_STEP) - at(value - FD_STEP)) / (2 * FD_STEP)
         np.testing.assert_allclose(
-            jax.grad(g)(value), numeric, rtol=1e-6, atol=1e-8, err_msg=f"∂FK/∂{name}"
+            getattr(grad_geom, name), numeric, rtol=1e-6, atol=1e-8, err_msg=f"∂FK/∂{name}"
         )
 
 
