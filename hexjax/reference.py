@@ -42,6 +42,7 @@ POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw")
 # Thesis Chapter 5.2: x = y = 100 sin δ mm, z = 40 sin δ mm, angles 0, δ from 0 to 4π.
 THESIS_AMPLITUDES = np.array([0.1, 0.1, 0.04, 0.0, 0.0, 0.0])  # m, rad
 THESIS_PHASE_END = 4 * np.pi  # δ_f, rad
+THESIS_DURATION = 10.0  # t_f, s
 
 
 class Reference(NamedTuple):
@@ -66,13 +67,13 @@ class Reference(NamedTuple):
     q_ddot: jax.Array
 
 
-def thesis_test_path(t: jax.Array, duration: float = 10.0, scale: float = 1.0) -> jax.Array:
+def thesis_test_path(t: jax.Array, scale: float = 1.0) -> jax.Array:
     """(6,) pose of the thesis test path (Chapter 5.2) at time `t` () s.
 
-    `X(t) = scale · A sin δ(t)`, `δ = 4π t / duration`, A = [100, 100, 40] mm, angles 0
-    (`scale` < 1 shrinks it into a smaller workspace).
+    `X(t) = scale · A sin δ(t)`, `δ = 4π t / 10 s`, A = [100, 100, 40] mm, angles 0 (`scale`
+    < 1 shrinks it into a smaller workspace). A run shorter than 10 s tracks its beginning.
     """
-    phase = THESIS_PHASE_END * t / duration
+    phase = THESIS_PHASE_END * t / THESIS_DURATION
     amplitudes = scale * jnp.asarray(THESIS_AMPLITUDES, dtype=jnp.result_type(t, float))
     return amplitudes * jnp.sin(phase)
 

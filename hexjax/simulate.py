@@ -26,8 +26,10 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 import yaml
+from mujoco import mjx
 
 from hexjax import control, integrate, kinematics, mjx_plant, plots, reference
 from hexjax.config import Config, ConfigError, load_config, parse_config
@@ -47,6 +49,7 @@ __all__ = [
     "closed_loop",
     "load_case",
     "mjx_plant_of",
+    "mjx_qvel_at",
     "run_config",
     "scenario_from_config",
     "summarize",
@@ -102,19 +105,54 @@ def analytic_plant(model: Model) -> Plant:
     )
 
 
+def _quat_rate_to_local_omega(quat: jax.Array, quat_dot: jax.Array) -> jax.Array:
+    """(3,) angular velocity in the rotated frame, `2 vec(q* ⊗ q̇)`, of a unit quaternion (4,)."""
+    w, v, w_dot, v_dot = quat[0], quat[1:], quat_dot[0], quat_dot[1:]
+    return 2 * (w * v_dot - w_dot * v - jnp.cross(v, v_dot))
+
+
+def mjx_qvel_at(plant: mjx_plant.Plant, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
+    """(nv,) generalized velocity of the mechanism moving through `pose` at `pose_dot` (6,).
+
+    The time derivative of `mjx_plant.qpos_at_pose` (forward mode), mapped to MuJoCo's
+    velocities: hinge rates as they are, free-joint linear velocity in the world frame, and
+    ball- and free-joint angular velocities in the joint's local frame.
+    """
+    qpos, qpos_dot = jax.jvp(lambda x: mjx_plant.qpos_at_pose(plant, x), (pose,), (pose_dot,))
+    m = plant.mj_model
+    free, ball = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
+    qvel = jnp.zeros(m.nv, qpos.dtype)
+    for joint in range(m.njnt):
+        a, d, kind = int(m.jnt_qposadr[joint]), int(m.jnt_dofadr[joint]), int(m.jnt_type[joint])
+        if kind == free:
+            qvel = qvel.at[d : d + 3].set(qpos_dot[a : a + 3])
+            a, d = a + 3, d + 3
+        if kind in (free, ball):
+            omega = _quat_rate_to_local_omega(qpos[a : a + 4], qpos_dot[a : a + 4])
+            qvel = qvel.at[d : d + 3].set(omega)
+        else:
+            qvel = qvel.at[d].set(qpos_dot[a])
+    return qvel
+
+
 def mjx_plant_of(plant: mjx_plant.Plant) -> Plant:
-    """The MJX plant; starts at rest at the given pose (its velocity is ignored).
+    """The MJX plant; starts at the given pose and velocity, every loop closed.
 
     The step is MuJoCo's (`plant.model.opt.timestep`, its integrator): it must equal the
     control step. The disturbance enters as generalized force on the crank hinges.
     """
     dofs = np.array(plant.crank_dof)
 
+    def init(pose, pose_dot):
+        data = mjx_plant.init_data(plant, pose)
+        data = data.replace(qvel=mjx_qvel_at(plant, pose, pose_dot).astype(data.qvel.dtype))
+        with jax.numpy_rank_promotion("allow"):  # as `mjx_plant`: MJX relies on it
+            return mjx.forward(plant.model, data)
+
     def step(data, tau, tau_dist, dt):
         del dt  # the model's own time step
-        return mjx_plant.step(
-            plant, data.replace(qfrc_applied=data.qfrc_applied.at[dofs].set(tau_dist)), tau
-        )
+        applied = data.qfrc_applied.at[dofs].set(tau_dist)
+        return mjx_plant.step(plant, data.replace(qfrc_applied=applied), tau)
 
     def read(data):
         pose = mjx_plant.plate_pose(plant, data)
@@ -123,7 +161,7 @@ def mjx_plant_of(plant: mjx_plant.Plant) -> Plant:
         healthy = finite & jnp.all(kinematics.ik_margin(plant.geometry, pose) > 0)
         return PlantReading(pose, q, q_dot, healthy)
 
-    return Plant(init=lambda pose, pose_dot: mjx_plant.init_data(plant, pose), step=step, read=read)
+    return Plant(init=init, step=step, read=read)
 
 
 class Scenario(NamedTuple):
@@ -324,7 +362,7 @@ def build_reference(config: Config) -> reference.Reference:
     dt = sim.time_step
     if sim.reference == "thesis":
         times = jnp.arange(round(sim.duration / dt)) * dt
-        path_at = lambda t: reference.thesis_test_path(t, sim.duration, sim.reference_scale)
+        path_at = lambda t: reference.thesis_test_path(t, sim.reference_scale)
         poses = reference.sample_path(path_at, times)
     else:
         path = Path(sim.reference)
@@ -574,7 +612,7 @@ def write_run(out: Path, result: RunResult, title: str) -> dict:
         delimiter=",",
         header=",".join(header),
         comments="",
-        fmt="%.10g",
+        fmt="%.12g",
     )
     summary = {
         "title": title,

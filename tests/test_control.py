@@ -78,7 +78,7 @@ def _reference_sample(config, t=1.3):
 
     @jax.jit
     def sample(times):
-        poses = R.sample_path(lambda s: R.thesis_test_path(s, 10.0, 0.5), times)
+        poses = R.sample_path(lambda s: R.thesis_test_path(s, 0.5), times)
         return R.joint_reference(config.geometry, times, *poses)
 
     return jax.tree.map(lambda x: x[0], sample(jnp.array([t])))
