@@ -1,0 +1,330 @@
+"""The planner at thesis size, and its evaluation against a per-sample NumPy loop.
+
+    python benchmarks/bench_plan.py [--particles 200] [--iterations 200] [--samples 1000]
+        [--chunk 10] [--numpy-candidates 1]
+
+1. **Run**: MOPSO on the thesis case (`hexjax.plan.planning_problem` of the default config)
+   with ``--particles`` × ``--iterations`` and ``--samples`` samples a trajectory. Host
+   callbacks after each chunk time it: the first chunk includes the compilation, the others
+   are run time only; compile ≈ first chunk − a later chunk.
+2. **Throughput**: one jitted, vmapped evaluation of the whole swarm (objectives and
+   constraint violation) against a faithful per-candidate, per-sample NumPy loop of the
+   same objective, the way the thesis's MATLAB ran: closed-form IK per sample, crank speeds
+   and accelerations and the Lagrangian's derivatives by central finite differences, the
+   torque from `J⁻ᵀ (d/dt ∂T/∂Ẋ − ∂T/∂X + ∂V/∂X)`. The loop checks the same constraints
+   except the spherical-joint cones. The two agree to finite-difference accuracy (printed).
+3. **Peers** (``--peers``): hypervolume of MOPSO's feasible front against pymoo's NSGA-II
+   at equal evaluations on the hexapod problem, at a smaller budget (``--peer-*``).
+"""
+
+import argparse
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from bench_kinematics import numpy_ik
+from scipy.interpolate import BSpline as ScipyBSpline
+
+jax.config.update("jax_enable_x64", True)
+
+from hexjax import mopso, plan, trajectory  # noqa: E402  (after x64 is on)
+from hexjax.config import load_config  # noqa: E402
+from hexjax.geometry import base_joints, crank_directions, platform_angles  # noqa: E402
+
+FD_STEP = 1e-6
+
+
+def _geometry_dict(config) -> dict:
+    g = config.geometry_spec
+    return dict(
+        rb=g.base_radius,
+        rp=g.platform_radius,
+        mu=g.base_pair_angle,
+        zeta=g.platform_pair_angle,
+        c=g.crank_plane_angle,
+        a=g.crank_length,
+        s=g.rod_length,
+        h0=float(config.geometry.home_height),
+    )
+
+
+class NumpyHexapod:
+    """The planner's per-sample quantities in plain NumPy, derivatives by finite differences."""
+
+    def __init__(self, config):
+        self.p = _geometry_dict(config)
+        self.config = config
+        inertia = config.inertia
+        self.m_p, self.m_c, self.m_r = inertia.platform_mass, inertia.crank_mass, inertia.rod_mass
+        self.i_p = np.asarray(inertia.platform_inertia)
+        self.com = np.asarray(inertia.platform_com)
+        self.i_c = inertia.crank_inertia + inertia.rotor_inertia
+        self.g = inertia.gravity
+        self.friction = config.friction
+        geom = config.geometry
+        self.shafts = np.asarray(base_joints(geom))
+        self.beta = np.asarray(crank_directions(geom))
+        zeta = np.asarray(platform_angles(geom))
+        self.local = self.p["rp"] * np.stack([np.cos(zeta), np.sin(zeta), np.zeros(6)], 1)
+
+    def points(self, pose):
+        """Crank angles (6,), rotation (3, 3), plate COM (3,), crank COMs, tips, joints (6, 3)."""
+        q, _ = numpy_ik(self.p, pose)
+        x, y, z, roll, pitch, yaw = pose
+        cg, cb, ca = np.cos([roll, pitch, yaw])
+        sg, sb, sa = np.sin([roll, pitch, yaw])
+        rotation = np.array(
+            [
+                [ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg],
+                [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg],
+                [-sb, cb * sg, cb * cg],
+            ]
+        )
+        origin = np.array([x, y, self.p["h0"] + z])
+        arm = np.stack([np.cos(q) * np.cos(self.beta), np.cos(q) * np.sin(self.beta), np.sin(q)], 1)
+        tips = self.shafts + self.p["a"] * arm
+        joints = origin + self.local @ rotation.T
+        crank_coms = self.shafts + (self.config.inertia.crank_com / self.p["a"]) * (
+            tips - self.shafts
+        )
+        return q, rotation, origin + rotation @ self.com, crank_coms, tips, joints
+
+    def kinetic(self, pose, pose_dot):
+        h = FD_STEP
+        ahead, behind = self.points(pose + h * pose_dot), self.points(pose - h * pose_dot)
+        vel = [(a - b) / (2 * h) for a, b in zip(ahead, behind, strict=True)]
+        rotation = self.points(pose)[1]
+        skew = rotation.T @ vel[1]
+        omega = 0.5 * np.array(
+            [skew[2, 1] - skew[1, 2], skew[0, 2] - skew[2, 0], skew[1, 0] - skew[0, 1]]
+        )
+        v_d, v_b = vel[4], vel[5]
+        return (
+            0.5 * self.m_p * vel[2] @ vel[2]
+            + 0.5 * omega @ (self.i_p * omega)
+            + 0.5 * self.i_c * vel[0] @ vel[0]
+            + self.m_r / 6 * np.sum(v_d**2 + v_d * v_b + v_b**2)
+        )
+
+    def potential(self, pose):
+        _, _, com, crank_coms, tips, joints = self.points(pose)
+        heights = self.m_p * com[2] + self.m_c * crank_coms[:, 2].sum()
+        return self.g * (heights + 0.5 * self.m_r * (tips[:, 2].sum() + joints[:, 2].sum()))
+
+    def torque(self, pose, pose_dot, pose_ddot):
+        h = 1e-4
+        eye = np.eye(6) * h
+
+        def momentum(x, x_dot):
+            return np.array(
+                [(self.kinetic(x, x_dot + e) - self.kinetic(x, x_dot - e)) / (2 * h) for e in eye]
+            )
+
+        rate = (
+            momentum(pose + h * pose_dot, pose_dot + h * pose_ddot)
+            - momentum(pose - h * pose_dot, pose_dot - h * pose_ddot)
+        ) / (2 * h)
+        d_kinetic = np.array(
+            [
+                (self.kinetic(pose + e, pose_dot) - self.kinetic(pose - e, pose_dot)) / (2 * h)
+                for e in eye
+            ]
+        )
+        d_potential = np.array(
+            [(self.potential(pose + e) - self.potential(pose - e)) / (2 * h) for e in eye]
+        )
+        jac = np.stack(
+            [
+                (numpy_ik(self.p, pose + e)[0] - numpy_ik(self.p, pose - e)[0]) / (2 * h)
+                for e in eye
+            ],
+            1,
+        )
+        q_dot = jac @ pose_dot
+        f = self.friction
+        friction = f.viscous * q_dot + f.coulomb * np.tanh(q_dot / f.coulomb_speed)
+        return np.linalg.solve(jac.T, rate - d_kinetic + d_potential) + friction
+
+    def type2(self, pose, length):
+        q, rotation, _, _, tips, joints = self.points(pose)
+        rod = joints - tips
+        rod /= np.linalg.norm(rod, axis=1, keepdims=True)
+        arms = self.local @ rotation.T
+        sigma = np.linalg.svd(np.hstack([rod, np.cross(arms, rod) / length]), compute_uv=False)
+        return sigma[-1] / sigma[0]
+
+
+def numpy_evaluate(hexapod, config, decision, start, end, n_samples):
+    """Objectives and constraint violation of one candidate, one sample at a time."""
+    spline = trajectory.decode(jnp.asarray(decision), jnp.asarray(start), jnp.asarray(end))
+    curve = ScipyBSpline(np.asarray(spline.knots), np.asarray(spline.ctrl), trajectory.DEGREE)
+    servo, box = config.servo, config.workspace.bounds()
+    length = config.characteristic_length
+    times = np.linspace(0.0, float(spline.knots[-1]), n_samples)
+    speed, torque_sum, violation = np.empty(n_samples), 0.0, 0.0
+    h = 1e-5
+    for k, t in enumerate(times):
+        x, x_dot, x_ddot = curve(t), curve(t, 1), curve(t, 2)
+        q, reach = numpy_ik(hexapod.p, x)
+        ahead = numpy_ik(hexapod.p, x + h * x_dot + 0.5 * h**2 * x_ddot)[0]
+        behind = numpy_ik(hexapod.p, x - h * x_dot + 0.5 * h**2 * x_ddot)[0]
+        q_dot, q_ddot = (ahead - behind) / (2 * h), (ahead - 2 * q + behind) / h**2
+        tau = hexapod.torque(x, x_dot, x_ddot)
+        speed[k] = np.sqrt(x_dot[:3] @ x_dot[:3] + length**2 * x_dot[3:] @ x_dot[3:])
+        torque_sum += np.abs(tau).sum()
+        margins = [
+            reach.min(),
+            1 - np.abs(q).max() / servo.angle_limit,
+            hexapod.type2(x, length) - config.singularity.type2_threshold,
+            (np.minimum(x - box[:, 0], box[:, 1] - x) / (box[:, 1] - box[:, 0])).min(),
+            1 - np.abs(q_dot).max() / servo.speed_limit,
+            1 - np.abs(q_ddot).max() / servo.acceleration_limit,
+            1 - np.abs(tau).max() / servo.torque_limit,
+        ]
+        violation += sum(max(-m, 0.0) for m in margins)
+    path_length = np.sum(0.5 * (speed[1:] + speed[:-1]) * np.diff(times))
+    return np.array([times[-1], path_length, torque_sum / (6 * n_samples)]), violation
+
+
+def time_run(planning, args):
+    """Wall seconds to the first callback (compile + first chunk) and per later chunk, and
+    the process's CPU seconds over the same spans (the CPU is shared: wall includes waits)."""
+    stamps, cpu = [], [time.process_time()]
+    started = time.perf_counter()
+    result = mopso.run(
+        planning.problem,
+        jax.random.key(0),
+        args.particles,
+        100,
+        args.iterations,
+        chunk=args.chunk,
+        callback=lambda done, state: (
+            stamps.append(time.perf_counter()),
+            cpu.append(time.process_time()),
+        ),
+    )
+    return np.diff([started] + stamps), np.diff(cpu), result
+
+
+def compare_with_nsga2(planning, args):
+    """Hypervolume of MOPSO's and NSGA-II's feasible fronts at equal evaluations.
+
+    Both fronts are normalised by the ideal and nadir points of their union; reference
+    point 1.1 in every objective. pymoo's NSGA-II sees the same jitted evaluation, with the
+    constraint violation as its one inequality constraint (feasible where ≤ 0).
+    """
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.core.problem import Problem as PymooProblem
+    from pymoo.indicators.hv import HV
+    from pymoo.optimize import minimize
+
+    evaluate = jax.jit(jax.vmap(planning.problem.evaluate))
+
+    class Hexapod(PymooProblem):
+        def __init__(self):
+            lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
+            super().__init__(n_var=lower.size, n_obj=3, n_ieq_constr=1, xl=lower, xu=upper)
+
+        def _evaluate(self, x, out, *args, **kwargs):
+            f, cv = evaluate(jnp.asarray(x))
+            out["F"], out["G"] = np.asarray(f), np.asarray(cv)[:, None]
+
+    fronts = {"MOPSO": [], "NSGA-II": []}
+    for seed in range(args.peer_seeds):
+        result = mopso.run(
+            planning.problem, jax.random.key(seed), args.peer_particles, 100, args.peer_iterations
+        )
+        fronts["MOPSO"].append(result.F[result.CV <= 0])
+        nsga2 = minimize(
+            Hexapod(),
+            NSGA2(pop_size=args.peer_particles),
+            ("n_eval", result.evaluations),
+            seed=seed,
+        )
+        found = nsga2.F is not None  # pymoo gives no front when nothing is feasible
+        fronts["NSGA-II"].append(nsga2.F[nsga2.G[:, 0] <= 0] if found else np.zeros((0, 3)))
+    union = np.concatenate([f for runs in fronts.values() for f in runs])
+    ideal, nadir = union.min(axis=0), union.max(axis=0)
+    indicator = HV(ref_point=np.full(3, 1.1))
+    print(
+        f"hexapod problem, {args.peer_particles} x {args.peer_iterations}, "
+        f"{args.samples} samples, {result.evaluations} evaluations, seeds 0-{args.peer_seeds - 1}:"
+    )
+    for name, runs in fronts.items():
+        hv = [indicator((f - ideal) / (nadir - ideal)) if len(f) else 0.0 for f in runs]
+        sizes = [len(f) for f in runs]
+        print(f"  {name:8s} HV {np.mean(hv):.4f} ± {np.std(hv):.4f}, feasible front sizes {sizes}")
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="configs/thesis.yaml")
+    parser.add_argument("--particles", type=int, default=200)
+    parser.add_argument("--iterations", type=int, default=200)
+    parser.add_argument("--samples", type=int, default=1000)
+    parser.add_argument("--chunk", type=int, default=10)
+    parser.add_argument("--numpy-candidates", type=int, default=1)
+    parser.add_argument("--peers", action="store_true", help="also compare HV with NSGA-II")
+    parser.add_argument("--peer-particles", type=int, default=40)
+    parser.add_argument("--peer-iterations", type=int, default=40)
+    parser.add_argument("--peer-seeds", type=int, default=3)
+    parser.add_argument("--skip-run", action="store_true", help="skip parts 1 and 2")
+    args = parser.parse_args()
+
+    config = load_config(args.config)
+    spec = config.planner.model_copy(update=dict(n_samples=args.samples))
+    config = config.model_copy(update=dict(planner=spec))
+    planning = plan.planning_problem(config)
+    print(
+        f"device {jax.devices()[0].platform}, float64, thesis case, "
+        f"{args.samples} samples a trajectory"
+    )
+
+    if args.peers:
+        compare_with_nsga2(planning, args)
+    if args.skip_run:
+        return
+    chunks, cpu, result = time_run(planning, args)
+    later = np.median(chunks[1:]) if len(chunks) > 1 else np.nan
+    samples = result.evaluations * args.samples
+    print(
+        f"MOPSO {args.particles} x {args.iterations}: {result.evaluations} evaluations, "
+        f"{samples / 1e6:.1f} M samples; wall {chunks.sum():.1f} s = first chunk {chunks[0]:.1f} s "
+        f"(compile ≈ {chunks[0] - later:.1f} s) + {len(chunks) - 1} chunks of {args.chunk} "
+        f"iterations at {later:.1f} s median; front {len(result.F)}, "
+        f"feasible {np.mean(result.CV <= 0):.0%}"
+    )
+    print(f"  CPU seconds per chunk: {np.round(cpu, 1).tolist()}")
+
+    problem = planning.problem  # evaluated as MOPSO does, `batch_size` candidates at a time
+    evaluate = jax.jit(lambda x: jax.lax.map(problem.evaluate, x, batch_size=problem.batch_size))
+    swarm = np.asarray(result.state.swarm.x)
+    jax.block_until_ready(evaluate(swarm))
+    runs = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        f_jax, cv_jax = jax.block_until_ready(evaluate(swarm))
+        runs.append(time.perf_counter() - t0)
+    jax_rate = len(swarm) / np.median(runs)
+
+    hexapod = NumpyHexapod(config)
+    t0 = time.perf_counter()
+    reference = [
+        numpy_evaluate(hexapod, config, x, planning.start, planning.end, args.samples)
+        for x in swarm[: args.numpy_candidates]
+    ]
+    numpy_rate = args.numpy_candidates / (time.perf_counter() - t0)
+    f_np = np.array([r[0] for r in reference])
+    error = np.max(np.abs(f_np - np.asarray(f_jax)[: args.numpy_candidates]) / np.abs(f_np))
+    print(
+        f"evaluation: JAX {jax_rate:,.1f} candidates/s "
+        f"({jax_rate * args.samples / 1e6:.3f} M samples/s, "
+        f"swarm of {len(swarm)}), NumPy loop {numpy_rate:.3f} candidates/s "
+        f"({args.numpy_candidates} candidates) -> {jax_rate / numpy_rate:,.0f}x; "
+        f"objectives agree to {error:.1e} relative"
+    )
+
+
+if __name__ == "__main__":
+    main()
