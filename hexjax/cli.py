@@ -2,7 +2,6 @@
 
 import argparse
 import sys
-from pathlib import Path
 
 import jax
 import numpy as np
@@ -29,6 +28,12 @@ def progress_bar() -> Progress:
     )
 
 
+def track(bar: Progress, description: str):
+    """A `progress(done, total)` callback that drives a new task of the bar."""
+    task = bar.add_task(description, total=None)
+    return lambda done, total: bar.update(task, completed=done, total=total)
+
+
 def _display(values: np.ndarray, axis: int) -> np.ndarray:
     """SI → mm for translations (axes 0–2), deg for rotations (3–5)."""
     return np.asarray(values) * 1e3 if axis < 3 else np.degrees(values)
@@ -40,6 +45,17 @@ def cmd_workspace(args) -> None:
     config = load_config(args.config)
     geom, limits = config.geometry, workspace.pose_limits(config)
     with run_directory("workspace", args.out, config, seed=args.seed) as out:
+        home = workspace.pose_margins(geom, limits, jax.numpy.zeros(6))
+        failing = [
+            f"{name} ({float(v):+.4g})"
+            for name, v in zip(workspace.LIMIT_NAMES, home, strict=True)
+            if not v > 0
+        ]
+        if failing:
+            console.print(
+                f"[yellow]warning: the home pose itself violates {', '.join(failing)}; "
+                "every single-axis bound is 0[/yellow]"
+            )
         scan = workspace.single_axis_bounds(geom, limits)
         thesis_box = config.workspace.bounds()
         table = Table(title="Single-axis workspace (others at home)")
@@ -50,28 +66,33 @@ def cmd_workspace(args) -> None:
             unit = "mm" if i < 3 else "deg"
             lo, hi = _display(scan.bounds[i], i)
             t_lo, t_hi = _display(thesis_box[i], i)
-            names = [workspace.LIMIT_NAMES[k] if k >= 0 else "scan range" for k in scan.limited_by[i]]
-            table.add_row(f"{axis} [{unit}]", f"{lo:.1f}", f"{hi:.1f}", " / ".join(names),
-                          f"{t_lo:.0f} … {t_hi:.0f}")
+            names = [
+                workspace.LIMIT_NAMES[k] if k >= 0 else "scan range" for k in scan.limited_by[i]
+            ]
+            table.add_row(
+                f"{axis} [{unit}]",
+                f"{lo:.1f}",
+                f"{hi:.1f}",
+                " / ".join(names),
+                f"{t_lo:.0f} … {t_hi:.0f}",
+            )
             bounds[f"{axis}_{unit}"] = [lo, hi]
         console.print(table)
 
         key = jax.random.PRNGKey(args.seed)
         key_scan, key_box = jax.random.split(key)
-        enclosing = np.stack([1.25 * scan.bounds[:, 0], 1.25 * scan.bounds[:, 1]], axis=-1)
+        enclosing = 1.25 * scan.bounds
         with progress_bar() as bar:
-            task = bar.add_task("Monte-Carlo 6-D volume", total=args.samples)
-            chunk = min(args.samples, 100_000)
-
-            def advance(done, total):
-                bar.update(task, completed=min(done * chunk, args.samples))
-
-            volume = workspace.feasible_volume(geom, limits, enclosing, key_scan, args.samples,
-                                               chunk, advance)
-            box_task = bar.add_task("thesis box", total=args.samples)
+            volume = workspace.feasible_volume(
+                geom,
+                limits,
+                enclosing,
+                key_scan,
+                args.samples,
+                progress=track(bar, "Monte-Carlo 6-D volume"),
+            )
             in_box = workspace.feasible_volume(
-                geom, limits, thesis_box, key_box, args.samples, chunk,
-                lambda done, total: bar.update(box_task, completed=min(done * chunk, args.samples)),
+                geom, limits, thesis_box, key_box, args.samples, progress=track(bar, "thesis box")
             )
         console.print(
             f"6-D feasible volume ≈ {volume.volume:.4g} m³·rad³ "
@@ -84,27 +105,34 @@ def cmd_workspace(args) -> None:
         z_lo, z_hi = 1.25 * scan.bounds[2]
         xz = workspace.slice_maps(geom, limits, (0, 2), ((-extent, extent), (z_lo, z_hi)))
         plots.workspace_slices(
-            [("XY at z = 0", "x", "y", xy.u, xy.v, xy.type1, xy.type2),
-             ("XZ at y = 0", "x", "z", xz.u, xz.v, xz.type1, xz.type2)],
+            [
+                ("XY at z = 0", "x", "y", xy.u, xy.v, xy.type1, xy.type2),
+                ("XZ at y = 0", "x", "z", xz.u, xz.v, xz.type1, xz.type2),
+            ],
             out / "slices.png",
             boxes=[thesis_box[[0, 1]], thesis_box[[0, 2]]],
         )
-        write_json(out / "summary.json", {
-            "bounds": bounds,
-            "limited_by": {
-                f"{axis}": [workspace.LIMIT_NAMES[k] if k >= 0 else None for k in scan.limited_by[i]]
-                for i, axis in enumerate(workspace.AXES)
+        write_json(
+            out / "summary.json",
+            {
+                "bounds": bounds,
+                "limited_by": {
+                    f"{axis}": [
+                        workspace.LIMIT_NAMES[k] if k >= 0 else None for k in scan.limited_by[i]
+                    ]
+                    for i, axis in enumerate(workspace.AXES)
+                },
+                "monte_carlo": {
+                    "n_samples": volume.n_samples,
+                    "box": volume.box,
+                    "feasible_fraction": volume.fraction,
+                    "volume_m3_rad3": volume.volume,
+                    "standard_error": volume.standard_error,
+                },
+                "thesis_box_feasible_fraction": in_box.fraction,
+                "thesis_box_standard_error": in_box.standard_error,
             },
-            "monte_carlo": {
-                "n_samples": volume.n_samples,
-                "box": volume.box,
-                "feasible_fraction": volume.fraction,
-                "volume_m3_rad3": volume.volume,
-                "standard_error": volume.standard_error,
-            },
-            "thesis_box_feasible_fraction": in_box.fraction,
-            "thesis_box_standard_error": in_box.standard_error,
-        })
+        )
         console.print(f"wrote {out}")
 
 
@@ -212,6 +240,16 @@ def cmd_simulate(args) -> None:
     console.print(f"wrote {out}")
 
 
+def cmd_export_mjcf(args) -> None:
+    from hexjax import mjcf
+
+    config = load_config(args.config)
+    with run_directory("export-mjcf", args.out, config, seed=args.seed) as out:
+        path = mjcf.write(config, out)
+        write_json(out / "summary.json", {"mjcf": path.name})
+        console.print(f"wrote {path} (open it with `python -m mujoco.viewer --mjcf {path}`)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hexjax",
@@ -227,10 +265,14 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(func=func)
         return p
 
-    ws = verb("workspace", cmd_workspace, "Workspace analysis: single-axis bounds, 6-D volume, slices.")
-    ws.add_argument("--samples", type=int, default=1_000_000,
-                    help="Monte-Carlo poses (default %(default)s)")
+    ws = verb(
+        "workspace", cmd_workspace, "Workspace analysis: single-axis bounds, 6-D volume, slices."
+    )
+    ws.add_argument(
+        "--samples", type=int, default=1_000_000, help="Monte-Carlo poses (default %(default)s)"
+    )
 
+    verb("export-mjcf", cmd_export_mjcf, "Write the MuJoCo model (MJCF) of the config.")
     pl = verb("plan", cmd_plan, "Optimal path planning: B-spline trajectories by MOPSO.")
     pl.add_argument(
         "--target",

@@ -19,7 +19,7 @@ from hexjax.geometry import (
     crank_directions,
     platform_joints_local,
 )
-from hexjax.rotations import euler_zyx_to_matrix
+from hexjax.rotations import euler_zyx_to_matrix, rotate
 
 __all__ = [
     "FKInfo",
@@ -52,7 +52,7 @@ def platform_position(geom: Geometry, pose: jax.Array) -> jax.Array:
 def platform_joints(geom: Geometry, pose: jax.Array) -> jax.Array:
     """(6, 3) platform joint centres B_i in the base frame, m, for pose (6,)."""
     rotation = euler_zyx_to_matrix(pose[3:])
-    return platform_position(geom, pose)[None, :] + platform_joints_local(geom) @ rotation.T
+    return platform_position(geom, pose)[None, :] + rotate(rotation, platform_joints_local(geom))
 
 
 def crank_tips(geom: Geometry, q: jax.Array) -> jax.Array:
@@ -125,7 +125,7 @@ def _rod_in_joint_frames(geom: Geometry, pose: jax.Array) -> tuple[jax.Array, ja
         [jnp.sum(rod * arm, -1), jnp.sum(rod * crank_axes(geom), -1), jnp.sum(rod * normal, -1)],
         axis=-1,
     )
-    in_plate = rod @ euler_zyx_to_matrix(pose[3:])
+    in_plate = rotate(euler_zyx_to_matrix(pose[3:]).T, rod)
     return in_crank, in_plate
 
 

@@ -7,6 +7,9 @@ with `R = Rz(α) Ry(β) Rx(γ)`. All functions act on one set of angles; callers
 import jax
 import jax.numpy as jnp
 
+# Full float32 accuracy on accelerators, whose default matmul precision is lower (TF32/bf16).
+HIGHEST = jax.lax.Precision.HIGHEST
+
 
 def euler_zyx_to_matrix(angles: jax.Array) -> jax.Array:
     """Rotation matrix of ZYX Euler angles.
@@ -43,6 +46,11 @@ def matrix_to_euler_zyx(rotation: jax.Array) -> jax.Array:
     return jnp.stack([roll, pitch, yaw])
 
 
+def rotate(rotation: jax.Array, vectors: jax.Array) -> jax.Array:
+    """Rows of vectors (n, 3) rotated by rotation (3, 3): `(R v_k)_k`, at full precision."""
+    return jnp.einsum("ij,nj->ni", rotation, vectors, precision=HIGHEST)
+
+
 def skew(v: jax.Array) -> jax.Array:
     """(3, 3) cross-product matrix `S(v)` with `S(v) w = v × w`, for v (3,)."""
     return jnp.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]], dtype=v.dtype)
@@ -66,4 +74,4 @@ def angular_velocity(angles: jax.Array, rates: jax.Array) -> jax.Array:
       (3,) ω in rad/s, base frame.
     """
     rotation, rotation_dot = jax.jvp(euler_zyx_to_matrix, (angles,), (rates,))
-    return vee(rotation_dot @ rotation.T)
+    return vee(jnp.matmul(rotation_dot, rotation.T, precision=HIGHEST))

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 
 from hexjax.geometry import Geometry, base_joints, crank_axes, platform_joints_local
 from hexjax.kinematics import crank_tips, inverse_kinematics, platform_joints
-from hexjax.rotations import euler_zyx_to_matrix
+from hexjax.rotations import euler_zyx_to_matrix, rotate
 
 
 def _rod_directions(geom: Geometry, pose: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -38,7 +38,7 @@ def type1_measure(geom: Geometry, pose: jax.Array) -> jax.Array:
 def plucker_matrix(geom: Geometry, pose: jax.Array, length: jax.Array) -> jax.Array:
     """(6, 6) rows `[û_i, (R b_i × û_i)/L]`: `∂φ/∂X` in twist coordinates, homogenised by L (m)."""
     _, rod = _rod_directions(geom, pose)
-    arms = platform_joints_local(geom) @ euler_zyx_to_matrix(pose[3:]).T
+    arms = rotate(euler_zyx_to_matrix(pose[3:]), platform_joints_local(geom))
     return jnp.concatenate([rod, jnp.cross(arms, rod) / length], axis=-1)
 
 
