@@ -82,7 +82,7 @@ control:  # adaptive sliding-mode control (SPEC §7); α, K_p(0), K_d(0), ω, ξ
   switching: tanh
   boundary_layer_rad_s: 0.05
   surface_slope_rad_s: 50
-  switching_gain_N_m: 0.1
+  switching_gain_N_m: 1
   kp_rate: 0.1
   kd_rate: 0.01
   kp_initial_N_m_rad: 5

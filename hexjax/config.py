@@ -234,7 +234,7 @@ class ControlSpec(Section):
     switching: Literal["sign", "saturation", "tanh"] = "tanh"  # switch(s) of τ_SMC
     boundary_layer: JointValue = quantity("rate", 0.05)  # φ of saturation / tanh, on s
     surface_slope: JointValue = quantity("rate", 50.0)  # Λ in s = q̇_e + Λ q_e
-    switching_gain: JointValue = quantity("torque", 0.1)  # K
+    switching_gain: JointValue = quantity("torque", 1.0)  # K
     kp_rate: JointValue = 0.1  # α1 (Eq. 4-37)
     kd_rate: JointValue = 0.01  # α2 (Eq. 4-37)
     kp_initial: JointValue = quantity("stiffness", 5.0)  # K_p(0)

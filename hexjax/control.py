@@ -42,13 +42,13 @@ __all__ = [
     "adaptive_pd",
     "adaptive_sliding_mode",
     "error_dynamics_matrix",
-    "make_controller",
-    "params_from_config",
     "gain_diagonals",
     "joint_errors",
+    "make_controller",
+    "params_from_config",
     "sliding_mode",
-    "switch",
     "solve_lyapunov",
+    "switch",
 ]
 
 N_JOINTS = 6
@@ -122,7 +122,12 @@ class Controller(NamedTuple):
     update: UpdateFn
 
 
-SWITCHING_FUNCTIONS = ("sign", "saturation", "tanh")
+_SWITCHES: dict[str, Callable[[jax.Array, jax.Array], jax.Array]] = {
+    "sign": lambda s, phi: jnp.sign(s),  # thesis Eq. 4-7
+    "saturation": lambda s, phi: jnp.clip(s / phi, -1.0, 1.0),  # linear inside the layer
+    "tanh": lambda s, phi: jnp.tanh(s / phi),
+}
+SWITCHING_FUNCTIONS = tuple(_SWITCHES)
 
 
 def switch(s: jax.Array, boundary_layer: jax.Array, kind: str) -> jax.Array:
@@ -134,13 +139,9 @@ def switch(s: jax.Array, boundary_layer: jax.Array, kind: str) -> jax.Array:
       kind: `sign` (thesis Eq. 4-7), `saturation` (sat(s/φ), linear inside the boundary layer)
         or `tanh` (tanh(s/φ)).
     """
-    if kind == "sign":
-        return jnp.sign(s)
-    if kind == "saturation":
-        return jnp.clip(s / boundary_layer, -1.0, 1.0)
-    if kind == "tanh":
-        return jnp.tanh(s / boundary_layer)
-    raise ValueError(f"switching function {kind!r}: one of {', '.join(SWITCHING_FUNCTIONS)}")
+    if kind not in _SWITCHES:
+        raise ValueError(f"switching function {kind!r}: one of {', '.join(SWITCHING_FUNCTIONS)}")
+    return _SWITCHES[kind](s, boundary_layer)
 
 
 def joint_errors(measurement: Measurement, reference: Reference) -> tuple[jax.Array, jax.Array]:
@@ -230,7 +231,7 @@ def sliding_mode(nominal: Model, switching: str = "sign") -> Controller:
       nominal: the model the controller believes in (not the plant's, in mismatch cases).
       switching: `sign`, `saturation` or `tanh` (see `switch`).
     """
-    switch(jnp.zeros(1), jnp.ones(1), switching)  # fail early on an unknown kind
+    switch(jnp.zeros(()), jnp.ones(()), switching)  # an unknown kind fails here, not in a trace
 
     def update(params, state, measurement, reference, dt):
         del dt

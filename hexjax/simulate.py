@@ -558,7 +558,7 @@ def summarize(desired: reference.Reference, rollout: Rollout, dt: float) -> dict
       desired pose), `chattering` (total variation of τ per second summed over servos, N·m/s),
       `max_abs_torque_Nm`, `diverged`, `diverged_at_s` (None if not), `duration_s`.
     """
-    steps = int(rollout.diverged_step)
+    steps = max(int(rollout.diverged_step), 1)
     errors = pose_errors(desired.pose[:steps], rollout.trace.pose[:steps])
     tau = np.asarray(rollout.trace.tau[:steps])
     return {

@@ -2,7 +2,7 @@
 base: ../thesis.yaml
 title: "Case 4: MOPSO path, disturbance"
 control:
-  switching_gain_N_m: 0.01
+  switching_gain_N_m: 0.1
 simulation:
   reference: runs/plan/trajectory.csv
   disturbance_amplitude_N_m: 0.2

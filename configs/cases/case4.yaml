@@ -4,6 +4,6 @@
 base: ../thesis.yaml
 title: "Case 4: MOPSO path, disturbance-free"
 control:
-  switching_gain_N_m: 0.01
+  switching_gain_N_m: 0.1
 simulation:
   reference: runs/plan/trajectory.csv

@@ -1,0 +1,119 @@
+"""Closed-loop simulation: one 10 s run, a vmapped batch, and the thesis's case tables.
+
+    python benchmarks/bench_simulate.py [--batch 8] [--repeats 3] [--mjx] [--cases DIR]
+
+1. One 10 s ASMC run (RK4 at 1 ms, 10 000 steps, the case-1 path) on the analytic plant:
+   compile time (lower + compile) apart from run time (best of `--repeats`). Target ≤ 0.5 s.
+2. Throughput of a vmapped batch of `--batch` rollouts over switching gains (runs/s and
+   plant steps/s).
+3. With `--mjx`: the same single run on the MJX plant.
+4. With `--cases DIR`: every case of `hexjax.simulate.CASE_TABLES` on the analytic plant
+   (and, with `--mjx`, the MJX plant), `DIR/<plant>/report.md` the tables beside the thesis's.
+"""
+
+import argparse
+import time
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax import control, dynamics, mjx_plant
+from hexjax import simulate as S
+from hexjax.config import load_config
+
+CONFIG = Path(__file__).resolve().parents[1] / "configs" / "thesis.yaml"
+
+
+def timed(fn, *args, repeats: int) -> tuple[float, float, object]:
+    """(compile s, best run s, result) of jitted `fn` on `args`."""
+    start = time.perf_counter()
+    compiled = jax.jit(fn).lower(*args).compile()
+    compile_s = time.perf_counter() - start
+    best, out = np.inf, None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        out = jax.block_until_ready(compiled(*args))
+        best = min(best, time.perf_counter() - start)
+    return compile_s, best, out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch", type=int, default=8, help="rollouts in the vmapped batch")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs after compile")
+    parser.add_argument("--mjx", action="store_true", help="also on the MJX plant")
+    parser.add_argument("--cases", default=None, metavar="DIR", help="run the case tables")
+    args = parser.parse_args()
+    jax.config.update("jax_enable_x64", True)
+
+    config = load_config(CONFIG)
+    spec, dt = config.control, config.simulation.time_step
+    desired = S.build_reference(config)
+    steps = desired.time.shape[0]
+    nominal = dynamics.build_model(config)
+    controller = control.make_controller(nominal, spec.controller, spec.switching)
+    params = control.params_from_config(spec)
+    scenario, key = S.scenario_from_config(config), jax.random.key(0)
+
+    def run(plant, params, desired):
+        return S.closed_loop(plant, controller, params, desired, scenario, key, dt)
+
+    analytic = S.analytic_plant(nominal)
+    compile_s, run_s, out = timed(
+        lambda p, d: run(analytic, p, d), params, desired, repeats=args.repeats
+    )
+    summary = S.summarize(*jax.tree.map(np.asarray, (desired, out)), dt)
+    print(f"device: {jax.devices()[0]}; {steps} steps of {dt * 1e3:g} ms")
+    print(
+        f"analytic, one run: compile {compile_s:.1f} s, run {run_s:.3f} s "
+        f"({run_s / steps * 1e6:.0f} µs/step); worst RMSE "
+        f"{max(summary['rmse'].values()):.4f}, diverged {summary['diverged']}"
+    )
+
+    gains = jnp.geomspace(0.03, 3.0, args.batch)
+    batch = jax.tree.map(lambda x: jnp.broadcast_to(x, (args.batch, *x.shape)), params)
+    batch = batch._replace(
+        sliding=batch.sliding._replace(
+            switching_gain=jnp.broadcast_to(gains[:, None], (args.batch, 6))
+        )
+    )
+    compile_s, run_s, _ = timed(
+        jax.vmap(lambda p, d: run(analytic, p, d), (0, None)), batch, desired, repeats=args.repeats
+    )
+    print(
+        f"analytic, vmapped batch of {args.batch}: compile {compile_s:.1f} s, run "
+        f"{run_s:.3f} s = {args.batch / run_s:.2f} runs/s, "
+        f"{args.batch * steps / run_s:.3g} plant steps/s"
+    )
+
+    if args.mjx:
+        plant = S.mjx_plant_of(mjx_plant.make_plant(config, timestep=dt))
+        compile_s, run_s, out = timed(lambda p, d: run(plant, p, d), params, desired, repeats=1)
+        summary = S.summarize(*jax.tree.map(np.asarray, (desired, out)), dt)
+        print(
+            f"MJX, one run: compile {compile_s:.1f} s, run {run_s:.2f} s "
+            f"({run_s / steps * 1e6:.0f} µs/step); worst RMSE "
+            f"{max(summary['rmse'].values()):.4f}, diverged {summary['diverged']}"
+        )
+
+    if args.cases is not None:
+        for plant_kind in ["analytic"] + (["mjx"] if args.mjx else []):
+            out_dir = Path(args.cases) / plant_kind
+            out_dir.mkdir(parents=True, exist_ok=True)
+            start = time.perf_counter()
+            S.run_cases(
+                CONFIG,
+                out_dir,
+                plant=plant_kind,
+                progress=lambda name, kind=plant_kind: print(f"  {kind}: {name}", flush=True),
+            )
+            print(
+                f"{plant_kind} cases: {time.perf_counter() - start:.0f} s; {out_dir / 'report.md'}"
+            )
+            print((out_dir / "report.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
