@@ -631,10 +631,15 @@ def write_run(out: Path, result: RunResult, title: str) -> dict:
 
 
 def _servo_signals(result: RunResult, servo: int) -> tuple[np.ndarray, ...]:
-    """Angle, speed, acceleration (by differencing the speed) and torque of one servo."""
+    """Angle, speed, acceleration and torque of one servo.
+
+    The acceleration is the backward difference of the speed over a step (a central one
+    would cancel a chattering speed's step-to-step zigzag).
+    """
     trace = result.rollout.trace
     q_dot = trace.q_dot[:, servo]
-    return trace.q[:, servo], q_dot, np.gradient(q_dot, result.dt), trace.tau[:, servo]
+    q_ddot = np.diff(q_dot, prepend=q_dot[0]) / result.dt
+    return trace.q[:, servo], q_dot, q_ddot, trace.tau[:, servo]
 
 
 # The thesis's comparison tables: (table, case names, column headings).
