@@ -5,6 +5,8 @@ The analytic runs share one compile: a vmapped batch over (plant mass, controlle
 scenario) along the case-1 path.
 """
 
+import json
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -30,6 +32,7 @@ BOUNDED_ERROR_MM = 20.0  # the 5 Mp run's worst max position error must stay bel
 # K(t) − K(0) from the scan against quadratures of the logged errors, relative to its range:
 EULER_TOL = 1e-6  # the controller's own rule (forward Euler); rounding of 10⁴ sums onto K ≈ 5
 TRAPEZOID_TOL = 2e-2  # an independent rule; differs by O(dt) where q̇_e chatters
+GRADIENT_TOL = 1e-5  # forward-mode derivative against central differences, relative
 SUMMARY_TOL = 1e-7  # summary.json against trajectory.csv, relative
 MJX_DURATION = 0.2  # s
 MJX_ERROR_TOL_MM = 1.0  # worst max error on the MJX plant over MJX_DURATION
@@ -278,3 +281,46 @@ def test_asmc_on_the_mjx_plant(config, model):
     assert not summary["diverged"], f"MJX run diverged at {summary['diverged_at_s']} s"
     worst = max(summary["max_error"][k] for k in S.AXIS_KEYS[:3])
     assert worst < MJX_ERROR_TOL_MM, f"MJX worst max position error {worst:.3f} mm"
+
+
+@pytest.mark.timeout(240)
+def test_closed_loop_is_differentiable_in_the_gains(config, model):
+    """d(mean squared position error)/d(switching gain) by forward mode, against differences."""
+    desired = _thesis_path(config, 1.0, duration=0.2)
+    params = C.params_from_config(config.control)
+    scenario = S.scenario_from_config(config)._replace(disturbance_amplitude=jnp.asarray(0.5))
+    controller = C.make_controller(model, "asmc", config.control.switching)
+
+    def loss(gain):
+        p = params._replace(sliding=params.sliding._replace(switching_gain=jnp.full(6, gain)))
+        rollout = S.closed_loop(
+            S.analytic_plant(model), controller, p, desired, scenario, jax.random.key(0), DT
+        )
+        return jnp.mean((rollout.trace.pose[:, :3] - desired.pose[:, :3]) ** 2)
+
+    # One compile: the forward-mode pass gives the loss too, for the differences.
+    loss_and_slope = jax.jit(lambda g: jax.jvp(loss, (g,), (jnp.ones_like(g),)))
+    gain, step = jnp.asarray(1.0), 1e-4
+    _, slope = loss_and_slope(gain)
+    numeric = (loss_and_slope(gain + step)[0] - loss_and_slope(gain - step)[0]) / (2 * step)
+    assert slope < 0, "a larger switching gain lowers the error under disturbance"
+    assert float(slope) == pytest.approx(float(numeric), rel=GRADIENT_TOL), "∂loss/∂K"
+
+
+@pytest.mark.timeout(240)
+def test_cli_simulate_writes_the_run(tmp_path):
+    from hexjax import cli
+
+    case = tmp_path / "short.yaml"
+    case.write_text(f"base: {DEFAULT_CONFIG}\ntitle: short\nsimulation:\n  duration_s: 0.2\n")
+    params = tmp_path / "params.yaml"
+    params.write_text("control:\n  kp_initial_N_m_rad: 7\n")
+    out = tmp_path / "run"
+    argv = ["simulate", "--case", str(case), "--controller-params", str(params), "--out", str(out)]
+    assert cli.main(argv) == 0, "hexjax simulate exit status"
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["rmse"]) == set(S.AXIS_KEYS), "summary axes"
+    assert summary["diverged"] is False, "short nominal run"
+    rows = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    assert len(rows) == 200 and rows["kp1"][0] == 7.0, "trajectory.csv rows and K_p(0) override"
+    assert (out / "manifest.json").exists() and (out / "config.yaml").exists(), "run directory"
