@@ -324,3 +324,31 @@ def test_cli_simulate_writes_the_run(tmp_path):
     rows = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     assert len(rows) == 200 and rows["kp1"][0] == 7.0, "trajectory.csv rows and K_p(0) override"
     assert (out / "manifest.json").exists() and (out / "config.yaml").exists(), "run directory"
+
+
+def test_encoders_quantise_and_add_noise(config):
+    scenario = S.scenario_from_config(config)
+    reading = S.PlantReading(
+        pose=jnp.zeros(6),
+        q=jnp.linspace(-0.5, 0.5, 6),
+        q_dot=jnp.ones(6),
+        healthy=jnp.asarray(True),
+    )
+    ideal = S.encoders(scenario, reading, jax.random.key(0))
+    np.testing.assert_array_equal(ideal.q, reading.q, err_msg="ideal encoder angles")
+    resolution = 2 * np.pi / 4096  # a 12-bit encoder
+    coarse = S.encoders(
+        scenario._replace(encoder_resolution=resolution), reading, jax.random.key(0)
+    )
+    np.testing.assert_allclose(
+        coarse.q,
+        resolution * np.round(np.asarray(reading.q) / resolution),
+        rtol=0,
+        atol=1e-15,
+        err_msg="quantised angles",
+    )
+    sigma = 1e-3
+    noisy = jax.vmap(
+        lambda k: S.encoders(scenario._replace(encoder_noise=sigma), reading, k).q - reading.q
+    )(jax.random.split(jax.random.key(1), 4000))
+    assert np.std(noisy) == pytest.approx(sigma, rel=0.05), "angle noise σ"
