@@ -705,7 +705,7 @@ def write_report(
       plant: plant kind, for the heading.
     """
     lines = [
-        f"# Closed-loop cases on the {plant} plant",
+        f"# Closed-loop cases, {plant} plant",
         "",
         "Errors are plate pose minus desired pose: RMSE and max |error| in mm and deg. "
         "The thesis extract keeps only case 1's worst axis (Y); its other numbers are lost.",
@@ -764,6 +764,6 @@ def run_cases(
         (t, _), *_ = servo1.values()
         signals = {title: run for title, (_, run) in servo1.items()}
         plots.servo_response(t, signals, Path(out) / "case3_servo1.png", servo=1)
-    write_report(out, summaries, problems, plant or "case's own")
+    write_report(out, summaries, problems, plant or "each case's own")
     write_json(Path(out) / "summary.json", {"cases": summaries, "not_run": problems})
     return summaries, problems
