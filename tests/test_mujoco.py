@@ -156,7 +156,7 @@ def _torque_history(model, pose, steps, seed):
     rng = np.random.default_rng(seed)
     hold = np.asarray(D.inverse_dynamics(model, pose, jnp.zeros(6), jnp.zeros(6)))
     times = np.arange(steps)[:, None] * DT
-    amplitude, frequency = rng.uniform(-0.03, 0.03, 6), rng.uniform(2.0, 6.0, 6)
+    amplitude, frequency = rng.uniform(-0.15, 0.15, 6), rng.uniform(2.0, 6.0, 6)
     return hold + amplitude * np.sin(2 * np.pi * frequency * times)
 
 
