@@ -389,13 +389,15 @@ class Config(Section):
         home = jnp.zeros(6)
         margin = np.asarray(ik_margin(geom, home))
         if not np.all(margin > 0):
-            legs = ", ".join(f"leg {i + 1} margin {margin[i]:+.3f}" for i in np.flatnonzero(margin <= 0))
+            legs = ", ".join(
+                f"leg {i + 1} margin {margin[i]:+.3f}" for i in np.flatnonzero(margin <= 0)
+            )
             raise ValueError(f"geometry: the rods cannot reach the home pose ({legs})")
         q_home = np.abs(np.asarray(inverse_kinematics(geom, home)))
         if np.max(q_home) > self.servo.angle_limit:
             raise ValueError(
-                f"servo.angle_limit_deg = {math.degrees(self.servo.angle_limit):.3f}: the home pose "
-                f"needs |λ| = {math.degrees(np.max(q_home)):.3f} deg, beyond the limit"
+                f"servo.angle_limit_deg = {math.degrees(self.servo.angle_limit):.3f}: "
+                f"the home pose needs |λ| = {math.degrees(np.max(q_home)):.3f} deg, past the limit"
             )
         return self
 
@@ -434,7 +436,7 @@ _OPS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
 
 
 def _allowed_range(root: type[Section], loc: list[str], factor: float, suffix: str) -> str:
-    """The bounds of the field at loc, in the unit the message shows, e.g. '> 0 deg and < 90 deg'."""
+    """The bounds of the field at loc in the message's unit, e.g. '> 0 deg and < 90 deg'."""
     while loc and loc[-1].isdigit():  # an element of a list field: the field's own bounds
         loc = loc[:-1]
     parent = _model_at(root, loc[:-1]) if len(loc) > 1 else root
@@ -516,7 +518,9 @@ def parse_config(data: Any) -> Config:
       ConfigError: naming each bad field, its value and what is allowed.
     """
     if not isinstance(data, dict):
-        raise ConfigError(f"invalid config: expected a mapping at the top level, got {type(data).__name__}")
+        raise ConfigError(
+            f"invalid config: expected a mapping at the top level, got {type(data).__name__}"
+        )
     try:
         return Config.model_validate(data)
     except pydantic.ValidationError as err:
