@@ -31,7 +31,9 @@ def workspace_slices(
       boxes: optional, per slice, a rectangle `[[u_lo, u_hi], [v_lo, v_hi]]` (m) to draw
         (e.g. the thesis's workspace box).
     """
-    fig, axes = plt.subplots(len(slices), 2, figsize=(10, 4.6 * len(slices)), squeeze=False)
+    fig, axes = plt.subplots(
+        len(slices), 2, figsize=(12, 5 * len(slices)), squeeze=False, layout="constrained"
+    )
     for row, (title, u_label, v_label, u, v, type1, type2) in enumerate(slices):
         for col, (name, values) in enumerate([("type I", type1), ("type II", type2)]):
             ax = axes[row, col]
