@@ -10,22 +10,10 @@ from hexjax import control as C
 from hexjax import dynamics as D
 from hexjax import reference as R
 
-from .helpers import default_config
-
 LYAPUNOV_TOL = 1e-10  # residual of P D + Dᵀ P + Q, relative to |Q|
 GRADIENT_TOL = 1e-6  # autodiff against central differences, relative
 SMC_TOL = 1e-9  # τ_SMC on the reference against inverse dynamics, relative
 EPS = 1e-6  # central-difference step
-
-
-@pytest.fixture(scope="module")
-def config():
-    return default_config()
-
-
-@pytest.fixture(scope="module")
-def model(config):
-    return D.build_model(config)
 
 
 def _error_matrix(omega=5.0, xi=2.0):

@@ -10,7 +10,7 @@ from hexjax import integrate
 from hexjax.kinematics import ik_margin, inverse_kinematics, joint_motion
 from hexjax.rotations import angular_velocity, euler_zyx_to_matrix
 
-from .helpers import default_config, random_feasible_poses
+from .helpers import random_feasible_poses
 
 # Poses well inside the workspace: |x|, |y| ≤ 30 mm, |z| ≤ 20 mm, |angles| ≤ 5°.
 INNER_BOX = np.array([[-0.03, 0.03]] * 2 + [[-0.02, 0.02]] + [[-np.radians(5), np.radians(5)]] * 3)
@@ -31,11 +31,6 @@ FRICTION = dict(
     coulomb_friction=jnp.asarray(0.05),
     coulomb_speed=jnp.asarray(0.05),
 )
-
-
-@pytest.fixture(scope="module")
-def model():
-    return D.build_model(default_config())
 
 
 @pytest.fixture(scope="module")

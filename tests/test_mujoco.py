@@ -16,7 +16,7 @@ from hexjax import integrate, mjcf
 from hexjax import mjx_plant as P
 from hexjax.kinematics import forward_kinematics, ik_margin, inverse_kinematics
 
-from .helpers import default_config, random_feasible_poses
+from .helpers import random_feasible_poses
 
 INNER_BOX = np.array([[-0.03, 0.03]] * 2 + [[-0.02, 0.02]] + [[-np.radians(5), np.radians(5)]] * 3)
 MIN_MARGIN = 0.05  # least IK margin of a test pose
@@ -30,16 +30,6 @@ LOOP_VIOLATION_TOL = 20e-6  # m, over 1 s of PD-held motion
 FK_PER_VIOLATION = 20.0  # |FK(q) − plate pose| per m of loop violation (m/m and rad/m·r_p)
 MJX_TOL = 1e-7  # m and rad, MJX against MuJoCo CPU after MJX_STEPS
 MJX_STEPS = 30
-
-
-@pytest.fixture(scope="module")
-def config():
-    return default_config()
-
-
-@pytest.fixture(scope="module")
-def model(config):
-    return D.build_model(config)
 
 
 @pytest.fixture(scope="module")

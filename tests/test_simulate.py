@@ -15,13 +15,12 @@ import scipy.integrate
 import scipy.linalg
 
 from hexjax import control as C
-from hexjax import dynamics as D
 from hexjax import mjx_plant
 from hexjax import simulate as S
 from hexjax.config import ConfigError
 from hexjax.kinematics import UnreachablePoseError
 
-from .helpers import DEFAULT_CONFIG, ROOT, default_config
+from .helpers import DEFAULT_CONFIG, ROOT
 
 CASES = ROOT / "configs" / "cases"
 DT = 1e-3  # s
@@ -37,16 +36,6 @@ SUMMARY_TOL = 1e-7  # summary.json against trajectory.csv, relative
 MJX_DURATION = 0.2  # s
 MJX_ERROR_TOL_MM = 1.0  # worst max error on the MJX plant over MJX_DURATION
 RUNS = ("nominal", "5 Mp", "unstable")
-
-
-@pytest.fixture(scope="module")
-def config():
-    return default_config()
-
-
-@pytest.fixture(scope="module")
-def model(config):
-    return D.build_model(config)
 
 
 def _thesis_path(config, scale, duration=10.0):
