@@ -214,14 +214,20 @@ def cmd_simulate(args) -> None:
     if args.all:
         with run_directory("simulate", args.out, None, seed=args.seed) as out:
             simulate.run_cases(
-                args.config, out, plant=args.plant, seed=args.seed,
+                args.config,
+                out,
+                plant=args.plant,
+                seed=args.seed,
                 progress=lambda name: console.print(f"running {name}"),
             )
         console.print(f"wrote {out / 'report.md'}")
         return
     config, title = simulate.configure(
-        args.config, case=args.case, reference_csv=args.reference,
-        controller_params=args.controller_params, plant=args.plant,
+        args.config,
+        case=args.case,
+        reference_csv=args.reference,
+        controller_params=args.controller_params,
+        plant=args.plant,
     )
     with run_directory("simulate", args.out, config, seed=args.seed) as out:
         try:
@@ -290,12 +296,24 @@ def build_parser() -> argparse.ArgumentParser:
     which = sim.add_mutually_exclusive_group()
     which.add_argument("--case", default=None, help="case name in configs/cases/, or a case file")
     which.add_argument("--all", action="store_true", help="every case, and a markdown report")
-    sim.add_argument("--reference", default=None, metavar="CSV",
-                     help="pose path to track (columns t, x, y, z, roll, pitch, yaw; SI)")
-    sim.add_argument("--controller-params", default=None, metavar="YAML",
-                     help="a `control:` section overriding the controller's parameters")
-    sim.add_argument("--plant", choices=["analytic", "mjx"], default=None,
-                     help="plant (default: the case's or config's)")
+    sim.add_argument(
+        "--reference",
+        default=None,
+        metavar="CSV",
+        help="pose path to track (columns t, x, y, z, roll, pitch, yaw; SI)",
+    )
+    sim.add_argument(
+        "--controller-params",
+        default=None,
+        metavar="YAML",
+        help="a `control:` section overriding the controller's parameters",
+    )
+    sim.add_argument(
+        "--plant",
+        choices=["analytic", "mjx"],
+        default=None,
+        help="plant (default: the case's or config's)",
+    )
     return parser
 
 

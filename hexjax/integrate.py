@@ -38,9 +38,7 @@ _RK4_NODES = np.array([0.0, 0.5, 0.5, 1.0])  # c_i
 _RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0]) / 6  # b_i
 
 
-def rk4_step(
-    vector_field: Callable[[jax.Array, Any], Any], t: jax.Array, y: Any, dt: float
-) -> Any:
+def rk4_step(vector_field: Callable[[jax.Array, Any], Any], t: jax.Array, y: Any, dt: float) -> Any:
     """One classical Runge–Kutta step of `dy/dt = f(t, y)` for a pytree state y.
 
     Args:

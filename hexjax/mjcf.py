@@ -121,48 +121,112 @@ def build(
     world = _sub(root, "worldbody")
     _sub(world, "light", pos=_fmt(0, 0, 3 * s), dir="0 0 -1")
     base_radius = float(geom.base_radius)
-    _sub(world, "geom", name="base", type="cylinder", size=_fmt(1.2 * base_radius, radius / 2),
-         pos=_fmt(0, 0, -radius), rgba="0.3 0.3 0.35 1")
+    _sub(
+        world,
+        "geom",
+        name="base",
+        type="cylinder",
+        size=_fmt(1.2 * base_radius, radius / 2),
+        pos=_fmt(0, 0, -radius),
+        rgba="0.3 0.3 0.35 1",
+    )
 
     for i in range(N_LEGS):
         leg = i + 1
         arm = tips[i] - shafts[i]
         crank = _sub(world, "body", name=f"crank{leg}", pos=_fmt(shafts[i]))
-        _sub(crank, "joint", name=f"crank{leg}", type="hinge", axis=_fmt(axes[i]),
-             ref=_fmt(q_home[i]), armature=_fmt(inertia.rotor_inertia),
-             damping=_fmt(friction.viscous), frictionloss=_fmt(friction.coulomb))
-        _sub(crank, "inertial", pos=_fmt(inertia.crank_com / a * arm),
-             mass=_fmt(inertia.crank_mass), diaginertia=_fmt(*[crank_inertia_com] * 3))
+        _sub(
+            crank,
+            "joint",
+            name=f"crank{leg}",
+            type="hinge",
+            axis=_fmt(axes[i]),
+            ref=_fmt(q_home[i]),
+            armature=_fmt(inertia.rotor_inertia),
+            damping=_fmt(friction.viscous),
+            frictionloss=_fmt(friction.coulomb),
+        )
+        _sub(
+            crank,
+            "inertial",
+            pos=_fmt(inertia.crank_com / a * arm),
+            mass=_fmt(inertia.crank_mass),
+            diaginertia=_fmt(*[crank_inertia_com] * 3),
+        )
         _sub(crank, "geom", type="capsule", fromto=_fmt(np.zeros(3), arm), size=_fmt(radius))
 
-        rod = _sub(crank, "body", name=f"rod{leg}", pos=_fmt(arm),
-                   zaxis=_fmt((plate_joints[i] - tips[i]) / s))
+        rod = _sub(
+            crank,
+            "body",
+            name=f"rod{leg}",
+            pos=_fmt(arm),
+            zaxis=_fmt((plate_joints[i] - tips[i]) / s),
+        )
         _sub(rod, "joint", name=f"tip{leg}", type="ball")
-        _sub(rod, "inertial", pos=_fmt(0, 0, s / 2), mass=_fmt(inertia.rod_mass),
-             diaginertia=_fmt(*rod_inertia))
-        _sub(rod, "geom", type="capsule", fromto=_fmt(0, 0, 0, 0, 0, s), size=_fmt(radius / 2),
-             rgba="0.8 0.5 0.2 1")
+        _sub(
+            rod,
+            "inertial",
+            pos=_fmt(0, 0, s / 2),
+            mass=_fmt(inertia.rod_mass),
+            diaginertia=_fmt(*rod_inertia),
+        )
+        _sub(
+            rod,
+            "geom",
+            type="capsule",
+            fromto=_fmt(0, 0, 0, 0, 0, s),
+            size=_fmt(radius / 2),
+            rgba="0.8 0.5 0.2 1",
+        )
 
     plate = _sub(world, "body", name="plate", pos=_fmt(0, 0, geom.home_height))
     _sub(plate, "freejoint", name="plate")
-    _sub(plate, "inertial", pos=_fmt(inertia.platform_com), mass=_fmt(inertia.platform_mass),
-         diaginertia=_fmt(inertia.platform_inertia))
-    _sub(plate, "geom", type="cylinder", size=_fmt(float(geom.platform_radius), radius / 2),
-         rgba="0.2 0.5 0.8 0.8")
+    _sub(
+        plate,
+        "inertial",
+        pos=_fmt(inertia.platform_com),
+        mass=_fmt(inertia.platform_mass),
+        diaginertia=_fmt(inertia.platform_inertia),
+    )
+    _sub(
+        plate,
+        "geom",
+        type="cylinder",
+        size=_fmt(float(geom.platform_radius), radius / 2),
+        rgba="0.2 0.5 0.8 0.8",
+    )
     for i, joint in enumerate(np.asarray(platform_joints_local(geom))):
-        _sub(plate, "geom", name=f"platform_joint{i + 1}", type="sphere", pos=_fmt(joint),
-             size=_fmt(radius))
+        _sub(
+            plate,
+            "geom",
+            name=f"platform_joint{i + 1}",
+            type="sphere",
+            pos=_fmt(joint),
+            size=_fmt(radius),
+        )
 
     equality = _sub(root, "equality")
     for leg in range(1, N_LEGS + 1):
-        _sub(equality, "connect", name=f"loop{leg}", body1=f"rod{leg}", body2="plate",
-             anchor=_fmt(0, 0, s))
+        _sub(
+            equality,
+            "connect",
+            name=f"loop{leg}",
+            body1=f"rod{leg}",
+            body2="plate",
+            anchor=_fmt(0, 0, s),
+        )
 
     actuator = _sub(root, "actuator")
     torque_limit = config.servo.torque_limit
     for leg in range(1, N_LEGS + 1):
-        _sub(actuator, "motor", name=f"servo{leg}", joint=f"crank{leg}", gear="1",
-             ctrlrange=_fmt(-torque_limit, torque_limit))
+        _sub(
+            actuator,
+            "motor",
+            name=f"servo{leg}",
+            joint=f"crank{leg}",
+            gear="1",
+            ctrlrange=_fmt(-torque_limit, torque_limit),
+        )
 
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
@@ -179,4 +243,3 @@ def write(config: Config, out_dir: str | Path, **options) -> Path:
     path = out_dir / f"{MODEL_NAME}.xml"
     path.write_text(build(config, **options))
     return path
-

@@ -118,9 +118,9 @@ def test_holding_torques_match_mj_inverse(model, plant, mj_model, poses):
     """(a) mj_inverse at rest: open-chain forces; [B Jᵀ_eq][τ; λ] = qfrc_inverse splits them."""
     m, d = mj_model, mujoco.MjData(mj_model)
     zeros = jnp.zeros_like(poses)
-    expected = np.asarray(jax.jit(jax.vmap(D.inverse_dynamics, (None, 0, 0, 0)))(
-        model, poses, zeros, zeros
-    ))
+    expected = np.asarray(
+        jax.jit(jax.vmap(D.inverse_dynamics, (None, 0, 0, 0)))(model, poses, zeros, zeros)
+    )
     worst = 0.0
     for qpos, tau in zip(_qpos(plant, poses), expected, strict=True):
         d.qpos[:], d.qvel[:], d.qacc[:] = qpos, 0.0, 0.0
@@ -224,8 +224,9 @@ def test_plate_pose_is_forward_kinematics_of_cranks(model, plant, mj_model, conf
 def test_mjx_matches_mujoco_cpu(model, plant, poses):
     """(d) A vmapped MJX rollout (batch 2) against MuJoCo C with the same solver options."""
     starts = poses[:2]
-    torques = np.stack([_torque_history(model, x, MJX_STEPS, seed=20 + i) for i, x in
-                        enumerate(starts)])
+    torques = np.stack(
+        [_torque_history(model, x, MJX_STEPS, seed=20 + i) for i, x in enumerate(starts)]
+    )
 
     def rollout(start, tau_sequence):
         def body(data, tau):
@@ -237,8 +238,7 @@ def test_mjx_matches_mujoco_cpu(model, plant, poses):
     mjx_poses = np.asarray(jax.jit(jax.vmap(rollout))(starts, jnp.asarray(torques)))
     m, d = plant.mj_model, mujoco.MjData(plant.mj_model)
     worst = 0.0
-    for qpos0, tau_sequence, expected in zip(_qpos(plant, starts), torques, mjx_poses,
-                                             strict=True):
+    for qpos0, tau_sequence, expected in zip(_qpos(plant, starts), torques, mjx_poses, strict=True):
         mujoco.mj_resetData(m, d)
         d.qpos[:] = qpos0
         qpos = []
