@@ -21,18 +21,23 @@ from hexjax.config import load_config
 from hexjax.geometry import LEG_PAIR, LEG_SIDE, PAIR_OFFSET
 
 
-def numpy_ik(p, pose):
-    """Closed-form IK and margins for one pose, plain NumPy (the formulas of hexjax.kinematics)."""
-    x, y, z, roll, pitch, yaw = pose
+def numpy_rotation(roll, pitch, yaw):
+    """(3, 3) `Rz(yaw) Ry(pitch) Rx(roll)`, plain NumPy."""
     cg, cb, ca = np.cos([roll, pitch, yaw])
     sg, sb, sa = np.sin([roll, pitch, yaw])
-    rotation = np.array(
+    return np.array(
         [
             [ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg],
             [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg],
             [-sb, cb * sg, cb * cg],
         ]
     )
+
+
+def numpy_ik(p, pose):
+    """Closed-form IK and margins for one pose, plain NumPy (the formulas of hexjax.kinematics)."""
+    x, y, z, roll, pitch, yaw = pose
+    rotation = numpy_rotation(roll, pitch, yaw)
     q = np.empty(6)
     margin = np.empty(6)
     for i in range(6):

@@ -23,7 +23,7 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
-from bench_kinematics import numpy_ik
+from bench_kinematics import numpy_ik, numpy_rotation
 from scipy.interpolate import BSpline as ScipyBSpline
 
 jax.config.update("jax_enable_x64", True)
@@ -72,15 +72,7 @@ class NumpyHexapod:
         """Crank angles (6,), rotation (3, 3), plate COM (3,), crank COMs, tips, joints (6, 3)."""
         q, _ = numpy_ik(self.p, pose)
         x, y, z, roll, pitch, yaw = pose
-        cg, cb, ca = np.cos([roll, pitch, yaw])
-        sg, sb, sa = np.sin([roll, pitch, yaw])
-        rotation = np.array(
-            [
-                [ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg],
-                [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg],
-                [-sb, cb * sg, cb * cg],
-            ]
-        )
+        rotation = numpy_rotation(roll, pitch, yaw)
         origin = np.array([x, y, self.p["h0"] + z])
         arm = np.stack([np.cos(q) * np.cos(self.beta), np.cos(q) * np.sin(self.beta), np.sin(q)], 1)
         tips = self.shafts + self.p["a"] * arm
