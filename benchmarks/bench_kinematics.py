@@ -34,6 +34,21 @@ def numpy_rotation(roll, pitch, yaw):
     )
 
 
+def geometry_dict(config) -> dict:
+    """The geometry of a config as plain floats (SI), keyed as `numpy_ik` reads them."""
+    g = config.geometry_spec
+    return dict(
+        rb=g.base_radius,
+        rp=g.platform_radius,
+        mu=g.base_pair_angle,
+        zeta=g.platform_pair_angle,
+        c=g.crank_plane_angle,
+        a=g.crank_length,
+        s=g.rod_length,
+        h0=float(config.geometry.home_height),
+    )
+
+
 def numpy_ik(p, pose):
     """Closed-form IK and margins for one pose, plain NumPy (the formulas of hexjax.kinematics)."""
     x, y, z, roll, pitch, yaw = pose
@@ -99,17 +114,7 @@ def main():
         runs.append(time.perf_counter() - t0)
     jax_rate = args.poses / np.median(runs)
 
-    g = config.geometry_spec
-    p = dict(
-        rb=g.base_radius,
-        rp=g.platform_radius,
-        mu=g.base_pair_angle,
-        zeta=g.platform_pair_angle,
-        c=g.crank_plane_angle,
-        a=g.crank_length,
-        s=g.rod_length,
-        h0=float(geom.home_height),
-    )
+    p = geometry_dict(config)
     t0 = time.perf_counter()
     reference = [numpy_all(p, pose) for pose in poses[: args.numpy_poses]]
     numpy_rate = args.numpy_poses / (time.perf_counter() - t0)

@@ -22,32 +22,18 @@ from pymoo.util.ref_dirs import get_reference_directions
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import mopso  # noqa: E402  (after x64 is on)
+from hexjax import benchmark_problems as problems  # noqa: E402  (after x64 is on)
+from hexjax import mopso  # noqa: E402
 
 N_ZDT = 30  # variables, as in Zitzler, Deb & Thiele (2000)
 N_DTLZ2 = 12  # variables for 3 objectives, as in Deb et al. (2002)
 
 
-def zdt(front_shape):
-    def evaluate(x):
-        g = 1 + 9 * jnp.mean(x[1:])
-        return jnp.stack([x[0], g * front_shape(x[0], x[0] / g)]), jnp.zeros(())
-
-    return mopso.Problem(evaluate, jnp.zeros(N_ZDT), jnp.ones(N_ZDT))
-
-
-def dtlz2(x):
-    g = jnp.sum((x[2:] - 0.5) ** 2)
-    a, b = x[0] * jnp.pi / 2, x[1] * jnp.pi / 2
-    f = jnp.stack([jnp.cos(a) * jnp.cos(b), jnp.cos(a) * jnp.sin(b), jnp.sin(a)])
-    return (1 + g) * f, jnp.zeros(())
-
-
 PROBLEMS = {
-    "zdt1": zdt(lambda f1, r: 1 - jnp.sqrt(r)),
-    "zdt2": zdt(lambda f1, r: 1 - r**2),
-    "zdt3": zdt(lambda f1, r: 1 - jnp.sqrt(r) - r * jnp.sin(10 * jnp.pi * f1)),
-    "dtlz2": mopso.Problem(dtlz2, jnp.zeros(N_DTLZ2), jnp.ones(N_DTLZ2)),
+    "zdt1": problems.zdt("zdt1", N_ZDT),
+    "zdt2": problems.zdt("zdt2", N_ZDT),
+    "zdt3": problems.zdt("zdt3", N_ZDT),
+    "dtlz2": problems.dtlz2(N_DTLZ2),
 }
 
 

@@ -23,7 +23,7 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
-from bench_kinematics import numpy_ik, numpy_rotation
+from bench_kinematics import geometry_dict, numpy_ik, numpy_rotation
 from scipy.interpolate import BSpline as ScipyBSpline
 
 jax.config.update("jax_enable_x64", True)
@@ -35,25 +35,11 @@ from hexjax.geometry import base_joints, crank_directions, platform_angles  # no
 FD_STEP = 1e-6
 
 
-def _geometry_dict(config) -> dict:
-    g = config.geometry_spec
-    return dict(
-        rb=g.base_radius,
-        rp=g.platform_radius,
-        mu=g.base_pair_angle,
-        zeta=g.platform_pair_angle,
-        c=g.crank_plane_angle,
-        a=g.crank_length,
-        s=g.rod_length,
-        h0=float(config.geometry.home_height),
-    )
-
-
 class NumpyHexapod:
     """The planner's per-sample quantities in plain NumPy, derivatives by finite differences."""
 
     def __init__(self, config):
-        self.p = _geometry_dict(config)
+        self.p = geometry_dict(config)
         self.config = config
         inertia = config.inertia
         self.m_p, self.m_c, self.m_r = inertia.platform_mass, inertia.crank_mass, inertia.rod_mass

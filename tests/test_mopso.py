@@ -17,6 +17,7 @@ from pymoo.indicators.igd import IGD
 from pymoo.problems import get_problem
 from pymoo.util.ref_dirs import get_reference_directions
 
+from hexjax import benchmark_problems as problems
 from hexjax import mopso
 
 N_PARTICLES = 100
@@ -24,30 +25,6 @@ N_REPOSITORY = 100
 N_ITERATIONS = 100
 SEEDS = range(5)
 N_ZDT = 10
-
-
-def zdt(front_shape):
-    """ZDT-style problem: f1 = x0, f2 = g h(f1 / g), g = 1 + 9 mean(x1..)."""
-
-    def evaluate(x):
-        g = 1 + 9 * jnp.mean(x[1:])
-        return jnp.stack([x[0], g * front_shape(x[0], x[0] / g)]), jnp.zeros(())
-
-    return mopso.Problem(evaluate, jnp.zeros(N_ZDT), jnp.ones(N_ZDT))
-
-
-def dtlz2(x):
-    g = jnp.sum((x[2:] - 0.5) ** 2)
-    a, b = x[0] * jnp.pi / 2, x[1] * jnp.pi / 2
-    f = jnp.stack([jnp.cos(a) * jnp.cos(b), jnp.cos(a) * jnp.sin(b), jnp.sin(a)])
-    return (1 + g) * f, jnp.zeros(())
-
-
-def srn(x):
-    """Srinivas & Deb's SRN; both constraints are active at the ends of its front."""
-    f = jnp.stack([2 + (x[0] - 2) ** 2 + (x[1] - 1) ** 2, 9 * x[0] - (x[1] - 1) ** 2])
-    g = jnp.stack([x[0] ** 2 + x[1] ** 2 - 225, x[0] - 3 * x[1] + 10])
-    return f, jnp.sum(jnp.maximum(g, 0))
 
 
 class Benchmark(NamedTuple):
@@ -61,20 +38,18 @@ BENCHMARKS = {
     # IGD measured for seeds 0-4 (pymoo IGD). Without swarm moves (w = c1 = c2 = 0, mutation
     # only) the worst seed reaches zdt1 1.15, zdt3 0.99, dtlz2 0.40, srn 3.09.
     # zdt1 0.0140 0.0095 0.0092 0.0090 0.0099
-    "zdt1": Benchmark(
-        zdt(lambda f1, r: 1 - jnp.sqrt(r)), get_problem("zdt1").pareto_front(), 0.025
-    ),
+    "zdt1": Benchmark(problems.zdt("zdt1", N_ZDT), get_problem("zdt1").pareto_front(), 0.025),
     # zdt2 0.0082 0.0090 0.0092 0.0105 0.0082
-    "zdt2": Benchmark(zdt(lambda f1, r: 1 - r**2), get_problem("zdt2").pareto_front(), 0.02),
+    "zdt2": Benchmark(problems.zdt("zdt2", N_ZDT), get_problem("zdt2").pareto_front(), 0.02),
     # zdt3 0.0097 0.0094 0.0114 0.0102 0.0107
     "zdt3": Benchmark(
-        zdt(lambda f1, r: 1 - jnp.sqrt(r) - r * jnp.sin(10 * jnp.pi * f1)),
+        problems.zdt("zdt3", N_ZDT),
         get_problem("zdt3").pareto_front(),
         0.02,
     ),
     # dtlz2 0.0961 0.0997 0.0857 0.0948 0.0893
     "dtlz2": Benchmark(
-        mopso.Problem(dtlz2, jnp.zeros(12), jnp.ones(12)),
+        problems.dtlz2(12),
         get_problem("dtlz2", n_var=12, n_obj=3).pareto_front(DAS_DENNIS),
         0.15,
     ),
@@ -82,7 +57,7 @@ BENCHMARKS = {
     # pymoo's front is Deb's x0 = -2.5 segment; the true front goes on along the g[1] = 0
     # boundary to f0 ~ 10, which MOPSO finds too, so fewer members cover the reference.
     "srn": Benchmark(
-        mopso.Problem(srn, jnp.full(2, -20.0), jnp.full(2, 20.0)),
+        problems.srn(),
         get_problem("srn").pareto_front(),
         2.5,
     ),
