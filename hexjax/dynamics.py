@@ -8,10 +8,10 @@ differences and no hand-derived Jacobians. The task-space equation is
     M_t(X) Ẍ + h(X, Ẋ) = Jᵀ (τ − F(q̇) + τ_d),
 
 with `M_t = ∂²T/∂Ẋ²`, `h = (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X + ∂V/∂X` (Euler–Lagrange), `J = ∂q/∂X` and
-`τ·q̇ = (Jᵀτ)·Ẋ` (virtual power). `M_t` and the velocity terms of `h` are evaluated in the
-equivalent virtual-power form, body velocities and accelerations pushed forward through the IK
-and momentum rates pulled back (`mass_matrix`, `_inertial_forces`), several times cheaper than
-differentiating T twice; `tests/test_dynamics.py` checks them against the literal
+`τ·q̇ = (Jᵀτ)·Ẋ` (virtual power). `task_space` evaluates every term at once in the equivalent
+virtual-power (Kane) form — body velocities and accelerations pushed forward through the IK,
+momentum rates and weights pulled back by the body-velocity Jacobian — several times cheaper
+than differentiating T twice; `tests/test_dynamics.py` checks the terms against the literal
 Euler–Lagrange derivatives of `kinetic_energy` and `potential_energy`. Bodies:
 
 - plate: mass, inertia about its COM in body axes, COM offset; its angular velocity read off
@@ -43,8 +43,6 @@ from hexjax.geometry import Geometry, base_joints
 from hexjax.kinematics import (
     crank_tips,
     inverse_kinematics,
-    jacobian,
-    joint_motion,
     platform_joints,
     platform_position,
 )
@@ -53,6 +51,7 @@ from hexjax.rotations import euler_zyx_to_matrix, vee
 __all__ = [
     "JointSpaceDynamics",
     "Model",
+    "TaskSpaceDynamics",
     "bias_forces",
     "build_model",
     "forward_dynamics",
@@ -63,6 +62,7 @@ __all__ = [
     "kinetic_energy",
     "mass_matrix",
     "potential_energy",
+    "task_space",
 ]
 
 
@@ -232,50 +232,105 @@ def _rows(motion: _BodyMotion) -> jax.Array:
     return jnp.concatenate([leaf.reshape(-1, leaf.shape[-1]) for leaf in motion])
 
 
+def _flat(motion: _BodyMotion) -> jax.Array:
+    """(n,) every component of a `_BodyMotion` of vectors, in the row order of `_rows`."""
+    return jnp.concatenate([leaf.ravel() for leaf in motion])
+
+
+def _weights(model: Model) -> _BodyMotion:
+    """Weights of the bodies as forces conjugate to their velocities (N; rates of `V`).
+
+    Crank i's COM moves as `crank_com / crank_length` of its tip; each rod's weight is shared
+    equally by its two ends.
+    """
+    geom = model.geometry
+    up = jnp.array([0.0, 0.0, 1.0]) * model.gravity
+    tip_mass = model.crank_mass * model.crank_com / geom.crank_length + 0.5 * model.rod_mass
+    return _BodyMotion(
+        plate_com=model.platform_mass * up,
+        plate_omega=jnp.zeros(3),
+        crank_angles=jnp.zeros(6),
+        crank_tips=jnp.broadcast_to(tip_mass * up, (6, 3)),
+        platform_joints=jnp.broadcast_to(0.5 * model.rod_mass * up, (6, 3)),
+    )
+
+
+class TaskSpaceDynamics(NamedTuple):
+    """Terms of `M_t Ẍ + h_v + g = Jᵀ (τ − F(q̇) + τ_d)` at one state, SI.
+
+    Attributes:
+      jacobian: (6, 6) `J = ∂q/∂X`, rad per m / rad per rad.
+      mass_matrix: (6, 6) `M_t = ∂²T/∂Ẋ²`, kg and kg·m (SPD).
+      velocity_forces: (6,) `h_v = (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X`, the Coriolis and centrifugal part of
+        `h`; N on [x, y, z], N·m on [γ, β, α].
+      gravity_forces: (6,) `g = ∂V/∂X`, same units.
+      crank_speeds: (6,) `q̇ = J Ẋ`, rad/s.
+      crank_drift: (6,) `J̇ Ẋ`, the crank accelerations of the motion with `Ẍ = 0`, rad/s².
+    """
+
+    jacobian: jax.Array
+    mass_matrix: jax.Array
+    velocity_forces: jax.Array
+    gravity_forces: jax.Array
+    crank_speeds: jax.Array
+    crank_drift: jax.Array
+
+
+def task_space(model: Model, pose: jax.Array, pose_dot: jax.Array) -> TaskSpaceDynamics:
+    """Every term of the task-space equation of motion at a state, in one pass.
+
+    All terms come from the body-velocity Jacobian `V(X)` (velocities `v = V Ẋ` of every body,
+    six forward-mode columns through the IK) and the drift accelerations `a₀ = V̇ Ẋ` (one
+    second-order forward-mode product), in the virtual-power (Kane) form: with momenta
+    `p = P v` and body weights `w`,
+
+        J = rows of V for the crank angles,   M_t = Vᵀ P V,
+        h_v = Vᵀ (P a₀ + ω × I_p ω),          g = Vᵀ w.
+
+    The Kane form equals the Euler–Lagrange derivatives because `T = ½ Σ v_k·p_k` with every
+    `v_k` linear in Ẋ; `tests/test_dynamics.py` checks each term against differentiating
+    `kinetic_energy` and `potential_energy` directly, which costs several times more.
+
+    Args:
+      model: dynamic model.
+      pose, pose_dot: (6,) pose and velocity, SI.
+
+    Returns:
+      the `TaskSpaceDynamics` at `(pose, pose_dot)`.
+    """
+    velocity_of = lambda x, x_dot: _body_velocities(model, x, x_dot)
+    velocity_jacobian = jax.jacfwd(velocity_of, argnums=1)(pose, jnp.zeros_like(pose))
+    vel, drift = jax.jvp(lambda x: velocity_of(x, pose_dot), (pose,), (pose_dot,))
+    momentum_jacobian = jax.vmap(lambda v: _momenta(model, v), in_axes=-1, out_axes=-1)(
+        velocity_jacobian
+    )
+    rates = _momenta(model, drift)
+    gyroscopic = jnp.cross(vel.plate_omega, model.platform_inertia @ vel.plate_omega)
+    rates = rates._replace(plate_omega=rates.plate_omega + gyroscopic)
+    pull_back = _rows(velocity_jacobian).T
+    return TaskSpaceDynamics(
+        jacobian=velocity_jacobian.crank_angles,
+        mass_matrix=pull_back @ _rows(momentum_jacobian),
+        velocity_forces=pull_back @ _flat(rates),
+        gravity_forces=pull_back @ _flat(_weights(model)),
+        crank_speeds=vel.crank_angles,
+        crank_drift=drift.crank_angles,
+    )
+
+
 def mass_matrix(model: Model, pose: jax.Array) -> jax.Array:
     """(6, 6) task-space mass matrix `M_t = ∂²T/∂Ẋ²` (SI), symmetric positive definite.
-
-    With body velocities `v = V(X) Ẋ` and momenta `p = P v`, `T = ½ Ẋᵀ Vᵀ P V Ẋ`, so
-    `M_t = Vᵀ P V`, formed from the velocity Jacobian V (six forward-mode columns); the tests
-    compare it with the Hessian of `kinetic_energy`, which costs ~3× more.
 
     Args:
       model: dynamic model.
       pose: (6,) pose, SI.
     """
-    velocity_of = lambda x_dot: _body_velocities(model, pose, x_dot)
-    velocity_jacobian = jax.jacfwd(velocity_of)(jnp.zeros_like(pose))
-    momentum_jacobian = jax.vmap(lambda v: _momenta(model, v), in_axes=-1, out_axes=-1)(
-        velocity_jacobian
-    )
-    return _rows(velocity_jacobian).T @ _rows(momentum_jacobian)
+    return task_space(model, pose, jnp.zeros_like(pose)).mass_matrix
 
 
 def gravity_forces(model: Model, pose: jax.Array) -> jax.Array:
     """(6,) gravity term of `h`, `∂V/∂X`: N on [x, y, z], N·m on [γ, β, α]."""
-    return jax.grad(potential_energy, argnums=1)(model, pose)
-
-
-def _inertial_forces(
-    model: Model, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
-) -> jax.Array:
-    """(6,) Euler–Lagrange inertial term `d/dt ∂T/∂Ẋ − ∂T/∂X = M_t Ẍ + (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X`, SI.
-
-    Evaluated in its virtual-power (Kane) form `Σ_k (∂v_k/∂Ẋ)ᵀ ṗ_k`: body accelerations by a
-    second forward-mode product, momentum rates `ṗ_k` (Euler's `I ω̇ + ω × I ω` for the plate),
-    pulled back to task space by one reverse-mode product of the velocity map. The two forms
-    are identical because `T = ½ Σ v_k·p_k` with every `v_k` linear in Ẋ (`tests/test_dynamics`
-    checks it against differentiating `kinetic_energy` directly); this one is ~5× faster to
-    run and ~3× faster to compile.
-    """
-    vel, acc = jax.jvp(
-        lambda x, x_dot: _body_velocities(model, x, x_dot), (pose, pose_dot), (pose_dot, pose_ddot)
-    )
-    rates = _momenta(model, acc)
-    gyroscopic = jnp.cross(vel.plate_omega, model.platform_inertia @ vel.plate_omega)
-    rates = rates._replace(plate_omega=rates.plate_omega + gyroscopic)
-    _, pull_back = jax.vjp(lambda x_dot: _body_velocities(model, pose, x_dot), pose_dot)
-    return pull_back(rates)[0]
+    return task_space(model, pose, jnp.zeros_like(pose)).gravity_forces
 
 
 def bias_forces(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
@@ -287,8 +342,8 @@ def bias_forces(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array
       model: dynamic model.
       pose, pose_dot: (6,) pose and velocity, SI.
     """
-    velocity_forces = _inertial_forces(model, pose, pose_dot, jnp.zeros_like(pose))
-    return velocity_forces + gravity_forces(model, pose)
+    terms = task_space(model, pose, pose_dot)
+    return terms.velocity_forces + terms.gravity_forces
 
 
 def friction_torque(model: Model, q_dot: jax.Array) -> jax.Array:
@@ -309,9 +364,9 @@ def inverse_dynamics(
     Returns:
       (6,) τ, N·m, one per crank.
     """
-    jac = jacobian(model.geometry, pose)
-    wrench = _inertial_forces(model, pose, pose_dot, pose_ddot) + gravity_forces(model, pose)
-    return jnp.linalg.solve(jac.T, wrench) + friction_torque(model, jac @ pose_dot)
+    terms = task_space(model, pose, pose_dot)
+    wrench = terms.mass_matrix @ pose_ddot + terms.velocity_forces + terms.gravity_forces
+    return jnp.linalg.solve(terms.jacobian.T, wrench) + friction_torque(model, terms.crank_speeds)
 
 
 def forward_dynamics(
@@ -333,12 +388,12 @@ def forward_dynamics(
     Returns:
       (6,) Ẍ, m/s² on [x, y, z], rad/s² on [γ, β, α].
     """
-    jac = jacobian(model.geometry, pose)
-    crank_torque = tau - friction_torque(model, jac @ pose_dot)
+    terms = task_space(model, pose, pose_dot)
+    crank_torque = tau - friction_torque(model, terms.crank_speeds)
     if tau_dist is not None:
         crank_torque = crank_torque + tau_dist
-    wrench = jac.T @ crank_torque - bias_forces(model, pose, pose_dot)
-    return cho_solve(cho_factor(mass_matrix(model, pose)), wrench)
+    wrench = terms.jacobian.T @ crank_torque - terms.velocity_forces - terms.gravity_forces
+    return cho_solve(cho_factor(terms.mass_matrix), wrench)
 
 
 class JointSpaceDynamics(NamedTuple):
@@ -366,14 +421,11 @@ def joint_space(model: Model, pose: jax.Array, pose_dot: jax.Array) -> JointSpac
     Returns:
       `JointSpaceDynamics` (M, C q̇, G).
     """
-    jac_inv = jnp.linalg.inv(jacobian(model.geometry, pose))
-    task_mass = mass_matrix(model, pose)
-    zero = jnp.zeros_like(pose)
-    # J̇ Ẋ is the crank acceleration of a motion with Ẍ = 0.
-    _, _, q_ddot_drift = joint_motion(model.geometry, pose, pose_dot, zero)
-    velocity_forces = _inertial_forces(model, pose, pose_dot, zero)
+    terms = task_space(model, pose, pose_dot)
+    jac_inv = jnp.linalg.inv(terms.jacobian)
     return JointSpaceDynamics(
-        mass_matrix=jac_inv.T @ task_mass @ jac_inv,
-        coriolis_forces=jac_inv.T @ (velocity_forces - task_mass @ jac_inv @ q_ddot_drift),
-        gravity_forces=jac_inv.T @ gravity_forces(model, pose),
+        mass_matrix=jac_inv.T @ terms.mass_matrix @ jac_inv,
+        coriolis_forces=jac_inv.T
+        @ (terms.velocity_forces - terms.mass_matrix @ jac_inv @ terms.crank_drift),
+        gravity_forces=jac_inv.T @ terms.gravity_forces,
     )

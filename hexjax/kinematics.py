@@ -84,12 +84,19 @@ def _reach_ratio(eq: _LegEquation) -> jax.Array:
     return eq.delta / jnp.sqrt(eq.m**2 + eq.n**2)
 
 
+@jax.custom_jvp
 def inverse_kinematics(geom: Geometry, pose: jax.Array) -> jax.Array:
     """Crank angles that place the platform at `pose`, in closed form (SPEC §2).
 
     `λ_i = asin(Δ_i/ρ_i) − atan2(n_i, m_i)` on branch +1, `π − asin(Δ_i/ρ_i) − atan2(n_i, m_i)`
     on branch −1, with `ρ_i = sqrt(m_i² + n_i²)`. Unreachable legs (|Δ/ρ| > 1) get the angle at
     the clipped ratio; check `ik_margin`.
+
+    Derivatives (in the pose and in the geometry, of any order) follow from the loop closure
+    `φ_i = |B_i − D_i(λ_i)|² − l² = 0` by the implicit function theorem,
+    `λ̇_i = −φ̇_i|_λ / (∂φ_i/∂λ_i)` (`_closure_jvp`): the same values as differentiating the
+    closed form, without the chain through `asin`, `atan2` and the angle wrap, which costs
+    several times more to evaluate.
 
     Args:
       geom: hexapod geometry.
@@ -102,6 +109,24 @@ def inverse_kinematics(geom: Geometry, pose: jax.Array) -> jax.Array:
     reach = jnp.arcsin(jnp.clip(_reach_ratio(eq), -1.0, 1.0))
     b = geom.branch
     return wrap_angle(0.5 * np.pi * (1 - b) + b * reach - jnp.arctan2(eq.n, eq.m))
+
+
+def _loop_closure(geom: Geometry, pose: jax.Array, q: jax.Array) -> jax.Array:
+    """(6,) `φ_i = |B_i − D_i|² − l²`, m²: zero where crank angles q (6,) reach `pose` (6,)."""
+    rods = platform_joints(geom, pose) - crank_tips(geom, q)
+    return jnp.sum(rods**2, axis=-1) - geom.rod_length**2
+
+
+@inverse_kinematics.defjvp
+def _closure_jvp(primals, tangents):
+    geom, pose = primals
+    geom_dot, pose_dot = tangents
+    q = inverse_kinematics(geom, pose)
+    _, explicit = jax.jvp(
+        lambda g, x: _loop_closure(g, x, q), (geom, pose), (geom_dot, pose_dot)
+    )
+    _, per_angle = jax.jvp(lambda a: _loop_closure(geom, pose, a), (q,), (jnp.ones_like(q),))
+    return q, -explicit / per_angle
 
 
 def ik_margin(geom: Geometry, pose: jax.Array) -> jax.Array:
