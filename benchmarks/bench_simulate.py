@@ -1,6 +1,7 @@
 """Closed-loop simulation: one 10 s run, a vmapped batch, and the thesis's case tables.
 
     python benchmarks/bench_simulate.py [--batch 8] [--repeats 3] [--mjx] [--cases DIR]
+        [--concurrent-kernels]
 
 1. One 10 s ASMC run (RK4 at 1 ms, 10 000 steps, the case-1 path) on the analytic plant:
    compile time (lower + compile) apart from run time (best of `--repeats`). Target ≤ 0.5 s.
@@ -12,6 +13,7 @@
 """
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -19,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import control, dynamics, mjx_plant
+from hexjax import control, dynamics, mjx_plant, xla_cpu
 from hexjax import simulate as S
 from hexjax.config import load_config
 
@@ -45,9 +47,17 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="timed runs after compile")
     parser.add_argument("--mjx", action="store_true", help="also on the MJX plant")
     parser.add_argument("--cases", default=None, metavar="DIR", help="run the case tables")
+    parser.add_argument(
+        "--concurrent-kernels",
+        action="store_true",
+        help="keep XLA:CPU's concurrent kernel scheduling (hexjax simulate turns it off)",
+    )
     args = parser.parse_args()
+    if not args.concurrent_kernels:
+        xla_cpu.prefer_sequential_kernels()
     jax.config.update("jax_enable_x64", True)
 
+    flags = os.environ.get("XLA_FLAGS", "")
     config = load_config(CONFIG)
     spec, dt = config.control, config.simulation.time_step
     desired = S.build_reference(config)
@@ -65,7 +75,7 @@ def main() -> None:
         lambda p, d: run(analytic, p, d), params, desired, repeats=args.repeats
     )
     summary = S.summarize(*jax.tree.map(np.asarray, (desired, out)), dt)
-    print(f"device: {jax.devices()[0]}; {steps} steps of {dt * 1e3:g} ms")
+    print(f"device: {jax.devices()[0]}; {steps} steps of {dt * 1e3:g} ms; XLA_FLAGS={flags!r}")
     print(
         f"analytic, one run: compile {compile_s:.1f} s, run {run_s:.3f} s "
         f"({run_s / steps * 1e6:.0f} µs/step); worst RMSE "

@@ -208,8 +208,10 @@ def _summary_table(title: str, summary: dict) -> Table:
 
 
 def cmd_simulate(args) -> None:
-    from hexjax import simulate
+    from hexjax import simulate, xla_cpu
     from hexjax.kinematics import UnreachablePoseError
+
+    xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
 
     if args.all:
         with run_directory("simulate", args.out, None, seed=args.seed) as out:

@@ -14,10 +14,13 @@ Joint tracking error `q_e = q_d − q`, sliding surface `s = q̇_e + Λ q_e`.
 - ASMC (Eq. 4-39): the sum of the two.
 
 A controller is a pair of pure functions, as an optax `GradientTransformation`:
-`init(params) -> state` and `update(params, state, measurement, reference, dt) -> (tau, state)`;
+`init(params) -> state` and `update(params, state, measurement, target, dt) -> (tau, state)`;
 params and state are NamedTuple pytrees of arrays, so a closed loop built on them is jitted,
-vmapped over parameter sets and differentiated in its gains. The adaptive gains are
-integrated by the forward Euler rule at the control rate: the torque at step k uses K(t_k).
+vmapped over parameter sets and differentiated in its gains. A third, `targets(desired)`,
+computes once, over the whole desired motion, what `update` needs of it at each step (the
+nominal model along the path), so that a closed loop evaluates no model inside its loop.
+The adaptive gains are integrated by the forward Euler rule at the control rate: the torque
+at step k uses K(t_k).
 """
 
 from collections.abc import Callable
@@ -27,7 +30,7 @@ import jax
 import jax.numpy as jnp
 
 from hexjax.config import ControlSpec
-from hexjax.dynamics import Model, joint_space
+from hexjax.dynamics import JointSpaceDynamics, Model, joint_space
 from hexjax.reference import Reference
 
 __all__ = [
@@ -39,6 +42,7 @@ __all__ = [
     "Measurement",
     "SWITCHING_FUNCTIONS",
     "SlidingModeParams",
+    "Target",
     "adaptive_pd",
     "adaptive_sliding_mode",
     "error_dynamics_matrix",
@@ -111,15 +115,37 @@ class AdaptivePDState(NamedTuple):
     error_weights: jax.Array
 
 
-# update(params, state, measurement, reference, dt) -> (tau (6,) N·m, state).
-UpdateFn = Callable[[Any, Any, Measurement, Reference, float], tuple[jax.Array, Any]]
+class Target(NamedTuple):
+    """What a controller tracks: the desired motion, at one step or (leading axis N) at all.
+
+    Attributes:
+      reference: the desired motion.
+      nominal: the controller's model along it, `dynamics.joint_space` at `(X_d, Ẋ_d)`;
+        None for a controller without a model.
+    """
+
+    reference: Reference
+    nominal: JointSpaceDynamics | None = None
+
+
+# update(params, state, measurement, target, dt) -> (tau (6,) N·m, state).
+UpdateFn = Callable[[Any, Any, Measurement, Target, float], tuple[jax.Array, Any]]
 
 
 class Controller(NamedTuple):
-    """A controller as a pair of pure functions (the optax pattern)."""
+    """A controller as pure functions (the optax pattern).
+
+    Attributes:
+      init: `init(params) -> state`.
+      update: `update(params, state, measurement, target, dt) -> (tau (6,) N·m, state)`, with
+        one step's `Target`.
+      targets: `targets(desired) -> Target` over all N steps of a `Reference`: batched, run
+        once before the loop.
+    """
 
     init: Callable[[Any], Any]
     update: UpdateFn
+    targets: Callable[[Reference], Target] = Target
 
 
 _SWITCHES: dict[str, Callable[[jax.Array, jax.Array], jax.Array]] = {
@@ -189,10 +215,10 @@ def _adaptive_update(
     params: AdaptivePDParams,
     state: AdaptivePDState,
     measurement: Measurement,
-    reference: Reference,
+    target: Target,
     dt: float,
 ) -> tuple[jax.Array, AdaptivePDState]:
-    q_e, q_e_dot = joint_errors(measurement, reference)
+    q_e, q_e_dot = joint_errors(measurement, target.reference)
     tau = state.kp @ q_e + state.kd @ q_e_dot
     weighted = state.error_weights @ jnp.concatenate([q_e, q_e_dot])  # P2 q_e + P3 q̇_e
     kp_rate = params.kp_rate[:, None] * jnp.outer(weighted, q_e)  # Eq. 4-37
@@ -206,18 +232,14 @@ def adaptive_pd() -> Controller:
 
 
 def _sliding_torque(
-    nominal: Model,
-    switching: str,
-    params: SlidingModeParams,
-    measurement: Measurement,
-    reference: Reference,
+    switching: str, params: SlidingModeParams, measurement: Measurement, target: Target
 ) -> jax.Array:
     """(6,) `τ_eq + K switch(s)`, N·m, with the nominal model along the desired motion."""
-    q_e, q_e_dot = joint_errors(measurement, reference)
+    q_e, q_e_dot = joint_errors(measurement, target.reference)
     surface = q_e_dot + params.surface_slope * q_e
-    model = joint_space(nominal, reference.pose, reference.pose_dot)
+    model = target.nominal
     tau_eq = (
-        model.mass_matrix @ (reference.q_ddot + params.surface_slope * q_e_dot)
+        model.mass_matrix @ (target.reference.q_ddot + params.surface_slope * q_e_dot)
         + model.coriolis_forces
         + model.gravity_forces
     )
@@ -233,11 +255,15 @@ def sliding_mode(nominal: Model, switching: str = "sign") -> Controller:
     """
     switch(jnp.zeros(()), jnp.ones(()), switching)  # an unknown kind fails here, not in a trace
 
-    def update(params, state, measurement, reference, dt):
+    def update(params, state, measurement, target, dt):
         del dt
-        return _sliding_torque(nominal, switching, params, measurement, reference), state
+        return _sliding_torque(switching, params, measurement, target), state
 
-    return Controller(lambda params: EmptyState(), update)
+    def targets(desired):
+        along = jax.vmap(joint_space, (None, 0, 0))(nominal, desired.pose, desired.pose_dot)
+        return Target(desired, along)
+
+    return Controller(lambda params: EmptyState(), update, targets)
 
 
 def adaptive_sliding_mode(nominal: Model, switching: str = "sign") -> Controller:
@@ -249,16 +275,12 @@ def adaptive_sliding_mode(nominal: Model, switching: str = "sign") -> Controller
     """
     smc = sliding_mode(nominal, switching)
 
-    def update(params, state, measurement, reference, dt):
-        tau_smc, _ = smc.update(params.sliding, EmptyState(), measurement, reference, dt)
-        tau_adap, state = _adaptive_update(params.adaptive, state, measurement, reference, dt)
+    def update(params, state, measurement, target, dt):
+        tau_smc, _ = smc.update(params.sliding, EmptyState(), measurement, target, dt)
+        tau_adap, state = _adaptive_update(params.adaptive, state, measurement, target, dt)
         return tau_smc + tau_adap, state
 
-    return Controller(lambda params: _adaptive_init(params.adaptive), update)
-
-
-def _per_joint(value) -> jax.Array:
-    return jnp.broadcast_to(jnp.asarray(value, dtype=float), (N_JOINTS,))
+    return Controller(lambda params: _adaptive_init(params.adaptive), update, smc.targets)
 
 
 def make_controller(nominal: Model, kind: str, switching: str = "sign") -> Controller:

@@ -307,12 +307,14 @@ def task_space(model: Model, pose: jax.Array, pose_dot: jax.Array) -> TaskSpaceD
     rates = _momenta(model, drift)
     gyroscopic = jnp.cross(vel.plate_omega, model.platform_inertia @ vel.plate_omega)
     rates = rates._replace(plate_omega=rates.plate_omega + gyroscopic)
-    pull_back = _rows(velocity_jacobian).T
+    # One product Vᵀ [P V | P a₀ + gyroscopic | w] for the three pulled-back terms.
+    columns = [_rows(momentum_jacobian), _flat(rates)[:, None], _flat(_weights(model))[:, None]]
+    pulled = _rows(velocity_jacobian).T @ jnp.concatenate(columns, axis=1)
     return TaskSpaceDynamics(
         jacobian=velocity_jacobian.crank_angles,
-        mass_matrix=pull_back @ _rows(momentum_jacobian),
-        velocity_forces=pull_back @ _flat(rates),
-        gravity_forces=pull_back @ _flat(_weights(model)),
+        mass_matrix=pulled[:, :6],
+        velocity_forces=pulled[:, 6],
+        gravity_forces=pulled[:, 7],
         crank_speeds=vel.crank_angles,
         crank_drift=drift.crank_angles,
     )

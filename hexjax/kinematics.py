@@ -122,9 +122,7 @@ def _closure_jvp(primals, tangents):
     geom, pose = primals
     geom_dot, pose_dot = tangents
     q = inverse_kinematics(geom, pose)
-    _, explicit = jax.jvp(
-        lambda g, x: _loop_closure(g, x, q), (geom, pose), (geom_dot, pose_dot)
-    )
+    _, explicit = jax.jvp(lambda g, x: _loop_closure(g, x, q), (geom, pose), (geom_dot, pose_dot))
     _, per_angle = jax.jvp(lambda a: _loop_closure(geom, pose, a), (q,), (jnp.ones_like(q),))
     return q, -explicit / per_angle
 

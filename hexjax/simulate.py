@@ -94,7 +94,9 @@ def analytic_plant(model: Model) -> Plant:
     geom = model.geometry
 
     def read(state):
-        q, q_dot, _ = kinematics.joint_motion(geom, state.pose, state.pose_dot, jnp.zeros(6))
+        q, q_dot = jax.jvp(
+            lambda x: kinematics.inverse_kinematics(geom, x), (state.pose,), (state.pose_dot,)
+        )
         healthy = jnp.all(jnp.isfinite(q_dot)) & jnp.all(kinematics.ik_margin(geom, state.pose) > 0)
         return PlantReading(state.pose, q, q_dot, healthy)
 
@@ -207,12 +209,17 @@ def disturbance(scenario: Scenario, t: jax.Array) -> jax.Array:
     return jnp.full(control.N_JOINTS, value)
 
 
-def encoders(scenario: Scenario, reading: PlantReading, key: jax.Array) -> control.Measurement:
-    """The controller's measurement: angles quantised, angles and speeds with noise."""
+def encoders(scenario: Scenario, reading: PlantReading, noise: jax.Array) -> control.Measurement:
+    """The controller's measurement: angles quantised, angles and speeds with noise.
+
+    Args:
+      scenario: sensor resolution and noise levels.
+      reading: the plant's state.
+      noise: (2, 6) standard normal draws, for the angles and the speeds.
+    """
     resolution = scenario.encoder_resolution
     step = jnp.where(resolution > 0, resolution, 1.0)
     q = jnp.where(resolution > 0, step * jnp.round(reading.q / step), reading.q)
-    noise = jax.random.normal(key, (2, control.N_JOINTS), dtype=reading.q.dtype)
     return control.Measurement(
         q=q + scenario.encoder_noise * noise[0],
         q_dot=reading.q_dot + scenario.speed_noise * noise[1],
@@ -284,13 +291,13 @@ def closed_loop(
 
     def body(carry, inputs):
         state, reading, ctrl_state, diverged, diverged_step = carry
-        target, k, step_key = inputs
-        measurement = encoders(scenario, reading, step_key)
+        target, k, noise = inputs
+        measurement = encoders(scenario, reading, noise)
         tau, ctrl_next = controller.update(params, ctrl_state, measurement, target, dt)
         tau = jnp.clip(tau, -scenario.torque_limit, scenario.torque_limit)
         state_next = plant.step(state, tau, disturbance(scenario, k * dt), dt)
         reading_next = plant.read(state_next)
-        error = jnp.max(jnp.abs(kinematics.wrap_angle(target.q - reading.q)))
+        error = jnp.max(jnp.abs(kinematics.wrap_angle(target.reference.q - reading.q)))
         failed = (
             (error > scenario.divergence_error)
             | ~jnp.all(jnp.isfinite(tau))
@@ -310,7 +317,9 @@ def closed_loop(
         )
         return carry, out
 
-    inputs = (desired, jnp.arange(num_steps), jax.random.split(key, num_steps))
+    targets = controller.targets(desired)
+    noise = jax.random.normal(key, (num_steps, 2, control.N_JOINTS), dtype=desired.q.dtype)
+    inputs = (targets, jnp.arange(num_steps), noise)
     (_, _, _, diverged, diverged_step), trace = jax.lax.scan(body, carry, inputs)
     return Rollout(trace, diverged, diverged_step)
 

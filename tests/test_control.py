@@ -74,14 +74,18 @@ def _reference_sample(config, t=1.3):
 
 def test_smc_on_the_reference_is_inverse_dynamics(config, model):
     """With zero error, τ_SMC = M̂ q̈_d + Ĉ q̇_d + Ĝ: the nominal inverse dynamics."""
-    target = _reference_sample(config)
+    desired = _reference_sample(config)
     params = C.params_from_config(config.control)
     assert isinstance(params, C.ASMCParams), "default controller is ASMC"
-    update = jax.jit(C.sliding_mode(model, "tanh").update, static_argnums=4)
-    measurement = C.Measurement(target.q, target.q_dot)
+    controller = C.sliding_mode(model, "tanh")
+    target = jax.tree.map(
+        lambda x: x[0], controller.targets(jax.tree.map(lambda x: x[None], desired))
+    )
+    update = jax.jit(controller.update, static_argnums=4)
+    measurement = C.Measurement(desired.q, desired.q_dot)
     tau, _ = update(params.sliding, C.EmptyState(), measurement, target, 1e-3)
     inverse = jax.jit(D.inverse_dynamics)
-    expected = inverse(model, target.pose, target.pose_dot, target.pose_ddot)
+    expected = inverse(model, desired.pose, desired.pose_dot, desired.pose_ddot)
     error = np.max(np.abs(tau - expected)) / np.max(np.abs(expected))
     assert error < SMC_TOL, f"τ_SMC against inverse dynamics, relative: {error:.2e}"
 
@@ -91,10 +95,11 @@ def test_adaptive_update_follows_eq_4_37(config):
     params = C.params_from_config(config.control).adaptive
     controller = C.adaptive_pd()
     state = controller.init(params)
-    target = _reference_sample(config)
+    desired = _reference_sample(config)
+    target = C.Target(desired)
     rng = np.random.default_rng(0)
     q_e, q_e_dot = rng.normal(0, 0.01, 6), rng.normal(0, 0.1, 6)
-    measurement = C.Measurement(target.q - q_e, target.q_dot - q_e_dot)
+    measurement = C.Measurement(desired.q - q_e, desired.q_dot - q_e_dot)
     dt = 1e-3
     tau, new = controller.update(params, state, measurement, target, dt)
     np.testing.assert_allclose(tau, 5.0 * q_e + 0.005 * q_e_dot, rtol=1e-12, err_msg="τ_adap")

@@ -323,12 +323,11 @@ def test_encoders_quantise_and_add_noise(config):
         q_dot=jnp.ones(6),
         healthy=jnp.asarray(True),
     )
-    ideal = S.encoders(scenario, reading, jax.random.key(0))
+    noise = jax.random.normal(jax.random.key(0), (2, 6))
+    ideal = S.encoders(scenario, reading, noise)
     np.testing.assert_array_equal(ideal.q, reading.q, err_msg="ideal encoder angles")
     resolution = 2 * np.pi / 4096  # a 12-bit encoder
-    coarse = S.encoders(
-        scenario._replace(encoder_resolution=resolution), reading, jax.random.key(0)
-    )
+    coarse = S.encoders(scenario._replace(encoder_resolution=resolution), reading, noise)
     np.testing.assert_allclose(
         coarse.q,
         resolution * np.round(np.asarray(reading.q) / resolution),
@@ -338,6 +337,6 @@ def test_encoders_quantise_and_add_noise(config):
     )
     sigma = 1e-3
     noisy = jax.vmap(
-        lambda k: S.encoders(scenario._replace(encoder_noise=sigma), reading, k).q - reading.q
-    )(jax.random.split(jax.random.key(1), 4000))
+        lambda z: S.encoders(scenario._replace(encoder_noise=sigma), reading, z).q - reading.q
+    )(jax.random.normal(jax.random.key(1), (4000, 2, 6)))
     assert np.std(noisy) == pytest.approx(sigma, rel=0.05), "angle noise σ"
