@@ -95,6 +95,24 @@ def test_jacobian_dot_and_joint_motion_match_finite_differences(geom):
     np.testing.assert_allclose(qdd, K.jacobian(geom, x0) @ a + jdot @ v, atol=1e-12, err_msg="q̈")
 
 
+def test_implicit_ik_derivatives_equal_the_closed_forms(geom, poses):
+    """The loop-closure JVP rule of the IK against differentiating its closed form (asin,
+    atan2, wrap), to first and second order in the pose and first order in the geometry."""
+    closed_form = K.inverse_kinematics.fun  # the function without its custom JVP
+    first = jax.jit(jax.vmap(jax.jacfwd(K.inverse_kinematics, (0, 1)), (None, 0)))
+    first_ref = jax.jit(jax.vmap(jax.jacfwd(closed_form, (0, 1)), (None, 0)))
+    second = jax.jit(jax.vmap(jax.hessian(K.inverse_kinematics, 1), (None, 0)))
+    second_ref = jax.jit(jax.vmap(jax.hessian(closed_form, 1), (None, 0)))
+    batch = poses[:200]
+    (geom_grad, pose_grad), (geom_ref, pose_ref) = first(geom, batch), first_ref(geom, batch)
+    np.testing.assert_allclose(pose_grad, pose_ref, rtol=1e-10, atol=1e-12, err_msg="∂q/∂X")
+    for leaf, ref in zip(jax.tree.leaves(geom_grad), jax.tree.leaves(geom_ref), strict=True):
+        np.testing.assert_allclose(leaf, ref, rtol=1e-10, atol=1e-12, err_msg="∂q/∂geometry")
+    np.testing.assert_allclose(
+        second(geom, batch), second_ref(geom, batch), rtol=1e-9, atol=1e-10, err_msg="∂²q/∂X²"
+    )
+
+
 def test_gradients_through_fk_match_finite_differences(geom, poses):
     q0 = K.inverse_kinematics(geom, poses[3])
     weights = jnp.array([1.0, -2.0, 0.5, 3.0, 1.5, -1.0])
