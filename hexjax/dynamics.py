@@ -54,6 +54,7 @@ __all__ = [
     "TaskSpaceDynamics",
     "bias_forces",
     "build_model",
+    "crank_torques",
     "forward_dynamics",
     "friction_torque",
     "gravity_forces",
@@ -366,7 +367,19 @@ def inverse_dynamics(
     Returns:
       (6,) τ, N·m, one per crank.
     """
-    terms = task_space(model, pose, pose_dot)
+    return crank_torques(model, task_space(model, pose, pose_dot), pose_ddot)
+
+
+def crank_torques(model: Model, terms: TaskSpaceDynamics, pose_ddot: jax.Array) -> jax.Array:
+    """(6,) `τ = J⁻ᵀ (M_t Ẍ + h) + F(q̇)`, N·m, from the `task_space` terms at a state.
+
+    For callers that need the terms themselves too (crank motion, as `trajectory` does).
+
+    Args:
+      model: dynamic model (its friction).
+      terms: `task_space(model, pose, pose_dot)`.
+      pose_ddot: (6,) Ẍ, SI.
+    """
     wrench = terms.mass_matrix @ pose_ddot + terms.velocity_forces + terms.gravity_forces
     return jnp.linalg.solve(terms.jacobian.T, wrench) + friction_torque(model, terms.crank_speeds)
 

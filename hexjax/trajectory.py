@@ -10,11 +10,11 @@ positive increments ``C_3 … C_7`` that place the inner control points by the s
 method (Eq. 3-13), then the six time intervals ``Δt_1 … Δt_6``.
 
 For one candidate, `evaluate_motion` samples the pose, its derivatives, the crank angles,
-speeds and accelerations (`kinematics.joint_motion`) and torques
-(`dynamics.inverse_dynamics`) at ``N`` instants evenly spaced over ``[0, t_6]``, all exact
-(autodiff, no finite differences); `objectives` and `margins` reduce them to the three
-objectives and the per-sample constraint margins. Everything acts on one candidate;
-`problem` wraps it for `hexjax.mopso`, which vmaps it over the swarm.
+speeds and accelerations and the torques (all from `dynamics.task_space` at each sample:
+`q̇ = J Ẋ`, `q̈ = J Ẍ + J̇ Ẋ`, `dynamics.crank_torques`) at ``N`` instants evenly spaced over
+``[0, t_6]``, all exact (autodiff, no finite differences); `objectives` and `margins`
+reduce them to the three objectives and the per-sample constraint margins. Everything acts
+on one candidate; `problem` wraps it for `hexjax.mopso`, which vmaps it over the swarm.
 """
 
 from typing import NamedTuple
@@ -24,8 +24,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.bspline import BSpline, sample
-from hexjax.dynamics import Model, inverse_dynamics
-from hexjax.kinematics import joint_motion
+from hexjax.dynamics import Model, crank_torques, task_space
+from hexjax.kinematics import inverse_kinematics
 from hexjax.mopso import Problem
 from hexjax.workspace import PoseLimits, pose_limits, pose_margins
 
@@ -186,8 +186,10 @@ def evaluate_motion(model: Model, spline: BSpline, n_samples: int) -> Motion:
     pose, pose_dot, pose_ddot = sample(spline, t)
 
     def crank_motion(x, x_dot, x_ddot):
-        q, q_dot, q_ddot = joint_motion(model.geometry, x, x_dot, x_ddot)
-        return q, q_dot, q_ddot, inverse_dynamics(model, x, x_dot, x_ddot)
+        terms = task_space(model, x, x_dot)
+        q_ddot = terms.jacobian @ x_ddot + terms.crank_drift
+        q = inverse_kinematics(model.geometry, x)
+        return q, terms.crank_speeds, q_ddot, crank_torques(model, terms, x_ddot)
 
     q, q_dot, q_ddot, tau = jax.vmap(crank_motion)(pose, pose_dot, pose_ddot)
     return Motion(t, pose, pose_dot, pose_ddot, q, q_dot, q_ddot, tau)
