@@ -14,7 +14,8 @@
    torque from `J⁻ᵀ (d/dt ∂T/∂Ẋ − ∂T/∂X + ∂V/∂X)`. The loop checks the same constraints
    except the spherical-joint cones. The two agree to finite-difference accuracy (printed).
 3. **Peers** (``--peers``): hypervolume of MOPSO's feasible front against pymoo's NSGA-II
-   at equal evaluations on the hexapod problem, at a smaller budget (``--peer-*``).
+   and MOPSO-CD (`benchmarks/mopso_cd.py`) at equal evaluations on the hexapod problem, at a
+   smaller budget (``--peer-*``).
 """
 
 import argparse
@@ -22,6 +23,7 @@ import time
 
 import jax
 import jax.numpy as jnp
+import mopso_cd
 import numpy as np
 from bench_kinematics import geometry_dict, numpy_ik, numpy_rotation
 from scipy.interpolate import BSpline as ScipyBSpline
@@ -177,6 +179,7 @@ def time_run(planning, args):
         100,
         args.iterations,
         chunk=args.chunk,
+        **args.mopso,
         callback=lambda done, state: (
             stamps.append(time.perf_counter()),
             cpu.append(time.process_time()),
@@ -185,33 +188,40 @@ def time_run(planning, args):
     return np.diff([started] + stamps), np.diff(cpu), result
 
 
-def compare_with_nsga2(planning, args):
-    """Hypervolume of MOPSO's and NSGA-II's feasible fronts at equal evaluations.
+def compare_with_peers(planning, args):
+    """Hypervolume of MOPSO's, NSGA-II's and MOPSO-CD's feasible fronts at equal evaluations.
 
-    Both fronts are normalised by the ideal and nadir points of their union; reference
-    point 1.1 in every objective. pymoo's NSGA-II sees the same jitted evaluation, with the
-    constraint violation as its one inequality constraint (feasible where ≤ 0).
+    The fronts are normalised by the ideal and nadir points of their union; reference point
+    1.1 in every objective. pymoo's NSGA-II and MOPSO-CD see the same jitted evaluation,
+    NSGA-II with the constraint violation as its one inequality constraint (feasible where
+    ≤ 0), MOPSO-CD by constraint domination as hexjax's MOPSO.
     """
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem as PymooProblem
     from pymoo.indicators.hv import HV
     from pymoo.optimize import minimize
 
-    evaluate = jax.jit(jax.vmap(planning.problem.evaluate))
+    jitted = jax.jit(jax.vmap(planning.problem.evaluate))
+    evaluate = lambda x: tuple(np.asarray(a) for a in jitted(jnp.asarray(x)))
+    lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
 
     class Hexapod(PymooProblem):
         def __init__(self):
-            lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
             super().__init__(n_var=lower.size, n_obj=3, n_ieq_constr=1, xl=lower, xu=upper)
 
         def _evaluate(self, x, out, *args, **kwargs):
-            f, cv = evaluate(jnp.asarray(x))
-            out["F"], out["G"] = np.asarray(f), np.asarray(cv)[:, None]
+            f, cv = evaluate(x)
+            out["F"], out["G"] = f, cv[:, None]
 
-    fronts = {"MOPSO": [], "NSGA-II": []}
+    fronts = {"MOPSO": [], "NSGA-II": [], "MOPSO-CD": []}
     for seed in range(args.peer_seeds):
         result = mopso.run(
-            planning.problem, jax.random.key(seed), args.peer_particles, 100, args.peer_iterations
+            planning.problem,
+            jax.random.key(seed),
+            args.peer_particles,
+            100,
+            args.peer_iterations,
+            **args.mopso,
         )
         fronts["MOPSO"].append(result.F[result.CV <= 0])
         nsga2 = minimize(
@@ -222,6 +232,10 @@ def compare_with_nsga2(planning, args):
         )
         found = nsga2.F is not None  # pymoo gives no front when nothing is feasible
         fronts["NSGA-II"].append(nsga2.F[nsga2.G[:, 0] <= 0] if found else np.zeros((0, 3)))
+        _, f, cv, _ = mopso_cd.run(
+            evaluate, lower, upper, args.peer_particles, 100, args.peer_iterations, seed
+        )
+        fronts["MOPSO-CD"].append(f[cv <= 0])
     union = np.concatenate([f for runs in fronts.values() for f in runs])
     ideal, nadir = union.min(axis=0), union.max(axis=0)
     indicator = HV(ref_point=np.full(3, 1.1))
@@ -243,24 +257,34 @@ def main():
     parser.add_argument("--samples", type=int, default=1000)
     parser.add_argument("--chunk", type=int, default=10)
     parser.add_argument("--numpy-candidates", type=int, default=1)
-    parser.add_argument("--peers", action="store_true", help="also compare HV with NSGA-II")
+    parser.add_argument(
+        "--peers", action="store_true", help="also compare HV with NSGA-II and MOPSO-CD"
+    )
     parser.add_argument("--peer-particles", type=int, default=40)
     parser.add_argument("--peer-iterations", type=int, default=40)
     parser.add_argument("--peer-seeds", type=int, default=3)
     parser.add_argument("--skip-run", action="store_true", help="skip parts 1 and 2")
+    parser.add_argument(
+        "--archive", choices=mopso.ARCHIVES, default=None, help="override planner.mopso.archive"
+    )
     args = parser.parse_args()
 
     config = load_config(args.config)
     spec = config.planner.model_copy(update=dict(n_samples=args.samples))
+    if args.archive:
+        spec = spec.model_copy(
+            update=dict(mopso=spec.mopso.model_copy(update=dict(archive=args.archive)))
+        )
+    args.mopso = spec.mopso.model_dump()
     config = config.model_copy(update=dict(planner=spec))
     planning = plan.planning_problem(config)
     print(
         f"device {jax.devices()[0].platform}, float64, thesis case, "
-        f"{args.samples} samples a trajectory"
+        f"{args.samples} samples a trajectory, MOPSO archive {args.mopso['archive']}"
     )
 
     if args.peers:
-        compare_with_nsga2(planning, args)
+        compare_with_peers(planning, args)
     if args.skip_run:
         return
     chunks, cpu, result = time_run(planning, args)

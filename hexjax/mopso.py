@@ -13,8 +13,15 @@ clamping and velocity reversal at the bounds. Constraints enter through constrai
 domination (Deb): feasible beats infeasible, the smaller total violation wins between
 infeasible candidates, Pareto dominance decides between feasible ones.
 
+``archive="crowding"`` swaps the grid for the archive of MOPSO-CD (C. R. Raquel and
+P. C. Naval, "An effective use of crowding distance in multiobjective particle swarm
+optimization", GECCO 2005): a full repository loses its most crowded member (NSGA-II's
+crowding distance) one at a time, and leaders are drawn uniformly from its least crowded
+``leader_fraction``. Everything else (velocity, mutation, personal bests, constraints) stays.
+
 The layout follows evosax: `Sizes` holds the static array sizes, `Params` the scalar
-hyperparameters (a pytree, so changing them does not recompile), `State` everything that
+hyperparameters (a pytree, so changing them does not recompile; only its ``archive`` choice
+is static), `State` everything that
 changes, passed explicitly through the pure functions `init` and `step`, with the PRNG key
 inside. Every array has a fixed size; the repository is a fixed-capacity buffer with a
 validity mask. `run` scans `step` in chunks of one jitted function and calls back to the
@@ -68,7 +75,28 @@ class Sizes(NamedTuple):
     n_repository: int = 100  # nRep, capacity of the non-dominated repository
 
 
-class Params(NamedTuple):
+ARCHIVES = ("grid", "crowding")
+
+
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=[
+        "n_iterations",
+        "w",
+        "w_damp",
+        "c1",
+        "c2",
+        "n_grid",
+        "alpha",
+        "beta",
+        "gamma",
+        "mu",
+        "leader_fraction",
+    ],
+    meta_fields=["archive"],
+)
+@dataclasses.dataclass(frozen=True)
+class Params:
     """Hyperparameters; defaults are the thesis's Table 5-3 (= the MATLAB code's)."""
 
     n_iterations: int = 200  # MaxIt, sets the mutation schedule
@@ -81,6 +109,12 @@ class Params(NamedTuple):
     beta: float = 2.0  # leader selection pressure (sparse cells likelier)
     gamma: float = 2.0  # deletion selection pressure (crowded cells likelier)
     mu: float = 0.1  # mutation rate: probability (1 - it / (MaxIt - 1)) ** (1 / mu)
+    leader_fraction: float = 0.1  # crowding archive: leaders from this least crowded share
+    archive: str = "grid"  # "grid" (Coello 2004, the thesis) or "crowding" (MOPSO-CD)
+
+    def __post_init__(self):
+        if self.archive not in ARCHIVES:
+            raise ValueError(f"archive {self.archive!r}: one of {', '.join(ARCHIVES)}")
 
 
 class Points(NamedTuple):
@@ -323,6 +357,52 @@ def _truncate(
     return jax.lax.while_loop(over_capacity, delete_one, (key, valid))[1]
 
 
+def crowding_distance(f: jax.Array, valid: jax.Array) -> jax.Array:
+    """NSGA-II crowding distance of the valid points (Deb et al. 2002).
+
+    Per objective, the valid points sorted; each interior one gets the gap between its two
+    neighbours over the objective's range, the two extremes +inf; summed over objectives.
+
+    Args:
+      f: (k, m) objectives.
+      valid: (k,) bool, the points that count.
+
+    Returns:
+      (k,) distances, +inf at any extreme, -inf for invalid rows.
+    """
+    k = f.shape[0]
+    n = jnp.sum(valid)
+    order = jnp.argsort(jnp.where(valid[:, None], f, jnp.inf), axis=0)  # invalid rows last
+    ranked = jnp.take_along_axis(f, order, axis=0)
+    span = ranked[jnp.maximum(n - 1, 0)] - ranked[0]
+    gaps = (ranked[2:] - ranked[:-2]) / jnp.where(span > 0, span, 1.0)[None, :]
+    position = jnp.arange(k)[:, None]
+    gaps = jnp.concatenate([jnp.zeros_like(gaps[:1]), gaps, jnp.zeros_like(gaps[:1])])
+    extreme = (position == 0) | (position == n - 1)
+    contribution = jnp.where(extreme, jnp.inf, jnp.where(position < n, gaps, 0.0))
+    distance = jnp.zeros(k, f.dtype).at[order.ravel()].add(contribution.ravel())
+    return jnp.where(valid, distance, -jnp.inf)
+
+
+def _truncate_crowded(f: jax.Array, valid: jax.Array, capacity: int) -> jax.Array:
+    """Deletes the most crowded member, crowding recomputed, until ``capacity`` remain.
+
+    Args:
+      f: (k, m) objectives.
+      valid: (k,) bool, current members.
+      capacity: members to keep at most.
+
+    Returns:
+      (k,) bool, the members that remain.
+    """
+
+    def delete_one(valid):
+        distance = crowding_distance(f, valid)
+        return valid.at[jnp.argmin(jnp.where(valid, distance, jnp.inf))].set(False)
+
+    return jax.lax.while_loop(lambda v: jnp.sum(v) > capacity, delete_one, valid)
+
+
 def _update_repository(
     key: jax.Array, repository: Repository, swarm: Points, params: Params
 ) -> Repository:
@@ -338,15 +418,25 @@ def _update_repository(
     nondominated = nondominated_mask(merged.f, jnp.where(valid, merged.cv, jnp.inf))
     valid = _first_occurrences(merged, valid & nondominated)
     cell = _grid_cells(merged.f, valid, params.n_grid, params.alpha)
-    valid = _truncate(key, _same_cell(cell), valid, capacity, params.gamma)
+    if params.archive == "grid":
+        valid = _truncate(key, _same_cell(cell), valid, capacity, params.gamma)
+    else:
+        valid = _truncate_crowded(merged.f, valid, capacity)
     rows = jnp.argsort(~valid, stable=True)[:capacity]
     return Repository(jax.tree.map(lambda a: a[rows], merged), cell[rows], valid[rows])
 
 
-def _select_leaders(key: jax.Array, repository: Repository, n: int, beta: jax.Array) -> jax.Array:
-    """(n, d) leaders, one per particle, by sparse-cell roulette over the repository."""
-    logits = _cell_roulette_logits(_same_cell(repository.cell), repository.valid, -beta)
-    return repository.members.x[jax.random.categorical(key, logits, shape=(n,))]
+def _select_leaders(key: jax.Array, repository: Repository, n: int, params: Params) -> jax.Array:
+    """(n, d) leaders, one per particle: by sparse-cell roulette over the repository (grid),
+    or uniformly among its ``leader_fraction`` least crowded members (crowding)."""
+    if params.archive == "grid":
+        logits = _cell_roulette_logits(_same_cell(repository.cell), repository.valid, -params.beta)
+        return repository.members.x[jax.random.categorical(key, logits, shape=(n,))]
+    distance = crowding_distance(repository.members.f, repository.valid)
+    size = jnp.sum(repository.valid)
+    top = jnp.maximum(jnp.ceil(params.leader_fraction * size), 1).astype(jnp.int32)
+    ranks = jax.random.randint(key, (n,), 0, top)
+    return repository.members.x[jnp.argsort(-distance, stable=True)[ranks]]
 
 
 def _move(
@@ -458,7 +548,7 @@ def step(problem: Problem, params: Params, state: State) -> State:
         state.key, 7
     )
     n_particles = state.swarm.x.shape[0]
-    leaders = _select_leaders(key_leaders, state.repository, n_particles, params.beta)
+    leaders = _select_leaders(key_leaders, state.repository, n_particles, params)
     x, velocity = _move(key_move, problem, params, state, leaders)
     probability = _mutation_probability(state.iteration, params.n_iterations, params.mu)
     mutant_x, mutated = _mutate(key_mutate, x, probability, problem)

@@ -30,64 +30,84 @@ N_ZDT = 10
 class Benchmark(NamedTuple):
     problem: mopso.Problem
     front: np.ndarray  # (K, m) reference Pareto front
-    igd_threshold: float
+    igd_threshold: dict[str, float]  # per archive
 
 
 DAS_DENNIS = get_reference_directions("das-dennis", 3, n_partitions=12)
 BENCHMARKS = {
-    # IGD measured for seeds 0-4 (pymoo IGD). Without swarm moves (w = c1 = c2 = 0, mutation
-    # only) the worst seed reaches zdt1 1.15, zdt3 0.99, dtlz2 0.40, srn 3.09.
-    # zdt1 0.0140 0.0095 0.0092 0.0090 0.0099
-    "zdt1": Benchmark(problems.zdt("zdt1", N_ZDT), get_problem("zdt1").pareto_front(), 0.025),
-    # zdt2 0.0082 0.0090 0.0092 0.0105 0.0082
-    "zdt2": Benchmark(problems.zdt("zdt2", N_ZDT), get_problem("zdt2").pareto_front(), 0.02),
-    # zdt3 0.0097 0.0094 0.0114 0.0102 0.0107
+    # IGD measured for seeds 0-4 (pymoo IGD), grid archive | crowding archive. Without swarm
+    # moves (w = c1 = c2 = 0, mutation only) the worst grid seed reaches zdt1 1.15, zdt3 0.99,
+    # dtlz2 0.40, srn 3.09.
+    # zdt1 0.0140 0.0095 0.0092 0.0090 0.0099 | 0.0047 0.0051 0.0043 0.0047 0.0044
+    "zdt1": Benchmark(
+        problems.zdt("zdt1", N_ZDT),
+        get_problem("zdt1").pareto_front(),
+        {"grid": 0.025, "crowding": 0.01},
+    ),
+    # zdt2 0.0082 0.0090 0.0092 0.0105 0.0082 | 0.0043 0.0043 0.0045 0.0045 0.0045
+    "zdt2": Benchmark(
+        problems.zdt("zdt2", N_ZDT),
+        get_problem("zdt2").pareto_front(),
+        {"grid": 0.02, "crowding": 0.01},
+    ),
+    # zdt3 0.0097 0.0094 0.0114 0.0102 0.0107 | 0.0060 0.0062 0.0063 0.0057 0.0059
     "zdt3": Benchmark(
         problems.zdt("zdt3", N_ZDT),
         get_problem("zdt3").pareto_front(),
-        0.02,
+        {"grid": 0.02, "crowding": 0.012},
     ),
-    # dtlz2 0.0961 0.0997 0.0857 0.0948 0.0893
+    # dtlz2 0.0961 0.0997 0.0857 0.0948 0.0893 | 0.0792 0.0798 0.0872 0.0821 0.0814
     "dtlz2": Benchmark(
         problems.dtlz2(12),
         get_problem("dtlz2", n_var=12, n_obj=3).pareto_front(DAS_DENNIS),
-        0.15,
+        {"grid": 0.15, "crowding": 0.12},
     ),
-    # srn 1.750 1.802 1.826 1.581 1.922 (objectives span ~200; mutation alone reaches 3.1).
-    # pymoo's front is Deb's x0 = -2.5 segment; the true front goes on along the g[1] = 0
-    # boundary to f0 ~ 10, which MOPSO finds too, so fewer members cover the reference.
+    # srn 1.750 1.802 1.826 1.581 1.922 | 0.858 0.790 0.908 0.876 0.800 (objectives span
+    # ~200; mutation alone reaches 3.1). pymoo's front is Deb's x0 = -2.5 segment; the true
+    # front goes on along the g[1] = 0 boundary to f0 ~ 10, which MOPSO finds too, so fewer
+    # members cover the reference.
     "srn": Benchmark(
         problems.srn(),
         get_problem("srn").pareto_front(),
-        2.5,
+        {"grid": 2.5, "crowding": 1.5},
     ),
 }
+CASES = [(name, archive) for name in BENCHMARKS for archive in mopso.ARCHIVES]
 
 
 @functools.cache
-def results(name: str) -> tuple[mopso.Result, ...]:
+def results(name: str, archive: str = "grid") -> tuple[mopso.Result, ...]:
     problem = BENCHMARKS[name].problem
     return tuple(
-        mopso.run(problem, jax.random.key(seed), N_PARTICLES, N_REPOSITORY, N_ITERATIONS)
+        mopso.run(
+            problem,
+            jax.random.key(seed),
+            N_PARTICLES,
+            N_REPOSITORY,
+            N_ITERATIONS,
+            archive=archive,
+        )
         for seed in SEEDS
     )
 
 
-@pytest.mark.parametrize("name", BENCHMARKS)
-def test_reaches_reference_front(name):
+@pytest.mark.parametrize(("name", "archive"), CASES)
+def test_reaches_reference_front(name, archive):
     benchmark = BENCHMARKS[name]
-    igd = [IGD(benchmark.front)(result.F) for result in results(name)]
-    assert max(igd) < benchmark.igd_threshold, f"{name} IGD per seed {np.round(igd, 4)}"
+    igd = [IGD(benchmark.front)(result.F) for result in results(name, archive)]
+    threshold = benchmark.igd_threshold[archive]
+    assert max(igd) < threshold, f"{name}, {archive} archive: IGD per seed {np.round(igd, 4)}"
 
 
-def test_constrained_front_is_feasible():
-    for result in results("srn"):
+@pytest.mark.parametrize("archive", mopso.ARCHIVES)
+def test_constrained_front_is_feasible(archive):
+    for result in results("srn", archive):
         assert np.all(result.CV <= 0), f"violations in the repository: {result.CV.max()}"
 
 
-@pytest.mark.parametrize("name", BENCHMARKS)
-def test_repository_fills_to_capacity_with_distinct_nondominated_members(name):
-    for result in results(name):
+@pytest.mark.parametrize(("name", "archive"), CASES)
+def test_repository_fills_to_capacity_with_distinct_nondominated_members(name, archive):
+    for result in results(name, archive):
         sizes = result.history["repository_size"]
         assert sizes.shape == (N_ITERATIONS,), "one history entry per iteration"
         assert sizes.max() == N_REPOSITORY == result.F.shape[0], "filled, then truncated"
@@ -178,3 +198,30 @@ def test_constrained_dominates_truth_table():
     for fa, cva, fb, cvb, expected in cases:
         got = bool(mopso.constrained_dominates(fa, jnp.asarray(cva), fb, jnp.asarray(cvb)))
         assert got is expected, f"dominates({fa}, {cva}; {fb}, {cvb})"
+
+
+def test_crowding_distance_matches_a_direct_loop():
+    """NSGA-II's crowding distance against a per-objective loop over the valid points."""
+    rng = np.random.default_rng(3)
+    f = rng.normal(size=(15, 3))
+    f[4] = f[9]  # a duplicate point
+    valid = np.ones(15, bool)
+    valid[[2, 11]] = False
+    expected = np.zeros(15)
+    members = np.flatnonzero(valid)
+    for j in range(3):
+        order = members[np.argsort(f[members, j], kind="stable")]
+        span = f[order[-1], j] - f[order[0], j]
+        expected[order[[0, -1]]] = np.inf
+        for before, here, after in zip(order[:-2], order[1:-1], order[2:], strict=True):
+            expected[here] += (f[after, j] - f[before, j]) / span
+    got = np.asarray(mopso.crowding_distance(jnp.asarray(f), jnp.asarray(valid)))
+    np.testing.assert_allclose(got[valid], expected[valid], rtol=1e-12, err_msg="members")
+    assert np.all(got[~valid] == -np.inf), "non-members"
+    single = mopso.crowding_distance(jnp.asarray(f), jnp.asarray(np.arange(15) == 5))
+    assert single[5] == np.inf, "a lone member is an extreme"
+
+
+def test_unknown_archive_is_rejected():
+    with pytest.raises(ValueError, match="archive 'cells'"):
+        mopso.Params(archive="cells")
