@@ -11,8 +11,8 @@
    constraint violation) against a faithful per-candidate, per-sample NumPy loop of the
    same objective, the way the thesis's MATLAB ran: closed-form IK per sample, crank speeds
    and accelerations and the Lagrangian's derivatives by central finite differences, the
-   torque from `J⁻ᵀ (d/dt ∂T/∂Ẋ − ∂T/∂X + ∂V/∂X)`. The loop checks the same constraints
-   except the spherical-joint cones. The two agree to finite-difference accuracy (printed).
+   torque from `J⁻ᵀ (d/dt ∂T/∂Ẋ − ∂T/∂X + ∂V/∂X)`. The loop checks the same constraints,
+   the spherical-joint cones included. The two agree to finite-difference accuracy (printed).
 3. **Peers** (``--peers``): hypervolume of MOPSO's feasible front against pymoo's NSGA-II
    and MOPSO-CD (`benchmarks/mopso_cd.py`) at equal evaluations on the hexapod problem, at a
    smaller budget (``--peer-*``).
@@ -32,7 +32,12 @@ jax.config.update("jax_enable_x64", True)
 
 from hexjax import mopso, plan, trajectory  # noqa: E402  (after x64 is on)
 from hexjax.config import load_config  # noqa: E402
-from hexjax.geometry import base_joints, crank_directions, platform_angles  # noqa: E402
+from hexjax.geometry import (  # noqa: E402
+    base_joints,
+    crank_axes,
+    crank_directions,
+    platform_angles,
+)
 
 FD_STEP = 1e-6
 
@@ -55,6 +60,10 @@ class NumpyHexapod:
         self.beta = np.asarray(crank_directions(geom))
         zeta = np.asarray(platform_angles(geom))
         self.local = self.p["rp"] * np.stack([np.cos(zeta), np.sin(zeta), np.zeros(6)], 1)
+        self.shaft_axes = np.asarray(crank_axes(geom))
+        joints = config.joints
+        self.cone_limits = np.array([joints.crank_cone_limit, joints.platform_cone_limit])
+        self.home_rods = self.rods_in_joint_frames(np.zeros(6))
 
     def points(self, pose):
         """Crank angles (6,), rotation (3, 3), plate COM (3,), crank COMs, tips, joints (6, 3)."""
@@ -126,6 +135,27 @@ class NumpyHexapod:
         friction = f.viscous * q_dot + f.coulomb * np.tanh(q_dot / f.coulomb_speed)
         return np.linalg.solve(jac.T, rate - d_kinetic + d_potential) + friction
 
+    def rods_in_joint_frames(self, pose):
+        """Unit rod directions (6, 3) in each crank's (arm, shaft, normal) frame and the plate's."""
+        q, rotation, _, _, tips, joints = self.points(pose)
+        rod = joints - tips
+        rod /= np.linalg.norm(rod, axis=1, keepdims=True)
+        c, s = np.cos(q)[:, None], np.sin(q)[:, None]
+        planar = np.stack([np.cos(self.beta), np.sin(self.beta), np.zeros(6)], 1)
+        arm, normal = c * planar + s * [0, 0, 1], -s * planar + c * [0, 0, 1]
+        in_crank = np.stack([np.sum(rod * v, 1) for v in (arm, self.shaft_axes, normal)], 1)
+        return in_crank, rod @ rotation
+
+    def cone_margin(self, pose):
+        """Least `limit − deflection` of the 12 spherical joints from their home axes, rad."""
+        margins = []
+        for now, home, limit in zip(
+            self.rods_in_joint_frames(pose), self.home_rods, self.cone_limits, strict=True
+        ):
+            sine = np.linalg.norm(np.cross(now, home), axis=1)
+            margins.append(limit - np.arctan2(sine, np.sum(now * home, axis=1)))
+        return np.min(margins)
+
     def type2(self, pose, length):
         q, rotation, _, _, tips, joints = self.points(pose)
         rod = joints - tips
@@ -156,6 +186,7 @@ def numpy_evaluate(hexapod, config, decision, start, end, n_samples):
         margins = [
             reach.min(),
             1 - np.abs(q).max() / servo.angle_limit,
+            hexapod.cone_margin(x) / hexapod.cone_limits.min(),
             hexapod.type2(x, length) - config.singularity.type2_threshold,
             (np.minimum(x - box[:, 0], box[:, 1] - x) / (box[:, 1] - box[:, 0])).min(),
             1 - np.abs(q_dot).max() / servo.speed_limit,

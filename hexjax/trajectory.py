@@ -147,7 +147,8 @@ class Margins(NamedTuple):
     Attributes:
       reach: least IK margin ``1 − |Δ/ρ|`` over the legs (thesis Eq. 2-27).
       servo_angle: ``1 − max_i |λ_i| / λ_max``.
-      joint_cone: least ``1 − deflection / cone limit`` over the 12 spherical joints.
+      joint_cone: least ``cone limit − deflection`` over the 12 spherical joints, over
+        the smaller of the two cone limits.
       type2: type II measure minus its threshold.
       workspace: least distance to a face of the box over the coordinates, as a fraction
         of that coordinate's box width.
