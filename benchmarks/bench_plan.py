@@ -328,6 +328,7 @@ def main():
         f"iterations at {later:.1f} s median; front {len(result.F)}, "
         f"feasible {np.mean(result.CV <= 0):.0%}"
     )
+    print(f"  wall seconds per chunk: {np.round(chunks, 1).tolist()}")
     print(f"  CPU seconds per chunk: {np.round(cpu, 1).tolist()}")
 
     problem = planning.problem  # evaluated as MOPSO does, `batch_size` candidates at a time

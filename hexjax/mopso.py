@@ -57,7 +57,7 @@ class Problem:
         make the candidate infeasible; NaN violation counts as +inf.
       lower: (d,) lower bounds of the decision variables.
       upper: (d,) upper bounds.
-      batch_size: candidates evaluated together (`jax.lax.map`'s ``batch_size``); None
+      batch_size: candidates evaluated together (one `jax.vmap`), batch after batch; None
         vmaps the whole swarm at once. Small batches suit expensive evaluations with large
         intermediates (they stay in cache); None suits cheap ones.
     """
@@ -228,36 +228,44 @@ def _first_occurrences(points: Points, valid: jax.Array) -> jax.Array:
     return valid & ~jnp.any(same & earlier & valid[None, :], axis=1)
 
 
-def _evaluate(problem: Problem, x: jax.Array) -> Points:
-    """Evaluates ``x (k, d)``; NaN objectives become +inf and infeasible, NaN cv +inf."""
-    if problem.batch_size is None:
-        f, cv = jax.vmap(problem.evaluate)(x)
-    else:
-        f, cv = jax.lax.map(problem.evaluate, x, batch_size=problem.batch_size)
-    broken = jnp.any(jnp.isnan(f), axis=1) | jnp.isnan(cv)
-    return Points(x, jnp.where(jnp.isnan(f), jnp.inf, f), jnp.where(broken, jnp.inf, cv))
+def _evaluate(problem: Problem, x: jax.Array, active: jax.Array, batch_size: int) -> Points:
+    """Evaluates the rows of ``x (k, d)`` where ``active (k,)`` holds, ``batch_size`` at a time.
 
-
-def _evaluate_passes(
-    problem: Problem, xs: tuple[jax.Array, ...], active: tuple[jax.Array | bool, ...]
-) -> list[Points]:
-    """Evaluates each of ``xs`` (k, d) whose ``active`` flag is set, one after the other.
-
-    The passes run in one loop, so the compiled program holds the (expensive) evaluation
-    once rather than once per pass. Inactive passes return +inf objectives and violation.
+    Active rows are gathered to the front and evaluated in batches of one `jax.vmap` each,
+    in a loop that stops after the last active batch: the cost follows the active count (a
+    few mutants late in a run), not ``k``. (A loop bound, not a `jax.lax.cond` per batch:
+    XLA:CPU ran the evaluation inside a conditional 1.6x slower.) NaN objectives become
+    +inf and make the row infeasible, NaN violation counts as +inf; inactive rows get +inf
+    for both.
     """
-    f_shape, cv_shape = jax.eval_shape(problem.evaluate, xs[0][0])
+    k, d = x.shape
+    n_batches = -(-k // batch_size)
+    order = jnp.argsort(~active, stable=True)
+    rows = jnp.pad(x[order], ((0, n_batches * batch_size - k), (0, 0)), mode="edge")
+    f_shape, cv_shape = jax.eval_shape(problem.evaluate, x[0])
 
-    def unevaluated(x):
-        f = jnp.full(x.shape[:1] + f_shape.shape, jnp.inf, f_shape.dtype)
-        return Points(x, f, jnp.full(x.shape[:1], jnp.inf, cv_shape.dtype))
+    def one_batch(i, results):
+        f, cv = results
+        start = i * batch_size
+        f_batch, cv_batch = jax.vmap(problem.evaluate)(
+            jax.lax.dynamic_slice_in_dim(rows, start, batch_size)
+        )
+        return (
+            jax.lax.dynamic_update_slice_in_dim(f, f_batch, start, 0),
+            jax.lax.dynamic_update_slice_in_dim(cv, cv_batch, start, 0),
+        )
 
-    def one_pass(args):
-        x, run = args
-        return jax.lax.cond(run, lambda: _evaluate(problem, x), lambda: unevaluated(x))
-
-    stacked = jax.lax.map(one_pass, (jnp.stack(xs), jnp.stack([jnp.asarray(a) for a in active])))
-    return [jax.tree.map(lambda a, i=i: a[i], stacked) for i in range(len(xs))]
+    unevaluated = (
+        jnp.full((rows.shape[0],) + f_shape.shape, jnp.inf, f_shape.dtype),
+        jnp.full(rows.shape[:1], jnp.inf, cv_shape.dtype),
+    )
+    n_active = -(-jnp.sum(active, dtype=jnp.int32) // batch_size)
+    f, cv = jax.lax.fori_loop(0, n_active, one_batch, unevaluated)
+    inverse = jnp.zeros_like(order).at[order].set(jnp.arange(k))
+    f, cv = f[inverse], cv[inverse]
+    unusable = jnp.isnan(f) | ~active[:, None]
+    broken = jnp.any(unusable, axis=1) | jnp.isnan(cv)
+    return Points(x, jnp.where(unusable, jnp.inf, f), jnp.where(broken, jnp.inf, cv))
 
 
 def _where_rows(take_first: jax.Array, first: Points, second: Points) -> Points:
@@ -515,7 +523,7 @@ def init(problem: Problem, key: jax.Array, sizes: Sizes, params: Params) -> Stat
     key, key_x, key_repository = jax.random.split(key, 3)
     shape = (sizes.n_particles, problem.lower.shape[0])
     x = jax.random.uniform(key_x, shape, minval=problem.lower[None], maxval=problem.upper[None])
-    swarm = _evaluate(problem, x)
+    swarm = _evaluate(problem, x, jnp.ones(shape[:1], bool), problem.batch_size or shape[0])
     capacity = sizes.n_repository
     empty = Repository(
         members=jax.tree.map(lambda a: jnp.zeros((capacity,) + a.shape[1:], a.dtype), swarm),
@@ -542,8 +550,10 @@ def step(problem: Problem, params: Params, state: State) -> State:
       state: state after ``state.iteration`` iterations.
 
     Returns:
-      The state after one more iteration.
+      The state after one more iteration; ``state`` itself once ``params.n_iterations``
+      are done (nothing is evaluated then: the padding of a shorter last chunk).
     """
+    running = state.iteration < params.n_iterations
     key, key_leaders, key_move, key_mutate, key_accept, key_best, key_repository = jax.random.split(
         state.key, 7
     )
@@ -552,12 +562,20 @@ def step(problem: Problem, params: Params, state: State) -> State:
     x, velocity = _move(key_move, problem, params, state, leaders)
     probability = _mutation_probability(state.iteration, params.n_iterations, params.mu)
     mutant_x, mutated = _mutate(key_mutate, x, probability, problem)
-    # Late in a run nobody mutates: the second pass, the mutants', is skipped.
-    swarm, mutants = _evaluate_passes(problem, (x, mutant_x), (True, jnp.any(mutated)))
+    # Moved particles and mutants in one call, so that the program holds the (expensive)
+    # evaluation once; of the mutants only the mutated rows are computed.
+    points = _evaluate(
+        problem,
+        jnp.concatenate([x, mutant_x]),
+        jnp.concatenate([jnp.ones_like(mutated), mutated]) & running,
+        problem.batch_size or n_particles,
+    )
+    swarm = jax.tree.map(lambda a: a[:n_particles], points)
+    mutants = jax.tree.map(lambda a: a[n_particles:], points)
     swarm = _where_rows(mutated & _prefer_new(key_accept, mutants, swarm), mutants, swarm)
 
     best = _where_rows(_prefer_new(key_best, swarm, state.best), swarm, state.best)
-    return State(
+    following = State(
         key=key,
         iteration=state.iteration + 1,
         n_evaluations=state.n_evaluations + n_particles + jnp.sum(mutated, dtype=jnp.int32),
@@ -566,6 +584,9 @@ def step(problem: Problem, params: Params, state: State) -> State:
         best=best,
         repository=_update_repository(key_repository, state.repository, swarm, params),
     )
+    # A select, not a `jax.lax.cond` around the step: XLA:CPU ran the evaluation inside a
+    # conditional 1.6x slower.
+    return jax.tree.map(lambda a, b: jnp.where(running, a, b), following, state)
 
 
 @functools.partial(jax.jit, static_argnames="length")
@@ -575,12 +596,7 @@ def _run_chunk(
     """``length`` iterations in one scan; iterations past ``params.n_iterations`` are no-ops."""
 
     def body(state, _):
-        state = jax.lax.cond(
-            state.iteration < params.n_iterations,
-            lambda s: step(problem, params, s),
-            lambda s: s,
-            state,
-        )
+        state = step(problem, params, state)
         feasible = jnp.mean(state.swarm.cv <= 0, dtype=state.swarm.cv.dtype)
         return state, History(jnp.sum(state.repository.valid, dtype=jnp.int32), feasible)
 

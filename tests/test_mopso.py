@@ -178,6 +178,31 @@ def test_nan_objectives_are_treated_as_infeasible():
     assert np.all(result.X[:, 0] <= 0.5), "members come from the defined half"
 
 
+@pytest.mark.parametrize("batch_size", [1, 3, 7])
+def test_evaluation_computes_only_active_rows(batch_size):
+    """Active rows equal a direct evaluation; inactive rows are +inf and never computed."""
+    computed = []
+
+    def evaluate(x):
+        jax.debug.callback(lambda v: computed.append(np.asarray(v).reshape(-1, 2)), x)
+        return jnp.stack([x[0], x[0] * x[1]]), x[1] - 0.5
+
+    problem = mopso.Problem(evaluate, jnp.zeros(2), jnp.ones(2))
+    x = jax.random.uniform(jax.random.key(1), (10, 2))
+    active = jnp.array([1, 0, 0, 1, 1, 0, 0, 0, 1, 0], bool)
+    points = jax.jit(mopso._evaluate, static_argnums=3)(problem, x, active, batch_size)
+    jax.effects_barrier()
+    rows = np.concatenate(computed)
+    on = np.asarray(active)
+    expected = -(-on.sum() // batch_size) * batch_size
+    assert len(rows) == expected, f"{len(rows)} rows computed for {on.sum()} active"
+    direct_f, direct_cv = jax.vmap(evaluate)(x)
+    np.testing.assert_array_equal(points.f[on], direct_f[on])
+    np.testing.assert_array_equal(points.cv[on], direct_cv[on])
+    assert np.all(np.isinf(points.f[~on])) and np.all(np.isinf(points.cv[~on])), "inactive: +inf"
+    assert all(any(np.array_equal(r, a) for r in rows) for a in np.asarray(x)[on]), "all active"
+
+
 def test_constrained_dominates_truth_table():
     f_good, f_bad, f_other = (
         jnp.asarray([0.0, 0.0]),
