@@ -30,7 +30,7 @@ from scipy.interpolate import BSpline as ScipyBSpline
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import mopso, plan, trajectory  # noqa: E402  (after x64 is on)
+from hexjax import mopso, plan, trajectory, xla_cpu  # noqa: E402  (after x64 is on)
 from hexjax.config import load_config  # noqa: E402
 from hexjax.geometry import (  # noqa: E402
     base_joints,
@@ -232,7 +232,7 @@ def compare_with_peers(planning, args):
     from pymoo.indicators.hv import HV
     from pymoo.optimize import minimize
 
-    jitted = jax.jit(jax.vmap(planning.problem.evaluate))
+    jitted = jax.jit(lambda x: mopso.evaluate(planning.problem, x)[1:])
     evaluate = lambda x: tuple(np.asarray(a) for a in jitted(jnp.asarray(x)))
     lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
 
@@ -296,9 +296,14 @@ def main():
     parser.add_argument("--peer-seeds", type=int, default=3)
     parser.add_argument("--skip-run", action="store_true", help="skip parts 1 and 2")
     parser.add_argument(
+        "--single-device", action="store_true", help="one CPU device, not one per core"
+    )
+    parser.add_argument(
         "--archive", choices=mopso.ARCHIVES, default=None, help="override planner.mopso.archive"
     )
     args = parser.parse_args()
+    if not args.single_device:
+        xla_cpu.one_device_per_core()  # as `hexjax plan`
 
     config = load_config(args.config)
     spec = config.planner.model_copy(update=dict(n_samples=args.samples))
@@ -310,7 +315,7 @@ def main():
     config = config.model_copy(update=dict(planner=spec))
     planning = plan.planning_problem(config)
     print(
-        f"device {jax.devices()[0].platform}, float64, thesis case, "
+        f"{jax.device_count()} {jax.devices()[0].platform} devices, float64, thesis case, "
         f"{args.samples} samples a trajectory, MOPSO archive {args.mopso['archive']}"
     )
 
@@ -331,8 +336,8 @@ def main():
     print(f"  wall seconds per chunk: {np.round(chunks, 1).tolist()}")
     print(f"  CPU seconds per chunk: {np.round(cpu, 1).tolist()}")
 
-    problem = planning.problem  # evaluated as MOPSO does, `batch_size` candidates at a time
-    evaluate = jax.jit(lambda x: jax.lax.map(problem.evaluate, x, batch_size=problem.batch_size))
+    problem = planning.problem  # evaluated as MOPSO does: in batches, over its devices
+    evaluate = jax.jit(lambda x: mopso.evaluate(problem, x)[1:])
     swarm = np.asarray(result.state.swarm.x)
     jax.block_until_ready(evaluate(swarm))
     runs = []

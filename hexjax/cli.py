@@ -148,8 +148,10 @@ def _pose_mm_deg(text: str) -> list[float]:
 
 
 def cmd_plan(args) -> None:
-    from hexjax import plan
+    from hexjax import plan, xla_cpu
     from hexjax.kinematics import UnreachablePoseError
+
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
 
     if args.resume is not None:
         out, config = args.resume, load_config(f"{args.resume}/config.yaml")

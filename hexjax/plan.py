@@ -115,6 +115,9 @@ def with_overrides(
 def planning_problem(config) -> Planning:
     """The planning problem of ``config.planner`` (cached: one compilation per config).
 
+    The swarm is dealt out over every device of JAX's default backend: on a CPU, one per
+    core after `hexjax.xla_cpu.one_device_per_core`, as `hexjax plan` calls it.
+
     Raises:
       UnreachablePoseError: if a leg cannot reach the start or the target pose.
     """
@@ -134,6 +137,7 @@ def planning_problem(config) -> Planning:
         lower,
         upper,
         spec.evaluation_batch,
+        n_devices=jax.device_count(),
     )
     return Planning(problem, model, limits, start, end)
 

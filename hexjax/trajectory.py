@@ -284,15 +284,19 @@ def problem(
     lower: jax.Array,
     upper: jax.Array,
     batch_size: int | None = 1,
+    n_devices: int = 1,
 ) -> Problem:
     """The planning problem from ``start`` to ``end`` as a `hexjax.mopso.Problem`.
 
     Each call makes a new evaluation function, so a new compilation: build it once per plan.
     ``batch_size`` candidates are evaluated together (None: the whole swarm); one at a time
     keeps a candidate's (n_samples, …) intermediates in cache, which measured fastest on CPU.
+    The swarm is dealt out over ``n_devices`` devices (see `hexjax.mopso.Problem`).
     """
 
     def evaluate_candidate(decision):
         return evaluate(model, limits, start, end, n_samples, decision)
 
-    return Problem(evaluate_candidate, jnp.asarray(lower), jnp.asarray(upper), batch_size)
+    return Problem(
+        evaluate_candidate, jnp.asarray(lower), jnp.asarray(upper), batch_size, n_devices
+    )

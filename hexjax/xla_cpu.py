@@ -1,28 +1,35 @@
-"""One process-wide setting of XLA's CPU runtime, for the workloads that gain from it.
+"""Process-wide settings of XLA's CPU runtime, for the workloads that gain from them.
 
-XLA:CPU runs independent kernels of a program concurrently on its thread pool. For a long
-sequential loop of small kernels — the closed-loop `lax.scan` of `hexjax.simulate`, ~200
-kernels of 6×6 work a step — the hand-offs cost more than the overlap gains; for wide batched
-work — the planner's whole-swarm evaluation — the overlap pays. Measured on a 2-core CPU
-(`benchmarks/bench_simulate.py`, `benchmarks/bench_plan.py`): one 10 s closed-loop run 0.51 s
-→ 0.35 s sequential; ten planner iterations 25.8 s → 33.7 s. So `hexjax simulate` and the
-simulation benchmark switch to sequential kernels, `hexjax plan` does not.
+Both take effect only if made before JAX's first computation, which creates the CPU backend;
+later they change nothing. Other backends ignore them.
+
+- Sequential kernels. XLA:CPU runs independent kernels of a program concurrently on its
+  thread pool. For a long sequential loop of small kernels — the closed-loop `lax.scan` of
+  `hexjax.simulate`, ~200 kernels of 6×6 work a step — the hand-offs cost more than the
+  overlap gains: one 10 s closed-loop run 0.51 s → 0.35 s sequential on a 2-core CPU
+  (`benchmarks/bench_simulate.py`). `hexjax simulate` switches to them.
+- One device per core. One candidate's trajectory evaluation is a chain of small kernels
+  that keeps about one core busy; split into one CPU device per core, the planner deals its
+  candidates out over the devices (`hexjax.mopso.Problem.n_devices`): a swarm's evaluation
+  7.4 → 3.3 ms a candidate on 2 cores (`benchmarks/bench_plan.py`). `hexjax plan` does so.
 """
 
 import os
 
-__all__ = ["SEQUENTIAL_FLAG", "prefer_sequential_kernels"]
+import jax
+
+__all__ = ["SEQUENTIAL_FLAG", "one_device_per_core", "prefer_sequential_kernels"]
 
 SEQUENTIAL_FLAG = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
 _FLAG_NAME = SEQUENTIAL_FLAG.split("=")[0]
+_DEVICE_COUNT_FLAG = "--xla_force_host_platform_device_count"
 
 
 def prefer_sequential_kernels() -> bool:
     """Ask XLA:CPU to run a program's kernels one after another, for this process.
 
     Appends `SEQUENTIAL_FLAG` to `XLA_FLAGS` unless the user's `XLA_FLAGS` already sets that
-    option (theirs wins). It takes effect only if called before JAX's first computation,
-    which creates the CPU backend; later it changes nothing. Other backends ignore it.
+    option (theirs wins).
 
     Returns:
       True if the flag was added.
@@ -31,4 +38,21 @@ def prefer_sequential_kernels() -> bool:
     if _FLAG_NAME in flags:
         return False
     os.environ["XLA_FLAGS"] = f"{flags} {SEQUENTIAL_FLAG}".strip()
+    return True
+
+
+def one_device_per_core() -> bool:
+    """Split the CPU into one JAX device per core this process may use, for this process.
+
+    Sets ``jax_num_cpu_devices`` unless the user chose a count (that option, or the device
+    count flag in `XLA_FLAGS`; theirs wins).
+
+    Returns:
+      True if the count was set.
+    """
+    if jax.config.jax_num_cpu_devices != -1 or _DEVICE_COUNT_FLAG in os.environ.get(
+        "XLA_FLAGS", ""
+    ):
+        return False
+    jax.config.update("jax_num_cpu_devices", len(os.sched_getaffinity(0)))
     return True

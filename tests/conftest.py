@@ -1,10 +1,12 @@
-"""Test-wide settings (float64, silent rank promotion made an error) and shared fixtures."""
+"""Test-wide settings (float64, rank promotion an error, two CPU devices) and shared fixtures."""
 
 import jax
 import pytest
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
+# Two CPU devices, as `hexjax plan` makes on a 2-core machine: sharded evaluation is tested.
+jax.config.update("jax_num_cpu_devices", 2)
 
 
 @pytest.fixture(scope="session")

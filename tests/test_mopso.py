@@ -178,29 +178,43 @@ def test_nan_objectives_are_treated_as_infeasible():
     assert np.all(result.X[:, 0] <= 0.5), "members come from the defined half"
 
 
+@pytest.mark.parametrize("n_devices", [1, 2])
 @pytest.mark.parametrize("batch_size", [1, 3, 7])
-def test_evaluation_computes_only_active_rows(batch_size):
-    """Active rows equal a direct evaluation; inactive rows are +inf and never computed."""
+def test_evaluation_computes_only_active_rows(batch_size, n_devices):
+    """Active rows equal a direct evaluation; inactive rows are +inf and never computed.
+
+    On two devices each evaluates its share, active rows dealt out in turn.
+    """
     computed = []
 
     def evaluate(x):
         jax.debug.callback(lambda v: computed.append(np.asarray(v).reshape(-1, 2)), x)
         return jnp.stack([x[0], x[0] * x[1]]), x[1] - 0.5
 
-    problem = mopso.Problem(evaluate, jnp.zeros(2), jnp.ones(2))
+    problem = mopso.Problem(evaluate, jnp.zeros(2), jnp.ones(2), n_devices=n_devices)
     x = jax.random.uniform(jax.random.key(1), (10, 2))
     active = jnp.array([1, 0, 0, 1, 1, 0, 0, 0, 1, 0], bool)
-    points = jax.jit(mopso._evaluate, static_argnums=3)(problem, x, active, batch_size)
+    points = jax.jit(mopso.evaluate, static_argnames="batch_size")(
+        problem, x, active, batch_size=batch_size
+    )
     jax.effects_barrier()
     rows = np.concatenate(computed)
     on = np.asarray(active)
-    expected = -(-on.sum() // batch_size) * batch_size
+    per_device = [len(range(j, on.sum(), n_devices)) for j in range(n_devices)]
+    expected = sum(-(-n // batch_size) * batch_size for n in per_device)
     assert len(rows) == expected, f"{len(rows)} rows computed for {on.sum()} active"
     direct_f, direct_cv = jax.vmap(evaluate)(x)
     np.testing.assert_array_equal(points.f[on], direct_f[on])
     np.testing.assert_array_equal(points.cv[on], direct_cv[on])
     assert np.all(np.isinf(points.f[~on])) and np.all(np.isinf(points.cv[~on])), "inactive: +inf"
     assert all(any(np.array_equal(r, a) for r in rows) for a in np.asarray(x)[on]), "all active"
+
+
+def test_device_count_is_checked():
+    with pytest.raises(ValueError, match="n_devices"):
+        mopso.Problem(
+            lambda x: (x, x[0]), jnp.zeros(2), jnp.ones(2), n_devices=jax.device_count() + 1
+        )
 
 
 def test_constrained_dominates_truth_table():
