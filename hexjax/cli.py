@@ -1,7 +1,9 @@
 """The `hexjax` command line: parse, run a job, write the run directory. Nothing else."""
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
 import jax
 import numpy as np
@@ -321,9 +323,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def cache_compilations() -> Path:
+    """Keep compiled programs on disk across runs: a repeated or resumed job skips compiling.
+
+    JAX's persistent compilation cache, in ``$XDG_CACHE_HOME/hexjax/jax`` (default
+    ``~/.cache/hexjax/jax``) unless the user set a directory (``JAX_COMPILATION_CACHE_DIR``).
+    A thesis-size plan compiles for ~35 s on a 2-core CPU.
+
+    Returns:
+      The cache directory.
+    """
+    if jax.config.jax_compilation_cache_dir is None:
+        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+        jax.config.update("jax_compilation_cache_dir", str(base / "hexjax" / "jax"))
+    return Path(jax.config.jax_compilation_cache_dir)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `hexjax` console script; returns the exit status."""
     jax.config.update("jax_enable_x64", True)
+    cache_compilations()
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
