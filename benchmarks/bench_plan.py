@@ -135,11 +135,15 @@ class NumpyHexapod:
         friction = f.viscous * q_dot + f.coulomb * np.tanh(q_dot / f.coulomb_speed)
         return np.linalg.solve(jac.T, rate - d_kinetic + d_potential) + friction
 
-    def rods_in_joint_frames(self, pose):
-        """Unit rod directions (6, 3) in each crank's (arm, shaft, normal) frame and the plate's."""
+    def unit_rods(self, pose):
+        """Crank angles (6,), rotation (3, 3) and unit rod directions tip → joint (6, 3)."""
         q, rotation, _, _, tips, joints = self.points(pose)
         rod = joints - tips
-        rod /= np.linalg.norm(rod, axis=1, keepdims=True)
+        return q, rotation, rod / np.linalg.norm(rod, axis=1, keepdims=True)
+
+    def rods_in_joint_frames(self, pose):
+        """Unit rod directions (6, 3) in each crank's (arm, shaft, normal) frame and the plate's."""
+        q, rotation, rod = self.unit_rods(pose)
         c, s = np.cos(q)[:, None], np.sin(q)[:, None]
         planar = np.stack([np.cos(self.beta), np.sin(self.beta), np.zeros(6)], 1)
         arm, normal = c * planar + s * [0, 0, 1], -s * planar + c * [0, 0, 1]
@@ -157,9 +161,7 @@ class NumpyHexapod:
         return np.min(margins)
 
     def type2(self, pose, length):
-        q, rotation, _, _, tips, joints = self.points(pose)
-        rod = joints - tips
-        rod /= np.linalg.norm(rod, axis=1, keepdims=True)
+        _, rotation, rod = self.unit_rods(pose)
         arms = self.local @ rotation.T
         sigma = np.linalg.svd(np.hstack([rod, np.cross(arms, rod) / length]), compute_uv=False)
         return sigma[-1] / sigma[0]
@@ -198,6 +200,17 @@ def numpy_evaluate(hexapod, config, decision, start, end, n_samples):
     return np.array([times[-1], path_length, torque_sum / (6 * n_samples)]), violation
 
 
+def jitted_evaluation(problem):
+    """``x (k, d) -> (f (k, m), cv (k,))`` as MOPSO evaluates: in batches, over its devices."""
+
+    @jax.jit
+    def evaluate(x):
+        points = mopso.evaluate(problem, x)
+        return points.f, points.cv
+
+    return evaluate
+
+
 def time_run(planning, args):
     """Wall seconds to the first callback (compile + first chunk) and per later chunk, and
     the process's CPU seconds over the same spans (the CPU is shared: wall includes waits)."""
@@ -232,7 +245,7 @@ def compare_with_peers(planning, args):
     from pymoo.indicators.hv import HV
     from pymoo.optimize import minimize
 
-    jitted = jax.jit(lambda x: mopso.evaluate(planning.problem, x)[1:])
+    jitted = jitted_evaluation(planning.problem)
     evaluate = lambda x: tuple(np.asarray(a) for a in jitted(jnp.asarray(x)))
     lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
 
@@ -336,8 +349,7 @@ def main():
     print(f"  wall seconds per chunk: {np.round(chunks, 1).tolist()}")
     print(f"  CPU seconds per chunk: {np.round(cpu, 1).tolist()}")
 
-    problem = planning.problem  # evaluated as MOPSO does: in batches, over its devices
-    evaluate = jax.jit(lambda x: mopso.evaluate(problem, x)[1:])
+    evaluate = jitted_evaluation(planning.problem)
     swarm = np.asarray(result.state.swarm.x)
     jax.block_until_ready(evaluate(swarm))
     runs = []

@@ -240,7 +240,7 @@ def _first_occurrences(points: Points, valid: jax.Array) -> jax.Array:
 
 
 def _evaluate_front(
-    evaluate: Callable, rows: jax.Array, active: jax.Array, batch_size: int
+    evaluate_one: Callable, rows: jax.Array, active: jax.Array, batch_size: int
 ) -> tuple[jax.Array, jax.Array]:
     """``(f (r, m), cv (r,))`` of ``rows (r, d)`` whose ``active (r,)`` rows come first.
 
@@ -248,12 +248,12 @@ def _evaluate_front(
     active batch; rows not reached keep +inf. (A loop bound, not a `jax.lax.cond` per
     batch: XLA:CPU ran the evaluation inside a conditional 1.6x slower.)
     """
-    f_shape, cv_shape = jax.eval_shape(evaluate, rows[0])
+    f_shape, cv_shape = jax.eval_shape(evaluate_one, rows[0])
 
     def one_batch(i, results):
         f, cv = results
         start = i * batch_size
-        f_batch, cv_batch = jax.vmap(evaluate)(
+        f_batch, cv_batch = jax.vmap(evaluate_one)(
             jax.lax.dynamic_slice_in_dim(rows, start, batch_size)
         )
         return (
@@ -279,6 +279,7 @@ def evaluate(
 
     ``batch_size`` rows at a time (default: the problem's, or all ``k`` when it has none);
     every row when ``active`` is None.
+
     Active rows are gathered to the front and dealt out in turn over ``problem.n_devices``
     devices, so each gets an even share; the cost follows the active count (a few mutants
     late in a run), not ``k``. NaN objectives become +inf and make the row infeasible, NaN

@@ -18,7 +18,7 @@ import os
 
 import jax
 
-__all__ = ["SEQUENTIAL_FLAG", "one_device_per_core", "prefer_sequential_kernels"]
+__all__ = ["SEQUENTIAL_FLAG", "one_device_per_core", "prefer_sequential_kernels", "usable_cores"]
 
 SEQUENTIAL_FLAG = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
 _FLAG_NAME = SEQUENTIAL_FLAG.split("=")[0]
@@ -54,5 +54,12 @@ def one_device_per_core() -> bool:
         "XLA_FLAGS", ""
     ):
         return False
-    jax.config.update("jax_num_cpu_devices", len(os.sched_getaffinity(0)))
+    jax.config.update("jax_num_cpu_devices", usable_cores())
     return True
+
+
+def usable_cores() -> int:
+    """Cores this process may run on (its affinity mask where the OS has one)."""
+    if hasattr(os, "sched_getaffinity"):  # Linux
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
