@@ -116,17 +116,60 @@ class BSpline:
         return BSpline(knots, ctrl, self.degree - 1)
 
 
+def span_polynomials(spline: BSpline) -> tuple[jax.Array, jax.Array]:
+    """The spline as a polynomial on each knot span, in Taylor form about the span's start.
+
+    On span ``k`` (``knots[k] <= t < knots[k + 1]``, k = degree … n − 1) the spline is
+    ``Σ_j c[k, j] (t − knots[k])^j`` with ``c[k, j] = s^(j)(knots[k]) / j!``, the one-sided
+    derivatives from the derivative splines (exact).
+
+    Args:
+      spline: degree p, (n, d) control points.
+
+    Returns:
+      ``(starts, coefficients)``: (n − p,) span starts, s, and (n − p, p + 1, d) coefficients,
+      in the unit of ``ctrl`` per s^j.
+    """
+    degree, n_ctrl = spline.degree, spline.ctrl.shape[0]
+    starts = spline.knots[degree:n_ctrl]
+    derivatives, factorial = [], 1.0
+    for j in range(degree + 1):
+        derivatives.append(jax.vmap(spline.value)(starts) / factorial)
+        if j < degree:
+            spline, factorial = spline.derivative(), factorial * (j + 1)
+    return starts, jnp.stack(derivatives, axis=1)
+
+
 def sample(spline: BSpline, ts: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Value, first and second derivative of a spline of degree >= 2 at many times.
 
+    Horner's rule on the `span_polynomials`: de Boor runs once per span and derivative order
+    instead of once per sample, and each sample costs a few multiply-adds.
+
     Args:
       spline: spline of degree >= 2 with (n, d) control points.
-      ts: (N,) parameter values, s.
+      ts: (N,) parameter values, s; clamped to the spline's interval.
 
     Returns:
       ``(values, first, second)``, each (N, d): the curve, its derivative per s and its
       second derivative per s².
     """
-    velocity = spline.derivative()
-    acceleration = velocity.derivative()
-    return tuple(jax.vmap(s.value)(ts) for s in (spline, velocity, acceleration))
+    degree, n_ctrl = spline.degree, spline.ctrl.shape[0]
+    if degree < 2:
+        raise ValueError(f"sampling needs a second derivative, not degree {degree}")
+    starts, coefficients = span_polynomials(spline)
+    ts = jnp.clip(ts, spline.knots[degree], spline.knots[n_ctrl])
+    # Each sample's span by a chain of selects, not a gather (which XLA:CPU runs per
+    # element); samples along the last axis, so that Horner's rule is elementwise over them.
+    span = _span(spline.knots, n_ctrl, degree, ts) - degree
+    c, start = coefficients[0, ..., None], starts[0]
+    for k in range(1, starts.size):
+        c = jnp.where((span >= k)[None, None], coefficients[k, ..., None], c)  # (p + 1, d, N)
+        start = jnp.where(span >= k, starts[k], start)
+    h = (ts - start)[None]
+    value, first, second = c[degree], jnp.zeros_like(c[0]), jnp.zeros_like(c[0])
+    for j in range(degree - 1, -1, -1):  # Horner, with the first two derivatives alongside
+        second = second * h + 2 * first
+        first = first * h + value
+        value = value * h + c[j]
+    return value.T, first.T, second.T

@@ -1,4 +1,4 @@
-"""Singular values of small square matrices, fast when batched on CPU.
+"""Singular values and linear solves of small square matrices, fast when batched on CPU.
 
 `jnp.linalg.svd` of a batch of 6×6 matrices runs LAPACK once per matrix (~3 µs each on CPU),
 which made the type II singularity measure the costliest per-sample term of the planner.
@@ -9,8 +9,13 @@ few elementwise operations over the whole batch (~4× faster than LAPACK for 6×
 its derivative is the usual `dσ_i = u_iᵀ dA v_i` (`jax.custom_jvp`), so the function stays
 differentiable in forward and reverse mode.
 
-Six sweeps reach round-off for 6×6 matrices (Jacobi converges quadratically);
+Six sweeps reach round-off for 6×6 matrices (Jacobi converges quadratically; the Plücker
+matrices of the planner's poses need all six);
 `tests/test_linalg.py` checks against LAPACK on random, graded and rank-deficient matrices.
+
+`solve` works the same way, unrolled over the (static) matrix size for matrices whose batch
+axes come last: every step is elementwise over the batch (a batched `jnp.linalg.solve` runs
+LAPACK once per matrix).
 """
 
 import itertools
@@ -18,7 +23,7 @@ import itertools
 import jax
 import jax.numpy as jnp
 
-__all__ = ["JACOBI_SWEEPS", "singular_values"]
+__all__ = ["JACOBI_SWEEPS", "inverse_condition", "singular_values", "solve"]
 
 JACOBI_SWEEPS = 6
 
@@ -97,16 +102,25 @@ def _batch_last(decompose):
     return one
 
 
+def _extremes(a: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """σ_min and σ_max (...) of a (n, n, ...), batch last, without sorting the others."""
+    w, _ = _jacobi(a, with_vectors=False)
+    sigma = jnp.sqrt(jnp.sum(w * w, axis=0))
+    return jnp.min(sigma, axis=0), jnp.max(sigma, axis=0)
+
+
 _values = _batch_last(lambda a: _decompose(a, with_vectors=False))
+_extreme_values = _batch_last(_extremes)
 _decomposition = _batch_last(lambda a: _decompose(a, with_vectors=True))
 
 
 @jax.custom_jvp
 def singular_values(a: jax.Array) -> jax.Array:
-    """(n,) singular values of a square matrix a (n, n), descending.
+    """(n, ...) singular values of square matrices a (n, n, ...), descending.
 
     Args:
-      a: (n, n) matrix; batch with `jax.vmap`.
+      a: (n, n, ...) matrices, any batch axes last (elementwise over them); or batch with
+        `jax.vmap`, which moves its axis last.
     """
     return _values(a)[0]
 
@@ -115,4 +129,55 @@ def singular_values(a: jax.Array) -> jax.Array:
 def _singular_values_jvp(primals, tangents):
     (a,), (a_dot,) = primals, tangents
     sigma, u, v = _decomposition(a)
-    return sigma, jnp.einsum("ij,ik,kj->j", u, a_dot, v)
+    return sigma, jnp.einsum("ij...,ik...,kj...->j...", u, a_dot, v)
+
+
+def solve(a: jax.Array, b: jax.Array) -> jax.Array:
+    """x (n, ...) with `a x = b`, for matrices a (n, n, ...) and vectors b (n, ...), batch last.
+
+    By the Cholesky factor of the normal equations `aᵀa x = aᵀb`, unrolled over the static n:
+    no pivoting, so no data-dependent selects, and every step elementwise over the batch
+    (elimination with partial pivoting measured 9x the operations under XLA's fusion). The
+    error grows as `cond(a)² ε`, for the well-conditioned systems it is meant for (the
+    Plücker matrix of a pose away from a type II singularity). A singular `a` gives finite,
+    meaningless values: the pivots are floored at `ε` times their diagonal entry.
+    """
+    n = a.shape[0]
+    columns = [a[:, j] for j in range(n)]
+    gram = [[jnp.sum(columns[i] * columns[j], axis=0) for j in range(i + 1)] for i in range(n)]
+    rhs = [jnp.sum(column * b, axis=0) for column in columns]
+    eps = jnp.finfo(a.dtype).eps
+    lower = [[None] * n for _ in range(n)]  # gram = L Lᵀ
+    for j in range(n):
+        pivot = gram[j][j] - sum(lower[j][k] ** 2 for k in range(j))
+        lower[j][j] = jnp.sqrt(jnp.maximum(pivot, eps * gram[j][j]))
+        for i in range(j + 1, n):
+            dot = sum(lower[i][k] * lower[j][k] for k in range(j))
+            lower[i][j] = (gram[i][j] - dot) / lower[j][j]
+    z = [None] * n  # L z = aᵀb
+    for i in range(n):
+        z[i] = (rhs[i] - sum(lower[i][k] * z[k] for k in range(i))) / lower[i][i]
+    x = [None] * n  # Lᵀ x = z
+    for i in reversed(range(n)):
+        x[i] = (z[i] - sum(lower[k][i] * x[k] for k in range(i + 1, n))) / lower[i][i]
+    return jnp.stack(x)
+
+
+@jax.custom_jvp
+def inverse_condition(a: jax.Array) -> jax.Array:
+    """(...) `σ_min/σ_max` of square matrices a (n, n, ...): 1 for orthogonal, 0 for singular.
+
+    Cheaper than `singular_values`, which sorts all n (a sort is ~15% of the planner's type II
+    measure on CPU). Batch axes last, or batch with `jax.vmap`.
+    """
+    smallest, largest = _extreme_values(a)
+    return smallest / largest
+
+
+@inverse_condition.defjvp
+def _inverse_condition_jvp(primals, tangents):
+    (a,), (a_dot,) = primals, tangents
+    sigma, u, v = _decomposition(a)
+    sigma_dot = jnp.einsum("ij...,ik...,kj...->j...", u, a_dot, v)
+    ratio = sigma[-1] / sigma[0]
+    return ratio, (sigma_dot[-1] - ratio * sigma_dot[0]) / sigma[0]

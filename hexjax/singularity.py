@@ -17,7 +17,7 @@ import jax.numpy as jnp
 
 from hexjax.geometry import Geometry, base_joints, crank_axes, platform_joints_local
 from hexjax.kinematics import crank_tips, inverse_kinematics, platform_joints
-from hexjax.linalg import singular_values
+from hexjax.linalg import inverse_condition
 from hexjax.rotations import euler_zyx_to_matrix, rotate
 
 
@@ -51,5 +51,4 @@ def type2_measure(geom: Geometry, pose: jax.Array, length: jax.Array) -> jax.Arr
       pose: (6,) pose.
       length: () characteristic length L, m.
     """
-    sigma = singular_values(plucker_matrix(geom, pose, length))
-    return sigma[-1] / sigma[0]
+    return inverse_condition(plucker_matrix(geom, pose, length))

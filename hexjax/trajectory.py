@@ -10,10 +10,10 @@ positive increments ``C_3 … C_7`` that place the inner control points by the s
 method (Eq. 3-13), then the six time intervals ``Δt_1 … Δt_6``.
 
 For one candidate, `evaluate_motion` samples the pose, its derivatives, the crank angles,
-speeds and accelerations and the torques (all from `dynamics.task_space` at each sample:
-`q̇ = J Ẋ`, `q̈ = J Ẍ + J̇ Ẋ`, `dynamics.crank_torques`) at ``N`` instants evenly spaced over
-``[0, t_6]``, all exact (autodiff, no finite differences); `objectives` and `margins`
-reduce them to the three objectives and the per-sample constraint margins. Everything acts
+speeds and accelerations and the torques at ``N`` instants evenly spaced over ``[0, t_6]``,
+all exact (`hexjax.sampled`: the loop closure's time derivatives and the virtual-power
+torques, no finite differences); `objectives` and `margins` reduce them to the three
+objectives and the per-sample constraint margins. Everything acts
 on one candidate; `problem` wraps it for `hexjax.mopso`, which vmaps it over the swarm.
 """
 
@@ -23,11 +23,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hexjax import sampled
 from hexjax.bspline import BSpline, sample
-from hexjax.dynamics import Model, crank_torques, task_space
-from hexjax.kinematics import inverse_kinematics
+from hexjax.dynamics import Model
 from hexjax.mopso import Problem
-from hexjax.workspace import PoseLimits, pose_limits, pose_margins
+from hexjax.workspace import PoseLimits, pose_limits
 
 DEGREE = 5  # quintic (thesis Eq. 3-7)
 N_DOF = 6  # pose coordinates x, y, z, γ, β, α
@@ -185,15 +185,8 @@ def evaluate_motion(model: Model, spline: BSpline, n_samples: int) -> Motion:
     """
     t = sample_times(spline, n_samples)
     pose, pose_dot, pose_ddot = sample(spline, t)
-
-    def crank_motion(x, x_dot, x_ddot):
-        terms = task_space(model, x, x_dot)
-        q_ddot = terms.jacobian @ x_ddot + terms.crank_drift
-        q = inverse_kinematics(model.geometry, x)
-        return q, terms.crank_speeds, q_ddot, crank_torques(model, terms, x_ddot)
-
-    q, q_dot, q_ddot, tau = jax.vmap(crank_motion)(pose, pose_dot, pose_ddot)
-    return Motion(t, pose, pose_dot, pose_ddot, q, q_dot, q_ddot, tau)
+    cranks = sampled.crank_motion(model, pose.T, pose_dot.T, pose_ddot.T)
+    return Motion(t, pose, pose_dot, pose_ddot, *(x.T for x in cranks))
 
 
 def _trapezoid(y: jax.Array, t: jax.Array) -> jax.Array:
@@ -226,7 +219,7 @@ def objectives(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
 
 def margins(model: Model, limits: MotionLimits, motion: Motion) -> Margins:
     """The normalised constraint `Margins` of every sample of a motion."""
-    pose = jax.vmap(lambda x: pose_margins(model.geometry, limits.pose, x))(motion.pose)
+    pose = sampled.pose_margins(model.geometry, limits.pose, motion.pose.T)
     lo, hi = limits.box[:, 0], limits.box[:, 1]
     to_faces = jnp.minimum(motion.pose - lo[None, :], hi[None, :] - motion.pose)
 

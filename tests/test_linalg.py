@@ -1,10 +1,11 @@
-"""`hexjax.linalg.singular_values` against LAPACK, and its derivative against finite differences."""
+"""`hexjax.linalg` against LAPACK, and its derivatives against finite differences."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
-from hexjax.linalg import singular_values
+from hexjax.linalg import inverse_condition, singular_values, solve
 
 VALUE_TOL = 1e-13  # relative to σ_max
 FD_STEP = 1e-6
@@ -47,3 +48,34 @@ def test_singular_value_derivatives_match_finite_differences():
     np.testing.assert_allclose(
         jnp.vdot(grads[0], direction), numeric, rtol=1e-6, err_msg="d(σmin/σmax) reverse mode"
     )
+
+
+def test_inverse_condition_matches_lapack_and_finite_differences():
+    a = _matrices(2)
+    sigma = np.linalg.svd(a, compute_uv=False)
+    expected = sigma[:, -1] / sigma[:, 0]
+    vmapped = jax.jit(jax.vmap(inverse_condition))(jnp.asarray(a))
+    batch_last = jax.jit(inverse_condition)(jnp.asarray(np.moveaxis(a, 0, -1)))
+    for got in (vmapped, batch_last):
+        np.testing.assert_allclose(got, expected, rtol=0, atol=VALUE_TOL)
+    rng = np.random.default_rng(3)
+    m, direction = (jnp.asarray(rng.normal(size=(6, 6))) for _ in range(2))
+    _, tangent = jax.jvp(inverse_condition, (m,), (direction,))
+    numeric = (
+        inverse_condition(m + FD_STEP * direction) - inverse_condition(m - FD_STEP * direction)
+    ) / (2 * FD_STEP)
+    np.testing.assert_allclose(tangent, numeric, rtol=1e-6, err_msg="forward mode")
+
+
+@pytest.mark.parametrize("n", [1, 3, 6])
+def test_solve_batch_last_matches_lapack(n):
+    """Well-conditioned systems (identity plus a perturbation of norm < 1) and a graded one."""
+    rng = np.random.default_rng(n)
+    a = np.eye(n)[None] + 0.3 * rng.normal(size=(200, n, n)) / np.sqrt(n)
+    a[0] = np.diag(np.logspace(0, -3, n))
+    b = rng.normal(size=(200, n))
+    expected = np.linalg.solve(a, b[..., None])[..., 0]
+    got = jax.jit(solve)(jnp.asarray(np.moveaxis(a, 0, -1)), jnp.asarray(b.T))
+    cond = np.linalg.cond(a)
+    error = np.max(np.abs(np.asarray(got).T - expected), axis=1) / np.max(np.abs(expected), axis=1)
+    assert np.all(error < 1e2 * cond**2 * np.finfo(float).eps), np.max(error / cond**2)
