@@ -34,20 +34,20 @@ def test_singular_values_match_lapack_batched_and_single():
     assert np.all(np.diff(batched, axis=1) <= 0), "descending"
 
 
+def _matrix_and_direction(seed: int) -> tuple[jax.Array, jax.Array]:
+    rng = np.random.default_rng(seed)
+    return tuple(jnp.asarray(rng.normal(size=(6, 6))) for _ in range(2))
+
+
+def _central_difference(f, a: jax.Array, direction: jax.Array) -> jax.Array:
+    return (f(a + FD_STEP * direction) - f(a - FD_STEP * direction)) / (2 * FD_STEP)
+
+
 def test_singular_value_derivatives_match_finite_differences():
-    rng = np.random.default_rng(1)
-    a, direction = (jnp.asarray(rng.normal(size=(6, 6))) for _ in range(2))
+    a, direction = _matrix_and_direction(1)
     _, tangent = jax.jvp(singular_values, (a,), (direction,))
-    numeric = (
-        singular_values(a + FD_STEP * direction) - singular_values(a - FD_STEP * direction)
-    ) / (2 * FD_STEP)
+    numeric = _central_difference(singular_values, a, direction)
     np.testing.assert_allclose(tangent, numeric, rtol=0, atol=1e-8, err_msg="dσ forward mode")
-    ratio = lambda m: singular_values(m)[-1] / singular_values(m)[0]
-    grads = jax.jit(jax.vmap(jax.grad(ratio)))(jnp.stack([a, direction]))
-    numeric = (ratio(a + FD_STEP * direction) - ratio(a - FD_STEP * direction)) / (2 * FD_STEP)
-    np.testing.assert_allclose(
-        jnp.vdot(grads[0], direction), numeric, rtol=1e-6, err_msg="d(σmin/σmax) reverse mode"
-    )
 
 
 def test_inverse_condition_matches_lapack_and_finite_differences():
@@ -58,13 +58,13 @@ def test_inverse_condition_matches_lapack_and_finite_differences():
     batch_last = jax.jit(inverse_condition)(jnp.asarray(np.moveaxis(a, 0, -1)))
     for got in (vmapped, batch_last):
         np.testing.assert_allclose(got, expected, rtol=0, atol=VALUE_TOL)
-    rng = np.random.default_rng(3)
-    m, direction = (jnp.asarray(rng.normal(size=(6, 6))) for _ in range(2))
+    m, direction = _matrix_and_direction(3)
+    numeric = _central_difference(inverse_condition, m, direction)
     _, tangent = jax.jvp(inverse_condition, (m,), (direction,))
-    numeric = (
-        inverse_condition(m + FD_STEP * direction) - inverse_condition(m - FD_STEP * direction)
-    ) / (2 * FD_STEP)
     np.testing.assert_allclose(tangent, numeric, rtol=1e-6, err_msg="forward mode")
+    grads = jax.jit(jax.vmap(jax.grad(inverse_condition)))(jnp.stack([m, direction]))
+    reverse = jnp.vdot(grads[0], direction)
+    np.testing.assert_allclose(reverse, numeric, rtol=1e-6, err_msg="reverse mode, vmapped")
 
 
 @pytest.mark.parametrize("n", [1, 3, 6])
