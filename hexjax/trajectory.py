@@ -13,8 +13,8 @@ For one candidate, `evaluate_motion` samples the pose, its derivatives, the cran
 speeds and accelerations and the torques at ``N`` instants evenly spaced over ``[0, t_6]``,
 all exact (`hexjax.sampled`: the loop closure's time derivatives and the virtual-power
 torques, no finite differences); `objectives` and `margins` reduce them to the three
-objectives and the per-sample constraint margins. Everything acts
-on one candidate; `problem` wraps it for `hexjax.mopso`, which vmaps it over the swarm.
+objectives and the per-sample constraint margins. Everything acts on one candidate;
+`problem` wraps it for `hexjax.mopso`, which vmaps it over the swarm.
 """
 
 from typing import NamedTuple
