@@ -7,8 +7,9 @@ they run as hundreds of small kernels on (N, 6, 3) arrays, whose 3-vectors sit a
 fast axis. Here the same quantities are written for arrays whose **sample axis comes last**
 — a pose batch is (6, N), leg vectors are (3, 6, N): component, leg, sample — so that every
 operation is elementwise over the samples, which XLA fuses into loops over them: a
-candidate's evaluation 2.5x faster on a 2-core CPU, objectives equal to 5e-16
-(`tests/test_sampled.py` checks every output against the reference).
+candidate's evaluation 2.2–2.8x faster on a 2-core CPU, objectives equal to 7e-16
+(`benchmarks/bench_evaluation.py`; `tests/test_sampled.py` checks every output against the
+reference).
 
 The equations, for leg i with shaft centre `A_i`, crank direction `β_i`, crank tip `D_i`,
 platform joint `B_i = o + r_i` (`r_i = R b_i`) and rod vector `u_i = B_i − D_i`:
