@@ -45,6 +45,7 @@ from hexjax.geometry import (
     platform_joints_local,
 )
 from hexjax.linalg import inverse_condition, solve
+from hexjax.rotations import euler_zyx_to_matrix
 from hexjax.workspace import PoseLimits, PoseMargins
 
 __all__ = ["CrankMotion", "crank_motion", "pose_margins"]
@@ -67,17 +68,6 @@ def _matvec(m: jax.Array, v: jax.Array) -> jax.Array:
     return m[:, 0] * v[0][None] + m[:, 1] * v[1][None] + m[:, 2] * v[2][None]
 
 
-def _rotation(angles: jax.Array) -> jax.Array:
-    """(3, 3, 1, N) `Rz(α) Ry(β) Rx(γ)` of ZYX angles (3, N), as `rotations.euler_zyx_to_matrix`."""
-    (cg, cb, ca), (sg, sb, sa) = jnp.cos(angles), jnp.sin(angles)
-    rows = [
-        [ca * cb, ca * sb * sg - sa * cg, ca * sb * cg + sa * sg],
-        [sa * cb, sa * sb * sg + ca * cg, sa * sb * cg - ca * sg],
-        [-sb, cb * sg, cb * cg],
-    ]
-    return jnp.stack([jnp.stack(row) for row in rows])[:, :, None]
-
-
 def _angular_velocity(angles: jax.Array, rates: jax.Array) -> jax.Array:
     """(3, N) base-frame ω of ZYX angles (3, N) changing at rates (3, N):
     `ω = α̇ ẑ + β̇ Rz ŷ + γ̇ Rz Ry x̂` (`rotations.angular_velocity`)."""
@@ -93,18 +83,9 @@ def _angular_velocity(angles: jax.Array, rates: jax.Array) -> jax.Array:
     )
 
 
-def _leg_constants(geom: Geometry) -> tuple[jax.Array, ...]:
-    """Shaft centres A, platform joints b (plate frame), shaft axes, each (3, 6, 1), m; and
-    cos β, sin β (6, 1) of the crank directions."""
-    column = lambda x: x.T[:, :, None]
-    beta = crank_directions(geom)[:, None]
-    return (
-        column(base_joints(geom)),
-        column(platform_joints_local(geom)),
-        column(crank_axes(geom)),
-        jnp.cos(beta),
-        jnp.sin(beta),
-    )
+def _legwise(points: jax.Array) -> jax.Array:
+    """(3, 6, 1) components of per-leg vectors (6, 3), for broadcasting against (3, 6, N)."""
+    return points.T[:, :, None]
 
 
 class _Legs(NamedTuple):
@@ -131,9 +112,11 @@ class _Legs(NamedTuple):
 
 def _legs(geom: Geometry, pose: jax.Array) -> _Legs:
     """The `_Legs` at poses (6, N): closed-form IK (thesis Eq. 2-24…2-27), branch `geom.branch`."""
-    shafts, local, _, cos_beta, sin_beta = _leg_constants(geom)
-    rotation = _rotation(pose[3:])
-    arms = _matvec(rotation, local)
+    shafts = _legwise(base_joints(geom))
+    beta = crank_directions(geom)[:, None]
+    cos_beta, sin_beta = jnp.cos(beta), jnp.sin(beta)
+    rotation = euler_zyx_to_matrix(pose[3:])[:, :, None]  # (3, 3, 1, N)
+    arms = _matvec(rotation, _legwise(platform_joints_local(geom)))
     origin = jnp.stack([pose[0], pose[1], pose[2] + geom.home_height])[:, None]
     leg = origin + arms - shafts
     a = geom.crank_length
@@ -256,8 +239,8 @@ def crank_motion(
 def _rod_in_joint_frames(geom: Geometry, legs: _Legs) -> tuple[jax.Array, jax.Array]:
     """Unit rod directions (3, 6, N) in each crank's frame (arm, shaft axis, arm normal) and
     in the plate's frame (`kinematics.joint_cone_angles`)."""
-    _, _, axes, _, _ = _leg_constants(geom)
     rod = legs.rods / geom.rod_length
+    axes = _legwise(crank_axes(geom))
     in_crank = jnp.stack([_dot(rod, legs.crank_arm), _dot(rod, axes), _dot(rod, legs.crank_normal)])
     in_plate = _matvec(jnp.swapaxes(legs.rotation, 0, 1), rod)
     return in_crank, in_plate
