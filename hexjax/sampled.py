@@ -26,8 +26,9 @@ platform joint `B_i = o + r_i` (`r_i = R b_i`) and rod vector `u_i = B_i − D_i
   of the type II measure (rows `[û_i, (r_i × û_i)/L]`, any length L); then
   `τ_i = c_i + (û_i·D_i') y_i + F(λ̇_i)`, F the servo friction.
 
-Transcendentals are kept to the IK's `asin`/`atan2` and the joint cones' angles: the crank's
-`cos λ`, `sin λ` follow algebraically from the IK's terms.
+Transcendentals, each ~50 multiply-adds' time on XLA:CPU, are kept to one `atan2` a leg for
+the crank angle (its `cos λ`, `sin λ` follow algebraically from the IK's terms) and one a
+sample for each joint cone (the angle of the most deflected leg only).
 """
 
 from typing import NamedTuple
@@ -125,16 +126,16 @@ def _legs(geom: Geometry, pose: jax.Array) -> _Legs:
     n = 2 * a * (leg[0] * cos_beta + leg[1] * sin_beta)
     inv_rho = jax.lax.rsqrt(m**2 + n**2)
     ratio = delta * inv_rho
-    # λ = ψ − φ with sin ψ = Δ/ρ (ψ = asin on branch +1, π − asin on branch −1), φ = atan2(n, m).
-    b = geom.branch
+    # λ = ψ − φ with sin ψ = Δ/ρ (cos ψ of the branch's sign) and φ = atan2(n, m): its cosine
+    # and sine by the difference formulas, then one atan2 (an XLA:CPU atan2 or asin costs ~50
+    # multiply-adds).
     sin_psi = jnp.clip(ratio, -1.0, 1.0)
-    cos_psi = b * jnp.sqrt(1.0 - sin_psi**2)
+    cos_psi = geom.branch * jnp.sqrt(1.0 - sin_psi**2)
     cos_phi, sin_phi = m * inv_rho, n * inv_rho
-    angle = 0.5 * np.pi * (1 - b) + b * jnp.arcsin(sin_psi) - jnp.arctan2(n, m)
-    angle = jnp.where(angle > np.pi, angle - 2 * np.pi, angle)
-    angle = jnp.where(angle <= -np.pi, angle + 2 * np.pi, angle)
     cos_q = cos_psi * cos_phi + sin_psi * sin_phi
     sin_q = sin_psi * cos_phi - cos_psi * sin_phi
+    angle = jnp.arctan2(sin_q, cos_q)
+    angle = jnp.where(angle <= -np.pi, angle + 2 * np.pi, angle)  # −π (a signed zero) is π
     crank_arm = jnp.stack([cos_q * cos_beta, cos_q * sin_beta, sin_q])
     crank_normal = jnp.stack([-sin_q * cos_beta, -sin_q * sin_beta, cos_q])
     rods = leg - a * crank_arm
@@ -246,8 +247,14 @@ def _rod_in_joint_frames(geom: Geometry, legs: _Legs) -> tuple[jax.Array, jax.Ar
     return in_crank, in_plate
 
 
-def _angle_between(u: jax.Array, v: jax.Array) -> jax.Array:
-    """Angles, rad, between unit vectors u, v (3, ...); differentiable at 0."""
+def _largest_angle(u: jax.Array, v: jax.Array) -> jax.Array:
+    """(N,) largest angle, rad, between vectors u and v (3, 6, N) over the 6 legs.
+
+    The angle of the pair with the least cosine only: one atan2 a sample, not six.
+    """
+    cosine = _dot(u, v) * jax.lax.rsqrt(_dot(u, u) * _dot(v, v))
+    widest = jnp.arange(6)[:, None] == jnp.argmin(cosine, axis=0)[None]  # (6, N) one-hot
+    u, v = (jnp.sum(jnp.where(widest[None], x, 0.0), axis=1) for x in (u, v))
     cross = _cross(u, v)
     return jnp.arctan2(jnp.sqrt(jnp.maximum(_dot(cross, cross), 1e-30)), _dot(u, v))
 
@@ -261,7 +268,7 @@ def pose_margins(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> PoseMar
     legs = _legs(geom, pose)
     home = _legs(geom, jnp.zeros((6, 1), pose.dtype))
     cones = [
-        jnp.min(limit - _angle_between(now, then), axis=0)
+        limit - _largest_angle(now, then)
         for limit, now, then in zip(
             limits.cone_limit,
             _rod_in_joint_frames(geom, legs),
