@@ -297,7 +297,7 @@ class MopsoSpec(Section):
     gamma: float = Field(2.0, ge=0)  # deletion selection pressure
     mu: float = Field(0.1, gt=0)  # mutation rate
     archive: Literal["grid", "crowding"] = "grid"  # Coello's adaptive grid, or MOPSO-CD's
-    leader_fraction: float = Field(0.1, gt=0, le=1)  # crowding: leaders from the least crowded
+    leader_fraction: float = Field(0.05, gt=0, le=1)  # crowding: leaders from the least crowded
 
 
 class PlannerSpec(Section):

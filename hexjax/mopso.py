@@ -17,7 +17,9 @@ infeasible candidates, Pareto dominance decides between feasible ones.
 P. C. Naval, "An effective use of crowding distance in multiobjective particle swarm
 optimization", GECCO 2005): a full repository loses its most crowded member (NSGA-II's
 crowding distance) one at a time, and leaders are drawn uniformly from its least crowded
-``leader_fraction``. Everything else (velocity, mutation, personal bests, constraints) stays.
+``leader_fraction`` (5 %, against the paper's 10 %: measured a higher hypervolume on every one
+of ZDT1–3 and DTLZ2, `benchmarks/bench_mopso_peers.py`). Everything else (velocity, mutation,
+personal bests, constraints) stays.
 
 The layout follows evosax: `Sizes` holds the static array sizes, `Params` the scalar
 hyperparameters (a pytree, so changing them does not recompile; only its ``archive`` choice
@@ -120,7 +122,7 @@ class Params:
     beta: float = 2.0  # leader selection pressure (sparse cells likelier)
     gamma: float = 2.0  # deletion selection pressure (crowded cells likelier)
     mu: float = 0.1  # mutation rate: probability (1 - it / (MaxIt - 1)) ** (1 / mu)
-    leader_fraction: float = 0.1  # crowding archive: leaders from this least crowded share
+    leader_fraction: float = 0.05  # crowding archive: leaders from this least crowded share
     archive: str = "grid"  # "grid" (Coello 2004, the thesis) or "crowding" (MOPSO-CD)
 
     def __post_init__(self):

@@ -38,31 +38,31 @@ BENCHMARKS = {
     # IGD measured for seeds 0-4 (pymoo IGD), grid archive | crowding archive. Without swarm
     # moves (w = c1 = c2 = 0, mutation only) the worst grid seed reaches zdt1 1.15, zdt3 0.99,
     # dtlz2 0.40, srn 3.09.
-    # zdt1 0.0140 0.0095 0.0092 0.0090 0.0099 | 0.0047 0.0051 0.0043 0.0047 0.0044
+    # zdt1 0.0140 0.0095 0.0092 0.0090 0.0099 | 0.0045 0.0038 0.0038 0.0039 0.0038
     "zdt1": Benchmark(
         problems.zdt("zdt1", N_ZDT),
         get_problem("zdt1").pareto_front(),
         {"grid": 0.025, "crowding": 0.01},
     ),
-    # zdt2 0.0082 0.0090 0.0092 0.0105 0.0082 | 0.0043 0.0043 0.0045 0.0045 0.0045
+    # zdt2 0.0082 0.0090 0.0092 0.0105 0.0082 | 0.0042 0.0036 0.0040 0.0037 0.0040
     "zdt2": Benchmark(
         problems.zdt("zdt2", N_ZDT),
         get_problem("zdt2").pareto_front(),
         {"grid": 0.02, "crowding": 0.01},
     ),
-    # zdt3 0.0097 0.0094 0.0114 0.0102 0.0107 | 0.0060 0.0062 0.0063 0.0057 0.0059
+    # zdt3 0.0097 0.0094 0.0114 0.0102 0.0107 | 0.0061 0.0056 0.0048 0.0047 0.0055
     "zdt3": Benchmark(
         problems.zdt("zdt3", N_ZDT),
         get_problem("zdt3").pareto_front(),
         {"grid": 0.02, "crowding": 0.012},
     ),
-    # dtlz2 0.0961 0.0997 0.0857 0.0948 0.0893 | 0.0792 0.0798 0.0872 0.0821 0.0814
+    # dtlz2 0.0961 0.0997 0.0857 0.0948 0.0893 | 0.0710 0.0729 0.0688 0.0684 0.0711
     "dtlz2": Benchmark(
         problems.dtlz2(12),
         get_problem("dtlz2", n_var=12, n_obj=3).pareto_front(DAS_DENNIS),
         {"grid": 0.15, "crowding": 0.12},
     ),
-    # srn 1.750 1.802 1.826 1.581 1.922 | 0.858 0.790 0.908 0.876 0.800 (objectives span
+    # srn 1.750 1.802 1.826 1.581 1.922 | 0.842 0.856 0.765 0.912 0.890 (objectives span
     # ~200; mutation alone reaches 3.1). pymoo's front is Deb's x0 = -2.5 segment; the true
     # front goes on along the g[1] = 0 boundary to f0 ~ 10, which MOPSO finds too, so fewer
     # members cover the reference.
