@@ -24,6 +24,7 @@ from hexjax.rotations import euler_zyx_to_matrix, rotate
 __all__ = [
     "FKInfo",
     "UnreachablePoseError",
+    "angle_between",
     "base_joints",
     "check_reachable",
     "crank_tips",
@@ -152,10 +153,11 @@ def _rod_in_joint_frames(geom: Geometry, pose: jax.Array) -> tuple[jax.Array, ja
     return in_crank, in_plate
 
 
-def _angle_between(u: jax.Array, v: jax.Array) -> jax.Array:
-    """Angles, rad, between unit vectors u, v (..., 3); differentiable at 0."""
-    sine = jnp.sqrt(jnp.maximum(jnp.sum(jnp.cross(u, v) ** 2, axis=-1), 1e-30))
-    return jnp.arctan2(sine, jnp.sum(u * v, axis=-1))
+def angle_between(u: jax.Array, v: jax.Array, axis: int = -1) -> jax.Array:
+    """Angles, rad, between vectors u, v whose 3 components lie along ``axis``; differentiable
+    at 0 (the angle's sine is floored at 1e-15)."""
+    sine = jnp.sqrt(jnp.maximum(jnp.sum(jnp.cross(u, v, axis=axis) ** 2, axis=axis), 1e-30))
+    return jnp.arctan2(sine, jnp.sum(u * v, axis=axis))
 
 
 def joint_cone_angles(geom: Geometry, pose: jax.Array) -> jax.Array:
@@ -175,7 +177,7 @@ def joint_cone_angles(geom: Geometry, pose: jax.Array) -> jax.Array:
     """
     crank, plate = _rod_in_joint_frames(geom, pose)
     crank_home, plate_home = _rod_in_joint_frames(geom, jnp.zeros_like(pose))
-    return jnp.stack([_angle_between(crank, crank_home), _angle_between(plate, plate_home)], -1)
+    return jnp.stack([angle_between(crank, crank_home), angle_between(plate, plate_home)], -1)
 
 
 def jacobian(geom: Geometry, pose: jax.Array) -> jax.Array:

@@ -45,6 +45,7 @@ from hexjax.geometry import (
     crank_directions,
     platform_joints_local,
 )
+from hexjax.kinematics import angle_between
 from hexjax.linalg import inverse_condition, solve
 from hexjax.rotations import euler_zyx_to_matrix
 from hexjax.workspace import PoseLimits, PoseMargins
@@ -255,8 +256,7 @@ def _largest_angle(u: jax.Array, v: jax.Array) -> jax.Array:
     cosine = _dot(u, v) * jax.lax.rsqrt(_dot(u, u) * _dot(v, v))
     widest = jnp.arange(6)[:, None] == jnp.argmin(cosine, axis=0)[None]  # (6, N) one-hot
     u, v = (jnp.sum(jnp.where(widest[None], x, 0.0), axis=1) for x in (u, v))
-    cross = _cross(u, v)
-    return jnp.arctan2(jnp.sqrt(jnp.maximum(_dot(cross, cross), 1e-30)), _dot(u, v))
+    return angle_between(u, v, axis=0)
 
 
 def pose_margins(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> PoseMargins:
