@@ -15,7 +15,7 @@
    the spherical-joint cones included. The two agree to finite-difference accuracy (printed).
 3. **Peers** (``--peers``): hypervolume of MOPSO's feasible front against pymoo's NSGA-II
    and MOPSO-CD (`benchmarks/mopso_cd.py`) at equal evaluations on the hexapod problem, at a
-   smaller budget (``--peer-*``).
+   smaller budget (``--peer-*``), and the share of each front that another's dominates.
 """
 
 import argparse
@@ -291,6 +291,22 @@ def compare_with_peers(planning, args):
         hv = [indicator((f - ideal) / (nadir - ideal)) if len(f) else 0.0 for f in runs]
         sizes = [len(f) for f in runs]
         print(f"  {name:8s} HV {np.mean(hv):.4f} ± {np.std(hv):.4f}, feasible front sizes {sizes}")
+    print("  share of a front dominated by another's, same seed, mean over seeds (row by column):")
+    print("  " + " " * 9 + "".join(f"{name:>10s}" for name in fronts))
+    for name, runs in fronts.items():
+        shares = [
+            np.mean([dominated_share(b, a) for a, b in zip(runs, others, strict=True)])
+            for others in fronts.values()
+        ]
+        print(f"  {name:9s}" + "".join(f"{share:10.0%}" for share in shares))
+
+
+def dominated_share(dominating: np.ndarray, front: np.ndarray) -> float:
+    """Share of the points of front (k, m) that some point of dominating (j, m) dominates."""
+    if not len(front) or not len(dominating):
+        return 0.0
+    weakly = np.all(dominating[:, None] <= front[None], axis=-1)
+    return float(np.mean(np.any(weakly & np.any(dominating[:, None] < front[None], axis=-1), 0)))
 
 
 def main():
