@@ -254,7 +254,7 @@ def _largest_angle(u: jax.Array, v: jax.Array) -> jax.Array:
     The angle of the pair with the least cosine only: one atan2 a sample, not six.
     """
     cosine = _dot(u, v) * jax.lax.rsqrt(_dot(u, u) * _dot(v, v))
-    widest = jnp.arange(6)[:, None] == jnp.argmin(cosine, axis=0)[None]  # (6, N) one-hot
+    widest = jnp.arange(u.shape[1])[:, None] == jnp.argmin(cosine, axis=0)[None]  # one-hot
     u, v = (jnp.sum(jnp.where(widest[None], x, 0.0), axis=1) for x in (u, v))
     return angle_between(u, v, axis=0)
 
