@@ -16,6 +16,7 @@ import pydantic
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from hexjax.errors import ConfigError
 from hexjax.geometry import Geometry, level_home_height
 
 # Unit kinds: accepted key suffixes and their factor to SI. The first suffix is the one
@@ -34,10 +35,6 @@ UNITS: dict[str, dict[str, float]] = {
     "rate": {"rad_s": 1.0},  # rad/s or 1/s, written as given (frequencies, sliding variable)
     "stiffness": {"N_m_rad": 1.0},
 }
-
-
-class ConfigError(ValueError):
-    """A config value outside what is allowed; the message names field, value and range."""
 
 
 def quantity(kind: str, default: Any = ..., **constraints) -> Any:

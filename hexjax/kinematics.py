@@ -19,6 +19,7 @@ from hexjax.geometry import (
     crank_directions,
     platform_joints_local,
 )
+from hexjax.errors import UnreachablePoseError
 from hexjax.rotations import euler_zyx_to_matrix, rotate
 
 __all__ = [
@@ -291,10 +292,6 @@ def forward_kinematics(
     err = jax.lax.stop_gradient(err)
     info = FKInfo(converged=err <= tol, residual=err, iterations=iterations.astype(int))
     return pose, info
-
-
-class UnreachablePoseError(ValueError):
-    """A pose that one or more legs cannot reach; names the legs (1-based) and margins."""
 
 
 def check_reachable(geom: Geometry, pose) -> None:
