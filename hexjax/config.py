@@ -7,6 +7,8 @@ field (as written in the YAML), the value and what is allowed.
 """
 
 import math
+import sys
+import typing
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
@@ -14,7 +16,8 @@ import jax.numpy as jnp
 import numpy as np
 import pydantic
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
+from pydantic.fields import FieldInfo
 
 from hexjax.errors import ConfigError
 from hexjax.geometry import Geometry, level_home_height
@@ -46,9 +49,12 @@ def quantity(kind: str, default: Any = ..., **constraints) -> Any:
 
 
 class Section(BaseModel):
-    """Base of config sections: frozen, unknown keys rejected, unit keys converted to SI."""
+    """Base of config sections: frozen, unknown keys rejected, unit keys converted to SI.
 
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    Every number, in lists too, must be finite: nan and inf are rejected by name.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
     @classmethod
     def unit_of(cls, name: str) -> str | None:
@@ -106,6 +112,8 @@ def _scale(value: Any, factor: float) -> Any:
     if isinstance(value, bool) or value is None:
         return value
     if isinstance(value, (int, float)):
+        if abs(value) > sys.float_info.max:  # an integer past float range: rejected as infinite
+            return math.inf if value > 0 else -math.inf
         return value * factor
     if isinstance(value, (list, tuple)):
         return [_scale(v, factor) for v in value]
@@ -214,7 +222,37 @@ class WorkspaceSpec(Section):
         return np.array([getattr(self, axis) for axis in self.AXES])
 
 
-JointValue = float | tuple[float, float, float, float, float, float]  # one for all joints, or six
+N_JOINTS = 6  # servo joints, one a leg (geometry.N_LEGS; config stays free of JAX)
+# Union tags of a joint value (see `joint_value`); they appear in a validation error's location.
+_ONE, _SIX = "one value", "six values"
+
+
+def joint_value(**bounds: float) -> Any:
+    """The type of a controller value: one number for all joints, or a list of one a joint.
+
+    Args:
+      bounds: range constraints (`gt`, `ge`, `lt`, `le`, in SI) that apply to each number.
+    """
+    one = Annotated[float, Field(**bounds)]
+    return Annotated[
+        Annotated[one, Tag(_ONE)] | Annotated[tuple[(one,) * N_JOINTS], Tag(_SIX)],
+        Discriminator(
+            _joint_value_tag,
+            custom_error_type="joint_value",
+            custom_error_message=f"must be one number or a list of {N_JOINTS}",
+        ),
+    ]
+
+
+def _joint_value_tag(value: Any) -> str | None:
+    """Which form of a joint value `value` takes; None (an error) for a list of another length."""
+    if not isinstance(value, (list, tuple)):
+        return _ONE
+    return _SIX if len(value) == N_JOINTS else None
+
+
+PositiveJoints = joint_value(gt=0)
+NonNegativeJoints = joint_value(ge=0)
 
 
 class ControlSpec(Section):
@@ -229,15 +267,15 @@ class ControlSpec(Section):
 
     controller: Literal["asmc", "smc", "adaptive_pd"] = "asmc"
     switching: Literal["sign", "saturation", "tanh"] = "tanh"  # switch(s) of τ_SMC
-    boundary_layer: JointValue = quantity("rate", 0.05)  # φ of saturation / tanh, on s
-    surface_slope: JointValue = quantity("rate", 50.0)  # Λ in s = q̇_e + Λ q_e
-    switching_gain: JointValue = quantity("torque", 1.0)  # K
-    kp_rate: JointValue = 0.1  # α1 (Eq. 4-37)
-    kd_rate: JointValue = 0.01  # α2 (Eq. 4-37)
-    kp_initial: JointValue = quantity("stiffness", 5.0)  # K_p(0)
-    kd_initial: JointValue = quantity("damping", 0.005)  # K_d(0)
-    natural_frequency: JointValue = quantity("rate", 5.0)  # ω of the reference error model
-    damping_ratio: JointValue = 2.0  # ξ
+    boundary_layer: PositiveJoints = quantity("rate", 0.05)  # φ of saturation / tanh, on s
+    surface_slope: PositiveJoints = quantity("rate", 50.0)  # Λ in s = q̇_e + Λ q_e
+    switching_gain: PositiveJoints = quantity("torque", 1.0)  # K
+    kp_rate: NonNegativeJoints = 0.1  # α1 (Eq. 4-37)
+    kd_rate: NonNegativeJoints = 0.01  # α2 (Eq. 4-37)
+    kp_initial: NonNegativeJoints = quantity("stiffness", 5.0)  # K_p(0)
+    kd_initial: NonNegativeJoints = quantity("damping", 0.005)  # K_d(0)
+    natural_frequency: PositiveJoints = quantity("rate", 5.0)  # ω of the reference error model
+    damping_ratio: PositiveJoints = 2.0  # ξ
     lyapunov_weight: float = Field(1.0, gt=0)  # Q = this × I (12 × 12) in P D + Dᵀ P = −Q
 
 
@@ -411,44 +449,86 @@ class Config(Section):
 
 
 def _error_message(err: pydantic.ValidationError, root: type[Section]) -> str:
-    lines = []
-    for e in err.errors():
-        loc = [str(p) for p in e["loc"]]
-        key, shown = _yaml_key(root, loc), e.get("input")
-        msg = e["msg"].removeprefix("Value error, ")
-        unit = _unit_at(root, loc)
-        if unit is not None and e.get("ctx"):
-            suffix, factor = next(iter(UNITS[unit].items()))
-            msg = "must be " + _allowed_range(root, loc, factor, suffix)
-            if isinstance(shown, (int, float)) and not isinstance(shown, bool):
-                shown = shown / factor
-        if e["type"] == "extra_forbidden":
-            lines.append(f"{key}: unknown key; allowed here: {_allowed_keys(root, loc[:-1])}")
-        elif e["type"] == "missing":
-            lines.append(f"{key}: missing; {_describe(root, loc)}")
-        else:
-            lines.append(f"{key} = {shown!r}: {msg}")
-    return "invalid config:\n  " + "\n  ".join(lines)
+    """All of a validation's errors, one a line: YAML key, value as written, what is allowed."""
+    return "invalid config:\n  " + "\n  ".join(_error_line(e, root) for e in err.errors())
+
+
+def _error_line(error: dict[str, Any], root: type[Section]) -> str:
+    """One pydantic error as `key = value: what is allowed`, in the key's display unit."""
+    loc = [str(p) for p in error["loc"] if p not in (_ONE, _SIX)]
+    key, shown = _yaml_key(root, loc), error.get("input")
+    if error["type"] == "extra_forbidden":
+        return f"{key}: unknown key; allowed here: {_allowed_keys(root, loc[:-1])}"
+    if error["type"] == "missing":
+        return f"{key}: missing; {_describe(root, loc)}"
+    if not loc or _model_at(root, loc) is not None:
+        # A section's own check, whose input is the whole section: its message names the value.
+        return f"{key}: {_pydantic_message(error)}" if loc else _pydantic_message(error)
+    unit = _unit_at(root, loc)
+    suffix, factor = next(iter(UNITS[unit].items())) if unit else ("", 1.0)
+    if unit is not None:
+        shown = _as_written(shown, factor)
+    return f"{key} = {shown!r}: {_requirement(error, root, loc, factor, suffix)}"
+
+
+def _requirement(
+    error: dict[str, Any], root: type[Section], loc: list[str], factor: float, suffix: str
+) -> str:
+    """What the field at `loc` allows, for the error it failed; bounds in the key's unit."""
+    if set(error.get("ctx") or {}) & set(_OPS):
+        return "must be " + _allowed_range(root, loc, factor, suffix)
+    if error["type"] == "finite_number":
+        return "must be a finite number"
+    return _pydantic_message(error)
+
+
+def _pydantic_message(error: dict[str, Any]) -> str:
+    return error["msg"].removeprefix("Value error, ")
+
+
+def _as_written(value: Any, factor: float) -> Any:
+    """An SI number (or nested list of them) in its key's unit, to 12 digits; others as given."""
+    if isinstance(value, (list, tuple)):
+        return [_as_written(v, factor) for v in value]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return value
+    return float(f"{value / factor:.12g}")
 
 
 _OPS = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
 
 
 def _allowed_range(root: type[Section], loc: list[str], factor: float, suffix: str) -> str:
-    """The bounds of the field at loc in the message's unit, e.g. '> 0 deg and < 90 deg'."""
+    """The bounds of the field at loc in the message's unit, e.g. '> 0 deg and < 90 deg'.
+
+    The bounds of a list field are those of its elements; `suffix` is the unit ("" for none).
+    """
     while loc and loc[-1].isdigit():  # an element of a list field: the field's own bounds
         loc = loc[:-1]
     parent = _model_at(root, loc[:-1]) if len(loc) > 1 else root
     field = parent.model_fields[_field_by_alias(parent, loc[-1])]
-    args = getattr(field.annotation, "__args__", ())
-    metadata = list(field.metadata) + [m for a in args for m in getattr(a, "__metadata__", ())]
+    unit = f" {suffix}" if suffix else ""
     bounds = [
-        f"{_OPS[op]} {getattr(m, op) / factor:g} {suffix}"
-        for m in metadata
+        f"{_OPS[op]} {getattr(m, op) / factor:g}{unit}"
+        for m in [*field.metadata, *_metadata(field.annotation)]
         for op in _OPS
         if getattr(m, op, None) is not None
     ]
-    return " and ".join(bounds) or "a number"
+    return " and ".join(dict.fromkeys(bounds)) or "a number"
+
+
+def _metadata(annotation: Any) -> list[Any]:
+    """The constraints (annotated_types `Gt`, `Le`, …) anywhere inside a type annotation.
+
+    Covers `Annotated` at any depth: list and tuple elements, union members.
+    """
+    found = []
+    for arg in typing.get_args(annotation):
+        if isinstance(arg, FieldInfo):
+            found += arg.metadata
+        else:
+            found += _metadata(arg)
+    return found
 
 
 def _model_at(root: type[Section], loc: list[str]) -> type[Section] | None:

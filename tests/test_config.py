@@ -90,7 +90,7 @@ def test_geometry_is_a_pytree_with_array_leaves():
         ),
         ("servo", "torque_limit_N_m", "lots", r"servo\.torque_limit_N_m = 'lots'"),
         ("workspace", "z_mm", [10, 140], r"z_mm = \[10, 140\]: must contain home"),
-        ("singularity", "type2_threshold", 1.5, r"type2_threshold = 1\.5: .*less than 1"),
+        ("singularity", "type2_threshold", 1.5, r"type2_threshold = 1\.5: must be >= 0 and < 1"),
         ("inertia", "platform_inertia_kg_m2", [0.01, -1, 0.02], r"platform_inertia_kg_m2\.1 = -1"),
     ],
 )
