@@ -2,11 +2,26 @@
 
 Kinematics, singularities, workspace, dynamics, B-spline trajectories planned by MOPSO,
 and adaptive sliding-mode control, as pure, batched, differentiable JAX functions.
+
+A config file becomes the library's pytrees at the edge:
+`hexjax.geometry_of(hexjax.load_config(path))` is its `Geometry`, `hexjax.model_of(config)` its
+dynamic `Model` (`hexjax.jobs.convert` has the others).
 """
 
-from hexjax.config import Config, ConfigError, load_config
+from hexjax.config import Config, load_config
+from hexjax.errors import ConfigError, InputError, UnreachablePoseError
 from hexjax.geometry import Geometry
-from hexjax.kinematics import UnreachablePoseError
+from hexjax.jobs.convert import geometry as geometry_of
+from hexjax.jobs.convert import model as model_of
 
-__all__ = ["Config", "ConfigError", "Geometry", "UnreachablePoseError", "load_config"]
+__all__ = [
+    "Config",
+    "ConfigError",
+    "Geometry",
+    "InputError",
+    "UnreachablePoseError",
+    "geometry_of",
+    "load_config",
+    "model_of",
+]
 __version__ = "0.1.0"

@@ -6,12 +6,12 @@ import sys
 from pathlib import Path
 
 import jax
-import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from hexjax.config import ConfigError, load_config
+from hexjax.config import load_config
+from hexjax.errors import InputError
 from hexjax.runs import run_directory, write_json
 
 DEFAULT_CONFIG = "configs/thesis.yaml"
@@ -36,104 +36,36 @@ def track(bar: Progress, description: str):
     return lambda done, total: bar.update(task, completed=done, total=total)
 
 
-def _display(values: np.ndarray, axis: int) -> np.ndarray:
-    """SI → mm for translations (axes 0–2), deg for rotations (3–5)."""
-    return np.asarray(values) * 1e3 if axis < 3 else np.degrees(values)
-
-
 def cmd_workspace(args) -> None:
-    from hexjax import plots, workspace
+    from hexjax.jobs import workspace as job
+    from hexjax.workspace import AXES, LIMIT_NAMES
 
     config = load_config(args.config)
-    geom, limits = config.geometry, workspace.pose_limits(config)
     with run_directory("workspace", args.out, config, seed=args.seed) as out:
-        home = workspace.pose_margins(geom, limits, jax.numpy.zeros(6))
-        failing = [
-            f"{name} ({float(v):+.4g})"
-            for name, v in zip(workspace.LIMIT_NAMES, home, strict=True)
-            if not v > 0
-        ]
-        if failing:
+        with progress_bar() as bar:
+            report = job.run(config, out, args.seed, args.samples, lambda d: track(bar, d))
+        if report.home_violations:
             console.print(
-                f"[yellow]warning: the home pose itself violates {', '.join(failing)}; "
-                "every single-axis bound is 0[/yellow]"
+                f"[yellow]warning: the home pose itself violates "
+                f"{', '.join(report.home_violations)}; every single-axis bound is 0[/yellow]"
             )
-        scan = workspace.single_axis_bounds(geom, limits)
-        thesis_box = config.workspace.bounds()
         table = Table(title="Single-axis workspace (others at home)")
         for column in ["axis", "lower", "upper", "limited by (lower / upper)", "thesis"]:
             table.add_column(column)
-        bounds = {}
-        for i, axis in enumerate(workspace.AXES):
+        for i, axis in enumerate(AXES):
+            lo, hi = job.display(report.scan.bounds[i], i)
+            t_lo, t_hi = job.display(report.thesis_box[i], i)
+            names = [LIMIT_NAMES[k] if k >= 0 else "scan range" for k in report.scan.limited_by[i]]
             unit = "mm" if i < 3 else "deg"
-            lo, hi = _display(scan.bounds[i], i)
-            t_lo, t_hi = _display(thesis_box[i], i)
-            names = [
-                workspace.LIMIT_NAMES[k] if k >= 0 else "scan range" for k in scan.limited_by[i]
-            ]
-            table.add_row(
-                f"{axis} [{unit}]",
-                f"{lo:.1f}",
-                f"{hi:.1f}",
-                " / ".join(names),
-                f"{t_lo:.0f} … {t_hi:.0f}",
-            )
-            bounds[f"{axis}_{unit}"] = [lo, hi]
+            row = [f"{lo:.1f}", f"{hi:.1f}", " / ".join(names), f"{t_lo:.0f} … {t_hi:.0f}"]
+            table.add_row(f"{axis} [{unit}]", *row)
         console.print(table)
-
-        key = jax.random.PRNGKey(args.seed)
-        key_scan, key_box = jax.random.split(key)
-        enclosing = 1.25 * scan.bounds
-        with progress_bar() as bar:
-            volume = workspace.feasible_volume(
-                geom,
-                limits,
-                enclosing,
-                key_scan,
-                args.samples,
-                progress=track(bar, "Monte-Carlo 6-D volume"),
-            )
-            in_box = workspace.feasible_volume(
-                geom, limits, thesis_box, key_box, args.samples, progress=track(bar, "thesis box")
-            )
+        volume, in_box = report.volume, report.in_box
         console.print(
             f"6-D feasible volume ≈ {volume.volume:.4g} m³·rad³ "
-            f"({volume.fraction:.2%} ± {volume.standard_error:.2%} of the 1.25× scan box); "
-            f"thesis box feasible: {in_box.fraction:.2%} ± {in_box.standard_error:.2%}"
-        )
-
-        extent = 1.25 * np.max(np.abs(scan.bounds[:3]))
-        xy = workspace.slice_maps(geom, limits, (0, 1), ((-extent, extent),) * 2)
-        z_lo, z_hi = 1.25 * scan.bounds[2]
-        xz = workspace.slice_maps(geom, limits, (0, 2), ((-extent, extent), (z_lo, z_hi)))
-        plots.workspace_slices(
-            [
-                ("XY at z = 0", "x", "y", xy.u, xy.v, xy.type1, xy.type2),
-                ("XZ at y = 0", "x", "z", xz.u, xz.v, xz.type1, xz.type2),
-            ],
-            out / "slices.png",
-            boxes=[thesis_box[[0, 1]], thesis_box[[0, 2]]],
-        )
-        write_json(
-            out / "summary.json",
-            {
-                "bounds": bounds,
-                "limited_by": {
-                    f"{axis}": [
-                        workspace.LIMIT_NAMES[k] if k >= 0 else None for k in scan.limited_by[i]
-                    ]
-                    for i, axis in enumerate(workspace.AXES)
-                },
-                "monte_carlo": {
-                    "n_samples": volume.n_samples,
-                    "box": volume.box,
-                    "feasible_fraction": volume.fraction,
-                    "volume_m3_rad3": volume.volume,
-                    "standard_error": volume.standard_error,
-                },
-                "thesis_box_feasible_fraction": in_box.fraction,
-                "thesis_box_standard_error": in_box.standard_error,
-            },
+            f"({volume.fraction:.2%} ± {volume.standard_error:.2%} of the "
+            f"{job.ENCLOSING}× scan box); thesis box feasible: "
+            f"{in_box.fraction:.2%} ± {in_box.standard_error:.2%}"
         )
         console.print(f"wrote {out}")
 
@@ -150,8 +82,8 @@ def _pose_mm_deg(text: str) -> list[float]:
 
 
 def cmd_plan(args) -> None:
-    from hexjax import plan, xla_cpu
-    from hexjax.kinematics import UnreachablePoseError
+    from hexjax import xla_cpu
+    from hexjax.jobs import plan
 
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
 
@@ -166,11 +98,7 @@ def cmd_plan(args) -> None:
             n_particles=args.particles,
             n_iterations=args.iterations,
         )
-    try:
-        plan.planning_problem(config)
-    except UnreachablePoseError as err:
-        console.print(f"[red]target rejected: {err}[/red]")
-        raise SystemExit(2) from None
+    plan.planning_problem(config)  # an unreachable target fails here, before the run
     spec = config.planner
     # A resumed run keeps its directory's config.yaml; a new one plans with the config.yaml
     # it writes, so that a resume from that file continues exactly the same problem.
@@ -212,8 +140,8 @@ def _summary_table(title: str, summary: dict) -> Table:
 
 
 def cmd_simulate(args) -> None:
-    from hexjax import simulate, xla_cpu
-    from hexjax.kinematics import UnreachablePoseError
+    from hexjax import xla_cpu
+    from hexjax.jobs import simulate
 
     xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
 
@@ -236,11 +164,7 @@ def cmd_simulate(args) -> None:
         plant=args.plant,
     )
     with run_directory("simulate", args.out, config, seed=args.seed) as out:
-        try:
-            result = simulate.run_config(config, args.seed)
-        except (FileNotFoundError, UnreachablePoseError) as err:
-            console.print(f"[red]{err}[/red]")
-            raise SystemExit(2) from None
+        result = simulate.run_config(config, args.seed)
         summary = simulate.write_run(out, result, title)
     console.print(_summary_table(f"{title}: plate pose error (mm, deg)", summary))
     state = f"diverged at {summary['diverged_at_s']:.3f} s" if summary["diverged"] else "bounded"
@@ -254,10 +178,11 @@ def cmd_simulate(args) -> None:
 
 def cmd_export_mjcf(args) -> None:
     from hexjax import mjcf
+    from hexjax.jobs import convert
 
     config = load_config(args.config)
     with run_directory("export-mjcf", args.out, config, seed=args.seed) as out:
-        path = mjcf.write(config, out)
+        path = mjcf.write(convert.model(config), config.servo.torque_limit, out)
         write_json(out / "summary.json", {"mjcf": path.name})
         console.print(f"wrote {path} (open it with `python -m mujoco.viewer --mjcf {path}`)")
 
@@ -346,7 +271,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         args.func(args)
-    except ConfigError as err:
+    except InputError as err:
         console.print(f"[red]{err}[/red]")
         return 2
     except KeyboardInterrupt:

@@ -12,7 +12,6 @@ import typing
 from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
-import jax.numpy as jnp
 import numpy as np
 import pydantic
 import yaml
@@ -20,7 +19,6 @@ from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_val
 from pydantic.fields import FieldInfo
 
 from hexjax.errors import ConfigError
-from hexjax.geometry import Geometry, level_home_height
 
 # Unit kinds: accepted key suffixes and their factor to SI. The first suffix is the one
 # written when a config is saved.
@@ -320,19 +318,20 @@ class PoseSpec(Section):
 
 
 class MopsoSpec(Section):
-    """MOPSO hyperparameters (`hexjax.mopso.Params`); defaults are the thesis's Table 5-3."""
+    """MOPSO hyperparameters; null (the default) takes `hexjax.mopso.Params`'s default, the
+    thesis's Table 5-3."""
 
-    w: float = Field(0.5, ge=0)  # inertia weight
-    w_damp: float = Field(0.99, gt=0, le=1)  # inertia damping per iteration
-    c1: float = Field(1.0, ge=0)  # cognitive coefficient
-    c2: float = Field(2.0, ge=0)  # social coefficient
-    n_grid: int = Field(7, ge=1)  # grid cells per objective
-    alpha: float = Field(0.1, ge=0)  # grid inflation
-    beta: float = Field(2.0, ge=0)  # leader selection pressure
-    gamma: float = Field(2.0, ge=0)  # deletion selection pressure
-    mu: float = Field(0.1, gt=0)  # mutation rate
-    archive: Literal["grid", "crowding"] = "grid"  # Coello's adaptive grid, or MOPSO-CD's
-    leader_fraction: float = Field(0.05, gt=0, le=1)  # crowding: leaders from the least crowded
+    w: float | None = Field(None, ge=0)  # inertia weight
+    w_damp: float | None = Field(None, gt=0, le=1)  # inertia damping per iteration
+    c1: float | None = Field(None, ge=0)  # cognitive coefficient
+    c2: float | None = Field(None, ge=0)  # social coefficient
+    n_grid: int | None = Field(None, ge=1)  # grid cells per objective
+    alpha: float | None = Field(None, ge=0)  # grid inflation
+    beta: float | None = Field(None, ge=0)  # leader selection pressure
+    gamma: float | None = Field(None, ge=0)  # deletion selection pressure
+    mu: float | None = Field(None, gt=0)  # mutation rate
+    archive: Literal["grid", "crowding"] | None = None  # Coello's adaptive grid, or MOPSO-CD's
+    leader_fraction: float | None = Field(None, gt=0, le=1)  # crowding: least crowded share
 
 
 class PlannerSpec(Section):
@@ -372,10 +371,11 @@ class PlannerSpec(Section):
 class Config(Section):
     """A whole hexjax configuration, validated and frozen; SI inside.
 
-    `config.geometry` is the `Geometry` pytree the kinematics take.
+    `hexjax.jobs.convert` turns it into the pytrees the library takes (and checks what needs
+    the kinematics: that the rods reach the home pose within the servo's angle limit).
     """
 
-    geometry_spec: GeometrySpec = Field(alias="geometry")
+    geometry: GeometrySpec
     inertia: InertiaSpec
     friction: FrictionSpec = FrictionSpec()
     servo: ServoSpec
@@ -386,62 +386,11 @@ class Config(Section):
     simulation: SimulationSpec = SimulationSpec()
     planner: PlannerSpec = PlannerSpec()
 
-    model_config = ConfigDict(frozen=True, extra="forbid", populate_by_name=True)
-
-    @property
-    def geometry(self) -> Geometry:
-        """The kinematic parameters as a JAX pytree (float64 leaves if x64 is on)."""
-        g = self.geometry_spec
-        geom = Geometry(
-            base_radius=jnp.asarray(g.base_radius),
-            platform_radius=jnp.asarray(g.platform_radius),
-            base_pair_angle=jnp.asarray(g.base_pair_angle),
-            platform_pair_angle=jnp.asarray(g.platform_pair_angle),
-            crank_length=jnp.asarray(g.crank_length),
-            rod_length=jnp.asarray(g.rod_length),
-            crank_plane_angle=jnp.asarray(g.crank_plane_angle),
-            home_height=jnp.asarray(np.nan),
-            branch=g.branch,
-        )
-        h0 = level_home_height(geom) if g.home_height is None else jnp.asarray(g.home_height)
-        return geom.replace(home_height=h0)
-
     @property
     def characteristic_length(self) -> float:
         """Length, m, that homogenises rotations and translations (type II measure, path length)."""
         length = self.singularity.characteristic_length
-        return self.geometry_spec.platform_radius if length is None else length
-
-    @model_validator(mode="after")
-    def _check_home_reachable(self) -> "Config":
-        # Local import: kinematics sits above config in the layering.
-        from hexjax.kinematics import ik_margin, inverse_kinematics
-
-        geom = self.geometry
-        if not np.isfinite(float(geom.home_height)):
-            raise ValueError(
-                "geometry: rod_length is too short to reach the plate with the cranks horizontal; "
-                "lengthen the rod or set geometry.home_height_mm"
-            )
-        home = jnp.zeros(6)
-        margin = np.asarray(ik_margin(geom, home))
-        if not np.all(margin > 0):
-            legs = ", ".join(
-                f"leg {i + 1} margin {margin[i]:+.3f}" for i in np.flatnonzero(margin <= 0)
-            )
-            raise ValueError(f"geometry: the rods cannot reach the home pose ({legs})")
-        q_home = np.abs(np.asarray(inverse_kinematics(geom, home)))
-        if np.max(q_home) > self.servo.angle_limit:
-            raise ValueError(
-                f"servo.angle_limit_deg = {math.degrees(self.servo.angle_limit):.3f}: "
-                f"the home pose needs |λ| = {math.degrees(np.max(q_home)):.3f} deg, past the limit"
-            )
-        return self
-
-    def to_yaml_dict(self) -> dict[str, Any]:
-        out = super().to_yaml_dict()
-        out["geometry"] = out.pop("geometry_spec")
-        return out
+        return self.geometry.platform_radius if length is None else length
 
     def dump(self, path: str | Path) -> None:
         """Write this config as YAML (mm, deg) that `load_config` reads back to the same values."""
@@ -612,9 +561,61 @@ def load_config(path: str | Path) -> Config:
     Raises:
       ConfigError: on unreadable YAML or any invalid field.
     """
-    path = Path(path)
+    return parse_config(read_yaml(path))
+
+
+def read_yaml(path: str | Path) -> Any:
+    """The content of a YAML file.
+
+    Raises:
+      ConfigError: the file is missing or unreadable, or not YAML.
+    """
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"cannot read config {path}: {err}") from None
-    return parse_config(data)
+        raise ConfigError(f"cannot read {path}: {err}") from None
+
+
+def merge(base: dict, overlay: dict) -> dict:
+    """`base` with `overlay` deep-merged onto it: mappings merge key by key, the rest replaces."""
+    out = dict(base)
+    for key, value in overlay.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def with_overlay(config: Config, overlay: dict) -> Config:
+    """`config` with `overlay` (YAML keys, units in the keys) deep-merged onto it, validated.
+
+    Raises:
+      ConfigError: naming each bad field of the result.
+    """
+    return parse_config(merge(config.to_yaml_dict(), overlay)) if overlay else config
+
+
+def load_case(path: str | Path, base: str | Path | None = None) -> tuple[Config, str]:
+    """A case: an overlay YAML deep-merged onto a base config, and the case's title.
+
+    The case file names its base with `base:` (a path relative to the case file), may give a
+    `title:` (default: the file's name) and holds any config sections to override
+    (`control`, `simulation`, `friction`, …); `base`, if given, replaces the file's own.
+
+    Raises:
+      ConfigError: unreadable file or invalid merged config.
+    """
+    path = Path(path)
+    overlay = read_yaml(path) or {}
+    if not isinstance(overlay, dict):
+        raise ConfigError(f"case {path}: expected a mapping, got {type(overlay).__name__}")
+    overlay = dict(overlay)
+    base_path = overlay.pop("base", None)
+    title = str(overlay.pop("title", path.stem))
+    if base is None and base_path is None:
+        raise ConfigError(f"case {path}: no `base:` config named, and none given")
+    base_data = read_yaml(Path(base) if base is not None else path.parent / base_path)
+    if not isinstance(base_data, dict):
+        raise ConfigError(f"base config of case {path}: expected a mapping")
+    return parse_config(merge(base_data, overlay)), title

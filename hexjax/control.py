@@ -29,9 +29,8 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hexjax.config import ControlSpec
 from hexjax.dynamics import JointSpaceDynamics, Model, joint_space
-from hexjax.reference import Reference
+from hexjax.motion import Motion
 
 __all__ = [
     "ASMCParams",
@@ -49,7 +48,6 @@ __all__ = [
     "gain_diagonals",
     "joint_errors",
     "make_controller",
-    "params_from_config",
     "sliding_mode",
     "solve_lyapunov",
     "switch",
@@ -124,7 +122,7 @@ class Target(NamedTuple):
         None for a controller without a model.
     """
 
-    reference: Reference
+    reference: Motion
     nominal: JointSpaceDynamics | None = None
 
 
@@ -139,13 +137,13 @@ class Controller(NamedTuple):
       init: `init(params) -> state`.
       update: `update(params, state, measurement, target, dt) -> (tau (6,) N·m, state)`, with
         one step's `Target`.
-      targets: `targets(desired) -> Target` over all N steps of a `Reference`: batched, run
+      targets: `targets(desired) -> Target` over all N steps of a `Motion`: batched, run
         once before the loop.
     """
 
     init: Callable[[Any], Any]
     update: UpdateFn
-    targets: Callable[[Reference], Target] = Target
+    targets: Callable[[Motion], Target] = Target
 
 
 _SWITCHES: dict[str, Callable[[jax.Array, jax.Array], jax.Array]] = {
@@ -170,7 +168,7 @@ def switch(s: jax.Array, boundary_layer: jax.Array, kind: str) -> jax.Array:
     return _SWITCHES[kind](s, boundary_layer)
 
 
-def joint_errors(measurement: Measurement, reference: Reference) -> tuple[jax.Array, jax.Array]:
+def joint_errors(measurement: Measurement, reference: Motion) -> tuple[jax.Array, jax.Array]:
     """Tracking errors `q_e = q_d − q` (6,) rad and `q̇_e` (6,) rad/s at one step."""
     return reference.q - measurement.q, reference.q_dot - measurement.q_dot
 
@@ -284,7 +282,9 @@ def adaptive_sliding_mode(nominal: Model, switching: str = "sign") -> Controller
 
 
 def make_controller(nominal: Model, kind: str, switching: str = "sign") -> Controller:
-    """The controller of a kind: `asmc`, `smc` or `adaptive_pd` (params as `params_from_config`).
+    """The controller of a kind: `asmc`, `smc` or `adaptive_pd`.
+
+    Its params are as `hexjax.jobs.convert.controller_params` builds them from a config.
 
     Args:
       nominal: the controller's model (unused by `adaptive_pd`).
@@ -298,35 +298,6 @@ def make_controller(nominal: Model, kind: str, switching: str = "sign") -> Contr
     if kind == "asmc":
         return adaptive_sliding_mode(nominal, switching)
     raise ValueError(f"controller {kind!r}: one of asmc, smc, adaptive_pd")
-
-
-def _per_joint(value) -> jax.Array:
-    return jnp.broadcast_to(jnp.asarray(value, dtype=float), (N_JOINTS,))
-
-
-def params_from_config(spec: ControlSpec) -> Any:
-    """The params pytree of the controller a `control` config section names.
-
-    Returns:
-      `SlidingModeParams` (smc), `AdaptivePDParams` (adaptive_pd) or `ASMCParams` (asmc).
-    """
-    sliding = SlidingModeParams(
-        surface_slope=_per_joint(spec.surface_slope),
-        switching_gain=_per_joint(spec.switching_gain),
-        boundary_layer=_per_joint(spec.boundary_layer),
-    )
-    adaptive = AdaptivePDParams(
-        kp_rate=_per_joint(spec.kp_rate),
-        kd_rate=_per_joint(spec.kd_rate),
-        kp_initial=_per_joint(spec.kp_initial),
-        kd_initial=_per_joint(spec.kd_initial),
-        natural_frequency=_per_joint(spec.natural_frequency),
-        damping_ratio=_per_joint(spec.damping_ratio),
-        lyapunov_weight=jnp.asarray(spec.lyapunov_weight, dtype=float),
-    )
-    return {"smc": sliding, "adaptive_pd": adaptive}.get(
-        spec.controller, ASMCParams(sliding, adaptive)
-    )
 
 
 def gain_diagonals(state: Any) -> tuple[jax.Array, jax.Array]:

@@ -38,7 +38,6 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.linalg import cho_factor, cho_solve
 
-from hexjax.config import Config
 from hexjax.geometry import Geometry, base_joints
 from hexjax.kinematics import (
     crank_tips,
@@ -46,14 +45,13 @@ from hexjax.kinematics import (
     platform_joints,
     platform_position,
 )
-from hexjax.rotations import euler_zyx_to_matrix, vee
+from hexjax.rotations import angular_velocity, euler_zyx_to_matrix
 
 __all__ = [
     "JointSpaceDynamics",
     "Model",
     "TaskSpaceDynamics",
     "bias_forces",
-    "build_model",
     "crank_torques",
     "forward_dynamics",
     "friction_torque",
@@ -107,26 +105,6 @@ class Model:
         return dataclasses.replace(self, **changes)
 
 
-def build_model(config: Config) -> Model:
-    """The dynamic model of a config: its geometry and `inertia` and `friction` sections."""
-    inertia, friction = config.inertia, config.friction
-    return Model(
-        geometry=config.geometry,
-        platform_mass=jnp.asarray(inertia.platform_mass),
-        platform_inertia=jnp.diag(jnp.asarray(inertia.platform_inertia)),
-        platform_com=jnp.asarray(inertia.platform_com),
-        crank_mass=jnp.asarray(inertia.crank_mass),
-        crank_com=jnp.asarray(inertia.crank_com),
-        crank_inertia=jnp.asarray(inertia.crank_inertia),
-        rotor_inertia=jnp.asarray(inertia.rotor_inertia),
-        rod_mass=jnp.asarray(inertia.rod_mass),
-        gravity=jnp.asarray(inertia.gravity),
-        viscous_friction=jnp.asarray(friction.viscous),
-        coulomb_friction=jnp.asarray(friction.coulomb),
-        coulomb_speed=jnp.asarray(friction.coulomb_speed),
-    )
-
-
 class _BodyPoints(NamedTuple):
     """Configuration of every moving body at one pose (base frame, m and rad)."""
 
@@ -168,29 +146,46 @@ class _BodyMotion(NamedTuple):
 
 
 def _body_velocities(model: Model, pose: jax.Array, pose_dot: jax.Array) -> _BodyMotion:
-    """Body velocities by one forward-mode product through the IK; `ω` read off `Rᵀ Ṙ`."""
+    """Body velocities by one forward-mode product through the IK; the plate's `ω` is
+    `rotations.angular_velocity` (that of `Ṙ Rᵀ`) in the plate's frame, `Rᵀ ω`."""
     points, rates = jax.jvp(lambda x: _body_points(model, x), (pose,), (pose_dot,))
+    omega = angular_velocity(pose[3:], pose_dot[3:])
     return _BodyMotion(
         plate_com=rates.plate_com,
-        plate_omega=vee(points.plate_rotation.T @ rates.plate_rotation),
+        plate_omega=points.plate_rotation.T @ omega,
         crank_angles=rates.crank_angles,
         crank_tips=rates.crank_tips,
         platform_joints=rates.platform_joints,
     )
 
 
-def _momenta(model: Model, vel: _BodyMotion) -> _BodyMotion:
-    """Momenta conjugate to the body velocities (or their rates, given accelerations).
+def rod_momenta(model: Model, tip: jax.Array, joint: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Momenta of the rods conjugate to their ends' velocities (or rates, given accelerations).
 
-    The rods' pair `m/6 (2 v_D + v_B, v_D + 2 v_B)` is the uniform rod's kinetic form.
+    `m/6 (2 v_D + v_B, v_D + 2 v_B)`, the uniform thin rod's kinetic form
+    `T = m/6 (|v_D|² + v_D·v_B + |v_B|²)`, kg·m/s (N).
+
+    Args:
+      model: dynamic model (its rod mass).
+      tip, joint: velocities v_D of the crank tips and v_B of the platform joints, m/s, of any
+        one shape (e.g. (6, 3) rows, or (3, 6, ...) component-first).
+
+    Returns:
+      The momenta at the crank tips and at the platform joints, each of that shape.
     """
     rod = model.rod_mass / 6
+    return rod * (2 * tip + joint), rod * (tip + 2 * joint)
+
+
+def _momenta(model: Model, vel: _BodyMotion) -> _BodyMotion:
+    """Momenta conjugate to the body velocities (or their rates, given accelerations)."""
+    tips, joints = rod_momenta(model, vel.crank_tips, vel.platform_joints)
     return _BodyMotion(
         plate_com=model.platform_mass * vel.plate_com,
         plate_omega=model.platform_inertia @ vel.plate_omega,
         crank_angles=(model.crank_inertia + model.rotor_inertia) * vel.crank_angles,
-        crank_tips=rod * (2 * vel.crank_tips + vel.platform_joints),
-        platform_joints=rod * (vel.crank_tips + 2 * vel.platform_joints),
+        crank_tips=tips,
+        platform_joints=joints,
     )
 
 
@@ -238,21 +233,27 @@ def _flat(motion: _BodyMotion) -> jax.Array:
     return jnp.concatenate([leaf.ravel() for leaf in motion])
 
 
-def _weights(model: Model) -> _BodyMotion:
-    """Weights of the bodies as forces conjugate to their velocities (N; rates of `V`).
+def end_masses(model: Model) -> tuple[jax.Array, jax.Array]:
+    """() masses, kg, whose weights at each crank tip and each platform joint are the legs'.
 
-    Crank i's COM moves as `crank_com / crank_length` of its tip; each rod's weight is shared
-    equally by its two ends.
+    Crank i's COM moves as `crank_com / crank_length` of its tip, so its weight acts at the
+    tip as that fraction of the crank's mass; each rod's weight is shared equally by its two
+    ends. (`potential_energy` writes the same weights as heights; `_weights` are its rates.)
     """
-    geom = model.geometry
+    rod_end = 0.5 * model.rod_mass
+    return model.crank_mass * model.crank_com / model.geometry.crank_length + rod_end, rod_end
+
+
+def _weights(model: Model) -> _BodyMotion:
+    """Weights of the bodies as forces conjugate to their velocities (N; rates of `V`)."""
     up = jnp.array([0.0, 0.0, 1.0]) * model.gravity
-    tip_mass = model.crank_mass * model.crank_com / geom.crank_length + 0.5 * model.rod_mass
+    tip_mass, joint_mass = end_masses(model)
     return _BodyMotion(
         plate_com=model.platform_mass * up,
         plate_omega=jnp.zeros(3),
         crank_angles=jnp.zeros(6),
         crank_tips=jnp.broadcast_to(tip_mass * up, (6, 3)),
-        platform_joints=jnp.broadcast_to(0.5 * model.rod_mass * up, (6, 3)),
+        platform_joints=jnp.broadcast_to(joint_mass * up, (6, 3)),
     )
 
 

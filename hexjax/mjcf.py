@@ -1,4 +1,4 @@
-"""MJCF model of the hexapod from a config (SPEC §6): an independent plant for the dynamics.
+"""MJCF model of the hexapod from its dynamic `Model` (SPEC §6): an independent plant.
 
 Per leg i (1-based names): body `crank{i}` on a hinge `crank{i}` at the shaft centre `A_i`,
 axis `crank_axes(geom)[i]`, driven by the motor `servo{i}`; body `rod{i}` on a ball joint
@@ -28,10 +28,11 @@ Inertias match `hexjax.dynamics` exactly:
 
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
-from hexjax.config import Config
+from hexjax.dynamics import Model
 from hexjax.geometry import N_LEGS, base_joints, crank_axes, platform_joints_local
 from hexjax.kinematics import crank_tips, inverse_kinematics, platform_joints
 
@@ -65,52 +66,51 @@ def _sub(parent: ET.Element, tag: str, **attrs) -> ET.Element:
     return ET.SubElement(parent, tag, {k: str(v) for k, v in attrs.items()})
 
 
-def build(
-    config: Config,
-    *,
-    timestep: float = 1e-3,
-    integrator: str = "implicitfast",
-    solver: str = "Newton",
-) -> str:
-    """MJCF text of the hexapod of `config`, at home and at rest in its reference configuration.
+class _Home(NamedTuple):
+    """The mechanism at home, numpy, base frame, m: where the bodies are defined."""
 
-    Args:
-      config: hexjax config (geometry, inertia, friction, servo torque limit).
-      timestep: MuJoCo time step, s.
-      integrator: MuJoCo integrator (`Euler`, `RK4`, `implicit`, `implicitfast`).
-      solver: MuJoCo constraint solver (`Newton`, `CG`, `PGS`).
+    crank_angles: np.ndarray  # (6,) λ_i, rad
+    shafts: np.ndarray  # (6, 3) A_i
+    tips: np.ndarray  # (6, 3) D_i
+    platform_joints: np.ndarray  # (6, 3) B_i
+    axes: np.ndarray  # (6, 3) unit shaft axes
 
-    Returns:
-      MJCF XML.
+
+def _home(model: Model) -> _Home:
+    geom = model.geometry
+    q = inverse_kinematics(geom, np.zeros(6))
+    return _Home(
+        *(np.asarray(x) for x in (q, base_joints(geom), crank_tips(geom, q))),
+        np.asarray(platform_joints(geom, np.zeros(6))),
+        np.asarray(crank_axes(geom)),
+    )
+
+
+def _crank_inertia_about_com(model: Model) -> float:
+    """Isotropic inertia, kg·m², of a crank about its COM that gives `crank_inertia` about
+    its shaft (parallel axes).
 
     Raises:
       ValueError: where the crank's inertia about its shaft is below that of its mass at its COM.
     """
-    geom, inertia, friction = config.geometry, config.inertia, config.friction
-    a, s = float(geom.crank_length), float(geom.rod_length)
-    crank_inertia_com = inertia.crank_inertia - inertia.crank_mass * inertia.crank_com**2
-    if crank_inertia_com <= 0:
+    at_com = float(model.crank_mass * model.crank_com**2)
+    inertia = float(model.crank_inertia) - at_com
+    if inertia <= 0:
         raise ValueError(
-            f"inertia.crank_inertia = {inertia.crank_inertia:g} kg m² must exceed "
-            f"crank_mass·crank_com² = {inertia.crank_mass * inertia.crank_com**2:g} kg m²"
+            f"inertia.crank_inertia = {float(model.crank_inertia):g} kg m² must exceed "
+            f"crank_mass·crank_com² = {at_com:g} kg m²"
         )
-    home = np.zeros(6)
-    q_home = np.asarray(inverse_kinematics(geom, home))
-    shafts = np.asarray(base_joints(geom))
-    tips = np.asarray(crank_tips(geom, q_home))
-    plate_joints = np.asarray(platform_joints(geom, home))
-    axes = np.asarray(crank_axes(geom))
-    rod_transverse = inertia.rod_mass * s**2 / 12
-    rod_inertia = (rod_transverse, rod_transverse, ROD_AXIAL_INERTIA_RATIO * rod_transverse)
-    radius = _VISUAL_RADIUS * a
+    return inertia
 
-    root = ET.Element("mujoco", model=MODEL_NAME)
+
+def _options(root: ET.Element, model: Model, timestep: float, integrator: str, solver: str):
     _sub(root, "compiler", angle="radian", inertiafromgeom="false", autolimits="true")
+    gravity = _fmt(0.0, 0.0, -model.gravity)
     _sub(
         root,
         "option",
         timestep=_fmt(timestep),
-        gravity=_fmt(0.0, 0.0, -inertia.gravity),
+        gravity=gravity,
         integrator=integrator,
         solver=solver,
     )
@@ -118,83 +118,83 @@ def build(
     _sub(default, "geom", contype=0, conaffinity=0, group=1, rgba="0.7 0.7 0.75 1")
     _sub(default, "equality", solref=_fmt(*LOOP_SOLREF), solimp=_fmt(*LOOP_SOLIMP))
 
-    world = _sub(root, "worldbody")
-    _sub(world, "light", pos=_fmt(0, 0, 3 * s), dir="0 0 -1")
-    base_radius = float(geom.base_radius)
+
+def _base(world: ET.Element, model: Model, radius: float) -> None:
+    geom = model.geometry
+    _sub(world, "light", pos=_fmt(0, 0, 3 * geom.rod_length), dir="0 0 -1")
+    size = _fmt(1.2 * float(geom.base_radius), radius / 2)
     _sub(
         world,
         "geom",
         name="base",
         type="cylinder",
-        size=_fmt(1.2 * base_radius, radius / 2),
+        size=size,
         pos=_fmt(0, 0, -radius),
         rgba="0.3 0.3 0.35 1",
     )
 
-    for i in range(N_LEGS):
-        leg = i + 1
-        arm = tips[i] - shafts[i]
-        crank = _sub(world, "body", name=f"crank{leg}", pos=_fmt(shafts[i]))
-        _sub(
-            crank,
-            "joint",
-            name=f"crank{leg}",
-            type="hinge",
-            axis=_fmt(axes[i]),
-            ref=_fmt(q_home[i]),
-            armature=_fmt(inertia.rotor_inertia),
-            damping=_fmt(friction.viscous),
-            frictionloss=_fmt(friction.coulomb),
-        )
-        _sub(
-            crank,
-            "inertial",
-            pos=_fmt(inertia.crank_com / a * arm),
-            mass=_fmt(inertia.crank_mass),
-            diaginertia=_fmt(*[crank_inertia_com] * 3),
-        )
-        _sub(crank, "geom", type="capsule", fromto=_fmt(np.zeros(3), arm), size=_fmt(radius))
 
-        rod = _sub(
-            crank,
-            "body",
-            name=f"rod{leg}",
-            pos=_fmt(arm),
-            zaxis=_fmt((plate_joints[i] - tips[i]) / s),
-        )
-        _sub(rod, "joint", name=f"tip{leg}", type="ball")
-        _sub(
-            rod,
-            "inertial",
-            pos=_fmt(0, 0, s / 2),
-            mass=_fmt(inertia.rod_mass),
-            diaginertia=_fmt(*rod_inertia),
-        )
-        _sub(
-            rod,
-            "geom",
-            type="capsule",
-            fromto=_fmt(0, 0, 0, 0, 0, s),
-            size=_fmt(radius / 2),
-            rgba="0.8 0.5 0.2 1",
-        )
+def _leg(world: ET.Element, model: Model, home: _Home, i: int, radius: float) -> None:
+    """Crank i (its hinge, mass and arm) and its rod (ball joint, thin-rod inertia)."""
+    leg, a, s = i + 1, float(model.geometry.crank_length), float(model.geometry.rod_length)
+    arm = home.tips[i] - home.shafts[i]
+    crank = _sub(world, "body", name=f"crank{leg}", pos=_fmt(home.shafts[i]))
+    _sub(
+        crank,
+        "joint",
+        name=f"crank{leg}",
+        type="hinge",
+        axis=_fmt(home.axes[i]),
+        ref=_fmt(home.crank_angles[i]),
+        armature=_fmt(model.rotor_inertia),
+        damping=_fmt(model.viscous_friction),
+        frictionloss=_fmt(model.coulomb_friction),
+    )
+    com_inertia = _crank_inertia_about_com(model)
+    _sub(
+        crank,
+        "inertial",
+        pos=_fmt(float(model.crank_com) / a * arm),
+        mass=_fmt(model.crank_mass),
+        diaginertia=_fmt(*[com_inertia] * 3),
+    )
+    _sub(crank, "geom", type="capsule", fromto=_fmt(np.zeros(3), arm), size=_fmt(radius))
+    direction = (home.platform_joints[i] - home.tips[i]) / s
+    rod = _sub(crank, "body", name=f"rod{leg}", pos=_fmt(arm), zaxis=_fmt(direction))
+    _sub(rod, "joint", name=f"tip{leg}", type="ball")
+    transverse = float(model.rod_mass) * s**2 / 12
+    inertia = (transverse, transverse, ROD_AXIAL_INERTIA_RATIO * transverse)
+    _sub(
+        rod,
+        "inertial",
+        pos=_fmt(0, 0, s / 2),
+        mass=_fmt(model.rod_mass),
+        diaginertia=_fmt(*inertia),
+    )
+    _sub(
+        rod,
+        "geom",
+        type="capsule",
+        fromto=_fmt(0, 0, 0, 0, 0, s),
+        size=_fmt(radius / 2),
+        rgba="0.8 0.5 0.2 1",
+    )
 
+
+def _plate(world: ET.Element, model: Model, radius: float) -> None:
+    """The plate: a free body at home with its mass properties, its six joints drawn."""
+    geom = model.geometry
     plate = _sub(world, "body", name="plate", pos=_fmt(0, 0, geom.home_height))
     _sub(plate, "freejoint", name="plate")
     _sub(
         plate,
         "inertial",
-        pos=_fmt(inertia.platform_com),
-        mass=_fmt(inertia.platform_mass),
-        diaginertia=_fmt(inertia.platform_inertia),
+        pos=_fmt(model.platform_com),
+        mass=_fmt(model.platform_mass),
+        diaginertia=_fmt(np.diag(np.asarray(model.platform_inertia))),
     )
-    _sub(
-        plate,
-        "geom",
-        type="cylinder",
-        size=_fmt(float(geom.platform_radius), radius / 2),
-        rgba="0.2 0.5 0.8 0.8",
-    )
+    size = _fmt(float(geom.platform_radius), radius / 2)
+    _sub(plate, "geom", type="cylinder", size=size, rgba="0.2 0.5 0.8 0.8")
     for i, joint in enumerate(np.asarray(platform_joints_local(geom))):
         _sub(
             plate,
@@ -205,6 +205,8 @@ def build(
             size=_fmt(radius),
         )
 
+
+def _loop_closures(root: ET.Element, rod_length: float) -> None:
     equality = _sub(root, "equality")
     for leg in range(1, N_LEGS + 1):
         _sub(
@@ -213,11 +215,12 @@ def build(
             name=f"loop{leg}",
             body1=f"rod{leg}",
             body2="plate",
-            anchor=_fmt(0, 0, s),
+            anchor=_fmt(0, 0, rod_length),
         )
 
+
+def _motors(root: ET.Element, torque_limit: float) -> None:
     actuator = _sub(root, "actuator")
-    torque_limit = config.servo.torque_limit
     for leg in range(1, N_LEGS + 1):
         _sub(
             actuator,
@@ -228,12 +231,48 @@ def build(
             ctrlrange=_fmt(-torque_limit, torque_limit),
         )
 
+
+def build(
+    model: Model,
+    torque_limit: float,
+    *,
+    timestep: float = 1e-3,
+    integrator: str = "implicitfast",
+    solver: str = "Newton",
+) -> str:
+    """MJCF text of the hexapod of `model`, at home and at rest in its reference configuration.
+
+    Args:
+      model: dynamic model (geometry, inertia, friction).
+      torque_limit: servo torque limit, N·m: the motors' control range.
+      timestep: MuJoCo time step, s.
+      integrator: MuJoCo integrator (`Euler`, `RK4`, `implicit`, `implicitfast`).
+      solver: MuJoCo constraint solver (`Newton`, `CG`, `PGS`).
+
+    Returns:
+      MJCF XML.
+
+    Raises:
+      ValueError: where the crank's inertia about its shaft is below that of its mass at its COM.
+    """
+    radius = _VISUAL_RADIUS * float(model.geometry.crank_length)
+    home = _home(model)
+    root = ET.Element("mujoco", model=MODEL_NAME)
+    _options(root, model, timestep, integrator, solver)
+    world = _sub(root, "worldbody")
+    _base(world, model, radius)
+    for i in range(N_LEGS):
+        _leg(world, model, home, i, radius)
+    _plate(world, model, radius)
+    _loop_closures(root, float(model.geometry.rod_length))
+    _motors(root, float(torque_limit))
     ET.indent(root)
     return ET.tostring(root, encoding="unicode") + "\n"
 
 
-def write(config: Config, out_dir: str | Path, **options) -> Path:
-    """Write `build(config, **options)` to `out_dir/hexapod.xml` (directories made as needed).
+def write(model: Model, torque_limit: float, out_dir: str | Path, **options) -> Path:
+    """Write `build(model, torque_limit, **options)` to `out_dir/hexapod.xml` (directories
+    made as needed).
 
     Returns:
       the path written.
@@ -241,5 +280,5 @@ def write(config: Config, out_dir: str | Path, **options) -> Path:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / f"{MODEL_NAME}.xml"
-    path.write_text(build(config, **options))
+    path.write_text(build(model, torque_limit, **options))
     return path

@@ -1,22 +1,23 @@
 """Desired motions for the controllers: poses in time, and crank angles by IK (SPEC §7).
 
-A `Reference` holds the desired pose and its two time derivatives at every control step, and
+A desired `Motion` holds the pose and its two time derivatives at every control step, and
 the crank angles, speeds and accelerations `q_d, q̇_d, q̈_d` that follow from them through the
-closed-form inverse kinematics by forward-mode autodiff (`kinematics.joint_motion`). Sources:
+closed-form inverse kinematics by forward-mode autodiff (`kinematics.joint_motion`); no
+torques (the controller's model gives its own). Sources:
 
 - `thesis_test_path`: the Chapter 5.2 test path, a closed-form function of time, whose pose
   derivatives are exact (autodiff in t);
 - `interpolate_poses`: any sampled pose path (a CSV, a MOPSO pick), through a cubic spline
   whose derivatives are exact for the interpolant; held at its last pose after its end.
 
-`check_reachable` is the edge check: it raises, naming the first unreachable time, instead of
+`check_path_reachable` is the edge check: it raises, naming the first unreachable time, instead of
 letting the IK clip silently.
 """
 
 import csv
+import math
 from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -24,12 +25,13 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from hexjax import kinematics
+from hexjax.errors import InputError
 from hexjax.geometry import Geometry
+from hexjax.motion import Motion
 
 __all__ = [
     "POSE_COLUMNS",
-    "Reference",
-    "check_reachable",
+    "check_path_reachable",
     "interpolate_poses",
     "joint_reference",
     "read_pose_csv",
@@ -43,28 +45,6 @@ POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw")
 THESIS_AMPLITUDES = np.array([0.1, 0.1, 0.04, 0.0, 0.0, 0.0])  # m, rad
 THESIS_PHASE_END = 4 * np.pi  # δ_f, rad
 THESIS_DURATION = 10.0  # t_f, s
-
-
-class Reference(NamedTuple):
-    """The desired motion at the control steps (leading axis N), or at one step (no axis).
-
-    Attributes:
-      time: (N,) s.
-      pose: (N, 6) desired pose X_d, [x, y, z] m, [γ, β, α] rad.
-      pose_dot: (N, 6) Ẋ_d, m/s and rad/s.
-      pose_ddot: (N, 6) Ẍ_d, m/s² and rad/s².
-      q: (N, 6) desired crank angles q_d, rad.
-      q_dot: (N, 6) q̇_d, rad/s.
-      q_ddot: (N, 6) q̈_d, rad/s².
-    """
-
-    time: jax.Array
-    pose: jax.Array
-    pose_dot: jax.Array
-    pose_ddot: jax.Array
-    q: jax.Array
-    q_dot: jax.Array
-    q_ddot: jax.Array
 
 
 def thesis_test_path(t: jax.Array, scale: float = 1.0) -> jax.Array:
@@ -113,12 +93,19 @@ def interpolate_poses(
 
     Returns:
       X (N, 6), Ẋ (N, 6), Ẍ (N, 6), SI.
+
+    Raises:
+      InputError: sample times that do not increase strictly, or start after `times[0]`.
     """
     sample_times, poses, times = map(np.asarray, (sample_times, poses, times))
-    if np.any(np.diff(sample_times) <= 0):
-        raise ValueError("pose samples: times must increase strictly")
+    back = _first_non_increasing(sample_times)
+    if back is not None:
+        raise InputError(
+            f"pose samples: times must increase strictly; sample {back + 1} (1-based) at "
+            f"t = {sample_times[back]:g} s follows t = {sample_times[back - 1]:g} s"
+        )
     if times[0] < sample_times[0]:
-        raise ValueError(f"pose samples start at t = {sample_times[0]} s, after t = {times[0]} s")
+        raise InputError(f"pose samples start at t = {sample_times[0]} s, after t = {times[0]} s")
     spline = CubicSpline(sample_times, poses, axis=0)
     inside = np.minimum(times, sample_times[-1])
     moving = (times <= sample_times[-1])[:, None]
@@ -131,8 +118,8 @@ def interpolate_poses(
 
 def joint_reference(
     geom: Geometry, times: jax.Array, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
-) -> Reference:
-    """The `Reference` of a task-space motion: crank motion by IK and autodiff (SPEC §2).
+) -> Motion:
+    """The desired `Motion` of a task-space motion: crank motion by IK and autodiff (SPEC §2).
 
     Args:
       geom: hexapod geometry.
@@ -140,12 +127,12 @@ def joint_reference(
       pose, pose_dot, pose_ddot: (N, 6) desired pose and its derivatives, SI.
 
     Returns:
-      the `Reference`.
+      the `Motion` (no torques).
     """
     q, q_dot, q_ddot = jax.vmap(lambda *x: kinematics.joint_motion(geom, *x))(
         pose, pose_dot, pose_ddot
     )
-    return Reference(
+    return Motion(
         jnp.asarray(times),
         jnp.asarray(pose),
         jnp.asarray(pose_dot),
@@ -156,21 +143,21 @@ def joint_reference(
     )
 
 
-def check_reachable(geom: Geometry, reference: Reference) -> None:
+def check_path_reachable(geom: Geometry, motion: Motion) -> None:
     """Raise `kinematics.UnreachablePoseError` at the first time a leg cannot reach the path.
 
     For the edge (CLI, files), never inside traced code.
     """
-    margins = np.asarray(jax.vmap(lambda p: kinematics.ik_margin(geom, p))(reference.pose))
+    margins = np.asarray(jax.vmap(lambda p: kinematics.ik_margin(geom, p))(motion.pose))
     bad = np.flatnonzero(~np.all(margins > 0, axis=-1))
     if bad.size:
         first = int(bad[0])
         try:
-            kinematics.check_reachable(geom, np.asarray(reference.pose[first]))
+            kinematics.check_reachable(geom, np.asarray(motion.pose[first]))
         except kinematics.UnreachablePoseError as err:
             raise kinematics.UnreachablePoseError(
                 f"the desired path leaves the reachable workspace at t = "
-                f"{float(reference.time[first]):.3f} s ({bad.size} of {margins.shape[0]} samples "
+                f"{float(motion.t[first]):.3f} s ({bad.size} of {margins.shape[0]} samples "
                 f"unreachable): {err}"
             ) from None
 
@@ -178,20 +165,62 @@ def check_reachable(geom: Geometry, reference: Reference) -> None:
 def read_pose_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read a pose path from CSV with a header naming at least `t, x, y, z, roll, pitch, yaw`.
 
-    Values in SI (s, m, rad); other columns (a planner's `q1…`) are ignored.
+    Values in SI (s, m, rad); other columns (a planner's `q1…`) are ignored. Every value must be
+    a finite number, the times must increase strictly, and there must be two rows or more.
 
     Returns:
       times (M,) s and poses (M, 6) SI.
 
     Raises:
-      ValueError: naming the missing columns or the unreadable file.
+      InputError: an unreadable file, a missing column, too few rows, a value that is not a
+        finite number or a time that does not increase; naming the file, line and column.
     """
     path = Path(path)
-    with path.open(newline="") as file:
-        rows = list(csv.DictReader(file))
+    header, rows = _read_csv(path)
     wanted = ("t", *POSE_COLUMNS)
-    missing = [c for c in wanted if not rows or c not in rows[0]]
+    missing = [c for c in wanted if c not in header]
     if missing:
-        raise ValueError(f"{path}: needs columns {', '.join(wanted)}; missing {', '.join(missing)}")
-    table = np.array([[float(row[c]) for c in wanted] for row in rows])
+        raise InputError(
+            f"{path}: missing column {', '.join(missing)}; a pose reference needs the columns "
+            f"{', '.join(wanted)} (s, m, rad); the header has {', '.join(header) or 'nothing'}"
+        )
+    if len(rows) < 2:
+        raise InputError(f"{path}: {len(rows)} data row(s); a pose reference needs two or more")
+    table = np.array([[_cell(path, line, c, row[c]) for c in wanted] for line, row in rows])
+    back = _first_non_increasing(table[:, 0])
+    if back is not None:
+        raise InputError(
+            f"{path}, line {rows[back][0]}, column t: t = {table[back, 0]:g} s does not follow "
+            f"t = {table[back - 1, 0]:g} s of the row before; times must increase strictly"
+        )
     return table[:, 0], table[:, 1:]
+
+
+def _read_csv(path: Path) -> tuple[list[str], list[tuple[int, dict[str, str | None]]]]:
+    """The header of a CSV file and its data rows, each with its line number (1-based)."""
+    try:
+        with path.open(newline="") as file:
+            reader = csv.DictReader(file)
+            header = list(reader.fieldnames or [])
+            rows = [(reader.line_num, row) for row in reader]
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise InputError(f"cannot read pose reference {path}: {err}") from None
+    return header, rows
+
+
+def _cell(path: Path, line: int, column: str, text: str | None) -> float:
+    """The finite number in one cell of a pose CSV (a short row leaves `text` None)."""
+    try:
+        value = float(text) if text is not None else math.nan
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        shown = "no value" if text is None else repr(text)
+        raise InputError(f"{path}, line {line}, column {column}: {shown} is not a finite number")
+    return value
+
+
+def _first_non_increasing(times: np.ndarray) -> int | None:
+    """The index of the first time not after the one before it, or None if they increase."""
+    back = np.flatnonzero(np.diff(times) <= 0)
+    return int(back[0]) + 1 if back.size else None

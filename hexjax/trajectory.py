@@ -27,7 +27,8 @@ from hexjax import sampled
 from hexjax.bspline import BSpline, sample
 from hexjax.dynamics import Model
 from hexjax.mopso import Problem
-from hexjax.workspace import PoseLimits, pose_limits
+from hexjax.motion import Motion
+from hexjax.workspace import PoseLimits
 
 DEGREE = 5  # quintic (thesis Eq. 3-7)
 N_DOF = 6  # pose coordinates x, y, z, γ, β, α
@@ -106,39 +107,6 @@ class MotionLimits(NamedTuple):
     speed: jax.Array
     acceleration: jax.Array
     torque: jax.Array
-
-
-def motion_limits(config) -> MotionLimits:
-    """The `MotionLimits` of a `hexjax.config.Config`: its servo, joints, singularity and
-    workspace sections."""
-    servo = config.servo
-    return MotionLimits(
-        pose=pose_limits(config),
-        box=jnp.asarray(config.workspace.bounds()),
-        speed=jnp.asarray(servo.speed_limit),
-        acceleration=jnp.asarray(servo.acceleration_limit),
-        torque=jnp.asarray(servo.torque_limit),
-    )
-
-
-class Motion(NamedTuple):
-    """A motion sampled at N instants; every field has N rows, SI.
-
-    Attributes:
-      t: (N,) time, s.
-      pose, pose_dot, pose_ddot: (N, 6) pose and its first two time derivatives.
-      q, q_dot, q_ddot: (N, 6) crank angles rad, speeds rad/s, accelerations rad/s².
-      tau: (N, 6) crank torques, N·m.
-    """
-
-    t: jax.Array
-    pose: jax.Array
-    pose_dot: jax.Array
-    pose_ddot: jax.Array
-    q: jax.Array
-    q_dot: jax.Array
-    q_ddot: jax.Array
-    tau: jax.Array
 
 
 class Margins(NamedTuple):

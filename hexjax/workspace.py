@@ -14,7 +14,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.geometry import Geometry
-from hexjax.kinematics import ik_margin, inverse_kinematics, joint_cone_angles
+from hexjax.kinematics import angle_between, legs, rod_in_joint_frames
+from hexjax.rotations import dot
 from hexjax.singularity import type1_measure, type2_measure
 
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -37,7 +38,7 @@ class PoseLimits(NamedTuple):
 
 
 class PoseMargins(NamedTuple):
-    """Margins of one pose, each () and > 0 iff that limit holds.
+    """Margins of a pose, each () ((...) for poses (6, ...)) and > 0 iff that limit holds.
 
     Attributes:
       reach: least IK margin `1 − |Δ/ρ|` over the legs.
@@ -55,30 +56,49 @@ class PoseMargins(NamedTuple):
 LIMIT_NAMES = PoseMargins._fields
 
 
-def pose_limits(config) -> PoseLimits:
-    """The `PoseLimits` of a `hexjax.config.Config`."""
-    return PoseLimits(
-        angle_limit=jnp.asarray(config.servo.angle_limit),
-        cone_limit=jnp.asarray([config.joints.crank_cone_limit, config.joints.platform_cone_limit]),
-        type2_threshold=jnp.asarray(config.singularity.type2_threshold),
-        characteristic_length=jnp.asarray(config.characteristic_length),
-    )
+def _largest_angle(u: jax.Array, v: jax.Array) -> jax.Array:
+    """(...) largest angle, rad, between vectors u and v (3, 6, ...) over the 6 legs.
+
+    The angle of the pair with the least cosine only: one atan2 a pose, not six.
+    """
+    cosine = dot(u, v) * jax.lax.rsqrt(dot(u, u) * dot(v, v))
+    legs_axis = jnp.arange(u.shape[1]).reshape((-1,) + (1,) * (cosine.ndim - 1))
+    widest = legs_axis == jnp.argmin(cosine, axis=0)[None]  # one-hot over the legs
+    u, v = (jnp.sum(jnp.where(widest[None], x, 0.0), axis=1) for x in (u, v))
+    return angle_between(u, v, axis=0)
 
 
 def pose_margins(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> PoseMargins:
-    """The `PoseMargins` of pose (6,)."""
-    q = inverse_kinematics(geom, pose)
+    """The `PoseMargins` of pose (6,), each field (); or of poses (6, ...), each field (...).
+
+    Reach, servo angle, spherical-joint cones (`kinematics.joint_cone_angles`: housings along
+    the home rods) and the type II measure minus its threshold, from the one set of leg terms
+    (`kinematics.legs`). The sample axes trail, so that the planner's (6, N) samples are
+    elementwise loops (`hexjax.sampled`); `jax.vmap` batches single poses as well.
+    """
+    state = legs(geom, pose)
+    home = legs(geom, jnp.zeros((6,) + (1,) * (pose.ndim - 1), pose.dtype))
+    cones = [
+        limit - _largest_angle(now, then)
+        for limit, now, then in zip(
+            limits.cone_limit,
+            rod_in_joint_frames(geom, state),
+            rod_in_joint_frames(geom, home),
+            strict=True,
+        )
+    ]
     return PoseMargins(
-        reach=jnp.min(ik_margin(geom, pose)),
-        servo_angle=limits.angle_limit - jnp.max(jnp.abs(q)),
-        joint_cone=jnp.min(limits.cone_limit[None, :] - joint_cone_angles(geom, pose)),
+        reach=1.0 - jnp.max(jnp.abs(state.reach_ratio), axis=0),
+        servo_angle=limits.angle_limit - jnp.max(jnp.abs(state.crank_angles), axis=0),
+        joint_cone=jnp.minimum(*cones),
         type2=type2_measure(geom, pose, limits.characteristic_length) - limits.type2_threshold,
     )
 
 
 def is_feasible(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> jax.Array:
-    """() bool: every margin of pose (6,) is > 0 (NaN counts as infeasible)."""
-    return jnp.all(jnp.stack(pose_margins(geom, limits, pose)) > 0)
+    """() bool: every margin of pose (6,) is > 0 (NaN counts as infeasible); (...) of poses
+    (6, ...)."""
+    return jnp.all(jnp.stack(pose_margins(geom, limits, pose)) > 0, axis=0)
 
 
 class AxisBounds(NamedTuple):

@@ -20,6 +20,6 @@ def config():
 @pytest.fixture(scope="session")
 def model(config):
     """The dynamic model of the default config."""
-    from hexjax.dynamics import build_model
+    from hexjax.jobs import convert
 
-    return build_model(config)
+    return convert.model(config)

@@ -8,7 +8,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import Config, load_config
-from hexjax.workspace import is_feasible, pose_limits, sample_box
+from hexjax.geometry import Geometry
+from hexjax.jobs import convert
+from hexjax.jobs import simulate as simulate_job
+from hexjax.workspace import is_feasible, sample_box
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG = ROOT / "configs" / "thesis.yaml"
@@ -22,10 +25,14 @@ def default_config() -> Config:
     return load_config(DEFAULT_CONFIG)
 
 
+def default_geometry() -> Geometry:
+    return convert.geometry(default_config())
+
+
 def random_feasible_poses(n: int, seed: int = 0, box: np.ndarray = TEST_BOX) -> jax.Array:
     """(n, 6) poses uniform in `box` and feasible for the default config (rejection sampling)."""
     config = default_config()
-    geom, limits = config.geometry, pose_limits(config)
+    geom, limits = convert.geometry(config), convert.pose_limits(config)
     key = jax.random.PRNGKey(seed)
     box = jnp.asarray(box)
     found = []
@@ -37,3 +44,15 @@ def random_feasible_poses(n: int, seed: int = 0, box: np.ndarray = TEST_BOX) -> 
         found.append(np.asarray(poses)[ok])
         count += int(ok.sum())
     return jnp.asarray(np.concatenate(found)[:n])
+
+
+def thesis_path(config, scale, duration=10.0):
+    """The desired motion of the thesis test path × scale, over duration s."""
+    cfg = config.model_copy(
+        update={
+            "simulation": config.simulation.model_copy(
+                update={"reference_scale": scale, "duration": duration}
+            )
+        }
+    )
+    return simulate_job.build_reference(cfg)

@@ -10,6 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hexjax.config import ConfigError, load_config, parse_config
+from hexjax.jobs import convert
 
 from .helpers import DEFAULT_CONFIG
 
@@ -29,7 +30,7 @@ def test_default_config_is_si_inside(raw):
     config = load_config(DEFAULT_CONFIG)
     assert config.inertia.platform_mass == pytest.approx(2.2639), "thesis plate mass"
     mm = raw["geometry"]["crank_length_mm"]
-    assert config.geometry_spec.crank_length == pytest.approx(mm / 1000), "mm → m"
+    assert config.geometry.crank_length == pytest.approx(mm / 1000), "mm → m"
     deg = raw["servo"]["angle_limit_deg"]
     assert config.servo.angle_limit == pytest.approx(math.radians(deg)), "deg → rad"
 
@@ -67,7 +68,7 @@ def test_si_and_display_units_agree(raw):
 def test_geometry_is_a_pytree_with_array_leaves():
     import jax
 
-    geom = load_config(DEFAULT_CONFIG).geometry
+    geom = convert.geometry(load_config(DEFAULT_CONFIG))
     leaves = jax.tree_util.tree_leaves(geom)
     assert len(leaves) == 8, "eight array leaves; branch is static"
     assert all(hasattr(leaf, "shape") for leaf in leaves), "leaves are arrays"
@@ -117,7 +118,7 @@ def test_servo_limit_below_home_angles(raw):
 
 
 def raw_home_height_mm(raw):
-    return 1e3 * float(parse_config(raw).geometry.home_height)
+    return 1e3 * float(convert.geometry(parse_config(raw)).home_height)
 
 
 def test_missing_field_says_how_to_give_it(raw):
@@ -179,4 +180,5 @@ def test_fuzzed_configs_give_only_clear_errors(raw, data):
         assert message.startswith("invalid config"), message
         assert "\n  " in message, "each problem on its own line"
     else:
-        assert np.isfinite(float(config.geometry.home_height)), "accepted config has a home pose"
+        home_height = float(convert.geometry(config).home_height)
+        assert np.isfinite(home_height), "accepted config has a home pose"

@@ -9,6 +9,7 @@ import scipy.linalg
 from hexjax import control as C
 from hexjax import dynamics as D
 from hexjax import reference as R
+from hexjax.jobs import convert
 
 LYAPUNOV_TOL = 1e-10  # residual of P D + Dᵀ P + Q, relative to |Q|
 GRADIENT_TOL = 1e-6  # autodiff against central differences, relative
@@ -67,7 +68,7 @@ def _reference_sample(config, t=1.3):
     @jax.jit
     def sample(times):
         poses = R.sample_path(lambda s: R.thesis_test_path(s, 0.5), times)
-        return R.joint_reference(config.geometry, times, *poses)
+        return R.joint_reference(convert.geometry(config), times, *poses)
 
     return jax.tree.map(lambda x: x[0], sample(jnp.array([t])))
 
@@ -75,7 +76,7 @@ def _reference_sample(config, t=1.3):
 def test_smc_on_the_reference_is_inverse_dynamics(config, model):
     """With zero error, τ_SMC = M̂ q̈_d + Ĉ q̇_d + Ĝ: the nominal inverse dynamics."""
     desired = _reference_sample(config)
-    params = C.params_from_config(config.control)
+    params = convert.controller_params(config.control)
     assert isinstance(params, C.ASMCParams), "default controller is ASMC"
     controller = C.sliding_mode(model, "tanh")
     target = jax.tree.map(
@@ -92,7 +93,7 @@ def test_smc_on_the_reference_is_inverse_dynamics(config, model):
 
 def test_adaptive_update_follows_eq_4_37(config):
     """One update: τ = K_p q_e + K_d q̇_e at the old gains, gains stepped by Eq. 4-37."""
-    params = C.params_from_config(config.control).adaptive
+    params = convert.controller_params(config.control).adaptive
     controller = C.adaptive_pd()
     state = controller.init(params)
     desired = _reference_sample(config)
@@ -118,7 +119,7 @@ def test_adaptive_update_follows_eq_4_37(config):
 
 
 def test_table_5_4_defaults(config):
-    params = C.params_from_config(config.control)
+    params = convert.controller_params(config.control)
     expected = dict(
         kp_rate=0.1,
         kd_rate=0.01,
@@ -131,5 +132,5 @@ def test_table_5_4_defaults(config):
         np.testing.assert_array_equal(
             getattr(params.adaptive, name), np.full(6, value), err_msg=f"Table 5-4: {name}"
         )
-    smc = C.params_from_config(config.control.model_copy(update={"controller": "smc"}))
+    smc = convert.controller_params(config.control.model_copy(update={"controller": "smc"}))
     assert isinstance(smc, C.SlidingModeParams), "smc params"

@@ -71,7 +71,8 @@ def _compare(path: str, got, want) -> list[str]:
     if isinstance(want, list):
         if len(got) != len(want):
             return [f"{path}: length {len(got)} != {len(want)}"]
-        return [d for i, (g, w) in enumerate(zip(got, want)) for d in _compare(f"{path}[{i}]", g, w)]
+        pairs = enumerate(zip(got, want, strict=True))
+        return [d for i, (g, w) in pairs for d in _compare(f"{path}[{i}]", g, w)]
     if isinstance(want, float) and isinstance(got, (int, float)):
         ok = np.isclose(got, want, rtol=RTOL, atol=ATOL, equal_nan=True)
         return [] if ok else [f"{path}: {got!r} != recorded {want!r}"]

@@ -9,7 +9,7 @@ from hexjax import kinematics as K
 from hexjax.geometry import N_LEGS
 from hexjax.rotations import euler_zyx_to_matrix, matrix_to_euler_zyx
 
-from .helpers import default_config, random_feasible_poses
+from .helpers import default_geometry, random_feasible_poses
 
 LENGTH_TOL = 1e-9  # m
 POSE_TOL = 1e-9  # m and rad
@@ -19,7 +19,7 @@ FD_TOL = 1e-7  # central differences at step 1e-6: error ~1e-10 plus round-off
 
 @pytest.fixture(scope="module")
 def geom():
-    return default_config().geometry
+    return default_geometry()
 
 
 @pytest.fixture(scope="module")

@@ -33,14 +33,14 @@ MJX_STEPS = 30
 
 
 @pytest.fixture(scope="module")
-def plant(config):
-    return P.make_plant(config)
+def plant(config, model):
+    return P.make_hexapod(model, config.servo.torque_limit)
 
 
 @pytest.fixture(scope="module")
-def mj_model(config):
+def mj_model(config, model):
     """MuJoCo C model, Newton solver, dense constraint Jacobian."""
-    m = mujoco.MjModel.from_xml_string(mjcf.build(config))
+    m = mujoco.MjModel.from_xml_string(mjcf.build(model, config.servo.torque_limit))
     m.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
     return m
 
@@ -96,8 +96,8 @@ def test_model_matches_config(config, mj_model):
 
 
 @pytest.mark.timeout(60)
-def test_written_file_loads(config, tmp_path):
-    path = mjcf.write(config, tmp_path / "out")
+def test_written_file_loads(config, model, tmp_path):
+    path = mjcf.write(model, config.servo.torque_limit, tmp_path / "out")
     m = mujoco.MjModel.from_xml_path(str(path))
     assert (m.nq, m.nv, m.nu) == (37, 30, 6), "hinge ×6 + ball ×6 + free: nq, nv; six motors"
 
@@ -209,7 +209,7 @@ def test_plate_pose_is_forward_kinematics_of_cranks(model, plant, mj_model, conf
     assert np.all(np.asarray(info.converged)), "FK converged"
     error = np.abs(np.asarray(solved) - reported)
     position_error = np.max(error[:, :3])
-    angle_error = np.max(error[:, 3:]) * config.geometry_spec.platform_radius
+    angle_error = np.max(error[:, 3:]) * config.geometry.platform_radius
     print(
         f"1 s PD-held motion: loop violation {violation * 1e6:.3f} µm; |FK(q) − plate| "
         f"{position_error * 1e6:.3f} µm, angles {np.degrees(np.max(error[:, 3:])):.2e} deg"

@@ -8,7 +8,8 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
-from hexjax import cli, plan
+from hexjax import cli
+from hexjax.jobs import plan
 from hexjax.config import load_config
 from tests.helpers import DEFAULT_CONFIG
 
@@ -110,19 +111,18 @@ def test_resumed_run_ends_with_the_front_of_an_uninterrupted_run(whole_run, tmp_
 
 
 def test_unreachable_target_is_rejected_naming_the_legs(tiny_config, tmp_path, capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        cli.main(
-            [
-                "plan",
-                "--config",
-                str(tiny_config),
-                "--out",
-                str(tmp_path / "run"),
-                "--target",
-                "0,0,5000,0,0,0",
-            ]
-        )
-    assert exit_info.value.code == 2
+    status = cli.main(
+        [
+            "plan",
+            "--config",
+            str(tiny_config),
+            "--out",
+            str(tmp_path / "run"),
+            "--target",
+            "0,0,5000,0,0,0",
+        ]
+    )
+    assert status == 2
     assert "leg 1" in capsys.readouterr().out
     assert not (tmp_path / "run").exists(), "no run directory for a rejected target"
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from hexjax import dynamics, kinematics, sampled, workspace
+from hexjax.jobs import convert
 
 N_STATES = 256
 # |x|, |y| ≤ 150 mm, |z| ≤ 60 mm, |angles| ≤ 14°: the workspace's edge and past it.
@@ -64,8 +65,8 @@ def test_crank_motion_matches_joint_motion_and_inverse_dynamics(model, branch):
 
 @pytest.mark.parametrize("branch", [1, -1])
 def test_pose_margins_match_workspace(config, branch):
-    geom = config.geometry.replace(branch=branch)
-    limits = workspace.pose_limits(config)
+    geom = convert.geometry(config).replace(branch=branch)
+    limits = convert.pose_limits(config)
     pose, _, _ = _states(branch + 5)
     expected = jax.vmap(lambda p: workspace.pose_margins(geom, limits, p))(pose)
     got = jax.jit(sampled.pose_margins)(geom, limits, pose.T)

@@ -5,10 +5,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax import kinematics as K
+from hexjax.jobs import convert
 from hexjax.rotations import euler_zyx_to_matrix, matrix_to_euler_zyx, skew
 from hexjax.singularity import plucker_matrix, type1_measure, type2_measure
 
-from .helpers import default_config, random_feasible_poses
+from .helpers import default_config, default_geometry, random_feasible_poses
 
 
 def loop_closure(geom, q, pose):
@@ -25,7 +26,7 @@ def twist(pose, delta):
 
 def test_plucker_rows_are_the_twist_derivative_of_the_loop_closure():
     config = default_config()
-    geom, length = config.geometry, config.characteristic_length
+    geom, length = convert.geometry(config), config.characteristic_length
     for pose in random_feasible_poses(10, seed=4):
         q = K.inverse_kinematics(geom, pose)
         dphi = jax.jacfwd(lambda d, q=q, pose=pose: loop_closure(geom, q, twist(pose, d)))(
@@ -40,7 +41,7 @@ def test_plucker_rows_are_the_twist_derivative_of_the_loop_closure():
 
 
 def test_type1_measure_is_the_normalised_dphi_dq():
-    geom = default_config().geometry
+    geom = default_geometry()
     for pose in random_feasible_poses(10, seed=5):
         q = K.inverse_kinematics(geom, pose)
         diag = jnp.diag(jax.jacfwd(lambda qq, pose=pose: loop_closure(geom, qq, pose))(q))
@@ -54,7 +55,7 @@ def test_type1_measure_is_the_normalised_dphi_dq():
 
 
 def test_type1_measure_vanishes_where_a_leg_stretches_out():
-    geom = default_config().geometry
+    geom = default_geometry()
     # Raise the plate until the first leg loses reach: margin and type I measure go to 0 together.
     heights = jnp.linspace(0.0, float(geom.rod_length + geom.crank_length), 4001)
     margins = jax.vmap(lambda z: jnp.min(K.ik_margin(geom, jnp.array([0, 0, z, 0, 0, 0.0]))))(
@@ -80,7 +81,7 @@ def vertical_rod_geometry(geom):
 def test_type2_measure_vanishes_at_a_parallel_singularity():
     config = default_config()
     length = config.characteristic_length
-    geom = vertical_rod_geometry(config.geometry)
+    geom = vertical_rod_geometry(convert.geometry(config))
     np.testing.assert_allclose(
         K.inverse_kinematics(geom, jnp.zeros(6)), 0.0, atol=1e-12, err_msg="cranks level at home"
     )

@@ -15,6 +15,7 @@ from numpy.testing import assert_allclose, assert_array_less
 from scipy.interpolate import BSpline as ScipyBSpline
 
 from hexjax import dynamics, kinematics, trajectory
+from hexjax.jobs import convert
 from tests.helpers import default_config
 
 N_SAMPLES = 64
@@ -39,7 +40,7 @@ def random_decision(seed: int, interval=(0.05, 1.0)) -> jax.Array:
 @functools.lru_cache
 def model_and_limits():
     config = default_config()
-    return dynamics.build_model(config), trajectory.motion_limits(config)
+    return convert.model(config), convert.motion_limits(config)
 
 
 @functools.partial(jax.jit, static_argnames="n")

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from hexjax import cli, workspace
+from hexjax.jobs import convert
 
 from .helpers import default_config
 
@@ -20,7 +21,7 @@ THESIS_TOLERANCE = 0.10  # relative, per bound
 @pytest.fixture(scope="module")
 def setup():
     config = default_config()
-    return config.geometry, workspace.pose_limits(config)
+    return convert.geometry(config), convert.pose_limits(config)
 
 
 @pytest.fixture(scope="module")

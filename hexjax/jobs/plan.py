@@ -28,10 +28,14 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax import mopso, plots, trajectory
-from hexjax.dynamics import Model, build_model
+from hexjax.config import Config, with_overlay
+from hexjax.dynamics import Model
+from hexjax.errors import UnreachablePoseError
+from hexjax.jobs import convert
 from hexjax.kinematics import check_reachable
+from hexjax.motion import Motion
 from hexjax.runs import write_json
-from hexjax.trajectory import OBJECTIVE_NAMES, Margins, Motion, MotionLimits
+from hexjax.trajectory import OBJECTIVE_NAMES, Margins, MotionLimits
 
 CHECKPOINT = "checkpoint.npz"
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -92,13 +96,17 @@ class Plan(NamedTuple):
 
 
 def with_overrides(
-    config,
+    config: Config,
     *,
     target_mm_deg=None,
     n_particles: int | None = None,
     n_iterations: int | None = None,
-):
-    """``config`` with another target pose (mm, deg) or budget in its planner section."""
+) -> Config:
+    """``config`` with another target pose (mm, deg) or budget in its planner section.
+
+    Raises:
+      ConfigError: naming the planner field and its allowed range (e.g. ``n_particles``).
+    """
     updates = {}
     if target_mm_deg is not None:
         keys = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
@@ -107,26 +115,28 @@ def with_overrides(
         updates["n_particles"] = n_particles
     if n_iterations is not None:
         updates["n_iterations"] = n_iterations
-    planner = config.planner.to_yaml_dict() | updates
-    return config.model_copy(update={"planner": type(config.planner).model_validate(planner)})
+    return with_overlay(config, {"planner": updates} if updates else {})
 
 
 @functools.lru_cache(maxsize=8)
-def planning_problem(config) -> Planning:
+def planning_problem(config: Config) -> Planning:
     """The planning problem of ``config.planner`` (cached: one compilation per config).
 
     The swarm is dealt out over every device of JAX's default backend: on a CPU, one per
     core after `hexjax.xla_cpu.one_device_per_core`, as `hexjax plan` calls it.
 
     Raises:
-      UnreachablePoseError: if a leg cannot reach the start or the target pose.
+      UnreachablePoseError: a leg cannot reach the start or the target pose (named).
     """
     spec = config.planner
-    model = build_model(config)
+    model = convert.model(config)
     start, end = spec.start.array(), spec.target.array()
-    for pose in (start, end):
-        check_reachable(model.geometry, pose)
-    limits = trajectory.motion_limits(config)
+    for name, pose in (("start", start), ("target", end)):
+        try:
+            check_reachable(model.geometry, pose)
+        except UnreachablePoseError as err:
+            raise UnreachablePoseError(f"planner.{name}: {err}") from None
+    limits = convert.motion_limits(config)
     lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
     problem = trajectory.problem(
         model,
@@ -197,7 +207,7 @@ def checkpoint_seed(out: str | Path) -> int:
 
 
 def run(
-    config,
+    config: Config,
     out: str | Path,
     seed: int = 0,
     *,
@@ -207,7 +217,7 @@ def run(
     """Plans the motion of ``config.planner`` and writes the run directory ``out``.
 
     Args:
-      config: a `hexjax.config.Config`.
+      config: the validated config.
       out: existing run directory.
       seed: PRNG seed; with ``resume`` the checkpoint's seed is used.
       resume: continue from ``out/checkpoint.npz``.
@@ -239,7 +249,7 @@ def run(
         callback=on_chunk,
         chunk=spec.checkpoint_every,
         state=state,
-        **spec.mopso.model_dump(),
+        **convert.mopso_params(spec.mopso),
     )
     index = pick_index(front.F, spec.weights)
     motion, objectives, margins = recheck(planning, front.X[index], spec.check_step)

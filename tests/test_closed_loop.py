@@ -1,11 +1,9 @@
-"""Closed loop: tracking, robustness to mass, chattering, divergence, adaptive-law quadrature,
-summary files, cases, and a short run on the MJX plant.
+"""The closed loop on the analytic plant: tracking, robustness to mass, chattering, divergence,
+adaptive-law quadrature, sensors, and the run files written from a rollout.
 
-The analytic runs share one compile: a vmapped batch over (plant mass, controller params,
-scenario) along the case-1 path.
+The runs share one compile: a vmapped batch over (plant mass, controller params, scenario)
+along the case-1 path.
 """
-
-import json
 
 import jax
 import jax.numpy as jnp
@@ -14,15 +12,14 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
+from hexjax import closed_loop as CL
 from hexjax import control as C
-from hexjax import mjx_plant
-from hexjax import simulate as S
-from hexjax.config import ConfigError
+from hexjax.jobs import convert
+from hexjax.jobs import simulate_report as report
 from hexjax.kinematics import UnreachablePoseError
 
-from .helpers import DEFAULT_CONFIG, ROOT
+from .helpers import thesis_path
 
-CASES = ROOT / "configs" / "cases"
 DT = 1e-3  # s
 THESIS_WORST_RMSE_MM = 0.4319  # case 1, Y axis (thesis Table 5-5)
 MASS_FACTOR = 5.0  # case 2
@@ -31,22 +28,8 @@ BOUNDED_ERROR_MM = 20.0  # the 5 Mp run's worst max position error must stay bel
 # K(t) − K(0) from the scan against quadratures of the logged errors, relative to its range:
 EULER_TOL = 1e-6  # the controller's own rule (forward Euler); rounding of 10⁴ sums onto K ≈ 5
 TRAPEZOID_TOL = 2e-2  # an independent rule; differs by O(dt) where q̇_e chatters
-GRADIENT_TOL = 1e-5  # forward-mode derivative against central differences, relative
 SUMMARY_TOL = 1e-7  # summary.json against trajectory.csv, relative
-MJX_DURATION = 0.2  # s
-MJX_ERROR_TOL_MM = 1.0  # worst max error on the MJX plant over MJX_DURATION
 RUNS = ("nominal", "5 Mp", "unstable")
-
-
-def _thesis_path(config, scale, duration=10.0):
-    cfg = config.model_copy(
-        update={
-            "simulation": config.simulation.model_copy(
-                update={"reference_scale": scale, "duration": duration}
-            )
-        }
-    )
-    return S.build_reference(cfg)
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +37,7 @@ def case1_path(config):
     """The thesis test path, shrunk to 0.8 if the current geometry cannot reach it whole."""
     for scale in (1.0, 0.8):
         try:
-            return scale, _thesis_path(config, scale)
+            return scale, thesis_path(config, scale)
         except UnreachablePoseError:
             continue
     pytest.fail("the thesis test path at 0.8 of its size is out of reach")
@@ -64,8 +47,8 @@ def case1_path(config):
 def runs(config, model, case1_path):
     """Nominal ASMC, ASMC on a 5 Mp plant with disturbance, and a deliberately unstable set."""
     _, desired = case1_path
-    params = C.params_from_config(config.control)
-    scenario = S.scenario_from_config(config)
+    params = convert.controller_params(config.control)
+    scenario = convert.scenario(config)
     # 5 Mp needs 14 N·m on this path against the servo's 8.4 N·m, and its model error reaches
     # ~11 N·m: saturation lifted and the switching gain set above that bound (the SMC design
     # rule, K > |Δτ|), so that the run tests robustness to the mass, not the servo's size.
@@ -82,9 +65,9 @@ def runs(config, model, case1_path):
     @jax.jit
     def batch(masses, params, scenarios, desired):
         def one(mass, p, scenario):
-            plant = S.analytic_plant(model.replace(platform_mass=mass))
+            plant = CL.analytic_plant(model.replace(platform_mass=mass))
             controller = C.make_controller(model, "asmc", config.control.switching)
-            return S.closed_loop(plant, controller, p, desired, scenario, jax.random.key(0), DT)
+            return CL.closed_loop(plant, controller, p, desired, scenario, jax.random.key(0), DT)
 
         return jax.vmap(one)(masses, params, scenarios)
 
@@ -95,7 +78,7 @@ def runs(config, model, case1_path):
 
 
 def _summary(case1_path, rollout):
-    return S.summarize(jax.tree.map(np.asarray, case1_path[1]), rollout, DT)
+    return report.summarize(jax.tree.map(np.asarray, case1_path[1]), rollout, DT)
 
 
 @pytest.mark.timeout(240)
@@ -113,7 +96,7 @@ def test_asmc_tracks_the_case1_path(case1_path, runs):
 def test_five_times_plate_mass_stays_bounded(case1_path, runs):
     summary = _summary(case1_path, runs["5 Mp"])
     assert not summary["diverged"], f"5 Mp run diverged at {summary['diverged_at_s']} s"
-    worst = max(summary["max_error"][k] for k in S.AXIS_KEYS[:3])
+    worst = max(summary["max_error"][k] for k in report.AXIS_KEYS[:3])
     assert worst < BOUNDED_ERROR_MM, f"5 Mp worst max position error {worst:.3f} mm"
 
 
@@ -144,7 +127,7 @@ def test_adaptive_gains_match_direct_quadrature(config, case1_path, runs):
     )
     p = scipy.linalg.solve_continuous_lyapunov(d.T, -spec.lyapunov_weight * np.eye(12))
     weighted = q_e @ p[6:, :6].T + q_e_dot @ p[6:, 6:].T
-    t = np.asarray(desired.time)
+    t = np.asarray(desired.t)
     for name, rate, error, gains in [
         ("K_p", spec.kp_rate, q_e, trace.kp),
         ("K_d", spec.kd_rate, q_e_dot, trace.kd),
@@ -168,14 +151,14 @@ def test_adaptive_gains_match_direct_quadrature(config, case1_path, runs):
 @pytest.mark.timeout(240)
 def test_sign_smc_chatters_more_than_asmc(config, model, case1_path, runs):
     _, desired = case1_path
-    params = C.params_from_config(config.control).sliding
+    params = convert.controller_params(config.control).sliding
     run = jax.jit(
-        lambda p, desired: S.closed_loop(
-            S.analytic_plant(model),
+        lambda p, desired: CL.closed_loop(
+            CL.analytic_plant(model),
             C.sliding_mode(model, "sign"),
             p,
             desired,
-            S.scenario_from_config(config),
+            convert.scenario(config),
             jax.random.key(0),
             DT,
         )
@@ -192,18 +175,20 @@ def test_summary_equals_trajectory_csv(case1_path, runs, tmp_path):
     desired = jax.tree.map(np.asarray, desired)
     for name in ("nominal", "unstable"):
         rollout = runs[name]
-        result = S.RunResult(desired, rollout, DT, S.summarize(desired, rollout, DT), 0.0, 0.0)
+        result = report.RunResult(
+            desired, rollout, DT, report.summarize(desired, rollout, DT), 0.0, 0.0
+        )
         out = tmp_path / name.replace(" ", "")
         out.mkdir()
-        summary = S.write_run(out, result, name)
+        summary = report.write_run(out, result, name)
         table = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
-        assert len(table) == desired.time.shape[0], "one row per control step"
+        assert len(table) == desired.t.shape[0], "one row per control step"
         steps = int(round(summary["diverged_at_s"] / DT)) if summary["diverged"] else len(table)
         rows = table[:steps]
         for k, axis in enumerate(("x", "y", "z", "roll", "pitch", "yaw")):
             scale = 1e3 if k < 3 else 180 / np.pi
             error = (rows[axis] - rows[f"{axis}_des"]) * scale
-            key = S.AXIS_KEYS[k]
+            key = report.AXIS_KEYS[k]
             for metric, value in (
                 ("rmse", np.sqrt(np.mean(error**2))),
                 ("max_error", np.max(np.abs(error))),
@@ -219,115 +204,19 @@ def test_summary_equals_trajectory_csv(case1_path, runs, tmp_path):
             assert (out / f"{png}.png").stat().st_size > 0, f"{png}.png written"
 
 
-def test_cases_load_and_case4_needs_planner_output(tmp_path, monkeypatch):
-    names = [name for _, names, _ in S.CASE_TABLES for name in names]
-    assert len(names) == 8, "eight cases"
-    cases = {name: S.configure(DEFAULT_CONFIG, case=CASES / f"{name}.yaml") for name in names}
-    assert cases["case2-5mp"][0].simulation.plant.platform_mass_scale == MASS_FACTOR, "5 Mp"
-    assert cases["case3-smc"][0].control.controller == "smc", "case 3 SMC"
-    monkeypatch.chdir(tmp_path)  # no runs/plan/ here
-    with pytest.raises(FileNotFoundError, match="hexjax plan"):
-        S.build_reference(cases["case4"][0])
-    with pytest.raises(ConfigError):
-        S.configure(DEFAULT_CONFIG, controller_params=tmp_path / "missing.yaml")
-
-
-def test_unreachable_path_is_an_error_at_the_edge(config):
-    with pytest.raises(UnreachablePoseError, match="leaves the reachable workspace at t ="):
-        _thesis_path(config, scale=10.0, duration=1.0)
-
-
-def test_reference_csv_round_trip(config, tmp_path):
-    """A CSV of the thesis path gives the thesis path's reference (spline of 1 kHz samples)."""
-    desired = _thesis_path(config, 0.5, duration=2.0)
-    rows = np.column_stack([desired.time, desired.pose])
-    path = tmp_path / "path.csv"
-    np.savetxt(path, rows, delimiter=",", header="t,x,y,z,roll,pitch,yaw", comments="")
-    cfg, _ = S.configure(DEFAULT_CONFIG, reference_csv=path)
-    cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"duration": 2.0})})
-    again = S.build_reference(cfg)
-    np.testing.assert_allclose(again.q, desired.q, atol=1e-9, err_msg="q_d from CSV")
-    np.testing.assert_allclose(again.q_dot, desired.q_dot, atol=1e-5, err_msg="q̇_d from CSV")
-
-
-@pytest.mark.timeout(300)
-def test_asmc_on_the_mjx_plant(config, model):
-    desired = _thesis_path(config, 0.5, duration=MJX_DURATION)
-    plant = mjx_plant.make_plant(config, timestep=DT)
-    run = jax.jit(
-        lambda p, desired: S.closed_loop(
-            S.mjx_plant_of(plant),
-            C.make_controller(model, "asmc", config.control.switching),
-            p,
-            desired,
-            S.scenario_from_config(config),
-            jax.random.key(0),
-            DT,
-        )
-    )
-    rollout = jax.tree.map(np.asarray, run(C.params_from_config(config.control), desired))
-    summary = S.summarize(jax.tree.map(np.asarray, desired), rollout, DT)
-    assert not summary["diverged"], f"MJX run diverged at {summary['diverged_at_s']} s"
-    worst = max(summary["max_error"][k] for k in S.AXIS_KEYS[:3])
-    assert worst < MJX_ERROR_TOL_MM, f"MJX worst max position error {worst:.3f} mm"
-
-
-@pytest.mark.timeout(240)
-def test_closed_loop_is_differentiable_in_the_gains(config, model):
-    """d(mean squared position error)/d(switching gain) by forward mode, against differences."""
-    desired = _thesis_path(config, 1.0, duration=0.2)
-    params = C.params_from_config(config.control)
-    scenario = S.scenario_from_config(config)._replace(disturbance_amplitude=jnp.asarray(0.5))
-    controller = C.make_controller(model, "asmc", config.control.switching)
-
-    def loss(gain):
-        p = params._replace(sliding=params.sliding._replace(switching_gain=jnp.full(6, gain)))
-        rollout = S.closed_loop(
-            S.analytic_plant(model), controller, p, desired, scenario, jax.random.key(0), DT
-        )
-        return jnp.mean((rollout.trace.pose[:, :3] - desired.pose[:, :3]) ** 2)
-
-    # One compile: the forward-mode pass gives the loss too, for the differences.
-    loss_and_slope = jax.jit(lambda g: jax.jvp(loss, (g,), (jnp.ones_like(g),)))
-    gain, step = jnp.asarray(1.0), 1e-4
-    _, slope = loss_and_slope(gain)
-    numeric = (loss_and_slope(gain + step)[0] - loss_and_slope(gain - step)[0]) / (2 * step)
-    assert slope < 0, "a larger switching gain lowers the error under disturbance"
-    assert float(slope) == pytest.approx(float(numeric), rel=GRADIENT_TOL), "∂loss/∂K"
-
-
-@pytest.mark.timeout(240)
-def test_cli_simulate_writes_the_run(tmp_path):
-    from hexjax import cli
-
-    case = tmp_path / "short.yaml"
-    case.write_text(f"base: {DEFAULT_CONFIG}\ntitle: short\nsimulation:\n  duration_s: 0.2\n")
-    params = tmp_path / "params.yaml"
-    params.write_text("control:\n  kp_initial_N_m_rad: 7\n")
-    out = tmp_path / "run"
-    argv = ["simulate", "--case", str(case), "--controller-params", str(params), "--out", str(out)]
-    assert cli.main(argv) == 0, "hexjax simulate exit status"
-    summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["rmse"]) == set(S.AXIS_KEYS), "summary axes"
-    assert summary["diverged"] is False, "short nominal run"
-    rows = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
-    assert len(rows) == 200 and rows["kp1"][0] == 7.0, "trajectory.csv rows and K_p(0) override"
-    assert (out / "manifest.json").exists() and (out / "config.yaml").exists(), "run directory"
-
-
 def test_encoders_quantise_and_add_noise(config):
-    scenario = S.scenario_from_config(config)
-    reading = S.PlantReading(
+    scenario = convert.scenario(config)
+    reading = CL.PlantReading(
         pose=jnp.zeros(6),
         q=jnp.linspace(-0.5, 0.5, 6),
         q_dot=jnp.ones(6),
         healthy=jnp.asarray(True),
     )
     noise = jax.random.normal(jax.random.key(0), (2, 6))
-    ideal = S.encoders(scenario, reading, noise)
+    ideal = CL.encoders(scenario, reading, noise)
     np.testing.assert_array_equal(ideal.q, reading.q, err_msg="ideal encoder angles")
     resolution = 2 * np.pi / 4096  # a 12-bit encoder
-    coarse = S.encoders(scenario._replace(encoder_resolution=resolution), reading, noise)
+    coarse = CL.encoders(scenario._replace(encoder_resolution=resolution), reading, noise)
     np.testing.assert_allclose(
         coarse.q,
         resolution * np.round(np.asarray(reading.q) / resolution),
@@ -337,6 +226,6 @@ def test_encoders_quantise_and_add_noise(config):
     )
     sigma = 1e-3
     noisy = jax.vmap(
-        lambda z: S.encoders(scenario._replace(encoder_noise=sigma), reading, z).q - reading.q
+        lambda z: CL.encoders(scenario._replace(encoder_noise=sigma), reading, z).q - reading.q
     )(jax.random.normal(jax.random.key(1), (4000, 2, 6)))
     assert np.std(noisy) == pytest.approx(sigma, rel=0.05), "angle noise σ"

@@ -1,0 +1,231 @@
+"""The closed loop: a controller on a plant along a desired motion, one `lax.scan` (SPEC §7).
+
+Each control step (1 ms, thesis: Simulink ode4): read the plant, pass the reading through the
+crank encoders (quantisation, noise), compute the controller's torque, saturate it at the
+servo's torque limit, and advance the plant by one step under it plus the disturbance
+`τ_d(t) = A sin(2π t / T)` on every servo (added to the actuator torque, as thesis Case 1).
+A `Plant` is three pure functions of its state: `analytic_plant` (RK4 on `hexjax.dynamics`,
+`hexjax.integrate`) here, the MuJoCo one in `hexjax.mjx_plant.closed_loop_plant`.
+
+Divergence: the scan carries a flag. A step whose crank error exceeds the bound, whose torque
+is not finite, or whose next state is not finite or leaves the reachable set, marks the run
+diverged at that time; from then on the plant and controller states are frozen (`jnp.where`),
+so a diverged run ends with the last healthy state, never with NaN, and reports the time.
+
+`closed_loop` is one pure function of one run: jit it, vmap it over parameter sets or keys,
+differentiate it in the controller's params.
+"""
+
+import functools
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from hexjax import control, integrate, kinematics
+from hexjax.dynamics import Model
+from hexjax.motion import Motion
+
+__all__ = [
+    "Plant",
+    "PlantReading",
+    "Rollout",
+    "Scenario",
+    "Trace",
+    "analytic_plant",
+    "closed_loop",
+    "disturbance",
+    "encoders",
+]
+
+
+class PlantReading(NamedTuple):
+    """What the plant's sensors read at one instant.
+
+    Attributes:
+      pose: (6,) plate pose as a 6-DOF body sensor reads it, SI.
+      q: (6,) crank angles, rad.
+      q_dot: (6,) crank speeds, rad/s.
+      healthy: () bool, state finite and every leg within reach.
+    """
+
+    pose: jax.Array
+    q: jax.Array
+    q_dot: jax.Array
+    healthy: jax.Array
+
+
+class Plant(NamedTuple):
+    """A plant as pure functions of its state (an `integrate.State` or an `mjx.Data`).
+
+    Attributes:
+      init: (pose (6,), pose_dot (6,)) -> state.
+      step: (state, tau (6,) N·m, tau_dist (6,) N·m, dt s) -> state one step later.
+      read: state -> `PlantReading`.
+    """
+
+    init: Callable[[jax.Array, jax.Array], Any]
+    step: Callable[[Any, jax.Array, jax.Array, float], Any]
+    read: Callable[[Any], PlantReading]
+
+
+def analytic_plant(model: Model) -> Plant:
+    """The analytic model of `hexjax.dynamics` integrated by RK4; starts at the given state."""
+    geom = model.geometry
+
+    def read(state):
+        q, q_dot = jax.jvp(
+            lambda x: kinematics.inverse_kinematics(geom, x), (state.pose,), (state.pose_dot,)
+        )
+        healthy = jnp.all(jnp.isfinite(q_dot)) & jnp.all(kinematics.ik_margin(geom, state.pose) > 0)
+        return PlantReading(state.pose, q, q_dot, healthy)
+
+    return Plant(
+        init=integrate.State,
+        step=lambda state, tau, tau_dist, dt: integrate.step(model, state, tau, dt, tau_dist),
+        read=read,
+    )
+
+
+class Scenario(NamedTuple):
+    """Conditions of a run besides plant and controller; every field a () array leaf, SI.
+
+    Attributes:
+      torque_limit: servo saturation, N·m.
+      disturbance_amplitude: A of τ_d = A sin(2π t / T) on every servo, N·m.
+      disturbance_period: T, s.
+      encoder_resolution: angle quantisation step, rad; 0 for none.
+      encoder_noise: σ of Gaussian noise on the angles, rad.
+      speed_noise: σ of Gaussian noise on the speeds, rad/s.
+      divergence_error: crank error |q_e| beyond which the run counts as diverged, rad.
+    """
+
+    torque_limit: jax.Array
+    disturbance_amplitude: jax.Array
+    disturbance_period: jax.Array
+    encoder_resolution: jax.Array
+    encoder_noise: jax.Array
+    speed_noise: jax.Array
+    divergence_error: jax.Array
+
+
+def disturbance(scenario: Scenario, t: jax.Array) -> jax.Array:
+    """(6,) τ_d(t) = A sin(2π t / T) on every servo, N·m."""
+    value = scenario.disturbance_amplitude * jnp.sin(2 * jnp.pi * t / scenario.disturbance_period)
+    return jnp.full(control.N_JOINTS, value)
+
+
+def encoders(scenario: Scenario, reading: PlantReading, noise: jax.Array) -> control.Measurement:
+    """The controller's measurement: angles quantised, angles and speeds with noise.
+
+    Args:
+      scenario: sensor resolution and noise levels.
+      reading: the plant's state.
+      noise: (2, 6) standard normal draws, for the angles and the speeds.
+    """
+    resolution = scenario.encoder_resolution
+    step = jnp.where(resolution > 0, resolution, 1.0)
+    q = jnp.where(resolution > 0, step * jnp.round(reading.q / step), reading.q)
+    return control.Measurement(
+        q=q + scenario.encoder_noise * noise[0],
+        q_dot=reading.q_dot + scenario.speed_noise * noise[1],
+    )
+
+
+class Trace(NamedTuple):
+    """One run sampled at the control steps t_k = k dt (leading axis N).
+
+    Attributes:
+      pose: (N, 6) plate pose read at t_k, SI.
+      q: (N, 6) crank angles, rad.
+      q_dot: (N, 6) crank speeds, rad/s.
+      tau: (N, 6) torque applied over [t_k, t_k + dt) (saturated), N·m.
+      kp: (N, 6) diagonal of K_p(t_k), N·m/rad (zeros without an adaptive term).
+      kd: (N, 6) diagonal of K_d(t_k), N·m·s/rad.
+    """
+
+    pose: jax.Array
+    q: jax.Array
+    q_dot: jax.Array
+    tau: jax.Array
+    kp: jax.Array
+    kd: jax.Array
+
+
+class Rollout(NamedTuple):
+    """A closed-loop run.
+
+    Attributes:
+      trace: the `Trace`; after divergence it repeats the last healthy state.
+      diverged: () bool.
+      diverged_step: () int, the step k at which it diverged; N if it did not.
+    """
+
+    trace: Trace
+    diverged: jax.Array
+    diverged_step: jax.Array
+
+
+def closed_loop(
+    plant: Plant,
+    controller: control.Controller,
+    params: Any,
+    desired: Motion,
+    scenario: Scenario,
+    key: jax.Array,
+    dt: float,
+) -> Rollout:
+    """Run a controller on a plant along a desired motion, as one `lax.scan`.
+
+    The plant starts at the desired pose and velocity of t = 0.
+
+    Args:
+      plant: the plant.
+      controller: the controller.
+      params: its params pytree.
+      desired: the desired `Motion` at the N control steps (no torques needed).
+      scenario: disturbance, sensors, saturation, divergence bound.
+      key: PRNG key of the sensor noise.
+      dt: control step, s.
+
+    Returns:
+      the `Rollout`.
+    """
+    num_steps = desired.t.shape[0]
+    state = plant.init(desired.pose[0], desired.pose_dot[0])
+    carry = (state, plant.read(state), controller.init(params), jnp.asarray(False), num_steps)
+
+    def body(carry, inputs):
+        state, reading, ctrl_state, diverged, diverged_step = carry
+        target, k, noise = inputs
+        measurement = encoders(scenario, reading, noise)
+        tau, ctrl_next = controller.update(params, ctrl_state, measurement, target, dt)
+        tau = jnp.clip(tau, -scenario.torque_limit, scenario.torque_limit)
+        state_next = plant.step(state, tau, disturbance(scenario, k * dt), dt)
+        reading_next = plant.read(state_next)
+        error = jnp.max(jnp.abs(kinematics.wrap_angle(target.reference.q - reading.q)))
+        failed = (
+            (error > scenario.divergence_error)
+            | ~jnp.all(jnp.isfinite(tau))
+            | ~reading_next.healthy
+        )
+        stop = diverged | failed
+        keep = functools.partial(jax.tree.map, lambda new, old: jnp.where(stop, old, new))
+        diverged_step = jnp.where(failed & ~diverged, k, diverged_step)
+        kp, kd = control.gain_diagonals(ctrl_state)
+        out = Trace(reading.pose, reading.q, reading.q_dot, tau, kp, kd)
+        carry = (
+            keep(state_next, state),
+            keep(reading_next, reading),
+            keep(ctrl_next, ctrl_state),
+            stop,
+            diverged_step,
+        )
+        return carry, out
+
+    targets = controller.targets(desired)
+    noise = jax.random.normal(key, (num_steps, 2, control.N_JOINTS), dtype=desired.q.dtype)
+    inputs = (targets, jnp.arange(num_steps), noise)
+    (_, _, _, diverged, diverged_step), trace = jax.lax.scan(body, carry, inputs)
+    return Rollout(trace, diverged, diverged_step)

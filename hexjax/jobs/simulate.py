@@ -1,0 +1,231 @@
+"""The simulate job: a config (a case on a base, overrides) in, a closed-loop run out.
+
+`configure` builds the `Config` of one run, `run_config` simulates it (one compiled
+`hexjax.closed_loop.closed_loop`, shared by every run of the same shapes), and `run_cases`
+runs the thesis's cases into one report (`hexjax.jobs.simulate_report`).
+"""
+
+import functools
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax import closed_loop, control, mjx_plant, plots, reference
+from hexjax.config import Config, ConfigError, load_case, load_config, read_yaml, with_overlay
+from hexjax.errors import InputError
+from hexjax.jobs import convert
+from hexjax.jobs.simulate_report import (
+    CASE_TABLES,
+    RunResult,
+    servo_signals,
+    summarize,
+    write_report,
+    write_run,
+)
+from hexjax.motion import Motion
+from hexjax.runs import write_json
+
+__all__ = ["RunResult", "build_reference", "case_path", "configure", "run_cases", "run_config"]
+
+
+@functools.partial(jax.jit, static_argnames=("plant_kind", "controller_kind", "switching", "dt"))
+def _rollout(
+    plant_arg,
+    nominal,
+    params,
+    desired,
+    scenario,
+    key,
+    *,
+    plant_kind,
+    controller_kind,
+    switching,
+    dt,
+):
+    """`closed_loop` jitted with plant and nominal model as arguments, so runs share a compile."""
+    if plant_kind == "analytic":
+        plant = closed_loop.analytic_plant(plant_arg)
+    else:
+        plant = mjx_plant.closed_loop_plant(plant_arg)
+    controller = control.make_controller(nominal, controller_kind, switching)
+    return closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt)
+
+
+def build_reference(config: Config) -> Motion:
+    """The desired motion of a run, checked for reach: the config's `simulation.reference`.
+
+    "thesis" is the Chapter 5.2 test path (amplitudes × `reference_scale`); anything else a
+    CSV of poses, interpolated and held at its last pose; the run lasts the config's duration
+    or the CSV's, whichever is longer.
+
+    Raises:
+      InputError: the CSV is missing (for case 4: it needs `hexjax plan` output).
+      kinematics.UnreachablePoseError: the path leaves the reachable workspace.
+    """
+    sim = config.simulation
+    dt = sim.time_step
+    if sim.reference == "thesis":
+        times = jnp.arange(round(sim.duration / dt)) * dt
+        path_at = lambda t: reference.thesis_test_path(t, sim.reference_scale)
+        poses = reference.sample_path(path_at, times)
+    else:
+        path = Path(sim.reference)
+        if not path.exists():
+            raise InputError(
+                f"reference {path} does not exist: a planned path needs `hexjax plan` output "
+                "(its trajectory.csv), or pass --reference CSV with columns t, x, y, z, roll, "
+                "pitch, yaw (SI)"
+            )
+        sample_times, sample_poses = reference.read_pose_csv(path)
+        end = max(sim.duration, float(sample_times[-1] - sample_times[0]))
+        times = sample_times[0] + np.arange(round(end / dt)) * dt
+        poses = reference.interpolate_poses(sample_times, sample_poses, times)
+    geom = convert.geometry(config)
+    desired = reference.joint_reference(geom, jnp.asarray(times), *map(jnp.asarray, poses))
+    reference.check_path_reachable(geom, desired)
+    return desired
+
+
+CASE_DIR = Path("configs/cases")
+
+
+def case_path(case: str | Path) -> Path:
+    """A case file: `case` itself if it is a file, else `configs/cases/<case>.yaml`."""
+    path = Path(case)
+    return path if path.is_file() else CASE_DIR / f"{case}.yaml"
+
+
+def configure(
+    config: str | Path,
+    *,
+    case: str | Path | None = None,
+    reference_csv: str | Path | None = None,
+    controller_params: str | Path | None = None,
+    plant: str | None = None,
+) -> tuple[Config, str]:
+    """The config of one run, and its title: a base config, a case on it, then overrides.
+
+    Args:
+      config: base config YAML.
+      case: case name or file (see `hexjax.config.load_case`); none: the base config as it is.
+      reference_csv: a pose CSV to track instead of the case's path.
+      controller_params: YAML file of a `control:` section overriding the controller's
+        parameters (as the tuning job writes them).
+      plant: "analytic" or "mjx", instead of the case's plant.
+
+    Raises:
+      ConfigError: unreadable files or an invalid result.
+    """
+    if case is None:
+        cfg, title = load_config(config), "ASMC, nominal analytic plant"
+    else:
+        cfg, title = load_case(case_path(case), config)
+    overlay: dict[str, Any] = {}
+    if controller_params is not None:
+        params = read_yaml(controller_params)
+        if not isinstance(params, dict) or set(params) - {"control"}:
+            raise ConfigError(f"{controller_params}: expected only a `control:` section")
+        overlay.update(params)
+    simulation: dict[str, Any] = {}
+    if reference_csv is not None:
+        simulation["reference"] = str(reference_csv)
+    if plant is not None:
+        simulation["plant"] = {"kind": plant}
+    if simulation:
+        overlay["simulation"] = simulation
+    return with_overlay(cfg, overlay), title
+
+
+def run_config(config: Config, seed: int = 0) -> RunResult:
+    """Simulate what a config describes: its controller on its plant along its reference."""
+    sim = config.simulation
+    desired = build_reference(config)
+    plant_model = convert.plant_model(config)
+    if sim.plant.kind == "mjx":
+        torque_limit = config.servo.torque_limit
+        plant_arg = mjx_plant.make_hexapod(plant_model, torque_limit, timestep=sim.time_step)
+    else:
+        plant_arg = plant_model
+    args = (
+        plant_arg,
+        convert.model(config),
+        convert.controller_params(config.control),
+        desired,
+        convert.scenario(config),
+        jax.random.PRNGKey(seed),
+    )
+    static = dict(
+        plant_kind=sim.plant.kind,
+        controller_kind=config.control.controller,
+        switching=config.control.switching,
+        dt=sim.time_step,
+    )
+    start = time.perf_counter()
+    compiled = _rollout.lower(*args, **static).compile()
+    compile_s = time.perf_counter() - start
+    start = time.perf_counter()
+    rollout = jax.block_until_ready(compiled(*args))
+    run_s = time.perf_counter() - start
+    desired, rollout = jax.tree.map(np.asarray, (desired, rollout))
+    return RunResult(
+        desired,
+        rollout,
+        sim.time_step,
+        summarize(desired, rollout, sim.time_step),
+        compile_s,
+        run_s,
+    )
+
+
+def run_cases(
+    config: str | Path,
+    out: Path,
+    *,
+    plant: str | None = None,
+    seed: int = 0,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[dict[str, dict], dict[str, str]]:
+    """Run every case of `CASE_TABLES` into `out/<case>/`, then write `out/report.md`.
+
+    A case that cannot run (case 4 without `hexjax plan` output, a path out of reach) is
+    reported, not fatal.
+
+    Args:
+      config: base config YAML of every case.
+      out: report folder.
+      plant: "analytic" or "mjx" for every case; none: each case's own.
+      seed: sensor-noise seed.
+      progress: called with each case name before it runs.
+
+    Returns:
+      case name -> summary of those that ran, and case name -> why the others did not.
+    """
+    summaries, problems, servo1 = {}, {}, {}
+    for _, names, _ in CASE_TABLES:
+        for name in names:
+            if progress is not None:
+                progress(name)
+            try:
+                cfg, title = configure(config, case=name, plant=plant)
+                result = run_config(cfg, seed)
+            except InputError as err:
+                problems[name] = str(err)
+                continue
+            case_out = Path(out) / name
+            case_out.mkdir(parents=True, exist_ok=True)
+            cfg.dump(case_out / "config.yaml")
+            summaries[name] = write_run(case_out, result, title)
+            if name.startswith("case3"):
+                servo1[title] = (result.desired.t, servo_signals(result, 0))
+    if len(servo1) == 2:
+        (t, _), *_ = servo1.values()
+        signals = {title: run for title, (_, run) in servo1.items()}
+        plots.servo_response(t, signals, Path(out) / "case3_servo1.png", servo=1)
+    write_report(out, summaries, problems, plant or "each case's own")
+    write_json(Path(out) / "summary.json", {"cases": summaries, "not_run": problems})
+    return summaries, problems

@@ -1,0 +1,67 @@
+"""The simulate job: cases, overrides, reference files, the reach check, the CLI run."""
+
+import json
+
+import numpy as np
+import pytest
+
+from hexjax.errors import ConfigError, InputError, UnreachablePoseError
+from hexjax.jobs import simulate as simulate_job
+from hexjax.jobs import simulate_report as report
+
+from .helpers import DEFAULT_CONFIG, ROOT, thesis_path
+
+CASES = ROOT / "configs" / "cases"
+MASS_FACTOR = 5.0  # case 2
+
+
+def test_cases_load_and_case4_needs_planner_output(tmp_path, monkeypatch):
+    names = [name for _, names, _ in report.CASE_TABLES for name in names]
+    assert len(names) == 8, "eight cases"
+    cases = {
+        name: simulate_job.configure(DEFAULT_CONFIG, case=CASES / f"{name}.yaml") for name in names
+    }
+    assert cases["case2-5mp"][0].simulation.plant.platform_mass_scale == MASS_FACTOR, "5 Mp"
+    assert cases["case3-smc"][0].control.controller == "smc", "case 3 SMC"
+    monkeypatch.chdir(tmp_path)  # no runs/plan/ here
+    with pytest.raises(InputError, match="hexjax plan"):
+        simulate_job.build_reference(cases["case4"][0])
+    with pytest.raises(ConfigError):
+        simulate_job.configure(DEFAULT_CONFIG, controller_params=tmp_path / "missing.yaml")
+
+
+def test_unreachable_path_is_an_error_at_the_edge(config):
+    with pytest.raises(UnreachablePoseError, match="leaves the reachable workspace at t ="):
+        thesis_path(config, scale=10.0, duration=1.0)
+
+
+def test_reference_csv_round_trip(config, tmp_path):
+    """A CSV of the thesis path gives the thesis path's reference (spline of 1 kHz samples)."""
+    desired = thesis_path(config, 0.5, duration=2.0)
+    rows = np.column_stack([desired.t, desired.pose])
+    path = tmp_path / "path.csv"
+    np.savetxt(path, rows, delimiter=",", header="t,x,y,z,roll,pitch,yaw", comments="")
+    cfg, _ = simulate_job.configure(DEFAULT_CONFIG, reference_csv=path)
+    cfg = cfg.model_copy(update={"simulation": cfg.simulation.model_copy(update={"duration": 2.0})})
+    again = simulate_job.build_reference(cfg)
+    np.testing.assert_allclose(again.q, desired.q, atol=1e-9, err_msg="q_d from CSV")
+    np.testing.assert_allclose(again.q_dot, desired.q_dot, atol=1e-5, err_msg="q̇_d from CSV")
+
+
+@pytest.mark.timeout(240)
+def test_cli_simulate_writes_the_run(tmp_path):
+    from hexjax import cli
+
+    case = tmp_path / "short.yaml"
+    case.write_text(f"base: {DEFAULT_CONFIG}\ntitle: short\nsimulation:\n  duration_s: 0.2\n")
+    params = tmp_path / "params.yaml"
+    params.write_text("control:\n  kp_initial_N_m_rad: 7\n")
+    out = tmp_path / "run"
+    argv = ["simulate", "--case", str(case), "--controller-params", str(params), "--out", str(out)]
+    assert cli.main(argv) == 0, "hexjax simulate exit status"
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["rmse"]) == set(report.AXIS_KEYS), "summary axes"
+    assert summary["diverged"] is False, "short nominal run"
+    rows = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    assert len(rows) == 200 and rows["kp1"][0] == 7.0, "trajectory.csv rows and K_p(0) override"
+    assert (out / "manifest.json").exists() and (out / "config.yaml").exists(), "run directory"
