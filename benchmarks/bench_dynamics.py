@@ -18,6 +18,7 @@ import numpy as np
 from hexjax import dynamics as D
 from hexjax import mjx_plant as P
 from hexjax.config import load_config
+from hexjax.jobs import convert
 
 SOLVERS = {"cg": mujoco.mjtSolver.mjSOL_CG, "newton": mujoco.mjtSolver.mjSOL_NEWTON}
 
@@ -55,7 +56,7 @@ def main() -> None:
     jax.config.update("jax_enable_x64", True)
 
     config = load_config(args.config)
-    model = D.build_model(config)
+    model = convert.model(config)
     rows = []
 
     poses, vel, acc = random_states(args.batch)
@@ -65,7 +66,7 @@ def main() -> None:
         compile_s, run_s = measure(batched, model, poses, vel, acc, repeats=args.repeats)
         rows.append((f"{name}, vmap {args.batch}", compile_s, run_s, args.batch / run_s, "eval/s"))
 
-    plant = P.make_plant(config, solver=SOLVERS[args.solver])
+    plant = P.make_hexapod(model, config.servo.torque_limit, solver=SOLVERS[args.solver])
     tau = D.inverse_dynamics(model, jnp.zeros(6), jnp.zeros(6), jnp.zeros(6))
 
     def rollout(data, tau):

@@ -20,8 +20,9 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import plan, trajectory  # noqa: E402  (after x64 is on)
+from hexjax import trajectory  # noqa: E402  (after x64 is on)
 from hexjax.config import load_config  # noqa: E402
+from hexjax.jobs import plan  # noqa: E402
 
 
 @contextlib.contextmanager

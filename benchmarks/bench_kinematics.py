@@ -19,6 +19,7 @@ import numpy as np
 from hexjax import kinematics as K
 from hexjax.config import load_config
 from hexjax.geometry import LEG_PAIR, LEG_SIDE, PAIR_OFFSET
+from hexjax.jobs import convert
 
 
 def numpy_rotation(roll, pitch, yaw):
@@ -36,7 +37,7 @@ def numpy_rotation(roll, pitch, yaw):
 
 def geometry_dict(config) -> dict:
     """The geometry of a config as plain floats (SI), keyed as `numpy_ik` reads them."""
-    g = config.geometry_spec
+    g = config.geometry
     return dict(
         rb=g.base_radius,
         rp=g.platform_radius,
@@ -45,7 +46,7 @@ def geometry_dict(config) -> dict:
         c=g.crank_plane_angle,
         a=g.crank_length,
         s=g.rod_length,
-        h0=float(config.geometry.home_height),
+        h0=float(convert.geometry(config).home_height),
     )
 
 
@@ -92,7 +93,7 @@ def main():
     jax.config.update("jax_enable_x64", not args.float32)
 
     config = load_config(args.config)
-    geom = config.geometry
+    geom = convert.geometry(config)
     rng = np.random.default_rng(0)
     scale = np.array([0.05, 0.05, 0.03, 0.1, 0.1, 0.1])
     poses = rng.uniform(-1, 1, (args.poses, 6)) * scale

@@ -3,7 +3,7 @@
     python benchmarks/bench_plan.py [--particles 200] [--iterations 200] [--samples 1000]
         [--chunk 10] [--numpy-candidates 1]
 
-1. **Run**: MOPSO on the thesis case (`hexjax.plan.planning_problem` of the default config)
+1. **Run**: MOPSO on the thesis case (`hexjax.jobs.plan.planning_problem` of the default config)
    with ``--particles`` × ``--iterations`` and ``--samples`` samples a trajectory. Host
    callbacks after each chunk time it: the first chunk includes the compilation, the others
    are run time only; compile ≈ first chunk − a later chunk.
@@ -30,7 +30,7 @@ from scipy.interpolate import BSpline as ScipyBSpline
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import mopso, plan, trajectory, xla_cpu  # noqa: E402  (after x64 is on)
+from hexjax import mopso, trajectory, xla_cpu  # noqa: E402  (after x64 is on)
 from hexjax.config import load_config  # noqa: E402
 from hexjax.geometry import (  # noqa: E402
     base_joints,
@@ -38,6 +38,7 @@ from hexjax.geometry import (  # noqa: E402
     crank_directions,
     platform_angles,
 )
+from hexjax.jobs import convert, plan  # noqa: E402
 
 FD_STEP = 1e-6
 
@@ -55,7 +56,7 @@ class NumpyHexapod:
         self.i_c = inertia.crank_inertia + inertia.rotor_inertia
         self.g = inertia.gravity
         self.friction = config.friction
-        geom = config.geometry
+        geom = convert.geometry(config)
         self.shafts = np.asarray(base_joints(geom))
         self.beta = np.asarray(crank_directions(geom))
         zeta = np.asarray(platform_angles(geom))

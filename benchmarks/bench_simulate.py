@@ -21,9 +21,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import control, dynamics, mjx_plant, xla_cpu
-from hexjax import simulate as S
+from hexjax import closed_loop, mjx_plant, xla_cpu
 from hexjax.config import load_config
+from hexjax.jobs import convert
+from hexjax.jobs import simulate as simulate_job
+from hexjax.jobs.simulate_report import summarize
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "thesis.yaml"
 
@@ -60,21 +62,20 @@ def main() -> None:
     flags = os.environ.get("XLA_FLAGS", "")
     config = load_config(CONFIG)
     spec, dt = config.control, config.simulation.time_step
-    desired = S.build_reference(config)
-    steps = desired.time.shape[0]
-    nominal = dynamics.build_model(config)
-    controller = control.make_controller(nominal, spec.controller, spec.switching)
-    params = control.params_from_config(spec)
-    scenario, key = S.scenario_from_config(config), jax.random.key(0)
+    desired = simulate_job.build_reference(config)
+    steps = desired.t.shape[0]
+    nominal, controller = convert.model(config), convert.controller(config)
+    params = convert.controller_params(spec)
+    scenario, key = convert.scenario(config), jax.random.key(0)
 
     def run(plant, params, desired):
-        return S.closed_loop(plant, controller, params, desired, scenario, key, dt)
+        return closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt)
 
-    analytic = S.analytic_plant(nominal)
+    analytic = closed_loop.analytic_plant(nominal)
     compile_s, run_s, out = timed(
         lambda p, d: run(analytic, p, d), params, desired, repeats=args.repeats
     )
-    summary = S.summarize(*jax.tree.map(np.asarray, (desired, out)), dt)
+    summary = summarize(*jax.tree.map(np.asarray, (desired, out)), dt)
     print(f"device: {jax.devices()[0]}; {steps} steps of {dt * 1e3:g} ms; XLA_FLAGS={flags!r}")
     print(
         f"analytic, one run: compile {compile_s:.1f} s, run {run_s:.3f} s "
@@ -99,9 +100,10 @@ def main() -> None:
     )
 
     if args.mjx:
-        plant = S.mjx_plant_of(mjx_plant.make_plant(config, timestep=dt))
+        hexapod = mjx_plant.make_hexapod(nominal, config.servo.torque_limit, timestep=dt)
+        plant = mjx_plant.closed_loop_plant(hexapod)
         compile_s, run_s, out = timed(lambda p, d: run(plant, p, d), params, desired, repeats=1)
-        summary = S.summarize(*jax.tree.map(np.asarray, (desired, out)), dt)
+        summary = summarize(*jax.tree.map(np.asarray, (desired, out)), dt)
         print(
             f"MJX, one run: compile {compile_s:.1f} s, run {run_s:.2f} s "
             f"({run_s / steps * 1e6:.0f} µs/step); worst RMSE "
@@ -113,7 +115,7 @@ def main() -> None:
             out_dir = Path(args.cases) / plant_kind
             out_dir.mkdir(parents=True, exist_ok=True)
             start = time.perf_counter()
-            S.run_cases(
+            simulate_job.run_cases(
                 CONFIG,
                 out_dir,
                 plant=plant_kind,

@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import load_config
+from hexjax.jobs import convert
 from hexjax.workspace import PoseLimits, half_axis_extents, pose_margins, single_axis_bounds
 
 jax.config.update("jax_enable_x64", True)
@@ -66,7 +67,7 @@ def _design(geom, length_ratio, x):
 
 def design_vector(config):
     """The config's own values of the searched parameters, SI, in `SPACE` order."""
-    geom = config.geometry
+    geom = convert.geometry(config)
     values = {name: float(getattr(geom, name)) for name in GEOMETRY_FIELDS}
     values.update(
         angle_limit=config.servo.angle_limit,
@@ -137,8 +138,8 @@ def main():
     )
     args = parser.parse_args()
     config = load_config(args.config)
-    geom = config.geometry
-    length_ratio = config.characteristic_length / config.geometry_spec.platform_radius
+    geom = convert.geometry(config)
+    length_ratio = config.characteristic_length / config.geometry.platform_radius
 
     lo = np.array([s[1] for s in SPACE])
     hi = np.array([s[2] for s in SPACE])

@@ -9,8 +9,8 @@ import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli
-from hexjax.jobs import plan
 from hexjax.config import load_config
+from hexjax.jobs import plan
 from tests.helpers import DEFAULT_CONFIG
 
 TINY_PLANNER = dict(n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2)
