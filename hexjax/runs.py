@@ -4,15 +4,21 @@
 `manifest.json` (command line, versions, git commit, device, seed, start time, wall
 seconds, status), the command's `summary.json`, and its CSVs and plots. The manifest is
 written when the run starts and again when it ends, however it ends, so an interrupted run
-still says what it was.
+still says what it was: `status` is "ok", "interrupted" (Ctrl-C, or SIGTERM from `timeout` or
+a batch scheduler; `signal` names which) or "failed: …". A folder that holds a finished run is
+not written over unless asked (`force`); an unfinished one can be continued (`resume`), with
+the command that `resume_command` gives.
 """
 
 import contextlib
 import datetime as dt
 import json
 import platform
+import shlex
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from importlib import metadata
@@ -20,6 +26,21 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from hexjax.errors import InputError
+
+MANIFEST = "manifest.json"
+# Options of a recorded command that a resume replaces, each with whether it takes a value.
+_RUN_OPTIONS = {"--out": True, "--resume": True, "--force": False}
+
+
+class Terminated(BaseException):
+    """The process got SIGTERM while in a run directory: it ends the run as Ctrl-C does.
+
+    A `BaseException`, so that `except Exception` lets it through, as it does Ctrl-C.
+    """
+
+    exit_status = 128 + signal.SIGTERM  # 143, the shell's status of a process ended by SIGTERM
 
 
 def default_run_dir(verb: str, root: str | Path = "runs") -> Path:
@@ -82,13 +103,99 @@ def write_json(path: str | Path, value: Any) -> Path:
     return path
 
 
+def read_manifest(path: str | Path) -> dict[str, Any] | None:
+    """The manifest of the run in folder `path`, or None if it holds none (or none readable)."""
+    try:
+        manifest = json.loads((Path(path) / MANIFEST).read_text())
+    except (OSError, ValueError):
+        return None
+    return manifest if isinstance(manifest, dict) else None
+
+
+def check_run_directory(path: str | Path, *, force: bool = False, resume: bool = False) -> None:
+    """Refuse to write over a finished run in `path` unless `force`; `resume` needs a run.
+
+    Raises:
+      InputError: `path` holds a finished run (manifest status "ok") and neither `force` nor
+        `resume` is given; `resume` and no run in `path`; both `force` and `resume`.
+    """
+    if force and resume:
+        raise InputError("--force and --resume exclude each other: overwrite a run, or continue it")
+    manifest = read_manifest(path)
+    if resume and manifest is None:
+        raise InputError(f"--resume {path}: no run to continue there (no readable {MANIFEST})")
+    if manifest is not None and manifest.get("status") == "ok" and not (force or resume):
+        raise InputError(
+            f"--out {path} holds a finished run ({MANIFEST}: status ok); "
+            "pass --force to overwrite it or --resume to continue it"
+        )
+
+
+def resume_command(path: str | Path) -> str | None:
+    """The shell command that continues the run in `path`: its recorded command with
+    `--resume PATH` in place of `--out`, `--force` and `--resume`; None without a manifest.
+
+    E.g. `hexjax plan --config c.yaml --out runs/p` → `hexjax plan --config c.yaml --resume runs/p`.
+    """
+    manifest = read_manifest(path)
+    if manifest is None or not manifest.get("command"):
+        return None
+    program, *args = map(str, manifest["command"])
+    if Path(program).name == "__main__.py":  # `python -m hexjax` records its __main__.py
+        program = "python -m hexjax"
+    kept = _without_options(args, _RUN_OPTIONS)
+    return " ".join([program, shlex.join([*kept, "--resume", str(path)])])
+
+
+def _without_options(args: list[str], options: dict[str, bool]) -> list[str]:
+    """`args` less each of `options` (`--opt value`, `--opt=value`, or a bare flag)."""
+    kept, value_next = [], False
+    for arg in args:
+        name = arg.split("=", 1)[0]
+        if value_next:
+            value_next = False
+        elif name in options:
+            value_next = options[name] and "=" not in arg
+        else:
+            kept.append(arg)
+    return kept
+
+
+@contextlib.contextmanager
+def terminate_on_sigterm() -> Iterator[None]:
+    """While inside, SIGTERM raises `Terminated` in the main thread; the previous handler after.
+
+    Outside the main thread (where Python cannot set handlers) it changes nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise Terminated(f"ended by {signal.Signals(signum).name}")
+
+
 @contextlib.contextmanager
 def run_directory(
-    verb: str, out: str | Path | None, config, *, seed: int | None = None, argv=None
+    verb: str,
+    out: str | Path | None,
+    config,
+    *,
+    seed: int | None = None,
+    argv=None,
+    force: bool = False,
+    resume: bool = False,
 ) -> Iterator[Path]:
     """Create the run directory, write config and manifest, yield the path.
 
-    On exit the manifest gains `wall_s` and `status` ("ok", "interrupted" or "failed: …").
+    On exit the manifest gains `wall_s` and `status`: "ok", "interrupted" (with `signal`,
+    "SIGINT" for Ctrl-C or "SIGTERM") or "failed: …". Inside, SIGTERM raises `Terminated`.
 
     Args:
       verb: the CLI verb, for the default folder name.
@@ -96,8 +203,15 @@ def run_directory(
       config: a `hexjax.config.Config` (dumped as `config.yaml`), or None.
       seed: the run's PRNG seed, if any.
       argv: the command line; `sys.argv` if None.
+      force: write over a finished run in `out`.
+      resume: continue the (unfinished) run in `out`; the manifest records what it resumes.
+
+    Raises:
+      InputError: see `check_run_directory`.
     """
     path = Path(out) if out is not None else default_run_dir(verb)
+    check_run_directory(path, force=force, resume=resume)
+    previous = read_manifest(path) if resume else None
     path.mkdir(parents=True, exist_ok=True)
     if config is not None:
         config.dump(path / "config.yaml")
@@ -116,17 +230,23 @@ def run_directory(
         "wall_s": None,
         "status": "running",
     }
-    write_json(path / "manifest.json", manifest)
-    status = "failed"
+    if previous is not None:
+        manifest["resumes"] = {k: previous.get(k) for k in ("start_time", "status", "signal")}
+    write_json(path / MANIFEST, manifest)
+    ending: dict[str, Any] = {"status": "failed"}
     try:
-        yield path
-        status = "ok"
+        with terminate_on_sigterm():
+            yield path
+        ending = {"status": "ok"}
     except KeyboardInterrupt:
-        status = "interrupted"
+        ending = {"status": "interrupted", "signal": "SIGINT"}
+        raise
+    except Terminated:
+        ending = {"status": "interrupted", "signal": "SIGTERM"}
         raise
     except BaseException as err:
-        status = f"failed: {type(err).__name__}: {err}"
+        ending = {"status": f"failed: {type(err).__name__}: {err}"}
         raise
     finally:
-        manifest.update(wall_s=time.time() - start, status=status)
-        write_json(path / "manifest.json", manifest)
+        manifest.update(wall_s=time.time() - start, **ending)
+        write_json(path / MANIFEST, manifest)

@@ -1,0 +1,119 @@
+"""Run directories: a finished run is kept unless forced, an unfinished one can be resumed, and
+SIGTERM or Ctrl-C leaves `status: interrupted`, never `running`."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from hexjax.errors import InputError
+from hexjax.runs import Terminated, read_manifest, resume_command, run_directory
+
+ARGV = ["hexjax", "plan", "--config", "c.yaml", "--out", "OUT"]
+
+
+def _run(path, **options):
+    with run_directory("plan", path, None, argv=ARGV, **options) as out:
+        return out
+
+
+def _status(path) -> str:
+    return json.loads((path / "manifest.json").read_text())["status"]
+
+
+def test_a_finished_run_is_kept_unless_forced(tmp_path):
+    _run(tmp_path)
+    assert _status(tmp_path) == "ok"
+    with pytest.raises(InputError) as info:
+        _run(tmp_path)
+    message = str(info.value)
+    assert str(tmp_path) in message and "status ok" in message
+    assert "--force to overwrite" in message and "--resume to continue" in message
+    _run(tmp_path, force=True)
+    assert _status(tmp_path) == "ok", "forced: written over"
+
+
+def test_an_unfinished_run_is_resumed_and_the_manifest_says_so(tmp_path):
+    with pytest.raises(KeyboardInterrupt), run_directory("plan", tmp_path, None, argv=ARGV):
+        raise KeyboardInterrupt
+    manifest = read_manifest(tmp_path)
+    assert (manifest["status"], manifest["signal"]) == ("interrupted", "SIGINT")
+    _run(tmp_path, resume=True)
+    manifest = read_manifest(tmp_path)
+    assert manifest["status"] == "ok"
+    assert manifest["resumes"]["status"] == "interrupted", "records what it continued"
+    assert manifest["resumes"]["signal"] == "SIGINT"
+
+
+def test_resume_needs_a_run_and_excludes_force(tmp_path):
+    with pytest.raises(InputError, match=r"--resume .*: no run to continue there"):
+        _run(tmp_path / "empty", resume=True)
+    with pytest.raises(InputError, match="exclude each other"):
+        _run(tmp_path, force=True, resume=True)
+
+
+def test_a_failure_is_recorded_with_its_error(tmp_path):
+    with pytest.raises(RuntimeError), run_directory("plan", tmp_path, None, argv=ARGV):
+        raise RuntimeError("boom")
+    assert _status(tmp_path) == "failed: RuntimeError: boom"
+
+
+_SLEEPER = """
+import sys, time
+from hexjax.runs import run_directory
+with run_directory("plan", sys.argv[1], None, argv=["hexjax", "plan"]):
+    print("ready", flush=True)
+    time.sleep(60)
+"""
+
+
+def test_sigterm_from_outside_ends_the_run_as_interrupted(tmp_path):
+    process = subprocess.Popen(
+        [sys.executable, "-c", _SLEEPER, str(tmp_path)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert process.stdout.readline().strip() == "ready"
+        assert _status(tmp_path) == "running"
+        process.send_signal(signal.SIGTERM)
+        process.wait(timeout=30)
+    finally:
+        process.kill()
+    manifest = read_manifest(tmp_path)
+    assert (manifest["status"], manifest["signal"]) == ("interrupted", "SIGTERM")
+    assert manifest["wall_s"] < 30, "ended at once, not after its sleep"
+
+
+def test_sigterm_raises_terminated_inside_and_the_previous_handler_returns(tmp_path):
+    def mine(signum, frame):
+        raise AssertionError("the run's handler should be in place")
+
+    previous = signal.signal(signal.SIGTERM, mine)
+    try:
+        with pytest.raises(Terminated), run_directory("plan", tmp_path, None, argv=ARGV):
+            signal.raise_signal(signal.SIGTERM)
+            time.sleep(5)  # never reached: the handler raises first
+        assert signal.getsignal(signal.SIGTERM) is mine, "restored after the run"
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert read_manifest(tmp_path)["signal"] == "SIGTERM"
+    assert Terminated.exit_status == 143
+
+
+@pytest.mark.parametrize(
+    "command, expected",
+    [
+        (ARGV, "hexjax plan --config c.yaml --resume {dir}"),
+        (["hexjax", "plan", "--out=OUT", "--force", "-n", "5"], "hexjax plan -n 5 --resume {dir}"),
+        (["hexjax", "plan", "--resume", "OLD"], "hexjax plan --resume {dir}"),
+        (["/x/hexjax/__main__.py", "simulate"], "python -m hexjax simulate --resume {dir}"),
+    ],
+)
+def test_resume_command_replaces_the_run_options(tmp_path, command, expected):
+    path = tmp_path / "a run"
+    with run_directory("plan", path, None, argv=command):
+        pass
+    assert resume_command(path) == expected.format(dir=f"'{path}'"), "quoted for the shell"
+    assert resume_command(tmp_path / "none") is None
