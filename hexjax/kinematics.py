@@ -2,8 +2,14 @@
 
 A pose is `X = [x, y, z, γ, β, α]` (m, rad): the platform frame's offset from its home
 position `[0, 0, h0]` and its ZYX Euler angles. Joint coordinates `q` (6,) are crank angles
-λ_i, rad, 0 with the crank horizontal, positive turning the tip upwards. Every function acts
-on one pose; callers batch with `jax.vmap`.
+λ_i, rad, 0 with the crank horizontal, positive turning the tip upwards.
+
+The leg terms (`legs`: IK terms, crank angle, crank frame, rods) are written once,
+**component-first**: a pose batch is (6, ...), leg vectors are (3, 6, ...) (component, leg,
+then any sample axes, elementwise), so that batched they are loops over the samples, which
+XLA fuses (`hexjax.sampled`). One pose (6,) is the case with no sample axis; the per-pose
+functions below (`inverse_kinematics`, `platform_joints`, `joint_cone_angles`, …) are that
+case, and `jax.vmap` batches them as before.
 """
 
 from typing import NamedTuple
@@ -12,6 +18,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hexjax.errors import UnreachablePoseError
 from hexjax.geometry import (
     Geometry,
     base_joints,
@@ -19,11 +26,11 @@ from hexjax.geometry import (
     crank_directions,
     platform_joints_local,
 )
-from hexjax.errors import UnreachablePoseError
-from hexjax.rotations import euler_zyx_to_matrix, rotate
+from hexjax.rotations import dot, euler_zyx_to_matrix, matvec
 
 __all__ = [
     "FKInfo",
+    "Legs",
     "UnreachablePoseError",
     "angle_between",
     "base_joints",
@@ -36,7 +43,9 @@ __all__ = [
     "jacobian_dot",
     "joint_cone_angles",
     "joint_motion",
+    "legs",
     "platform_joints",
+    "rod_in_joint_frames",
     "wrap_angle",
 ]
 
@@ -46,49 +55,116 @@ def wrap_angle(angle: jax.Array) -> jax.Array:
     return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
 
 
+def pad_axes(x: jax.Array, count: int) -> jax.Array:
+    """x with `count` trailing axes of size 1, to broadcast against arrays with sample axes."""
+    return x.reshape(x.shape + (1,) * count)
+
+
 def platform_position(geom: Geometry, pose: jax.Array) -> jax.Array:
-    """(3,) origin of the platform frame in the base frame, `[x, y, h0 + z]`, m."""
-    return pose[:3] + jnp.stack([0.0, 0.0, geom.home_height]).astype(pose.dtype)
+    """(3, ...) origin of the platform frame in the base frame, `[x, y, h0 + z]`, m, of poses
+    (6, ...)."""
+    return jnp.stack([pose[0], pose[1], (pose[2] + geom.home_height).astype(pose.dtype)])
+
+
+def _plate(geom: Geometry, pose: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """Plate rotation R (3, 3, 1, ...) and arms `r_i = R b_i` (3, 6, ...), m, of poses (6, ...)."""
+    rotation = euler_zyx_to_matrix(pose[3:])[:, :, None]
+    return rotation, matvec(rotation, pad_axes(platform_joints_local(geom).T, pose.ndim - 1))
+
+
+def _crank_frame(geom: Geometry, cos_q: jax.Array, sin_q: jax.Array) -> tuple[jax.Array, ...]:
+    """Unit crank arm `(D_i − A_i)/a` and arm normal `D_i'/a` (3, 6, ...) (the tip's direction
+    of motion for a growing λ_i) of crank angles of cosines and sines (6, ...)."""
+    beta = pad_axes(crank_directions(geom), cos_q.ndim - 1)
+    cos_beta, sin_beta = jnp.cos(beta), jnp.sin(beta)
+    arm = jnp.stack([cos_q * cos_beta, cos_q * sin_beta, sin_q])
+    normal = jnp.stack([-sin_q * cos_beta, -sin_q * sin_beta, cos_q])
+    return arm, normal
+
+
+def _shafts(geom: Geometry, sample_ndim: int) -> jax.Array:
+    """(3, 6, 1, ...) servo shaft centres A_i, m, with `sample_ndim` trailing axes."""
+    return pad_axes(base_joints(geom).T, sample_ndim)
+
+
+class Legs(NamedTuple):
+    """Configuration of every leg at poses (6, ...); vectors (3, 6, ...), base frame, m.
+
+    Attributes:
+      rotation: (3, 3, 1, ...) plate rotation R.
+      arms: `r_i = R b_i`, platform joint from the platform origin.
+      rods: `u_i = B_i − D_i`, crank tip to platform joint.
+      crank_angles: (6, ...) λ_i, rad, in (−π, π].
+      reach_ratio: (6, ...) `Δ_i/ρ_i` of the IK (|·| ≤ 1 where the leg reaches).
+      crank_arm: unit `(D_i − A_i)/a`.
+      crank_normal: unit `D_i'/a`, the tip's direction of motion for a growing λ_i.
+    """
+
+    rotation: jax.Array
+    arms: jax.Array
+    rods: jax.Array
+    crank_angles: jax.Array
+    reach_ratio: jax.Array
+    crank_arm: jax.Array
+    crank_normal: jax.Array
+
+
+def legs(geom: Geometry, pose: jax.Array) -> Legs:
+    """The `Legs` at poses (6, ...) by the closed-form IK (SPEC §2, thesis Eq. 2-24…2-27).
+
+    With `l_i = B_i − A_i`: `n_i cos λ_i + m_i sin λ_i = Δ_i`, `Δ_i = |l_i|² + a² − s²`,
+    `m_i = 2a l_iz`, `n_i = 2a (l_ix cos β_i + l_iy sin β_i)`; `λ_i = ψ_i − φ_i` with
+    `sin ψ_i = Δ_i/ρ_i` (clipped to ±1 where the leg does not reach; `cos ψ_i` of the sign of
+    `geom.branch`), `ρ_i = sqrt(m_i² + n_i²)` and `φ_i = atan2(n_i, m_i)`. Its cosine and sine
+    follow by the difference formulas, then one atan2 a leg (an XLA:CPU atan2 or asin costs
+    ~50 multiply-adds).
+    """
+    sample_ndim = pose.ndim - 1
+    rotation, arms = _plate(geom, pose)
+    leg = platform_position(geom, pose)[:, None] + arms - _shafts(geom, sample_ndim)
+    a = geom.crank_length
+    beta = pad_axes(crank_directions(geom), sample_ndim)
+    delta = dot(leg, leg) + a**2 - geom.rod_length**2
+    m = 2 * a * leg[2]
+    n = 2 * a * (leg[0] * jnp.cos(beta) + leg[1] * jnp.sin(beta))
+    inv_rho = jax.lax.rsqrt(m**2 + n**2)
+    ratio = delta * inv_rho
+    sin_psi = jnp.clip(ratio, -1.0, 1.0)
+    cos_psi = geom.branch * jnp.sqrt(1.0 - sin_psi**2)
+    cos_phi, sin_phi = m * inv_rho, n * inv_rho
+    cos_q = cos_psi * cos_phi + sin_psi * sin_phi
+    sin_q = sin_psi * cos_phi - cos_psi * sin_phi
+    angle = jnp.arctan2(sin_q, cos_q)
+    angle = jnp.where(angle <= -np.pi, angle + 2 * np.pi, angle)  # −π (a signed zero) is π
+    crank_arm, crank_normal = _crank_frame(geom, cos_q, sin_q)
+    rods = leg - a * crank_arm
+    return Legs(rotation, arms, rods, angle, ratio, crank_arm, crank_normal)
+
+
+def _platform_joints(geom: Geometry, pose: jax.Array) -> jax.Array:
+    """(3, 6, ...) platform joint centres B_i in the base frame, m, for poses (6, ...)."""
+    return platform_position(geom, pose)[:, None] + _plate(geom, pose)[1]
+
+
+def _crank_tips(geom: Geometry, q: jax.Array) -> jax.Array:
+    """(3, 6, ...) crank-tip joint centres D_i in the base frame, m, for crank angles (6, ...)."""
+    arm, _ = _crank_frame(geom, jnp.cos(q), jnp.sin(q))
+    return _shafts(geom, q.ndim - 1) + geom.crank_length * arm
 
 
 def platform_joints(geom: Geometry, pose: jax.Array) -> jax.Array:
     """(6, 3) platform joint centres B_i in the base frame, m, for pose (6,)."""
-    rotation = euler_zyx_to_matrix(pose[3:])
-    return platform_position(geom, pose)[None, :] + rotate(rotation, platform_joints_local(geom))
+    return _platform_joints(geom, pose).T
 
 
 def crank_tips(geom: Geometry, q: jax.Array) -> jax.Array:
     """(6, 3) crank-tip joint centres D_i in the base frame, m, for crank angles q (6,) rad."""
-    beta = crank_directions(geom)
-    arm = jnp.stack([jnp.cos(q) * jnp.cos(beta), jnp.cos(q) * jnp.sin(beta), jnp.sin(q)], axis=-1)
-    return base_joints(geom) + geom.crank_length * arm
-
-
-class _LegEquation(NamedTuple):
-    """Per-leg terms of `n cos λ + m sin λ = Δ` (thesis Eq. 2-24), each (6,) in m²."""
-
-    delta: jax.Array
-    m: jax.Array
-    n: jax.Array
-
-
-def _leg_equation(geom: Geometry, pose: jax.Array) -> _LegEquation:
-    leg = platform_joints(geom, pose) - base_joints(geom)
-    beta = crank_directions(geom)
-    a = geom.crank_length
-    delta = jnp.sum(leg**2, axis=-1) + a**2 - geom.rod_length**2
-    m = 2 * a * leg[:, 2]
-    n = 2 * a * (leg[:, 0] * jnp.cos(beta) + leg[:, 1] * jnp.sin(beta))
-    return _LegEquation(delta, m, n)
-
-
-def _reach_ratio(eq: _LegEquation) -> jax.Array:
-    return eq.delta / jnp.sqrt(eq.m**2 + eq.n**2)
+    return _crank_tips(geom, q).T
 
 
 @jax.custom_jvp
 def inverse_kinematics(geom: Geometry, pose: jax.Array) -> jax.Array:
-    """Crank angles that place the platform at `pose`, in closed form (SPEC §2).
+    """Crank angles that place the platform at `pose`, in closed form (SPEC §2, `legs`).
 
     `λ_i = asin(Δ_i/ρ_i) − atan2(n_i, m_i)` on branch +1, `π − asin(Δ_i/ρ_i) − atan2(n_i, m_i)`
     on branch −1, with `ρ_i = sqrt(m_i² + n_i²)`. Unreachable legs (|Δ/ρ| > 1) get the angle at
@@ -97,26 +173,24 @@ def inverse_kinematics(geom: Geometry, pose: jax.Array) -> jax.Array:
     Derivatives (in the pose and in the geometry, of any order) follow from the loop closure
     `φ_i = |B_i − D_i(λ_i)|² − l² = 0` by the implicit function theorem,
     `λ̇_i = −φ̇_i|_λ / (∂φ_i/∂λ_i)` (`_closure_jvp`): the same values as differentiating the
-    closed form, without the chain through `asin`, `atan2` and the angle wrap, which costs
-    several times more to evaluate.
+    closed form, without the chain through the square root, `atan2` and the angle wrap, which
+    costs several times more to evaluate.
 
     Args:
       geom: hexapod geometry.
-      pose: (6,) [x, y, z] m, [γ, β, α] rad.
+      pose: (6,) [x, y, z] m, [γ, β, α] rad (or (6, ...), sample axes trailing).
 
     Returns:
-      (6,) crank angles λ_i in (−π, π], rad.
+      (6,) crank angles λ_i in (−π, π], rad ((6, ...) for poses (6, ...)).
     """
-    eq = _leg_equation(geom, pose)
-    reach = jnp.arcsin(jnp.clip(_reach_ratio(eq), -1.0, 1.0))
-    b = geom.branch
-    return wrap_angle(0.5 * np.pi * (1 - b) + b * reach - jnp.arctan2(eq.n, eq.m))
+    return legs(geom, pose).crank_angles
 
 
 def _loop_closure(geom: Geometry, pose: jax.Array, q: jax.Array) -> jax.Array:
-    """(6,) `φ_i = |B_i − D_i|² − l²`, m²: zero where crank angles q (6,) reach `pose` (6,)."""
-    rods = platform_joints(geom, pose) - crank_tips(geom, q)
-    return jnp.sum(rods**2, axis=-1) - geom.rod_length**2
+    """(6, ...) `φ_i = |B_i − D_i|² − l²`, m²: zero where crank angles q (6, ...) reach poses
+    (6, ...)."""
+    rods = _platform_joints(geom, pose) - _crank_tips(geom, q)
+    return jnp.sum(rods**2, axis=0) - geom.rod_length**2
 
 
 @inverse_kinematics.defjvp
@@ -130,27 +204,20 @@ def _closure_jvp(primals, tangents):
 
 
 def ik_margin(geom: Geometry, pose: jax.Array) -> jax.Array:
-    """(6,) reachability margin `1 − |Δ_i/ρ_i|` (thesis Eq. 2-27): > 0 iff leg i reaches."""
-    return 1.0 - jnp.abs(_reach_ratio(_leg_equation(geom, pose)))
+    """(6,) reachability margin `1 − |Δ_i/ρ_i|` (thesis Eq. 2-27) of pose (6,) ((6, ...) of
+    poses (6, ...)): > 0 iff leg i reaches."""
+    return 1.0 - jnp.abs(legs(geom, pose).reach_ratio)
 
 
-def _rod_in_joint_frames(geom: Geometry, pose: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """Unit rod directions (6, 3), crank tip → plate, in each crank's frame and the plate's.
+def rod_in_joint_frames(geom: Geometry, legs: Legs) -> tuple[jax.Array, jax.Array]:
+    """Unit rod directions (3, 6, ...), crank tip → plate, in each crank's frame and the plate's.
 
     A crank's frame has axes (arm, shaft axis, arm normal in the crank plane).
     """
-    q = inverse_kinematics(geom, pose)
-    rod = (platform_joints(geom, pose) - crank_tips(geom, q)) / geom.rod_length
-    beta = crank_directions(geom)
-    arm = jnp.stack([jnp.cos(q) * jnp.cos(beta), jnp.cos(q) * jnp.sin(beta), jnp.sin(q)], axis=-1)
-    normal = jnp.stack(
-        [-jnp.sin(q) * jnp.cos(beta), -jnp.sin(q) * jnp.sin(beta), jnp.cos(q)], axis=-1
-    )
-    in_crank = jnp.stack(
-        [jnp.sum(rod * arm, -1), jnp.sum(rod * crank_axes(geom), -1), jnp.sum(rod * normal, -1)],
-        axis=-1,
-    )
-    in_plate = rotate(euler_zyx_to_matrix(pose[3:]).T, rod)
+    rod = legs.rods / geom.rod_length
+    axes = pad_axes(crank_axes(geom).T, rod.ndim - 2)
+    in_crank = jnp.stack([dot(rod, legs.crank_arm), dot(rod, axes), dot(rod, legs.crank_normal)])
+    in_plate = matvec(jnp.swapaxes(legs.rotation, 0, 1), rod)
     return in_crank, in_plate
 
 
@@ -176,9 +243,9 @@ def joint_cone_angles(geom: Geometry, pose: jax.Array) -> jax.Array:
     Returns:
       (6, 2) angles, rad: column 0 the crank-tip joints, column 1 the platform joints.
     """
-    crank, plate = _rod_in_joint_frames(geom, pose)
-    crank_home, plate_home = _rod_in_joint_frames(geom, jnp.zeros_like(pose))
-    return jnp.stack([angle_between(crank, crank_home), angle_between(plate, plate_home)], -1)
+    now = rod_in_joint_frames(geom, legs(geom, pose))
+    home = rod_in_joint_frames(geom, legs(geom, jnp.zeros_like(pose)))
+    return jnp.stack([angle_between(u, v, axis=0) for u, v in zip(now, home, strict=True)], -1)
 
 
 def jacobian(geom: Geometry, pose: jax.Array) -> jax.Array:

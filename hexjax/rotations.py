@@ -1,24 +1,46 @@
-"""Rotations in ZYX Euler angles (thesis Eq. 2-3) and angular velocity.
+"""Rotations in ZYX Euler angles (thesis Eq. 2-3), angular velocity, and 3-vector algebra.
 
 Angles are ordered as in a pose, `[γ, β, α]`: roll about x, pitch about y, yaw about z,
-with `R = Rz(α) Ry(β) Rx(γ)`. All functions act on one set of angles; callers vmap.
+with `R = Rz(α) Ry(β) Rx(γ)`. Every function is written **component-first**: the 3 components
+of an angle set or a vector lie along the first axis (3 × 3 of a matrix along the first two),
+and any further axes (legs, samples) trail, elementwise. A single vector is the case with no
+trailing axes: angles (3,) give R (3, 3); angles (3, N) give R (3, 3, N).
 """
 
 import jax
 import jax.numpy as jnp
 
-# Full float32 accuracy on accelerators, whose default matmul precision is lower (TF32/bf16).
-HIGHEST = jax.lax.Precision.HIGHEST
+
+def dot(u: jax.Array, v: jax.Array) -> jax.Array:
+    """(...) dot products of vectors u, v (3, ...), components along the first axis."""
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+def cross(u: jax.Array, v: jax.Array) -> jax.Array:
+    """(3, ...) cross products `u × v` of vectors (3, ...), components along the first axis."""
+    return jnp.stack(
+        [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]]
+    )
+
+
+def matvec(m: jax.Array, v: jax.Array) -> jax.Array:
+    """(3, ...) products `m v` of matrices m (3, 3, ...) and vectors v (3, ...).
+
+    Elementwise over the trailing axes, which broadcast (a (3, 3, 1, N) rotation against
+    (3, 6, 1) vectors gives (3, 6, N)); no matmul, so no reduced accelerator precision.
+    """
+    return m[:, 0] * v[0][None] + m[:, 1] * v[1][None] + m[:, 2] * v[2][None]
 
 
 def euler_zyx_to_matrix(angles: jax.Array) -> jax.Array:
-    """Rotation matrix of ZYX Euler angles.
+    """Rotation matrices of ZYX Euler angles.
 
     Args:
-      angles: (3,) [roll γ, pitch β, yaw α] in rad.
+      angles: (3, ...) [roll γ, pitch β, yaw α] in rad.
 
     Returns:
-      (3, 3) rotation matrix `Rz(α) Ry(β) Rx(γ)`, mapping platform-frame vectors to the base frame.
+      (3, 3, ...) rotation matrices `Rz(α) Ry(β) Rx(γ)`, mapping platform-frame vectors to the
+      base frame.
     """
     cg, cb, ca = jnp.cos(angles)
     sg, sb, sa = jnp.sin(angles)
@@ -35,10 +57,10 @@ def matrix_to_euler_zyx(rotation: jax.Array) -> jax.Array:
     """ZYX Euler angles of a rotation matrix (inverse of `euler_zyx_to_matrix` for |β| < π/2).
 
     Args:
-      rotation: (3, 3) rotation matrix.
+      rotation: (3, 3, ...) rotation matrices.
 
     Returns:
-      (3,) [roll γ, pitch β, yaw α] in rad.
+      (3, ...) [roll γ, pitch β, yaw α] in rad.
     """
     roll = jnp.arctan2(rotation[2, 1], rotation[2, 2])
     pitch = jnp.arctan2(-rotation[2, 0], jnp.hypot(rotation[2, 1], rotation[2, 2]))
@@ -46,32 +68,31 @@ def matrix_to_euler_zyx(rotation: jax.Array) -> jax.Array:
     return jnp.stack([roll, pitch, yaw])
 
 
-def rotate(rotation: jax.Array, vectors: jax.Array) -> jax.Array:
-    """Rows of vectors (n, 3) rotated by rotation (3, 3): `(R v_k)_k`, at full precision."""
-    return jnp.einsum("ij,nj->ni", rotation, vectors, precision=HIGHEST)
-
-
 def skew(v: jax.Array) -> jax.Array:
     """(3, 3) cross-product matrix `S(v)` with `S(v) w = v × w`, for v (3,)."""
     return jnp.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]], dtype=v.dtype)
 
 
-def vee(m: jax.Array) -> jax.Array:
-    """(3,) vector of the skew-symmetric part of m (3, 3): the inverse of `skew`."""
-    return 0.5 * jnp.stack([m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1]])
-
-
 def angular_velocity(angles: jax.Array, rates: jax.Array) -> jax.Array:
     """Angular velocity, in the base frame, of a body whose ZYX angles change at `rates`.
 
-    Read off `Ṙ Rᵀ` (SPEC §3), with `Ṙ` exact by forward-mode autodiff.
+    The vector of `Ṙ Rᵀ` (SPEC §3) in closed form: `ω = α̇ ẑ + β̇ Rz ŷ + γ̇ Rz Ry x̂`
+    (`tests/test_rotations.py` checks it against `Ṙ Rᵀ` by autodiff).
 
     Args:
-      angles: (3,) ZYX angles [γ, β, α] in rad.
-      rates: (3,) their time derivatives in rad/s.
+      angles: (3, ...) ZYX angles [γ, β, α] in rad.
+      rates: (3, ...) their time derivatives in rad/s.
 
     Returns:
-      (3,) ω in rad/s, base frame.
+      (3, ...) ω in rad/s, base frame.
     """
-    rotation, rotation_dot = jax.jvp(euler_zyx_to_matrix, (angles,), (rates,))
-    return vee(jnp.matmul(rotation_dot, rotation.T, precision=HIGHEST))
+    _, pitch, yaw = angles
+    roll_rate, pitch_rate, yaw_rate = rates
+    cb, sb, ca, sa = jnp.cos(pitch), jnp.sin(pitch), jnp.cos(yaw), jnp.sin(yaw)
+    return jnp.stack(
+        [
+            ca * cb * roll_rate - sa * pitch_rate,
+            sa * cb * roll_rate + ca * pitch_rate,
+            yaw_rate - sb * roll_rate,
+        ]
+    )

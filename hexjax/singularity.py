@@ -15,32 +15,37 @@ Loop closure of leg i: `φ_i(q_i, X) = |B_i(X) − D_i(q_i)|² − s² = 0`.
 import jax
 import jax.numpy as jnp
 
-from hexjax.geometry import Geometry, base_joints, crank_axes, platform_joints_local
-from hexjax.kinematics import crank_tips, inverse_kinematics, platform_joints
+from hexjax.geometry import Geometry
+from hexjax.kinematics import Legs, legs
 from hexjax.linalg import inverse_condition
-from hexjax.rotations import euler_zyx_to_matrix, rotate
+from hexjax.rotations import cross, dot
 
 
-def _rod_directions(geom: Geometry, pose: jax.Array) -> tuple[jax.Array, jax.Array]:
-    """Crank angles q (6,) and unit rod directions û_i (6, 3) from crank tip to plate."""
-    q = inverse_kinematics(geom, pose)
-    rods = platform_joints(geom, pose) - crank_tips(geom, q)
-    return q, rods / jnp.linalg.norm(rods, axis=-1, keepdims=True)
+def _rod_directions(legs: Legs) -> jax.Array:
+    """(3, 6, ...) unit rod directions û_i, crank tip to plate."""
+    return legs.rods * jax.lax.rsqrt(dot(legs.rods, legs.rods))[None]
+
+
+def plucker_lines(legs: Legs, length: jax.Array) -> jax.Array:
+    """(6, 6, ...) `Âᵀ`: column i the homogenised Plücker line `[û_i, (r_i × û_i)/L]` of rod i.
+
+    Component-first (line coordinate, leg, then the sample axes of `legs`); L in m.
+    """
+    unit = _rod_directions(legs)
+    return jnp.concatenate([unit, cross(legs.arms, unit) / length])
 
 
 def type1_measure(geom: Geometry, pose: jax.Array) -> jax.Array:
-    """() serial-singularity measure `min_i |û_i · t̂_i|` at pose (6,); 0 at a singularity."""
-    q, rod = _rod_directions(geom, pose)
-    arm = (crank_tips(geom, q) - base_joints(geom)) / geom.crank_length
-    tip_motion = jnp.cross(crank_axes(geom), arm)
-    return jnp.min(jnp.abs(jnp.sum(rod * tip_motion, axis=-1)))
+    """() serial-singularity measure `min_i |û_i · t̂_i|` at pose (6,) ((...) at poses (6, ...));
+    0 at a singularity."""
+    state = legs(geom, pose)
+    return jnp.min(jnp.abs(dot(_rod_directions(state), state.crank_normal)), axis=0)
 
 
 def plucker_matrix(geom: Geometry, pose: jax.Array, length: jax.Array) -> jax.Array:
-    """(6, 6) rows `[û_i, (R b_i × û_i)/L]`: `∂φ/∂X` in twist coordinates, homogenised by L (m)."""
-    _, rod = _rod_directions(geom, pose)
-    arms = rotate(euler_zyx_to_matrix(pose[3:]), platform_joints_local(geom))
-    return jnp.concatenate([rod, jnp.cross(arms, rod) / length], axis=-1)
+    """(6, 6) rows `[û_i, (R b_i × û_i)/L]`: `∂φ/∂X` in twist coordinates, homogenised by L (m),
+    at pose (6,)."""
+    return plucker_lines(legs(geom, pose), length).T
 
 
 def type2_measure(geom: Geometry, pose: jax.Array, length: jax.Array) -> jax.Array:
@@ -48,7 +53,7 @@ def type2_measure(geom: Geometry, pose: jax.Array, length: jax.Array) -> jax.Arr
 
     Args:
       geom: hexapod geometry.
-      pose: (6,) pose.
+      pose: (6,) pose (or (6, ...), sample axes trailing: the measure is then (...)).
       length: () characteristic length L, m.
     """
-    return inverse_condition(plucker_matrix(geom, pose, length))
+    return inverse_condition(plucker_lines(legs(geom, pose), length))

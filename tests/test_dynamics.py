@@ -8,7 +8,7 @@ import pytest
 from hexjax import dynamics as D
 from hexjax import integrate
 from hexjax.kinematics import ik_margin, inverse_kinematics, joint_motion
-from hexjax.rotations import angular_velocity, euler_zyx_to_matrix
+from hexjax.rotations import euler_zyx_to_matrix
 
 from .helpers import random_feasible_poses
 
@@ -83,7 +83,8 @@ def test_mass_and_bias_equal_the_euler_lagrange_terms(model, states):
 
 
 def test_plate_kinetic_energy_uses_the_angular_velocity(model, states):
-    """A plate alone: T = ½ m |ṗ_c|² + ½ ωᵀ R I Rᵀ ω with ω from `rotations.angular_velocity`."""
+    """A plate alone: T = ½ m |ṗ_c|² + ½ ωᵀ R I Rᵀ ω, with ω read off `Ṙ Rᵀ` by autodiff
+    (the dynamics use the closed form `rotations.angular_velocity`)."""
     plate_only = model.replace(
         crank_inertia=jnp.asarray(0.0),
         rotor_inertia=jnp.asarray(0.0),
@@ -98,7 +99,8 @@ def test_plate_kinetic_energy_uses_the_angular_velocity(model, states):
         rotation = euler_zyx_to_matrix(pose[3:])
         com = lambda x: x[:3] + euler_zyx_to_matrix(x[3:]) @ plate_only.platform_com
         com_velocity = jax.jvp(com, (pose,), (pose_dot,))[1]
-        omega = angular_velocity(pose[3:], pose_dot[3:])
+        spin = jax.jvp(euler_zyx_to_matrix, (pose[3:],), (pose_dot[3:],))[1] @ rotation.T
+        omega = jnp.array([spin[2, 1], spin[0, 2], spin[1, 0]])  # S(ω) = Ṙ Rᵀ
         inertia = rotation @ plate_only.platform_inertia @ rotation.T
         return 0.5 * plate_only.platform_mass * com_velocity @ com_velocity + 0.5 * (
             omega @ inertia @ omega

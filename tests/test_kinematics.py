@@ -45,6 +45,17 @@ def test_loop_lengths_on_random_poses(geom, poses):
     )
 
 
+def test_legs_broadcast_over_any_sample_axes(geom, poses):
+    """`legs` of poses (6, 4, 5) is `legs` of each pose (6,), the case without a sample axis
+    (of which the per-pose functions are made)."""
+    batch = poses[:20]
+    grid = K.legs(geom, batch.T.reshape(6, 4, 5))
+    for k, pose in enumerate(batch):
+        for name, field, one in zip(K.Legs._fields, grid, K.legs(geom, pose), strict=True):
+            got = field.reshape(field.shape[:-2] + (20,))[..., k]
+            np.testing.assert_allclose(got, one, rtol=0, atol=1e-15, err_msg=name)
+
+
 def test_margins_positive_iff_reachable(geom):
     # Far outside the workspace the rods cannot reach: margins go negative.
     far = jnp.array([0.0, 0.0, 2.0 * float(geom.rod_length + geom.crank_length), 0, 0, 0])
@@ -96,8 +107,9 @@ def test_jacobian_dot_and_joint_motion_match_finite_differences(geom):
 
 
 def test_implicit_ik_derivatives_equal_the_closed_forms(geom, poses):
-    """The loop-closure JVP rule of the IK against differentiating its closed form (asin,
-    atan2, wrap), to first and second order in the pose and first order in the geometry."""
+    """The loop-closure JVP rule of the IK against differentiating its closed form (clip,
+    square root, atan2, wrap), to first and second order in the pose and first order in the
+    geometry."""
     closed_form = K.inverse_kinematics.fun  # the function without its custom JVP
     first = jax.jit(jax.vmap(jax.jacfwd(K.inverse_kinematics, (0, 1)), (None, 0)))
     first_ref = jax.jit(jax.vmap(jax.jacfwd(closed_form, (0, 1)), (None, 0)))

@@ -1,4 +1,5 @@
-"""`hexjax.sampled` (sample axis last) against the per-pose reference functions, vmapped.
+"""`hexjax.sampled` (sample axis last) against the per-pose autodiff functions, vmapped, and
+the pose margins of any sample axes against a NumPy/SciPy recomputation.
 
 States are random, on both assembly branches, with a plate whose COM is off its origin and
 whose inertia is not diagonal, so that every term of the torque is exercised. The margins
@@ -11,8 +12,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from hexjax import dynamics, kinematics, sampled, workspace
+from hexjax.geometry import base_joints, crank_axes, crank_directions, platform_joints_local
 from hexjax.jobs import convert
 
 N_STATES = 256
@@ -63,19 +66,74 @@ def test_crank_motion_matches_joint_motion_and_inverse_dynamics(model, branch):
         np.testing.assert_allclose(got, expected, rtol=0, atol=MOTION_RTOL * scale, err_msg=name)
 
 
+def _numpy_margins(geom, limits, pose: np.ndarray) -> workspace.PoseMargins:
+    """The margins of poses (N, 6) recomputed in NumPy and SciPy, each (N,): the IK by `asin`
+    and `atan2` (thesis Eq. 2-24…2-27), rotations by SciPy, angles by `arctan2`, the type II
+    measure by LAPACK's SVD."""
+    shafts, local, axes = (
+        np.asarray(f(geom)) for f in (base_joints, platform_joints_local, crank_axes)
+    )
+    beta = np.asarray(crank_directions(geom))
+    a, s, h0 = (float(x) for x in (geom.crank_length, geom.rod_length, geom.home_height))
+
+    def frames(p):
+        rotation = Rotation.from_euler("ZYX", p[:, [5, 4, 3]]).as_matrix()  # (N, 3, 3)
+        arms = np.einsum("nij,kj->nki", rotation, local)
+        leg = p[:, None, :3] + np.array([0.0, 0.0, h0]) + arms - shafts
+        m = 2 * a * leg[..., 2]
+        n = 2 * a * (leg[..., 0] * np.cos(beta) + leg[..., 1] * np.sin(beta))
+        ratio = (np.sum(leg**2, -1) + a**2 - s**2) / np.hypot(m, n)
+        psi = np.arcsin(np.clip(ratio, -1, 1))
+        q = np.angle(np.exp(1j * ((psi if geom.branch == 1 else np.pi - psi) - np.arctan2(n, m))))
+        arm = np.stack([np.cos(q) * np.cos(beta), np.cos(q) * np.sin(beta), np.sin(q)], -1)
+        rod = leg - a * arm
+        crank = np.stack([np.sum(rod * v, -1) for v in (arm, axes, np.cross(axes, arm))], -1)
+        plate = np.einsum("nji,nkj->nki", rotation, rod)
+        return ratio, q, (crank, plate), rod / np.linalg.norm(rod, axis=-1, keepdims=True), arms
+
+    ratio, q, joints, unit, arms = frames(pose)
+    _, _, home, _, _ = frames(np.zeros((1, 6)))
+    angle = lambda u, v: np.arctan2(np.linalg.norm(np.cross(u, v), axis=-1), np.sum(u * v, -1))
+    cones = [np.asarray(limits.cone_limit[k]) - angle(joints[k], home[k]) for k in range(2)]
+    plucker = np.concatenate([unit, np.cross(arms, unit) / float(limits.characteristic_length)], -1)
+    sigma = np.linalg.svd(plucker, compute_uv=False)
+    return workspace.PoseMargins(
+        reach=1 - np.max(np.abs(ratio), axis=1),
+        servo_angle=float(limits.angle_limit) - np.max(np.abs(q), axis=1),
+        joint_cone=np.min(np.concatenate(cones, axis=1), axis=1),
+        type2=sigma[:, -1] / sigma[:, 0] - float(limits.type2_threshold),
+    )
+
+
 @pytest.mark.parametrize("branch", [1, -1])
-def test_pose_margins_match_workspace(config, branch):
+def test_pose_margins_match_a_numpy_reference(config, branch):
+    """`workspace.pose_margins` of a (6, N) batch, of a (6, 16, 16) one, and of single poses
+    (its case without a sample axis, vmapped) against `_numpy_margins`."""
     geom = convert.geometry(config).replace(branch=branch)
     limits = convert.pose_limits(config)
     pose, _, _ = _states(branch + 5)
-    expected = jax.vmap(lambda p: workspace.pose_margins(geom, limits, p))(pose)
-    got = jax.jit(sampled.pose_margins)(geom, limits, pose.T)
-    feasible = np.all(np.stack([np.asarray(m) > 0 for m in expected]), axis=0)
-    reach = np.asarray(expected.reach)
-    assert np.any(reach < 0) and np.any(reach > 0), "reachable and unreachable poses"
+    expected = _numpy_margins(geom, limits, np.asarray(pose))
+    feasible = np.all(np.stack([m > 0 for m in expected]), axis=0)
+    assert np.any(expected.reach < 0) and np.any(expected.reach > 0), "reachable and not"
     if branch == 1:  # the default limits are met on the default branch only
         assert 0 < np.mean(feasible) < 1, "feasible and infeasible poses"
-    for name in workspace.LIMIT_NAMES:
-        np.testing.assert_allclose(
-            getattr(got, name), getattr(expected, name), rtol=0, atol=MARGIN_ATOL, err_msg=name
-        )
+    assert sampled.pose_margins is workspace.pose_margins, "one function"
+    margins = jax.jit(workspace.pose_margins)
+    got = {
+        "(6, N)": margins(geom, limits, pose.T),
+        "(6, 16, 16)": jax.tree.map(
+            lambda m: m.reshape(-1), margins(geom, limits, pose.T.reshape(6, 16, 16))
+        ),
+        "(6,) vmapped": jax.jit(jax.vmap(workspace.pose_margins, (None, None, 0)))(
+            geom, limits, pose
+        ),
+    }
+    for shape, margin in got.items():
+        for name in workspace.LIMIT_NAMES:
+            np.testing.assert_allclose(
+                getattr(margin, name),
+                getattr(expected, name),
+                rtol=0,
+                atol=MARGIN_ATOL,
+                err_msg=f"{name} of poses {shape}",
+            )
