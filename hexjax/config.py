@@ -564,8 +564,8 @@ def load_config(path: str | Path) -> Config:
     return parse_config(read_yaml(path))
 
 
-def read_yaml(path: str | Path) -> Any:
-    """The content of a YAML file.
+def read_yaml(path: str | Path, what: str = "config") -> Any:
+    """The content of a YAML file; `what` it holds names it in the error.
 
     Raises:
       ConfigError: the file is missing or unreadable, or not YAML.
@@ -573,7 +573,7 @@ def read_yaml(path: str | Path) -> Any:
     try:
         return yaml.safe_load(Path(path).read_text())
     except (OSError, yaml.YAMLError) as err:
-        raise ConfigError(f"cannot read {path}: {err}") from None
+        raise ConfigError(f"cannot read {what} {path}: {err}") from None
 
 
 def merge(base: dict, overlay: dict) -> dict:
@@ -607,7 +607,7 @@ def load_case(path: str | Path, base: str | Path | None = None) -> tuple[Config,
       ConfigError: unreadable file or invalid merged config.
     """
     path = Path(path)
-    overlay = read_yaml(path) or {}
+    overlay = read_yaml(path, "case") or {}
     if not isinstance(overlay, dict):
         raise ConfigError(f"case {path}: expected a mapping, got {type(overlay).__name__}")
     overlay = dict(overlay)

@@ -78,7 +78,6 @@ def test_geometry_is_a_pytree_with_array_leaves():
     "section, key, value, expected",
     [
         ("geometry", "crank_length_mm", -5.0, r"geometry\.crank_length_mm = -5\.0: must be > 0 mm"),
-        ("geometry", "rod_length_mm", 1.0, r"the rods cannot reach the home pose \(leg 1 margin"),
         ("geometry", "branch", 3, r"branch = 3: must be \+1 or -1"),
         ("geometry", "crank_length_mmm", 5.0, r"crank_length_mmm: unknown key; allowed here"),
         ("geometry", "crank_length", 5.0, r"needs a unit in its key: one of crank_length_mm"),
@@ -100,25 +99,35 @@ def test_bad_values_name_field_value_and_range(raw, section, key, value, expecte
         parse_config(with_value(raw, section, key, value))
 
 
+def geometry_of(data):
+    """The checked geometry of a config given as a dict (where the home pose is checked)."""
+    return convert.geometry(parse_config(data))
+
+
+def test_rods_that_cannot_reach_home_name_the_legs(raw):
+    with pytest.raises(ConfigError, match=r"the rods cannot reach the home pose \(leg 1 margin"):
+        geometry_of(with_value(raw, "geometry", "rod_length_mm", 1.0))
+
+
 def test_level_home_needs_a_long_enough_rod(raw):
     data = copy.deepcopy(raw)
     data["geometry"]["home_height_mm"] = None
-    parse_config(data)
+    geometry_of(data)
     data["geometry"]["rod_length_mm"] = 1.0
     with pytest.raises(ConfigError, match=r"rod_length is too short .* with the cranks horizontal"):
-        parse_config(data)
+        geometry_of(data)
 
 
 def test_servo_limit_below_home_angles(raw):
     data = with_value(raw, "geometry", "home_height_mm", raw_home_height_mm(raw) + 20)
-    parse_config(data)
+    geometry_of(data)
     data["servo"]["angle_limit_deg"] = 0.5
     with pytest.raises(ConfigError, match=r"servo\.angle_limit_deg = 0\.500: the home pose needs"):
-        parse_config(data)
+        geometry_of(data)
 
 
 def raw_home_height_mm(raw):
-    return 1e3 * float(convert.geometry(parse_config(raw)).home_height)
+    return 1e3 * float(geometry_of(raw).home_height)
 
 
 def test_missing_field_says_how_to_give_it(raw):
@@ -174,11 +183,10 @@ def test_fuzzed_configs_give_only_clear_errors(raw, data):
                 1.0
             )
     try:
-        config = parse_config(mutated)
+        geom = geometry_of(mutated)
     except ConfigError as err:
         message = str(err)
         assert message.startswith("invalid config"), message
         assert "\n  " in message, "each problem on its own line"
     else:
-        home_height = float(convert.geometry(config).home_height)
-        assert np.isfinite(home_height), "accepted config has a home pose"
+        assert np.isfinite(float(geom.home_height)), "accepted config has a home pose"

@@ -127,7 +127,7 @@ def configure(
         cfg, title = load_case(case_path(case), config)
     overlay: dict[str, Any] = {}
     if controller_params is not None:
-        params = read_yaml(controller_params)
+        params = read_yaml(controller_params, "controller params")
         if not isinstance(params, dict) or set(params) - {"control"}:
             raise ConfigError(f"{controller_params}: expected only a `control:` section")
         overlay.update(params)
