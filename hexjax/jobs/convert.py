@@ -63,7 +63,7 @@ def geometry(config: Config) -> Geometry:
 def _check_home(geom: Geometry, angle_limit: float) -> None:
     if not np.isfinite(float(geom.home_height)):
         raise ConfigError(
-            "invalid config: geometry: rod_length is too short to reach the plate with the "
+            "invalid config:\n  geometry: rod_length is too short to reach the plate with the "
             "cranks horizontal; lengthen the rod or set geometry.home_height_mm"
         )
     home = jnp.zeros(6)
@@ -72,11 +72,13 @@ def _check_home(geom: Geometry, angle_limit: float) -> None:
         legs = ", ".join(
             f"leg {i + 1} margin {margin[i]:+.3f}" for i in np.flatnonzero(~(margin > 0))
         )
-        raise ConfigError(f"invalid config: geometry: the rods cannot reach the home pose ({legs})")
+        raise ConfigError(
+            f"invalid config:\n  geometry: the rods cannot reach the home pose ({legs})"
+        )
     q_home = float(np.max(np.abs(np.asarray(kinematics.inverse_kinematics(geom, home)))))
     if q_home > angle_limit:
         raise ConfigError(
-            f"invalid config: servo.angle_limit_deg = {math.degrees(angle_limit):.3f}: the home "
+            f"invalid config:\n  servo.angle_limit_deg = {math.degrees(angle_limit):.3f}: the home "
             f"pose needs |λ| = {math.degrees(q_home):.3f} deg, past the limit"
         )
 
