@@ -1,15 +1,14 @@
 """The `hexjax` command line: parse, run a job, write the run directory. Nothing else."""
 
 import argparse
-import os
 import sys
-from pathlib import Path
 
 import jax
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
+from hexjax.compilation_cache import cache_compilations
 from hexjax.config import load_config
 from hexjax.errors import InputError
 from hexjax.runs import run_directory, write_json
@@ -246,22 +245,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="plant (default: the case's or config's)",
     )
     return parser
-
-
-def cache_compilations() -> Path:
-    """Keep compiled programs on disk across runs: a repeated or resumed job skips compiling.
-
-    JAX's persistent compilation cache, in ``$XDG_CACHE_HOME/hexjax/jax`` (default
-    ``~/.cache/hexjax/jax``) unless the user set a directory (``JAX_COMPILATION_CACHE_DIR``).
-    A thesis-size plan compiles for ~35 s on a 2-core CPU.
-
-    Returns:
-      The cache directory.
-    """
-    if jax.config.jax_compilation_cache_dir is None:
-        base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-        jax.config.update("jax_compilation_cache_dir", str(base / "hexjax" / "jax"))
-    return Path(jax.config.jax_compilation_cache_dir)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -5,19 +5,7 @@ from types import SimpleNamespace
 
 import jax
 
-from hexjax import cli, xla_cpu
-
-
-def test_compilation_cache_goes_to_the_xdg_cache_unless_the_user_chose(tmp_path, monkeypatch):
-    saved = jax.config.jax_compilation_cache_dir
-    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    try:
-        jax.config.update("jax_compilation_cache_dir", None)
-        assert cli.cache_compilations() == tmp_path / "hexjax" / "jax"
-        jax.config.update("jax_compilation_cache_dir", str(tmp_path / "mine"))
-        assert cli.cache_compilations() == tmp_path / "mine", "the user's directory wins"
-    finally:
-        jax.config.update("jax_compilation_cache_dir", saved)
+from hexjax import xla_cpu
 
 
 def test_device_split_leaves_a_chosen_count(monkeypatch):
