@@ -24,7 +24,6 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from mujoco import mjx
 
 from hexjax import mjcf
 from hexjax.closed_loop import Plant, PlantReading
@@ -37,6 +36,7 @@ from hexjax.kinematics import (
     platform_joints,
     platform_position,
 )
+from hexjax.mjx_import import mjx
 from hexjax.rotations import matrix_to_euler_zyx
 
 __all__ = [
