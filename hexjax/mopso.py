@@ -21,6 +21,11 @@ crowding distance) one at a time, and leaders are drawn uniformly from its least
 of ZDT1–3 and DTLZ2, `benchmarks/bench_mopso_peers.py`). Everything else (velocity, mutation,
 personal bests, constraints) stays.
 
+This module holds the swarm and the run: `Sizes`, `Params`, `State`, velocity, mutation,
+personal bests, `init`, `step`, `run` and the state's checkpoint arrays. `Problem`, `Points`
+and `evaluate` are `hexjax.problem`'s; the repository (dominance, both archives, leader
+selection) is `hexjax.archive`. Both are re-exported here.
+
 The layout follows evosax: `Sizes` holds the static array sizes, `Params` the scalar
 hyperparameters (a pytree, so changing them does not recompile; only its ``archive`` choice
 is static), `State` everything that
@@ -40,45 +45,32 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-
-@functools.partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["lower", "upper"],
-    meta_fields=["evaluate", "batch_size", "n_devices"],
+from hexjax.archive import (
+    ARCHIVES,
+    Repository,
+    constrained_dominates,
+    select_leaders,
+    update_repository,
 )
-@dataclasses.dataclass(frozen=True)
-class Problem:
-    """A box-bounded problem.
+from hexjax.problem import Points, Problem, evaluate
 
-    ``evaluate`` is static metadata, hashed by identity under jit: reuse one function
-    object per problem and `run` compiles once.
-
-    Attributes:
-      evaluate: one candidate ``x (d,)`` to ``(f (m,), cv ())``: objectives, all minimised,
-        and total constraint violation (0 when feasible). NaN objectives count as +inf and
-        make the candidate infeasible; NaN violation counts as +inf.
-      lower: (d,) lower bounds of the decision variables.
-      upper: (d,) upper bounds.
-      batch_size: candidates evaluated together (one `jax.vmap`), batch after batch; None
-        vmaps the whole swarm at once. Small batches suit expensive evaluations with large
-        intermediates (they stay in cache); None suits cheap ones.
-      n_devices: the candidates are dealt out over the first ``n_devices`` of
-        `jax.devices()`, each evaluating its share (`jax.shard_map`); 1 evaluates on the
-        default device. On a CPU split into one device per core
-        (`hexjax.xla_cpu.one_device_per_core`) this puts every core to work.
-    """
-
-    evaluate: Callable[[jax.Array], tuple[jax.Array, jax.Array]]
-    lower: jax.Array
-    upper: jax.Array
-    batch_size: int | None = None
-    n_devices: int = 1
-
-    def __post_init__(self):
-        if not 1 <= self.n_devices <= jax.device_count():
-            raise ValueError(
-                f"n_devices {self.n_devices}: between 1 and the {jax.device_count()} devices"
-            )
+__all__ = [
+    "ARCHIVES",
+    "History",
+    "Params",
+    "Points",
+    "Problem",
+    "Repository",
+    "Result",
+    "Sizes",
+    "State",
+    "evaluate",
+    "init",
+    "run",
+    "state_arrays",
+    "state_from_arrays",
+    "step",
+]
 
 
 class Sizes(NamedTuple):
@@ -86,9 +78,6 @@ class Sizes(NamedTuple):
 
     n_particles: int = 200  # nPop, swarm size
     n_repository: int = 100  # nRep, capacity of the non-dominated repository
-
-
-ARCHIVES = ("grid", "crowding")
 
 
 @functools.partial(
@@ -128,22 +117,6 @@ class Params:
     def __post_init__(self):
         if self.archive not in ARCHIVES:
             raise ValueError(f"archive {self.archive!r}: one of {', '.join(ARCHIVES)}")
-
-
-class Points(NamedTuple):
-    """Candidates with their evaluations."""
-
-    x: jax.Array  # (k, d) decision vectors
-    f: jax.Array  # (k, m) objectives, +inf where NaN
-    cv: jax.Array  # (k,) total constraint violation, 0 when feasible
-
-
-class Repository(NamedTuple):
-    """Fixed-capacity archive of mutually non-dominated points."""
-
-    members: Points  # (n_repository, ...) ; rows where ``valid`` is False are stale
-    cell: jax.Array  # (n_repository, m) int32 grid cell per objective, 0 .. n_grid + 1
-    valid: jax.Array  # (n_repository,) bool, which rows hold members
 
 
 class State(NamedTuple):
@@ -194,130 +167,6 @@ def state_from_arrays(arrays) -> State:
     return jax.tree_util.tree_unflatten(treedef, leaves)
 
 
-def constrained_dominates(
-    fa: jax.Array, cva: jax.Array, fb: jax.Array, cvb: jax.Array
-) -> jax.Array:
-    """Whether a dominates b under Deb's constraint domination.
-
-    Args:
-      fa: (m,) objectives of a, minimised.
-      cva: () total constraint violation of a (<= 0 means feasible).
-      fb: (m,) objectives of b.
-      cvb: () violation of b.
-
-    Returns:
-      () bool: Pareto dominance if both are feasible, otherwise ``cva < cvb`` (feasible
-      beats infeasible; the smaller violation wins between infeasible ones).
-    """
-    pareto = jnp.all(fa <= fb) & jnp.any(fa < fb)
-    return jnp.where((cva <= 0) & (cvb <= 0), pareto, cva < cvb)
-
-
-def _dominance_matrix(f: jax.Array, cv: jax.Array) -> jax.Array:
-    """(k, k) bool, ``[a, b]`` = a dominates b, for points ``f (k, m)``, ``cv (k,)``."""
-    rows = jax.vmap(constrained_dominates, in_axes=(0, 0, None, None))
-    return jax.vmap(rows, in_axes=(None, None, 0, 0), out_axes=1)(f, cv, f, cv)
-
-
-def nondominated_mask(f: jax.Array, cv: jax.Array) -> jax.Array:
-    """Which points no other point dominates (constraint domination).
-
-    Args:
-      f: (k, m) objectives, minimised.
-      cv: (k,) total constraint violation.
-
-    Returns:
-      (k,) bool; exact duplicates are all kept.
-    """
-    return ~jnp.any(_dominance_matrix(f, cv), axis=0)
-
-
-def _first_occurrences(points: Points, valid: jax.Array) -> jax.Array:
-    """(k,) bool: valid rows whose (f, cv) no earlier valid row repeats exactly."""
-    same = jnp.all(points.f[:, None, :] == points.f[None, :, :], axis=-1)
-    same = same & (points.cv[:, None] == points.cv[None, :])
-    k = valid.shape[0]
-    earlier = jnp.arange(k)[None, :] < jnp.arange(k)[:, None]
-    return valid & ~jnp.any(same & earlier & valid[None, :], axis=1)
-
-
-def _evaluate_front(
-    evaluate_one: Callable, rows: jax.Array, active: jax.Array, batch_size: int
-) -> tuple[jax.Array, jax.Array]:
-    """``(f (r, m), cv (r,))`` of ``rows (r, d)`` whose ``active (r,)`` rows come first.
-
-    Batches of ``batch_size`` rows, one `jax.vmap` each, in a loop that stops after the last
-    active batch; rows not reached keep +inf. (A loop bound, not a `jax.lax.cond` per
-    batch: XLA:CPU ran the evaluation inside a conditional 1.6x slower.)
-    """
-    f_shape, cv_shape = jax.eval_shape(evaluate_one, rows[0])
-
-    def one_batch(i, results):
-        f, cv = results
-        start = i * batch_size
-        f_batch, cv_batch = jax.vmap(evaluate_one)(
-            jax.lax.dynamic_slice_in_dim(rows, start, batch_size)
-        )
-        return (
-            jax.lax.dynamic_update_slice_in_dim(f, f_batch, start, 0),
-            jax.lax.dynamic_update_slice_in_dim(cv, cv_batch, start, 0),
-        )
-
-    unevaluated = (
-        jnp.full(rows.shape[:1] + f_shape.shape, jnp.inf, f_shape.dtype),
-        jnp.full(rows.shape[:1], jnp.inf, cv_shape.dtype),
-    )
-    n_active = -(-jnp.sum(active, dtype=jnp.int32) // batch_size)
-    return jax.lax.fori_loop(0, n_active, one_batch, unevaluated)
-
-
-def evaluate(
-    problem: Problem,
-    x: jax.Array,
-    active: jax.Array | None = None,
-    batch_size: int | None = None,
-) -> Points:
-    """Evaluates the rows of ``x (k, d)`` where ``active (k,)`` holds, as `run` does.
-
-    ``batch_size`` rows at a time (default: the problem's, or all ``k`` when it has none);
-    every row when ``active`` is None.
-
-    Active rows are gathered to the front and dealt out in turn over ``problem.n_devices``
-    devices, so each gets an even share; the cost follows the active count (a few mutants
-    late in a run), not ``k``. NaN objectives become +inf and make the row infeasible, NaN
-    violation counts as +inf; inactive rows get +inf for both.
-    """
-    k, d = x.shape
-    active = jnp.ones(k, bool) if active is None else active
-    batch_size = batch_size or problem.batch_size or k
-    n_devices = problem.n_devices
-    n_rows = -(-k // (batch_size * n_devices)) * batch_size * n_devices
-    order = jnp.argsort(~active, stable=True)
-    # Row i of the sorted, padded rows goes to device i mod n_devices.
-    rows = jnp.pad(x[order], ((0, n_rows - k), (0, 0)), mode="edge")
-    rows = rows.reshape(-1, n_devices, d).swapaxes(0, 1)
-    on = jnp.pad(active[order], (0, n_rows - k)).reshape(-1, n_devices).T
-
-    def on_each_device(rows, on):
-        f, cv = _evaluate_front(problem.evaluate, rows[0], on[0], batch_size)
-        return f[None], cv[None]
-
-    if n_devices > 1:
-        mesh = jax.sharding.Mesh(np.asarray(jax.devices()[:n_devices]), ("devices",))
-        spec = jax.sharding.PartitionSpec("devices")
-        # Purely local work, no collectives: nothing for the varying-axes check to check.
-        on_each_device = jax.shard_map(
-            on_each_device, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False
-        )
-    f, cv = on_each_device(rows, on)
-    inverse = jnp.zeros_like(order).at[order].set(jnp.arange(k))
-    f = f.swapaxes(0, 1).reshape(n_rows, -1)[inverse]
-    cv = cv.T.reshape(n_rows)[inverse]
-    unusable = jnp.isnan(f) | ~active[:, None]
-    broken = jnp.any(unusable, axis=1) | jnp.isnan(cv)
-    return Points(x, jnp.where(unusable, jnp.inf, f), jnp.where(broken, jnp.inf, cv))
-
-
 def _where_rows(take_first: jax.Array, first: Points, second: Points) -> Points:
     """Row-wise choice between two `Points` of equal shapes by ``take_first (k,)``."""
     return jax.tree.map(
@@ -335,166 +184,31 @@ def _prefer_new(key: jax.Array, new: Points, old: Points) -> jax.Array:
     return new_wins | (~old_wins & jax.random.bernoulli(key, 0.5, new_wins.shape))
 
 
-def _grid_cells(f: jax.Array, valid: jax.Array, n_grid: int, alpha: float) -> jax.Array:
-    """Adaptive-grid cell of each point per objective.
-
-    The grid spans the valid points' range inflated by ``alpha`` times the range on either
-    side, ``n_grid`` equal cells per objective; cell 0 lies below it and ``n_grid + 1`` at
-    or above its top (where a zero range puts everything).
-
-    Args:
-      f: (k, m) objectives.
-      valid: (k,) bool, points that set the grid bounds.
-      n_grid: cells per objective.
-      alpha: inflation.
-
-    Returns:
-      (k, m) int32 cell indices in ``0 .. n_grid + 1``.
-    """
-    lowest = jnp.min(jnp.where(valid[:, None], f, jnp.inf), axis=0)
-    highest = jnp.max(jnp.where(valid[:, None], f, -jnp.inf), axis=0)
-    spread = highest - lowest
-    bottom = lowest - alpha * spread
-    width = (1 + 2 * alpha) * spread / n_grid
-    index = jnp.floor((f - bottom[None, :]) / width[None, :]) + 1
-    return jnp.where(jnp.isnan(index), n_grid + 1, jnp.clip(index, 0, n_grid + 1)).astype(jnp.int32)
-
-
-def _same_cell(cell: jax.Array) -> jax.Array:
-    """(k, k) bool, whether two points share a grid cell; ``cell (k, m)``."""
-    return jnp.all(cell[:, None, :] == cell[None, :, :], axis=-1)
-
-
-def _cell_roulette_logits(same_cell: jax.Array, valid: jax.Array, pressure: jax.Array) -> jax.Array:
-    """Log-probabilities of picking each member by the two-stage grid roulette.
-
-    The MATLAB code picks an occupied cell with probability ∝ ``exp(pressure · count)``,
-    then a uniform member of it; a member's probability is therefore ∝
-    ``exp(pressure · count) / count``, which is sampled here in one draw.
-
-    Args:
-      same_cell: (k, k) bool from `_same_cell`.
-      valid: (k,) bool, current members.
-      pressure: () ``-beta`` for leader selection, ``+gamma`` for deletion.
-
-    Returns:
-      (k,) unnormalised logits, -inf for non-members.
-    """
-    count = jnp.sum(same_cell & valid[None, :], axis=1)
-    return jnp.where(valid, pressure * count - jnp.log(jnp.maximum(count, 1)), -jnp.inf)
-
-
-def _truncate(
-    key: jax.Array, same_cell: jax.Array, valid: jax.Array, capacity: int, gamma: jax.Array
-) -> jax.Array:
-    """Deletes members one at a time by crowded-cell roulette until ``capacity`` remain.
-
-    As the MATLAB code's ``DeleteOneRepMemebr`` loop: cell counts shrink with each
-    deletion, the grid itself is not recomputed.
-
-    Args:
-      key: PRNG key.
-      same_cell: (k, k) bool from `_same_cell`.
-      valid: (k,) bool, current members.
-      capacity: members to keep at most.
-      gamma: deletion pressure.
-
-    Returns:
-      (k,) bool, the members that remain.
-    """
-
-    def over_capacity(carry):
-        return jnp.sum(carry[1]) > capacity
-
-    def delete_one(carry):
-        key, valid = carry
-        key, draw = jax.random.split(key)
-        victim = jax.random.categorical(draw, _cell_roulette_logits(same_cell, valid, gamma))
-        return key, valid.at[victim].set(False)
-
-    return jax.lax.while_loop(over_capacity, delete_one, (key, valid))[1]
-
-
-def crowding_distance(f: jax.Array, valid: jax.Array) -> jax.Array:
-    """NSGA-II crowding distance of the valid points (Deb et al. 2002).
-
-    Per objective, the valid points sorted; each interior one gets the gap between its two
-    neighbours over the objective's range, the two extremes +inf; summed over objectives.
-
-    Args:
-      f: (k, m) objectives.
-      valid: (k,) bool, the points that count.
-
-    Returns:
-      (k,) distances, +inf at any extreme, -inf for invalid rows.
-    """
-    k = f.shape[0]
-    n = jnp.sum(valid)
-    order = jnp.argsort(jnp.where(valid[:, None], f, jnp.inf), axis=0)  # invalid rows last
-    ranked = jnp.take_along_axis(f, order, axis=0)
-    span = ranked[jnp.maximum(n - 1, 0)] - ranked[0]
-    gaps = (ranked[2:] - ranked[:-2]) / jnp.where(span > 0, span, 1.0)[None, :]
-    position = jnp.arange(k)[:, None]
-    gaps = jnp.concatenate([jnp.zeros_like(gaps[:1]), gaps, jnp.zeros_like(gaps[:1])])
-    extreme = (position == 0) | (position == n - 1)
-    contribution = jnp.where(extreme, jnp.inf, jnp.where(position < n, gaps, 0.0))
-    distance = jnp.zeros(k, f.dtype).at[order.ravel()].add(contribution.ravel())
-    return jnp.where(valid, distance, -jnp.inf)
-
-
-def _truncate_crowded(f: jax.Array, valid: jax.Array, capacity: int) -> jax.Array:
-    """Deletes the most crowded member, crowding recomputed, until ``capacity`` remain.
-
-    Args:
-      f: (k, m) objectives.
-      valid: (k,) bool, current members.
-      capacity: members to keep at most.
-
-    Returns:
-      (k,) bool, the members that remain.
-    """
-
-    def delete_one(valid):
-        distance = crowding_distance(f, valid)
-        return valid.at[jnp.argmin(jnp.where(valid, distance, jnp.inf))].set(False)
-
-    return jax.lax.while_loop(lambda v: jnp.sum(v) > capacity, delete_one, valid)
-
-
 def _update_repository(
     key: jax.Array, repository: Repository, swarm: Points, params: Params
 ) -> Repository:
-    """Repository ∪ swarm → non-dominated, deduplicated, regridded, thinned to capacity.
-
-    Exact duplicates (same objectives and violation) keep their first occurrence, so an
-    existing member wins over a swarm copy of it.
-    """
-    capacity = repository.valid.shape[0]
-    merged = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), repository.members, swarm)
-    valid = jnp.concatenate([repository.valid, jnp.ones(swarm.cv.shape, bool)])
-    # Stale rows get infinite violation, so they dominate nothing.
-    nondominated = nondominated_mask(merged.f, jnp.where(valid, merged.cv, jnp.inf))
-    valid = _first_occurrences(merged, valid & nondominated)
-    cell = _grid_cells(merged.f, valid, params.n_grid, params.alpha)
-    if params.archive == "grid":
-        valid = _truncate(key, _same_cell(cell), valid, capacity, params.gamma)
-    else:
-        valid = _truncate_crowded(merged.f, valid, capacity)
-    rows = jnp.argsort(~valid, stable=True)[:capacity]
-    return Repository(jax.tree.map(lambda a: a[rows], merged), cell[rows], valid[rows])
+    """`hexjax.archive.update_repository` with the archive's fields of ``params``."""
+    return update_repository(
+        key,
+        repository,
+        swarm,
+        archive=params.archive,
+        n_grid=params.n_grid,
+        alpha=params.alpha,
+        gamma=params.gamma,
+    )
 
 
 def _select_leaders(key: jax.Array, repository: Repository, n: int, params: Params) -> jax.Array:
-    """(n, d) leaders, one per particle: by sparse-cell roulette over the repository (grid),
-    or uniformly among its ``leader_fraction`` least crowded members (crowding)."""
-    if params.archive == "grid":
-        logits = _cell_roulette_logits(_same_cell(repository.cell), repository.valid, -params.beta)
-        return repository.members.x[jax.random.categorical(key, logits, shape=(n,))]
-    distance = crowding_distance(repository.members.f, repository.valid)
-    size = jnp.sum(repository.valid)
-    top = jnp.maximum(jnp.ceil(params.leader_fraction * size), 1).astype(jnp.int32)
-    ranks = jax.random.randint(key, (n,), 0, top)
-    return repository.members.x[jnp.argsort(-distance, stable=True)[ranks]]
+    """`hexjax.archive.select_leaders` with the archive's fields of ``params``."""
+    return select_leaders(
+        key,
+        repository,
+        n,
+        archive=params.archive,
+        beta=params.beta,
+        leader_fraction=params.leader_fraction,
+    )
 
 
 def _move(

@@ -19,6 +19,7 @@ from pymoo.util.ref_dirs import get_reference_directions
 
 from hexjax import benchmark_problems as problems
 from hexjax import mopso
+from hexjax.archive import constrained_dominates, crowding_distance, nondominated_mask
 
 N_PARTICLES = 100
 N_REPOSITORY = 100
@@ -111,7 +112,7 @@ def test_repository_fills_to_capacity_with_distinct_nondominated_members(name, a
         sizes = result.history["repository_size"]
         assert sizes.shape == (N_ITERATIONS,), "one history entry per iteration"
         assert sizes.max() == N_REPOSITORY == result.F.shape[0], "filled, then truncated"
-        assert bool(jnp.all(mopso.nondominated_mask(result.F, result.CV))), "mutually nondominated"
+        assert bool(jnp.all(nondominated_mask(result.F, result.CV))), "mutually nondominated"
         assert np.unique(result.F, axis=0).shape[0] == result.F.shape[0], "no duplicates"
         # Every particle is evaluated once per iteration and once at the start, plus mutants.
         assert (
@@ -235,7 +236,7 @@ def test_constrained_dominates_truth_table():
         (f_good, 0.5, f_bad, 0.5, False),  # equal violation: neither
     ]
     for fa, cva, fb, cvb, expected in cases:
-        got = bool(mopso.constrained_dominates(fa, jnp.asarray(cva), fb, jnp.asarray(cvb)))
+        got = bool(constrained_dominates(fa, jnp.asarray(cva), fb, jnp.asarray(cvb)))
         assert got is expected, f"dominates({fa}, {cva}; {fb}, {cvb})"
 
 
@@ -254,10 +255,10 @@ def test_crowding_distance_matches_a_direct_loop():
         expected[order[[0, -1]]] = np.inf
         for before, here, after in zip(order[:-2], order[1:-1], order[2:], strict=True):
             expected[here] += (f[after, j] - f[before, j]) / span
-    got = np.asarray(mopso.crowding_distance(jnp.asarray(f), jnp.asarray(valid)))
+    got = np.asarray(crowding_distance(jnp.asarray(f), jnp.asarray(valid)))
     np.testing.assert_allclose(got[valid], expected[valid], rtol=1e-12, err_msg="members")
     assert np.all(got[~valid] == -np.inf), "non-members"
-    single = mopso.crowding_distance(jnp.asarray(f), jnp.asarray(np.arange(15) == 5))
+    single = crowding_distance(jnp.asarray(f), jnp.asarray(np.arange(15) == 5))
     assert single[5] == np.inf, "a lone member is an extreme"
 
 
