@@ -14,12 +14,13 @@ momentum rates and weights pulled back by the body-velocity Jacobian — several
 than differentiating T twice; `tests/test_dynamics.py` checks the terms against the literal
 Euler–Lagrange derivatives of `kinetic_energy` and `potential_energy`. Bodies:
 
-- plate: mass, inertia about its COM in body axes, COM offset; its angular velocity read off
-  `Rᵀ Ṙ` (platform frame; `Ṙ Rᵀ` gives the same in the base frame);
+- plate: mass, inertia about its COM in body axes, COM offset; its angular velocity that of
+  `Ṙ Rᵀ` (`rotations.angular_velocity`, base frame), taken to the platform frame by `Rᵀ`;
 - crank i: inertia about its shaft plus the servo rotor reflected to the output, `½ I λ̇_i²`;
   its weight acts at its COM, `crank_com` along the arm;
 - rod i: uniform thin rod from crank tip `D_i` to platform joint `B_i`,
-  `T = m/6 (|v_D|² + v_D·v_B + |v_B|²)`, its weight at its midpoint;
+  `T = m/6 (|v_D|² + v_D·v_B + |v_B|²)` (`rod_momenta`), its weight at its midpoint
+  (`end_masses`: crank and rod weights lumped at the leg's joints);
 - joint friction `F(q̇) = b q̇ + F_c tanh(q̇ / v_c)` at each servo (viscous + smooth Coulomb).
 
 **Disturbance sign.** `tau_dist` is a torque at the cranks that adds to the actuator torque,
@@ -53,6 +54,7 @@ __all__ = [
     "TaskSpaceDynamics",
     "bias_forces",
     "crank_torques",
+    "end_masses",
     "forward_dynamics",
     "friction_torque",
     "gravity_forces",
@@ -61,6 +63,7 @@ __all__ = [
     "kinetic_energy",
     "mass_matrix",
     "potential_energy",
+    "rod_momenta",
     "task_space",
 ]
 

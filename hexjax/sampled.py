@@ -66,7 +66,9 @@ def crank_motion(
     """Crank angles, speeds, accelerations and torques along sampled poses.
 
     The same values as `kinematics.joint_motion` and `dynamics.inverse_dynamics` at each
-    sample (see the module docstring for the equations); the sample axes are last.
+    sample (see the module docstring for the equations); the sample axes are last. A second
+    algorithm beside those autodiff forms on purpose: they are its reference, and it is the
+    planner's fast path (`benchmarks/bench_evaluation.py`).
 
     Args:
       model: dynamic model.

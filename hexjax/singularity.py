@@ -10,6 +10,10 @@ Loop closure of leg i: `φ_i(q_i, X) = |B_i(X) − D_i(q_i)|² − s² = 0`.
   rotation δθ) are `2 s [û_i, (R b_i × û_i)]`, the Plücker lines of the rods. With rotation
   scaled by a characteristic length L, the measure is the inverse condition number
   `σ_min/σ_max` of `[û_i, (R b_i × û_i)/L]`: 0 where the platform gains a freedom.
+
+Both are written on the leg terms of `kinematics.legs`, component-first: one pose (6,) gives
+a scalar, poses (6, ...) give (...); `plucker_lines` is the one Plücker matrix, also of the
+torque solve in `sampled.crank_motion`.
 """
 
 import jax
