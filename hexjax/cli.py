@@ -1,7 +1,15 @@
-"""The `hexjax` command line: parse, run a job, write the run directory. Nothing else."""
+"""The `hexjax` command line: parse, run a job, write the run directory. Nothing else.
+
+Exit statuses: 0 done; 2 bad input (one message naming the field, argument or file, no
+traceback unless `--debug`); 3 finished, but the plan has no feasible pick or the simulation
+diverged (its summary written); 130 interrupted by SIGINT, 143 by SIGTERM (the run directory
+says `status: interrupted`, and the command that resumes it is printed).
+"""
 
 import argparse
+import math
 import sys
+from pathlib import Path
 
 import jax
 from rich.console import Console
@@ -11,10 +19,25 @@ from rich.table import Table
 from hexjax.compilation_cache import cache_compilations
 from hexjax.config import load_config
 from hexjax.errors import InputError
-from hexjax.runs import run_directory, write_json
+from hexjax.runs import Terminated, default_run_dir, resume_command, run_directory, write_json
 
 DEFAULT_CONFIG = "configs/thesis.yaml"
+EXIT_BAD_INPUT, EXIT_UNMET, EXIT_SIGINT = 2, 3, 130
 console = Console()
+
+
+def _run_directory(args, out, config, *, seed: int | None, resume: bool = False):
+    """`runs.run_directory` for this command; its folder kept for the resume hint."""
+    args.out_dir = Path(out) if out is not None else default_run_dir(args.verb)
+    return run_directory(
+        args.verb,
+        args.out_dir,
+        config,
+        seed=seed,
+        argv=args.command,
+        force=args.force,
+        resume=resume,
+    )
 
 
 def progress_bar() -> Progress:
@@ -35,12 +58,12 @@ def track(bar: Progress, description: str):
     return lambda done, total: bar.update(task, completed=done, total=total)
 
 
-def cmd_workspace(args) -> None:
+def cmd_workspace(args) -> int:
     from hexjax.jobs import workspace as job
     from hexjax.workspace import AXES, LIMIT_NAMES
 
     config = load_config(args.config)
-    with run_directory("workspace", args.out, config, seed=args.seed) as out:
+    with _run_directory(args, args.out, config, seed=args.seed) as out:
         with progress_bar() as bar:
             report = job.run(config, out, args.seed, args.samples, lambda d: track(bar, d))
         if report.home_violations:
@@ -66,7 +89,8 @@ def cmd_workspace(args) -> None:
             f"{job.ENCLOSING}× scan box); thesis box feasible: "
             f"{in_box.fraction:.2%} ± {in_box.standard_error:.2%}"
         )
-        console.print(f"wrote {out}")
+    console.print(f"wrote {out}")
+    return 0
 
 
 def _pose_mm_deg(text: str) -> list[float]:
@@ -75,12 +99,36 @@ def _pose_mm_deg(text: str) -> list[float]:
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if len(values) != 6:
-        raise argparse.ArgumentTypeError(f"{text!r}: expected x,y,z,roll,pitch,yaw (mm, deg)")
+    if len(values) != 6 or not all(map(math.isfinite, values)):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected six finite numbers x,y,z,roll,pitch,yaw (mm, deg)"
+        )
     return values
 
 
-def cmd_plan(args) -> None:
+def _count(text: str) -> int:
+    """A whole number ≥ 1 (an argument's count)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
+    return value
+
+
+def _seed(text: str) -> int:
+    """A whole number ≥ 0 (a PRNG seed)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 0")
+    return value
+
+
+def cmd_plan(args) -> int:
     from hexjax import xla_cpu
     from hexjax.jobs import plan
 
@@ -88,7 +136,7 @@ def cmd_plan(args) -> None:
 
     if args.resume is not None:
         out, config = args.resume, load_config(f"{args.resume}/config.yaml")
-        seed = plan.checkpoint_seed(out)
+        seed = plan.checkpoint_seed(out)  # an InputError where there is no checkpoint
     else:
         out, seed = args.out, args.seed
         config = plan.with_overrides(
@@ -102,7 +150,11 @@ def cmd_plan(args) -> None:
     # A resumed run keeps its directory's config.yaml; a new one plans with the config.yaml
     # it writes, so that a resume from that file continues exactly the same problem.
     recorded = None if args.resume is not None else config
-    with run_directory("plan", out, recorded, seed=seed) as out, progress_bar() as bar:
+    resume = args.resume is not None
+    with (
+        _run_directory(args, out, recorded, seed=seed, resume=resume) as out,
+        progress_bar() as bar,
+    ):
         config = load_config(out / "config.yaml")
         task = bar.add_task(
             f"MOPSO {spec.n_particles}×{spec.n_iterations}", total=spec.n_iterations
@@ -111,7 +163,7 @@ def cmd_plan(args) -> None:
             config,
             out,
             seed,
-            resume=args.resume is not None,
+            resume=resume,
             progress=lambda done, total: bar.update(task, completed=done),
         )
     summary = result.summary
@@ -127,6 +179,10 @@ def cmd_plan(args) -> None:
     table.add_row("wall [s]", f"{summary['wall_s']:.1f}")
     console.print(table)
     console.print(f"wrote {out}")
+    if not summary["pick"]["feasible"]:
+        console.print("[yellow]the pick is not feasible at the re-check step[/yellow]")
+        return EXIT_UNMET
+    return 0
 
 
 def _summary_table(title: str, summary: dict) -> Table:
@@ -138,14 +194,14 @@ def _summary_table(title: str, summary: dict) -> Table:
     return table
 
 
-def cmd_simulate(args) -> None:
+def cmd_simulate(args) -> int:
     from hexjax import xla_cpu
     from hexjax.jobs import simulate
 
     xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
 
     if args.all:
-        with run_directory("simulate", args.out, None, seed=args.seed) as out:
+        with _run_directory(args, args.out, None, seed=args.seed) as out:
             simulate.run_cases(
                 args.config,
                 out,
@@ -154,7 +210,7 @@ def cmd_simulate(args) -> None:
                 progress=lambda name: console.print(f"running {name}"),
             )
         console.print(f"wrote {out / 'report.md'}")
-        return
+        return 0
     config, title = simulate.configure(
         args.config,
         case=args.case,
@@ -162,7 +218,7 @@ def cmd_simulate(args) -> None:
         controller_params=args.controller_params,
         plant=args.plant,
     )
-    with run_directory("simulate", args.out, config, seed=args.seed) as out:
+    with _run_directory(args, args.out, config, seed=args.seed) as out:
         result = simulate.run_config(config, args.seed)
         summary = simulate.write_run(out, result, title)
     console.print(_summary_table(f"{title}: plate pose error (mm, deg)", summary))
@@ -173,17 +229,19 @@ def cmd_simulate(args) -> None:
         f"run {result.run_s:.2f} s"
     )
     console.print(f"wrote {out}")
+    return EXIT_UNMET if summary["diverged"] else 0
 
 
-def cmd_export_mjcf(args) -> None:
+def cmd_export_mjcf(args) -> int:
     from hexjax import mjcf
     from hexjax.jobs import convert
 
     config = load_config(args.config)
-    with run_directory("export-mjcf", args.out, config, seed=args.seed) as out:
+    with _run_directory(args, args.out, config, seed=args.seed) as out:
         path = mjcf.write(convert.model(config), config.servo.torque_limit, out)
         write_json(out / "summary.json", {"mjcf": path.name})
         console.print(f"wrote {path} (open it with `python -m mujoco.viewer --mjcf {path}`)")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -197,7 +255,9 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help, description=help)
         p.add_argument("--config", default=DEFAULT_CONFIG, help="YAML config (default %(default)s)")
         p.add_argument("--out", default=None, help="run directory (default runs/<verb>-<time>)")
-        p.add_argument("--seed", type=int, default=0, help="PRNG seed (default %(default)s)")
+        p.add_argument("--seed", type=_seed, default=0, help="PRNG seed (default %(default)s)")
+        p.add_argument("--force", action="store_true", help="write over a finished run in --out")
+        p.add_argument("--debug", action="store_true", help="show tracebacks of errors")
         p.set_defaults(func=func)
         return p
 
@@ -205,7 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
         "workspace", cmd_workspace, "Workspace analysis: single-axis bounds, 6-D volume, slices."
     )
     ws.add_argument(
-        "--samples", type=int, default=1_000_000, help="Monte-Carlo poses (default %(default)s)"
+        "--samples", type=_count, default=1_000_000, help="Monte-Carlo poses (default %(default)s)"
     )
 
     verb("export-mjcf", cmd_export_mjcf, "Write the MuJoCo model (MJCF) of the config.")
@@ -216,8 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="target pose x,y,z,roll,pitch,yaw in mm and deg (default: the config's)",
     )
-    pl.add_argument("--particles", type=int, default=None, help="swarm size (default: config)")
-    pl.add_argument("--iterations", type=int, default=None, help="iterations (default: config)")
+    pl.add_argument("--particles", type=_count, default=None, help="swarm size (default: config)")
+    pl.add_argument("--iterations", type=_count, default=None, help="iterations (default: config)")
     pl.add_argument(
         "--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint"
     )
@@ -248,19 +308,35 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the `hexjax` console script; returns the exit status."""
+    """Entry point of the `hexjax` console script; returns the exit status (module docstring)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
     jax.config.update("jax_enable_x64", True)
     cache_compilations()
-    args = build_parser().parse_args(argv)
     try:
-        args.func(args)
+        args = build_parser().parse_args(argv)
+    except SystemExit as exit_:  # argparse printed the usage and the bad argument
+        return int(exit_.code or 0)
+    args.command, args.out_dir = ["hexjax", *argv], None
+    try:
+        return args.func(args)
     except InputError as err:
+        if args.debug:
+            raise
         console.print(f"[red]{err}[/red]")
-        return 2
-    except KeyboardInterrupt:
-        console.print("[yellow]interrupted[/yellow]")
-        return 130
-    return 0
+        return EXIT_BAD_INPUT
+    except (KeyboardInterrupt, Terminated) as err:
+        how = "terminated" if isinstance(err, Terminated) else "interrupted"
+        console.print(f"[yellow]{how}[/yellow]")
+        _print_resume_hint(args)
+        return err.exit_status if isinstance(err, Terminated) else EXIT_SIGINT
+
+
+def _print_resume_hint(args) -> None:
+    command = resume_command(args.out_dir) if args.out_dir is not None else None
+    if command is not None and args.verb == "plan":
+        console.print(f"resume with: {command}")
+    elif args.out_dir is not None:
+        console.print(f"the partial run is in {args.out_dir}")
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ import numpy as np
 from hexjax import mopso, plots, trajectory
 from hexjax.config import Config, with_overlay
 from hexjax.dynamics import Model
-from hexjax.errors import UnreachablePoseError
+from hexjax.errors import InputError, UnreachablePoseError
 from hexjax.jobs import convert
 from hexjax.kinematics import check_reachable
 from hexjax.motion import Motion
@@ -201,9 +201,16 @@ def _load_checkpoint(path: Path) -> tuple[mopso.State, int]:
 
 
 def checkpoint_seed(out: str | Path) -> int:
-    """The seed of the run whose checkpoint is in run directory ``out``."""
-    with np.load(Path(out) / CHECKPOINT) as arrays:
-        return int(arrays["seed"])
+    """The seed of the run whose checkpoint is in run directory ``out``.
+
+    Raises:
+      InputError: ``out`` holds no readable checkpoint.
+    """
+    try:
+        with np.load(Path(out) / CHECKPOINT) as arrays:
+            return int(arrays["seed"])
+    except (OSError, ValueError, KeyError) as err:
+        raise InputError(f"--resume {out}: no checkpoint to continue ({err})") from None
 
 
 def run(
