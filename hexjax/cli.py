@@ -19,7 +19,14 @@ from rich.table import Table
 from hexjax.compilation_cache import cache_compilations
 from hexjax.config import load_config
 from hexjax.errors import InputError
-from hexjax.runs import Terminated, default_run_dir, resume_command, run_directory, write_json
+from hexjax.runs import (
+    Terminated,
+    default_run_dir,
+    read_manifest,
+    resume_command,
+    run_directory,
+    write_json,
+)
 
 DEFAULT_CONFIG = "configs/thesis.yaml"
 EXIT_BAD_INPUT, EXIT_UNMET, EXIT_SIGINT = 2, 3, 130
@@ -135,8 +142,10 @@ def cmd_plan(args) -> int:
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
 
     if args.resume is not None:
-        out, config = args.resume, load_config(f"{args.resume}/config.yaml")
-        seed = plan.checkpoint_seed(out)  # an InputError where there is no checkpoint
+        out, manifest = args.resume, read_manifest(args.resume)
+        if manifest is None or manifest.get("verb") != "plan":
+            raise InputError(f"--resume {out}: no plan run to continue there")
+        config, seed = load_config(f"{out}/config.yaml"), manifest["seed"]
     else:
         out, seed = args.out, args.seed
         config = plan.with_overrides(

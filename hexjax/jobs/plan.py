@@ -30,7 +30,7 @@ import numpy as np
 from hexjax import mopso, plots, trajectory
 from hexjax.config import Config, with_overlay
 from hexjax.dynamics import Model
-from hexjax.errors import InputError, UnreachablePoseError
+from hexjax.errors import UnreachablePoseError
 from hexjax.jobs import convert
 from hexjax.kinematics import check_reachable
 from hexjax.motion import Motion
@@ -200,19 +200,6 @@ def _load_checkpoint(path: Path) -> tuple[mopso.State, int]:
         return mopso.state_from_arrays(arrays), int(arrays["seed"])
 
 
-def checkpoint_seed(out: str | Path) -> int:
-    """The seed of the run whose checkpoint is in run directory ``out``.
-
-    Raises:
-      InputError: ``out`` holds no readable checkpoint.
-    """
-    try:
-        with np.load(Path(out) / CHECKPOINT) as arrays:
-            return int(arrays["seed"])
-    except (OSError, ValueError, KeyError) as err:
-        raise InputError(f"--resume {out}: no checkpoint to continue ({err})") from None
-
-
 def run(
     config: Config,
     out: str | Path,
@@ -227,7 +214,8 @@ def run(
       config: the validated config.
       out: existing run directory.
       seed: PRNG seed; with ``resume`` the checkpoint's seed is used.
-      resume: continue from ``out/checkpoint.npz``.
+      resume: continue from ``out/checkpoint.npz`` (from the start if the run was stopped
+        before its first checkpoint).
       progress: called as ``progress(iterations_done, n_iterations)`` after each chunk of
         ``checkpoint_every`` iterations, once the checkpoint is written.
 
@@ -239,7 +227,7 @@ def run(
     spec = config.planner
     planning = planning_problem(config)
     state = None
-    if resume:
+    if resume and (out / CHECKPOINT).exists():
         state, seed = _load_checkpoint(out / CHECKPOINT)
 
     def on_chunk(done: int, state: mopso.State) -> None:
