@@ -39,9 +39,8 @@ from hexjax.kinematics import legs, pad_axes
 from hexjax.linalg import solve
 from hexjax.rotations import angular_velocity, cross, dot, matvec
 from hexjax.singularity import plucker_lines
-from hexjax.workspace import pose_margins
 
-__all__ = ["CrankMotion", "crank_motion", "pose_margins"]
+__all__ = ["CrankMotion", "crank_motion"]
 
 
 class CrankMotion(NamedTuple):

@@ -28,7 +28,7 @@ from hexjax.bspline import BSpline, sample
 from hexjax.dynamics import Model
 from hexjax.mopso import Problem
 from hexjax.motion import Motion
-from hexjax.workspace import PoseLimits
+from hexjax.workspace import PoseLimits, pose_margins
 
 DEGREE = 5  # quintic (thesis Eq. 3-7)
 N_DOF = 6  # pose coordinates x, y, z, γ, β, α
@@ -187,7 +187,7 @@ def objectives(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
 
 def margins(model: Model, limits: MotionLimits, motion: Motion) -> Margins:
     """The normalised constraint `Margins` of every sample of a motion."""
-    pose = sampled.pose_margins(model.geometry, limits.pose, motion.pose.T)
+    pose = pose_margins(model.geometry, limits.pose, motion.pose.T)
     lo, hi = limits.box[:, 0], limits.box[:, 1]
     to_faces = jnp.minimum(motion.pose - lo[None, :], hi[None, :] - motion.pose)
 

@@ -10,7 +10,9 @@ import pytest
 import yaml
 from pydantic import model_validator
 
-from hexjax.config import ConfigError, Section, _error_message, load_config, parse_config
+from hexjax.config import load_config, parse_config
+from hexjax.config_fields import Section, error_message
+from hexjax.errors import ConfigError
 
 from .helpers import DEFAULT_CONFIG
 
@@ -130,4 +132,4 @@ def test_a_whole_config_check_prints_its_message_not_the_config():
     with pytest.raises(pydantic.ValidationError) as info:
         _Checked.model_validate({"length": 2.0})
     expected = "invalid config:\n  geometry: the rods cannot reach the home pose"
-    assert _error_message(info.value, _Checked) == expected
+    assert error_message(info.value, _Checked) == expected

@@ -117,7 +117,6 @@ def test_pose_margins_match_a_numpy_reference(config, branch):
     assert np.any(expected.reach < 0) and np.any(expected.reach > 0), "reachable and not"
     if branch == 1:  # the default limits are met on the default branch only
         assert 0 < np.mean(feasible) < 1, "feasible and infeasible poses"
-    assert sampled.pose_margins is workspace.pose_margins, "one function"
     margins = jax.jit(workspace.pose_margins)
     got = {
         "(6, N)": margins(geom, limits, pose.T),

@@ -15,7 +15,8 @@ import numpy as np
 
 from hexjax import control, kinematics
 from hexjax.closed_loop import Scenario
-from hexjax.config import Config, ControlSpec, MopsoSpec, Section
+from hexjax.config import Config, ControlSpec, MopsoSpec
+from hexjax.config_fields import Section
 from hexjax.dynamics import Model
 from hexjax.errors import ConfigError
 from hexjax.geometry import Geometry, level_home_height
