@@ -1,12 +1,18 @@
-"""Test-wide settings (float64, rank promotion an error, two CPU devices) and shared fixtures."""
+"""Test-wide settings (float64, rank promotion an error, two CPU devices, the compilation
+cache) and shared fixtures."""
 
 import jax
 import pytest
+
+from hexjax.compilation_cache import cache_compilations
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 # Two CPU devices, as `hexjax plan` makes on a 2-core machine: sharded evaluation is tested.
 jax.config.update("jax_num_cpu_devices", 2)
+# Compiled programs kept on disk, as the command line keeps them (most of the suite's time is
+# XLA compiling): a second run of the suite on the same machine compiles little.
+cache_compilations()
 
 
 @pytest.fixture(scope="session")
