@@ -306,7 +306,7 @@ def closed_loop_plant(hexapod: MjxHexapod) -> Plant:
         with jax.numpy_rank_promotion("allow"):  # MJX relies on it
             return mjx.forward(hexapod.model, data)
 
-    def step(data, tau, tau_dist, dt):
+    def step_disturbed(data, tau, tau_dist, dt):
         del dt  # the model's own time step
         applied = data.qfrc_applied.at[dofs].set(tau_dist)
         return step(hexapod, data.replace(qfrc_applied=applied), tau)
@@ -318,4 +318,4 @@ def closed_loop_plant(hexapod: MjxHexapod) -> Plant:
         healthy = finite & jnp.all(ik_margin(hexapod.geometry, pose) > 0)
         return PlantReading(pose, q, q_dot, healthy)
 
-    return Plant(init=init, step=step, read=read)
+    return Plant(init=init, step=step_disturbed, read=read)
