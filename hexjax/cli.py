@@ -209,13 +209,18 @@ def cmd_simulate(args) -> int:
 
     xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
 
+    if args.resume is not None and not args.all:
+        raise InputError(f"--resume {args.resume}: only a report of every case (--all) resumes")
     if args.all:
-        with _run_directory(args, args.out, None, seed=args.seed) as out:
+        resume = args.resume is not None
+        out = args.resume if resume else args.out
+        with _run_directory(args, out, None, seed=args.seed, resume=resume) as out:
             simulate.run_cases(
                 args.config,
                 out,
                 plant=args.plant,
                 seed=args.seed,
+                resume=resume,
                 progress=lambda name: console.print(f"running {name}"),
             )
         console.print(f"wrote {out / 'report.md'}")
@@ -313,6 +318,9 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="plant (default: the case's or config's)",
     )
+    sim.add_argument(
+        "--resume", default=None, metavar="DIR", help="with --all: finish the report in DIR"
+    )
     return parser
 
 
@@ -342,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _print_resume_hint(args) -> None:
     command = resume_command(args.out_dir) if args.out_dir is not None else None
-    if command is not None and args.verb == "plan":
+    if command is not None and (args.verb == "plan" or getattr(args, "all", False)):
         console.print(f"resume with: {command}")
     elif args.out_dir is not None:
         console.print(f"the partial run is in {args.out_dir}")

@@ -6,6 +6,7 @@ runs the thesis's cases into one report (`hexjax.jobs.simulate_report`).
 """
 
 import functools
+import json
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -188,18 +189,21 @@ def run_cases(
     *,
     plant: str | None = None,
     seed: int = 0,
+    resume: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[dict[str, dict], dict[str, str]]:
     """Run every case of `CASE_TABLES` into `out/<case>/`, then write `out/report.md`.
 
     A case that cannot run (case 4 without `hexjax plan` output, a path out of reach) is
-    reported, not fatal.
+    reported, not fatal. Each case's `summary.json` is its checkpoint: with `resume`, a case
+    that has one is not run again (the SMC/ASMC servo figure then needs both case-3 runs).
 
     Args:
       config: base config YAML of every case.
       out: report folder.
       plant: "analytic" or "mjx" for every case; none: each case's own.
       seed: sensor-noise seed.
+      resume: keep the cases already in `out` (an interrupted report's).
       progress: called with each case name before it runs.
 
     Returns:
@@ -208,6 +212,10 @@ def run_cases(
     summaries, problems, servo1 = {}, {}, {}
     for _, names, _ in CASE_TABLES:
         for name in names:
+            done = Path(out) / name / "summary.json"
+            if resume and done.exists():
+                summaries[name] = json.loads(done.read_text())
+                continue
             if progress is not None:
                 progress(name)
             try:
