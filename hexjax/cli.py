@@ -35,6 +35,8 @@ console = Console()
 
 def _run_directory(args, out, config, *, seed: int | None, resume: bool = False):
     """`runs.run_directory` for this command; its folder kept for the resume hint."""
+    if out is not None and not str(out).strip():  # Path("") is ".": the working directory
+        raise InputError(f"run folder {str(out)!r}: an empty path; name a folder for the run")
     args.out_dir = Path(out) if out is not None else default_run_dir(args.verb)
     return run_directory(
         args.verb,

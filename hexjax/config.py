@@ -303,7 +303,7 @@ def read_yaml(path: str | Path, what: str = "config") -> Any:
     """
     try:
         return yaml.safe_load(Path(path).read_text())
-    except (OSError, yaml.YAMLError) as err:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:  # a binary file: not text
         raise ConfigError(f"cannot read {what} {path}: {err}") from None
 
 

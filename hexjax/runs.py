@@ -117,10 +117,13 @@ def check_run_directory(path: str | Path, *, force: bool = False, resume: bool =
 
     Raises:
       InputError: `path` holds a finished run (manifest status "ok") and neither `force` nor
-        `resume` is given; `resume` and no run in `path`; both `force` and `resume`.
+        `resume` is given; `resume` and no run in `path`; both `force` and `resume`; `path`
+        is a file.
     """
     if force and resume:
         raise InputError("--force and --resume exclude each other: overwrite a run, or continue it")
+    if Path(path).exists() and not Path(path).is_dir():
+        raise InputError(f"{path} is a file, not a run folder: give a folder for the run")
     manifest = read_manifest(path)
     if resume and manifest is None:
         raise InputError(f"--resume {path}: no run to continue there (no readable {MANIFEST})")
@@ -212,7 +215,10 @@ def run_directory(
     path = Path(out) if out is not None else default_run_dir(verb)
     check_run_directory(path, force=force, resume=resume)
     previous = read_manifest(path) if resume else None
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:  # a file on the way, no permission
+        raise InputError(f"cannot make the run folder {path}: {err}") from None
     if config is not None:
         config.dump(path / "config.yaml")
     start = time.time()

@@ -86,8 +86,15 @@ def _check_home(geom: Geometry, angle_limit: float) -> None:
 
 @functools.lru_cache(maxsize=32)
 def model(config: Config) -> Model:
-    """The dynamic `Model` of a config: its geometry and `inertia` and `friction` sections."""
+    """The dynamic `Model` of a config: its geometry and `inertia` and `friction` sections.
+
+    Raises:
+      ConfigError: as `geometry`; or the crank's inertia about its shaft is not above that of
+        its mass at its COM (`hexjax.mjcf` and the MJX plant need the difference, its inertia
+        about the COM, positive).
+    """
     inertia, friction = config.inertia, config.friction
+    _check_crank_inertia(inertia)
     plain = set(Model.__dataclass_fields__) & set(type(inertia).model_fields) - {"platform_inertia"}
     return Model(
         geometry=geometry(config),
@@ -97,6 +104,16 @@ def model(config: Config) -> Model:
         coulomb_friction=jnp.asarray(friction.coulomb, dtype=float),
         coulomb_speed=jnp.asarray(friction.coulomb_speed, dtype=float),
     )
+
+
+def _check_crank_inertia(inertia) -> None:
+    at_com = inertia.crank_mass * inertia.crank_com**2
+    if not inertia.crank_inertia > at_com:
+        raise ConfigError(
+            f"invalid config:\n  inertia.crank_inertia_kg_m2 = {inertia.crank_inertia:g}: must "
+            f"exceed crank_mass_kg × crank_com_mm² = {at_com:g} kg m² (the crank's inertia "
+            "about its shaft includes its mass at its COM, parallel axes)"
+        )
 
 
 def plant_model(config: Config) -> Model:
