@@ -11,6 +11,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from hexjax import cli
 from hexjax.config import load_config
 from hexjax.jobs import plan
+from hexjax.runs import run_directory
 from tests.helpers import DEFAULT_CONFIG
 
 TINY_PLANNER = dict(n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2)
@@ -100,7 +101,8 @@ def test_resumed_run_ends_with_the_front_of_an_uninterrupted_run(whole_run, tmp_
     def interrupt(done, total):
         raise KeyboardInterrupt
 
-    with pytest.raises(KeyboardInterrupt):
+    argv = ["hexjax", "plan", "--out", str(tmp_path)]
+    with pytest.raises(KeyboardInterrupt), run_directory("plan", tmp_path, None, seed=0, argv=argv):
         plan.run(config, tmp_path, seed=0, progress=interrupt)
     assert (tmp_path / plan.CHECKPOINT).is_file(), "checkpoint written before the interruption"
     assert not (tmp_path / "pareto.csv").exists(), "interrupted before the end"
