@@ -248,6 +248,45 @@ def cmd_simulate(args) -> int:
     return EXIT_UNMET if summary["diverged"] else 0
 
 
+def cmd_tune(args) -> int:
+    from hexjax import xla_cpu
+    from hexjax.jobs import tune
+
+    xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
+
+    resume = args.resume is not None
+    out = args.resume if resume else args.out
+    config = load_config(f"{out}/config.yaml" if resume else args.config)
+    recorded = None if resume else config
+    steps = args.steps or config.tune.steps
+    with (
+        _run_directory(args, out, recorded, seed=args.seed, resume=resume) as out,
+        progress_bar() as bar,
+    ):
+        task = bar.add_task("tuning (compiling)", total=steps)
+
+        def progress(done, total, loss, grad_norm):
+            description = f"tuning: loss {loss:.4f}, |grad| {grad_norm:.3g}"
+            bar.update(task, completed=done, description=description)
+
+        summary = tune.run(config, out, steps=steps, resume=resume, progress=progress)
+    table = Table(title="Held-out cases: worst-axis RMSE (mm, deg) and chattering (N·m/s)")
+    for column in ["case", "RMSE before", "RMSE after", "chattering before", "after"]:
+        table.add_column(column, justify="right")
+    for row in summary["held_out"]:
+        before, after = row["before"], row["after"]
+        table.add_row(
+            row["case"],
+            f"{before['worst_rmse']:.4f}",
+            f"{after['worst_rmse']:.4f}",
+            f"{before['chattering']:.4g}",
+            f"{after['chattering']:.4g}",
+        )
+    console.print(table)
+    console.print(f"wrote {out} (tuned parameters: {out / 'tuned.yaml'})")
+    return 0
+
+
 def cmd_export_mjcf(args) -> int:
     from hexjax import mjcf
     from hexjax.jobs import convert
@@ -323,6 +362,15 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--resume", default=None, metavar="DIR", help="with --all: finish the report in DIR"
     )
+
+    tu = verb("tune", cmd_tune, "Gradient tuning of the ASMC on the config's training cases.")
+    tu.add_argument("--steps", type=_count, default=None, help="optimiser steps (default: config)")
+    tu.add_argument(
+        "--resume",
+        default=None,
+        metavar="DIR",
+        help="continue the tuning in DIR from its checkpoint",
+    )
     return parser
 
 
@@ -352,8 +400,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def _print_resume_hint(args) -> None:
     command = resume_command(args.out_dir) if args.out_dir is not None else None
-    if command is not None and (args.verb == "plan" or getattr(args, "all", False)):
-        console.print(f"resume with: {command}")
+    resumable = args.verb in ("plan", "tune") or getattr(args, "all", False)
+    if command is not None and resumable:
+        console.print(f"resume with: {command}", soft_wrap=True)  # one line, to copy
     elif args.out_dir is not None:
         console.print(f"the partial run is in {args.out_dir}")
 

@@ -156,6 +156,12 @@ class PlantSpec(Section):
     kind: Literal["analytic", "mjx"] = "analytic"
     platform_mass_scale: float = Field(1.0, gt=0)  # plate mass × this in the plant only
     payload_mass: float = quantity("mass", 0.0, ge=0)  # unmodelled, at the plate COM
+    # Servo effects the controller does not know: friction beyond the config's `friction`
+    # (viscous b, Coulomb F_c), a first-order lag of the applied torque and a constant bias.
+    viscous_friction: float = quantity("damping", 0.0, ge=0)
+    coulomb_friction: float = quantity("torque", 0.0, ge=0)
+    torque_lag: float = quantity("time", 0.0, ge=0, le=1.0)  # time constant; 0: none
+    torque_bias: float = quantity("torque", 0.0)  # added to every servo's torque
 
 
 class SimulationSpec(Section):
@@ -164,9 +170,11 @@ class SimulationSpec(Section):
     duration: float = quantity("time", 10.0, gt=0)
     time_step: float = quantity("time", 1e-3, gt=0)
     plant: PlantSpec = PlantSpec()
-    # Desired path: "thesis" (the Chapter 5.2 test path) or a CSV of poses (t, x, …, yaw, SI).
+    # Desired path: "thesis" (the Chapter 5.2 test path), "multisine" (a six-axis multi-sine,
+    # `hexjax.reference.multisine_path`) or a CSV of poses (t, x, …, yaw, SI).
     reference: str = "thesis"
-    reference_scale: float = Field(1.0, gt=0)  # amplitude factor of the thesis test path
+    reference_scale: float = Field(1.0, gt=0)  # amplitude factor of the thesis or multi-sine
+    multisine_seed: int = Field(0, ge=0)  # draws the multi-sine's frequencies and phases
     disturbance_amplitude: float = quantity("torque", 0.0, ge=0)  # τ_d on every servo
     disturbance_period: float = quantity("time", 1.0, gt=0)
     encoder_resolution: float = quantity("angle", 0.0, ge=0)  # quantisation step; 0: ideal
@@ -241,6 +249,42 @@ class PlannerSpec(Section):
         return self
 
 
+class TuneSpec(Section):
+    """Gradient tuning of the controller (`hexjax.tune`, `hexjax tune`).
+
+    `training` and `held_out` name case overlays (as `hexjax simulate --case` takes them, a
+    file or a name in `configs/cases/`), each applied to this config; training runs last
+    `duration` on the analytic plant with tanh switching, held-out ones as their case says.
+    """
+
+    steps: int = Field(40, ge=1)  # optimiser steps
+    learning_rate: float = Field(0.1, gt=0)  # adam's, on the log-parameters; cosine decay
+    clip_norm: float = Field(1.0, gt=0)  # clip_by_global_norm of the gradient
+    duration: float = quantity("time", 3.0, gt=0)  # training horizon of every scenario
+    smooth_max: float = Field(0.02, gt=0)  # temperature of the worst-axis RMSE's soft max
+    chattering_weight: float = Field(10.0, ge=0)  # on chattering above the initial one
+    torque_weight: float = Field(10.0, ge=0)  # on torque commanded beyond the servo limit
+    per_joint: bool = False  # one value per joint, or one shared by the six
+    gradient: Literal["forward", "reverse"] = "forward"  # autodiff mode
+    checkpoint_chunk: int = Field(100, ge=1)  # reverse mode: steps per rematerialised chunk
+    checkpoint_every: int = Field(5, ge=1)  # optimiser steps between checkpoints
+    training: tuple[str, ...] = (
+        "tune/thesis",
+        "tune/thesis-disturbed",
+        "tune/thesis-encoders",
+        "tune/multisine-heavy",
+        "tune/multisine-friction",
+    )
+    held_out: tuple[str, ...] = (
+        "tune/held-heavy",
+        "tune/held-disturbed",
+        "tune/held-encoders",
+        "tune/held-all",
+        "tune/held-sign",
+        "tune/held-mjx",
+    )
+
+
 class Config(Section):
     """A whole hexjax configuration, validated and frozen; SI inside.
 
@@ -258,6 +302,7 @@ class Config(Section):
     control: ControlSpec = ControlSpec()
     simulation: SimulationSpec = SimulationSpec()
     planner: PlannerSpec = PlannerSpec()
+    tune: TuneSpec = TuneSpec()
 
     @property
     def characteristic_length(self) -> float:
@@ -308,14 +353,32 @@ def read_yaml(path: str | Path, what: str = "config") -> Any:
 
 
 def merge(base: dict, overlay: dict) -> dict:
-    """`base` with `overlay` deep-merged onto it: mappings merge key by key, the rest replaces."""
+    """`base` with `overlay` deep-merged onto it: mappings merge key by key, the rest replaces.
+
+    A key of the overlay replaces the base's key of the same field in another unit
+    (`torque_lag_ms` replaces `torque_lag_s`).
+    """
     out = dict(base)
     for key, value in overlay.items():
+        for other in [k for k in out if k != key and _field_name(k) == _field_name(key)]:
+            del out[other]
         if isinstance(value, dict) and isinstance(out.get(key), dict):
             out[key] = merge(out[key], value)
         else:
             out[key] = value
     return out
+
+
+_SUFFIXES = sorted({s for units in UNITS.values() for s in units}, key=len, reverse=True)
+
+
+def _field_name(key: Any) -> Any:
+    """A YAML key less its unit suffix (`x_mm` → `x`); other keys as they are."""
+    if isinstance(key, str):
+        for suffix in _SUFFIXES:
+            if key.endswith(f"_{suffix}"):
+                return key[: -len(suffix) - 1]
+    return key
 
 
 def with_overlay(config: Config, overlay: dict) -> Config:
@@ -325,6 +388,16 @@ def with_overlay(config: Config, overlay: dict) -> Config:
       ConfigError: naming each bad field of the result.
     """
     return parse_config(merge(config.to_yaml_dict(), overlay)) if overlay else config
+
+
+def _read_case(path: Path) -> tuple[dict, str | None, str]:
+    """A case file's overlay, its `base:` (or None) and its title (default: the file's name)."""
+    overlay = read_yaml(path, "case") or {}
+    if not isinstance(overlay, dict):
+        raise ConfigError(f"case {path}: expected a mapping, got {type(overlay).__name__}")
+    overlay = dict(overlay)
+    base = overlay.pop("base", None)
+    return overlay, base, str(overlay.pop("title", path.stem))
 
 
 def load_case(path: str | Path, base: str | Path | None = None) -> tuple[Config, str]:
@@ -338,15 +411,20 @@ def load_case(path: str | Path, base: str | Path | None = None) -> tuple[Config,
       ConfigError: unreadable file or invalid merged config.
     """
     path = Path(path)
-    overlay = read_yaml(path, "case") or {}
-    if not isinstance(overlay, dict):
-        raise ConfigError(f"case {path}: expected a mapping, got {type(overlay).__name__}")
-    overlay = dict(overlay)
-    base_path = overlay.pop("base", None)
-    title = str(overlay.pop("title", path.stem))
+    overlay, base_path, title = _read_case(path)
     if base is None and base_path is None:
         raise ConfigError(f"case {path}: no `base:` config named, and none given")
     base_data = read_yaml(Path(base) if base is not None else path.parent / base_path)
     if not isinstance(base_data, dict):
         raise ConfigError(f"base config of case {path}: expected a mapping")
     return parse_config(merge(base_data, overlay)), title
+
+
+def case_on(config: Config, path: str | Path) -> tuple[Config, str]:
+    """The case of file `path` applied to `config` (its `base:` ignored), and its title.
+
+    Raises:
+      ConfigError: unreadable file or invalid merged config.
+    """
+    overlay, _, title = _read_case(Path(path))
+    return with_overlay(config, overlay), title
