@@ -99,6 +99,9 @@ class Scenario(NamedTuple):
       encoder_noise: σ of Gaussian noise on the angles, rad.
       speed_noise: σ of Gaussian noise on the speeds, rad/s.
       divergence_error: crank error |q_e| beyond which the run counts as diverged, rad.
+      torque_lag: time constant of a first-order lag between the saturated command and the
+        torque the servo applies, s; 0 for none (unknown to the controller).
+      torque_bias: constant torque error added to every servo's applied torque, N·m.
     """
 
     torque_limit: jax.Array
@@ -108,6 +111,8 @@ class Scenario(NamedTuple):
     encoder_noise: jax.Array
     speed_noise: jax.Array
     divergence_error: jax.Array
+    torque_lag: jax.Array
+    torque_bias: jax.Array
 
 
 def disturbance(scenario: Scenario, t: jax.Array) -> jax.Array:
@@ -133,6 +138,24 @@ def encoders(scenario: Scenario, reading: PlantReading, noise: jax.Array) -> con
     )
 
 
+def servo_torque(scenario: Scenario, lagged: jax.Array, command: jax.Array, dt: float):
+    """The torque a servo applies over the next step, (6,) N·m, and its new lag state.
+
+    `y ← y + (1 − e^{−dt/T}) (u − y)` (the exact step of a first-order lag of time constant T
+    under a held command u; y = u where T = 0), then the bias added.
+
+    Args:
+      scenario: lag and bias.
+      lagged: (6,) y, the lag's state.
+      command: (6,) u, the saturated command.
+      dt: control step, s.
+    """
+    lag = scenario.torque_lag
+    gain = -jnp.expm1(-dt / jnp.where(lag > 0, lag, 1.0))
+    lagged = jnp.where(lag > 0, lagged + gain * (command - lagged), command)
+    return lagged + scenario.torque_bias, lagged
+
+
 class Trace(NamedTuple):
     """One run sampled at the control steps t_k = k dt (leading axis N).
 
@@ -140,7 +163,9 @@ class Trace(NamedTuple):
       pose: (N, 6) plate pose read at t_k, SI.
       q: (N, 6) crank angles, rad.
       q_dot: (N, 6) crank speeds, rad/s.
-      tau: (N, 6) torque applied over [t_k, t_k + dt) (saturated), N·m.
+      tau: (N, 6) torque commanded over [t_k, t_k + dt), saturated at the limit, N·m (the
+        servo applies it through the scenario's lag and bias).
+      tau_command: (N, 6) the controller's torque before saturation, N·m.
       kp: (N, 6) diagonal of K_p(t_k), N·m/rad (zeros without an adaptive term).
       kd: (N, 6) diagonal of K_d(t_k), N·m·s/rad.
     """
@@ -149,6 +174,7 @@ class Trace(NamedTuple):
     q: jax.Array
     q_dot: jax.Array
     tau: jax.Array
+    tau_command: jax.Array
     kp: jax.Array
     kd: jax.Array
 
@@ -175,10 +201,11 @@ def closed_loop(
     scenario: Scenario,
     key: jax.Array,
     dt: float,
+    checkpoint_chunk: int | None = None,
 ) -> Rollout:
     """Run a controller on a plant along a desired motion, as one `lax.scan`.
 
-    The plant starts at the desired pose and velocity of t = 0.
+    The plant starts at the desired pose and velocity of t = 0, its servos at zero torque.
 
     Args:
       plant: the plant.
@@ -188,21 +215,28 @@ def closed_loop(
       scenario: disturbance, sensors, saturation, divergence bound.
       key: PRNG key of the sensor noise.
       dt: control step, s.
+      checkpoint_chunk: for reverse-mode gradients: the scan runs as chunks of this many
+        steps (it must divide N), each under `jax.checkpoint`, so that the backward pass
+        keeps one carry a chunk and recomputes the chunk's steps: memory O(N / chunk + chunk)
+        steps instead of O(N). None: one plain scan.
 
     Returns:
       the `Rollout`.
     """
     num_steps = desired.t.shape[0]
     state = plant.init(desired.pose[0], desired.pose_dot[0])
-    carry = (state, plant.read(state), controller.init(params), jnp.asarray(False), num_steps)
+    servo = jnp.zeros(control.N_JOINTS, desired.q.dtype)
+    carry = (state, plant.read(state), controller.init(params), servo, jnp.asarray(False))
+    carry = (*carry, num_steps)
 
     def body(carry, inputs):
-        state, reading, ctrl_state, diverged, diverged_step = carry
+        state, reading, ctrl_state, servo, diverged, diverged_step = carry
         target, k, noise = inputs
         measurement = encoders(scenario, reading, noise)
-        tau, ctrl_next = controller.update(params, ctrl_state, measurement, target, dt)
-        tau = jnp.clip(tau, -scenario.torque_limit, scenario.torque_limit)
-        state_next = plant.step(state, tau, disturbance(scenario, k * dt), dt)
+        command, ctrl_next = controller.update(params, ctrl_state, measurement, target, dt)
+        tau = jnp.clip(command, -scenario.torque_limit, scenario.torque_limit)
+        applied, servo_next = servo_torque(scenario, servo, tau, dt)
+        state_next = plant.step(state, applied, disturbance(scenario, k * dt), dt)
         reading_next = plant.read(state_next)
         error = jnp.max(jnp.abs(kinematics.wrap_angle(target.reference.q - reading.q)))
         failed = (
@@ -214,11 +248,12 @@ def closed_loop(
         keep = functools.partial(jax.tree.map, lambda new, old: jnp.where(stop, old, new))
         diverged_step = jnp.where(failed & ~diverged, k, diverged_step)
         kp, kd = control.gain_diagonals(ctrl_state)
-        out = Trace(reading.pose, reading.q, reading.q_dot, tau, kp, kd)
+        out = Trace(reading.pose, reading.q, reading.q_dot, tau, command, kp, kd)
         carry = (
             keep(state_next, state),
             keep(reading_next, reading),
             keep(ctrl_next, ctrl_state),
+            keep(servo_next, servo),
             stop,
             diverged_step,
         )
@@ -227,5 +262,19 @@ def closed_loop(
     targets = controller.targets(desired)
     noise = jax.random.normal(key, (num_steps, 2, control.N_JOINTS), dtype=desired.q.dtype)
     inputs = (targets, jnp.arange(num_steps), noise)
-    (_, _, _, diverged, diverged_step), trace = jax.lax.scan(body, carry, inputs)
+    (*_, diverged, diverged_step), trace = _scan(body, carry, inputs, checkpoint_chunk)
     return Rollout(trace, diverged, diverged_step)
+
+
+def _scan(body, carry, inputs, chunk: int | None):
+    """`lax.scan(body, carry, inputs)`, or the same as an outer scan over chunks of `chunk`
+    steps whose inner scans are rematerialised in the backward pass (`jax.checkpoint`)."""
+    if chunk is None:
+        return jax.lax.scan(body, carry, inputs)
+    num_steps = jax.tree.leaves(inputs)[0].shape[0]
+    if num_steps % chunk:
+        raise ValueError(f"checkpoint_chunk = {chunk} must divide the {num_steps} steps")
+    split = lambda x: x.reshape(num_steps // chunk, chunk, *x.shape[1:])
+    chunk_body = jax.checkpoint(lambda c, xs: jax.lax.scan(body, c, xs))
+    carry, out = jax.lax.scan(chunk_body, carry, jax.tree.map(split, inputs))
+    return carry, jax.tree.map(lambda x: x.reshape(num_steps, *x.shape[2:]), out)

@@ -257,7 +257,7 @@ class TuneSpec(Section):
     `duration` on the analytic plant with tanh switching, held-out ones as their case says.
     """
 
-    steps: int = Field(40, ge=1)  # optimiser steps
+    steps: int = Field(25, ge=1)  # optimiser steps
     learning_rate: float = Field(0.1, gt=0)  # adam's, on the log-parameters; cosine decay
     clip_norm: float = Field(1.0, gt=0)  # clip_by_global_norm of the gradient
     duration: float = quantity("time", 3.0, gt=0)  # training horizon of every scenario

@@ -211,3 +211,24 @@ def joint_space_motion(
     axes[0].legend(ncol=6, fontsize=8, loc="upper center")
     axes[-1].set(xlabel="t [s]")
     return _save(fig, path)
+
+
+def tuning_loss(history: np.ndarray, titles: Sequence[str], path: str | Path) -> Path:
+    """The tuning loss over the optimiser steps: total and per training scenario.
+
+    Args:
+      history: (steps, 1 + S) the total loss, then each scenario's, per step.
+      titles: (S,) the training scenarios' titles.
+      path: PNG to write.
+    """
+    history = np.asarray(history).reshape(-1, 1 + len(titles))
+    steps = np.arange(1, history.shape[0] + 1)
+    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    for column, title in enumerate(titles, start=1):
+        ax.plot(steps, history[:, column], lw=1, alpha=0.8, label=title)
+    ax.plot(steps, history[:, 0], "k", lw=2.5, label="total (mean)")
+    ax.set(xlabel="step", ylabel="loss (1 = the thesis's parameters)", yscale="log")
+    ax.set_title("Gradient tuning of the ASMC")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, path)

@@ -7,6 +7,7 @@ torques (the controller's model gives its own). Sources:
 
 - `thesis_test_path`: the Chapter 5.2 test path, a closed-form function of time, whose pose
   derivatives are exact (autodiff in t);
+- `multisine_path`: a six-axis multi-sine (every axis at once, a seed per path), also exact;
 - `interpolate_poses`: any sampled pose path (a CSV, a MOPSO pick), through a cubic spline
   whose derivatives are exact for the interpolant; held at its last pose after its end.
 
@@ -34,6 +35,7 @@ __all__ = [
     "check_path_reachable",
     "interpolate_poses",
     "joint_reference",
+    "multisine_path",
     "read_pose_csv",
     "sample_path",
     "thesis_test_path",
@@ -45,6 +47,31 @@ POSE_COLUMNS = ("x", "y", "z", "roll", "pitch", "yaw")
 THESIS_AMPLITUDES = np.array([0.1, 0.1, 0.04, 0.0, 0.0, 0.0])  # m, rad
 THESIS_PHASE_END = 4 * np.pi  # δ_f, rad
 THESIS_DURATION = 10.0  # t_f, s
+
+
+# A six-axis multi-sine: per axis, tones in this band (Hz) whose amplitudes add up to these.
+MULTISINE_AMPLITUDES = np.array([0.06, 0.06, 0.025, *np.radians([4.0, 4.0, 4.0])])  # m, rad
+MULTISINE_BAND = (0.1, 0.5)  # Hz
+MULTISINE_TONES = 3
+
+
+def multisine_path(t: jax.Array, seed: int = 0, scale: float = 1.0) -> jax.Array:
+    """(6,) pose of a six-axis multi-sine at time `t` () s, at home at t = 0.
+
+    `X_j(t) = scale · A_j Σ_k w_jk (sin(2π f_jk t + φ_jk) − sin φ_jk) / 2`, with
+    `MULTISINE_TONES` frequencies f_jk in `MULTISINE_BAND`, phases φ_jk and weights
+    w_jk (Σ_k w_jk = 1) drawn from `seed`; so |X_j| ≤ scale · A_j (`MULTISINE_AMPLITUDES`). Every
+    axis moves at once, unlike the thesis path; another seed is another path.
+    """
+    rng = np.random.default_rng(seed)
+    shape = (6, MULTISINE_TONES)
+    frequency = rng.uniform(*MULTISINE_BAND, shape)
+    phase = rng.uniform(0.0, 2 * np.pi, shape)
+    weight = rng.uniform(0.5, 1.0, shape)
+    weight = 0.5 * scale * MULTISINE_AMPLITUDES[:, None] * weight / weight.sum(1, keepdims=True)
+    dtype = jnp.result_type(t, float)
+    waves = jnp.sin(2 * np.pi * jnp.asarray(frequency, dtype) * t + phase) - np.sin(phase)
+    return jnp.sum(jnp.asarray(weight, dtype) * waves, axis=1)
 
 
 def thesis_test_path(t: jax.Array, scale: float = 1.0) -> jax.Array:

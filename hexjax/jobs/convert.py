@@ -117,13 +117,18 @@ def _check_crank_inertia(inertia) -> None:
 
 
 def plant_model(config: Config) -> Model:
-    """The simulated plant's model: the plate mass × `platform_mass_scale`, plus the payload.
+    """The simulated plant's model: the plate mass × `platform_mass_scale`, plus the payload;
+    the servo friction the controller does not know added to the config's.
 
     The controller keeps `model(config)`, the nominal one.
     """
     spec, nominal = config.simulation.plant, model(config)
     mass = nominal.platform_mass * spec.platform_mass_scale + spec.payload_mass
-    return nominal.replace(platform_mass=mass)
+    return nominal.replace(
+        platform_mass=mass,
+        viscous_friction=nominal.viscous_friction + spec.viscous_friction,
+        coulomb_friction=nominal.coulomb_friction + spec.coulomb_friction,
+    )
 
 
 def pose_limits(config: Config) -> PoseLimits:
@@ -150,11 +155,14 @@ def motion_limits(config: Config) -> MotionLimits:
 
 
 def scenario(config: Config) -> Scenario:
-    """The closed loop's `Scenario`: the servo's torque limit and the `simulation` section."""
-    names = [name for name in Scenario._fields if name != "torque_limit"]
+    """The closed loop's `Scenario`: the servo's torque limit, the `simulation` section and
+    the servo lag and bias of its `plant`."""
+    servo = ("torque_lag", "torque_bias")
+    names = [name for name in Scenario._fields if name not in ("torque_limit", *servo)]
     return Scenario(
         torque_limit=jnp.asarray(config.servo.torque_limit, dtype=float),
         **_arrays(config.simulation, names),
+        **_arrays(config.simulation.plant, servo),
     )
 
 

@@ -60,9 +60,10 @@ def _rollout(
 def build_reference(config: Config) -> Motion:
     """The desired motion of a run, checked for reach: the config's `simulation.reference`.
 
-    "thesis" is the Chapter 5.2 test path (amplitudes × `reference_scale`); anything else a
-    CSV of poses, interpolated and held at its last pose; the run lasts the config's duration
-    or the CSV's, whichever is longer.
+    "thesis" is the Chapter 5.2 test path (amplitudes × `reference_scale`), "multisine" the
+    multi-sine of `multisine_seed` (× `reference_scale`); anything else a CSV of poses,
+    interpolated and held at its last pose; the run lasts the config's duration or the CSV's,
+    whichever is longer.
 
     Raises:
       InputError: the CSV is missing (for case 4: it needs `hexjax plan` output).
@@ -70,10 +71,13 @@ def build_reference(config: Config) -> Motion:
     """
     sim = config.simulation
     dt = sim.time_step
-    if sim.reference == "thesis":
+    paths = {
+        "thesis": lambda t: reference.thesis_test_path(t, sim.reference_scale),
+        "multisine": lambda t: reference.multisine_path(t, sim.multisine_seed, sim.reference_scale),
+    }
+    if sim.reference in paths:
         times = jnp.arange(round(sim.duration / dt)) * dt
-        path_at = lambda t: reference.thesis_test_path(t, sim.reference_scale)
-        poses = reference.sample_path(path_at, times)
+        poses = reference.sample_path(paths[sim.reference], times)
     else:
         path = Path(sim.reference)
         if not path.exists():

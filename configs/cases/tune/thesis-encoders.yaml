@@ -1,0 +1,7 @@
+# Tuning, training: the thesis path read by 12-bit encoders with noise.
+base: ../../thesis.yaml
+title: "train: thesis path, 12-bit encoders, noise"
+simulation:
+  encoder_resolution_deg: 0.088
+  encoder_noise_deg: 0.01
+  speed_noise_deg_s: 0.5

@@ -1,0 +1,233 @@
+"""The tune job: gradient tuning of the ASMC on the config's training cases (`hexjax.tune`).
+
+`training_batch` turns the `tune.training` cases into one vmapped `hexjax.tune.Batch` (each
+case applied to the config, lasting `tune.duration`, on the analytic plant); `run` optimises,
+checkpoints every `tune.checkpoint_every` steps (`checkpoint.npz`: θ, the optimiser state,
+the loss history) and writes the run directory:
+
+- `tuned.yaml`: a `control:` section with the tuned values, for
+  `hexjax simulate --controller-params DIR/tuned.yaml`;
+- `loss.png`: the loss, total and per training scenario, over the steps;
+- `report.md` and `summary.json`: before / after on the held-out cases (`tune.held_out`, each
+  as its case file says: its path, plant, switching), worst-axis RMSE, max error,
+  chattering, max |τ|, diverged.
+"""
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import yaml
+
+from hexjax import control, plots, tune
+from hexjax.config import Config, ControlSpec, case_on, with_overlay
+from hexjax.config_fields import UNITS
+from hexjax.errors import ConfigError
+from hexjax.jobs import convert
+from hexjax.jobs import simulate as simulate_job
+from hexjax.runs import write_json
+
+__all__ = ["CHECKPOINT", "Tuning", "held_out_table", "run", "training_batch", "tuned_overlay"]
+
+CHECKPOINT = "checkpoint.npz"
+
+
+class Tuning(NamedTuple):
+    """A config's tuning problem.
+
+    Attributes:
+      titles: the training cases' titles.
+      base: the controller params of the config (the start, and the untuned ones).
+      theta: the initial log-parameters.
+      loss_of: θ -> (loss, per-scenario losses).
+      initial: the training scenarios' `tune.Metrics` under the config's params.
+    """
+
+    titles: list[str]
+    base: control.ASMCParams
+    theta: jax.Array
+    loss_of: Callable
+    initial: tune.Metrics
+
+
+def _case(config: Config, name: str) -> tuple[Config, str]:
+    return case_on(config, simulate_job.case_path(name))
+
+
+def training_batch(config: Config) -> tuple[tune.Batch, list[str]]:
+    """The `tune.training` cases of a config as one `tune.Batch`, and their titles.
+
+    Raises:
+      ConfigError: a case that is not on the analytic plant, or cannot be read.
+      UnreachablePoseError: a case's path out of reach.
+    """
+    spec, parts, titles = config.tune, [], []
+    for index, name in enumerate(spec.training):
+        case, title = _case(config, name)
+        if case.simulation.plant.kind != "analytic":
+            raise ConfigError(f"tune.training: case {name!r} must run on the analytic plant")
+        case = with_overlay(case, {"simulation": {"duration_s": spec.duration}})
+        desired = simulate_job.build_reference(case)
+        key = jax.random.PRNGKey(index)
+        parts.append((convert.plant_model(case), convert.scenario(case), desired, key))
+        titles.append(title)
+    stacked = jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts)
+    return tune.Batch(*stacked), titles
+
+
+def problem(config: Config) -> Tuning:
+    """The tuning problem of a config: its training batch, loss and starting point.
+
+    Raises:
+      ConfigError: the controller is not the ASMC (only its parameters are tuned).
+    """
+    if config.control.controller != "asmc":
+        raise ConfigError(
+            f"control.controller = {config.control.controller!r}: `hexjax tune` tunes asmc"
+        )
+    spec, dt = config.tune, config.simulation.time_step
+    batch, titles = training_batch(config)
+    base = convert.controller_params(config.control)
+    controller = control.make_controller(convert.model(config), "asmc", "tanh")
+    weights = tune.Weights(*map(jnp.asarray, (spec.smooth_max, spec.chattering_weight,
+                                               spec.torque_weight)))  # fmt: skip
+    chunk = spec.checkpoint_chunk if spec.gradient == "reverse" else None
+    theta = tune.from_params(base, spec.per_joint)
+    evaluate = jax.jit(lambda th: tune.evaluate(th, base, batch, controller, weights, dt))
+    initial = jax.tree.map(jax.lax.stop_gradient, evaluate(theta))
+
+    def loss_of(th):
+        return tune.loss(th, base, batch, initial, controller, weights, dt, chunk)
+
+    return Tuning(titles, base, theta, loss_of, initial)
+
+
+def tuned_overlay(config: Config, params: control.ASMCParams) -> dict:
+    """A `control:` overlay with the tuned values of `params`, YAML keys with their units."""
+    values = {}
+    for term, name in tune.TUNED:
+        value = np.asarray(getattr(getattr(params, term), name))
+        values[name] = float(value[0]) if np.all(value == value[0]) else value.tolist()
+    spec = config.control.model_copy(update=values)
+    written = spec.to_yaml_dict()
+    keys = [_yaml_key(ControlSpec, name) for _, name in tune.TUNED]
+    return {"control": {key: written[key] for key in keys}}
+
+
+def _yaml_key(section, name: str) -> str:
+    """The key under which `Section.to_yaml_dict` writes field `name` (its display unit)."""
+    unit = section.unit_of(name)
+    return name if unit is None else f"{name}_{next(iter(UNITS[unit]))}"
+
+
+def _save(path: Path, state: tune.TuneState, history: list[list[float]]) -> None:
+    leaves = {f"leaf{i}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(state))}
+    partial = path.with_suffix(".partial.npz")
+    np.savez(partial, history=np.asarray(history), **leaves)
+    partial.replace(path)  # atomic: an interrupted save keeps the last checkpoint
+
+
+def _load(path: Path, like: tune.TuneState) -> tuple[tune.TuneState, list[list[float]]]:
+    with np.load(path) as arrays:
+        leaves = [jnp.asarray(arrays[f"leaf{i}"]) for i in range(len(jax.tree.leaves(like)))]
+        history = arrays["history"].tolist()
+    return jax.tree.unflatten(jax.tree.structure(like), leaves), history
+
+
+def run(
+    config: Config,
+    out: Path,
+    *,
+    steps: int | None = None,
+    resume: bool = False,
+    progress: Callable[[int, int, float, float], None] | None = None,
+) -> dict:
+    """Tune, checkpoint, evaluate on the held-out cases and write the run directory.
+
+    Args:
+      config: the validated config (its `control` is the start, `tune` the settings).
+      out: existing run directory.
+      steps: optimiser steps (default `tune.steps`).
+      resume: continue from `out/checkpoint.npz` (from the start if there is none).
+      progress: called as `progress(step, steps, loss, grad_norm)` after each step.
+
+    Returns:
+      the summary (what `summary.json` holds).
+    """
+    started, spec = time.perf_counter(), config.tune
+    steps = spec.steps if steps is None else steps
+    tuning = problem(config)
+    opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm)
+    state, history = tune.init(tuning.theta, opt), []
+    if resume and (out / CHECKPOINT).exists():
+        state, history = _load(out / CHECKPOINT, state)
+    step = tune.make_step(tuning.loss_of, opt, spec.gradient)
+    while int(state.step) < steps:
+        state, info = step(state)
+        history.append([float(info["loss"]), *np.asarray(info["losses"]).tolist()])
+        done = int(state.step)
+        if done % spec.checkpoint_every == 0 or done == steps:
+            _save(out / CHECKPOINT, state, history)
+        if progress is not None:
+            progress(done, steps, float(info["loss"]), float(info["grad_norm"]))
+    tuned = tune.to_params(state.theta, tuning.base)
+    overlay = tuned_overlay(config, tuned)
+    (out / "tuned.yaml").write_text(yaml.safe_dump(overlay, sort_keys=False))
+    plots.tuning_loss(np.asarray(history), tuning.titles, out / "loss.png")
+    rows = [
+        _held_out(config, name, overlay, seed=index) for index, name in enumerate(spec.held_out)
+    ]
+    summary = {
+        "steps": steps,
+        "gradient": spec.gradient,
+        "loss": history[-1][0] if history else None,
+        "loss_history": [h[0] for h in history],
+        "training": tuning.titles,
+        "tuned": overlay["control"],
+        "held_out": rows,
+        "wall_s": time.perf_counter() - started,
+    }
+    write_json(out / "summary.json", summary)
+    (out / "report.md").write_text(held_out_table(rows))
+    return summary
+
+
+_REPORTED = ("worst_rmse", "worst_max_error", "chattering", "max_abs_torque_Nm", "diverged")
+
+
+def _figures(summary: dict) -> dict:
+    return {
+        "worst_rmse": max(summary["rmse"].values()),
+        "worst_max_error": max(summary["max_error"].values()),
+        "chattering": summary["chattering"],
+        "max_abs_torque_Nm": summary["max_abs_torque_Nm"],
+        "diverged": summary["diverged"],
+    }
+
+
+def _held_out(config: Config, name: str, overlay: dict, seed: int) -> dict:
+    """Before / after figures of one held-out case, as `hexjax simulate` runs it."""
+    case, title = _case(config, name)
+    before = simulate_job.run_config(case, seed).summary
+    after = simulate_job.run_config(with_overlay(case, overlay), seed).summary
+    return {"case": name, "title": title, "before": _figures(before), "after": _figures(after)}
+
+
+def held_out_table(rows: list[dict]) -> str:
+    """`report.md`: a before / after table of the held-out cases (mm or deg, N·m/s, N·m)."""
+    head = ["case", *(f"{k} before / after" for k in _REPORTED), "RMSE ratio"]
+    lines = ["# Tuned against the thesis's parameters, on held-out cases", ""]
+    lines += ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for row in rows:
+        cells = [f"{row['title']} (`{row['case']}`)"]
+        for key in _REPORTED:
+            b, a = row["before"][key], row["after"][key]
+            cells.append(f"{b} / {a}" if isinstance(b, bool) else f"{b:.4g} / {a:.4g}")
+        cells.append(f"{row['before']['worst_rmse'] / row['after']['worst_rmse']:.2f}×")
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Worst-axis figures over x, y, z (mm) and roll, pitch, yaw (deg)."]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,263 @@
+"""Gradient tuning of the adaptive sliding-mode controller through the closed loop (SPEC §7).
+
+The tuned parameters `θ` are the logarithms of the seven positive ASMC parameters of
+`TUNED` — α1, α2, Λ, K, φ, K_p(0), K_d(0) — one value shared by the six joints ((7,) θ) or one
+a joint ((7, 6) θ); the rest of the controller's parameters (ω, ξ, Q) stay as given.
+
+The loss of θ is the mean, over a vmapped `Batch` of training scenarios, of
+
+    worst / worst₀ + w_c · max(0, chattering / chattering₀ − 1)² + w_τ · excess / τ_max²
+
+with `worst` a soft maximum (temperature `smooth_max`, mm or deg) of the six task-space RMSEs,
+`chattering` the total variation of the torque per second, and `excess` the mean squared
+torque commanded beyond the servo limit; the subscript ₀ marks the scenario's figures under
+the initial parameters (`Metrics` of `evaluate`), so every scenario weighs alike and the
+loss starts at 1. A run that diverges is frozen at its last healthy state by the closed loop,
+so its loss is large but finite.
+
+Gradients: forward mode (`jax.jacfwd`, one tangent a parameter, memory of one rollout) or
+reverse mode (`jax.grad` through the scan in `jax.checkpoint`ed chunks, memory
+O(N / chunk + chunk) steps). The optimiser is optax's adam on a cosine-decayed rate after
+`clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
+skipped instead of poisoning θ.
+"""
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from hexjax import closed_loop, control, kinematics
+from hexjax.closed_loop import Rollout, Scenario
+from hexjax.control import ASMCParams
+from hexjax.dynamics import Model
+from hexjax.motion import Motion
+
+__all__ = [
+    "TUNED",
+    "Batch",
+    "Metrics",
+    "TuneState",
+    "Weights",
+    "evaluate",
+    "from_params",
+    "init",
+    "loss",
+    "make_step",
+    "metrics",
+    "optimizer",
+    "to_params",
+]
+
+# ASMC parameters tuned: (term of `ASMCParams`, field).
+TUNED = (
+    ("adaptive", "kp_rate"),
+    ("adaptive", "kd_rate"),
+    ("sliding", "surface_slope"),
+    ("sliding", "switching_gain"),
+    ("sliding", "boundary_layer"),
+    ("adaptive", "kp_initial"),
+    ("adaptive", "kd_initial"),
+)
+_DISPLAY = jnp.array([1e3, 1e3, 1e3, 180 / np.pi, 180 / np.pi, 180 / np.pi])  # SI → mm, deg
+
+
+class Batch(NamedTuple):
+    """Training scenarios, every leaf with a leading axis S.
+
+    Attributes:
+      plant: the plants' `Model`s (their mismatch: mass, payload, friction).
+      scenario: `closed_loop.Scenario`s (disturbance, sensors, servo lag and bias).
+      desired: the desired `Motion`s, N steps each.
+      key: (S, …) PRNG keys of the sensor noise.
+    """
+
+    plant: Model
+    scenario: Scenario
+    desired: Motion
+    key: jax.Array
+
+
+class Weights(NamedTuple):
+    """Settings of the loss (see the module docstring); () arrays."""
+
+    smooth_max: jax.Array  # temperature of the worst-axis soft maximum, mm or deg
+    chattering: jax.Array  # w_c
+    torque: jax.Array  # w_τ
+
+
+class Metrics(NamedTuple):
+    """Figures of one run (or, with a leading axis, of a batch).
+
+    Attributes:
+      worst: soft maximum of the six pose RMSEs, mm and deg.
+      chattering: total variation of the commanded torque per second, summed over servos,
+        N·m/s.
+      excess: mean over steps of Σ_i max(0, |τ_cmd,i| − τ_max)², N²·m².
+    """
+
+    worst: jax.Array
+    chattering: jax.Array
+    excess: jax.Array
+
+
+def to_params(theta: jax.Array, base: ASMCParams) -> ASMCParams:
+    """The ASMC params of `base` with the `TUNED` ones set to exp θ (θ (7,) or (7, 6))."""
+    values = jnp.broadcast_to(jnp.exp(theta).T, (control.N_JOINTS, len(TUNED))).T
+    terms = {"sliding": base.sliding._asdict(), "adaptive": base.adaptive._asdict()}
+    for value, (term, name) in zip(values, TUNED, strict=True):
+        terms[term][name] = value
+    return ASMCParams(
+        control.SlidingModeParams(**terms["sliding"]),
+        control.AdaptivePDParams(**terms["adaptive"]),
+    )
+
+
+def from_params(params: ASMCParams, per_joint: bool) -> jax.Array:
+    """θ of `params`: (7, 6) log-values, or (7,) their mean over the joints if shared."""
+    theta = jnp.log(jnp.stack([getattr(getattr(params, t), n) for t, n in TUNED]))
+    return theta if per_joint else jnp.mean(theta, axis=1)
+
+
+def metrics(rollout: Rollout, desired: Motion, dt: float, limits: Any) -> Metrics:
+    """The `Metrics` of a rollout against its desired motion.
+
+    Args:
+      rollout: one closed-loop run.
+      desired: its desired `Motion`.
+      dt: control step, s.
+      limits: (temperature of the soft maximum, servo torque limit N·m).
+    """
+    temperature, torque_limit = limits
+    error = rollout.trace.pose - desired.pose
+    error = jnp.concatenate([error[:, :3], kinematics.wrap_angle(error[:, 3:])], axis=1)
+    rmse = jnp.sqrt(jnp.mean((error * _DISPLAY[None]) ** 2, axis=0) + 1e-30)
+    worst = temperature * jax.nn.logsumexp(rmse / temperature)
+    tau, command = rollout.trace.tau, rollout.trace.tau_command
+    chattering = jnp.sum(jnp.abs(jnp.diff(tau, axis=0))) / (tau.shape[0] * dt)
+    beyond = jnp.maximum(jnp.abs(command) - torque_limit, 0.0)
+    return Metrics(worst, chattering, jnp.mean(jnp.sum(beyond**2, axis=1)))
+
+
+def evaluate(
+    theta: jax.Array,
+    base: ASMCParams,
+    batch: Batch,
+    controller: control.Controller,
+    weights: Weights,
+    dt: float,
+    checkpoint_chunk: int | None = None,
+) -> Metrics:
+    """The `Metrics` (each (S,)) of every training scenario under θ."""
+
+    def one(plant, scenario, desired, key):
+        rollout = closed_loop.closed_loop(
+            closed_loop.analytic_plant(plant),
+            controller,
+            to_params(theta, base),
+            desired,
+            scenario,
+            key,
+            dt,
+            checkpoint_chunk,
+        )
+        return metrics(rollout, desired, dt, (weights.smooth_max, scenario.torque_limit))
+
+    return jax.vmap(one)(batch.plant, batch.scenario, batch.desired, batch.key)
+
+
+def loss(
+    theta: jax.Array,
+    base: ASMCParams,
+    batch: Batch,
+    initial: Metrics,
+    controller: control.Controller,
+    weights: Weights,
+    dt: float,
+    checkpoint_chunk: int | None = None,
+) -> tuple[jax.Array, jax.Array]:
+    """() the loss of θ (module docstring) and (S,) each scenario's part of it.
+
+    Args:
+      theta: (7,) or (7, 6) log-parameters.
+      base: the controller's other parameters.
+      batch: the training scenarios.
+      initial: their `Metrics` under the initial parameters, (S,) each.
+      controller: the ASMC (smooth switching) on the nominal model.
+      weights: the loss settings.
+      dt: control step, s.
+      checkpoint_chunk: see `closed_loop.closed_loop` (reverse mode).
+    """
+    now = evaluate(theta, base, batch, controller, weights, dt, checkpoint_chunk)
+    chattering = jnp.maximum(now.chattering / initial.chattering - 1.0, 0.0) ** 2
+    torque = now.excess / batch.scenario.torque_limit**2
+    each = now.worst / initial.worst + weights.chattering * chattering + weights.torque * torque
+    return jnp.mean(each), each
+
+
+class TuneState(NamedTuple):
+    """What the optimisation carries from step to step.
+
+    Attributes:
+      theta: the log-parameters.
+      opt_state: optax's state.
+      step: () int, steps taken.
+    """
+
+    theta: jax.Array
+    opt_state: Any
+    step: jax.Array
+
+
+def optimizer(learning_rate: float, steps: int, clip_norm: float) -> optax.GradientTransformation:
+    """adam on a cosine-decayed rate after `clip_by_global_norm`; non-finite steps skipped."""
+    schedule = optax.cosine_decay_schedule(learning_rate, max(steps, 1), alpha=0.1)
+    chain = optax.chain(optax.clip_by_global_norm(clip_norm), optax.adam(schedule))
+    return optax.apply_if_finite(chain, max_consecutive_errors=steps + 1)
+
+
+def init(theta: jax.Array, opt: optax.GradientTransformation) -> TuneState:
+    """The `TuneState` before the first step."""
+    return TuneState(theta, opt.init(theta), jnp.asarray(0))
+
+
+def make_step(
+    loss_of: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
+    opt: optax.GradientTransformation,
+    mode: str = "forward",
+) -> Callable[[TuneState], tuple[TuneState, dict]]:
+    """One jitted optimiser step: `step(state) -> (state, info)`.
+
+    Args:
+      loss_of: θ -> (loss, per-scenario losses), e.g. `loss` with everything else bound.
+      opt: the optimiser.
+      mode: "forward" (`jax.jacfwd`) or "reverse" (`jax.grad`) differentiation.
+
+    Returns:
+      the step; `info` holds `loss` () and `losses` (S,) at the state's θ (before the
+      update) and `grad_norm` ().
+    """
+
+    def with_aux(theta):
+        value, losses = loss_of(theta)
+        return value, (value, losses)
+
+    if mode == "forward":
+        value_and_grad = jax.jacfwd(with_aux, has_aux=True)
+    elif mode == "reverse":
+        value_and_grad = jax.grad(with_aux, has_aux=True)
+    else:
+        raise ValueError(f"gradient mode {mode!r}: forward or reverse")
+
+    @jax.jit
+    def step(state: TuneState) -> tuple[TuneState, dict]:
+        grad, (value, losses) = value_and_grad(state.theta)
+        updates, opt_state = opt.update(grad, state.opt_state, state.theta)
+        theta = optax.apply_updates(state.theta, updates)
+        info = {"loss": value, "losses": losses, "grad_norm": optax.global_norm(grad)}
+        return TuneState(theta, opt_state, state.step + 1), info
+
+    return step
