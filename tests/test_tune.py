@@ -63,6 +63,7 @@ def test_reverse_checkpointed_gradient_matches_central_differences(config):
     np.testing.assert_allclose(reverse, numeric, rtol=0, atol=FD_TOL * scale)
 
 
+@pytest.mark.expensive  # minutes of compilation on 2 cores
 @pytest.mark.timeout(300)
 def test_gradient_is_finite_over_ten_seconds(config):
     tuning = _tuning(config, duration_s=10.0, training=["tune/multisine-heavy"])
@@ -71,6 +72,7 @@ def test_gradient_is_finite_over_ten_seconds(config):
     assert np.max(np.abs(grad)) > 0, "the 10 s loss depends on the parameters"
 
 
+@pytest.mark.expensive  # minutes of compilation on 2 cores
 @pytest.mark.timeout(300)
 def test_a_diverging_candidate_gives_a_finite_loss_and_a_skipped_step(small):
     names = [name for _, name in tune.TUNED]

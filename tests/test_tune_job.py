@@ -15,6 +15,7 @@ def small(config):
     return job.problem(with_overlay(config, {"tune": SMALL}))
 
 
+@pytest.mark.expensive  # minutes of compilation on 2 cores
 @pytest.mark.timeout(300)
 def test_a_few_steps_lower_the_loss(small):
     opt = tune.optimizer(0.1, 4, 1.0)
@@ -29,6 +30,7 @@ def test_a_few_steps_lower_the_loss(small):
     assert after < 0.97 * first, f"loss {first:.4f} → {after:.4f} after four steps"
 
 
+@pytest.mark.expensive  # minutes of compilation on 2 cores
 @pytest.mark.timeout(400)
 def test_resumed_tuning_ends_where_an_uninterrupted_one_does(config, tmp_path):
     cfg = with_overlay(config, {"tune": SMALL | {"held_out": [], "checkpoint_every": 1}})
