@@ -122,16 +122,18 @@ def from_params(params: ASMCParams, per_joint: bool) -> jax.Array:
     return theta if per_joint else jnp.mean(theta, axis=1)
 
 
-def metrics(rollout: Rollout, desired: Motion, dt: float, limits: Any) -> Metrics:
+def metrics(
+    rollout: Rollout, desired: Motion, dt: float, temperature: jax.Array, torque_limit: jax.Array
+) -> Metrics:
     """The `Metrics` of a rollout against its desired motion.
 
     Args:
       rollout: one closed-loop run.
       desired: its desired `Motion`.
       dt: control step, s.
-      limits: (temperature of the soft maximum, servo torque limit N·m).
+      temperature: of the worst-axis soft maximum, mm or deg.
+      torque_limit: the servo's, N·m.
     """
-    temperature, torque_limit = limits
     error = rollout.trace.pose - desired.pose
     error = jnp.concatenate([error[:, :3], kinematics.wrap_angle(error[:, 3:])], axis=1)
     rmse = jnp.sqrt(jnp.mean((error * _DISPLAY[None]) ** 2, axis=0) + 1e-30)
@@ -164,7 +166,7 @@ def evaluate(
             dt,
             checkpoint_chunk,
         )
-        return metrics(rollout, desired, dt, (weights.smooth_max, scenario.torque_limit))
+        return metrics(rollout, desired, dt, weights.smooth_max, scenario.torque_limit)
 
     return jax.vmap(one)(batch.plant, batch.scenario, batch.desired, batch.key)
 

@@ -93,8 +93,11 @@ def problem(config: Config) -> Tuning:
     batch, titles = training_batch(config)
     base = convert.controller_params(config.control)
     controller = control.make_controller(convert.model(config), "asmc", "tanh")
-    weights = tune.Weights(*map(jnp.asarray, (spec.smooth_max, spec.chattering_weight,
-                                               spec.torque_weight)))  # fmt: skip
+    weights = tune.Weights(
+        jnp.asarray(spec.smooth_max),
+        jnp.asarray(spec.chattering_weight),
+        jnp.asarray(spec.torque_weight),
+    )
     chunk = spec.checkpoint_chunk if spec.gradient == "reverse" else None
     theta = tune.from_params(base, spec.per_joint)
     evaluate = jax.jit(lambda th: tune.evaluate(th, base, batch, controller, weights, dt))
