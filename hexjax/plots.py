@@ -141,22 +141,104 @@ def adaptive_gains(
     return _save(fig, path)
 
 
-def pareto_front(objectives: np.ndarray, pick: int, path: str | Path) -> Path:
-    """The 3-objective Pareto front with the picked member marked (thesis Fig. 5.15).
+_OBJECTIVE_AXES = (("time [s]", 1.0), ("path length [mm]", 1e3), ("mean |τ| [N·m]", 1.0))
+
+
+def dominated_staircase(points: np.ndarray, corner: np.ndarray) -> np.ndarray:
+    """Outline of the region that 2-D points dominate (both coordinates minimised).
+
+    The region is the union of the quadrants ``[x_i, ∞) × [y_i, ∞)``, cut at ``corner``.
+
+    Args:
+      points: (k, 2) points, k >= 1.
+      corner: (2,) the upper-right corner to cut the region at (>= every point).
+
+    Returns:
+      (2m + 2, 2) vertices of the polygon, counter-clockwise from the corner's top edge: down
+      the first non-dominated point's column, along the staircase, out to the corner's side.
+    """
+    order = np.lexsort((points[:, 1], points[:, 0]))  # by x, then y
+    front, lowest = [], np.inf
+    for x, y in points[order]:
+        if y < lowest:  # not dominated by a point of smaller x
+            front.append((x, y))
+            lowest = y
+    front = np.asarray(front)
+    steps = [(front[0, 0], corner[1])]
+    for i, (x, y) in enumerate(front):
+        if i > 0:
+            steps.append((x, front[i - 1, 1]))
+        steps.append((x, y))
+    steps += [(corner[0], front[-1, 1]), tuple(corner)]
+    return np.asarray(steps)
+
+
+def pareto_front(
+    objectives: np.ndarray,
+    pick: int,
+    path: str | Path,
+    *,
+    equal_weights_pick: int | None = None,
+    feasible: np.ndarray | None = None,
+) -> Path:
+    """The 3-objective Pareto front: the 3-D view and its three pairwise projections.
+
+    Each projection (time–length, time–torque, length–torque) colours the members by the
+    third objective, shades the region the members dominate in that plane, and marks the
+    pick; the 3-D view is thesis Fig. 5.15.
 
     Args:
       objectives: (k, 3) time s, path length m, mean |τ| N·m of the repository.
       pick: row of the picked member.
       path: PNG to write.
+      equal_weights_pick: row of the equal-weights ("average best") member, marked where
+        it is not the pick (the pick was made with other weights).
+      feasible: (k,) bool, which members are feasible (default: all); the others are
+        drawn as crosses and left out of the shading.
     """
-    f = np.asarray(objectives)
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    ax.scatter(f[:, 0], f[:, 1] * 1e3, f[:, 2], c=f[:, 2], cmap="viridis", s=14, label="front")
-    ax.scatter(*f[pick, :2] * [1, 1e3], f[pick, 2], c="red", s=80, marker="*", label="pick")
-    ax.set(xlabel="time [s]", ylabel="path length [mm]", zlabel="mean |τ| [N·m]")
-    ax.set_title(f"Pareto front ({len(f)} members)")
-    ax.legend()
+    shown = np.asarray(objectives) * np.array([scale for _, scale in _OBJECTIVE_AXES])
+    ok = np.ones(len(shown), bool) if feasible is None else np.asarray(feasible, bool)
+    other = equal_weights_pick if equal_weights_pick not in (None, pick) else None
+    fig = plt.figure(figsize=(13, 10), layout="constrained")
+    grid = fig.add_gridspec(2, 2)
+    ax = fig.add_subplot(grid[0, 0], projection="3d")
+    ax.scatter(*shown[ok].T, c=shown[ok, 2], cmap="viridis", s=14)
+    ax.scatter(*shown[~ok].T, c="grey", marker="x", s=14)
+    ax.scatter(*shown[pick], c="red", s=120, marker="*", depthshade=False)
+    if other is not None:
+        ax.scatter(*shown[other], facecolors="none", edgecolors="k", s=80, marker="D")
+    ax.set(xlabel=_OBJECTIVE_AXES[0][0], ylabel=_OBJECTIVE_AXES[1][0])
+    ax.set_zlabel(_OBJECTIVE_AXES[2][0])
+    ax.set_title(f"Pareto front ({len(shown)} members, {int(ok.sum())} feasible)")
+    for cell, (i, j) in zip([(0, 1), (1, 0), (1, 1)], [(0, 1), (0, 2), (1, 2)], strict=True):
+        ax = fig.add_subplot(grid[cell])
+        k = 3 - i - j  # the third objective, shown by colour
+        points = shown[:, [i, j]]
+        low, high = points.min(axis=0), points.max(axis=0)
+        pad = 0.08 * np.where(high > low, high - low, np.abs(high) + 1e-9)
+        corner = high + pad
+        if ok.any():
+            region = dominated_staircase(points[ok], corner)
+            ax.fill(*region.T, color="0.85", zorder=0, label="dominated in this plane")
+        dots = ax.scatter(*points[ok].T, c=shown[ok, k], cmap="viridis", s=16, zorder=2)
+        if (~ok).any():
+            ax.scatter(*points[~ok].T, c="grey", marker="x", s=16, label="infeasible", zorder=2)
+        ax.scatter(*points[pick], c="red", s=160, marker="*", label="pick", zorder=4)
+        if other is not None:
+            ax.scatter(
+                *points[other],
+                facecolors="none",
+                edgecolors="k",
+                s=90,
+                marker="D",
+                label="equal-weights pick",
+                zorder=3,
+            )
+        fig.colorbar(dots, ax=ax, label=_OBJECTIVE_AXES[k][0])
+        ax.set(xlim=(low[0] - pad[0], corner[0]), ylim=(low[1] - pad[1], corner[1]))
+        ax.set(xlabel=_OBJECTIVE_AXES[i][0], ylabel=_OBJECTIVE_AXES[j][0])
+        ax.grid(alpha=0.3)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=4)
     return _save(fig, path)
 
 

@@ -293,7 +293,13 @@ def _write_outputs(out: Path, planning: Planning, front, pick: Pick, summary: di
     rows = np.column_stack([m.t, m.pose, m.q, m.q_dot, m.q_ddot, m.tau])
     _write_csv(out / "trajectory.csv", TRAJECTORY_COLUMNS, rows)
     limits = planning.limits
-    plots.pareto_front(front.F, pick.index, out / "pareto_front.png")
+    plots.pareto_front(
+        front.F,
+        pick.index,
+        out / "pareto_front.png",
+        equal_weights_pick=pick_index(front.F, np.ones(front.F.shape[1])),
+        feasible=front.CV <= 0,
+    )
     plots.task_space_path(m.t, m.pose, planning.start, planning.end, out / "task_space.png")
     plots.joint_space_motion(
         m.t,
