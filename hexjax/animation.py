@@ -9,11 +9,12 @@ it and `write` saves the frames as a GIF (Pillow) or an MP4 (PyAV).
 """
 
 import math
-from fractions import Fraction
 from collections.abc import Iterable, Iterator
+from fractions import Fraction
 from pathlib import Path
 from typing import NamedTuple, Protocol
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
@@ -21,7 +22,7 @@ from PIL import Image, ImageDraw, ImageFont
 from hexjax.errors import InputError
 from hexjax.geometry import Geometry, base_joints, crank_axes
 from hexjax.kinematics import angle_between, legs, platform_position, rod_in_joint_frames
-from hexjax.rotations import euler_zyx_to_matrix, matvec
+from hexjax.rotations import matvec
 from hexjax.workspace import PoseLimits
 
 MIN_FRAMES = 30
@@ -124,11 +125,35 @@ class Scene(NamedTuple):
         return self.cone_use[k] >= BINDING
 
 
-def _placement(geom: Geometry, pose: np.ndarray) -> Placement:
-    poses = jnp.asarray(pose).T  # (6, N): the kinematics' sample axis trails
-    rotation = euler_zyx_to_matrix(poses[3:])  # (3, 3, N)
-    position = platform_position(geom, poses)
-    return Placement(np.asarray(position).T, np.asarray(rotation).transpose(2, 0, 1))
+@jax.jit
+def _mechanism(geom: Geometry, pose: jax.Array) -> dict[str, jax.Array]:
+    """The mechanism at one pose (6,): the fields of a `Scene` frame (see there), and each
+    joint's deflection (6, 2) rad. One compiled program for every frame and every motion."""
+    state = legs(geom, pose)  # vectors (3, 6): no sample axis
+    crank_home, plate_home = rod_in_joint_frames(geom, legs(geom, jnp.zeros_like(pose)))
+    crank_now, plate_now = rod_in_joint_frames(geom, state)
+    frame = jnp.stack([state.crank_arm, crank_axes(geom).T, state.crank_normal])  # (3, 3, 6)
+    tip_axis = jnp.einsum("al,acl->cl", crank_home, frame)  # home rod, in today's crank frame
+    plate_axis = -matvec(state.rotation, plate_home)
+    position = platform_position(geom, pose)
+    return {
+        "position": position,
+        "rotation": state.rotation[:, :, 0],
+        "tips": (base_joints(geom).T + geom.crank_length * state.crank_arm).T,
+        "joints": (position[:, None] + state.arms).T,
+        "crank_angles": state.crank_angles,
+        "cone_axes": jnp.stack([tip_axis.T, plate_axis.T], axis=1),
+        "deflection": jnp.stack(
+            [angle_between(crank_now, crank_home, 0), angle_between(plate_now, plate_home, 0)],
+            axis=-1,
+        ),
+    }
+
+
+def _mechanisms(geom: Geometry, poses: np.ndarray) -> dict[str, np.ndarray]:
+    """`_mechanism` of each pose (N, 6), stacked (a loop: one compilation for any N)."""
+    frames = [_mechanism(geom, jnp.asarray(pose)) for pose in poses]
+    return jax.tree.map(lambda *x: np.stack([np.asarray(v) for v in x]), *frames)
 
 
 def scene(
@@ -143,37 +168,23 @@ def scene(
     The cone of each spherical joint is its housing's, mounted along the rod at home, as
     `hexjax.kinematics.joint_cone_angles` has it.
     """
-    poses = jnp.asarray(pose).T
-    state = legs(geom, poses)
-    home = legs(geom, jnp.zeros((6, 1), poses.dtype))
-    crank_home, plate_home = rod_in_joint_frames(geom, home)  # (3, 6, 1) each
-    crank_now, plate_now = rod_in_joint_frames(geom, state)
-    shaft_axes = jnp.broadcast_to(crank_axes(geom).T[:, :, None], state.crank_arm.shape)
-    frame = jnp.stack([state.crank_arm, shaft_axes, state.crank_normal])  # (3 axes, 3, 6, N)
-    tip_axis = jnp.einsum("al,acln->cln", crank_home[..., 0], frame)
-    plate_axis = -matvec(state.rotation, plate_home)
-    deflection = jnp.stack(
-        [angle_between(crank_now, crank_home, axis=0), angle_between(plate_now, plate_home, 0)],
-        axis=-1,
-    )  # (6, N, 2)
-    shafts = base_joints(geom)
-    tips = shafts.T[:, :, None] + geom.crank_length * state.crank_arm
-    joints = platform_position(geom, poses)[:, None] + state.arms
+    now = _mechanisms(geom, np.asarray(pose, float))
+    if desired is not None:
+        wanted = _mechanisms(geom, np.asarray(desired, float))
+        desired = Placement(wanted["position"], wanted["rotation"])
     cone_limit = np.asarray(limits.cone_limit, float)
     return Scene(
         t=np.asarray(t, float),
-        plate=_placement(geom, pose),
-        desired=None if desired is None else _placement(geom, desired),
-        shafts=np.asarray(shafts),
+        plate=Placement(now["position"], now["rotation"]),
+        desired=desired,
+        shafts=np.asarray(base_joints(geom)),
         shaft_axes=np.asarray(crank_axes(geom)),
-        tips=np.asarray(tips).transpose(2, 1, 0),
-        joints=np.asarray(joints).transpose(2, 1, 0),
-        crank_angles=np.asarray(state.crank_angles).T,
-        angle_use=np.abs(np.asarray(state.crank_angles).T) / float(limits.angle_limit),
-        cone_axes=np.stack([np.asarray(tip_axis), np.asarray(plate_axis)], -1).transpose(
-            2, 1, 3, 0
-        ),
-        cone_use=np.asarray(deflection).transpose(1, 0, 2) / cone_limit,
+        tips=now["tips"],
+        joints=now["joints"],
+        crank_angles=now["crank_angles"],
+        angle_use=np.abs(now["crank_angles"]) / float(limits.angle_limit),
+        cone_axes=now["cone_axes"],
+        cone_use=now["deflection"] / cone_limit,
         cone_limit=cone_limit,
         sizes={
             name: float(getattr(geom, name))
@@ -207,7 +218,6 @@ def cone_lines(apex: np.ndarray, axis: np.ndarray, half_angle: float, length: fl
     return spokes, rim
 
 
-
 def binding_cone_segments(scene: Scene, k: int) -> np.ndarray:
     """(m, 2, 3) wireframe segments of the cones of the joints near their limit at frame k
     (`Scene.binding_cones`), each a quarter of the rod long."""
@@ -217,6 +227,7 @@ def binding_cone_segments(scene: Scene, k: int) -> np.ndarray:
         apex = (scene.tips if side == 0 else scene.joints)[k, i]
         segments += cone_lines(apex, scene.cone_axes[k, i, side], scene.cone_limit[side], length)
     return np.concatenate(segments)
+
 
 class Renderer(Protocol):
     """Draws frames of a `Scene` (`hexjax.render_mujoco`, `hexjax.render_mpl`)."""
@@ -292,9 +303,7 @@ def write(images: Iterable[np.ndarray], path: str | Path, fps: float) -> int:
     if check_format(path) == ".gif":
         pictures = [Image.fromarray(image).quantize(colors=255) for image in images]
         delay_ms = 1000.0 / playable_fps(fps, ".gif")
-        pictures[0].save(
-            path, save_all=True, append_images=pictures[1:], duration=delay_ms, loop=0
-        )
+        pictures[0].save(path, save_all=True, append_images=pictures[1:], duration=delay_ms, loop=0)
         return len(pictures)
     import av
 

@@ -137,6 +137,17 @@ def _seed(text: str) -> int:
     return value
 
 
+def _positive(text: str) -> float:
+    """A finite number > 0 (a rate or a speed)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = 0.0
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number > 0")
+    return value
+
+
 def cmd_plan(args) -> int:
     from hexjax import xla_cpu
     from hexjax.jobs import plan
@@ -177,6 +188,8 @@ def cmd_plan(args) -> int:
             resume=resume,
             progress=lambda done, total: bar.update(task, completed=done),
         )
+        if args.animate:
+            _animate(out)
     summary = result.summary
     table = Table(title=f"Optimal path: the pick of {summary['pareto_size']} on the front")
     table.add_column("quantity")
@@ -213,6 +226,10 @@ def cmd_simulate(args) -> int:
 
     if args.resume is not None and not args.all:
         raise InputError(f"--resume {args.resume}: only a report of every case (--all) resumes")
+    if args.animate and args.all:
+        raise InputError(
+            "--animate: one run at a time; animate a case's folder with hexjax animate"
+        )
     if args.all:
         resume = args.resume is not None
         out = args.resume if resume else args.out
@@ -237,6 +254,8 @@ def cmd_simulate(args) -> int:
     with _run_directory(args, args.out, config, seed=args.seed) as out:
         result = simulate.run_config(config, args.seed)
         summary = simulate.write_run(out, result, title)
+        if args.animate:
+            _animate(out)
     console.print(_summary_table(f"{title}: plate pose error (mm, deg)", summary))
     state = f"diverged at {summary['diverged_at_s']:.3f} s" if summary["diverged"] else "bounded"
     console.print(
@@ -284,6 +303,25 @@ def cmd_tune(args) -> int:
         )
     console.print(table)
     console.print(f"wrote {out} (tuned parameters: {out / 'tuned.yaml'})")
+    return 0
+
+
+def _animate(run_dir, out=None, fps=None, speed=1.0, renderer="auto") -> None:
+    """Animate the run in `run_dir` (`hexjax.jobs.animate`) and say what was written."""
+    from hexjax.jobs import animate
+
+    result = animate.run(run_dir, out, fps=fps, speed=speed, renderer=renderer)
+    if result.fallback is not None:
+        console.print(f"[yellow]{result.fallback}; drawn with matplotlib[/yellow]")
+    pace = "true speed" if result.speed == 1 else f"{result.speed:.3g}× speed"
+    console.print(
+        f"wrote {result.path} ({result.frames} frames, {result.fps:.3g} fps, {pace}, "
+        f"{result.renderer})"
+    )
+
+
+def cmd_animate(args) -> int:
+    _animate(args.run_dir, args.out, args.fps, args.speed, args.renderer)
     return 0
 
 
@@ -336,6 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument(
         "--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint"
     )
+    pl.add_argument("--animate", action="store_true", help="also write animation.gif of the pick")
 
     sim = verb("simulate", cmd_simulate, "Closed-loop SMC / ASMC runs (thesis Chapter 5.2).")
     which = sim.add_mutually_exclusive_group()
@@ -362,6 +401,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument(
         "--resume", default=None, metavar="DIR", help="with --all: finish the report in DIR"
     )
+    sim.add_argument(
+        "--animate", action="store_true", help="also write animation.gif: plant and desired plate"
+    )
 
     tu = verb("tune", cmd_tune, "Gradient tuning of the ASMC on the config's training cases.")
     tu.add_argument("--steps", type=_count, default=None, help="optimiser steps (default: config)")
@@ -371,6 +413,32 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="continue the tuning in DIR from its checkpoint",
     )
+    an = sub.add_parser(
+        "animate",
+        help="Animate the motion of a plan or simulate run folder (GIF or MP4).",
+        description="Animate the motion of a plan or simulate run folder (GIF or MP4).",
+    )
+    an.add_argument("run_dir", metavar="RUN_DIR", type=Path, help="a plan or simulate run folder")
+    an.add_argument(
+        "--out",
+        default=None,
+        type=Path,
+        help="FILE.gif or FILE.mp4 (default RUN_DIR/animation.gif)",
+    )
+    an.add_argument(
+        "--fps", type=_positive, default=None, help="frames per second (default 25; 50 if short)"
+    )
+    an.add_argument(
+        "--speed", type=_positive, default=1.0, help="playback speed (default 1: true speed)"
+    )
+    an.add_argument(
+        "--renderer",
+        choices=["auto", "mujoco", "matplotlib"],
+        default="auto",
+        help="MuJoCo offscreen (EGL or OSMesa) or matplotlib; auto: MuJoCo where it renders",
+    )
+    an.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+    an.set_defaults(func=cmd_animate)
     return parser
 
 
@@ -384,6 +452,10 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exit_:  # argparse printed the usage and the bad argument
         return int(exit_.code or 0)
     args.command, args.out_dir = ["hexjax", *argv], None
+    if args.verb == "animate" or getattr(args, "animate", False):
+        from hexjax.render_mujoco import choose_gl_backend
+
+        choose_gl_backend()  # before anything imports mujoco, which fixes its OpenGL then
     try:
         return args.func(args)
     except InputError as err:

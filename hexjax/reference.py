@@ -189,11 +189,12 @@ def check_path_reachable(geom: Geometry, motion: Motion) -> None:
             ) from None
 
 
-def read_pose_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+def read_pose_csv(path: str | Path, suffix: str = "") -> tuple[np.ndarray, np.ndarray]:
     """Read a pose path from CSV with a header naming at least `t, x, y, z, roll, pitch, yaw`.
 
     Values in SI (s, m, rad); other columns (a planner's `q1…`) are ignored. Every value must be
     a finite number, the times must increase strictly, and there must be two rows or more.
+    With a `suffix`, the pose columns are `x<suffix>, …` (`_des`: a tracking run's desired pose).
 
     Returns:
       times (M,) s and poses (M, 6) SI.
@@ -204,7 +205,7 @@ def read_pose_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """
     path = Path(path)
     header, rows = _read_csv(path)
-    wanted = ("t", *POSE_COLUMNS)
+    wanted = ("t", *(column + suffix for column in POSE_COLUMNS))
     missing = [c for c in wanted if c not in header]
     if missing:
         raise InputError(

@@ -87,4 +87,3 @@ class MatplotlibRenderer:
     def close(self) -> None:
         """Frees the figure."""
         self._figure.clear()
-

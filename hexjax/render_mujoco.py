@@ -68,9 +68,11 @@ class MujocoRenderer:
         model.vis.global_.offheight = max(height, model.vis.global_.offheight)
         model.vis.headlight.ambient[:] = 0.45
         model.vis.headlight.diffuse[:] = 0.55
-        self._mujoco, self._model, self._scene = mujoco, model, scene
+        model.vis.quality.offsamples = 0  # no multisampling, no shadows: in software
+        self._mujoco, self._model, self._scene = mujoco, model, scene  # OpenGL, 9× faster
         self._data = mujoco.MjData(model)
         self._renderer = mujoco.Renderer(model, height, width)
+        self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         self.name = f"mujoco ({os.environ.get('MUJOCO_GL', 'default GL')})"
 
         def address(name: str) -> int:
@@ -91,9 +93,19 @@ class MujocoRenderer:
         self._plate_size = model.geom_size[plate_geoms[0]].copy()
         self._camera = mujoco.MjvCamera()
         sizes = scene.sizes
-        self._camera.lookat[:] = (0.0, 0.0, 0.45 * sizes["home_height"])
-        self._camera.distance = 3.0 * max(sizes["base_radius"], sizes["home_height"])
+        self._camera.lookat[:] = (0.0, 0.0, 0.4 * sizes["home_height"])
+        self._camera.distance = 2.7 * max(sizes["base_radius"], sizes["home_height"])
         self._camera.azimuth, self._camera.elevation = 30.0, -22.0
+
+    @property
+    def model(self):
+        """The `mujoco.MjModel` drawn (the MJCF model, with a sky)."""
+        return self._model
+
+    @property
+    def data(self):
+        """The `mujoco.MjData` of the last frame drawn (its kinematics only)."""
+        return self._data
 
     def _pose(self, k: int) -> None:
         """Sets the model's joints to the mechanism of frame k, and its kinematics."""
@@ -139,7 +151,11 @@ class MujocoRenderer:
                 break
             geom = view.geoms[view.ngeom]
             mujoco.mjv_initGeom(
-                geom, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3), np.eye(3).ravel(),
+                geom,
+                mujoco.mjtGeom.mjGEOM_LINE,
+                np.zeros(3),
+                np.zeros(3),
+                np.eye(3).ravel(),
                 np.asarray(BINDING_RGBA, np.float32),
             )
             mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_LINE, 2.0, start, end)

@@ -5,6 +5,10 @@ import jax
 import pytest
 
 from hexjax.compilation_cache import cache_compilations
+from hexjax.render_mujoco import choose_gl_backend
+
+# MuJoCo renders offscreen (EGL or OSMesa, where found): chosen before anything imports mujoco.
+choose_gl_backend()
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")

@@ -12,6 +12,7 @@ and re-checks it against every constraint in float64, and writes the run directo
 - ``trajectory.csv``: the pick at 1 kHz, ``t, x … yaw, q1…q6, qd1…qd6, qdd1…qdd6,
   tau1…tau6`` in SI units;
 - ``pareto_front.png``, ``task_space.png``, ``joint_space.png`` (thesis Figs 5.15–5.18);
+- ``report.html``: the summary table and the figures (`hexjax.jobs.report_page`);
 - ``checkpoint.npz``: the latest MOPSO state and the seed; `run` with ``resume=True``
   continues from it and ends with exactly the front of an uninterrupted run.
 """
@@ -31,7 +32,7 @@ from hexjax import mopso, plots, trajectory
 from hexjax.config import Config, with_overlay
 from hexjax.dynamics import Model
 from hexjax.errors import UnreachablePoseError
-from hexjax.jobs import convert
+from hexjax.jobs import convert, report_page
 from hexjax.kinematics import check_reachable
 from hexjax.motion import Motion
 from hexjax.runs import write_json
@@ -307,3 +308,4 @@ def _write_outputs(out: Path, planning: Planning, front, pick: Pick, summary: di
         [limits.pose.angle_limit, limits.speed, limits.acceleration, limits.torque],
         out / "joint_space.png",
     )
+    report_page.write(out)

@@ -12,6 +12,7 @@ import numpy as np
 
 from hexjax import plots, reference
 from hexjax.closed_loop import Rollout
+from hexjax.jobs import report_page
 from hexjax.motion import Motion
 from hexjax.runs import write_json
 
@@ -99,7 +100,8 @@ def trajectory_table(desired: Motion, rollout: Rollout) -> tuple[list[str], np.n
 
 
 def write_run(out: Path, result: RunResult, title: str) -> dict:
-    """Write `summary.json`, `trajectory.csv` and the figures of a run; return the summary."""
+    """Write `summary.json`, `trajectory.csv`, the figures and `report.html` of a run; return
+    the summary."""
     out = Path(out)
     header, rows = trajectory_table(result.desired, result.rollout)
     np.savetxt(
@@ -123,6 +125,7 @@ def write_run(out: Path, result: RunResult, title: str) -> dict:
     plots.joint_tracking(t, desired.q, trace.q, out / "joints.png", title)
     plots.servo_response(t, {title: servo_signals(result, 0)}, out / "servo1.png", servo=1)
     plots.adaptive_gains(t, trace.kp, trace.kd, out / "gains.png", title)
+    report_page.write(out)
     return summary
 
 

@@ -1,0 +1,137 @@
+"""The animate job: a plan or simulate run directory in, an animation of its motion out.
+
+The run's `config.yaml` gives the hexapod (and its MJCF model), its `trajectory.csv` the plate's
+pose over time (and, for a simulation, the desired pose). The frames are the poses at the
+instants of `hexjax.animation.frame_times`, interpolated linearly between the CSV's samples
+(1 ms apart), drawn by MuJoCo where it has an OpenGL backend and by matplotlib otherwise, and
+written as a GIF or an MP4. An animation written into the run directory joins its
+`report.html`.
+"""
+
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from hexjax import animation, mjcf
+from hexjax.config import load_config
+from hexjax.errors import InputError
+from hexjax.jobs import convert, report_page
+from hexjax.reference import read_pose_csv
+from hexjax.render_mpl import MatplotlibRenderer
+from hexjax.render_mujoco import MujocoRenderer, choose_gl_backend
+
+ANIMATION = "animation.gif"
+RENDERERS = ("auto", "mujoco", "matplotlib")
+
+
+class Animation(NamedTuple):
+    """What `run` wrote: the file, its frame count and rate, the playback speed (1: true
+    speed), the renderer's name, and why MuJoCo did not render it (None where it did or
+    was not asked)."""
+
+    path: Path
+    frames: int
+    fps: float
+    speed: float
+    renderer: str
+    fallback: str | None
+
+
+def read_motion(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Times (M,) s, plate poses (M, 6) SI and desired poses (M, 6) (a simulation; else None)
+    of a run's `trajectory.csv`.
+
+    Raises:
+      InputError: no `trajectory.csv`, or one without the pose columns (named).
+    """
+    path = run_dir / "trajectory.csv"
+    if not path.exists():
+        raise InputError(f"{run_dir}: no trajectory.csv; animate a plan or a simulate run folder")
+    t, pose = read_pose_csv(path)
+    with path.open() as file:
+        tracking = "x_des" in file.readline().strip().split(",")
+    desired = read_pose_csv(path, suffix="_des")[1] if tracking else None
+    return t, pose, desired
+
+
+def _at(times: np.ndarray, t: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    """(n, 6) poses (M, 6) sampled at t (M,), linearly interpolated at times (n,)."""
+    return np.stack([np.interp(times, t, column) for column in poses.T], axis=1)
+
+
+def open_renderer(
+    kind: str, mjcf_text: str, scene: animation.Scene, size: tuple[int, int]
+) -> tuple[animation.Renderer, str | None]:
+    """The renderer of `kind` ("auto", "mujoco", "matplotlib") for `scene`, and why "auto" fell
+    back to matplotlib (None where it did not).
+
+    Raises:
+      InputError: "mujoco" where MuJoCo cannot render offscreen here.
+    """
+    if kind == "matplotlib":
+        return MatplotlibRenderer(scene, *size), None
+    backend = choose_gl_backend()
+    why = "no OpenGL for offscreen rendering (install libegl1 or libosmesa6)"
+    if backend is not None:
+        try:
+            return MujocoRenderer(mjcf_text, scene, *size), None
+        except Exception as err:  # what fails varies with the GL backend: keep it to show
+            why = f"MuJoCo could not render with MUJOCO_GL={backend}: {type(err).__name__}: {err}"
+    if kind == "mujoco":
+        raise InputError(f"--renderer mujoco: {why}")
+    return MatplotlibRenderer(scene, *size), why
+
+
+def run(
+    run_dir: str | Path,
+    out: str | Path | None = None,
+    *,
+    fps: float | None = None,
+    speed: float = 1.0,
+    renderer: str = "auto",
+    size: tuple[int, int] = (480, 360),
+) -> Animation:
+    """Animate the motion of the run in `run_dir`.
+
+    Args:
+      run_dir: a plan or simulate run directory (`config.yaml`, `trajectory.csv`).
+      out: the ".gif" or ".mp4" to write; default `run_dir/animation.gif`.
+      fps: frames per second; default see `hexjax.animation.frame_times`.
+      speed: seconds of motion per second of playback (1: true speed).
+      renderer: "auto" (MuJoCo where it renders offscreen, else matplotlib), "mujoco" or
+        "matplotlib".
+      size: (width, height) of the frames, pixels.
+
+    Raises:
+      InputError: a folder that is no such run, a bad `out`, `fps`, `speed` or `renderer`.
+    """
+    run_dir = Path(run_dir)
+    out = run_dir / ANIMATION if out is None else Path(out)
+    suffix = animation.check_format(out)
+    if renderer not in RENDERERS:
+        raise InputError(f"--renderer {renderer}: expected one of {', '.join(RENDERERS)}")
+    for name, value in (("--fps", fps), ("--speed", speed)):
+        if value is not None and not value > 0:
+            raise InputError(f"{name} {value}: expected a number > 0")
+    if not (run_dir / "config.yaml").exists():
+        raise InputError(f"{run_dir}: no config.yaml; animate a plan or a simulate run folder")
+    config = load_config(run_dir / "config.yaml")
+    t, pose, desired = read_motion(run_dir)
+    timing = animation.frame_times(float(t[0]), float(t[-1]), suffix, fps, speed)
+    scene = animation.scene(
+        convert.geometry(config),
+        convert.pose_limits(config),
+        timing.times,
+        _at(timing.times, t, pose),
+        None if desired is None else _at(timing.times, t, desired),
+    )
+    text = mjcf.build(convert.model(config), config.servo.torque_limit)
+    drawer, fallback = open_renderer(renderer, text, scene, size)
+    try:
+        count = animation.write(animation.frames(drawer, scene, timing.speed), out, timing.fps)
+    finally:
+        drawer.close()
+    if out.resolve().parent == run_dir.resolve() and (run_dir / "summary.json").exists():
+        report_page.write(run_dir)
+    return Animation(out, count, timing.fps, timing.speed, drawer.name, fallback)
