@@ -37,7 +37,7 @@ th, td { border: 1px solid #b8c2cf; padding: 3px 10px; }
 td { text-align: right; }
 td:first-child { text-align: left; }
 figure { margin: 0 0 18px; }
-figure img, figure video { max-width: 100%; border: 1px solid #ccc; }
+figure img, figure video { max-width: 100%; max-height: 760px; border: 1px solid #ccc; }
 figcaption { color: #444; font-size: 0.9em; }
 div.figures { display: flex; flex-wrap: wrap; gap: 18px; }
 div.figures figure { flex: 1 1 560px; }

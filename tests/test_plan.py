@@ -25,6 +25,7 @@ FILES = (
     "pareto_front.png",
     "task_space.png",
     "joint_space.png",
+    "report.html",
 )
 CSV_RTOL = 1e-8  # trajectory.csv holds 10 significant digits
 ARC_RTOL = 1e-5  # trapezoid of exact speeds against the polyline through 1 ms samples
