@@ -89,7 +89,6 @@ class Scene(NamedTuple):
       plate: the plate's `Placement`.
       desired: the desired plate's `Placement` (a tracking run), or None (a plan).
       shafts: (6, 3) servo shaft centres A_i.
-      shaft_axes: (6, 3) unit shaft axes.
       tips: (N, 6, 3) crank tips D_i.
       joints: (N, 6, 3) platform joints B_i.
       crank_angles: (N, 6) λ_i, rad.
@@ -106,7 +105,6 @@ class Scene(NamedTuple):
     plate: Placement
     desired: Placement | None
     shafts: np.ndarray
-    shaft_axes: np.ndarray
     tips: np.ndarray
     joints: np.ndarray
     crank_angles: np.ndarray
@@ -178,7 +176,6 @@ def scene(
         plate=Placement(now["position"], now["rotation"]),
         desired=desired,
         shafts=np.asarray(base_joints(geom)),
-        shaft_axes=np.asarray(crank_axes(geom)),
         tips=now["tips"],
         joints=now["joints"],
         crank_angles=now["crank_angles"],

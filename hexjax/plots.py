@@ -199,8 +199,10 @@ def pareto_front(
     shown = np.asarray(objectives) * np.array([scale for _, scale in _OBJECTIVE_AXES])
     ok = np.ones(len(shown), bool) if feasible is None else np.asarray(feasible, bool)
     other = equal_weights_pick if equal_weights_pick not in (None, pick) else None
-    fig = plt.figure(figsize=(13, 10), layout="constrained")
-    grid = fig.add_gridspec(2, 2)
+    fig = plt.figure(figsize=(11, 8.5))  # a fixed layout: constrained costs 3 s more a front
+    grid = fig.add_gridspec(
+        2, 2, left=0.06, right=0.97, bottom=0.11, top=0.95, wspace=0.3, hspace=0.25
+    )
     ax = fig.add_subplot(grid[0, 0], projection="3d")
     ax.scatter(*shown[ok].T, c=shown[ok, 2], cmap="viridis", s=14)
     ax.scatter(*shown[~ok].T, c="grey", marker="x", s=14)
@@ -238,7 +240,7 @@ def pareto_front(
         ax.set(xlim=(low[0] - pad[0], corner[0]), ylim=(low[1] - pad[1], corner[1]))
         ax.set(xlabel=_OBJECTIVE_AXES[i][0], ylabel=_OBJECTIVE_AXES[j][0])
         ax.grid(alpha=0.3)
-    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=4)
+    fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4)
     return _save(fig, path)
 
 

@@ -98,11 +98,6 @@ class MujocoRenderer:
         self._camera.azimuth, self._camera.elevation = 30.0, -22.0
 
     @property
-    def model(self):
-        """The `mujoco.MjModel` drawn (the MJCF model, with a sky)."""
-        return self._model
-
-    @property
     def data(self):
         """The `mujoco.MjData` of the last frame drawn (its kinematics only)."""
         return self._data

@@ -136,7 +136,7 @@ def mujoco_renderer(parts, ends):
 
 def test_mujoco_frames_match_the_trajectory(mujoco_renderer, ends, parts):
     check_frames(mujoco_renderer, ends)
-    model, data, geom = mujoco_renderer.model, mujoco_renderer.data, parts[0]
+    data, geom = mujoco_renderer.data, parts[0]
     for k in range(2):
         mujoco_renderer.render(k)
         joints = np.array([data.geom(f"platform_joint{i}").xpos for i in range(1, 7)])
@@ -147,7 +147,6 @@ def test_mujoco_frames_match_the_trajectory(mujoco_renderer, ends, parts):
             [data.body(f"rod{i}").xmat.reshape(3, 3)[:, 2] for i in range(1, 7)]
         )
         assert_allclose(rod_ends, ends.joints[k], atol=1e-7, err_msg="loops closed")
-    assert model.ngeom > 0
 
 
 def test_choose_gl_backend(monkeypatch):
