@@ -198,9 +198,11 @@ def plate_outline(placement: Placement, k: int, radius: float, n: int = 48) -> n
     return placement.position[k] + (placement.rotation[k] @ rim).T
 
 
-def cone_lines(apex: np.ndarray, axis: np.ndarray, half_angle: float, length: float, n: int = 12):
-    """(n, 2, 3) segments from `apex` along a cone of unit `axis` and `half_angle` rad, and
-    (n, 2, 3) segments of its rim at `length` m: a wireframe cone."""
+def cone_lines(
+    apex: np.ndarray, axis: np.ndarray, half_angle: float, length: float, n: int = 12
+) -> tuple[np.ndarray, np.ndarray]:
+    """A wireframe cone: (n, 2, 3) segments from `apex` (3,) m along the cone of unit `axis`
+    (3,) and `half_angle` rad, and the (n, 2, 3) segments of its rim, `length` m out."""
     helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
     u = np.cross(axis, helper)
     u /= np.linalg.norm(u)
@@ -250,7 +252,7 @@ def caption_text(scene: Scene, k: int, speed: float) -> str:
     text = f"t = {scene.t[k]:.2f} s" + ("" if speed == 1 else f"  ({speed:.2g}x speed)")
     if scene.desired is not None:
         error = np.linalg.norm(scene.plate.position[k] - scene.desired.position[k]) * 1e3
-        text += f"  |plate - desired| = {error:.2f} mm (desired: green)"
+        text += f"  |plate - desired| = {error:.3g} mm (desired: green)"
     binding = scene.binding_cranks(k).any() or scene.binding_cones(k).any()
     return text + ("  limit near: red" if binding else "")
 
