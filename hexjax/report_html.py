@@ -65,15 +65,27 @@ def _figure(figure: Figure) -> str:
     return f"<figure>{media}<figcaption>{html.escape(figure.caption)}</figcaption></figure>"
 
 
+def _links(links: Sequence[Figure]) -> str:
+    if not links:
+        return ""
+    items = "".join(
+        f'<li><a href="{html.escape(link.file, quote=True)}">{html.escape(link.caption)}</a></li>'
+        for link in links
+    )
+    return f"<ul>{items}</ul>"
+
+
 def page(
     title: str,
     notes: Sequence[str],
     tables: Sequence[Table],
     animation: Figure | None,
     figures: Sequence[Figure],
+    links: Sequence[Figure] = (),
 ) -> str:
-    """The HTML text: the title and notes, the tables beside the animation, then the figures."""
-    top = "".join(_table(t) for t in tables)
+    """The HTML text: the title and notes, the tables beside the animation, links to other
+    pages (a caption and a file each), then the figures."""
+    top = "".join(_table(t) for t in tables) + _links(links)
     if animation is not None:
         top = f"<div>{top}</div>{_figure(animation)}"
     return (

@@ -11,18 +11,19 @@ from PIL import Image
 
 from hexjax.errors import InputError
 from hexjax.jobs import report_page
-from tests.animation_runs import PLAN_SUMMARY, write_plan_run, write_simulate_run
+from hexjax.runs import write_json
+from tests.animation_runs import PLAN_SUMMARY, SIMULATE_SUMMARY, write_plan_run, write_simulate_run
 
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")
 HEADER_RGB = (0xDB, 0xE4, 0xF0)  # the table heading's background (report_html.STYLE)
 
 
 class _Page(html.parser.HTMLParser):
-    """The cells' texts and the media's sources of a page."""
+    """The cells' texts, the media's sources and the links of a page."""
 
     def __init__(self, text: str):
         super().__init__()
-        self.cells, self.sources, self._cell = [], [], None
+        self.cells, self.sources, self.links, self._cell = [], [], [], None
         self.feed(text)
 
     def handle_starttag(self, tag, attrs):
@@ -30,6 +31,8 @@ class _Page(html.parser.HTMLParser):
             self._cell = ""
         if tag in ("img", "video"):
             self.sources.append(dict(attrs)["src"])
+        if tag == "a":
+            self.links.append(dict(attrs)["href"])
 
     def handle_data(self, data):
         if self._cell is not None:
@@ -73,9 +76,24 @@ def test_simulate_report_holds_the_errors(tmp_path):
 def test_report_needs_a_run_summary(tmp_path):
     with pytest.raises(InputError, match="summary.json"):
         report_page.write(tmp_path)
-    (tmp_path / "summary.json").write_text('{"cases": {}}')
+    (tmp_path / "summary.json").write_text('{"workspace": {}}')
     with pytest.raises(InputError, match="neither a plan"):
         report_page.write(tmp_path)
+
+
+def test_cases_report_holds_each_cases_worst_axis_and_links(tmp_path):
+    case = write_simulate_run(tmp_path / "case1")
+    report_page.write(case)
+    rmse = dict.fromkeys(SIMULATE_SUMMARY["rmse"], 0.1) | {"y_mm": 0.5}
+    worse = SIMULATE_SUMMARY | {"rmse": rmse}
+    summary = {"cases": {"case1": worse}, "not_run": {"case4": "needs hexjax plan output"}}
+    write_json(tmp_path / "summary.json", summary)
+    page = _Page(report_page.write(tmp_path).read_text())
+    row = page.cells[7:14]
+    assert row[:5] == ["case1", SIMULATE_SUMMARY["title"], "y_mm", "0.5000", "20.0000"], row
+    assert row[-1] == "bounded"
+    assert page.links == ["case1/report.html"]
+    assert "case4 did not run: needs hexjax plan output" in (tmp_path / "report.html").read_text()
 
 
 def _colour_area(shot: np.ndarray, rgb) -> int:

@@ -1,7 +1,8 @@
 """`report.html` of a plan or simulate run directory, from the files the run wrote there.
 
 The page (`hexjax.report_html`) holds the run's summary table, its animation (the first
-`*.gif` or `*.mp4` in the folder; `hexjax animate` writes `animation.gif`) and its figures.
+`*.gif` or `*.mp4` in the folder; `hexjax animate` writes `animation.gif`) and its figures;
+that of `simulate --all`, a table of its cases and links to their pages.
 Writing it reads `summary.json` and lists the folder: milliseconds, so every plan and
 simulate run writes it, and `hexjax animate` writes it again with the animation.
 """
@@ -27,6 +28,7 @@ FIGURES = {
         Figure("Servo 1: angle, speed, acceleration, torque", "servo1.png"),
         Figure("Adaptive gains", "gains.png"),
     ),
+    "cases": (Figure("Servo 1, SMC against ASMC (case 3)", "case3_servo1.png"),),
 }
 _OBJECTIVES = (
     ("time_s", "motion time [s]", 1.0),
@@ -36,12 +38,21 @@ _OBJECTIVES = (
 
 
 def run_kind(summary: dict) -> str:
-    """ "plan" or "simulate", from what a run's summary holds."""
-    if "pick" in summary:
-        return "plan"
-    if "rmse" in summary:
-        return "simulate"
-    raise InputError("summary.json is neither a plan's (no `pick`) nor a simulation's (no `rmse`)")
+    """What ran, from what its summary holds: "plan", "simulate" or "cases" (`--all`)."""
+    for key, kind in (("pick", "plan"), ("rmse", "simulate"), ("cases", "cases")):
+        if key in summary:
+            return kind
+    raise InputError(
+        "summary.json is neither a plan's (no `pick`), a simulation's (no `rmse`) "
+        "nor a report of cases' (no `cases`)"
+    )
+
+
+def _state(summary: dict) -> str:
+    """A simulation's end: "bounded" or when it diverged."""
+    if summary["diverged"]:
+        return f"diverged at {summary['diverged_at_s']:.3f} s"
+    return "bounded"
 
 
 def _plan_tables(summary: dict) -> list[Table]:
@@ -70,9 +81,8 @@ def _simulate_tables(summary: dict) -> list[Table]:
         (axis, f"{rmse:.4f}", f"{summary['max_error'][axis]:.4f}")
         for axis, rmse in summary["rmse"].items()
     ]
-    state = f"diverged at {summary['diverged_at_s']:.3f} s" if summary["diverged"] else "bounded"
     rows = [
-        ("state", state),
+        ("state", _state(summary)),
         ("duration [s]", f"{summary['duration_s']:g}"),
         ("chattering [N·m/s]", f"{summary['chattering']:.4g}"),
         ("max |τ| [N·m]", f"{summary['max_abs_torque_Nm']:.4g}"),
@@ -84,6 +94,17 @@ def _simulate_tables(summary: dict) -> list[Table]:
     ]
 
 
+def _cases_tables(summary: dict) -> list[Table]:
+    rows = []
+    for name, case in summary["cases"].items():
+        worst = max(case["rmse"], key=case["rmse"].get)
+        errors = f"{case['rmse'][worst]:.4f}", f"{case['max_error'][worst]:.4f}"
+        chattering = f"{case['chattering']:.4g}"
+        rows.append((name, case["title"], worst, *errors, chattering, _state(case)))
+    header = ("case", "title", "worst axis", "RMSE", "max |error|", "chattering [N·m/s]", "state")
+    return [Table("Cases: the worst axis of each (mm, deg)", header, rows)]
+
+
 def _animation(run_dir: Path) -> Figure | None:
     found = sorted(run_dir.glob("*.gif")) + sorted(run_dir.glob("*.mp4"))
     return Figure("The motion (hexjax animate)", found[0].name) if found else None
@@ -93,7 +114,7 @@ def write(run_dir: str | Path) -> Path:
     """Write `run_dir/report.html` from its `summary.json` and figures; returns its path.
 
     Raises:
-      InputError: no readable `summary.json`, or one of neither a plan nor a simulation.
+      InputError: no readable `summary.json`, or one of no plan, simulation or cases.
     """
     run_dir = Path(run_dir)
     try:
@@ -101,16 +122,22 @@ def write(run_dir: str | Path) -> Path:
     except (OSError, ValueError) as err:
         raise InputError(f"{run_dir}: no readable summary.json ({err})") from None
     kind = run_kind(summary)
+    notes = [f"Run folder {run_dir.resolve()}; configuration in config.yaml, data in the CSVs."]
+    animation, links = _animation(run_dir), []
     if kind == "plan":
         title, tables = f"Optimal path plan: {run_dir.name}", _plan_tables(summary)
+    elif kind == "simulate":
+        title = f"{summary.get('title', 'Closed loop')}: {run_dir.name}"
+        tables = _simulate_tables(summary)
     else:
-        title, tables = (
-            f"{summary.get('title', 'Closed loop')}: {run_dir.name}",
-            _simulate_tables(summary),
-        )
-    animation = _animation(run_dir)
-    notes = [f"Run folder {run_dir.resolve()}; configuration in config.yaml, data in the CSVs."]
-    if animation is None:
+        title, tables = f"Closed-loop cases: {run_dir.name}", _cases_tables(summary)
+        notes += [f"{name} did not run: {why}" for name, why in summary["not_run"].items()]
+        links = [
+            Figure(f"{name}: its report", f"{name}/{REPORT}")
+            for name in summary["cases"]
+            if (run_dir / name / REPORT).exists()
+        ]
+    if animation is None and kind != "cases":
         notes.append(f"No animation yet: `hexjax animate {run_dir}` draws one into this page.")
     figures = [f for f in FIGURES[kind] if (run_dir / f.file).exists()]
-    return report_html.write(run_dir / REPORT, title, notes, tables, animation, figures)
+    return report_html.write(run_dir / REPORT, title, notes, tables, animation, figures, links)

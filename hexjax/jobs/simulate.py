@@ -19,7 +19,7 @@ import numpy as np
 from hexjax import closed_loop, control, mjx_plant, plots, reference
 from hexjax.config import Config, ConfigError, load_case, load_config, read_yaml, with_overlay
 from hexjax.errors import InputError
-from hexjax.jobs import convert
+from hexjax.jobs import convert, report_page
 from hexjax.jobs.simulate_report import (
     CASE_TABLES,
     RunResult,
@@ -196,7 +196,8 @@ def run_cases(
     resume: bool = False,
     progress: Callable[[str], None] | None = None,
 ) -> tuple[dict[str, dict], dict[str, str]]:
-    """Run every case of `CASE_TABLES` into `out/<case>/`, then write `out/report.md`.
+    """Run every case of `CASE_TABLES` into `out/<case>/`, then write `out/report.md` and
+    `out/report.html`.
 
     A case that cannot run (case 4 without `hexjax plan` output, a path out of reach) is
     reported, not fatal. Each case's `summary.json` is its checkpoint: with `resume`, a case
@@ -240,4 +241,5 @@ def run_cases(
         plots.servo_response(t, signals, Path(out) / "case3_servo1.png", servo=1)
     write_report(out, summaries, problems, plant or "each case's own")
     write_json(Path(out) / "summary.json", {"cases": summaries, "not_run": problems})
+    report_page.write(out)
     return summaries, problems
