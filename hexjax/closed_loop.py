@@ -70,8 +70,14 @@ class Plant(NamedTuple):
     read: Callable[[Any], PlantReading]
 
 
-def analytic_plant(model: Model) -> Plant:
-    """The analytic model of `hexjax.dynamics` integrated by RK4; starts at the given state."""
+def analytic_plant(model: Model, unroll_stages: bool = True) -> Plant:
+    """The analytic model of `hexjax.dynamics` integrated by RK4; starts at the given state.
+
+    Args:
+      model: the plant's dynamic model.
+      unroll_stages: unroll the RK4 stages (`integrate.rk4_step`): faster to run, slower to
+        compile; a program that differentiates the loop rolls them.
+    """
     geom = model.geometry
 
     def read(state):
@@ -83,7 +89,9 @@ def analytic_plant(model: Model) -> Plant:
 
     return Plant(
         init=integrate.State,
-        step=lambda state, tau, tau_dist, dt: integrate.step(model, state, tau, dt, tau_dist),
+        step=lambda state, tau, tau_dist, dt: integrate.step(
+            model, state, tau, dt, tau_dist, unroll_stages
+        ),
         read=read,
     )
 

@@ -37,7 +37,6 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
-from jax.scipy.linalg import cho_factor, cho_solve
 
 from hexjax.geometry import Geometry, base_joints
 from hexjax.kinematics import (
@@ -46,6 +45,7 @@ from hexjax.kinematics import (
     platform_joints,
     platform_position,
 )
+from hexjax.linalg import spd_solve
 from hexjax.rotations import angular_velocity, euler_zyx_to_matrix
 
 __all__ = [
@@ -412,7 +412,7 @@ def forward_dynamics(
     if tau_dist is not None:
         crank_torque = crank_torque + tau_dist
     wrench = terms.jacobian.T @ crank_torque - terms.velocity_forces - terms.gravity_forces
-    return cho_solve(cho_factor(terms.mass_matrix), wrench)
+    return spd_solve(terms.mass_matrix, wrench)
 
 
 class JointSpaceDynamics(NamedTuple):

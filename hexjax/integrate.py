@@ -38,14 +38,27 @@ _RK4_NODES = np.array([0.0, 0.5, 0.5, 1.0])  # c_i
 _RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0]) / 6  # b_i
 
 
-def rk4_step(vector_field: Callable[[jax.Array, Any], Any], t: jax.Array, y: Any, dt: float) -> Any:
+def rk4_step(
+    vector_field: Callable[[jax.Array, Any], Any],
+    t: jax.Array,
+    y: Any,
+    dt: float,
+    unroll: bool = True,
+) -> Any:
     """One classical Runge–Kutta step of `dy/dt = f(t, y)` for a pytree state y.
+
+    The four stages are a scan, so the vector field is traced once. Unrolled (the default),
+    a loop of steps runs them without an inner loop, ~10% faster a closed-loop step on CPU;
+    rolled, the vector field is also compiled once, which a program that differentiates a
+    closed loop needs: the forward-mode gradient of a 1 s tuning rollout compiled in 142 s
+    instead of 443 s (2-core CPU, shared).
 
     Args:
       vector_field: f(t, y) -> dy/dt, a pytree of y's structure.
       t: () time at the start of the step, s.
       y: state pytree.
       dt: step, s.
+      unroll: whether to unroll the stages (static).
 
     Returns:
       y at t + dt.
@@ -60,10 +73,9 @@ def rk4_step(vector_field: Callable[[jax.Array, Any], Any], t: jax.Array, y: Any
         k = vector_field(t + node * dt, axpy(node * dt, k_prev, y))
         return (k, axpy(weight * dt, k, y_next)), None
 
-    # The four stages are a scan, so the vector field is traced once; unrolled, so that a
-    # loop of steps runs them without an inner loop (~10% faster per closed-loop step on CPU).
     zeros = jax.tree.map(jnp.zeros_like, y)
-    (_, y_next), _ = jax.lax.scan(stage, (zeros, y), (_RK4_NODES, _RK4_WEIGHTS), unroll=True)
+    stages = (_RK4_NODES, _RK4_WEIGHTS)
+    (_, y_next), _ = jax.lax.scan(stage, (zeros, y), stages, unroll=unroll)
     return y_next
 
 
@@ -81,6 +93,7 @@ def step(
     tau: jax.Array,
     dt: float,
     tau_dist: jax.Array | None = None,
+    unroll: bool = True,
 ) -> State:
     """The state one RK4 step later, torques held over the step.
 
@@ -90,11 +103,13 @@ def step(
       tau: (6,) actuator torques, N·m.
       dt: step, s.
       tau_dist: (6,) disturbance torques at the cranks, N·m (sign: `hexjax.dynamics`).
+      unroll: unroll the RK4 stages (see `rk4_step`).
 
     Returns:
       the `State` at t + dt.
     """
-    return rk4_step(lambda _, y: state_derivative(model, y, tau, tau_dist), 0.0, state, dt)
+    field = lambda _, y: state_derivative(model, y, tau, tau_dist)
+    return rk4_step(field, 0.0, state, dt, unroll)
 
 
 def rollout(

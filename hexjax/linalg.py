@@ -13,9 +13,9 @@ Six sweeps reach round-off for 6×6 matrices (Jacobi converges quadratically; th
 matrices of the planner's poses need all six);
 `tests/test_linalg.py` checks against LAPACK on random, graded and rank-deficient matrices.
 
-`solve` works the same way, unrolled over the (static) matrix size for matrices whose batch
-axes come last: every step is elementwise over the batch (a batched `jnp.linalg.solve` runs
-LAPACK once per matrix).
+`solve` and `spd_solve` work the same way, unrolled over the (static) matrix size for
+matrices whose batch axes come last: every step is elementwise over the batch (a batched
+`jnp.linalg.solve` runs LAPACK once per matrix).
 """
 
 import itertools
@@ -23,7 +23,7 @@ import itertools
 import jax
 import jax.numpy as jnp
 
-__all__ = ["JACOBI_SWEEPS", "inverse_condition", "singular_values", "solve"]
+__all__ = ["JACOBI_SWEEPS", "inverse_condition", "singular_values", "solve", "spd_solve"]
 
 JACOBI_SWEEPS = 6
 
@@ -135,7 +135,7 @@ def _singular_values_jvp(primals, tangents):
 def solve(a: jax.Array, b: jax.Array) -> jax.Array:
     """x (n, ...) with `a x = b`, for matrices a (n, n, ...) and vectors b (n, ...), batch last.
 
-    By the Cholesky factor of the normal equations `aᵀa x = aᵀb`, unrolled over the static n:
+    By the Cholesky factor of the normal equations `aᵀa x = aᵀb` (`spd_solve`'s elimination):
     no pivoting, so no data-dependent selects, and every step elementwise over the batch
     (elimination with partial pivoting measured 9x the operations under XLA's fusion). The
     error grows as `cond(a)² ε`, for the well-conditioned systems it is meant for (the
@@ -146,7 +146,27 @@ def solve(a: jax.Array, b: jax.Array) -> jax.Array:
     columns = [a[:, j] for j in range(n)]
     gram = [[jnp.sum(columns[i] * columns[j], axis=0) for j in range(i + 1)] for i in range(n)]
     rhs = [jnp.sum(column * b, axis=0) for column in columns]
-    eps = jnp.finfo(a.dtype).eps
+    return jnp.stack(_cholesky_solve(gram, rhs))
+
+
+def spd_solve(a: jax.Array, b: jax.Array) -> jax.Array:
+    """x (n, ...) with `a x = b`, for symmetric positive definite a (n, n, ...), batch last.
+
+    Cholesky, unrolled over the static n into elementwise operations: a handful of fused
+    kernels where LAPACK's `potrf` and `potrs` are one call a matrix — under `jax.vmap` and
+    forward-mode tangents, one call per matrix and tangent (the closed loop's mass matrix
+    solve, four a step). Only the lower triangle of `a` is read; pivots are floored as in
+    `solve`.
+    """
+    n = a.shape[0]
+    return jnp.stack(_cholesky_solve([[a[i, j] for j in range(i + 1)] for i in range(n)], list(b)))
+
+
+def _cholesky_solve(gram: list[list[jax.Array]], rhs: list[jax.Array]) -> list[jax.Array]:
+    """The n entries of x with `G x = r`, G given by its lower triangle `gram[i][j]`, j ≤ i,
+    and r by its entries (arrays of one batch shape), by `G = L Lᵀ` and two triangular solves."""
+    n = len(rhs)
+    eps = jnp.finfo(rhs[0].dtype).eps
     lower = [[None] * n for _ in range(n)]  # gram = L Lᵀ
     for j in range(n):
         pivot = gram[j][j] - sum(lower[j][k] ** 2 for k in range(j))
@@ -154,13 +174,13 @@ def solve(a: jax.Array, b: jax.Array) -> jax.Array:
         for i in range(j + 1, n):
             dot = sum(lower[i][k] * lower[j][k] for k in range(j))
             lower[i][j] = (gram[i][j] - dot) / lower[j][j]
-    z = [None] * n  # L z = aᵀb
+    z = [None] * n  # L z = r
     for i in range(n):
         z[i] = (rhs[i] - sum(lower[i][k] * z[k] for k in range(i))) / lower[i][i]
     x = [None] * n  # Lᵀ x = z
     for i in reversed(range(n)):
         x[i] = (z[i] - sum(lower[k][i] * x[k] for k in range(i + 1, n))) / lower[i][i]
-    return jnp.stack(x)
+    return x
 
 
 @jax.custom_jvp

@@ -157,7 +157,7 @@ def evaluate(
 
     def one(plant, scenario, desired, key):
         rollout = closed_loop.closed_loop(
-            closed_loop.analytic_plant(plant),
+            closed_loop.analytic_plant(plant, unroll_stages=False),
             controller,
             to_params(theta, base),
             desired,

@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hexjax.linalg import inverse_condition, singular_values, solve
+from hexjax.linalg import inverse_condition, singular_values, solve, spd_solve
 
 VALUE_TOL = 1e-13  # relative to σ_max
 FD_STEP = 1e-6
@@ -79,3 +79,25 @@ def test_solve_batch_last_matches_lapack(n):
     cond = np.linalg.cond(a)
     error = np.max(np.abs(np.asarray(got).T - expected), axis=1) / np.max(np.abs(expected), axis=1)
     assert np.all(error < 1e2 * cond**2 * np.finfo(float).eps), np.max(error / cond**2)
+
+
+@pytest.mark.parametrize("n", [1, 6])
+def test_spd_solve_matches_lapack_batched_single_and_in_its_tangents(n):
+    """SPD systems `B Bᵀ + δ I` of condition up to ~1e4: batch last, one system under vmap,
+    and the forward-mode tangent `dx = a⁻¹ (db − da x)` against LAPACK's."""
+    rng = np.random.default_rng(10 + n)
+    root = rng.normal(size=(50, n, n))
+    a = root @ np.swapaxes(root, 1, 2) + 1e-3 * n * np.eye(n)
+    b = rng.normal(size=(50, n))
+    expected = np.linalg.solve(a, b[..., None])[..., 0]
+    scale = np.max(np.abs(expected), axis=1, keepdims=True)
+    tol = 1e2 * np.linalg.cond(a)[:, None] * np.finfo(float).eps
+    batched = jax.jit(spd_solve)(jnp.asarray(np.moveaxis(a, 0, -1)), jnp.asarray(b.T))
+    assert np.all(np.abs(np.asarray(batched).T - expected) / scale < tol)
+    single = jax.jit(jax.vmap(spd_solve))(jnp.asarray(a), jnp.asarray(b))
+    assert np.all(np.abs(np.asarray(single) - expected) / scale < tol)
+    da, db = rng.normal(size=(n, n)), rng.normal(size=n)
+    da = da + da.T
+    _, tangent = jax.jvp(spd_solve, (jnp.asarray(a[1]), jnp.asarray(b[1])), (da, db))
+    want = np.linalg.solve(a[1], db - da @ expected[1])
+    np.testing.assert_allclose(tangent, want, rtol=1e-8 * np.linalg.cond(a[1]), atol=0)
