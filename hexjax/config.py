@@ -265,7 +265,7 @@ class TuneSpec(Section):
     chattering_weight: float = Field(10.0, ge=0)  # on chattering above the initial one
     torque_weight: float = Field(10.0, ge=0)  # on torque commanded beyond the servo limit
     per_joint: bool = False  # one value per joint, or one shared by the six
-    gradient: Literal["forward", "reverse"] = "forward"  # autodiff mode
+    gradient: Literal["reverse", "forward"] = "reverse"  # autodiff mode (see hexjax.tune)
     checkpoint_chunk: int = Field(100, ge=1)  # reverse mode: steps per rematerialised chunk
     checkpoint_every: int = Field(5, ge=1)  # optimiser steps between checkpoints
     training: tuple[str, ...] = (

@@ -15,9 +15,12 @@ the initial parameters (`Metrics` of `evaluate`), so every scenario weighs alike
 loss starts at 1. A run that diverges is frozen at its last healthy state by the closed loop,
 so its loss is large but finite.
 
-Gradients: forward mode (`jax.jacfwd`, one tangent a parameter, memory of one rollout) or
-reverse mode (`jax.grad` through the scan in `jax.checkpoint`ed chunks, memory
-O(N / chunk + chunk) steps). The optimiser is optax's adam on a cosine-decayed rate after
+Gradients: reverse mode (`jax.grad` through the scan in `jax.checkpoint`ed chunks, memory
+O(N / chunk + chunk) steps) or forward mode (`jax.jacfwd`, one tangent a parameter, memory of
+one rollout). On the default batch (five 3 s scenarios, 2-core CPU) the reverse gradient cost
+4.0× the loss and the forward one 6.2×, measured in one process. The plant's RK4 stages are
+rolled in these programs (`closed_loop.analytic_plant`), which cuts their compile time
+threefold. The optimiser is optax's adam on a cosine-decayed rate after
 `clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
 skipped instead of poisoning θ.
 """

@@ -227,11 +227,12 @@ def test_rk4_step_is_fourth_order():
     y0 = jnp.array([1.0, 0.0])
     exact = lambda t: jnp.array([jnp.cos(t), -jnp.sin(t)])
 
-    def global_error(dt):
+    def global_error(dt, unroll):
         steps = int(round(1.0 / dt))
-        y = jax.lax.fori_loop(0, steps, lambda k, y: integrate.rk4_step(field, k * dt, y, dt), y0)
-        return float(jnp.max(jnp.abs(y - exact(1.0))))
+        step = lambda k, y: integrate.rk4_step(field, k * dt, y, dt, unroll)
+        return float(jnp.max(jnp.abs(jax.lax.fori_loop(0, steps, step, y0) - exact(1.0))))
 
-    errors = np.array([global_error(dt) for dt in (0.1, 0.05, 0.025)])
-    order = np.log2(errors[:-1] / errors[1:])
-    assert np.all(order > RK4_ORDER_MIN), f"RK4 observed order {order}"
+    for unroll in (True, False):
+        errors = np.array([global_error(dt, unroll) for dt in (0.1, 0.05, 0.025)])
+        order = np.log2(errors[:-1] / errors[1:])
+        assert np.all(order > RK4_ORDER_MIN), f"RK4 (unroll={unroll}) observed order {order}"

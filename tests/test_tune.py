@@ -65,9 +65,9 @@ def test_reverse_checkpointed_gradient_matches_central_differences(config):
 
 @pytest.mark.expensive  # minutes of compilation on 2 cores
 @pytest.mark.timeout(300)
-def test_gradient_is_finite_over_ten_seconds(config):
-    tuning = _tuning(config, duration_s=10.0, training=["tune/multisine-heavy"])
-    grad = jax.jit(jax.jacfwd(lambda th: tuning.loss_of(th)[0]))(tuning.theta)
+def test_reverse_gradient_is_finite_over_ten_seconds(config):
+    tuning = _tuning(config, duration_s=10.0, training=["tune/multisine-heavy"], gradient="reverse")
+    grad = jax.jit(jax.grad(lambda th: tuning.loss_of(th)[0]))(tuning.theta)
     assert np.all(np.isfinite(grad)), f"∂loss/∂θ over 10 s: {grad}"
     assert np.max(np.abs(grad)) > 0, "the 10 s loss depends on the parameters"
 
