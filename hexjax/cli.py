@@ -306,6 +306,118 @@ def cmd_tune(args) -> int:
     return 0
 
 
+def _si(value: float | None, unit: str) -> str:
+    """``value`` with an SI prefix (k, M, G, T), e.g. 1.2e9 B/s -> "1.2 GB/s"."""
+    if value is None or not math.isfinite(value):
+        return "–"
+    for factor, prefix in ((1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if abs(value) >= factor:
+            return f"{value / factor:.3g} {prefix}{unit}"
+    return f"{value:.3g} {unit}"
+
+
+def _bench_table(summary: dict) -> Table:
+    """One row per measured program: compile and run seconds, rate, cost, achieved rates."""
+    table = Table(
+        title=f"hexjax bench {summary['benchmark']}: {summary['device']}, {summary['dtype']}, "
+        f"jax {summary['jax_version']}"
+    )
+    columns = ["program", "compile s", "run s", "rate", "FLOP/unit", "B/unit", "FLOP/s", "B/s"]
+    for column in columns:
+        table.add_column(column, justify="left" if column == "program" else "right")
+    for name, p in summary.get("programs", {}).items():
+        unit = p.get("unit")
+        per = p.get("cost_per_unit") or {}
+        achieved = p.get("achieved") or {}
+        table.add_row(
+            name,
+            f"{p['compile_s']:.2f}",
+            f"{p['run_s_median']:.4g}",
+            _si(p.get("per_s"), f"{unit}/s") if unit else "–",
+            _si(per.get("flops"), "F") if per else "–",
+            _si(per.get("bytes_accessed"), "B") if per else "–",
+            _si(achieved.get("flop_per_s"), "F/s") if achieved else "–",
+            _si(achieved.get("bytes_per_s"), "B/s") if achieved else "–",
+        )
+    return table
+
+
+def _bench_notes(summary: dict) -> list[str]:
+    """The lines printed under the table: peaks, or float32's agreement with float64."""
+    if "peaks" in summary:
+        peaks = summary["peaks"]
+        lines = [f"copy: {_si(peaks['copy']['bytes_per_s'], 'B/s')} (read + written)"]
+        for dtype in ("float64", "float32"):
+            lines.append(
+                f"{dtype}: matrix product {_si(peaks[f'matmul_{dtype}']['flop_per_s'], 'FLOP/s')}, "
+                f"FMA chain {_si(peaks[f'fma_chain_{dtype}']['flop_per_s'], 'FLOP/s')}"
+            )
+        return lines
+    if "relative_difference" in summary:
+        lines = []
+        for part, values in summary["relative_difference"].items():
+            cells = ", ".join(f"{name} {value:.1e}" for name, value in values.items())
+            lines.append(f"float32 vs float64, {part}: {cells}")
+        tolerance, within = summary["tolerance"], summary["within_tolerance"]
+        beyond = [name for name, ok in within.items() if not ok]
+        agree = "all" if not beyond else "all but " + ", ".join(beyond)
+        lines.append(f"within {tolerance:g} relative: {agree}")
+        return lines
+    return []
+
+
+def cmd_bench(args) -> int:
+    from hexjax import xla_cpu
+    from hexjax.jobs import bench
+
+    # Before the first computation: the CPU runtime as the measured command sets it.
+    if args.benchmark == "plan":
+        xla_cpu.one_device_per_core()
+    elif args.benchmark in ("simulate", "tune", "precision"):
+        xla_cpu.prefer_sequential_kernels()
+    jax.config.update("jax_enable_x64", args.dtype == "float64")
+    gpu = jax.default_backend() != "cpu"
+    config = load_config(args.config)
+    out = args.out if args.out is not None else default_run_dir(f"bench-{args.benchmark}")
+    with _run_directory(args, out, config, seed=args.seed) as out:
+        profile = out / "profile" if args.profile else None
+        common = dict(repeats=args.repeats, profile_dir=profile)
+        if args.benchmark == "kinematics":
+            summary = bench.kinematics_bench(config, args.poses, seed=args.seed, **common)
+        elif args.benchmark == "plan":
+            summary = bench.plan(
+                config,
+                args.particles,
+                args.iterations,
+                args.samples,
+                evaluation_batch=args.evaluation_batch,
+                seed=args.seed,
+                **common,
+            )
+        elif args.benchmark == "simulate":
+            batch = args.batch or (4096 if gpu else 16)
+            summary = bench.simulate(config, batch, args.plant, **common)
+        elif args.benchmark == "tune":
+            summary = bench.tune(config, **common)
+        elif args.benchmark == "peaks":
+            summary = bench.peaks(
+                args.copy_mib * 2**20 if args.copy_mib else (2**30 if gpu else 2**27),
+                args.matmul_n or (8192 if gpu else 1024),
+                args.fma_n or (2**26 if gpu else 2**22),
+                args.fma_depth,
+            )
+        elif args.benchmark == "precision":
+            summary = bench.precision(config, args.candidates, seed=args.seed)
+        else:
+            summary = bench.sweep(config)
+        write_json(out / "summary.json", summary)
+    console.print(_bench_table(summary))
+    for line in _bench_notes(summary):
+        console.print(line)
+    console.print(f"wrote {out / 'summary.json'}")
+    return 0
+
+
 def _animate(run_dir, out=None, fps=None, speed=1.0, renderer="auto") -> None:
     """Animate the run in `run_dir` (`hexjax.jobs.animate`) and say what was written."""
     from hexjax.jobs import animate
@@ -337,6 +449,15 @@ def cmd_export_mjcf(args) -> int:
     return 0
 
 
+def _run_options(p: argparse.ArgumentParser, default_out: str) -> None:
+    """The options of every command that writes a run directory."""
+    p.add_argument("--config", default=DEFAULT_CONFIG, help="YAML config (default %(default)s)")
+    p.add_argument("--out", default=None, help=f"run directory (default {default_out})")
+    p.add_argument("--seed", type=_seed, default=0, help="PRNG seed (default %(default)s)")
+    p.add_argument("--force", action="store_true", help="write over a finished run in --out")
+    p.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hexjax",
@@ -346,11 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def verb(name, func, help):
         p = sub.add_parser(name, help=help, description=help)
-        p.add_argument("--config", default=DEFAULT_CONFIG, help="YAML config (default %(default)s)")
-        p.add_argument("--out", default=None, help="run directory (default runs/<verb>-<time>)")
-        p.add_argument("--seed", type=_seed, default=0, help="PRNG seed (default %(default)s)")
-        p.add_argument("--force", action="store_true", help="write over a finished run in --out")
-        p.add_argument("--debug", action="store_true", help="show tracebacks of errors")
+        _run_options(p, "runs/<verb>-<time>")
         p.set_defaults(func=func)
         return p
 
@@ -413,6 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="continue the tuning in DIR from its checkpoint",
     )
+    _bench_parsers(sub)
     an = sub.add_parser(
         "animate",
         help="Animate the motion of a plan or simulate run folder (GIF or MP4).",
@@ -442,15 +560,74 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _bench_parsers(sub) -> None:
+    """`hexjax bench NAME`: one subcommand a benchmark, the run options shared."""
+    help = "Measure a program on this device: compile and run time, XLA's cost, peaks."
+    be = sub.add_parser("bench", help=help, description=help)
+    names = be.add_subparsers(dest="benchmark", required=True, metavar="BENCHMARK")
+    shared = argparse.ArgumentParser(add_help=False)
+    _run_options(shared, "runs/bench-<name>-<time>")
+    shared.add_argument(
+        "--dtype", choices=["float64", "float32"], default="float64", help="default %(default)s"
+    )
+    shared.add_argument(
+        "--repeats",
+        type=_count,
+        default=3,
+        help="timed runs after the warm-up (default %(default)s)",
+    )
+    shared.add_argument(
+        "--profile", action="store_true", help="also write a profile of one run to OUT/profile"
+    )
+
+    def benchmark(name, help):
+        p = names.add_parser(name, help=help, description=help, parents=[shared])
+        p.set_defaults(func=cmd_bench)
+        return p
+
+    benchmark("kinematics", "Batched IK, margins and Jacobians, and Newton FK.").add_argument(
+        "--poses", type=_count, default=100_000, help="poses in the batch (default %(default)s)"
+    )
+    pl = benchmark("plan", "The MOPSO planner and one batch of its evaluation.")
+    pl.add_argument("--particles", type=_count, default=200, help="swarm (default %(default)s)")
+    pl.add_argument("--iterations", type=_count, default=200, help="default %(default)s")
+    pl.add_argument(
+        "--samples", type=_count, default=1000, help="samples a trajectory (default %(default)s)"
+    )
+    pl.add_argument(
+        "--evaluation-batch",
+        type=_count,
+        default=None,
+        help="candidates evaluated together (default: the config's planner.evaluation_batch)",
+    )
+    sim = benchmark("simulate", "A vmapped batch of ASMC closed loops (the config's path).")
+    sim.add_argument(
+        "--batch", type=_count, default=None, help="rollouts (default 4096 on a GPU, 16 on a CPU)"
+    )
+    sim.add_argument("--plant", choices=["analytic", "mjx"], default="analytic")
+    benchmark("tune", "One tuning step of the config's training batch: loss, gradient.")
+    benchmark("sweep", "The 64-problem sweep (needs `hexjax sweep`).")
+    pk = benchmark("peaks", "The device's copy bandwidth, matrix and FMA-chain FLOP/s.")
+    pk.add_argument("--copy-mib", type=_count, default=None, help="default 1024 GPU, 128 CPU")
+    pk.add_argument("--matmul-n", type=_count, default=None, help="default 8192 GPU, 1024 CPU")
+    pk.add_argument("--fma-n", type=_count, default=None, help="default 2^26 GPU, 2^22 CPU")
+    pk.add_argument("--fma-depth", type=_count, default=256, help="default %(default)s")
+    pr = benchmark("precision", "float32 against float64: objectives and tracking errors.")
+    pr.add_argument(
+        "--candidates", type=_count, default=64, help="random candidates (default %(default)s)"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the `hexjax` console script; returns the exit status (module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     jax.config.update("jax_enable_x64", True)
-    cache_compilations()
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exit_:  # argparse printed the usage and the bad argument
         return int(exit_.code or 0)
+    if args.verb != "bench":  # a benchmark measures compilation: no cache
+        cache_compilations()
     args.command, args.out_dir = ["hexjax", *argv], None
     if args.verb == "animate" or getattr(args, "animate", False):
         from hexjax.render_mujoco import choose_gl_backend

@@ -13,6 +13,7 @@ the command that `resume_command` gives.
 import contextlib
 import datetime as dt
 import json
+import os
 import platform
 import shlex
 import signal
@@ -55,6 +56,9 @@ def default_run_dir(verb: str, root: str | Path = "runs") -> Path:
 
 
 def _git_commit() -> str | None:
+    """HEAD of the checkout hexjax runs from; where there is no git repository (a copy of
+    the tree on another machine), the environment variable ``HEXJAX_GIT_COMMIT``, if set."""
+    fallback = os.environ.get("HEXJAX_GIT_COMMIT") or None
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"],
@@ -64,10 +68,10 @@ def _git_commit() -> str | None:
             timeout=5,
         )
     except (OSError, subprocess.SubprocessError):
-        return None
+        return fallback
     if out.returncode != 0:
-        return None
-    return out.stdout.strip() or None
+        return fallback
+    return out.stdout.strip() or fallback
 
 
 def _version(package: str) -> str | None:
@@ -82,6 +86,20 @@ def _device() -> str:
 
     device = jax.devices()[0]
     return f"{device.platform}:{getattr(device, 'device_kind', '')}".rstrip(":")
+
+
+def environment() -> dict[str, Any]:
+    """Where this process runs: hexjax's version and git commit, Python, jax, jaxlib and
+    mujoco versions, and JAX's default device (e.g. "gpu:NVIDIA H100 80GB HBM3")."""
+    return {
+        "hexjax_version": _version("hexjax"),
+        "git_commit": _git_commit(),
+        "python": platform.python_version(),
+        "jax_version": _version("jax"),
+        "jaxlib_version": _version("jaxlib"),
+        "mujoco_version": _version("mujoco"),
+        "device": _device(),
+    }
 
 
 def to_jsonable(value: Any) -> Any:
@@ -225,12 +243,7 @@ def run_directory(
     manifest = {
         "command": list(sys.argv if argv is None else argv),
         "verb": verb,
-        "hexjax_version": _version("hexjax"),
-        "git_commit": _git_commit(),
-        "python": platform.python_version(),
-        "jax_version": _version("jax"),
-        "mujoco_version": _version("mujoco"),
-        "device": _device(),
+        **environment(),
         "seed": seed,
         "start_time": dt.datetime.fromtimestamp(start, dt.timezone.utc).isoformat(),
         "wall_s": None,

@@ -1,0 +1,332 @@
+"""The jobs behind `hexjax bench`: each measures one of hexjax's programs on this device.
+
+Every benchmark returns its summary (what `summary.json` holds): the sizes, and under
+``programs`` one entry per compiled program (`hexjax.bench.Measurement.summary`): compile
+seconds apart from run seconds (median and best of the timed runs), what one run does
+(``count`` of a ``unit``: poses, samples, closed-loop steps) and its rate, XLA's cost of one
+unit and the achieved FLOP/s and bytes/s. XLA counts a loop body once (`hexjax.bench`), so
+the cost of a unit is taken from a program without the loop:
+
+- ``kinematics``: IK, IK margins and the 6×6 Jacobian of a batch of poses, and the Newton FK
+  of their crank angles (its Newton loop counted once: a lower bound).
+- ``plan``: one batch of the planner's candidate evaluation (the cost of a trajectory sample:
+  its cost over ``batch × n_samples``), and the whole MOPSO run (initial swarm and every
+  iteration as one program), whose FLOPs are its samples times that cost.
+- ``simulate``: a vmapped batch of closed-loop rollouts over switching gains (10 s at 1 kHz
+  on the config), the cost of a closed-loop step from the same batch over one step.
+- ``tune``: one tuning step of the config's training batch: the loss forward and its
+  gradient (the config's mode).
+- ``peaks``: the device's measured ceilings (`hexjax.bench.peaks`).
+- ``precision``: float32 against float64 on the planner's objectives and violations of random
+  candidates and on the tracking errors of the base config's closed loop.
+"""
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax import bench, closed_loop, control, kinematics, mjx_plant, mopso, trajectory
+from hexjax.config import Config, with_overlay
+from hexjax.errors import InputError
+from hexjax.jobs import convert
+from hexjax.jobs import plan as plan_job
+from hexjax.jobs import simulate as simulate_job
+from hexjax.jobs import tune as tune_job
+from hexjax.runs import environment
+from hexjax.trajectory import OBJECTIVE_NAMES
+
+__all__ = ["BENCHMARKS", "kinematics_bench", "peaks", "plan", "precision", "simulate", "tune"]
+
+# Poses of the kinematics benchmark: uniform within ± these (m, rad) about home.
+POSE_SPREAD = np.array([0.05, 0.05, 0.03, 0.1, 0.1, 0.1])
+# Switching gains of the simulate benchmark's rollouts, spread geometrically (N·m).
+SWITCHING_GAINS = (0.03, 3.0)
+
+
+def _header(name: str, dtype: str, **sizes) -> dict[str, Any]:
+    return {
+        "benchmark": name,
+        "dtype": dtype,
+        **environment(),
+        "devices": jax.device_count(),
+        "sizes": sizes,
+    }
+
+
+def _dtype() -> str:
+    return "float64" if jax.config.jax_enable_x64 else "float32"
+
+
+def kinematics_bench(
+    config: Config, poses: int, *, repeats: int = 3, seed: int = 0, profile_dir=None
+) -> dict:
+    """IK + margins + Jacobian of ``poses`` random poses, and FK of their crank angles."""
+    geom = convert.geometry(config)
+    rng = np.random.default_rng(seed)
+    x = jnp.asarray(rng.uniform(-1, 1, (poses, 6)) * POSE_SPREAD)
+
+    def inverse(x):
+        one = lambda p: (
+            kinematics.inverse_kinematics(geom, p),
+            kinematics.ik_margin(geom, p),
+            kinematics.jacobian(geom, p),
+        )
+        return jax.vmap(one)(x)
+
+    def forward(q):
+        return jax.vmap(lambda q: kinematics.forward_kinematics(geom, q)[0])(q)
+
+    ik, (q, _, _) = bench.measure(inverse, x, repeats=repeats, profile_dir=profile_dir)
+    fk, pose = bench.measure(forward, q, repeats=repeats)
+    return _header("kinematics", _dtype(), poses=poses) | {
+        "programs": {
+            "IK, margins, Jacobian": ik.summary(poses, "pose"),
+            "FK (Newton)": fk.summary(poses, "pose"),
+        },
+        "fk_max_error": float(jnp.max(jnp.abs(pose - x))),
+    }
+
+
+def _plan_config(config: Config, particles, iterations, samples, evaluation_batch) -> Config:
+    overlay = {"n_samples": samples}
+    if evaluation_batch is not None:
+        overlay["evaluation_batch"] = evaluation_batch
+    config = with_overlay(config, {"planner": overlay})
+    return plan_job.with_overrides(config, n_particles=particles, n_iterations=iterations)
+
+
+def plan(
+    config: Config,
+    particles: int,
+    iterations: int,
+    samples: int,
+    *,
+    evaluation_batch: int | None = None,
+    repeats: int = 1,
+    seed: int = 0,
+    profile_dir=None,
+) -> dict:
+    """MOPSO of ``particles × iterations`` at ``samples`` samples a trajectory on the config's
+    planning problem, and one batch of its evaluation (module docstring)."""
+    config = _plan_config(config, particles, iterations, samples, evaluation_batch)
+    spec = config.planner
+    problem = plan_job.planning_problem(config).problem
+    batch = problem.batch_size or particles
+    key = jax.random.key(seed)
+    candidates = jax.random.uniform(
+        key, (batch, problem.lower.size), minval=problem.lower, maxval=problem.upper
+    )
+    evaluation, _ = bench.measure(jax.vmap(problem.evaluate), candidates, repeats=max(repeats, 3))
+    per_sample = evaluation.cost.per(batch * samples)
+
+    params = mopso.Params(n_iterations=iterations, **convert.mopso_params(spec.mopso))
+    sizes = mopso.Sizes(particles, spec.n_repository)
+
+    def run(key):
+        state = mopso.init(problem, key, sizes, params)
+        step = lambda state, _: (mopso.step(problem, params, state), None)
+        state = jax.lax.scan(step, state, length=iterations)[0]
+        return state.n_evaluations, jnp.sum(state.repository.valid), jnp.mean(state.swarm.cv <= 0)
+
+    whole, (evaluations, front, feasible) = bench.measure(
+        run, key, repeats=repeats, profile_dir=profile_dir
+    )
+    evaluations = int(evaluations)
+    sizes_ = dict(
+        particles=particles,
+        iterations=iterations,
+        samples=samples,
+        evaluation_batch=batch,
+        repository=spec.n_repository,
+    )
+    return _header("plan", _dtype(), **sizes_) | {
+        "programs": {
+            f"evaluation of {batch} candidates": evaluation.summary(batch * samples, "sample"),
+            "MOPSO run": whole.summary(evaluations * samples, "sample", per_sample),
+        },
+        "evaluations": evaluations,
+        "evaluations_per_s": evaluations / whole.median_s,
+        "front_size": int(front),
+        "feasible_share": float(feasible),
+    }
+
+
+def _rollouts(config: Config, batch: int, plant_kind: str):
+    """``(fn, params, desired)``: ``fn(params, desired)`` runs the vmapped closed loops of a
+    batch of controller params (switching gains spread over `SWITCHING_GAINS`) and returns
+    each rollout's RMSE per axis (B, 6) and whether it diverged (B,)."""
+    dt = config.simulation.time_step
+    desired = simulate_job.build_reference(config)
+    nominal = convert.model(config)
+    if plant_kind == "mjx":
+        hexapod = mjx_plant.make_hexapod(nominal, config.servo.torque_limit, timestep=dt)
+        plant = mjx_plant.closed_loop_plant(hexapod)
+    else:
+        plant = closed_loop.analytic_plant(convert.plant_model(config))
+    controller = convert.controller(config)
+    scenario, key = convert.scenario(config), jax.random.key(0)
+    params = convert.controller_params(config.control)
+    params = jax.tree.map(lambda x: jnp.broadcast_to(x, (batch, *x.shape)), params)
+    gains = jnp.geomspace(*SWITCHING_GAINS, batch)
+    sliding = params.sliding._replace(switching_gain=jnp.broadcast_to(gains[:, None], (batch, 6)))
+    params = params._replace(sliding=sliding)
+
+    def one(params, desired):
+        rollout = closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt)
+        error = rollout.trace.pose - desired.pose
+        return jnp.sqrt(jnp.mean(error**2, axis=0)), rollout.diverged
+
+    return jax.vmap(one, (0, None)), params, desired
+
+
+def simulate(
+    config: Config, batch: int, plant_kind: str = "analytic", *, repeats: int = 3, profile_dir=None
+) -> dict:
+    """``batch`` vmapped closed-loop rollouts of the config (module docstring)."""
+    if config.control.controller != "asmc":
+        raise InputError(f"control.controller = {config.control.controller!r}: bench runs asmc")
+    fn, params, desired = _rollouts(config, batch, plant_kind)
+    steps = desired.t.shape[0]
+    one_step, _ = bench.measure(fn, params, jax.tree.map(lambda a: a[:1], desired), repeats=1)
+    per_step = one_step.cost.per(batch)
+    rollouts, (rmse, diverged) = bench.measure(
+        fn, params, desired, repeats=repeats, profile_dir=profile_dir
+    )
+    sizes = dict(batch=batch, steps=steps, time_step_s=config.simulation.time_step)
+    return _header("simulate", _dtype(), plant=plant_kind, **sizes) | {
+        "programs": {
+            f"{batch} rollouts ({plant_kind})": rollouts.summary(batch * steps, "step", per_step),
+            "one step of the batch": one_step.summary(batch, "step"),
+        },
+        "rollouts_per_s": batch / rollouts.median_s,
+        "diverged": int(jnp.sum(diverged)),
+        "worst_rmse_of_the_batch": float(jnp.max(rmse)),
+    }
+
+
+def tune(config: Config, *, repeats: int = 3, profile_dir=None) -> dict:
+    """One tuning step of the config's training batch: the loss forward and its gradient."""
+    tuning = tune_job.problem(config)
+    gradient = config.tune.gradient
+    loss = lambda theta: tuning.loss_of(theta)[0]
+    differentiate = jax.jacfwd if gradient == "forward" else jax.grad
+    forward, _ = bench.measure(loss, tuning.theta, repeats=repeats)
+    grad, _ = bench.measure(
+        differentiate(loss), tuning.theta, repeats=repeats, profile_dir=profile_dir
+    )
+    scenarios = len(tuning.titles)
+    steps = round(config.tune.duration / config.simulation.time_step)
+    count = scenarios * steps
+    sizes = dict(scenarios=scenarios, steps=steps, parameters=int(tuning.theta.size))
+    return _header("tune", _dtype(), gradient=gradient, **sizes) | {
+        "programs": {
+            "loss, forward": forward.summary(count, "step", None),
+            f"gradient, {gradient} mode": grad.summary(count, "step", None),
+        },
+        "gradient_over_forward": grad.median_s / forward.median_s,
+    }
+
+
+def peaks(copy_bytes: int, matmul_n: int, fma_n: int, fma_depth: int) -> dict:
+    """The device's measured ceilings (`hexjax.bench.peaks`)."""
+    sizes = dict(copy_bytes=copy_bytes, matmul_n=matmul_n, fma_n=fma_n, fma_depth=fma_depth)
+    return _header("peaks", "float64 and float32", **sizes) | {
+        "peaks": bench.peaks(copy_bytes, matmul_n, fma_n, fma_depth)
+    }
+
+
+TOLERANCE = 1e-3  # float32 is offered where it agrees with float64 this closely (relative)
+
+
+def precision(config: Config, candidates: int, *, seed: int = 0) -> dict:
+    """float32 against float64: the planner's objectives and violations of ``candidates``
+    random candidates, and the tracking RMSE per axis of the config's closed loop."""
+    spec, dt = config.planner, config.simulation.time_step
+    switching = config.control.switching
+    model, limits = convert.model(config), convert.motion_limits(config)
+    start, end = (jnp.asarray(p.array()) for p in (spec.start, spec.target))
+    lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
+    rng = np.random.default_rng(seed)
+    decisions = rng.uniform(np.asarray(lower), np.asarray(upper), (candidates, len(lower)))
+    plan_inputs = (model, limits, start, end, jnp.asarray(decisions))
+
+    def objectives(model, limits, start, end, decisions):
+        one = lambda d: trajectory.evaluate(model, limits, start, end, spec.n_samples, d)
+        return jax.vmap(one)(decisions)
+
+    loop_inputs = (
+        convert.plant_model(config),
+        model,
+        convert.controller_params(config.control),
+        simulate_job.build_reference(config),
+        convert.scenario(config),
+    )
+
+    def tracking(plant, model, params, desired, scenario):
+        controller = control.make_controller(model, config.control.controller, switching)
+        rollout = closed_loop.closed_loop(
+            closed_loop.analytic_plant(plant),
+            controller,
+            params,
+            desired,
+            scenario,
+            jax.random.key(0),
+            dt,
+        )
+        return rollout.trace.pose, rollout.diverged
+
+    results, programs = {}, {}
+    for dtype in ("float64", "float32"):
+        with bench.precision(dtype):
+            plan_args = bench.cast_floats(plan_inputs, dtype)
+            loop_args = bench.cast_floats(loop_inputs, dtype)
+            m_plan, (f, cv) = bench.measure(objectives, *plan_args, repeats=3)
+            m_loop, (pose, diverged) = bench.measure(tracking, *loop_args, repeats=3)
+        desired = jax.tree.map(np.asarray, loop_inputs[3])
+        results[dtype] = (np.asarray(f), np.asarray(cv), np.asarray(pose), bool(diverged))
+        steps = desired.t.shape[0]
+        programs[f"{candidates} candidates, {dtype}"] = m_plan.summary(
+            candidates * spec.n_samples, "sample"
+        )
+        programs[f"closed loop, {dtype}"] = m_loop.summary(steps, "step", None)
+    (f64, cv64, pose64, _), (f32, cv32, pose32, diverged32) = results.values()
+    rmse = {
+        dtype: _rmse(desired.pose, pose)
+        for dtype, pose in (("float64", pose64), ("float32", pose32))
+    }
+    plan_difference = {
+        name: bench.relative_difference(f32[:, i], f64[:, i])
+        for i, name in enumerate(OBJECTIVE_NAMES)
+    }
+    plan_difference["constraint_violation"] = bench.relative_difference(cv32, cv64)
+    tracking_difference = {
+        axis: bench.relative_difference(rmse["float32"][i], rmse["float64"][i])
+        for i, axis in enumerate(plan_job.AXES)
+    }
+    within = {
+        name: bool(value <= TOLERANCE)
+        for name, value in (plan_difference | tracking_difference).items()
+    }
+    return _header("precision", "float32 vs float64", candidates=candidates) | {
+        "programs": programs,
+        "tolerance": TOLERANCE,
+        "relative_difference": {"plan": plan_difference, "tracking_rmse": tracking_difference},
+        "feasible_agreement": float(np.mean((cv32 <= 0) == (cv64 <= 0))),
+        "float32_diverged": diverged32,
+        "within_tolerance": within,
+        "rmse": rmse,
+    }
+
+
+def _rmse(reference: np.ndarray, pose: np.ndarray) -> list[float]:
+    return np.sqrt(np.mean((np.asarray(pose, np.float64) - reference) ** 2, axis=0)).tolist()
+
+
+def sweep(config: Config, **_) -> dict:
+    """The 64-problem sweep: needs `hexjax sweep` (hexjax.jobs.sweep)."""
+    raise InputError("hexjax bench sweep needs `hexjax sweep` (hexjax.jobs.sweep), not here yet")
+
+
+BENCHMARKS = ("kinematics", "plan", "simulate", "tune", "sweep", "peaks", "precision")
