@@ -368,13 +368,14 @@ def _bench_notes(summary: dict) -> list[str]:
 
 def cmd_bench(args) -> int:
     from hexjax import xla_cpu
-    from hexjax.jobs import bench
 
-    # Before the first computation: the CPU runtime as the measured command sets it.
+    # Before the first computation (importing MJX makes one): the CPU runtime as the
+    # measured command sets it.
     if args.benchmark == "plan":
         xla_cpu.one_device_per_core()
     elif args.benchmark in ("simulate", "tune", "precision"):
         xla_cpu.prefer_sequential_kernels()
+    from hexjax.jobs import bench
     jax.config.update("jax_enable_x64", args.dtype == "float64")
     gpu = jax.default_backend() != "cpu"
     config = load_config(args.config)
@@ -411,7 +412,8 @@ def cmd_bench(args) -> int:
         else:
             summary = bench.sweep(config)
         write_json(out / "summary.json", summary)
-    console.print(_bench_table(summary))
+    if summary.get("programs"):
+        console.print(_bench_table(summary))
     for line in _bench_notes(summary):
         console.print(line)
     console.print(f"wrote {out / 'summary.json'}")
