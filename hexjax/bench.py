@@ -35,6 +35,7 @@ __all__ = [
     "cast_floats",
     "copy_bandwidth",
     "cost_of",
+    "format_si",
     "fma_chain_rate",
     "matmul_rate",
     "measure",
@@ -274,3 +275,14 @@ def relative_difference(value, reference) -> float:
     if scale == 0:
         return 0.0 if difference == 0 else float("inf")
     return float(difference / scale)
+
+
+def format_si(value: float | None, unit: str = "") -> str:
+    """``value`` with an SI prefix (k, M, G, T), e.g. ``format_si(1.2e9, "B/s")`` is
+    "1.2 GB/s"; "–" for None or a non-finite value."""
+    if value is None or not np.isfinite(value):
+        return "–"
+    for factor, prefix in ((1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k")):
+        if abs(value) >= factor:
+            return f"{value / factor:.3g} {prefix}{unit}"
+    return f"{value:.3g} {unit}"

@@ -16,6 +16,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
+from hexjax.bench import format_si
 from hexjax.compilation_cache import cache_compilations
 from hexjax.config import load_config
 from hexjax.errors import InputError
@@ -306,16 +307,6 @@ def cmd_tune(args) -> int:
     return 0
 
 
-def _si(value: float | None, unit: str) -> str:
-    """``value`` with an SI prefix (k, M, G, T), e.g. 1.2e9 B/s -> "1.2 GB/s"."""
-    if value is None or not math.isfinite(value):
-        return "–"
-    for factor, prefix in ((1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k")):
-        if abs(value) >= factor:
-            return f"{value / factor:.3g} {prefix}{unit}"
-    return f"{value:.3g} {unit}"
-
-
 def _bench_table(summary: dict) -> Table:
     """One row per measured program: compile and run seconds, rate, cost, achieved rates."""
     table = Table(
@@ -333,11 +324,11 @@ def _bench_table(summary: dict) -> Table:
             name,
             f"{p['compile_s']:.2f}",
             f"{p['run_s_median']:.4g}",
-            _si(p.get("per_s"), f"{unit}/s") if unit else "–",
-            _si(per.get("flops"), "F") if per else "–",
-            _si(per.get("bytes_accessed"), "B") if per else "–",
-            _si(achieved.get("flop_per_s"), "F/s") if achieved else "–",
-            _si(achieved.get("bytes_per_s"), "B/s") if achieved else "–",
+            format_si(p.get("per_s"), f"{unit}/s") if unit else "–",
+            format_si(per.get("flops"), "F") if per else "–",
+            format_si(per.get("bytes_accessed"), "B") if per else "–",
+            format_si(achieved.get("flop_per_s"), "F/s") if achieved else "–",
+            format_si(achieved.get("bytes_per_s"), "B/s") if achieved else "–",
         )
     return table
 
@@ -346,11 +337,14 @@ def _bench_notes(summary: dict) -> list[str]:
     """The lines printed under the table: peaks, or float32's agreement with float64."""
     if "peaks" in summary:
         peaks = summary["peaks"]
-        lines = [f"copy: {_si(peaks['copy']['bytes_per_s'], 'B/s')} (read + written)"]
+        lines = [f"copy: {format_si(peaks['copy']['bytes_per_s'], 'B/s')} (read + written)"]
         for dtype in ("float64", "float32"):
+            matmul, chain = (
+                peaks[f"{kind}_{dtype}"]["flop_per_s"] for kind in ("matmul", "fma_chain")
+            )
             lines.append(
-                f"{dtype}: matrix product {_si(peaks[f'matmul_{dtype}']['flop_per_s'], 'FLOP/s')}, "
-                f"FMA chain {_si(peaks[f'fma_chain_{dtype}']['flop_per_s'], 'FLOP/s')}"
+                f"{dtype}: matrix product {format_si(matmul, 'FLOP/s')}, "
+                f"FMA chain {format_si(chain, 'FLOP/s')}"
             )
         return lines
     if "relative_difference" in summary:
@@ -376,6 +370,7 @@ def cmd_bench(args) -> int:
     elif args.benchmark in ("simulate", "tune", "precision"):
         xla_cpu.prefer_sequential_kernels()
     from hexjax.jobs import bench
+
     jax.config.update("jax_enable_x64", args.dtype == "float64")
     gpu = jax.default_backend() != "cpu"
     config = load_config(args.config)
@@ -384,7 +379,9 @@ def cmd_bench(args) -> int:
         profile = out / "profile" if args.profile else None
         common = dict(repeats=args.repeats, profile_dir=profile)
         if args.benchmark == "kinematics":
-            summary = bench.kinematics_bench(config, args.poses, seed=args.seed, **common)
+            summary = bench.kinematics_bench(
+                config, args.poses, fk=args.fk, seed=args.seed, **common
+            )
         elif args.benchmark == "plan":
             summary = bench.plan(
                 config,
@@ -399,7 +396,7 @@ def cmd_bench(args) -> int:
             batch = args.batch or (4096 if gpu else 16)
             summary = bench.simulate(config, batch, args.plant, **common)
         elif args.benchmark == "tune":
-            summary = bench.tune(config, **common)
+            summary = bench.tune(config, gradient=args.gradient, **common)
         elif args.benchmark == "peaks":
             summary = bench.peaks(
                 args.copy_mib * 2**20 if args.copy_mib else (2**30 if gpu else 2**27),
@@ -587,8 +584,12 @@ def _bench_parsers(sub) -> None:
         p.set_defaults(func=cmd_bench)
         return p
 
-    benchmark("kinematics", "Batched IK, margins and Jacobians, and Newton FK.").add_argument(
+    ki = benchmark("kinematics", "Batched IK, margins and Jacobians, and Newton FK.")
+    ki.add_argument(
         "--poses", type=_count, default=100_000, help="poses in the batch (default %(default)s)"
+    )
+    ki.add_argument(
+        "--fk", action=argparse.BooleanOptionalAction, default=True, help="also FK (default on)"
     )
     pl = benchmark("plan", "The MOPSO planner and one batch of its evaluation.")
     pl.add_argument("--particles", type=_count, default=200, help="swarm (default %(default)s)")
@@ -607,7 +608,14 @@ def _bench_parsers(sub) -> None:
         "--batch", type=_count, default=None, help="rollouts (default 4096 on a GPU, 16 on a CPU)"
     )
     sim.add_argument("--plant", choices=["analytic", "mjx"], default="analytic")
-    benchmark("tune", "One tuning step of the config's training batch: loss, gradient.")
+    benchmark(
+        "tune", "One tuning step of the config's training batch: loss, gradient."
+    ).add_argument(
+        "--gradient",
+        choices=["forward", "reverse"],
+        default=None,
+        help="forward or checkpointed reverse mode (default: the config's tune.gradient)",
+    )
     benchmark("sweep", "The 64-problem sweep (needs `hexjax sweep`).")
     pk = benchmark("peaks", "The device's copy bandwidth, matrix and FMA-chain FLOP/s.")
     pk.add_argument("--copy-mib", type=_count, default=None, help="default 1024 GPU, 128 CPU")

@@ -7,7 +7,7 @@ later they change nothing. Other backends ignore them.
   thread pool. For a long sequential loop of small kernels — the closed-loop `lax.scan` of
   `hexjax.simulate`, ~200 kernels of 6×6 work a step — the hand-offs cost more than the
   overlap gains: one 10 s closed-loop run 0.51 s → 0.35 s sequential on a 2-core CPU
-  (`benchmarks/bench_simulate.py`). `hexjax simulate` switches to them.
+  (`hexjax bench simulate`). `hexjax simulate` switches to them.
 - One device per core. One candidate's trajectory evaluation is a chain of small kernels
   that keeps about one core busy; split into one CPU device per core, the planner deals its
   candidates out over the devices (`hexjax.mopso.Problem.n_devices`): a swarm's evaluation

@@ -60,9 +60,16 @@ def _dtype() -> str:
 
 
 def kinematics_bench(
-    config: Config, poses: int, *, repeats: int = 3, seed: int = 0, profile_dir=None
+    config: Config,
+    poses: int,
+    *,
+    fk: bool = True,
+    repeats: int = 3,
+    seed: int = 0,
+    profile_dir=None,
 ) -> dict:
-    """IK + margins + Jacobian of ``poses`` random poses, and FK of their crank angles."""
+    """IK + margins + Jacobian of ``poses`` random poses, and (``fk``) the FK of their crank
+    angles."""
     geom = convert.geometry(config)
     rng = np.random.default_rng(seed)
     x = jnp.asarray(rng.uniform(-1, 1, (poses, 6)) * POSE_SPREAD)
@@ -79,14 +86,13 @@ def kinematics_bench(
         return jax.vmap(lambda q: kinematics.forward_kinematics(geom, q)[0])(q)
 
     ik, (q, _, _) = bench.measure(inverse, x, repeats=repeats, profile_dir=profile_dir)
-    fk, pose = bench.measure(forward, q, repeats=repeats)
-    return _header("kinematics", _dtype(), poses=poses) | {
-        "programs": {
-            "IK, margins, Jacobian": ik.summary(poses, "pose"),
-            "FK (Newton)": fk.summary(poses, "pose"),
-        },
-        "fk_max_error": float(jnp.max(jnp.abs(pose - x))),
-    }
+    summary = _header("kinematics", _dtype(), poses=poses)
+    summary["programs"] = {"IK, margins, Jacobian": ik.summary(poses, "pose")}
+    if fk:
+        newton, pose = bench.measure(forward, q, repeats=repeats)
+        summary["programs"]["FK (Newton)"] = newton.summary(poses, "pose")
+        summary["fk_max_error"] = float(jnp.max(jnp.abs(pose - x)))
+    return summary
 
 
 def _plan_config(config: Config, particles, iterations, samples, evaluation_batch) -> Config:
@@ -206,8 +212,13 @@ def simulate(
     }
 
 
-def tune(config: Config, *, repeats: int = 3, profile_dir=None) -> dict:
-    """One tuning step of the config's training batch: the loss forward and its gradient."""
+def tune(
+    config: Config, *, gradient: str | None = None, repeats: int = 3, profile_dir=None
+) -> dict:
+    """One tuning step of the config's training batch: the loss forward and its gradient,
+    by ``gradient`` mode ("forward" or "reverse"; default the config's `tune.gradient`)."""
+    if gradient is not None:
+        config = with_overlay(config, {"tune": {"gradient": gradient}})
     tuning = tune_job.problem(config)
     gradient = config.tune.gradient
     loss = lambda theta: tuning.loss_of(theta)[0]

@@ -1,0 +1,75 @@
+"""`hexjax bench`: timings and XLA's cost (`hexjax.bench`), and the kinematics benchmark's run."""
+
+import json
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hexjax import bench, cli
+
+
+def test_cost_of_an_elementwise_program_counts_its_operations_and_bytes():
+    n = 1000
+    x, y, z = (jnp.linspace(0.0, 1.0, n) + k for k in range(3))
+    measurement, out = bench.measure(lambda x, y, z: jnp.sin(x * y + z), x, y, z, repeats=2)
+    np.testing.assert_allclose(out, np.sin(np.asarray(x) * y + z), err_msg="the program's output")
+    cost = measurement.cost
+    assert cost.flops == 2 * n, "one multiply and one add an element"
+    assert cost.transcendentals == n, "one sine an element"
+    assert cost.bytes_accessed == 4 * n * 8, "three float64 inputs read, one output written"
+    assert measurement.compile_s > 0 and len(measurement.runs_s) == 2
+    assert measurement.best_s <= measurement.median_s
+    summary = measurement.summary(n, "element")
+    assert summary["cost_per_unit"] == {
+        "flops": 2.0,
+        "transcendentals": 1.0,
+        "bytes_accessed": 32.0,
+    }
+    np.testing.assert_allclose(summary["achieved"]["flop_per_s"], 2 * n / measurement.median_s)
+    assert summary["per_s"] == pytest.approx(n / measurement.median_s)
+
+
+def test_fma_chain_counts_two_flops_a_step_and_xla_agrees():
+    rate = bench.fma_chain_rate(4096, depth=8, repeats=1)
+    assert rate["xla_flops"] == 2 * 8 * 4096, "XLA's count of the chain"
+    assert rate["flop_per_s"] == pytest.approx(2 * 8 * 4096 / rate["seconds"])
+
+
+def test_precision_switches_the_default_float_and_cast_floats_casts_only_floats():
+    tree = {"x": jnp.ones(3), "i": jnp.arange(3), "n": np.zeros(2)}
+    with bench.precision("float32"):
+        cast = bench.cast_floats(tree, "float32")
+        assert jnp.zeros(2).dtype == jnp.float32, "the default float inside"
+        assert cast["x"].dtype == jnp.float32 and cast["n"].dtype == jnp.float32
+        assert jnp.issubdtype(cast["i"].dtype, jnp.integer), "integers stay integers"
+    assert jnp.zeros(2).dtype == jnp.float64, "float64 again after the block (tests run x64)"
+
+
+def test_relative_difference_is_the_norm_of_the_difference_over_the_reference():
+    a, b = np.array([1.0, 2.0, 2.0]), np.array([1.0, 2.0, 3.0])
+    assert bench.relative_difference(a, b) == pytest.approx(1 / np.sqrt(14))
+    assert bench.relative_difference(b, b) == 0.0
+    assert bench.relative_difference(a, np.zeros(3)) == float("inf")
+
+
+def test_bench_kinematics_writes_timings_and_positive_costs(tmp_path):
+    out = tmp_path / "bench"
+    argv = ["bench", "kinematics", "--poses", "16", "--no-fk", "--repeats", "1", "--out", str(out)]
+    assert cli.main(argv) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["benchmark"] == "kinematics" and summary["dtype"] == "float64"
+    assert summary["jax_version"] == jax.__version__
+    assert summary["device"].startswith(jax.default_backend())
+    assert "git_commit" in summary and summary["sizes"] == {"poses": 16}
+    assert set(summary["programs"]) == {"IK, margins, Jacobian"}, "--no-fk: IK alone"
+    for name, program in summary["programs"].items():
+        assert program["compile_s"] > 0 and program["run_s_median"] > 0, name
+        assert program["count"] == 16 and program["unit"] == "pose", name
+        assert program["per_s"] == pytest.approx(16 / program["run_s_median"]), name
+        for key, value in program["cost_per_unit"].items():
+            assert value > 0, f"{name}: {key} per pose"
+        assert program["achieved"]["flop_per_s"] > 0, name
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "ok" and manifest["verb"] == "bench"
