@@ -1,19 +1,24 @@
 #!/usr/bin/env bash
 # The GPU measurements of issue 16 in one call of the lent machine (one H100 or H200): every
-# `hexjax bench` run in its own process under its own timeout, within BENCH_BUDGET_S seconds
-# (default 480) of wall time; a run that fails or times out loses only itself.
+# `hexjax bench` run in its own process under its own timeout, all within BENCH_BUDGET_S
+# seconds (default 540) of wall time; a run that fails or times out loses only itself.
 #
 # Here, once: bash benchmarks/gpu_wheels.sh (MuJoCo, MJX, pydantic: the image lacks them).
 # There, from the repository root, with `.whl` carried:
-#     HEXJAX_GIT_COMMIT=<sha of the tree sent> bash benchmarks/gpu_session.sh
+#     HEXJAX_GIT_COMMIT=<sha of the tree sent> bash benchmarks/gpu_session.sh [GROUP...]
+# GROUPs, in this order by default (what the issue's targets need first): core (peaks, the
+# thesis-size plan at each fidelity, 4096 rollouts, the sweep), more (the plan's whole swarm in
+# one batch, one tuning step, float32 against float64, kinematics), scaling (200 -> 20 000
+# particles, 250 -> 4000 samples), mjx (256 rollouts on the MJX plant), profiles (two runs
+# under the profiler). All of them need more than one call's 10 minutes: run `core more`, then
+# `peaks scaling mjx profiles` in a second call (peaks again, for the fractions of peak).
 #
-# Order: what the issue's targets need first (peaks, the thesis-size plan, 4096 rollouts, the
-# sweep), then tuning, float32 against float64, the scaling runs and MJX. Writes under $OUT
-# (at most 8 files come back): bench-runs.tar.gz (every run folder: summary.json,
-# manifest.json, config.yaml, the log), summaries.json (every summary.json in one),
-# profiles.tar.gz (two profiles, if small enough), gpu.txt, session.log; prints a table last.
+# Writes under $OUT (at most 8 files come back): bench-runs.tar.gz (every run folder:
+# summary.json, manifest.json, config.yaml, the log), summaries.json (every summary.json in
+# one), profiles.tar.gz (the profiles, if under 16 MiB), gpu.txt, session.log; prints a table
+# last.
 set -u
-BUDGET=${BENCH_BUDGET_S:-480}
+BUDGET=${BENCH_BUDGET_S:-540}
 OUT=${OUT:-/tmp/bench-out}
 RUNS=/tmp/bench-runs
 PROFILES=/tmp/bench-profiles
@@ -53,25 +58,46 @@ bench() {
   echo "--- $name: exit $rc at $(($(date +%s) - START)) s" | tee -a "$RUNS/status.txt"
 }
 
-bench peaks 60 peaks
-bench plan-thesis 150 plan --repeats 2 --profile
-if python3 -c "import hexjax.config as c; assert 'fidelity' in c.PlannerSpec.model_fields" \
-  2>/dev/null; then
-  bench plan-thesis-low 120 plan --repeats 2 --fidelity low
-fi
-bench simulate-4096 120 simulate --batch 4096 --repeats 2 --profile
-if python3 -c "import hexjax.jobs.sweep" 2>/dev/null; then
-  bench sweep 150 sweep
-fi
-bench plan-thesis-batch200 120 plan --repeats 2 --evaluation-batch 200
-bench tune 150 tune --repeats 2
-bench precision 120 precision --candidates 256
-bench plan-particles-2000 90 plan --particles 2000 --iterations 20 --evaluation-batch 2000
-bench plan-particles-20000 120 plan --particles 20000 --iterations 10 --evaluation-batch 2000
-bench plan-samples-250 60 plan --iterations 20 --samples 250 --evaluation-batch 200
-bench plan-samples-4000 90 plan --iterations 20 --samples 4000 --evaluation-batch 200
-bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1
-bench kinematics 60 kinematics --poses 1000000
+core() {
+  bench peaks 60 peaks
+  bench plan-thesis 150 plan --repeats 2
+  if python3 -c "import hexjax.config as c; assert 'fidelity' in c.PlannerSpec.model_fields" \
+    2>/dev/null; then
+    bench plan-thesis-low 120 plan --repeats 2 --fidelity low
+  fi
+  bench simulate-4096 120 simulate --batch 4096 --repeats 2
+  if python3 -c "import hexjax.jobs.sweep" 2>/dev/null; then
+    bench sweep 150 sweep
+  fi
+}
+more() {
+  bench plan-thesis-batch200 120 plan --repeats 2 --evaluation-batch 200
+  bench tune 150 tune --repeats 2
+  bench precision 120 precision --candidates 256
+  bench kinematics 60 kinematics --poses 1000000
+}
+scaling() {
+  bench plan-particles-2000 90 plan --particles 2000 --iterations 20 --evaluation-batch 2000
+  bench plan-particles-20000 120 plan --particles 20000 --iterations 10 --evaluation-batch 2000
+  bench plan-samples-250 60 plan --iterations 20 --samples 250 --evaluation-batch 200
+  bench plan-samples-4000 90 plan --iterations 20 --samples 4000 --evaluation-batch 200
+}
+mjx() {
+  bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1
+}
+profiles() { # each in a run of its own: a trace of 10^4 scan steps is large and slow to take
+  bench plan-thesis-profile 120 plan --repeats 1 --profile
+  bench simulate-4096-profile 120 simulate --batch 4096 --repeats 1 --profile
+}
+for group in "${@:-core more scaling mjx profiles}"; do
+  for g in $group; do
+    case $g in
+      core | more | scaling | mjx | profiles) $g ;;
+      peaks) bench peaks 60 peaks ;;
+      *) echo "unknown group $g: core, more, scaling, mjx, profiles, peaks" && exit 2 ;;
+    esac
+  done
+done
 
 for run in "$RUNS"/*/; do
   [ -d "$run/profile" ] && mv "$run/profile" "$PROFILES/$(basename "$run")"
