@@ -73,7 +73,9 @@ core() {
 more() {
   bench plan-thesis-batch200 120 plan --repeats 2 --evaluation-batch 200
   bench tune 150 tune --repeats 2
-  bench precision 120 precision --candidates 256
+  bench precision-float64 90 precision --candidates 256
+  bench precision-float32 90 precision --candidates 256 --dtype float32 \
+    --reference "$RUNS/precision-float64"
   bench kinematics 60 kinematics --poses 1000000
 }
 scaling() {

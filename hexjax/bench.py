@@ -18,10 +18,9 @@ program are its `Cost` over its run time against those.
 Nothing here knows of hexapods or configs.
 """
 
-import contextlib
 import statistics
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -32,7 +31,6 @@ import numpy as np
 __all__ = [
     "Cost",
     "Measurement",
-    "cast_floats",
     "copy_bandwidth",
     "cost_of",
     "format_si",
@@ -40,7 +38,6 @@ __all__ = [
     "matmul_rate",
     "measure",
     "peaks",
-    "precision",
     "relative_difference",
 ]
 
@@ -179,17 +176,6 @@ def measure(
     return measurement, out
 
 
-def cast_floats(tree: Any, dtype: str) -> Any:
-    """``tree`` with every floating-point array leaf cast to ``dtype`` (others as they are)."""
-
-    def cast(leaf):
-        if isinstance(leaf, (jax.Array, np.ndarray)) and jnp.issubdtype(leaf.dtype, jnp.floating):
-            return jnp.asarray(leaf, dtype)
-        return leaf
-
-    return jax.tree.map(cast, tree)
-
-
 def copy_bandwidth(n_bytes: int, repeats: int = 10) -> dict[str, float]:
     """Bytes read plus bytes written per second of a device-to-device copy of ``n_bytes``.
 
@@ -254,16 +240,6 @@ def peaks(
         out[f"matmul_{name}"] = matmul_rate(matmul_n, dtype)
         out[f"fma_chain_{name}"] = fma_chain_rate(fma_n, fma_depth, dtype)
     return out
-
-
-@contextlib.contextmanager
-def precision(dtype: str) -> Iterator[None]:
-    """Inside, JAX's default float is ``dtype`` ("float32" or "float64"): arrays made from
-    Python or NumPy floats take it, and so do the programs traced there."""
-    if dtype not in ("float32", "float64"):
-        raise ValueError(f"dtype {dtype!r}: float32 or float64")
-    with jax.enable_x64(dtype == "float64"):
-        yield
 
 
 def relative_difference(value, reference) -> float:

@@ -405,7 +405,14 @@ def cmd_bench(args) -> int:
                 args.fma_depth,
             )
         elif args.benchmark == "precision":
-            summary = bench.precision(config, args.candidates, seed=args.seed)
+            summary = bench.precision(
+                config,
+                args.candidates,
+                out,
+                reference=args.reference,
+                seed=args.seed,
+                repeats=args.repeats,
+            )
         else:
             summary = bench.sweep(config)
         write_json(out / "summary.json", summary)
@@ -622,9 +629,19 @@ def _bench_parsers(sub) -> None:
     pk.add_argument("--matmul-n", type=_count, default=None, help="default 8192 GPU, 1024 CPU")
     pk.add_argument("--fma-n", type=_count, default=None, help="default 2^26 GPU, 2^22 CPU")
     pk.add_argument("--fma-depth", type=_count, default=256, help="default %(default)s")
-    pr = benchmark("precision", "float32 against float64: objectives and tracking errors.")
+    pr = benchmark(
+        "precision",
+        "Objectives and tracking errors in --dtype, against another run's (float32 vs float64).",
+    )
     pr.add_argument(
         "--candidates", type=_count, default=64, help="random candidates (default %(default)s)"
+    )
+    pr.add_argument(
+        "--reference",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="a `hexjax bench precision` run (e.g. float64) to compare with",
     )
 
 

@@ -37,16 +37,6 @@ def test_fma_chain_counts_two_flops_a_step_and_xla_agrees():
     assert rate["flop_per_s"] == pytest.approx(2 * 8 * 4096 / rate["seconds"])
 
 
-def test_precision_switches_the_default_float_and_cast_floats_casts_only_floats():
-    tree = {"x": jnp.ones(3), "i": jnp.arange(3), "n": np.zeros(2)}
-    with bench.precision("float32"):
-        cast = bench.cast_floats(tree, "float32")
-        assert jnp.zeros(2).dtype == jnp.float32, "the default float inside"
-        assert cast["x"].dtype == jnp.float32 and cast["n"].dtype == jnp.float32
-        assert jnp.issubdtype(cast["i"].dtype, jnp.integer), "integers stay integers"
-    assert jnp.zeros(2).dtype == jnp.float64, "float64 again after the block (tests run x64)"
-
-
 def test_relative_difference_is_the_norm_of_the_difference_over_the_reference():
     a, b = np.array([1.0, 2.0, 2.0]), np.array([1.0, 2.0, 3.0])
     assert bench.relative_difference(a, b) == pytest.approx(1 / np.sqrt(14))

@@ -17,17 +17,19 @@ the cost of a unit is taken from a program without the loop:
 - ``tune``: one tuning step of the config's training batch: the loss forward and its
   gradient (the config's mode).
 - ``peaks``: the device's measured ceilings (`hexjax.bench.peaks`).
-- ``precision``: float32 against float64 on the planner's objectives and violations of random
-  candidates and on the tracking errors of the base config's closed loop.
+- ``precision``: the planner's objectives and violations of random candidates and the tracking
+  errors of the base config's closed loop, in this process's float type, compared with those
+  of another run (float32 against float64: two processes).
 """
 
+from pathlib import Path
 from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import bench, closed_loop, control, kinematics, mjx_plant, mopso, trajectory
+from hexjax import bench, closed_loop, kinematics, mjx_plant, mopso, trajectory
 from hexjax.config import Config, with_overlay
 from hexjax.errors import InputError
 from hexjax.jobs import convert
@@ -249,90 +251,112 @@ def peaks(copy_bytes: int, matmul_n: int, fma_n: int, fma_depth: int) -> dict:
 
 
 TOLERANCE = 1e-3  # float32 is offered where it agrees with float64 this closely (relative)
+PRECISION_ARRAYS = "precision.npz"
 
 
-def precision(config: Config, candidates: int, *, seed: int = 0) -> dict:
-    """float32 against float64: the planner's objectives and violations of ``candidates``
-    random candidates, and the tracking RMSE per axis of the config's closed loop."""
+def precision(
+    config: Config,
+    candidates: int,
+    out: Path,
+    *,
+    reference: Path | None = None,
+    seed: int = 0,
+    repeats: int = 3,
+) -> dict:
+    """The planner's objectives and violations of ``candidates`` random candidates, and the
+    tracking RMSE per axis of the config's closed loop, in this process's float type; the
+    arrays go to ``out/precision.npz``. With ``reference`` (the folder of such a run in
+    another float type, e.g. float64), their relative differences from it
+    (`hexjax.bench.relative_difference`) and whether each is within `TOLERANCE`.
+
+    The two types run in two processes: JAX's float type is fixed per process here
+    (``--dtype``), so that every constant of a program takes it.
+
+    Raises:
+      InputError: ``reference`` holds no such arrays, or of other candidates.
+    """
     spec, dt = config.planner, config.simulation.time_step
-    switching = config.control.switching
     model, limits = convert.model(config), convert.motion_limits(config)
     start, end = (jnp.asarray(p.array()) for p in (spec.start, spec.target))
     lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
     rng = np.random.default_rng(seed)
     decisions = rng.uniform(np.asarray(lower), np.asarray(upper), (candidates, len(lower)))
-    plan_inputs = (model, limits, start, end, jnp.asarray(decisions))
 
-    def objectives(model, limits, start, end, decisions):
+    def objectives(decisions):
         one = lambda d: trajectory.evaluate(model, limits, start, end, spec.n_samples, d)
         return jax.vmap(one)(decisions)
 
-    loop_inputs = (
-        convert.plant_model(config),
-        model,
-        convert.controller_params(config.control),
-        simulate_job.build_reference(config),
-        convert.scenario(config),
-    )
+    plant = closed_loop.analytic_plant(convert.plant_model(config))
+    controller, params = convert.controller(config), convert.controller_params(config.control)
+    desired, scenario = simulate_job.build_reference(config), convert.scenario(config)
 
-    def tracking(plant, model, params, desired, scenario):
-        controller = control.make_controller(model, config.control.controller, switching)
+    def tracking(params):
         rollout = closed_loop.closed_loop(
-            closed_loop.analytic_plant(plant),
-            controller,
-            params,
-            desired,
-            scenario,
-            jax.random.key(0),
-            dt,
+            plant, controller, params, desired, scenario, jax.random.key(seed), dt
         )
-        return rollout.trace.pose, rollout.diverged
+        error = rollout.trace.pose - desired.pose
+        return jnp.sqrt(jnp.mean(error**2, axis=0)), rollout.diverged
 
-    results, programs = {}, {}
-    for dtype in ("float64", "float32"):
-        with bench.precision(dtype):
-            plan_args = bench.cast_floats(plan_inputs, dtype)
-            loop_args = bench.cast_floats(loop_inputs, dtype)
-            m_plan, (f, cv) = bench.measure(objectives, *plan_args, repeats=3)
-            m_loop, (pose, diverged) = bench.measure(tracking, *loop_args, repeats=3)
-        desired = jax.tree.map(np.asarray, loop_inputs[3])
-        results[dtype] = (np.asarray(f), np.asarray(cv), np.asarray(pose), bool(diverged))
-        steps = desired.t.shape[0]
-        programs[f"{candidates} candidates, {dtype}"] = m_plan.summary(
-            candidates * spec.n_samples, "sample"
+    planner, (f, cv) = bench.measure(objectives, jnp.asarray(decisions), repeats=repeats)
+    loop, (rmse, diverged) = bench.measure(tracking, params, repeats=repeats)
+    arrays = dict(decisions=decisions, f=np.asarray(f), cv=np.asarray(cv), rmse=np.asarray(rmse))
+    np.savez(Path(out) / PRECISION_ARRAYS, **arrays)
+    steps = desired.t.shape[0]
+    summary = _header("precision", _dtype(), candidates=candidates, samples=spec.n_samples) | {
+        "programs": {
+            f"objectives of {candidates} candidates": planner.summary(
+                candidates * spec.n_samples, "sample"
+            ),
+            "closed loop": loop.summary(steps, "step", None),
+        },
+        "diverged": bool(diverged),
+        "rmse": dict(zip(plan_job.AXES, np.asarray(rmse).tolist(), strict=True)),
+    }
+    if reference is not None:
+        summary |= _compare(arrays, Path(reference))
+    return summary
+
+
+def _compare(arrays: dict, reference: Path) -> dict:
+    """Relative differences of this run's arrays from those of the run in ``reference``."""
+    try:
+        with np.load(reference / PRECISION_ARRAYS) as saved:
+            base = {name: saved[name] for name in arrays}
+    except (OSError, KeyError) as err:
+        raise InputError(
+            f"--reference {reference}: no {PRECISION_ARRAYS} of `hexjax bench precision` "
+            f"there ({err})"
+        ) from None
+    if base["decisions"].shape != arrays["decisions"].shape or not np.allclose(
+        base["decisions"], arrays["decisions"], rtol=1e-6
+    ):
+        raise InputError(
+            f"--reference {reference}: other candidates; run both with the same "
+            "--candidates, --seed and --config"
         )
-        programs[f"closed loop, {dtype}"] = m_loop.summary(steps, "step", None)
-    (f64, cv64, pose64, _), (f32, cv32, pose32, diverged32) = results.values()
-    rmse = {
-        dtype: _rmse(desired.pose, pose)
-        for dtype, pose in (("float64", pose64), ("float32", pose32))
-    }
-    plan_difference = {
-        name: bench.relative_difference(f32[:, i], f64[:, i])
-        for i, name in enumerate(OBJECTIVE_NAMES)
-    }
-    plan_difference["constraint_violation"] = bench.relative_difference(cv32, cv64)
-    tracking_difference = {
-        axis: bench.relative_difference(rmse["float32"][i], rmse["float64"][i])
-        for i, axis in enumerate(plan_job.AXES)
+    difference = {
+        "plan": {
+            name: bench.relative_difference(arrays["f"][:, i], base["f"][:, i])
+            for i, name in enumerate(OBJECTIVE_NAMES)
+        }
+        | {"constraint_violation": bench.relative_difference(arrays["cv"], base["cv"])},
+        "tracking_rmse": {
+            axis: bench.relative_difference(arrays["rmse"][i], base["rmse"][i])
+            for i, axis in enumerate(plan_job.AXES)
+        },
     }
     within = {
         name: bool(value <= TOLERANCE)
-        for name, value in (plan_difference | tracking_difference).items()
+        for part in difference.values()
+        for name, value in part.items()
     }
-    return _header("precision", "float32 vs float64", candidates=candidates) | {
-        "programs": programs,
+    return {
+        "reference": str(reference),
         "tolerance": TOLERANCE,
-        "relative_difference": {"plan": plan_difference, "tracking_rmse": tracking_difference},
-        "feasible_agreement": float(np.mean((cv32 <= 0) == (cv64 <= 0))),
-        "float32_diverged": diverged32,
+        "relative_difference": difference,
+        "feasible_agreement": float(np.mean((arrays["cv"] <= 0) == (base["cv"] <= 0))),
         "within_tolerance": within,
-        "rmse": rmse,
     }
-
-
-def _rmse(reference: np.ndarray, pose: np.ndarray) -> list[float]:
-    return np.sqrt(np.mean((np.asarray(pose, np.float64) - reference) ** 2, axis=0)).tolist()
 
 
 def sweep(config: Config, **_) -> dict:
