@@ -18,8 +18,8 @@ the cost of a unit is taken from a program without the loop:
   gradient (the config's mode).
 - ``peaks``: the device's measured ceilings (`hexjax.bench.peaks`).
 - ``precision``: the planner's objectives and violations of random candidates and the tracking
-  errors of the base config's closed loop, in this process's float type, compared with those
-  of another run (float32 against float64: two processes).
+  errors of three of the thesis's closed-loop cases, in this process's float type, compared
+  with those of another run (float32 against float64: two processes).
 """
 
 from pathlib import Path
@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax import bench, closed_loop, kinematics, mjx_plant, mopso, trajectory
-from hexjax.config import Config, with_overlay
+from hexjax.config import Config, case_on, with_overlay
 from hexjax.errors import InputError
 from hexjax.jobs import convert
 from hexjax.jobs import plan as plan_job
@@ -252,6 +252,9 @@ def peaks(copy_bytes: int, matmul_n: int, fma_n: int, fma_depth: int) -> dict:
 
 TOLERANCE = 1e-3  # float32 is offered where it agrees with float64 this closely (relative)
 PRECISION_ARRAYS = "precision.npz"
+# Closed loops of the precision benchmark: the thesis's case 1, with disturbance, and with
+# five times the plate mass in the plant (the controller keeps the nominal model).
+TRACKING_CASES = ("case1", "case1-dist", "case2-5mp")
 
 
 def precision(
@@ -264,10 +267,11 @@ def precision(
     repeats: int = 3,
 ) -> dict:
     """The planner's objectives and violations of ``candidates`` random candidates, and the
-    tracking RMSE per axis of the config's closed loop, in this process's float type; the
+    tracking RMSE per axis of `TRACKING_CASES` on the config, in this process's float type; the
     arrays go to ``out/precision.npz``. With ``reference`` (the folder of such a run in
     another float type, e.g. float64), their relative differences from it
-    (`hexjax.bench.relative_difference`) and whether each is within `TOLERANCE`.
+    (`hexjax.bench.relative_difference`; of a case, over its six axes' RMSE) and whether each
+    is within `TOLERANCE`.
 
     The two types run in two processes: JAX's float type is fixed per process here
     (``--dtype``), so that every constant of a program takes it.
@@ -286,19 +290,31 @@ def precision(
         one = lambda d: trajectory.evaluate(model, limits, start, end, spec.n_samples, d)
         return jax.vmap(one)(decisions)
 
-    plant = closed_loop.analytic_plant(convert.plant_model(config))
+    cases = [case_on(config, simulate_job.case_path(name))[0] for name in TRACKING_CASES]
+    stack = lambda trees: jax.tree.map(lambda *leaves: jnp.stack(leaves), *trees)
+    plants = stack([convert.plant_model(case) for case in cases])
+    scenarios = stack([convert.scenario(case) for case in cases])
     controller, params = convert.controller(config), convert.controller_params(config.control)
-    desired, scenario = simulate_job.build_reference(config), convert.scenario(config)
+    desired = simulate_job.build_reference(config)
 
-    def tracking(params):
-        rollout = closed_loop.closed_loop(
-            plant, controller, params, desired, scenario, jax.random.key(seed), dt
-        )
-        error = rollout.trace.pose - desired.pose
-        return jnp.sqrt(jnp.mean(error**2, axis=0)), rollout.diverged
+    def tracking(plants, scenarios):
+        def one(plant, scenario):
+            rollout = closed_loop.closed_loop(
+                closed_loop.analytic_plant(plant),
+                controller,
+                params,
+                desired,
+                scenario,
+                jax.random.key(seed),
+                dt,
+            )
+            error = rollout.trace.pose - desired.pose
+            return jnp.sqrt(jnp.mean(error**2, axis=0)), rollout.diverged
+
+        return jax.vmap(one)(plants, scenarios)
 
     planner, (f, cv) = bench.measure(objectives, jnp.asarray(decisions), repeats=repeats)
-    loop, (rmse, diverged) = bench.measure(tracking, params, repeats=repeats)
+    loop, (rmse, diverged) = bench.measure(tracking, plants, scenarios, repeats=repeats)
     arrays = dict(decisions=decisions, f=np.asarray(f), cv=np.asarray(cv), rmse=np.asarray(rmse))
     np.savez(Path(out) / PRECISION_ARRAYS, **arrays)
     steps = desired.t.shape[0]
@@ -307,10 +323,13 @@ def precision(
             f"objectives of {candidates} candidates": planner.summary(
                 candidates * spec.n_samples, "sample"
             ),
-            "closed loop": loop.summary(steps, "step", None),
+            f"{len(cases)} closed loops": loop.summary(len(cases) * steps, "step", None),
         },
-        "diverged": bool(diverged),
-        "rmse": dict(zip(plan_job.AXES, np.asarray(rmse).tolist(), strict=True)),
+        "diverged": dict(zip(TRACKING_CASES, np.asarray(diverged).tolist(), strict=True)),
+        "rmse": {
+            name: dict(zip(plan_job.AXES, row, strict=True))
+            for name, row in zip(TRACKING_CASES, np.asarray(rmse).tolist(), strict=True)
+        },
     }
     if reference is not None:
         summary |= _compare(arrays, Path(reference))
@@ -341,8 +360,8 @@ def _compare(arrays: dict, reference: Path) -> dict:
         }
         | {"constraint_violation": bench.relative_difference(arrays["cv"], base["cv"])},
         "tracking_rmse": {
-            axis: bench.relative_difference(arrays["rmse"][i], base["rmse"][i])
-            for i, axis in enumerate(plan_job.AXES)
+            name: bench.relative_difference(arrays["rmse"][i], base["rmse"][i])
+            for i, name in enumerate(TRACKING_CASES)
         },
     }
     within = {
