@@ -58,12 +58,25 @@ bench() {
   echo "--- $name: exit $rc at $(($(date +%s) - START)) s" | tee -a "$RUNS/status.txt"
 }
 
+# Where the planner has fidelities (planner.fidelity), every plan run but one is at full
+# fidelity (n_samples a trajectory), from a config written here; plan-thesis-low at low.
+FULL=(--config configs/thesis.yaml)
+LOW=()
+if python3 -c "import hexjax.config as c; assert 'fidelity' in c.PlannerSpec.model_fields" \
+  2>/dev/null; then
+  for fidelity in full low; do
+    python3 -c "from hexjax.config import load_config, with_overlay as w
+w(load_config('configs/thesis.yaml'), {'planner': {'fidelity': '$fidelity'}}).dump(
+    '/tmp/thesis-$fidelity.yaml')" || exit 1
+  done
+  FULL=(--config /tmp/thesis-full.yaml)
+  LOW=(--config /tmp/thesis-low.yaml)
+fi
 core() {
   bench peaks 60 peaks
-  bench plan-thesis 150 plan --repeats 2
-  if python3 -c "import hexjax.config as c; assert 'fidelity' in c.PlannerSpec.model_fields" \
-    2>/dev/null; then
-    bench plan-thesis-low 120 plan --repeats 2 --fidelity low
+  bench plan-thesis 150 plan --repeats 2 "${FULL[@]}"
+  if ((${#LOW[@]})); then
+    bench plan-thesis-low 120 plan --repeats 2 "${LOW[@]}"
   fi
   bench simulate-4096 120 simulate --batch 4096 --repeats 2
   if python3 -c "import hexjax.jobs.sweep" 2>/dev/null; then
@@ -71,7 +84,7 @@ core() {
   fi
 }
 more() {
-  bench plan-thesis-batch200 120 plan --repeats 2 --evaluation-batch 200
+  bench plan-thesis-batch200 120 plan --repeats 2 --evaluation-batch 200 "${FULL[@]}"
   bench tune 150 tune --repeats 2
   bench precision-float64 90 precision --candidates 256
   bench precision-float32 90 precision --candidates 256 --dtype float32 \
@@ -79,16 +92,18 @@ more() {
   bench kinematics 60 kinematics --poses 1000000
 }
 scaling() {
-  bench plan-particles-2000 90 plan --particles 2000 --iterations 20 --evaluation-batch 2000
-  bench plan-particles-20000 120 plan --particles 20000 --iterations 10 --evaluation-batch 2000
-  bench plan-samples-250 60 plan --iterations 20 --samples 250 --evaluation-batch 200
-  bench plan-samples-4000 90 plan --iterations 20 --samples 4000 --evaluation-batch 200
+  bench plan-particles-2000 90 plan --particles 2000 --iterations 20 --evaluation-batch 2000 \
+    "${FULL[@]}"
+  bench plan-particles-20000 120 plan --particles 20000 --iterations 10 --evaluation-batch 2000 \
+    "${FULL[@]}"
+  bench plan-samples-250 60 plan --iterations 20 --samples 250 --evaluation-batch 200 "${FULL[@]}"
+  bench plan-samples-4000 90 plan --iterations 20 --samples 4000 --evaluation-batch 200 "${FULL[@]}"
 }
 mjx() {
   bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1
 }
 profiles() { # each in a run of its own: a trace of 10^4 scan steps is large and slow to take
-  bench plan-thesis-profile 120 plan --repeats 1 --profile
+  bench plan-thesis-profile 120 plan --repeats 1 --profile "${FULL[@]}"
   bench simulate-4096-profile 120 simulate --batch 4096 --repeats 1 --profile
 }
 for group in "${@:-core more scaling mjx profiles}"; do

@@ -148,6 +148,7 @@ def plan(
         samples=samples,
         evaluation_batch=batch,
         repository=spec.n_repository,
+        fidelity=getattr(spec, "fidelity", "full"),  # planner.fidelity, where it exists
     )
     return _header("plan", _dtype(), **sizes_) | {
         "programs": {
