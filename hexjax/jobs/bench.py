@@ -253,9 +253,9 @@ def peaks(copy_bytes: int, matmul_n: int, fma_n: int, fma_depth: int) -> dict:
 
 TOLERANCE = 1e-3  # float32 is offered where it agrees with float64 this closely (relative)
 PRECISION_ARRAYS = "precision.npz"
-# Closed loops of the precision benchmark: the thesis's case 1, with disturbance, and with
-# five times the plate mass in the plant (the controller keeps the nominal model).
-TRACKING_CASES = ("case1", "case1-dist", "case2-5mp")
+# Closed loops of the precision benchmark: the thesis's case 1 without and with disturbance
+# (one vmapped program: cases that change only the plant and the scenario).
+TRACKING_CASES = ("case1", "case1-dist")
 
 
 def precision(
@@ -292,6 +292,12 @@ def precision(
         return jax.vmap(one)(decisions)
 
     cases = [case_on(config, simulate_job.case_path(name))[0] for name in TRACKING_CASES]
+    for name, case in zip(TRACKING_CASES, cases, strict=True):
+        if (
+            case.control != config.control
+            or case.simulation.reference != config.simulation.reference
+        ):
+            raise InputError(f"case {name}: another controller or path than the config's")
     stack = lambda trees: jax.tree.map(lambda *leaves: jnp.stack(leaves), *trees)
     plants = stack([convert.plant_model(case) for case in cases])
     scenarios = stack([convert.scenario(case) for case in cases])
