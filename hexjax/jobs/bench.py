@@ -18,7 +18,7 @@ the cost of a unit is taken from a program without the loop:
   gradient (the config's mode).
 - ``peaks``: the device's measured ceilings (`hexjax.bench.peaks`).
 - ``precision``: the planner's objectives and violations of random candidates and the tracking
-  errors of three of the thesis's closed-loop cases, in this process's float type, compared
+  errors of two of the thesis's closed-loop cases, in this process's float type, compared
   with those of another run (float32 against float64: two processes).
 """
 
@@ -39,7 +39,7 @@ from hexjax.jobs import tune as tune_job
 from hexjax.runs import environment
 from hexjax.trajectory import OBJECTIVE_NAMES
 
-__all__ = ["BENCHMARKS", "kinematics_bench", "peaks", "plan", "precision", "simulate", "tune"]
+__all__ = ["kinematics_bench", "peaks", "plan", "precision", "simulate", "sweep", "tune"]
 
 # Poses of the kinematics benchmark: uniform within ± these (m, rad) about home.
 POSE_SPREAD = np.array([0.05, 0.05, 0.03, 0.1, 0.1, 0.1])
@@ -168,12 +168,12 @@ def _rollouts(config: Config, batch: int, plant_kind: str):
     each rollout's RMSE per axis (B, 6) and whether it diverged (B,)."""
     dt = config.simulation.time_step
     desired = simulate_job.build_reference(config)
-    nominal = convert.model(config)
+    plant_model = convert.plant_model(config)
     if plant_kind == "mjx":
-        hexapod = mjx_plant.make_hexapod(nominal, config.servo.torque_limit, timestep=dt)
+        hexapod = mjx_plant.make_hexapod(plant_model, config.servo.torque_limit, timestep=dt)
         plant = mjx_plant.closed_loop_plant(hexapod)
     else:
-        plant = closed_loop.analytic_plant(convert.plant_model(config))
+        plant = closed_loop.analytic_plant(plant_model)
     controller = convert.controller(config)
     scenario, key = convert.scenario(config), jax.random.key(0)
     params = convert.controller_params(config.control)
@@ -385,9 +385,6 @@ def _compare(arrays: dict, reference: Path) -> dict:
     }
 
 
-def sweep(config: Config, **_) -> dict:
+def sweep(config: Config) -> dict:
     """The 64-problem sweep: needs `hexjax sweep` (hexjax.jobs.sweep)."""
     raise InputError("hexjax bench sweep needs `hexjax sweep` (hexjax.jobs.sweep), not here yet")
-
-
-BENCHMARKS = ("kinematics", "plan", "simulate", "tune", "sweep", "peaks", "precision")
