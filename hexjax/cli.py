@@ -374,8 +374,6 @@ def cmd_bench(args) -> int:
     jax.config.update("jax_enable_x64", args.dtype == "float64")
     gpu = jax.default_backend() != "cpu"
     config = load_config(args.config)
-    if args.benchmark == "sweep":
-        bench.sweep(config)  # not here yet: says so before a run folder is made
     out = args.out if args.out is not None else default_run_dir(f"bench-{args.benchmark}")
     with _run_directory(args, out, config, seed=args.seed) as out:
         profile = out / "profile" if args.profile else None
@@ -406,7 +404,7 @@ def cmd_bench(args) -> int:
                 args.fma_n or (2**26 if gpu else 2**22),
                 args.fma_depth,
             )
-        else:
+        elif args.benchmark == "precision":
             summary = bench.precision(
                 config,
                 args.candidates,
@@ -415,6 +413,8 @@ def cmd_bench(args) -> int:
                 seed=args.seed,
                 repeats=args.repeats,
             )
+        else:
+            summary = bench.sweep(config)
         write_json(out / "summary.json", summary)
     if summary.get("programs"):
         console.print(_bench_table(summary))
