@@ -73,7 +73,9 @@ planner:
   n_particles: 200
   n_repository: 100
   n_iterations: 200
-  n_samples: 1000  # per candidate trajectory
+  n_samples: 1000  # per candidate trajectory at full fidelity
+  fidelity: low  # the swarm by quadrature, 4 Gauss-Legendre nodes a knot span; the front exact
+  quadrature_nodes: 4
   check_step_s: 0.001  # the pick is re-checked at 1 kHz
   weights: [1, 1, 1]  # pick: time, path length, mean torque
   checkpoint_every: 10

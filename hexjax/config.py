@@ -231,7 +231,11 @@ class PlannerSpec(Section):
     n_particles: int = Field(200, ge=2)  # nPop
     n_repository: int = Field(100, ge=1)  # nRep
     n_iterations: int = Field(200, ge=1)  # MaxIt
-    n_samples: int = Field(1000, ge=2)  # samples per candidate trajectory in the swarm
+    n_samples: int = Field(1000, ge=2)  # samples per trajectory at full fidelity
+    # The swarm's evaluation (SPEC §8.1): "low", Gauss–Legendre quadrature on the knot spans
+    # (the final repository re-evaluated at n_samples), or "full", n_samples throughout.
+    fidelity: Literal["low", "full"] = "low"
+    quadrature_nodes: int = Field(4, ge=1, le=64)  # low fidelity: nodes per knot span
     evaluation_batch: int = Field(1, ge=1)  # candidates evaluated together (mopso.Problem)
     check_step: float = quantity("time", 1e-3, gt=0)  # re-check step of the pick (Table 5-2)
     weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 1.0)  # pick (t, L, τ)

@@ -140,6 +140,31 @@ def sample_times(spline: BSpline, n_samples: int) -> jax.Array:
     return jnp.linspace(0.0, 1.0, n_samples, dtype=spline.knots.dtype) * spline.knots[-1]
 
 
+def quadrature_times(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Array]:
+    """Gauss–Legendre nodes and weights on every knot span of ``[0, t_6]``.
+
+    ``n_nodes`` nodes per span integrate a polynomial of degree ``2 n_nodes − 1`` on it
+    exactly: ``∫_0^{t_6} y dt ≈ Σ_k w_k y(t_k)``.
+
+    Args:
+      spline: the trajectory (its knots give the spans, all of positive length).
+      n_nodes: nodes per span (static).
+
+    Returns:
+      ``(t, w)``, each (n_spans · n_nodes,), span by span: instants and weights, s.
+    """
+    nodes, weights = np.polynomial.legendre.leggauss(n_nodes)
+    ends = span_ends(spline)
+    half = 0.5 * (ends[1:] - ends[:-1])[:, None]  # (n_spans, 1)
+    t = (ends[:-1, None] + half * (1.0 + nodes[None, :])).ravel()
+    return t, (half * weights[None, :]).ravel()
+
+
+def span_ends(spline: BSpline) -> jax.Array:
+    """(n_spans + 1,) the distinct knots ``0, t_1, …, t_6``, s."""
+    return spline.knots[spline.degree : spline.ctrl.shape[0] + 1]
+
+
 def evaluate_motion(model: Model, spline: BSpline, n_samples: int) -> Motion:
     """Pose, crank motion and torques of a trajectory at ``n_samples`` instants.
 
@@ -151,7 +176,20 @@ def evaluate_motion(model: Model, spline: BSpline, n_samples: int) -> Motion:
     Returns:
       The `Motion`.
     """
-    t = sample_times(spline, n_samples)
+    return motion_at(model, spline, sample_times(spline, n_samples))
+
+
+def motion_at(model: Model, spline: BSpline, t: jax.Array) -> Motion:
+    """Pose, crank motion and torques of a trajectory at the instants ``t (N,)``, s.
+
+    Args:
+      model: dynamic model (its geometry gives the kinematics).
+      spline: pose trajectory, (6,)-valued, of degree >= 2.
+      t: (N,) instants, s (clamped to the spline's interval).
+
+    Returns:
+      The `Motion`.
+    """
     pose, pose_dot, pose_ddot = sample(spline, t)
     cranks = sampled.crank_motion(model, pose.T, pose_dot.T, pose_ddot.T)
     return Motion(t, pose, pose_dot, pose_ddot, *(x.T for x in cranks))
@@ -162,26 +200,77 @@ def _trapezoid(y: jax.Array, t: jax.Array) -> jax.Array:
     return jnp.sum(0.5 * (y[1:] + y[:-1]) * jnp.diff(t))
 
 
+def _speed(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
+    """(N,) ``sqrt(|ṗ|² + L² |θ̇|²)``, m/s: the pose curve's speed (see `path_length`)."""
+    squared = motion.pose_dot**2
+    return jnp.sqrt(
+        jnp.sum(squared[:, :3], axis=1) + characteristic_length**2 * jnp.sum(squared[:, 3:], axis=1)
+    )
+
+
 def path_length(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
     """() arc length of the pose curve, m, rotations weighted by a length L (SPEC §5).
 
     ``∫ sqrt(|ṗ|² + L² |θ̇|²) dt`` with ṗ the translation rate and θ̇ the Euler-angle rates,
     by the trapezoid rule over the samples.
     """
-    squared = motion.pose_dot**2
-    speed = jnp.sqrt(
-        jnp.sum(squared[:, :3], axis=1) + characteristic_length**2 * jnp.sum(squared[:, 3:], axis=1)
-    )
-    return _trapezoid(speed, motion.t)
+    return _trapezoid(_speed(motion, characteristic_length), motion.t)
 
 
-def objectives(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
+def objectives(
+    motion: Motion, characteristic_length: jax.Array, n_samples: jax.Array | None = None
+) -> jax.Array:
     """(3,) the planner's objectives, all minimised (thesis Eq. 3-18…3-20, SPEC §5).
 
     ``[t_6 s, path length m (see `path_length`), mean |τ| N·m over samples and servos]``.
+
+    Args:
+      motion: the motion at N uniform samples.
+      characteristic_length: () L, m (see `path_length`).
+      n_samples: () the samples that count, when only the first ones do and the rest repeat
+        the last (`padded_times`); None: all N.
     """
+    if n_samples is None:
+        torque = jnp.mean(jnp.abs(motion.tau))
+    else:
+        counted = jnp.arange(motion.t.shape[0]) < n_samples
+        torque = jnp.sum(jnp.where(counted[:, None], jnp.abs(motion.tau), 0.0)) / (
+            n_samples * motion.tau.shape[1]
+        )
+    return jnp.stack([motion.t[-1], path_length(motion, characteristic_length), torque])
+
+
+def padded_times(spline: BSpline, n_samples: jax.Array, capacity: int) -> jax.Array:
+    """(capacity,) ``n_samples`` instants evenly spaced over ``[0, t_6]``, then ``t_6`` repeated.
+
+    One array shape for any count up to ``capacity``: the repeated last sample adds nothing
+    to the trapezoid of `path_length` nor to an extremum of `margins`.
+    """
+    k = jnp.minimum(jnp.arange(capacity), n_samples - 1)
+    return k / (n_samples - 1) * spline.knots[-1]
+
+
+def quadrature_objectives(
+    motion: Motion, weights: jax.Array, duration: jax.Array, characteristic_length: jax.Array
+) -> jax.Array:
+    """(3,) the `objectives` as integrals by a quadrature rule over the motion's instants.
+
+    ``[t_6, ∫ speed dt, (1 / t_6) ∫ mean_i |τ_i| dt]``: the time-continuous path length and
+    mean |τ| that the uniform samples of `objectives` approximate.
+
+    Args:
+      motion: the motion at the rule's N instants.
+      weights: (N,) quadrature weights, s (0 at instants that are not nodes).
+      duration: () t_6, s.
+      characteristic_length: () L, m (see `path_length`).
+    """
+    torque = jnp.mean(jnp.abs(motion.tau), axis=1)
     return jnp.stack(
-        [motion.t[-1], path_length(motion, characteristic_length), jnp.mean(jnp.abs(motion.tau))]
+        [
+            duration,
+            jnp.sum(weights * _speed(motion, characteristic_length)),
+            jnp.sum(weights * torque) / duration,
+        ]
     )
 
 
@@ -236,6 +325,37 @@ def evaluate(
     return objectives(motion, length), constraint_violation(margins(model, limits, motion))
 
 
+def evaluate_quadrature(
+    model: Model,
+    limits: MotionLimits,
+    start: jax.Array,
+    end: jax.Array,
+    n_nodes: int,
+    decision: jax.Array,
+) -> tuple[jax.Array, jax.Array]:
+    """Objectives and constraint violation of one candidate at low fidelity (SPEC §8.1).
+
+    The integral objectives by Gauss–Legendre quadrature with ``n_nodes`` nodes on each knot
+    span (`quadrature_objectives`), the constraints at those nodes and at the span ends: a
+    few dozen instants instead of `evaluate`'s uniform samples.
+
+    Args:
+      model, limits, start, end, decision: as `evaluate`.
+      n_nodes: Gauss–Legendre nodes per knot span (static).
+
+    Returns:
+      ``(f (3,), cv ())``, as `evaluate`; cv sums over the rule's instants.
+    """
+    spline = decode(decision, start, end)
+    ends = span_ends(spline)
+    nodes, weights = quadrature_times(spline, n_nodes)
+    motion = motion_at(model, spline, jnp.concatenate([ends, nodes]))
+    weights = jnp.concatenate([jnp.zeros_like(ends), weights])
+    length = limits.pose.characteristic_length
+    f = quadrature_objectives(motion, weights, ends[-1], length)
+    return f, constraint_violation(margins(model, limits, motion))
+
+
 def problem(
     model: Model,
     limits: MotionLimits,
@@ -246,17 +366,22 @@ def problem(
     upper: jax.Array,
     batch_size: int | None = 1,
     n_devices: int = 1,
+    quadrature_nodes: int | None = None,
 ) -> Problem:
     """The planning problem from ``start`` to ``end`` as a `hexjax.mopso.Problem`.
 
     Each call makes a new evaluation function, so a new compilation: build it once per plan.
+    Candidates are evaluated at ``n_samples`` uniform samples (`evaluate`), or at low fidelity
+    with ``quadrature_nodes`` nodes a knot span (`evaluate_quadrature`) when that is given.
     ``batch_size`` candidates are evaluated together (None: the whole swarm); one at a time
     keeps a candidate's (n_samples, …) intermediates in cache, which measured fastest on CPU.
     The swarm is dealt out over ``n_devices`` devices (see `hexjax.mopso.Problem`).
     """
 
     def evaluate_candidate(decision):
-        return evaluate(model, limits, start, end, n_samples, decision)
+        if quadrature_nodes is None:
+            return evaluate(model, limits, start, end, n_samples, decision)
+        return evaluate_quadrature(model, limits, start, end, quadrature_nodes, decision)
 
     return Problem(
         evaluate_candidate, jnp.asarray(lower), jnp.asarray(upper), batch_size, n_devices

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
-from hexjax import cli
+from hexjax import cli, mopso
 from hexjax.config import load_config
 from hexjax.jobs import plan
 from hexjax.runs import run_directory
@@ -136,3 +136,30 @@ def test_pick_is_the_least_equal_weight_sum_of_normalised_objectives():
     assert plan.pick_index(objectives, (1, 1, 1)) == 0
     assert plan.pick_index(objectives, (0, 0, 1)) == 1
     assert plan.pick_index(np.ones((3, 3)), (1, 1, 1)) == 0, "a degenerate front"
+
+
+def test_search_at_low_fidelity_is_reported_against_the_full_one(whole_run):
+    summary = json.loads((whole_run / "summary.json").read_text())
+    fidelity = summary["fidelity"]
+    assert fidelity["search"] == "low", "the default config searches at low fidelity"
+    # 4 nodes a span against 32 uniform samples, whose own error is ~1e-3.
+    for name, error in fidelity["largest_relative_error"].items():
+        assert error < 1e-2, f"{name}: low fidelity off by {error:.1e}"
+    assert fidelity["largest_relative_error"]["time_s"] < 1e-14, "t_6 is exact"
+    infeasible = len(fidelity["infeasible_at_full"])
+    assert summary["pareto_feasible"] + infeasible <= summary["pareto_size"], "counts"
+
+
+def test_a_pick_that_fails_its_recheck_gives_way_to_the_next_best(tiny_config):
+    config = load_config(tiny_config)
+    planning = plan.planning_problem(config)
+    lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
+    decisions = np.random.default_rng(0).uniform(lower, upper, (3, lower.size))
+    decisions[0, -6:] = 0.01  # a 60 ms motion: far beyond the servo limits
+    objectives = np.array([[0.06, 0.1, 1.0], [2.0, 0.2, 2.0], [3.0, 0.3, 3.0]])
+    front = mopso.Result(decisions, objectives, np.zeros(3), {}, 3, None)
+    capacity = plan.check_capacity(config.planner)
+    pick, rejected = plan.choose(planning, front, (1, 1, 1), config.planner.check_step, capacity)
+    assert rejected == [0], "the infeasible best member is rejected at the re-check"
+    assert pick.index == 1 and pick.feasible, "the next best feasible member is taken"
+    assert_array_equal(pick.decision, decisions[1])

@@ -173,3 +173,63 @@ def test_violation_is_the_sum_of_negative_margins():
     )
     assert_allclose(cv_direct, cv, rtol=1e-12, err_msg="evaluate's violation")
     assert_allclose(f, trajectory.objectives(motion, limits.pose.characteristic_length), rtol=1e-12)
+
+
+# Low fidelity (SPEC §8.1) against 1000 uniform samples: the largest errors measured on 600
+# random candidates (`benchmarks/bench_fidelity.py`) were 2.5e-5 (path length) and 1.3e-3
+# (mean |τ|, whose kinks where a τ_i crosses zero the quadrature does not resolve).
+FULL_SAMPLES = 1000
+LOW_NODES = 4
+LOW_RTOL = {"path_length": 1e-4, "mean_abs_torque_Nm": 5e-3}
+
+
+def test_quadrature_integrates_a_piecewise_polynomial_exactly():
+    _, start, end = thesis_case()
+    spline = trajectory.decode(random_decision(5), start, end)
+    t, w = (np.asarray(a) for a in trajectory.quadrature_times(spline, 3))
+    knots = np.asarray(trajectory.span_ends(spline))
+    # Degree 5 = 2·3 − 1, different on every span: Σ_j ∫ (t − t_j)^5 over span j.
+    span = np.searchsorted(knots, t, side="right") - 1
+    exact = np.sum(np.diff(knots) ** 6 / 6)
+    assert_allclose(np.sum(w * (t - knots[span]) ** 5), exact, rtol=1e-13, err_msg="∫ degree 5")
+    assert_allclose(np.sum(w), knots[-1], rtol=1e-14, err_msg="∫ 1 dt = t_6")
+
+
+@functools.partial(jax.jit, static_argnames=("n_samples", "n_nodes"))
+def _low_and_full(model, limits, start, end, decision, n_samples, n_nodes):
+    spline = trajectory.decode(decision, start, end)
+    ends = trajectory.span_ends(spline)
+    low = trajectory.motion_at(
+        model, spline, jnp.concatenate([ends, trajectory.quadrature_times(spline, n_nodes)[0]])
+    )
+    full = trajectory.evaluate_motion(model, spline, n_samples)
+    least = [
+        jnp.stack([jnp.min(m) for m in trajectory.margins(model, limits, motion)])
+        for motion in (low, full)
+    ]
+    f_low, _ = trajectory.evaluate_quadrature(model, limits, start, end, n_nodes, decision)
+    f_full, _ = trajectory.evaluate(model, limits, start, end, n_samples, decision)
+    return f_low, f_full, least[0], least[1]
+
+
+@pytest.mark.expensive  # ~60 s of compilation; `tests/test_plan.py` checks it at small size
+def test_low_fidelity_agrees_with_full_fidelity_on_random_candidates():
+    _, start, end = thesis_case()
+    model, limits = model_and_limits()
+    lower, upper = trajectory.decision_bounds((0.01, 1.0), (0.05, 0.3))  # fast: near limits
+    decisions = np.random.default_rng(7).uniform(lower, upper, (24, trajectory.N_DECISION))
+    f_low, f_full, least_low, least_full = (
+        np.asarray(a)
+        for a in jax.lax.map(
+            lambda d: _low_and_full(model, limits, start, end, d, FULL_SAMPLES, LOW_NODES),
+            jnp.asarray(decisions),
+        )
+    )
+    assert_allclose(f_low[:, 0], f_full[:, 0], rtol=1e-14, err_msg="t_6")
+    for i, name in enumerate(trajectory.OBJECTIVE_NAMES[1:], start=1):
+        assert_allclose(f_low[:, i], f_full[:, i], rtol=LOW_RTOL[name], err_msg=name)
+    assert np.all(least_full > 0), "random candidates of the thesis case are feasible"
+    signs = np.sign(least_low) == np.sign(least_full)
+    assert np.all(signs), f"constraint signs differ: {np.argwhere(~signs)}"
+    # The coarse grid sees no more than the fine one (up to its few instants off the grid).
+    assert np.all(least_low >= least_full - 1e-6), "a coarse extremum beyond the fine one"

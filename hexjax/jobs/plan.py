@@ -1,10 +1,13 @@
 """The optimal path planner job (SPEC §4–§5, thesis Chapter 3.2 and 5.1).
 
 `run` builds the planning problem of a config (`config.planner`), runs the whole-swarm
-MOPSO with a checkpoint of its state every ``checkpoint_every`` iterations, picks the
-"average best" member of the final repository (equal weights on objectives normalised over
-the repository, or the config's weights), re-samples the pick every ``check_step`` (1 ms)
-and re-checks it against every constraint in float64, and writes the run directory:
+MOPSO with a checkpoint of its state every ``checkpoint_every`` iterations (at low fidelity
+by default: quadrature on the knot spans, SPEC §8.1), re-evaluates the final repository at
+full fidelity (``n_samples``; a member that fails there is infeasible), picks the "average
+best" feasible member (equal weights on objectives normalised over them, or the config's
+weights), re-samples the pick every ``check_step`` (1 ms) and re-checks it against every
+constraint in float64 — the next best feasible member if it fails — and writes the run
+directory:
 
 - ``summary.json``: the pick's objectives, feasibility and least margins, the front size,
   evaluations, wall seconds;
@@ -51,7 +54,8 @@ TRAJECTORY_COLUMNS = (
 class Planning(NamedTuple):
     """A config's planning problem and what it is built from."""
 
-    problem: mopso.Problem
+    problem: mopso.Problem  # the search's, at the config's fidelity
+    exact: mopso.Problem  # at full fidelity (``n_samples``); ``problem`` when that is full
     model: Model
     limits: MotionLimits
     start: np.ndarray  # (6,) P_0, SI
@@ -139,55 +143,123 @@ def planning_problem(config: Config) -> Planning:
             raise UnreachablePoseError(f"planner.{name}: {err}") from None
     limits = convert.motion_limits(config)
     lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
-    problem = trajectory.problem(
-        model,
-        limits,
-        jnp.asarray(start),
-        jnp.asarray(end),
-        spec.n_samples,
-        lower,
-        upper,
-        spec.evaluation_batch,
-        n_devices=jax.device_count(),
-    )
-    return Planning(problem, model, limits, start, end)
+    args = (model, limits, jnp.asarray(start), jnp.asarray(end), spec.n_samples, lower, upper)
+    batch = dict(batch_size=spec.evaluation_batch, n_devices=jax.device_count())
+    exact = trajectory.problem(*args, **batch)
+    if spec.fidelity == "low":
+        problem = trajectory.problem(*args, **batch, quadrature_nodes=spec.quadrature_nodes)
+    else:
+        problem = exact
+    return Planning(problem, exact, model, limits, start, end)
 
 
-def pick_index(objectives: np.ndarray, weights) -> int:
-    """Row of the "average best" member: least weighted sum of min-max normalised objectives.
+def pick_order(objectives: np.ndarray, weights) -> np.ndarray:
+    """Rows from the "average best" member on: weighted sums of min-max normalised objectives,
+    ascending (ties in row order).
 
     Args:
       objectives: (k, m) objectives of the repository, k >= 1.
       weights: (m,) non-negative weights (the thesis: equal).
 
     Returns:
-      The row index.
+      (k,) row indices.
     """
     lowest, highest = objectives.min(axis=0), objectives.max(axis=0)
     spread = np.where(highest > lowest, highest - lowest, 1.0)
-    return int(np.argmin(((objectives - lowest) / spread) @ np.asarray(weights, float)))
+    return np.argsort(((objectives - lowest) / spread) @ np.asarray(weights, float), stable=True)
 
 
-@functools.partial(jax.jit, static_argnames="n_samples")
-def _recheck(model, limits, start, end, decision, n_samples):
-    motion = trajectory.evaluate_motion(model, trajectory.decode(decision, start, end), n_samples)
+def pick_index(objectives: np.ndarray, weights) -> int:
+    """Row of the "average best" member: the first of `pick_order`."""
+    return int(pick_order(objectives, weights)[0])
+
+
+_evaluate = jax.jit(mopso.evaluate)
+
+
+def exact_front(planning: Planning, front: mopso.Result) -> mopso.Result:
+    """The final repository with its objectives and violations at full fidelity.
+
+    The whole fixed-size repository goes through one program (its empty rows skipped), so
+    that every front size reuses it. A member the search found feasible may not be at full
+    fidelity: its violation says so.
+    """
+    repository = front.state.repository
+    points = _evaluate(planning.exact, repository.members.x, repository.valid)
+    valid = np.asarray(repository.valid)
+    return front._replace(F=np.asarray(points.f)[valid], CV=np.asarray(points.cv)[valid])
+
+
+def check_capacity(spec) -> int:
+    """Samples of the longest motion the bounds allow (six longest intervals), at check_step."""
+    return _check_count(trajectory.N_INTERVALS * spec.interval[1], spec.check_step)
+
+
+def _check_count(duration: float, step: float) -> int:
+    return math.ceil(round(duration / step, 9)) + 1
+
+
+@functools.partial(jax.jit, static_argnames="capacity")
+def _recheck(model, limits, start, end, decision, n_samples, capacity):
+    spline = trajectory.decode(decision, start, end)
+    motion = trajectory.motion_at(
+        model, spline, trajectory.padded_times(spline, n_samples, capacity)
+    )
     length = limits.pose.characteristic_length
-    return motion, trajectory.objectives(motion, length), trajectory.margins(model, limits, motion)
+    objectives = trajectory.objectives(motion, length, n_samples)
+    return motion, objectives, trajectory.margins(model, limits, motion)
 
 
 def recheck(
-    planning: Planning, decision: np.ndarray, step: float
+    planning: Planning, decision: np.ndarray, step: float, capacity: int
 ) -> tuple[Motion, np.ndarray, Margins]:
     """A decision's motion sampled at most ``step`` apart, its objectives and margins (numpy).
 
-    The samples are ``ceil(t_6 / step) + 1`` instants evenly spread over ``[0, t_6]``.
+    The samples are ``ceil(t_6 / step) + 1`` instants evenly spread over ``[0, t_6]``,
+    computed in one program of ``capacity`` samples (`check_capacity`) for every duration.
     """
     duration = float(np.sum(decision[-trajectory.N_INTERVALS :]))
-    n_samples = math.ceil(round(duration / step, 9)) + 1
-    out = _recheck(
-        planning.model, planning.limits, planning.start, planning.end, decision, n_samples
+    n_samples = _check_count(duration, step)
+    if n_samples > capacity:
+        raise ValueError(f"a {duration:g} s motion needs {n_samples} > {capacity} samples")
+    motion, objectives, margins = _recheck(
+        planning.model,
+        planning.limits,
+        planning.start,
+        planning.end,
+        decision,
+        n_samples,
+        capacity,
     )
-    return jax.tree.map(np.asarray, out)
+    counted = functools.partial(jax.tree.map, lambda a: np.asarray(a)[:n_samples])
+    return counted(motion), np.asarray(objectives), counted(margins)
+
+
+def choose(
+    planning: Planning, front: mopso.Result, weights, step: float, capacity: int
+) -> tuple[Pick, list[int]]:
+    """The pick: the "average best" feasible member that passes its re-check at ``step``.
+
+    Members feasible at full fidelity are re-checked in `pick_order` (normalised over them)
+    until one holds at every re-check sample; with none feasible, the average best of all.
+
+    Returns:
+      ``(pick, rejected)``: the `Pick` (infeasible when no candidate passed: the first one
+      tried) and the rows whose re-check failed before it, in order.
+    """
+    feasible = np.flatnonzero(front.CV <= 0)
+    rows = feasible if feasible.size else np.arange(front.F.shape[0])
+    candidates = rows[pick_order(front.F[rows], weights)]
+    if not feasible.size:
+        candidates = candidates[:1]
+    rejected, first = [], None
+    for index in candidates.tolist():
+        pick = Pick(index, front.X[index], *recheck(planning, front.X[index], step, capacity))
+        if pick.feasible:
+            return pick, rejected
+        rejected.append(index)
+        first = pick if first is None else first
+    return first, rejected
 
 
 def _save_checkpoint(path: Path, state: mopso.State, seed: int) -> None:
@@ -247,16 +319,40 @@ def run(
         state=state,
         **convert.mopso_params(spec.mopso),
     )
-    index = pick_index(front.F, spec.weights)
-    motion, objectives, margins = recheck(planning, front.X[index], spec.check_step)
-    pick = Pick(index, front.X[index], motion, objectives, margins)
+    search = front
+    if spec.fidelity == "low":
+        front = exact_front(planning, front)
+    pick, rejected = choose(planning, front, spec.weights, spec.check_step, check_capacity(spec))
     wall_s = time.perf_counter() - started
-    summary = _summary(front, pick, seed, wall_s, spec)
+    summary = _summary(front, search, pick, rejected, seed, wall_s, spec)
     _write_outputs(out, planning, front, pick, summary)
     return Plan(front, pick, seed, wall_s, summary)
 
 
-def _summary(front: mopso.Result, pick: Pick, seed: int, wall_s: float, spec) -> dict:
+def _fidelity_summary(front: mopso.Result, search: mopso.Result, spec) -> dict:
+    """How the search's objectives and feasibility compare with the full-fidelity ones."""
+    summary = {"search": spec.fidelity}
+    if spec.fidelity == "low":
+        error = np.abs(search.F - front.F) / np.abs(front.F)
+        summary |= {
+            "quadrature_nodes": spec.quadrature_nodes,
+            "largest_relative_error": dict(
+                zip(OBJECTIVE_NAMES, error.max(axis=0).tolist(), strict=True)
+            ),
+            "infeasible_at_full": np.flatnonzero((search.CV <= 0) & (front.CV > 0)).tolist(),
+        }
+    return summary
+
+
+def _summary(
+    front: mopso.Result,
+    search: mopso.Result,
+    pick: Pick,
+    rejected: list[int],
+    seed: int,
+    wall_s: float,
+    spec,
+) -> dict:
     return {
         "pick": {
             "objectives": dict(zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)),
@@ -266,6 +362,7 @@ def _summary(front: mopso.Result, pick: Pick, seed: int, wall_s: float, spec) ->
             "feasible": pick.feasible,
             "min_margins": pick.min_margins,
             "index": pick.index,
+            "rejected_at_check": rejected,
             "weights": list(spec.weights),
             "check_samples": int(pick.motion.t.shape[0]),
             "check_step_s": float(pick.motion.t[1] - pick.motion.t[0]),
@@ -273,6 +370,7 @@ def _summary(front: mopso.Result, pick: Pick, seed: int, wall_s: float, spec) ->
         },
         "pareto_size": int(front.F.shape[0]),
         "pareto_feasible": int(np.sum(front.CV <= 0)),
+        "fidelity": _fidelity_summary(front, search, spec),
         "evaluations": front.evaluations,
         "wall_s": wall_s,
         "seed": seed,
