@@ -4,7 +4,7 @@
 
 Random candidates of the thesis case (intervals drawn from ``--interval``, s: short ones come
 near the servo limits) are evaluated at ``--reference`` uniform samples and by each rule:
-Gauss–Legendre with k nodes a knot span (constraints at the nodes and the span ends, as
+Gauss–Legendre with k nodes a knot span (constraints at the nodes and the inner knots, as
 `hexjax.trajectory.evaluate_quadrature`) and uniform samples. Prints, per rule, the largest
 relative error of path length and mean |τ|, the candidates whose feasibility differs, and per
 constraint the largest amount by which the rule's least margin exceeds the reference's.
@@ -51,11 +51,9 @@ def main():
 
     def quadrature(decision, k):
         spline = trajectory.decode(decision, start, end)
-        ends = trajectory.span_ends(spline)
-        nodes, weights = trajectory.quadrature_times(spline, k)
-        motion = trajectory.motion_at(model, spline, jnp.concatenate([ends, nodes]))
-        weights = jnp.concatenate([jnp.zeros_like(ends), weights])
-        f = trajectory.quadrature_objectives(motion, weights, ends[-1], length)
+        t, weights = trajectory.low_fidelity_times(spline, k)
+        motion = trajectory.motion_at(model, spline, t)
+        f = trajectory.quadrature_objectives(motion, weights, spline.knots[-1], length)
         return f, least(motion)
 
     def run(rule, n):
@@ -68,7 +66,7 @@ def main():
         f"{args.candidates} candidates, intervals {args.interval} s, {feasible.sum()} feasible "
         f"at {args.reference} samples"
     )
-    rules = [("Gauss-Legendre", quadrature, k, 7 + 6 * k) for k in args.nodes]
+    rules = [("Gauss-Legendre", quadrature, k, 5 + 6 * k) for k in args.nodes]
     rules += [("uniform", uniform, n, n) for n in args.uniform]
     for label, rule, n, points in rules:
         f, m = run(rule, n)

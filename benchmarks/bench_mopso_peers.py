@@ -1,10 +1,10 @@
-"""Hypervolume of hexjax's MOPSO against pymoo's NSGA-II and MOPSO-CD at equal evaluations.
+"""Hypervolume of hexjax's MOPSO against pymoo's NSGA-II, MOPSO-CD and CMOPSO at equal
+evaluations.
 
-All three optimisers see the same JAX problem (pymoo and MOPSO-CD through one jitted, vmapped
-evaluation); pymoo supplies NSGA-II, the reference fronts and the hypervolume indicator
-(reference point 1.1 in every objective); MOPSO-CD (Raquel & Naval 2005) is
-`benchmarks/mopso_cd.py`, as pymoo has none. MOPSO's seconds include its one compilation per
-problem.
+All optimisers see the same JAX problem (pymoo's through one jitted, vmapped evaluation);
+pymoo 0.6.2 supplies NSGA-II, MOPSO-CD (`pymoo.algorithms.moo.mopso_cd`), CMOPSO
+(`pymoo.algorithms.moo.cmopso`), the reference fronts and the hypervolume indicator (reference
+point 1.1 in every objective). MOPSO's seconds include its one compilation per problem.
 
     python benchmarks/bench_mopso_peers.py [--particles 100] [--iterations 200] [--seeds 5]
         [--archive grid|crowding]
@@ -16,6 +16,8 @@ import time
 import jax
 import jax.numpy as jnp
 import numpy as np
+from pymoo.algorithms.moo.cmopso import CMOPSO
+from pymoo.algorithms.moo.mopso_cd import MOPSO_CD
 from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.core.problem import Problem as PymooProblem
 from pymoo.indicators.hv import HV
@@ -24,8 +26,6 @@ from pymoo.problems import get_problem
 from pymoo.util.ref_dirs import get_reference_directions
 
 jax.config.update("jax_enable_x64", True)
-
-import mopso_cd  # noqa: E402
 
 from hexjax import benchmark_problems as problems  # noqa: E402  (after x64 is on)
 from hexjax import mopso  # noqa: E402
@@ -80,21 +80,25 @@ def main():
     parser.add_argument("--archive", choices=mopso.ARCHIVES, default="grid", help="MOPSO archive")
     args = parser.parse_args()
 
+    peers = {"NSGA-II": NSGA2, "MOPSO-CD": MOPSO_CD, "CMOPSO": CMOPSO}
     print(
-        f"MOPSO ({args.archive} archive) and MOPSO-CD {args.particles} particles x "
-        f"{args.iterations} iterations, "
-        f"repository {args.repository}; NSGA-II population {args.particles}, same evaluations"
+        f"MOPSO ({args.archive} archive) {args.particles} particles x {args.iterations} "
+        f"iterations, repository {args.repository}; pymoo's {', '.join(peers)} population "
+        f"{args.particles}, same evaluations"
     )
+    names = ["MOPSO", *peers]
     print(
-        f"{'problem':8} {'evals':>7} {'front HV':>9} {'MOPSO HV':>17} {'NSGA-II HV':>17}"
-        f" {'MOPSO-CD HV':>17} {'MOPSO/best':>10} {'MOPSO s':>8} {'NSGA-II s':>9} {'CD s':>6}"
+        f"{'problem':8} {'evals':>7} {'front HV':>9}"
+        + "".join(f" {name + ' HV':>17}" for name in names)
+        + f" {'MOPSO/best':>10}"
+        + "".join(f" {name + ' s':>10}" for name in names)
     )
     for name, problem in PROBLEMS.items():
         front = reference_front(name)
         indicator = HV(ref_point=np.full(front.shape[1], 1.1))
         pymoo_problem = JaxProblem(problem, front.shape[1])
-        scores = {"mopso": [], "nsga2": [], "mopso_cd": []}
-        seconds = {"mopso": 0.0, "nsga2": 0.0, "mopso_cd": 0.0}
+        scores = {k: [] for k in names}
+        seconds = dict.fromkeys(names, 0.0)
         for seed in range(args.seeds):
             start = time.perf_counter()
             result = mopso.run(
@@ -105,38 +109,25 @@ def main():
                 args.iterations,
                 archive=args.archive,
             )
-            seconds["mopso"] += time.perf_counter() - start
-            scores["mopso"].append(indicator(result.F))
-
-            start = time.perf_counter()
-            nsga2 = minimize(
-                pymoo_problem,
-                NSGA2(pop_size=args.particles),
-                ("n_eval", result.evaluations),
-                seed=seed,
-            )
-            seconds["nsga2"] += time.perf_counter() - start
-            scores["nsga2"].append(indicator(nsga2.F))
-
-            start = time.perf_counter()
-            _, cd_front, _, _ = mopso_cd.run(
-                pymoo_problem.batch,
-                np.asarray(problem.lower),
-                np.asarray(problem.upper),
-                args.particles,
-                args.repository,
-                args.iterations,
-                seed,
-            )
-            seconds["mopso_cd"] += time.perf_counter() - start
-            scores["mopso_cd"].append(indicator(cd_front))
+            seconds["MOPSO"] += time.perf_counter() - start
+            scores["MOPSO"].append(indicator(result.F))
+            for peer, algorithm in peers.items():
+                start = time.perf_counter()
+                found = minimize(
+                    pymoo_problem,
+                    algorithm(pop_size=args.particles),
+                    ("n_eval", result.evaluations),
+                    seed=seed,
+                )
+                seconds[peer] += time.perf_counter() - start
+                scores[peer].append(indicator(found.F))
         means = {k: np.mean(s) for k, s in scores.items()}
-        ratio = means["mopso"] / max(means["nsga2"], means["mopso_cd"])
-        hv = {k: f"{np.mean(s):.4f} ± {np.std(s):.4f}" for k, s in scores.items()}
+        ratio = means["MOPSO"] / max(means[peer] for peer in peers)
         print(
-            f"{name:8} {result.evaluations:7d} {indicator(front):9.4f} {hv['mopso']:>17} "
-            f"{hv['nsga2']:>17} {hv['mopso_cd']:>17} {ratio:10.1%} {seconds['mopso']:8.1f} "
-            f"{seconds['nsga2']:9.1f} {seconds['mopso_cd']:6.1f}"
+            f"{name:8} {result.evaluations:7d} {indicator(front):9.4f}"
+            + "".join(f" {np.mean(scores[k]):8.4f} ± {np.std(scores[k]):.4f}" for k in names)
+            + f" {ratio:10.1%}"
+            + "".join(f" {seconds[k]:10.1f}" for k in names)
         )
 
 

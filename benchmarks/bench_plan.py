@@ -13,9 +13,11 @@
    and accelerations and the Lagrangian's derivatives by central finite differences, the
    torque from `J⁻ᵀ (d/dt ∂T/∂Ẋ − ∂T/∂X + ∂V/∂X)`. The loop checks the same constraints,
    the spherical-joint cones included. The two agree to finite-difference accuracy (printed).
-3. **Peers** (``--peers``): hypervolume of MOPSO's feasible front against pymoo's NSGA-II
-   and MOPSO-CD (`benchmarks/mopso_cd.py`) at equal evaluations on the hexapod problem, at a
-   smaller budget (``--peer-*``), and the share of each front that another's dominates.
+3. **Peers** (``--peers``): hypervolume of MOPSO's feasible front, polished and not, against
+   pymoo's NSGA-II, MOPSO-CD and CMOPSO at equal evaluations-equivalent on the hexapod
+   problem, at a smaller budget (``--peer-*``), every front re-evaluated at ``--samples``,
+   and the share of each front that another's dominates.
+4. **Gradient cost** (``--gradient-cost``): one polish gradient in low-fidelity evaluations.
 """
 
 import argparse
@@ -23,14 +25,13 @@ import time
 
 import jax
 import jax.numpy as jnp
-import mopso_cd
 import numpy as np
 from bench_kinematics import geometry_dict, numpy_ik, numpy_rotation
 from scipy.interpolate import BSpline as ScipyBSpline
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import mopso, trajectory, xla_cpu  # noqa: E402  (after x64 is on)
+from hexjax import mopso, polish, trajectory, xla_cpu  # noqa: E402  (after x64 is on)
 from hexjax.config import load_config  # noqa: E402
 from hexjax.geometry import (  # noqa: E402
     base_joints,
@@ -233,73 +234,133 @@ def time_run(planning, args):
     return np.diff([started] + stamps), np.diff(cpu), result
 
 
-def compare_with_peers(planning, args):
-    """Hypervolume of MOPSO's, NSGA-II's and MOPSO-CD's feasible fronts at equal evaluations.
+def compare_with_peers(planning, config, args):
+    """Hypervolume of MOPSO's front, polished and not, against pymoo's NSGA-II, MOPSO-CD and
+    CMOPSO at equal cost.
 
-    The fronts are normalised by the ideal and nadir points of their union; reference point
-    1.1 in every objective. pymoo's NSGA-II and MOPSO-CD see the same jitted evaluation,
-    NSGA-II with the constraint violation as its one inequality constraint (feasible where
-    ≤ 0), MOPSO-CD by constraint domination as hexjax's MOPSO.
+    Every optimiser sees the same jitted search evaluation (the config's fidelity); each peer
+    gets MOPSO's evaluations plus the polish's evaluations-equivalent. Every front is
+    re-evaluated at full fidelity (``--samples``) and only its feasible members count; the
+    fronts are normalised by the ideal and nadir points of their union, reference point 1.1
+    in every objective. The peers get the constraint violation as their one inequality
+    constraint (pymoo's MOPSO-CD and CMOPSO do not use it: their infeasible members drop out
+    at the re-evaluation).
     """
+    from pymoo.algorithms.moo.cmopso import CMOPSO
+    from pymoo.algorithms.moo.mopso_cd import MOPSO_CD
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem as PymooProblem
     from pymoo.indicators.hv import HV
     from pymoo.optimize import minimize
 
-    jitted = jitted_evaluation(planning.problem)
-    evaluate = lambda x: tuple(np.asarray(a) for a in jitted(jnp.asarray(x)))
+    search, exact = (jitted_evaluation(p) for p in (planning.problem, planning.exact))
     lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
+
+    def numpy(evaluate, x):
+        return tuple(np.asarray(a) for a in evaluate(jnp.asarray(x)))
 
     class Hexapod(PymooProblem):
         def __init__(self):
             super().__init__(n_var=lower.size, n_obj=3, n_ieq_constr=1, xl=lower, xu=upper)
 
         def _evaluate(self, x, out, *args, **kwargs):
-            f, cv = evaluate(x)
+            f, cv = numpy(search, x)
             out["F"], out["G"] = f, cv[:, None]
 
-    fronts = {"MOPSO": [], "NSGA-II": [], "MOPSO-CD": []}
+    def feasible_front(x):
+        if x is None or not len(x):
+            return np.zeros((0, 3))
+        f, cv = numpy(exact, np.atleast_2d(x))
+        return f[cv <= 0]
+
+    peers = {"NSGA-II": NSGA2, "MOPSO-CD": MOPSO_CD, "CMOPSO": CMOPSO}
+    fronts = {name: [] for name in ("MOPSO", "MOPSO polished", *peers)}
+    spec = config.planner
+    budgets = []
     for seed in range(args.peer_seeds):
         result = mopso.run(
             planning.problem,
             jax.random.key(seed),
             args.peer_particles,
-            100,
+            spec.n_repository,
             args.peer_iterations,
             **args.mopso,
         )
-        fronts["MOPSO"].append(result.F[result.CV <= 0])
-        nsga2 = minimize(
-            Hexapod(),
-            NSGA2(pop_size=args.peer_particles),
-            ("n_eval", result.evaluations),
-            seed=seed,
-        )
-        found = nsga2.F is not None  # pymoo gives no front when nothing is feasible
-        fronts["NSGA-II"].append(nsga2.F[nsga2.G[:, 0] <= 0] if found else np.zeros((0, 3)))
-        _, f, cv, _ = mopso_cd.run(
-            evaluate, lower, upper, args.peer_particles, 100, args.peer_iterations, seed
-        )
-        fronts["MOPSO-CD"].append(f[cv <= 0])
+        front = plan.exact_front(planning, result) if spec.fidelity == "low" else result
+        fronts["MOPSO"].append(front.F[front.CV <= 0])
+        polished, cost = plan.polish_front(planning, front, spec)
+        fronts["MOPSO polished"].append(polished.F[polished.CV <= 0])
+        budgets.append(result.evaluations + int(cost["evaluations_equivalent"]))
+        for name, algorithm in peers.items():
+            found = minimize(
+                Hexapod(),
+                algorithm(pop_size=args.peer_particles),
+                ("n_eval", budgets[-1]),
+                seed=seed,
+            )
+            fronts[name].append(feasible_front(found.X))
     union = np.concatenate([f for runs in fronts.values() for f in runs])
     ideal, nadir = union.min(axis=0), union.max(axis=0)
     indicator = HV(ref_point=np.full(3, 1.1))
     print(
-        f"hexapod problem, {args.peer_particles} x {args.peer_iterations}, "
-        f"{args.samples} samples, {result.evaluations} evaluations, seeds 0-{args.peer_seeds - 1}:"
+        f"hexapod problem, {args.peer_particles} x {args.peer_iterations}, search at "
+        f"{spec.fidelity} fidelity, fronts at {args.samples} samples, budgets {budgets} "
+        f"evaluations-equivalent, seeds 0-{args.peer_seeds - 1}:"
     )
+    means = {}
     for name, runs in fronts.items():
         hv = [indicator((f - ideal) / (nadir - ideal)) if len(f) else 0.0 for f in runs]
+        means[name] = np.mean(hv)
         sizes = [len(f) for f in runs]
-        print(f"  {name:8s} HV {np.mean(hv):.4f} ± {np.std(hv):.4f}, feasible front sizes {sizes}")
+        print(f"  {name:15s} HV {np.mean(hv):.4f} ± {np.std(hv):.4f}, feasible front sizes {sizes}")
+    best = max(means[name] for name in peers)
+    print(f"  polished / best peer: {means['MOPSO polished'] / best:.1%}")
     print("  share of a front dominated by another's, same seed, mean over seeds (row by column):")
-    print("  " + " " * 9 + "".join(f"{name:>10s}" for name in fronts))
+    print("  " + " " * 16 + "".join(f"{name:>16s}" for name in fronts))
     for name, runs in fronts.items():
         shares = [
             np.mean([dominated_share(b, a) for a, b in zip(runs, others, strict=True)])
             for others in fronts.values()
         ]
-        print(f"  {name:9s}" + "".join(f"{share:10.0%}" for share in shares))
+        print(f"  {name:16s}" + "".join(f"{share:16.0%}" for share in shares))
+
+
+def gradient_cost(planning, config, n_members=100, steps=20):
+    """Seconds of one polish gradient over one low-fidelity evaluation, per member (the
+    polish's k in evaluations-equivalent: `hexjax.jobs.plan.GRADIENT_EVALUATIONS`)."""
+    spec = config.planner
+    problem = planning.problem
+    x = jax.random.uniform(
+        jax.random.key(1),
+        (n_members, problem.lower.size),
+        minval=problem.lower,
+        maxval=problem.upper,
+    )
+    evaluate = jax.jit(lambda x: mopso.evaluate(problem, x, batch_size=n_members))
+    f = np.asarray(evaluate(x).f)
+    settings = polish.Settings(spec.polish_learning_rate, **plan.POLISH_SETTINGS)
+    args = (planning.model, planning.limits, planning.start, planning.end, problem.lower)
+    args += (problem.upper, x, f, settings, plan.POLISH_REQUIRED)
+
+    def polish_members():
+        return plan._polish_members(*args, n_nodes=spec.quadrature_nodes, steps=steps)
+
+    def evaluations():
+        for _ in range(steps):
+            jax.block_until_ready(evaluate(x))
+
+    jax.block_until_ready(polish_members())
+    seconds = {"polish": [], "evaluations": []}
+    for _ in range(3):
+        for name, work in (("polish", polish_members), ("evaluations", evaluations)):
+            t0 = time.perf_counter()
+            jax.block_until_ready(work())
+            seconds[name].append(time.perf_counter() - t0)
+    ratio = np.array(seconds["polish"]) / np.array(seconds["evaluations"])
+    print(
+        f"polish of {n_members} members x {steps} steps against {steps} evaluations of them "
+        f"(one device): one gradient = {np.round(ratio, 2).tolist()} evaluations by round"
+    )
 
 
 def dominated_share(dominating: np.ndarray, front: np.ndarray) -> float:
@@ -319,12 +380,15 @@ def main():
     parser.add_argument("--chunk", type=int, default=10)
     parser.add_argument("--numpy-candidates", type=int, default=1)
     parser.add_argument(
-        "--peers", action="store_true", help="also compare HV with NSGA-II and MOPSO-CD"
+        "--peers", action="store_true", help="also compare HV with NSGA-II, MOPSO-CD, CMOPSO"
     )
     parser.add_argument("--peer-particles", type=int, default=40)
     parser.add_argument("--peer-iterations", type=int, default=40)
-    parser.add_argument("--peer-seeds", type=int, default=3)
+    parser.add_argument("--peer-seeds", type=int, default=5)
     parser.add_argument("--skip-run", action="store_true", help="skip parts 1 and 2")
+    parser.add_argument(
+        "--gradient-cost", action="store_true", help="one polish gradient in evaluations"
+    )
     parser.add_argument(
         "--single-device", action="store_true", help="one CPU device, not one per core"
     )
@@ -349,8 +413,10 @@ def main():
         f"{args.samples} samples a trajectory, MOPSO archive {args.mopso['archive']}"
     )
 
+    if args.gradient_cost:
+        gradient_cost(planning, config)
     if args.peers:
-        compare_with_peers(planning, args)
+        compare_with_peers(planning, config, args)
     if args.skip_run:
         return
     chunks, cpu, result = time_run(planning, args)

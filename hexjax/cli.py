@@ -167,6 +167,7 @@ def cmd_plan(args) -> int:
             target_mm_deg=args.target,
             n_particles=args.particles,
             n_iterations=args.iterations,
+            polish=False if args.no_polish else None,
         )
     plan.planning_problem(config)  # an unreachable target fails here, before the run
     spec = config.planner
@@ -204,6 +205,8 @@ def cmd_plan(args) -> int:
     table.add_row("wall [s]", f"{summary['wall_s']:.1f}")
     console.print(table)
     console.print(f"wrote {out}")
+    if rejected := summary["pick"]["rejected_at_check"]:
+        console.print(f"members {rejected} failed the 1 kHz re-check: the next best was taken")
     if not summary["pick"]["feasible"]:
         console.print("[yellow]the pick is not feasible at the re-check step[/yellow]")
         return EXIT_UNMET
@@ -494,6 +497,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pl.add_argument("--particles", type=_count, default=None, help="swarm size (default: config)")
     pl.add_argument("--iterations", type=_count, default=None, help="iterations (default: config)")
+    pl.add_argument(
+        "--no-polish", action="store_true", help="no gradient polish of the front (config: on)"
+    )
     pl.add_argument(
         "--resume", default=None, metavar="DIR", help="continue the run in DIR from its checkpoint"
     )

@@ -236,6 +236,10 @@ class PlannerSpec(Section):
     # (the final repository re-evaluated at n_samples), or "full", n_samples throughout.
     fidelity: Literal["low", "full"] = "low"
     quadrature_nodes: int = Field(4, ge=1, le=64)  # low fidelity: nodes per knot span
+    # Gradient polish of the front after the swarm (SPEC §8.2, `hexjax.polish`).
+    polish: bool = True
+    polish_steps: int = Field(20, ge=1)  # adam steps per front member
+    polish_learning_rate: float = Field(0.01, gt=0)  # in decision units (intervals: s)
     evaluation_batch: int = Field(1, ge=1)  # candidates evaluated together (mopso.Problem)
     check_step: float = quantity("time", 1e-3, gt=0)  # re-check step of the pick (Table 5-2)
     weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 1.0)  # pick (t, L, τ)

@@ -380,6 +380,7 @@ def run(
     callback: Callable[[int, State], None] | None = None,
     chunk: int = 10,
     state: State | None = None,
+    programs: Callable | None = None,
     **params,
 ) -> Result:
     """Runs MOPSO for ``n_iterations`` iterations, ``chunk`` iterations per device call.
@@ -398,17 +399,26 @@ def run(
         chunk, e.g. to report progress or save ``jax.tree.map(np.asarray, state)``.
       chunk: iterations per device call.
       state: a state from a previous run or callback (numpy arrays are fine), to resume.
+      programs: runs the two programs as ``programs(name, fn, *args)`` (returning
+        ``fn(*args)``), e.g. through a `hexjax.program_cache.ProgramCache` that adds the
+        problem's key to the name; None: `jax.jit`.
       **params: `Params` fields other than ``n_iterations``.
 
     Returns:
       The final repository and diagnostics; see `Result`.
     """
     params = Params(n_iterations=n_iterations, **params)
+    call = programs or (lambda name, fn, *args: fn(*args))
     if state is None:
-        state = _init(problem, key, Sizes(n_particles, n_repository), params)
+        sizes = Sizes(n_particles, n_repository)
+        if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+            key = jax.random.key_data(key)
+        start = lambda problem, key, params: _init(problem, key, sizes, params)
+        state = call(f"mopso.init {sizes}", start, problem, key, params)
+    iterations = lambda problem, params, state: _run_chunk(problem, params, state, chunk)
     chunks = [History(np.zeros(0, np.int32), np.zeros(0))]
     while (done := int(state.iteration)) < n_iterations:
-        state, history = _run_chunk(problem, params, state, chunk)
+        state, history = call(f"mopso.chunk {chunk}", iterations, problem, params, state)
         n_run = n_iterations - done
         chunks.append(History(*[np.asarray(h)[:n_run] for h in history]))
         if callback is not None:

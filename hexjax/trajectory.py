@@ -160,6 +160,18 @@ def quadrature_times(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Arra
     return t, (half * weights[None, :]).ravel()
 
 
+def low_fidelity_times(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Array]:
+    """The instants of `evaluate_quadrature`: the inner knots, then the `quadrature_times`.
+
+    Returns:
+      ``(t, w)``, each (n_spans − 1 + n_spans · n_nodes,): instants and quadrature weights
+      (0 at the knots), s.
+    """
+    inner = span_ends(spline)[1:-1]
+    nodes, weights = quadrature_times(spline, n_nodes)
+    return jnp.concatenate([inner, nodes]), jnp.concatenate([jnp.zeros_like(inner), weights])
+
+
 def span_ends(spline: BSpline) -> jax.Array:
     """(n_spans + 1,) the distinct knots ``0, t_1, …, t_6``, s."""
     return spline.knots[spline.degree : spline.ctrl.shape[0] + 1]
@@ -295,9 +307,14 @@ def margins(model: Model, limits: MotionLimits, motion: Motion) -> Margins:
     )
 
 
-def constraint_violation(margins: Margins) -> jax.Array:
-    """() total violation: ``Σ max(0, −margin)`` over every constraint and sample."""
-    return sum(jnp.sum(jnp.maximum(-m, 0.0)) for m in margins)
+def constraint_violation(margins: Margins, required: Margins | None = None) -> jax.Array:
+    """() total violation: ``Σ max(0, −margin)`` over every constraint and sample.
+
+    ``required``: () least margin of each constraint (default 0), as ``Σ max(0, r − margin)``.
+    """
+    if required is None:
+        return sum(jnp.sum(jnp.maximum(-m, 0.0)) for m in margins)
+    return sum(jnp.sum(jnp.maximum(r - m, 0.0)) for m, r in zip(margins, required, strict=True))
 
 
 def evaluate(
@@ -332,28 +349,31 @@ def evaluate_quadrature(
     end: jax.Array,
     n_nodes: int,
     decision: jax.Array,
+    required: Margins | None = None,
 ) -> tuple[jax.Array, jax.Array]:
     """Objectives and constraint violation of one candidate at low fidelity (SPEC §8.1).
 
     The integral objectives by Gauss–Legendre quadrature with ``n_nodes`` nodes on each knot
-    span (`quadrature_objectives`), the constraints at those nodes and at the span ends: a
-    few dozen instants instead of `evaluate`'s uniform samples.
+    span (`quadrature_objectives`), the constraints at those nodes and at the inner knots
+    ``t_1 … t_5``: a few dozen instants instead of `evaluate`'s uniform samples. The start
+    and end, at rest at ``P_0`` and ``P_e``, are the same for every candidate and left to the
+    full-fidelity evaluation (they also hold the zero speeds, where ∇|ṗ| is undefined).
 
     Args:
       model, limits, start, end, decision: as `evaluate`.
       n_nodes: Gauss–Legendre nodes per knot span (static).
+      required: least margins (`constraint_violation`); default 0.
 
     Returns:
-      ``(f (3,), cv ())``, as `evaluate`; cv sums over the rule's instants.
+      ``(f (3,), cv ())``, as `evaluate`; cv sums over the rule's instants. Differentiable in
+      ``decision``.
     """
     spline = decode(decision, start, end)
-    ends = span_ends(spline)
-    nodes, weights = quadrature_times(spline, n_nodes)
-    motion = motion_at(model, spline, jnp.concatenate([ends, nodes]))
-    weights = jnp.concatenate([jnp.zeros_like(ends), weights])
+    t, weights = low_fidelity_times(spline, n_nodes)
+    motion = motion_at(model, spline, t)
     length = limits.pose.characteristic_length
-    f = quadrature_objectives(motion, weights, ends[-1], length)
-    return f, constraint_violation(margins(model, limits, motion))
+    f = quadrature_objectives(motion, weights, spline.knots[-1], length)
+    return f, constraint_violation(margins(model, limits, motion), required)
 
 
 def problem(

@@ -22,9 +22,16 @@ from .helpers import DEFAULT_CONFIG
 GOLDEN = Path(__file__).resolve().parent / "golden"
 RTOL = 1e-9
 ATOL = 1e-12  # numbers that are zero up to rounding
-# Recorded before the low-fidelity search: the search at full fidelity reproduces it.
+# Recorded before the low-fidelity search and the polish: the search at full fidelity, without
+# polish, reproduces it.
 TINY_PLANNER = dict(
-    n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2, fidelity="full"
+    n_particles=8,
+    n_repository=8,
+    n_iterations=4,
+    n_samples=32,
+    checkpoint_every=2,
+    fidelity="full",
+    polish=False,
 )
 # Seconds and other figures of the machine, not of the computation.
 UNRECORDED = {"wall_s", "compile_s", "run_s"}

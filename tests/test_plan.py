@@ -14,7 +14,9 @@ from hexjax.jobs import plan
 from hexjax.runs import run_directory
 from tests.helpers import DEFAULT_CONFIG
 
-TINY_PLANNER = dict(n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2)
+TINY_PLANNER = dict(
+    n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2, polish=False
+)  # the polish's gradient program takes minutes to compile: see the expensive test
 FILES = (
     "config.yaml",
     "manifest.json",
@@ -163,3 +165,50 @@ def test_a_pick_that_fails_its_recheck_gives_way_to_the_next_best(tiny_config):
     assert rejected == [0], "the infeasible best member is rejected at the re-check"
     assert pick.index == 1 and pick.feasible, "the next best feasible member is taken"
     assert_array_equal(pick.decision, decisions[1])
+
+
+@pytest.mark.expensive  # minutes to compile the polish's gradient; cheap: the two tests below
+def test_polished_pick_dominates_or_equals_the_no_polish_pick(tiny_config, tmp_path):
+    data = yaml.safe_load(tiny_config.read_text())
+    data["planner"]["polish"] = True
+    config = tmp_path / "polish.yaml"
+    config.write_text(yaml.safe_dump(data))
+    runs = {"polish": tmp_path / "polish", "no-polish": tmp_path / "no-polish"}
+    assert cli.main(["plan", "--config", str(config), "--out", str(runs["polish"])]) == 0
+    argv = ["plan", "--config", str(config), "--out", str(runs["no-polish"]), "--no-polish"]
+    assert cli.main(argv) == 0
+    summary = json.loads((runs["polish"] / "summary.json").read_text())
+    without = json.loads((runs["no-polish"] / "summary.json").read_text())
+    polished = summary["polish"]
+    assert 0 <= polished["accepted"] <= polished["members"]
+    pick, unpolished = summary["pick"]["objectives"], polished["unpolished_pick"]
+    assert summary["pick"]["feasible"], "the pick holds at 1 kHz"
+    assert all(pick[k] <= unpolished[k] for k in pick), f"{pick} against {unpolished}"
+    assert without["pick"]["objectives"] == unpolished, "the unpolished pick is --no-polish's"
+
+
+def _front(decisions, objectives):
+    return mopso.Result(decisions, objectives, np.zeros(len(decisions)), {}, 0, None)
+
+
+def test_the_polished_pick_is_never_worse_than_the_unpolished_one_at_the_recheck(tiny_config):
+    config = load_config(tiny_config)
+    spec, planning = config.planner, plan.planning_problem(config)
+    capacity = plan.check_capacity(spec)
+    lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
+    fast, slow = np.random.default_rng(1).uniform(lower, upper, (2, lower.size))
+    fast[-6:], slow[-6:] = 0.1, 0.9  # 0.6 s and 5.4 s motions
+    unpolished = plan.Pick(0, fast, *plan.recheck(planning, fast, spec.check_step, capacity))
+    assert unpolished.feasible
+    f_fast = unpolished.objectives
+    claimed = f_fast - 1.0  # the slow member claims to dominate: its re-check says otherwise
+    front = _front(np.stack([slow, fast]), np.stack([claimed, f_fast]))
+    args = (unpolished, f_fast, spec.weights, spec.check_step, capacity)
+    pick, rejected, _ = plan.choose_polished(planning, front, *args)
+    assert rejected == [0], "the slow member fails the comparison at the re-check"
+    assert pick.index == 1 and np.all(pick.objectives <= unpolished.objectives)
+
+    pick, rejected, kept = plan.choose_polished(planning, _front(slow[None], claimed[None]), *args)
+    assert rejected == [0] and pick.index == 1, "the unpolished pick stays, appended"
+    assert_array_equal(kept.X[pick.index], fast)
+    assert_array_equal(pick.objectives, unpolished.objectives)

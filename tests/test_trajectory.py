@@ -198,10 +198,7 @@ def test_quadrature_integrates_a_piecewise_polynomial_exactly():
 @functools.partial(jax.jit, static_argnames=("n_samples", "n_nodes"))
 def _low_and_full(model, limits, start, end, decision, n_samples, n_nodes):
     spline = trajectory.decode(decision, start, end)
-    ends = trajectory.span_ends(spline)
-    low = trajectory.motion_at(
-        model, spline, jnp.concatenate([ends, trajectory.quadrature_times(spline, n_nodes)[0]])
-    )
+    low = trajectory.motion_at(model, spline, trajectory.low_fidelity_times(spline, n_nodes)[0])
     full = trajectory.evaluate_motion(model, spline, n_samples)
     least = [
         jnp.stack([jnp.min(m) for m in trajectory.margins(model, limits, motion)])

@@ -31,7 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import mopso, plots, trajectory
+from hexjax import archive, mopso, plots, polish, program_cache, trajectory
 from hexjax.config import Config, with_overlay
 from hexjax.dynamics import Model
 from hexjax.errors import UnreachablePoseError
@@ -60,6 +60,7 @@ class Planning(NamedTuple):
     limits: MotionLimits
     start: np.ndarray  # (6,) P_0, SI
     end: np.ndarray  # (6,) P_e, SI
+    key: str  # digest of all the problems' functions close over (`hexjax.program_cache`)
 
 
 class Pick(NamedTuple):
@@ -106,8 +107,9 @@ def with_overrides(
     target_mm_deg=None,
     n_particles: int | None = None,
     n_iterations: int | None = None,
+    polish: bool | None = None,
 ) -> Config:
-    """``config`` with another target pose (mm, deg) or budget in its planner section.
+    """``config`` with another target pose (mm, deg), budget or polish in its planner section.
 
     Raises:
       ConfigError: naming the planner field and its allowed range (e.g. ``n_particles``).
@@ -120,6 +122,8 @@ def with_overrides(
         updates["n_particles"] = n_particles
     if n_iterations is not None:
         updates["n_iterations"] = n_iterations
+    if polish is not None:
+        updates["polish"] = polish
     return with_overlay(config, {"planner": updates} if updates else {})
 
 
@@ -145,12 +149,20 @@ def planning_problem(config: Config) -> Planning:
     lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
     args = (model, limits, jnp.asarray(start), jnp.asarray(end), spec.n_samples, lower, upper)
     batch = dict(batch_size=spec.evaluation_batch, n_devices=jax.device_count())
+    nodes = spec.quadrature_nodes if spec.fidelity == "low" else None
     exact = trajectory.problem(*args, **batch)
-    if spec.fidelity == "low":
-        problem = trajectory.problem(*args, **batch, quadrature_nodes=spec.quadrature_nodes)
-    else:
-        problem = exact
-    return Planning(problem, exact, model, limits, start, end)
+    problem = exact if nodes is None else trajectory.problem(*args, **batch, quadrature_nodes=nodes)
+    key = program_cache.digest(args, batch, nodes)
+    return Planning(problem, exact, model, limits, start, end, key)
+
+
+def _programs(planning: Planning) -> Callable:
+    """``call(name, fn, *args) -> fn(*args)`` for ``planning``'s programs: through the
+    `hexjax.program_cache` when the compilation cache is on, else directly (``fn`` jitted)."""
+    cache = program_cache.default()
+    if cache is None:
+        return lambda name, fn, *args: fn(*args)
+    return lambda name, fn, *args: cache(program_cache.digest(planning.key, name), fn, *args)
 
 
 def pick_order(objectives: np.ndarray, weights) -> np.ndarray:
@@ -185,7 +197,9 @@ def exact_front(planning: Planning, front: mopso.Result) -> mopso.Result:
     fidelity: its violation says so.
     """
     repository = front.state.repository
-    points = _evaluate(planning.exact, repository.members.x, repository.valid)
+    points = _programs(planning)(
+        "exact", _evaluate, planning.exact, repository.members.x, repository.valid
+    )
     valid = np.asarray(repository.valid)
     return front._replace(F=np.asarray(points.f)[valid], CV=np.asarray(points.cv)[valid])
 
@@ -222,14 +236,15 @@ def recheck(
     n_samples = _check_count(duration, step)
     if n_samples > capacity:
         raise ValueError(f"a {duration:g} s motion needs {n_samples} > {capacity} samples")
-    motion, objectives, margins = _recheck(
+    motion, objectives, margins = _programs(planning)(
+        f"recheck {capacity}",
+        functools.partial(_recheck, capacity=capacity),
         planning.model,
         planning.limits,
         planning.start,
         planning.end,
         decision,
         n_samples,
-        capacity,
     )
     counted = functools.partial(jax.tree.map, lambda a: np.asarray(a)[:n_samples])
     return counted(motion), np.asarray(objectives), counted(margins)
@@ -260,6 +275,136 @@ def choose(
         rejected.append(index)
         first = pick if first is None else first
     return first, rejected
+
+
+# Least margins the polish keeps at low fidelity: of speed, acceleration and torque, the
+# quadrature's instants saw up to 0.008, 0.047 and 0.025 more than 1000 samples
+# (`benchmarks/bench_fidelity.py --interval 0.05 0.25`); the pose margins agreed.
+POLISH_REQUIRED = Margins(0.0, 0.0, 0.0, 0.0, 0.0, 0.05, 0.05, 0.05)
+POLISH_SETTINGS = dict(penalty=100.0, temperature=0.01)  # ρ on the violation, smooth max's T
+# The polish's cost in low-fidelity evaluations: one gradient (a front's worth vmapped on one
+# device: 5.55, 4.51 and 14.98 by round on a loaded 2-core CPU, `benchmarks/bench_plan.py
+# --gradient-cost`) and one full-fidelity evaluation of its result (6.0 against 0.36–0.46 ms a
+# candidate on 2 devices).
+GRADIENT_EVALUATIONS = 5.5
+FULL_EVALUATIONS = 15.0
+
+
+@functools.partial(jax.jit, static_argnames=("n_nodes", "steps"))
+def _polish_members(
+    model, limits, start, end, lower, upper, x, f, settings, required, n_nodes, steps
+):
+    """Every row of ``x (k, d)`` (objectives ``f (k, m)``) polished; see `hexjax.polish`."""
+    lowest = jnp.min(f, axis=0)
+    spread = jnp.maximum(jnp.max(f, axis=0) - lowest, 1e-12)
+
+    def evaluate(y):
+        return trajectory.evaluate_quadrature(model, limits, start, end, n_nodes, y, required)
+
+    def one(x, f):
+        return polish.polish(evaluate, x, f, lower, upper, lowest, spread, settings, steps)
+
+    return jax.vmap(one)(x, f)
+
+
+def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.Result, dict]:
+    """The front after every feasible member's gradient polish, at full fidelity.
+
+    Each feasible member descends its Chebyshev scalarisation at low fidelity
+    (`hexjax.polish`, ``polish_steps`` steps), the result is evaluated at full fidelity and
+    replaces the member if it is feasible there and dominates or equals it; the members
+    then re-enter by dominance (the dominated ones leave).
+
+    Returns:
+      ``(front, summary)``: the polished front (the same arrays' layout as ``front``) and the
+      polish's counts and cost.
+    """
+    feasible = front.CV <= 0
+    if not feasible.any():
+        return front, {"members": 0, "accepted": 0, "evaluations_equivalent": 0.0}
+    capacity = front.state.repository.valid.shape[0]
+    rows = np.flatnonzero(feasible)
+    x = np.zeros((capacity, front.X.shape[1]))
+    f = np.tile(front.F[rows[0]], (capacity, 1))  # padding, inside the front's range
+    x[: rows.size], f[: rows.size] = front.X[rows], front.F[rows]
+    x[rows.size :] = front.X[rows[0]]
+    settings = polish.Settings(spec.polish_learning_rate, **POLISH_SETTINGS)
+    steps, nodes = spec.polish_steps, spec.quadrature_nodes
+    programs = _programs(planning)
+    polished, _ = programs(
+        f"polish {nodes} {steps}",
+        functools.partial(_polish_members, n_nodes=nodes, steps=steps),
+        planning.model,
+        planning.limits,
+        planning.start,
+        planning.end,
+        planning.problem.lower,
+        planning.problem.upper,
+        x,
+        f,
+        settings,
+        POLISH_REQUIRED,
+    )
+    active = np.arange(capacity) < rows.size
+    points = programs("exact", _evaluate, planning.exact, polished, active)
+    y, f_y, cv_y = (np.asarray(a)[: rows.size] for a in (polished, points.f, points.cv))
+    accepted = (cv_y <= 0) & np.all(f_y <= front.F[rows], axis=1)
+    X, F, CV = front.X.copy(), front.F.copy(), front.CV.copy()
+    X[rows[accepted]], F[rows[accepted]], CV[rows[accepted]] = (
+        y[accepted],
+        f_y[accepted],
+        cv_y[accepted],
+    )
+    keep = np.asarray(_nondominated(jnp.asarray(F), jnp.asarray(CV)))
+    summary = {
+        "members": int(rows.size),
+        "accepted": int(accepted.sum()),
+        "steps": steps,
+        "evaluations_equivalent": rows.size * (steps * GRADIENT_EVALUATIONS + FULL_EVALUATIONS),
+    }
+    return front._replace(X=X[keep], F=F[keep], CV=CV[keep]), summary
+
+
+_nondominated = jax.jit(archive.nondominated_mask)
+
+
+def choose_polished(
+    planning: Planning,
+    front: mopso.Result,
+    unpolished: Pick,
+    unpolished_f: np.ndarray,
+    weights,
+    step: float,
+    capacity: int,
+) -> tuple[Pick, list[int], mopso.Result]:
+    """The pick of the polished front, never worse than the unpolished pick at 1 kHz.
+
+    The feasible members whose objectives dominate or equal the unpolished pick's
+    (``unpolished_f``, full fidelity) are re-checked in `pick_order`; the first that is
+    feasible at the re-check with objectives there dominating or equal to the unpolished
+    pick's wins. With none, the unpolished pick stays (its row appended to ``front`` if the
+    polish replaced it).
+
+    Returns:
+      ``(pick, rejected, front)``: as `choose`, and the front, of which ``pick.index`` is a
+      row.
+    """
+    better = np.flatnonzero((front.CV <= 0) & np.all(front.F <= unpolished_f, axis=1))
+    rejected = []
+    for index in better[pick_order(front.F[better], weights)].tolist() if better.size else []:
+        pick = Pick(index, front.X[index], *recheck(planning, front.X[index], step, capacity))
+        if pick.feasible and np.all(pick.objectives <= unpolished.objectives):
+            return pick, rejected, front
+        rejected.append(index)
+    same = np.flatnonzero(np.all(front.X == unpolished.decision, axis=1))
+    if not same.size:
+        front = front._replace(
+            X=np.vstack([front.X, unpolished.decision]),
+            F=np.vstack([front.F, unpolished_f]),
+            CV=np.append(front.CV, 0.0),
+        )
+        same = [front.X.shape[0] - 1]
+    return unpolished._replace(index=int(same[0])), rejected, front
 
 
 def _save_checkpoint(path: Path, state: mopso.State, seed: int) -> None:
@@ -317,14 +462,30 @@ def run(
         callback=on_chunk,
         chunk=spec.checkpoint_every,
         state=state,
+        programs=_programs(planning),
         **convert.mopso_params(spec.mopso),
     )
     search = front
     if spec.fidelity == "low":
         front = exact_front(planning, front)
-    pick, rejected = choose(planning, front, spec.weights, spec.check_step, check_capacity(spec))
+    capacity = check_capacity(spec)
+    pick, rejected = choose(planning, front, spec.weights, spec.check_step, capacity)
+    polished = None
+    if spec.polish:
+        unpolished_f = front.F[pick.index]
+        fidelity = _fidelity_summary(front, search, spec)
+        front, polished = polish_front(planning, front, spec)
+        polished["unpolished_pick"] = dict(
+            zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)
+        )
+        pick, also_rejected, front = choose_polished(
+            planning, front, pick, unpolished_f, spec.weights, spec.check_step, capacity
+        )
+        polished["rejected_at_check"] = also_rejected
+    else:
+        fidelity = _fidelity_summary(front, search, spec)
     wall_s = time.perf_counter() - started
-    summary = _summary(front, search, pick, rejected, seed, wall_s, spec)
+    summary = _summary(front, fidelity, polished, pick, rejected, seed, wall_s, spec)
     _write_outputs(out, planning, front, pick, summary)
     return Plan(front, pick, seed, wall_s, summary)
 
@@ -346,7 +507,8 @@ def _fidelity_summary(front: mopso.Result, search: mopso.Result, spec) -> dict:
 
 def _summary(
     front: mopso.Result,
-    search: mopso.Result,
+    fidelity: dict,
+    polished: dict | None,
     pick: Pick,
     rejected: list[int],
     seed: int,
@@ -370,7 +532,8 @@ def _summary(
         },
         "pareto_size": int(front.F.shape[0]),
         "pareto_feasible": int(np.sum(front.CV <= 0)),
-        "fidelity": _fidelity_summary(front, search, spec),
+        "fidelity": fidelity,
+        **({} if polished is None else {"polish": polished}),
         "evaluations": front.evaluations,
         "wall_s": wall_s,
         "seed": seed,

@@ -1,0 +1,107 @@
+"""Gradient polish of a Pareto front (SPEC §8.2): each member descends its own scalarisation.
+
+For a front member x with objectives normalised to the front's range, ``f̂(x)``, the weights
+``w ∝ 1 / (f̂(x) − z*)`` (z* a point just below the front's ideal point) make x the minimiser
+of the Chebyshev scalarisation ``g(y) = max_i w_i (f̂_i(y) − z*_i)`` along the ray from z*
+through f̂(x): descending g moves x towards the true front without sliding along it. The max
+is smoothed (log-sum-exp at a small temperature) and the constraint violation enters as a
+penalty ``ρ · cv(y)``; the box bounds are kept by clipping after each step. Each member keeps
+the iterate of least g among those without violation (the start itself, if none is better).
+
+Pure functions of arrays; `polish` descends one member, vmap it over a front. Written for
+`hexjax.jobs.plan`, independent of the hexapod: ``evaluate`` is any differentiable
+``y (d,) -> (f (m,), cv ())``.
+"""
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+
+__all__ = ["Settings", "chebyshev_weights", "polish", "scalarisation"]
+
+UTOPIA = 0.05  # z* below the ideal point, as a fraction of each objective's range on the front
+
+
+class Settings(NamedTuple):
+    """Polish hyperparameters, a pytree of scalars."""
+
+    learning_rate: float  # adam's, in decision units
+    penalty: float  # ρ, on the constraint violation
+    temperature: float  # of the smooth max, in normalised objective units
+
+
+def chebyshev_weights(f: jax.Array, lowest: jax.Array, spread: jax.Array) -> jax.Array:
+    """(m,) weights that point the Chebyshev scalarisation at the objectives ``f (m,)``.
+
+    ``w ∝ 1 / (f̂ − z*)`` with ``f̂ = (f − lowest) / spread`` and ``z* = −UTOPIA``, normalised
+    to sum 1.
+    """
+    inverse = 1.0 / ((f - lowest) / spread + UTOPIA)
+    return inverse / jnp.sum(inverse)
+
+
+def scalarisation(
+    f: jax.Array,
+    weights: jax.Array,
+    lowest: jax.Array,
+    spread: jax.Array,
+    temperature: jax.Array,
+) -> jax.Array:
+    """() smooth Chebyshev function ``T log Σ exp(w_i (f̂_i − z*_i) / T)`` of ``f (m,)``."""
+    scaled = weights * ((f - lowest) / spread + UTOPIA)
+    return temperature * jax.nn.logsumexp(scaled / temperature)
+
+
+def polish(
+    evaluate: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
+    x: jax.Array,
+    f: jax.Array,
+    lower: jax.Array,
+    upper: jax.Array,
+    lowest: jax.Array,
+    spread: jax.Array,
+    settings: Settings,
+    steps: int,
+) -> tuple[jax.Array, jax.Array]:
+    """One member descended along its own Chebyshev scalarisation by adam.
+
+    Args:
+      evaluate: ``y (d,) -> (f (m,), cv ())``, differentiable (objectives minimised, cv >= 0).
+      x: (d,) the member.
+      f: (m,) its objectives (sets its weights: `chebyshev_weights`).
+      lower, upper: (d,) box bounds.
+      lowest, spread: (m,) the front's least objectives and their range (> 0).
+      settings: hyperparameters.
+      steps: gradient steps (static).
+
+    Returns:
+      ``(y (d,), g ())``: the iterate (``x`` included) of least scalarisation without
+      violation, and that scalarisation (``x`` and +inf if every iterate violates).
+    """
+    weights = chebyshev_weights(f, lowest, spread)
+
+    def loss(y):
+        f_y, cv = evaluate(y)
+        g = scalarisation(f_y, weights, lowest, spread, settings.temperature)
+        return g + settings.penalty * cv, (g, cv)
+
+    optimiser = optax.adam(settings.learning_rate)
+
+    def step(carry, _):
+        y, state, best, best_g = carry
+        (_, (g, cv)), grad = jax.value_and_grad(loss, has_aux=True)(y)
+        better = (cv <= 0) & (g < best_g)  # g and cv of y, before this step
+        best, best_g = jnp.where(better, y, best), jnp.where(better, g, best_g)
+        updates, state = optimiser.update(jnp.nan_to_num(grad), state)
+        y = jnp.clip(optax.apply_updates(y, updates), lower, upper)
+        return (y, state, best, best_g), None
+
+    carry = (x, optimiser.init(x), x, jnp.asarray(jnp.inf, x.dtype))
+    (y, _, best, best_g), _ = jax.lax.scan(step, carry, length=steps)
+    f_y, cv = evaluate(y)  # the last iterate, not yet evaluated in the scan
+    g = scalarisation(f_y, weights, lowest, spread, settings.temperature)
+    better = (cv <= 0) & (g < best_g)
+    return jnp.where(better, y, best), jnp.where(better, g, best_g)

@@ -1,0 +1,53 @@
+"""Gradient polish (`hexjax.polish`): a member descends its Chebyshev scalarisation and stays
+feasible, on a problem whose front is known."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from numpy.testing import assert_allclose
+
+from hexjax import polish
+
+SETTINGS = polish.Settings(learning_rate=0.02, penalty=100.0, temperature=0.01)
+LOWER, UPPER = jnp.zeros(2), jnp.ones(2)
+LOWEST, SPREAD = jnp.zeros(2), jnp.ones(2)
+
+
+def two_discs(x):
+    """f = squared distances to (0, 0) and (1, 0), whose front is the segment between them;
+    the constraint x0 <= 0.8 cuts it."""
+    f = jnp.stack([jnp.sum(x**2), (x[0] - 1.0) ** 2 + x[1] ** 2])
+    return f, jnp.maximum(x[0] - 0.8, 0.0)
+
+
+@jax.jit
+def polish_all(x):
+    f = jax.vmap(two_discs)(x)[0]
+    y, g = jax.vmap(
+        lambda x, f: polish.polish(two_discs, x, f, LOWER, UPPER, LOWEST, SPREAD, SETTINGS, 60)
+    )(x, f)
+    return f, y, g
+
+
+def test_each_member_lowers_its_scalarisation_and_stays_feasible():
+    x = jnp.asarray(np.random.default_rng(0).uniform([0.1, 0.2], [0.7, 0.9], (16, 2)))
+    f, y, g = (np.asarray(a) for a in polish_all(x))
+    f_y, cv_y = (np.asarray(a) for a in jax.vmap(two_discs)(jnp.asarray(y)))
+    for i in range(len(x)):
+        weights = polish.chebyshev_weights(f[i], LOWEST, SPREAD)
+        start = polish.scalarisation(f[i], weights, LOWEST, SPREAD, SETTINGS.temperature)
+        assert g[i] < start, f"member {i}: scalarisation {g[i]} not below {start}"
+        assert_allclose(
+            g[i], polish.scalarisation(f_y[i], weights, LOWEST, SPREAD, SETTINGS.temperature)
+        )
+    assert np.all(cv_y <= 0), "polished members stay feasible"
+    assert np.all(f_y <= f + 1e-12), "along its own ray every objective improves or holds"
+    assert np.max(np.abs(y[:, 1])) < 0.1 * np.max(np.abs(np.asarray(x)[:, 1])), "towards the front"
+
+
+def test_weights_point_at_the_member():
+    f = jnp.array([0.2, 0.6])
+    weights = np.asarray(polish.chebyshev_weights(f, LOWEST, SPREAD))
+    shifted = np.asarray(f) + polish.UTOPIA
+    assert_allclose(weights * shifted, np.full(2, np.mean(weights * shifted)), rtol=1e-12)
+    assert_allclose(weights.sum(), 1.0, rtol=1e-15)
