@@ -63,9 +63,15 @@ def digest(*parts: Any) -> str:
 
 def default() -> "ProgramCache | None":
     """The cache beside JAX's persistent compilation cache (``<its directory>/programs``), or
-    None when that is off (`hexjax.compilation_cache.cache_compilations` turns it on)."""
+    None when that is off (`hexjax.compilation_cache.cache_compilations` turns it on); one
+    object per directory, so that its loaded programs are reused."""
     directory = jax.config.jax_compilation_cache_dir
-    return None if directory is None else ProgramCache(Path(directory) / "programs")
+    return None if directory is None else _cache_in(str(Path(directory) / "programs"))
+
+
+@functools.cache
+def _cache_in(directory: str) -> "ProgramCache":
+    return ProgramCache(directory)
 
 
 class ProgramCache:
