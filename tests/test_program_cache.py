@@ -72,3 +72,9 @@ def test_a_sharded_program_runs_on_its_devices(tmp_path, n_devices):
     for _ in range(2):  # exported, then loaded
         result = program_cache.ProgramCache(tmp_path)("sharded", sharded, x)
         assert_array_equal(result, np.arange(4.0) * 2.0)
+
+
+def test_the_default_cache_is_one_object_beside_the_compilation_cache():
+    cache = program_cache.default()  # conftest turns the compilation cache on
+    assert cache is program_cache.default(), "its loaded programs are kept for the next call"
+    assert cache.directory.parent.as_posix() == jax.config.jax_compilation_cache_dir
