@@ -270,8 +270,10 @@ def compare_with_peers(planning, config, args):
     def feasible_front(x):
         if x is None or not len(x):
             return np.zeros((0, 3))
-        f, cv = numpy(exact, np.atleast_2d(x))
-        return f[cv <= 0]
+        x = np.atleast_2d(x)
+        rows = -(-len(x) // 100) * 100  # few shapes, few compilations
+        f, cv = numpy(exact, np.pad(x, ((0, rows - len(x)), (0, 0)), mode="edge"))
+        return f[: len(x)][cv[: len(x)] <= 0]
 
     peers = {"NSGA-II": NSGA2, "MOPSO-CD": MOPSO_CD, "CMOPSO": CMOPSO}
     fronts = {name: [] for name in ("MOPSO", "MOPSO polished", *peers)}
@@ -405,12 +407,12 @@ def main():
         spec = spec.model_copy(
             update=dict(mopso=spec.mopso.model_copy(update=dict(archive=args.archive)))
         )
-    args.mopso = spec.mopso.model_dump()
+    args.mopso = convert.mopso_params(spec.mopso)
     config = config.model_copy(update=dict(planner=spec))
     planning = plan.planning_problem(config)
     print(
         f"{jax.device_count()} {jax.devices()[0].platform} devices, float64, thesis case, "
-        f"{args.samples} samples a trajectory, MOPSO archive {args.mopso['archive']}"
+        f"{args.samples} samples a trajectory, MOPSO archive {args.mopso.get('archive', 'grid')}"
     )
 
     if args.gradient_cost:
