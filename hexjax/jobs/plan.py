@@ -470,10 +470,9 @@ def run(
         front = exact_front(planning, front)
     capacity = check_capacity(spec)
     pick, rejected = choose(planning, front, spec.weights, spec.check_step, capacity)
-    polished = None
+    fidelity, polished = _fidelity_summary(front, search, spec), None
     if spec.polish:
         unpolished_f = front.F[pick.index]
-        fidelity = _fidelity_summary(front, search, spec)
         front, polished = polish_front(planning, front, spec)
         polished["unpolished_pick"] = dict(
             zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)
@@ -482,8 +481,6 @@ def run(
             planning, front, pick, unpolished_f, spec.weights, spec.check_step, capacity
         )
         polished["rejected_at_check"] = also_rejected
-    else:
-        fidelity = _fidelity_summary(front, search, spec)
     wall_s = time.perf_counter() - started
     summary = _summary(front, fidelity, polished, pick, rejected, seed, wall_s, spec)
     _write_outputs(out, planning, front, pick, summary)
