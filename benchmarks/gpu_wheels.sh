@@ -17,7 +17,7 @@ for p in manylinux_2_28_x86_64 manylinux_2_27_x86_64 manylinux_2_17_x86_64 manyl
 done
 python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
   "${platforms[@]}" -d .whl \
-  mujoco==3.17.0 mujoco-mjx==3.17.0 \
+  mujoco==3.17.0 mujoco-mjx==3.17.0 flatbuffers==26.12.11 \
   pydantic==2.14.4 pydantic-core==2.50.5 annotated-types==0.8.0 typing-inspection==0.4.5 \
   typing-extensions==4.16.0 \
   trimesh==5.2.5 glfw==2.11.1 pyopengl==4.0.0 websockets==17.4
