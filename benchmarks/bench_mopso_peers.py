@@ -67,7 +67,7 @@ class JaxProblem(PymooProblem):
 
 def numpy_batch(problem: mopso.Problem):
     """`X (n, d) -> (F (n, m), CV (n,))` as NumPy arrays, one jitted, vmapped call."""
-    evaluate = jax.jit(jax.vmap(problem.evaluate))
+    evaluate = jax.jit(jax.vmap(lambda x: problem.evaluate(problem.data, x)))
     return lambda x: tuple(np.asarray(a) for a in evaluate(jnp.asarray(x)))
 
 

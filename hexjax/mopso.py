@@ -45,6 +45,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hexjax import sharding
 from hexjax.archive import (
     ARCHIVES,
     Repository,
@@ -67,6 +68,7 @@ __all__ = [
     "evaluate",
     "init",
     "run",
+    "run_batch",
     "state_arrays",
     "state_from_arrays",
     "step",
@@ -270,7 +272,9 @@ def _mutation_probability(
     return jnp.maximum(1 - progress, 0.0) ** (1 / mu)
 
 
-def init(problem: Problem, key: jax.Array, sizes: Sizes, params: Params) -> State:
+def init(
+    problem: Problem, key: jax.Array, sizes: Sizes, params: Params, live: jax.Array = True
+) -> State:
     """Uniform random swarm at rest; personal bests are the start; repository from the swarm.
 
     Args:
@@ -278,6 +282,8 @@ def init(problem: Problem, key: jax.Array, sizes: Sizes, params: Params) -> Stat
       key: PRNG key, typed or raw.
       sizes: static sizes.
       params: hyperparameters.
+      live: () bool; False makes a placeholder (a batch's padding): nothing is evaluated and
+        the run counts as finished, so `step` leaves it as it is.
 
     Returns:
       The state before the first iteration.
@@ -287,7 +293,7 @@ def init(problem: Problem, key: jax.Array, sizes: Sizes, params: Params) -> Stat
     key, key_x, key_repository = jax.random.split(key, 3)
     shape = (sizes.n_particles, problem.lower.shape[0])
     x = jax.random.uniform(key_x, shape, minval=problem.lower[None], maxval=problem.upper[None])
-    swarm = evaluate(problem, x)
+    swarm = evaluate(problem, x, jnp.broadcast_to(live, shape[:1]))
     capacity = sizes.n_repository
     empty = Repository(
         members=jax.tree.map(lambda a: jnp.zeros((capacity,) + a.shape[1:], a.dtype), swarm),
@@ -296,8 +302,8 @@ def init(problem: Problem, key: jax.Array, sizes: Sizes, params: Params) -> Stat
     )
     return State(
         key=key,
-        iteration=jnp.zeros((), jnp.int32),
-        n_evaluations=jnp.asarray(sizes.n_particles, jnp.int32),
+        iteration=jnp.where(live, 0, params.n_iterations).astype(jnp.int32),
+        n_evaluations=jnp.where(live, sizes.n_particles, 0).astype(jnp.int32),
         swarm=swarm,
         velocity=jnp.zeros_like(x),
         best=swarm,
@@ -354,20 +360,109 @@ def step(problem: Problem, params: Params, state: State) -> State:
 
 
 @functools.partial(jax.jit, static_argnames="length")
-def _run_chunk(
-    problem: Problem, params: Params, state: State, length: int
+def _run_chunks(
+    problems: Problem, params: Params, states: State, length: int
 ) -> tuple[State, History]:
-    """``length`` iterations in one scan; iterations past ``params.n_iterations`` are no-ops."""
+    """``length`` iterations of every problem of a batch (leading axis P) in one scan each,
+    vmapped; iterations past ``params.n_iterations`` are no-ops."""
 
-    def body(state, _):
+    def body(state, _, problem):
         state = step(problem, params, state)
         feasible = jnp.mean(state.swarm.cv <= 0, dtype=state.swarm.cv.dtype)
         return state, History(jnp.sum(state.repository.valid, dtype=jnp.int32), feasible)
 
-    return jax.lax.scan(body, state, length=length)
+    def one(problem, state):
+        return jax.lax.scan(functools.partial(body, problem=problem), state, length=length)
+
+    return jax.vmap(one)(problems, states)
 
 
-_init = jax.jit(init, static_argnames="sizes")
+@functools.partial(jax.jit, static_argnames="sizes")
+def _init_batch(
+    problems: Problem, keys: jax.Array, sizes: Sizes, params: Params, live: jax.Array
+) -> State:
+    """`init` of every problem of a batch, each with its key (leading axis P)."""
+    return jax.vmap(lambda p, k, on: init(p, k, sizes, params, on))(problems, keys, live)
+
+
+def _lane(tree, index: int):
+    return jax.tree.map(lambda a: a[index], tree)
+
+
+def run_batch(
+    problems: Problem,
+    keys: jax.Array | None,
+    n_particles: int = 200,
+    n_repository: int = 100,
+    n_iterations: int = 200,
+    *,
+    live: jax.Array | None = None,
+    callback: Callable[[int, State], None] | None = None,
+    chunk: int = 10,
+    states: State | None = None,
+    **params,
+) -> list[Result]:
+    """Runs MOPSO on a batch of P problems at once, ``chunk`` iterations per device call.
+
+    Each problem has its own key, swarm and repository; the batch is one vmapped program,
+    whose evaluations gather the active candidates of all problems and deal them out over
+    the devices together (`evaluate`). The chunk function compiles once per kind of problem
+    (its ``evaluate``), P, sizes and ``chunk`` (a shorter last chunk is padded with no-op
+    iterations): new data (another target, another model) reuses it. A problem's result
+    depends on its own data and key only, not on the others in the batch.
+
+    Args:
+      problems: the problems, every data leaf with a leading axis P (e.g. stacked with
+        ``jax.tree.map(lambda *a: jnp.stack(a), *problems)``).
+      keys: (P, …) PRNG keys, typed or raw; ignored when resuming.
+      n_particles: swarm size; ignored when resuming.
+      n_repository: repository capacity; ignored when resuming.
+      n_iterations: total iterations of every run (also sets the mutation schedule).
+      live: (P,) bool, the problems to solve (default all); the others are placeholders,
+        never evaluated (padding of a batch of fixed size).
+      callback: called on the host as ``callback(iterations_done, states)`` after each
+        chunk, e.g. to report progress or save ``state_arrays(states)``.
+      chunk: iterations per device call.
+      states: batched states from a previous run or callback (numpy arrays are fine), to
+        resume.
+      **params: `Params` fields other than ``n_iterations``.
+
+    Returns:
+      One `Result` a problem, in order (placeholders included).
+    """
+    params = Params(n_iterations=n_iterations, **params)
+    n_problems = problems.lower.shape[0]
+    if states is None:
+        if jnp.issubdtype(keys.dtype, jax.dtypes.prng_key):
+            keys = jax.random.key_data(keys)
+        live = jnp.ones(n_problems, bool) if live is None else jnp.asarray(live)
+        states = _init_batch(problems, keys, Sizes(n_particles, n_repository), params, live)
+    else:  # laid out as the chunks leave it, so that a resumed run reuses their compilation
+        states = sharding.put(states, sharding.mesh(problems.n_devices), batched=False)
+    chunks = [History(np.zeros((n_problems, 0), np.int32), np.zeros((n_problems, 0)))]
+    while (done := int(np.min(states.iteration))) < n_iterations:
+        states, history = _run_chunks(problems, params, states, chunk)
+        n_run = n_iterations - done
+        chunks.append(History(*[np.asarray(h)[:, :n_run] for h in history]))
+        if callback is not None:
+            callback(int(np.min(states.iteration)), states)
+    valid = np.asarray(states.repository.valid)
+    members = jax.tree.map(np.asarray, states.repository.members)
+    evaluations = np.asarray(states.n_evaluations)
+    history = {
+        name: np.concatenate([getattr(c, name) for c in chunks], 1) for name in History._fields
+    }
+    return [
+        Result(
+            X=members.x[p][valid[p]],
+            F=members.f[p][valid[p]],
+            CV=members.cv[p][valid[p]],
+            history={name: values[p] for name, values in history.items()},
+            evaluations=int(evaluations[p]),
+            state=_lane(states, p),
+        )
+        for p in range(n_problems)
+    ]
 
 
 def run(
@@ -380,13 +475,13 @@ def run(
     callback: Callable[[int, State], None] | None = None,
     chunk: int = 10,
     state: State | None = None,
-    programs: Callable | None = None,
     **params,
 ) -> Result:
     """Runs MOPSO for ``n_iterations`` iterations, ``chunk`` iterations per device call.
 
-    The chunk function compiles once per problem, sizes and ``chunk`` (a shorter last
-    chunk is padded with no-op iterations), and is reused across calls.
+    `run_batch` with a batch of one. The chunk function compiles once per problem kind,
+    sizes and ``chunk`` (a shorter last chunk is padded with no-op iterations), and is
+    reused across calls.
 
     Args:
       problem: the problem.
@@ -399,39 +494,25 @@ def run(
         chunk, e.g. to report progress or save ``jax.tree.map(np.asarray, state)``.
       chunk: iterations per device call.
       state: a state from a previous run or callback (numpy arrays are fine), to resume.
-      programs: runs the two programs as ``programs(name, fn, *args)`` (returning
-        ``fn(*args)``), e.g. through a `hexjax.program_cache.ProgramCache` that adds the
-        problem's key to the name; None: `jax.jit`.
       **params: `Params` fields other than ``n_iterations``.
 
     Returns:
       The final repository and diagnostics; see `Result`.
     """
-    params = Params(n_iterations=n_iterations, **params)
-    call = programs or (lambda name, fn, *args: fn(*args))
-    if state is None:
-        sizes = Sizes(n_particles, n_repository)
-        if jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
-            key = jax.random.key_data(key)
-        start = lambda problem, key, params: _init(problem, key, sizes, params)
-        state = call(f"mopso.init {sizes}", start, problem, key, params)
-    iterations = lambda problem, params, state: _run_chunk(problem, params, state, chunk)
-    chunks = [History(np.zeros(0, np.int32), np.zeros(0))]
-    while (done := int(state.iteration)) < n_iterations:
-        state, history = call(f"mopso.chunk {chunk}", iterations, problem, params, state)
-        n_run = n_iterations - done
-        chunks.append(History(*[np.asarray(h)[:n_run] for h in history]))
-        if callback is not None:
-            callback(int(state.iteration), state)
-    valid = np.asarray(state.repository.valid)
-    members = jax.tree.map(lambda a: np.asarray(a)[valid], state.repository.members)
-    return Result(
-        X=members.x,
-        F=members.f,
-        CV=members.cv,
-        history={
-            name: np.concatenate([getattr(c, name) for c in chunks]) for name in History._fields
-        },
-        evaluations=int(state.n_evaluations),
-        state=state,
+    batch = functools.partial(jax.tree.map, lambda a: jnp.asarray(a)[None])
+    if key is not None and jnp.issubdtype(key.dtype, jax.dtypes.prng_key):
+        key = jax.random.key_data(key)
+    (result,) = run_batch(
+        batch(problem),
+        None if key is None else batch(key),
+        n_particles,
+        n_repository,
+        n_iterations,
+        callback=None
+        if callback is None
+        else lambda done, states: callback(done, _lane(states, 0)),
+        chunk=chunk,
+        states=None if state is None else batch(state),
+        **params,
     )
+    return result

@@ -17,6 +17,7 @@ objectives and the per-sample constraint margins. Everything acts on one candida
 `problem` wraps it for `hexjax.mopso`, which vmaps it over the swarm.
 """
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -376,6 +377,35 @@ def evaluate_quadrature(
     return f, constraint_violation(margins(model, limits, motion), required)
 
 
+class PlanningData(NamedTuple):
+    """What one planning problem's evaluation reads: the `hexjax.mopso.Problem` data."""
+
+    model: Model
+    limits: MotionLimits
+    start: jax.Array  # (6,) P_0, SI
+    end: jax.Array  # (6,) P_e, SI
+
+
+@functools.lru_cache
+def candidate_evaluator(n_samples: int, quadrature_nodes: int | None = None):
+    """``evaluate(data, decision)`` of one candidate with a `PlanningData`: `evaluate` at
+    ``n_samples``, or `evaluate_quadrature` with ``quadrature_nodes`` nodes a knot span (low
+    fidelity) when that is given.
+
+    One function object per sample count and node count, so that every planning problem of
+    those counts, of any model or target, shares one compiled program.
+    """
+
+    def evaluate_candidate(data: PlanningData, decision: jax.Array):
+        if quadrature_nodes is None:
+            return evaluate(data.model, data.limits, data.start, data.end, n_samples, decision)
+        return evaluate_quadrature(
+            data.model, data.limits, data.start, data.end, quadrature_nodes, decision
+        )
+
+    return evaluate_candidate
+
+
 def problem(
     model: Model,
     limits: MotionLimits,
@@ -390,19 +420,21 @@ def problem(
 ) -> Problem:
     """The planning problem from ``start`` to ``end`` as a `hexjax.mopso.Problem`.
 
-    Each call makes a new evaluation function, so a new compilation: build it once per plan.
+    Model, limits and poses are its data (arrays): problems of the same ``n_samples``,
+    ``quadrature_nodes``, ``batch_size`` and ``n_devices`` share one compilation, and stack
+    into a sweep.
     Candidates are evaluated at ``n_samples`` uniform samples (`evaluate`), or at low fidelity
     with ``quadrature_nodes`` nodes a knot span (`evaluate_quadrature`) when that is given.
     ``batch_size`` candidates are evaluated together (None: the whole swarm); one at a time
     keeps a candidate's (n_samples, …) intermediates in cache, which measured fastest on CPU.
     The swarm is dealt out over ``n_devices`` devices (see `hexjax.mopso.Problem`).
     """
-
-    def evaluate_candidate(decision):
-        if quadrature_nodes is None:
-            return evaluate(model, limits, start, end, n_samples, decision)
-        return evaluate_quadrature(model, limits, start, end, quadrature_nodes, decision)
-
+    data = PlanningData(model, limits, jnp.asarray(start), jnp.asarray(end))
     return Problem(
-        evaluate_candidate, jnp.asarray(lower), jnp.asarray(upper), batch_size, n_devices
+        candidate_evaluator(n_samples, quadrature_nodes),
+        jnp.asarray(lower),
+        jnp.asarray(upper),
+        data=data,
+        batch_size=batch_size,
+        n_devices=n_devices,
     )

@@ -147,7 +147,7 @@ def test_resume_from_npz_checkpoint_is_bit_identical(tmp_path):
 def test_chunk_function_compiles_once():
     traces = []
 
-    def sphere_pair(x):  # a fresh function, so nothing is cached yet
+    def sphere_pair(data, x):  # a fresh function, so nothing is cached yet
         traces.append(None)
         return jnp.stack([jnp.sum(x**2), jnp.sum((x - 1) ** 2)]), jnp.zeros(())
 
@@ -169,7 +169,7 @@ def test_chunk_function_compiles_once():
 
 
 def test_nan_objectives_are_treated_as_infeasible():
-    def half_nan(x):
+    def half_nan(data, x):
         f = jnp.stack([x[0], 1 - x[0] + x[1]])
         return jnp.where(x[0] > 0.5, jnp.nan, f), jnp.zeros(())
 
@@ -188,7 +188,7 @@ def test_evaluation_computes_only_active_rows(batch_size, n_devices):
     """
     computed = []
 
-    def evaluate(x):
+    def evaluate(data, x):
         jax.debug.callback(lambda v: computed.append(np.asarray(v).reshape(-1, 2)), x)
         return jnp.stack([x[0], x[0] * x[1]]), x[1] - 0.5
 
@@ -204,7 +204,7 @@ def test_evaluation_computes_only_active_rows(batch_size, n_devices):
     per_device = [len(range(j, on.sum(), n_devices)) for j in range(n_devices)]
     expected = sum(-(-n // batch_size) * batch_size for n in per_device)
     assert len(rows) == expected, f"{len(rows)} rows computed for {on.sum()} active"
-    direct_f, direct_cv = jax.vmap(evaluate)(x)
+    direct_f, direct_cv = jax.vmap(evaluate, (None, 0))(None, x)
     np.testing.assert_array_equal(points.f[on], direct_f[on])
     np.testing.assert_array_equal(points.cv[on], direct_cv[on])
     assert np.all(np.isinf(points.f[~on])) and np.all(np.isinf(points.cv[~on])), "inactive: +inf"
@@ -214,7 +214,7 @@ def test_evaluation_computes_only_active_rows(batch_size, n_devices):
 def test_device_count_is_checked():
     with pytest.raises(ValueError, match="n_devices"):
         mopso.Problem(
-            lambda x: (x, x[0]), jnp.zeros(2), jnp.ones(2), n_devices=jax.device_count() + 1
+            lambda data, x: (x, x[0]), jnp.zeros(2), jnp.ones(2), n_devices=jax.device_count() + 1
         )
 
 

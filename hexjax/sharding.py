@@ -1,0 +1,110 @@
+"""One batch axis laid out over devices: its `Mesh`, its padding, the map over device blocks.
+
+Every batched computation of hexjax — the planner's candidate rows, the problems of a sweep,
+the cells of a gain grid — splits a leading axis into one equal block a device, pads it to a
+multiple of the device count, and runs the same per-block program on every device. The code
+path is the same on one CPU device, on N forced CPU devices
+(``XLA_FLAGS=--xla_force_host_platform_device_count=N`` or ``jax_num_cpu_devices``), on one
+GPU or many, and over several processes after `jax.distributed.initialize` (``jax.devices()``
+is then every process's devices; each process passes the whole host array to `put` and gets
+the whole result from `fetch`).
+
+`map_blocks` is `jax.shard_map` over the mesh's one axis: the blocks are independent (no
+collectives), so a row's result does not depend on the device count, only on the program
+each device runs on its block.
+"""
+
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.experimental import multihost_utils
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+__all__ = ["AXIS", "fetch", "map_blocks", "mesh", "pad", "padded_length", "put"]
+
+AXIS = "batch"  # the mesh's one axis
+
+
+def mesh(n_devices: int | None = None) -> Mesh:
+    """A 1-D mesh over the first ``n_devices`` of `jax.devices()` (None: all of them).
+
+    Raises:
+      ValueError: ``n_devices`` is not between 1 and the device count.
+    """
+    devices = jax.devices()
+    n_devices = len(devices) if n_devices is None else n_devices
+    if not 1 <= n_devices <= len(devices):
+        raise ValueError(f"n_devices {n_devices}: between 1 and the {len(devices)} devices")
+    return Mesh(np.asarray(devices[:n_devices]), (AXIS,))
+
+
+def padded_length(n: int, multiple: int) -> int:
+    """The least multiple of ``multiple`` that is ≥ ``n`` (and ≥ ``multiple``)."""
+    return max(-(-n // multiple), 1) * multiple
+
+
+def pad(tree: Any, length: int) -> Any:
+    """Every leaf's leading axis padded to ``length`` by repeating its last row.
+
+    Repeated rows are real inputs (no NaN, no zero divisors); callers drop their results.
+    """
+
+    def one(leaf):
+        leaf = jnp.asarray(leaf)
+        return jnp.pad(leaf, [(0, length - leaf.shape[0])] + [(0, 0)] * (leaf.ndim - 1), "edge")
+
+    return jax.tree.map(one, tree)
+
+
+def map_blocks(fn: Callable, grid: Mesh, n_batched: int | None = None) -> Callable:
+    """``fn`` run on every device of ``grid`` on its block of the leading axis.
+
+    Args:
+      fn: a function of blocks: its first ``n_batched`` arguments are pytrees whose leaves
+        have the leading axis, to be split into equal blocks (length a multiple of the device
+        count, see `pad`); the rest are passed whole to every device. Its outputs have the
+        block's leading axis and are concatenated along it.
+      grid: the mesh (`mesh`).
+      n_batched: how many leading arguments are split; None: all.
+
+    Returns:
+      The mapped function, to be called inside or as a `jax.jit`.
+    """
+    split, whole = PartitionSpec(AXIS), PartitionSpec()
+
+    def mapped(*args):
+        count = len(args) if n_batched is None else n_batched
+        specs = tuple(split if i < count else whole for i in range(len(args)))
+        # Purely local work, no collectives: nothing for the varying-axes check to check.
+        return jax.shard_map(fn, mesh=grid, in_specs=specs, out_specs=split, check_vma=False)(*args)
+
+    return mapped
+
+
+def put(tree: Any, grid: Mesh, batched: bool = True) -> Any:
+    """Host arrays as global arrays on ``grid``: split along the leading axis, or replicated.
+
+    Every process passes the same whole arrays and keeps the blocks of its own devices.
+    """
+    spec = PartitionSpec(AXIS) if batched else PartitionSpec()
+
+    def one(leaf):
+        host = np.asarray(leaf)
+        sharding = NamedSharding(grid, spec)
+        return jax.make_array_from_callback(host.shape, sharding, lambda index: host[index])
+
+    return jax.tree.map(one, tree)
+
+
+def fetch(tree: Any) -> Any:
+    """Numpy copies of (possibly multi-process) global arrays, whole, on every process."""
+
+    def one(leaf):
+        if getattr(leaf, "is_fully_addressable", True):
+            return np.asarray(leaf)
+        return np.asarray(multihost_utils.process_allgather(leaf, tiled=True))
+
+    return jax.tree.map(one, tree)
