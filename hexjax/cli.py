@@ -443,6 +443,79 @@ def _animate(run_dir, out=None, fps=None, speed=1.0, renderer="auto") -> None:
 
 def cmd_animate(args) -> int:
     _animate(args.run_dir, args.out, args.fps, args.speed, args.renderer)
+def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
+    """A sweep's run: a new one (``config`` and ``definition`` recorded) or a resumed one."""
+    from hexjax.jobs import sweep
+
+    args.verb = f"sweep-{args.sweep}"
+    resume = args.resume is not None
+    if resume:
+        manifest = read_manifest(args.resume)
+        if manifest is None or manifest.get("verb") != args.verb:
+            raise InputError(f"--resume {args.resume}: no {args.verb} run to continue there")
+        definition = sweep.read_definition(args.resume)
+        config = load_config(f"{args.resume}/config.yaml")
+    out = args.resume if resume else args.out
+    recorded = None if resume else config
+    with (
+        _run_directory(args, out, recorded, seed=definition["seed"], resume=resume) as out,
+        progress_bar() as bar,
+    ):
+        if not resume:
+            sweep.write_definition(out, definition)
+        task = bar.add_task(f"{args.verb}: chunks", total=None)
+        summary = job.run(
+            config,
+            out,
+            definition,
+            progress=lambda done, total: bar.update(task, completed=done, total=total),
+        )
+        write_json(out / "summary.json", summary)
+    return out, summary
+
+
+def cmd_sweep_gains(args) -> int:
+    from hexjax import xla_cpu
+    from hexjax.jobs import gains, sweep
+    from hexjax.jobs import simulate as simulate_job
+
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    config = None
+    if args.resume is None:
+        if not args.param:
+            raise InputError("sweep gains: give at least one --param NAME=LO:HI:N[:log]")
+        config, _ = simulate_job.configure(args.config, case=args.case)
+        gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
+    definition = {"params": args.param, "tuned": args.tuned, "seed": args.seed, "chunk": args.chunk}
+    out, summary = _sweep_run(args, config, definition, gains)
+    best = summary["best"]
+    shown = ", ".join(f"{k} {v:.4g}" for k, v in best.items() if k != "diverged")
+    console.print(f"{summary['cells']} cells, {summary['diverged']} diverged; best: {shown}")
+    console.print(f"wrote {out}")
+    return 0
+
+
+def cmd_sweep_plan(args) -> int:
+    from hexjax import xla_cpu
+    from hexjax.jobs import plan, sweep_plan
+
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    config = definition = None
+    if args.resume is None:
+        config = plan.with_overrides(
+            load_config(args.config), n_particles=args.particles, n_iterations=args.iterations
+        )
+        seeds = list(range(args.seed, args.seed + args.seeds))
+        definition = sweep_plan.definition(
+            config, targets=args.targets, grid=args.grid, vary=args.vary, seeds=seeds
+        )
+        definition["seed"] = args.seed
+    out, summary = _sweep_run(args, config, definition, sweep_plan)
+    console.print(
+        f"{summary['problems']} problems: {summary['feasible']} feasible picks, "
+        f"{summary['unreachable']} unreachable"
+    )
+    console.print(f"wrote {out}")
     return 0
 
 
@@ -474,8 +547,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="verb", required=True)
 
-    def verb(name, func, help):
-        p = sub.add_parser(name, help=help, description=help)
+    def verb(name, func, help, parent=sub):
+        p = parent.add_parser(name, help=help, description=help)
         _run_options(p, "runs/<verb>-<time>")
         p.set_defaults(func=func)
         return p
@@ -569,6 +642,51 @@ def build_parser() -> argparse.ArgumentParser:
     )
     an.add_argument("--debug", action="store_true", help="show tracebacks of errors")
     an.set_defaults(func=cmd_animate)
+    sw = sub.add_parser("sweep", help="Batched sweeps, sharded over the devices.")
+    sweeps = sw.add_subparsers(dest="sweep", required=True)
+
+    def sweep_verb(name, func, help):
+        p = verb(name, func, help, parent=sweeps)
+        p.add_argument("--resume", default=None, metavar="DIR", help="continue the sweep in DIR")
+        return p
+
+    ga = sweep_verb("gains", cmd_sweep_gains, "A grid of controller parameters, closed loop.")
+    ga.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI:N[:log]",
+        help="a controller parameter and its values (its name as in the config's control:)",
+    )
+    ga.add_argument("--case", default=None, help="case name in configs/cases/, or a case file")
+    ga.add_argument(
+        "--tuned", default=None, metavar="YAML", help="a tuned.yaml whose point to mark"
+    )
+    ga.add_argument(
+        "--chunk", type=_count, default=128, help="cells per batched call (default %(default)s)"
+    )
+    sp = sweep_verb("plan", cmd_sweep_plan, "Many planning problems, batched MOPSO programs.")
+    inputs = sp.add_mutually_exclusive_group()
+    inputs.add_argument(
+        "--targets", default=None, metavar="CSV", help="targets x_mm,y_mm,z_mm,roll_deg,… a row"
+    )
+    inputs.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="COORD=LO:HI:N",
+        help="a grid over one or two target coordinates (x_mm …), the others at home",
+    )
+    inputs.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="KEY=LO:HI:N[:log]",
+        help="a grid over config values, e.g. inertia.platform_mass_kg=2:6:5",
+    )
+    sp.add_argument("--seeds", type=_count, default=1, help="seeds a problem, from --seed")
+    sp.add_argument("--particles", type=_count, default=None, help="swarm size (default: config)")
+    sp.add_argument("--iterations", type=_count, default=None, help="iterations (default: config)")
     return parser
 
 
@@ -682,7 +800,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _print_resume_hint(args) -> None:
     command = resume_command(args.out_dir) if args.out_dir is not None else None
-    resumable = args.verb in ("plan", "tune") or getattr(args, "all", False)
+    resumable = args.verb in ("plan", "tune", "sweep-gains", "sweep-plan")
+    resumable = resumable or getattr(args, "all", False)
     if command is not None and resumable:
         console.print(f"resume with: {command}", soft_wrap=True)  # one line, to copy
     elif args.out_dir is not None:

@@ -244,6 +244,10 @@ class PlannerSpec(Section):
     check_step: float = quantity("time", 1e-3, gt=0)  # re-check step of the pick (Table 5-2)
     weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 1.0)  # pick (t, L, τ)
     checkpoint_every: int = Field(10, ge=1)  # iterations between MOPSO checkpoints
+    # Problems in one batched MOPSO program: a sweep runs its problems this many at a time,
+    # and a lone plan runs as such a batch too (the rest placeholders, never evaluated), so
+    # that it equals its row of a sweep by construction.
+    batch_problems: int = Field(8, ge=1)
     mopso: MopsoSpec = MopsoSpec()
 
     @model_validator(mode="after")

@@ -8,6 +8,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
 
 
 def _save(fig, path: str | Path) -> Path:
@@ -315,4 +316,121 @@ def tuning_loss(history: np.ndarray, titles: Sequence[str], path: str | Path) ->
     ax.set_title("Gradient tuning of the ASMC")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+# --- Sweeps. ------------------------------------------------------------------------------------
+
+
+_MARKS = (("*", "red"), ("D", "white"), ("^", "orange"))  # marked points of a grid
+
+
+def _grid_norm(values: np.ndarray):
+    """A log colour scale where the values are positive and span a decade or more."""
+    finite = values[np.isfinite(values)]
+    if finite.size and finite.min() > 0 and finite.max() >= 10 * finite.min():
+        return LogNorm(finite.min(), finite.max())
+    return None
+
+
+def gain_maps(
+    axes: Sequence[Sequence[float]],
+    names: Sequence[str],
+    logs: Sequence[bool],
+    panels: dict[str, np.ndarray],
+    diverged: np.ndarray,
+    marks: dict[str, Sequence[float]],
+    path: str | Path,
+) -> Path:
+    """Figures of a grid over one or two parameters: a heat map (or a curve) per panel.
+
+    Args:
+      axes: each parameter's values (one or two axes); the grid's cells run over them with
+        the first axis slowest.
+      names: the parameters' names, for the labels.
+      logs: whether each axis is spaced geometrically (a log scale).
+      panels: title -> (n_cells,) figure of each cell.
+      diverged: (n_cells,) bool, cells whose run diverged: crossed out.
+      marks: label -> the point (one value a parameter) to mark, e.g. the thesis's.
+      path: PNG to write.
+    """
+    shape = tuple(len(a) for a in axes)
+    fig, plots = plt.subplots(
+        1, len(panels), figsize=(6.5 * len(panels), 5), squeeze=False, layout="constrained"
+    )
+    diverged = np.asarray(diverged, bool).reshape(shape)
+    for ax, (title, values) in zip(plots[0], panels.items(), strict=True):
+        values = np.asarray(values, float).reshape(shape)
+        if len(axes) == 1:
+            ax.plot(axes[0], values, "C0.-")
+            if diverged.any():
+                ax.plot(np.asarray(axes[0])[diverged], values[diverged], "kx", label="diverged")
+            ax.set(ylabel=title, yscale="log" if _grid_norm(values) else "linear")
+            for i, (label, point) in enumerate(marks.items()):
+                ax.axvline(point[0], color=f"C{i + 1}", ls="--", label=label)
+        else:
+            u, v = np.asarray(axes[0]), np.asarray(axes[1])
+            mesh = ax.pcolormesh(u, v, values.T, shading="nearest", norm=_grid_norm(values))
+            fig.colorbar(mesh, ax=ax, label=title)
+            cu, cv = np.meshgrid(u, v, indexing="ij")
+            if diverged.any():
+                ax.plot(cu[diverged], cv[diverged], "kx", ms=5, label="diverged")
+            ax.set(ylabel=names[1], yscale="log" if logs[1] else "linear")
+            for (label, point), (marker, colour) in zip(marks.items(), _MARKS, strict=False):
+                ax.plot(*point, marker=marker, color=colour, mec="k", ms=14, ls="none", label=label)
+        ax.set(xlabel=names[0], xscale="log" if logs[0] else "linear", title=title)
+        ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def overlaid_fronts(fronts: np.ndarray, labels: Sequence[str], path: str | Path) -> Path:
+    """Several 3-objective fronts overlaid: time against mean |τ|, and time against length.
+
+    Args:
+      fronts: (P, k, 3) time s, path length m, mean |τ| N·m; NaN rows are padding.
+      labels: (P,) a legend entry a front (shown for up to 12 fronts).
+      path: PNG to write.
+    """
+    fronts = np.asarray(fronts, float)
+    colours = plt.get_cmap("viridis")(np.linspace(0, 1, max(len(fronts), 2)))
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5), layout="constrained")
+    for front, label, colour in zip(fronts, labels, colours, strict=False):
+        front = front[np.all(np.isfinite(front), axis=1)]
+        axes[0].scatter(front[:, 0], front[:, 2], s=8, color=colour, label=label)
+        axes[1].scatter(front[:, 0], front[:, 1] * 1e3, s=8, color=colour)
+    axes[0].set(xlabel="time [s]", ylabel="mean |τ| [N·m]", title=f"{len(fronts)} fronts")
+    axes[1].set(xlabel="time [s]", ylabel="path length [mm]")
+    if len(fronts) <= 12:
+        axes[0].legend(fontsize=7)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def fastest_time_map(
+    axes: Sequence[Sequence[float]], names: Sequence[str], time: np.ndarray, path: str | Path
+) -> Path:
+    """The fastest feasible motion time over a grid of targets; NaN (none) shown grey.
+
+    Args:
+      axes: one or two coordinates' values (mm or deg), the first slowest in ``time``.
+      names: their names (``x_mm`` …).
+      time: (n_cells,) s, NaN where no feasible motion was found (or the target is out of
+        reach).
+      path: PNG to write.
+    """
+    shape = tuple(len(a) for a in axes)
+    time = np.ma.masked_invalid(np.asarray(time, float).reshape(shape))
+    fig, ax = plt.subplots(figsize=(7, 5.5), layout="constrained")
+    ax.set_facecolor("0.8")  # the masked cells: unreachable, or nothing feasible found
+    if len(axes) == 1:
+        ax.plot(axes[0], time, "C0o-")
+        ax.set(xlabel=names[0], ylabel="fastest feasible time [s]")
+    else:
+        cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
+        mesh = ax.pcolormesh(axes[0], axes[1], time.T, shading="nearest", cmap=cmap)
+        fig.colorbar(mesh, ax=ax, label="fastest feasible time [s]")
+        ax.set(xlabel=names[0], ylabel=names[1])
+        ax.set_aspect("equal")
+    ax.set_title("Fastest feasible motion from home (grey: unreachable or none found)")
     return _save(fig, path)

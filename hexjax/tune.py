@@ -30,7 +30,6 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 import optax
 
 from hexjax import closed_loop, control, kinematics
@@ -65,7 +64,6 @@ TUNED = (
     ("adaptive", "kp_initial"),
     ("adaptive", "kd_initial"),
 )
-_DISPLAY = jnp.array([1e3, 1e3, 1e3, 180 / np.pi, 180 / np.pi, 180 / np.pi])  # SI → mm, deg
 
 
 class Batch(NamedTuple):
@@ -139,7 +137,7 @@ def metrics(
     """
     error = rollout.trace.pose - desired.pose
     error = jnp.concatenate([error[:, :3], kinematics.wrap_angle(error[:, 3:])], axis=1)
-    rmse = jnp.sqrt(jnp.mean((error * _DISPLAY[None]) ** 2, axis=0) + 1e-30)
+    rmse = jnp.sqrt(jnp.mean((error * jnp.asarray(closed_loop.DISPLAY)[None]) ** 2, axis=0) + 1e-30)
     worst = temperature * jax.nn.logsumexp(rmse / temperature)
     tau, command = rollout.trace.tau, rollout.trace.tau_command
     chattering = jnp.sum(jnp.abs(jnp.diff(tau, axis=0))) / (tau.shape[0] * dt)

@@ -31,7 +31,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import archive, mopso, plots, polish, program_cache, trajectory
+from hexjax import archive, mopso, plots, polish, program_cache, sharding, trajectory
 from hexjax.config import Config, with_overlay
 from hexjax.dynamics import Model
 from hexjax.errors import UnreachablePoseError
@@ -60,7 +60,7 @@ class Planning(NamedTuple):
     limits: MotionLimits
     start: np.ndarray  # (6,) P_0, SI
     end: np.ndarray  # (6,) P_e, SI
-    key: str  # digest of all the problems' functions close over (`hexjax.program_cache`)
+    key: str  # digest of what its programs depend on besides their arguments (program_cache)
 
 
 class Pick(NamedTuple):
@@ -152,7 +152,9 @@ def planning_problem(config: Config) -> Planning:
     nodes = spec.quadrature_nodes if spec.fidelity == "low" else None
     exact = trajectory.problem(*args, **batch)
     problem = exact if nodes is None else trajectory.problem(*args, **batch, quadrature_nodes=nodes)
-    key = program_cache.digest(args, batch, nodes)
+    # The model, limits and poses are the problems' data (arguments), not constants: one
+    # exported program serves every problem of these sizes, whatever its target or model.
+    key = program_cache.digest(spec.n_samples, lower, upper, batch, nodes)
     return Planning(problem, exact, model, limits, start, end, key)
 
 
@@ -407,6 +409,84 @@ def choose_polished(
     return unpolished._replace(index=int(same[0])), rejected, front
 
 
+def solve_batch(
+    plannings: list[Planning],
+    seeds: list[int],
+    spec,
+    *,
+    states: mopso.State | None = None,
+    callback: Callable[[int, mopso.State], None] | None = None,
+) -> list[mopso.Result]:
+    """MOPSO on up to ``spec.batch_problems`` planning problems as one batched program.
+
+    The batch always holds ``spec.batch_problems`` problems, the missing ones placeholders
+    (copies of the last, never evaluated), so that a problem's front is the same, bit for
+    bit, alone (`run`) or among others (a sweep's chunk).
+
+    Args:
+      plannings: the problems (of one kind: the same `Planning.key`).
+      seeds: their PRNG seeds.
+      spec: the config's planner section (budget, MOPSO settings).
+      states: the batch's states, to resume (then ``seeds`` are ignored).
+      callback: as `mopso.run_batch`'s.
+
+    Returns:
+      The fronts of ``plannings`` (at the search's fidelity), in order.
+    """
+    count = len(plannings)
+    if not 1 <= count <= spec.batch_problems:
+        raise ValueError(f"{count} problems: between 1 and batch_problems {spec.batch_problems}")
+    if len({p.key for p in plannings}) != 1:
+        raise ValueError("the problems of a batch must be of one kind (the same Planning.key)")
+    problems = jax.tree.map(lambda *a: jnp.stack(a), *[p.problem for p in plannings])
+    keys = jnp.stack([jax.random.key_data(jax.random.key(s)) for s in seeds])
+    fronts = mopso.run_batch(
+        sharding.pad(problems, spec.batch_problems),
+        sharding.pad(keys, spec.batch_problems),
+        spec.n_particles,
+        spec.n_repository,
+        spec.n_iterations,
+        live=np.arange(spec.batch_problems) < count,
+        callback=callback,
+        chunk=spec.checkpoint_every,
+        states=states,
+        programs=_programs(plannings[0]),
+        **convert.mopso_params(spec.mopso),
+    )
+    return fronts[:count]
+
+
+class Conclusion(NamedTuple):
+    """A search's front as reported and its pick (`conclude`)."""
+
+    front: mopso.Result  # at full fidelity, polished when ``spec.polish``
+    pick: Pick
+    rejected: list[int]  # rows whose re-check failed before the pick (`choose`)
+    fidelity: dict  # `_fidelity_summary`
+    polished: dict | None  # `polish_front`'s summary and its pick's, None without polish
+
+
+def conclude(planning: Planning, search: mopso.Result, spec) -> Conclusion:
+    """A search's front at full fidelity (`exact_front`), polished (`polish_front`) when
+    ``spec.polish``, and its pick re-checked every ``spec.check_step`` (`choose`,
+    `choose_polished`): what `run` and a sweep's rows report."""
+    front = exact_front(planning, search) if spec.fidelity == "low" else search
+    capacity = check_capacity(spec)
+    pick, rejected = choose(planning, front, spec.weights, spec.check_step, capacity)
+    fidelity, polished = _fidelity_summary(front, search, spec), None
+    if spec.polish:
+        unpolished_f = front.F[pick.index]
+        front, polished = polish_front(planning, front, spec)
+        polished["unpolished_pick"] = dict(
+            zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)
+        )
+        pick, also_rejected, front = choose_polished(
+            planning, front, pick, unpolished_f, spec.weights, spec.check_step, capacity
+        )
+        polished["rejected_at_check"] = also_rejected
+    return Conclusion(front, pick, rejected, fidelity, polished)
+
+
 def _save_checkpoint(path: Path, state: mopso.State, seed: int) -> None:
     partial = path.with_suffix(".partial.npz")
     np.savez(partial, seed=seed, **mopso.state_arrays(state))
@@ -453,34 +533,8 @@ def run(
         if progress is not None:
             progress(done, spec.n_iterations)
 
-    front = mopso.run(
-        planning.problem,
-        jax.random.key(seed),
-        spec.n_particles,
-        spec.n_repository,
-        spec.n_iterations,
-        callback=on_chunk,
-        chunk=spec.checkpoint_every,
-        state=state,
-        programs=_programs(planning),
-        **convert.mopso_params(spec.mopso),
-    )
-    search = front
-    if spec.fidelity == "low":
-        front = exact_front(planning, front)
-    capacity = check_capacity(spec)
-    pick, rejected = choose(planning, front, spec.weights, spec.check_step, capacity)
-    fidelity, polished = _fidelity_summary(front, search, spec), None
-    if spec.polish:
-        unpolished_f = front.F[pick.index]
-        front, polished = polish_front(planning, front, spec)
-        polished["unpolished_pick"] = dict(
-            zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)
-        )
-        pick, also_rejected, front = choose_polished(
-            planning, front, pick, unpolished_f, spec.weights, spec.check_step, capacity
-        )
-        polished["rejected_at_check"] = also_rejected
+    (search,) = solve_batch([planning], [seed], spec, states=state, callback=on_chunk)
+    front, pick, rejected, fidelity, polished = conclude(planning, search, spec)
     wall_s = time.perf_counter() - started
     summary = _summary(front, fidelity, polished, pick, rejected, seed, wall_s, spec)
     _write_outputs(out, planning, front, pick, summary)

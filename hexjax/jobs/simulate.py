@@ -31,11 +31,20 @@ from hexjax.jobs.simulate_report import (
 from hexjax.motion import Motion
 from hexjax.runs import write_json
 
-__all__ = ["RunResult", "build_reference", "case_path", "configure", "run_cases", "run_config"]
+__all__ = [
+    "RunResult",
+    "build_reference",
+    "case_path",
+    "configure",
+    "rollout",
+    "rollout_inputs",
+    "run_cases",
+    "run_config",
+]
 
 
 @functools.partial(jax.jit, static_argnames=("plant_kind", "controller_kind", "switching", "dt"))
-def _rollout(
+def rollout(
     plant_arg,
     nominal,
     params,
@@ -146,10 +155,10 @@ def configure(
     return with_overlay(cfg, overlay), title
 
 
-def run_config(config: Config, seed: int = 0) -> RunResult:
-    """Simulate what a config describes: its controller on its plant along its reference."""
+def rollout_inputs(config: Config, seed: int = 0) -> tuple[tuple, dict[str, Any]]:
+    """The arguments of `rollout` for a config: ``(plant, nominal model, controller params,
+    desired motion, scenario, key)`` and its static keywords."""
     sim = config.simulation
-    desired = build_reference(config)
     plant_model = convert.plant_model(config)
     if sim.plant.kind == "mjx":
         torque_limit = config.servo.torque_limit
@@ -160,7 +169,7 @@ def run_config(config: Config, seed: int = 0) -> RunResult:
         plant_arg,
         convert.model(config),
         convert.controller_params(config.control),
-        desired,
+        build_reference(config),
         convert.scenario(config),
         jax.random.PRNGKey(seed),
     )
@@ -170,18 +179,26 @@ def run_config(config: Config, seed: int = 0) -> RunResult:
         switching=config.control.switching,
         dt=sim.time_step,
     )
+    return args, static
+
+
+def run_config(config: Config, seed: int = 0) -> RunResult:
+    """Simulate what a config describes: its controller on its plant along its reference."""
+    sim = config.simulation
+    args, static = rollout_inputs(config, seed)
+    desired = args[3]
     start = time.perf_counter()
-    compiled = _rollout.lower(*args, **static).compile()
+    compiled = rollout.lower(*args, **static).compile()
     compile_s = time.perf_counter() - start
     start = time.perf_counter()
-    rollout = jax.block_until_ready(compiled(*args))
+    run = jax.block_until_ready(compiled(*args))
     run_s = time.perf_counter() - start
-    desired, rollout = jax.tree.map(np.asarray, (desired, rollout))
+    desired, run = jax.tree.map(np.asarray, (desired, run))
     return RunResult(
         desired,
-        rollout,
+        run,
         sim.time_step,
-        summarize(desired, rollout, sim.time_step),
+        summarize(desired, run, sim.time_step),
         compile_s,
         run_s,
     )

@@ -8,9 +8,10 @@ import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
 
+import jax
 import numpy as np
 
-from hexjax import plots, reference
+from hexjax import closed_loop, plots, reference
 from hexjax.closed_loop import Rollout
 from hexjax.jobs import report_page
 from hexjax.motion import Motion
@@ -39,34 +40,25 @@ class RunResult:
 
 
 AXIS_KEYS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
-_DISPLAY = np.array([1e3, 1e3, 1e3, 180 / np.pi, 180 / np.pi, 180 / np.pi])  # SI → mm, deg
-
-
-def pose_errors(desired_pose: np.ndarray, pose: np.ndarray) -> np.ndarray:
-    """(N, 6) plant pose minus desired pose in mm and deg, angles wrapped to (−180°, 180°]."""
-    error = np.asarray(pose) - np.asarray(desired_pose)
-    error[:, 3:] = np.angle(np.exp(1j * error[:, 3:]))
-    return error * _DISPLAY
 
 
 def summarize(desired: Motion, rollout: Rollout, dt: float) -> dict:
-    """Figures of a run over its healthy steps (those before divergence).
+    """Figures of a run over its healthy steps (those before divergence), as
+    `hexjax.closed_loop.figures` computes them.
 
     Returns:
       dict with `rmse` and `max_error` (each `{x_mm, …, yaw_deg}`, plate pose against the
       desired pose), `chattering` (total variation of τ per second summed over servos, N·m/s),
       `max_abs_torque_Nm`, `diverged`, `diverged_at_s` (None if not), `duration_s`.
     """
-    steps = max(int(rollout.diverged_step), 1)
-    errors = pose_errors(desired.pose[:steps], rollout.trace.pose[:steps])
-    tau = np.asarray(rollout.trace.tau[:steps])
+    figures = jax.tree.map(np.asarray, closed_loop.figures(rollout, desired, dt))
     return {
-        "rmse": dict(zip(AXIS_KEYS, np.sqrt(np.mean(errors**2, axis=0)).tolist(), strict=True)),
-        "max_error": dict(zip(AXIS_KEYS, np.max(np.abs(errors), axis=0).tolist(), strict=True)),
-        "chattering": float(np.sum(np.abs(np.diff(tau, axis=0))) / (steps * dt)),
-        "max_abs_torque_Nm": float(np.max(np.abs(tau))),
-        "diverged": bool(rollout.diverged),
-        "diverged_at_s": float(steps * dt) if rollout.diverged else None,
+        "rmse": dict(zip(AXIS_KEYS, figures.rmse.tolist(), strict=True)),
+        "max_error": dict(zip(AXIS_KEYS, figures.max_error.tolist(), strict=True)),
+        "chattering": float(figures.chattering),
+        "max_abs_torque_Nm": float(figures.max_abs_torque),
+        "diverged": bool(figures.diverged),
+        "diverged_at_s": float(figures.healthy_steps * dt) if figures.diverged else None,
         "duration_s": float(np.asarray(desired.t).shape[0] * dt),
     }
 

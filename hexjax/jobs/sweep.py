@@ -1,0 +1,170 @@
+"""What every sweep shares: axes of values from the command line, chunks saved and resumed, CSV.
+
+A sweep (`hexjax sweep gains`, `hexjax sweep plan`) is a list of items — grid cells, planning
+problems — computed chunk by chunk, each chunk one batched, sharded program. `run_chunks`
+saves every finished chunk as ``chunks/NNNNN.npz`` in the run directory (atomically) and
+hands the rows finished so far, in input order, to a callback (which rewrites the sweep's
+CSV, so rows appear as chunks finish); a resumed sweep loads the saved chunks instead of
+computing them, so it ends with the rows of an uninterrupted one. ``sweep.json`` holds the
+sweep's definition, which a resume reads back.
+"""
+
+import csv
+import itertools
+import json
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from hexjax.errors import InputError
+from hexjax.runs import write_json
+
+__all__ = [
+    "DEFINITION",
+    "Axis",
+    "grid_values",
+    "parse_axis",
+    "read_definition",
+    "run_chunks",
+    "write_csv",
+]
+
+DEFINITION = "sweep.json"
+CHUNKS = "chunks"
+
+
+class Axis(NamedTuple):
+    """One swept quantity: its name as typed and its values, in the unit the name carries."""
+
+    name: str
+    values: tuple[float, ...]
+    log: bool = False
+
+
+def parse_axis(text: str, option: str) -> Axis:
+    """``NAME=LO:HI:N[:log]``: N values from LO to HI, evenly spaced (or geometrically).
+
+    Args:
+      text: the argument as typed.
+      option: the option it came with (``--param``), for the message.
+
+    Raises:
+      InputError: naming the option, the argument and what is expected.
+    """
+    expected = f"{option} {text!r}: expected NAME=LO:HI:N or NAME=LO:HI:N:log"
+    name, sep, spec = text.partition("=")
+    parts = spec.split(":")
+    if not sep or not name.strip() or len(parts) not in (3, 4):
+        raise InputError(expected)
+    if len(parts) == 4 and parts[3] != "log":
+        raise InputError(f"{expected} (the fourth field, {parts[3]!r}, can only be 'log')")
+    try:
+        lo, hi, count = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise InputError(f"{expected} (LO, HI numbers, N a whole number)") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)) or count < 1:
+        raise InputError(f"{expected} (LO, HI finite, N >= 1)")
+    if count == 1 and lo != hi:
+        raise InputError(f"{option} {text!r}: N = 1 needs LO = HI")
+    log = len(parts) == 4
+    if log and not (lo > 0 and hi > 0):
+        raise InputError(f"{option} {text!r}: a log axis needs LO > 0 and HI > 0")
+    values = np.geomspace(lo, hi, count) if log else np.linspace(lo, hi, count)
+    return Axis(name.strip(), tuple(float(v) for v in values), log)
+
+
+def grid_values(axes: Sequence[Axis]) -> np.ndarray:
+    """(n_cells, n_axes) every combination of the axes' values, the first axis slowest."""
+    return np.array(list(itertools.product(*(axis.values for axis in axes))), float).reshape(
+        -1, len(axes)
+    )
+
+
+def write_definition(out: Path, definition: dict) -> None:
+    write_json(out / DEFINITION, definition)
+
+
+def read_definition(out: Path) -> dict:
+    """The definition a sweep in ``out`` recorded.
+
+    Raises:
+      InputError: there is none (not a sweep's run directory).
+    """
+    try:
+        return json.loads((Path(out) / DEFINITION).read_text())
+    except (OSError, ValueError):
+        raise InputError(f"--resume {out}: no sweep to continue there (no {DEFINITION})") from None
+
+
+def _chunk_path(out: Path, index: int) -> Path:
+    return Path(out) / CHUNKS / f"{index:05d}.npz"
+
+
+def run_chunks(
+    out: Path,
+    n_items: int,
+    chunk_size: int,
+    compute: Callable[[np.ndarray], dict[str, np.ndarray]],
+    *,
+    on_rows: Callable[[dict[str, np.ndarray]], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[str, np.ndarray]:
+    """Computes ``n_items`` items in chunks of ``chunk_size``, saving and resuming each.
+
+    Args:
+      out: the run directory; chunks go to ``out/chunks/``.
+      n_items: items in all.
+      chunk_size: items per chunk (the last one may hold fewer).
+      compute: ``compute(indices (c,)) -> {name: (c, …) array}`` for the items of a chunk.
+      on_rows: called after each chunk with every finished item's arrays, in item order.
+      progress: called as ``progress(chunks_done, n_chunks)``, first with 0.
+
+    Returns:
+      ``{name: (n_items, …)}``, the chunks concatenated.
+    """
+    (Path(out) / CHUNKS).mkdir(parents=True, exist_ok=True)
+    n_chunks = -(-n_items // chunk_size)
+    finished: list[dict[str, np.ndarray]] = []
+    if progress is not None:
+        progress(0, n_chunks)
+    for index in range(n_chunks):
+        path = _chunk_path(out, index)
+        if path.exists():
+            with np.load(path) as saved:
+                rows = dict(saved)
+        else:
+            indices = np.arange(index * chunk_size, min((index + 1) * chunk_size, n_items))
+            rows = {name: np.asarray(value) for name, value in compute(indices).items()}
+            partial = path.with_suffix(".partial.npz")
+            np.savez(partial, **rows)
+            partial.replace(path)  # atomic: an interrupted save leaves no half chunk
+        finished.append(rows)
+        joined = {name: np.concatenate([r[name] for r in finished]) for name in rows}
+        if on_rows is not None:
+            on_rows(joined)
+        if progress is not None:
+            progress(index + 1, n_chunks)
+    return joined
+
+
+def write_csv(path: Path, columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> None:
+    """A CSV with a header; floats written in full (shortest round-trip) precision."""
+
+    def cell(value):
+        if isinstance(value, (bool, np.bool_)):
+            return str(bool(value)).lower()
+        if isinstance(value, (float, np.floating)):
+            return repr(float(value))
+        if isinstance(value, np.integer):
+            return int(value)
+        return value
+
+    partial = path.with_suffix(".partial")
+    with partial.open("w", newline="") as file:
+        writer = csv.writer(file)
+        writer.writerow(columns)
+        writer.writerows([[cell(v) for v in row] for row in rows])
+    partial.replace(path)

@@ -1,0 +1,304 @@
+"""The planning sweep: many (target or model, seed) planning problems as batched programs.
+
+`hexjax sweep plan` plans every problem of a list — targets from a CSV (``--targets``), a grid
+over one or two target coordinates (``--grid x_mm=-150:150:13``, the others at home), or a
+grid over config values (``--vary inertia.platform_mass_kg=2:6:5``, each value a new model, not
+a new program) — times ``--seeds`` seeds, ``planner.batch_problems`` problems a batched MOPSO
+program (`hexjax.jobs.plan.solve_batch`, the program a lone `hexjax plan` runs), each with its
+own key, repository, pick and 1 kHz re-check, as `hexjax plan` with ``--seed`` of its row. A
+target that a leg cannot reach is a row marked unreachable (legs and margins named), not an
+error. The run directory holds:
+
+- ``sweep.csv``: one row a problem, inputs × seeds in input order: the target
+  (``x_mm … yaw_deg``) or the varied values, ``seed``, the pick's ``time_s``, ``path_length``,
+  ``mean_abs_torque_Nm`` (re-checked at 1 kHz), ``feasible``, the least margin of each
+  constraint (``margin_reach`` …), ``pareto_size``, ``hypervolume`` (of the feasible front,
+  normalised to its own box, `hexjax.indicators.normalized_hypervolume`) and ``status``;
+- ``fronts.npz``: every front, NaN-padded to the repository's capacity (``F``, ``X``, ``CV``,
+  ``size``), with ``inputs`` and ``seeds``;
+- ``fronts.png`` (the fronts overlaid, coloured by problem) and, for a grid of targets,
+  ``fastest.png``: the fastest feasible motion time of each target (unreachable ones grey);
+- ``sweep.json`` (the definition) and ``chunks/`` (`hexjax.jobs.sweep.run_chunks`).
+"""
+
+import csv
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from hexjax import plots, trajectory
+from hexjax.config import Config, with_overlay
+from hexjax.errors import InputError, UnreachablePoseError
+from hexjax.indicators import normalized_hypervolume
+from hexjax.jobs import plan, sweep
+from hexjax.trajectory import OBJECTIVE_NAMES, Margins
+
+__all__ = ["TARGET_COLUMNS", "definition", "read_targets", "run"]
+
+TARGET_COLUMNS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
+RESULT_COLUMNS = (
+    "seed",
+    *OBJECTIVE_NAMES,
+    "feasible",
+    *(f"margin_{name}" for name in Margins._fields),
+    "pareto_size",
+    "hypervolume",
+    "status",
+)
+CSV = "sweep.csv"
+
+
+def read_targets(path: str | Path) -> list[list[float]]:
+    """The targets of a CSV, one a row: columns ``x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg``.
+
+    Raises:
+      InputError: the file is unreadable or empty, a column is missing or unknown, or a
+        value is not a finite number (row and column named).
+    """
+    try:
+        with Path(path).open(newline="") as file:
+            reader = csv.DictReader(file)
+            columns = [c.strip() for c in reader.fieldnames or []]
+            rows = list(reader)
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise InputError(f"--targets {path}: cannot read it: {err}") from None
+    missing = [c for c in TARGET_COLUMNS if c not in columns]
+    unknown = [c for c in columns if c not in TARGET_COLUMNS]
+    if missing or unknown:
+        found = f"missing column(s) {', '.join(missing)}" if missing else ""
+        extra = f"unknown column(s) {', '.join(unknown)}" if unknown else ""
+        raise InputError(
+            f"--targets {path}: {'; '.join(filter(None, [found, extra]))}; "
+            f"expected the columns {','.join(TARGET_COLUMNS)}"
+        )
+    if not rows:
+        raise InputError(f"--targets {path}: no targets (a header and one row a target)")
+    targets = []
+    for number, row in enumerate(rows, start=2):
+        row = {k.strip(): v for k, v in row.items() if k is not None}
+        values = []
+        for column in TARGET_COLUMNS:
+            text = (row.get(column) or "").strip()
+            try:
+                value = float(text)
+            except ValueError:
+                value = math.nan
+            if not math.isfinite(value):
+                raise InputError(
+                    f"--targets {path}, line {number}, column {column}: {text!r} is not a "
+                    "finite number"
+                )
+            values.append(value)
+        targets.append(values)
+    return targets
+
+
+def grid_targets(axes: list[sweep.Axis]) -> list[list[float]]:
+    """The targets of a grid over one or two target coordinates, the others at home.
+
+    Raises:
+      InputError: a coordinate not among `TARGET_COLUMNS`, repeated, or more than two.
+    """
+    names = [axis.name for axis in axes]
+    for name in names:
+        if name not in TARGET_COLUMNS:
+            raise InputError(f"--grid {name}: one of {', '.join(TARGET_COLUMNS)}")
+    if len(set(names)) < len(names) or len(names) > 2:
+        raise InputError("--grid: one or two different target coordinates")
+    targets = []
+    for cell in sweep.grid_values(axes):
+        target = [0.0] * len(TARGET_COLUMNS)
+        for name, value in zip(names, cell, strict=True):
+            target[TARGET_COLUMNS.index(name)] = float(value)
+        targets.append(target)
+    return targets
+
+
+def _overlay(names: list[str], values) -> dict:
+    """A config overlay setting each dotted key (``inertia.platform_mass_kg``) to its value."""
+    overlay: dict = {}
+    for name, value in zip(names, values, strict=True):
+        *sections, key = name.split(".")
+        level = overlay
+        for section in sections:
+            level = level.setdefault(section, {})
+        level[key] = float(value)
+    return overlay
+
+
+def definition(
+    config: Config,
+    *,
+    targets: str | None = None,
+    grid: list[str] = (),
+    vary: list[str] = (),
+    seeds: list[int],
+) -> dict:
+    """The sweep's definition (`sweep.json`) from the command line's choices, checked.
+
+    Raises:
+      InputError: none or more than one of ``targets``, ``grid``, ``vary``; a malformed file
+        or axis; ConfigError: a varied value the config does not accept (named).
+    """
+    if sum(map(bool, (targets, grid, vary))) != 1:
+        raise InputError("sweep plan: give one of --targets FILE, --grid AXIS…, --vary KEY…")
+    if targets:
+        return {
+            "kind": "targets",
+            "names": list(TARGET_COLUMNS),
+            "inputs": read_targets(targets),
+            "seeds": seeds,
+        }
+    if grid:
+        axes = [sweep.parse_axis(text, "--grid") for text in grid]
+        return {
+            "kind": "grid",
+            "names": list(TARGET_COLUMNS),
+            "axes": list(grid),
+            "inputs": grid_targets(axes),
+            "seeds": seeds,
+        }
+    axes = [sweep.parse_axis(text, "--vary") for text in vary]
+    names = [axis.name for axis in axes]
+    for axis in axes:
+        if "." not in axis.name:
+            raise InputError(
+                f"--vary {axis.name}: a config key as section.key, e.g. inertia.platform_mass_kg"
+            )
+        for end in (axis.values[0], axis.values[-1]):
+            with_overlay(config, _overlay([axis.name], [end]))
+    cells = sweep.grid_values(axes).tolist()
+    return {"kind": "vary", "names": names, "axes": list(vary), "inputs": cells, "seeds": seeds}
+
+
+def _configs(config: Config, spec: dict) -> list[Config]:
+    if spec["kind"] == "vary":
+        return [with_overlay(config, _overlay(spec["names"], cell)) for cell in spec["inputs"]]
+    return [plan.with_overrides(config, target_mm_deg=t) for t in spec["inputs"]]
+
+
+def run(
+    config: Config,
+    out: Path,
+    spec: dict,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict:
+    """Runs (or resumes) the planning sweep of ``spec`` (`definition`) into ``out``.
+
+    Returns:
+      The summary (``summary.json``).
+    """
+    planner = config.planner
+    configs, seeds = _configs(config, spec), spec["seeds"]
+    items = [(i, seed) for i in range(len(configs)) for seed in seeds]
+    capacity = planner.n_repository
+
+    def compute(indices):
+        n = len(indices)
+        rows = {
+            "objectives": np.full((n, len(OBJECTIVE_NAMES)), np.nan),
+            "feasible": np.zeros(n, bool),
+            "margins": np.full((n, len(Margins._fields)), np.nan),
+            "pareto_size": np.zeros(n, int),
+            "hypervolume": np.full(n, np.nan),
+            "status": np.full(n, "ok", dtype=object),
+            "F": np.full((n, capacity, len(OBJECTIVE_NAMES)), np.nan),
+            "CV": np.full((n, capacity), np.nan),
+            "X": np.full((n, capacity, trajectory.N_DECISION), np.nan),
+        }
+        solved = []
+        for row, index in enumerate(indices):
+            which, seed = items[index]
+            try:
+                solved.append((row, seed, plan.planning_problem(configs[which])))
+            except UnreachablePoseError as err:
+                rows["status"][row] = f"unreachable: {err}"
+        if solved:
+            fronts = plan.solve_batch([p for _, _, p in solved], [s for _, s, _ in solved], planner)
+            for (row, _, planning), front in zip(solved, fronts, strict=True):
+                pick = plan.pick_index(front.F, planner.weights)
+                _, objectives, margins = plan.recheck(planning, front.X[pick], planner.check_step)
+                least = np.array([np.min(m) for m in margins])
+                size = front.F.shape[0]
+                rows["objectives"][row] = objectives
+                rows["margins"][row] = least
+                rows["feasible"][row] = bool(np.all(least > 0))
+                rows["pareto_size"][row] = size
+                rows["hypervolume"][row] = normalized_hypervolume(front.F[front.CV <= 0])
+                rows["F"][row, :size], rows["CV"][row, :size] = front.F, front.CV
+                rows["X"][row, :size] = front.X
+        rows["status"] = rows["status"].astype(str)
+        return rows
+
+    def write(rows):
+        n = len(rows["status"])
+        table = []
+        for i in range(n):
+            which, seed = items[i]
+            ok = rows["status"][i] == "ok"
+            numbers = [*rows["objectives"][i]] if ok else [""] * len(OBJECTIVE_NAMES)
+            margins = [*rows["margins"][i]] if ok else [""] * len(Margins._fields)
+            tail = [rows["pareto_size"][i], rows["hypervolume"][i]] if ok else ["", ""]
+            table.append(
+                [
+                    *spec["inputs"][which],
+                    seed,
+                    *numbers,
+                    rows["feasible"][i],
+                    *margins,
+                    *tail,
+                    rows["status"][i],
+                ]
+            )
+        sweep.write_csv(out / CSV, [*spec["names"], *RESULT_COLUMNS], table)
+
+    rows = sweep.run_chunks(
+        out, len(items), planner.batch_problems, compute, on_rows=write, progress=progress
+    )
+    inputs = np.array([spec["inputs"][i] for i, _ in items], float)
+    np.savez(
+        out / "fronts.npz",
+        F=rows["F"],
+        X=rows["X"],
+        CV=rows["CV"],
+        size=rows["pareto_size"],
+        inputs=inputs,
+        seeds=np.array([s for _, s in items]),
+    )
+    labels = [f"{_label(spec, spec['inputs'][i])}, seed {seed}" for i, seed in items]
+    plots.overlaid_fronts(rows["F"], labels, out / "fronts.png")
+    if spec["kind"] == "grid":
+        axes = [sweep.parse_axis(text, "--grid") for text in spec["axes"]]
+        fastest = _fastest_feasible(rows, len(configs), len(seeds))
+        plots.fastest_time_map(
+            [a.values for a in axes], [a.name for a in axes], fastest, out / "fastest.png"
+        )
+    status = rows["status"]
+    return {
+        "problems": len(items),
+        "unreachable": int(np.sum(np.char.startswith(status, "unreachable"))),
+        "feasible": int(np.sum(rows["feasible"])),
+        "batch_problems": planner.batch_problems,
+        "n_particles": planner.n_particles,
+        "n_iterations": planner.n_iterations,
+    }
+
+
+def _label(spec: dict, values) -> str:
+    """A problem's inputs in a legend: the varied values, or a target's non-zero coordinates."""
+    shown = [
+        f"{name} {value:g}"
+        for name, value in zip(spec["names"], values, strict=True)
+        if spec["kind"] == "vary" or value != 0
+    ]
+    return ", ".join(shown) or "home"
+
+
+def _fastest_feasible(rows: dict, n_inputs: int, n_seeds: int) -> np.ndarray:
+    """(n_inputs,) least motion time of a feasible front member over the seeds; NaN if none."""
+    time = np.where(rows["CV"] <= 0, rows["F"][..., 0], np.inf).min(axis=1)
+    time = time.reshape(n_inputs, n_seeds).min(axis=1)
+    return np.where(np.isfinite(time), time, np.nan)
