@@ -443,6 +443,21 @@ def _animate(run_dir, out=None, fps=None, speed=1.0, renderer="auto") -> None:
 
 def cmd_animate(args) -> int:
     _animate(args.run_dir, args.out, args.fps, args.speed, args.renderer)
+    return 0
+
+
+def _join_processes(args) -> None:
+    """`hexjax.sharding.join` if the command names a coordinator; before any computation."""
+    from hexjax import sharding
+
+    if args.coordinator is not None:
+        if not 0 <= args.process_id < args.processes:
+            raise InputError(
+                f"--process-id {args.process_id}: between 0 and --processes {args.processes} − 1"
+            )
+        sharding.join(args.coordinator, args.processes, args.process_id)
+
+
 def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
     """A sweep's run: a new one (``config`` and ``definition`` recorded) or a resumed one."""
     from hexjax.jobs import sweep
@@ -479,6 +494,7 @@ def cmd_sweep_gains(args) -> int:
     from hexjax.jobs import gains, sweep
     from hexjax.jobs import simulate as simulate_job
 
+    _join_processes(args)
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
     config = None
     if args.resume is None:
@@ -499,6 +515,7 @@ def cmd_sweep_plan(args) -> int:
     from hexjax import xla_cpu
     from hexjax.jobs import plan, sweep_plan
 
+    _join_processes(args)
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
     config = definition = None
     if args.resume is None:
@@ -648,6 +665,16 @@ def build_parser() -> argparse.ArgumentParser:
     def sweep_verb(name, func, help):
         p = verb(name, func, help, parent=sweeps)
         p.add_argument("--resume", default=None, metavar="DIR", help="continue the sweep in DIR")
+        p.add_argument(
+            "--coordinator",
+            default=None,
+            metavar="HOST:PORT",
+            help="run as one of several processes (hosts) that process 0 at HOST:PORT gathers",
+        )
+        p.add_argument("--processes", type=_count, default=1, help="with --coordinator: how many")
+        p.add_argument(
+            "--process-id", type=int, default=0, help="with --coordinator: this one's, from 0"
+        )
         return p
 
     ga = sweep_verb("gains", cmd_sweep_gains, "A grid of controller parameters, closed loop.")

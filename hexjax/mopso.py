@@ -157,7 +157,7 @@ def state_arrays(state: State) -> dict[str, np.ndarray]:
     `state_from_arrays` inverts it; the resumed state continues bit-identically.
     """
     leaves, _ = jax.tree_util.tree_flatten_with_path(state)
-    return {jax.tree_util.keystr(path): np.asarray(leaf) for path, leaf in leaves}
+    return {jax.tree_util.keystr(path): sharding.fetch(leaf) for path, leaf in leaves}
 
 
 def state_from_arrays(arrays) -> State:
@@ -432,23 +432,28 @@ def run_batch(
     """
     params = Params(n_iterations=n_iterations, **params)
     n_problems = problems.lower.shape[0]
+    # Every input laid out as the chunks leave the state (replicated over the problems'
+    # devices, which may span processes), so that a resumed run reuses their compilation.
+    grid = sharding.mesh(problems.n_devices)
+    problems = sharding.put(problems, grid, batched=False)
     if states is None:
         if jnp.issubdtype(keys.dtype, jax.dtypes.prng_key):
             keys = jax.random.key_data(keys)
-        live = jnp.ones(n_problems, bool) if live is None else jnp.asarray(live)
+        live = np.ones(n_problems, bool) if live is None else live
+        keys, live = sharding.put((keys, live), grid, batched=False)
         states = _init_batch(problems, keys, Sizes(n_particles, n_repository), params, live)
-    else:  # laid out as the chunks leave it, so that a resumed run reuses their compilation
-        states = sharding.put(states, sharding.mesh(problems.n_devices), batched=False)
+    else:
+        states = sharding.put(states, grid, batched=False)
     chunks = [History(np.zeros((n_problems, 0), np.int32), np.zeros((n_problems, 0)))]
-    while (done := int(np.min(states.iteration))) < n_iterations:
+    while (done := int(np.min(sharding.fetch(states.iteration)))) < n_iterations:
         states, history = _run_chunks(problems, params, states, chunk)
         n_run = n_iterations - done
-        chunks.append(History(*[np.asarray(h)[:, :n_run] for h in history]))
+        chunks.append(History(*[h[:, :n_run] for h in sharding.fetch(history)]))
         if callback is not None:
-            callback(int(np.min(states.iteration)), states)
-    valid = np.asarray(states.repository.valid)
-    members = jax.tree.map(np.asarray, states.repository.members)
-    evaluations = np.asarray(states.n_evaluations)
+            callback(int(np.min(sharding.fetch(states.iteration))), states)
+    valid = sharding.fetch(states.repository.valid)
+    members = sharding.fetch(states.repository.members)
+    evaluations = sharding.fetch(states.n_evaluations)
     history = {
         name: np.concatenate([getattr(c, name) for c in chunks], 1) for name in History._fields
     }

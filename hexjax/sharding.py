@@ -23,9 +23,24 @@ import numpy as np
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-__all__ = ["AXIS", "fetch", "map_blocks", "mesh", "pad", "padded_length", "put"]
+__all__ = ["AXIS", "fetch", "join", "map_blocks", "mesh", "pad", "padded_length", "put"]
 
 AXIS = "batch"  # the mesh's one axis
+
+
+def join(coordinator: str, n_processes: int, process_id: int) -> None:
+    """Join a computation over several processes (hosts), before JAX's first computation.
+
+    `jax.distributed.initialize` with CPU collectives by gloo (GPUs use NCCL): afterwards
+    `jax.devices()` lists every process's devices, and `mesh` spans them all.
+
+    Args:
+      coordinator: ``host:port`` of process 0, which every process can reach.
+      n_processes: how many processes take part.
+      process_id: this one's index, 0 … n_processes − 1.
+    """
+    jax.config.update("jax_cpu_collectives_implementation", "gloo")
+    jax.distributed.initialize(coordinator, num_processes=n_processes, process_id=process_id)
 
 
 def mesh(n_devices: int | None = None) -> Mesh:

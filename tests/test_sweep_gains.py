@@ -4,6 +4,9 @@ simulate --controller-params`, and a resumed grid ending with the rows of an uni
 import csv
 import json
 import shutil
+import socket
+import subprocess
+import sys
 
 import jax.numpy as jnp
 import numpy as np
@@ -152,3 +155,41 @@ def test_resumed_grid_recomputes_only_missing_chunks(grid_run, tmp_path):
     assert cli.main(["sweep", "gains", "--resume", str(copy)]) == 0
     assert (copy / "chunks" / "00000.npz").stat().st_mtime_ns == kept, "chunk 0 not recomputed"
     assert (copy / "gains.csv").read_text() == (grid_run / "gains.csv").read_text()
+
+
+@pytest.mark.expensive  # each process compiles the vmapped closed loop anew
+@pytest.mark.timeout(1200)
+def test_two_processes_give_the_rows_of_one(grid_run, tmp_path):
+    with socket.socket() as s:
+        s.bind(("localhost", 0))
+        coordinator = f"localhost:{s.getsockname()[1]}"
+    argv = json.loads((grid_run / "manifest.json").read_text())["command"][1:]
+    argv = argv[: argv.index("--out")]  # the grid run's arguments, less its folder
+    workers = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "hexjax",
+                *argv,
+                "--out",
+                str(tmp_path / f"process-{i}"),
+                "--coordinator",
+                coordinator,
+                "--processes",
+                "2",
+                "--process-id",
+                str(i),
+            ],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
+        for i in range(2)
+    ]
+    outputs = [w.communicate(timeout=1100)[0] for w in workers]
+    assert [w.returncode for w in workers] == [0, 0], outputs
+    for i in range(2):
+        rows = (tmp_path / f"process-{i}" / "gains.csv").read_text()
+        assert rows == (grid_run / "gains.csv").read_text(), f"process {i}"
