@@ -469,7 +469,6 @@ def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
         if manifest is None or manifest.get("verb") != args.verb:
             raise InputError(f"--resume {args.resume}: no {args.verb} run to continue there")
         definition = sweep.read_definition(args.resume)
-        config = load_config(f"{args.resume}/config.yaml")
     out = args.resume if resume else args.out
     recorded = None if resume else config
     with (
@@ -478,6 +477,8 @@ def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
     ):
         if not resume:
             sweep.write_definition(out, definition)
+        # The config as recorded: a resume, which reads it back, continues the same problems.
+        config = load_config(out / "config.yaml")
         task = bar.add_task(f"{args.verb}: chunks", total=None)
         summary = job.run(
             config,

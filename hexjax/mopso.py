@@ -439,7 +439,7 @@ def run_batch(
     if states is None:
         if jnp.issubdtype(keys.dtype, jax.dtypes.prng_key):
             keys = jax.random.key_data(keys)
-        live = np.ones(n_problems, bool) if live is None else live
+        live = np.ones(n_problems, bool) if live is None else np.asarray(live, bool)
         keys, live = sharding.put((keys, live), grid, batched=False)
         states = _init_batch(problems, keys, Sizes(n_particles, n_repository), params, live)
     else:

@@ -219,13 +219,11 @@ def run(
         if solved:
             fronts = plan.solve_batch([p for _, _, p in solved], [s for _, s, _ in solved], planner)
             for (row, _, planning), front in zip(solved, fronts, strict=True):
-                pick = plan.pick_index(front.F, planner.weights)
-                _, objectives, margins = plan.recheck(planning, front.X[pick], planner.check_step)
-                least = np.array([np.min(m) for m in margins])
+                front, pick = plan.conclude(planning, front, planner)
                 size = front.F.shape[0]
-                rows["objectives"][row] = objectives
-                rows["margins"][row] = least
-                rows["feasible"][row] = bool(np.all(least > 0))
+                rows["objectives"][row] = pick.objectives
+                rows["margins"][row] = list(pick.min_margins.values())
+                rows["feasible"][row] = pick.feasible
                 rows["pareto_size"][row] = size
                 rows["hypervolume"][row] = normalized_hypervolume(front.F[front.CV <= 0])
                 rows["F"][row, :size], rows["CV"][row, :size] = front.F, front.CV
