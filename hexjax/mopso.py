@@ -31,9 +31,12 @@ hyperparameters (a pytree, so changing them does not recompile; only its ``archi
 is static), `State` everything that
 changes, passed explicitly through the pure functions `init` and `step`, with the PRNG key
 inside. Every array has a fixed size; the repository is a fixed-capacity buffer with a
-validity mask. `run` scans `step` in chunks of one jitted function and calls back to the
-host between chunks (progress, checkpoints). A `State` converted to numpy and passed back
-as ``run(..., state=...)`` resumes bit-identically.
+validity mask. `run_batch` runs a batch of problems (their data stacked along a leading
+axis) as one program: `step` vmapped over the problems, scanned in chunks of one jitted
+function, with a call back to the host between chunks (progress, checkpoints); under the
+vmap, `evaluate` gathers the active candidates of every problem and deals them out over the
+devices together. `run` is a batch of one. A `State` converted to numpy and passed back as
+``run(..., state=...)`` resumes bit-identically.
 """
 
 import dataclasses

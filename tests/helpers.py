@@ -1,11 +1,15 @@
-"""Shared test fixtures: the default config, and random reachable poses."""
+"""Shared test fixtures: the default config, small planner configs, random reachable poses,
+an interrupted sweep."""
 
+import json
+import shutil
 from functools import lru_cache
 from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+import yaml
 
 from hexjax.config import Config, load_config
 from hexjax.geometry import Geometry
@@ -56,3 +60,20 @@ def thesis_path(config, scale, duration=10.0):
         }
     )
     return simulate_job.build_reference(cfg)
+
+
+def planner_config(path: Path, **planner) -> Path:
+    """The default config with these `planner` values, written to `path`."""
+    data = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    data["planner"] = data.get("planner", {}) | planner
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def interrupted_sweep(run: Path, into: Path) -> Path:
+    """A copy of a finished sweep's run directory as if interrupted before its second chunk."""
+    shutil.copytree(run, into)
+    (into / "chunks" / "00001.npz").unlink()
+    manifest = json.loads((into / "manifest.json").read_text())
+    (into / "manifest.json").write_text(json.dumps(manifest | {"status": "interrupted"}))
+    return into

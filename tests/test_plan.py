@@ -5,14 +5,13 @@ import shutil
 
 import numpy as np
 import pytest
-import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
 from hexjax.config import load_config
 from hexjax.jobs import plan
 from hexjax.runs import run_directory
-from tests.helpers import DEFAULT_CONFIG
+from tests.helpers import planner_config
 
 TINY_PLANNER = dict(
     n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2, polish=False
@@ -35,11 +34,7 @@ ARC_RTOL = 1e-5  # trapezoid of exact speeds against the polyline through 1 ms s
 
 @pytest.fixture(scope="module")
 def tiny_config(tmp_path_factory):
-    data = yaml.safe_load(DEFAULT_CONFIG.read_text())
-    data["planner"] = data.get("planner", {}) | TINY_PLANNER
-    path = tmp_path_factory.mktemp("config") / "tiny.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
+    return planner_config(tmp_path_factory.mktemp("config") / "tiny.yaml", **TINY_PLANNER)
 
 
 @pytest.fixture(scope="module")

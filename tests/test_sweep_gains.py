@@ -3,7 +3,6 @@ simulate --controller-params`, and a resumed grid ending with the rows of an uni
 
 import csv
 import json
-import shutil
 import socket
 import subprocess
 import sys
@@ -18,7 +17,7 @@ from hexjax import cli, closed_loop
 from hexjax.errors import InputError
 from hexjax.jobs import sweep
 from hexjax.motion import Motion
-from tests.helpers import ROOT
+from tests.helpers import ROOT, interrupted_sweep
 
 SHORT_CASE = ROOT / "tests" / "golden" / "case-short.yaml"
 RTOL = 1e-9  # the vmapped grid against the lone run: the same arithmetic, other batching
@@ -146,12 +145,8 @@ def test_grid_cell_equals_simulate_with_its_values(grid_run, tmp_path):
 @pytest.mark.expensive  # shares the grid run above
 @pytest.mark.timeout(900)
 def test_resumed_grid_recomputes_only_missing_chunks(grid_run, tmp_path):
-    copy = tmp_path / "run"
-    shutil.copytree(grid_run, copy)
-    (copy / "chunks" / "00001.npz").unlink()
+    copy = interrupted_sweep(grid_run, tmp_path / "run")
     kept = (copy / "chunks" / "00000.npz").stat().st_mtime_ns
-    manifest = json.loads((copy / "manifest.json").read_text())
-    (copy / "manifest.json").write_text(json.dumps(manifest | {"status": "interrupted"}))
     assert cli.main(["sweep", "gains", "--resume", str(copy)]) == 0
     assert (copy / "chunks" / "00000.npz").stat().st_mtime_ns == kept, "chunk 0 not recomputed"
     assert (copy / "gains.csv").read_text() == (grid_run / "gains.csv").read_text()

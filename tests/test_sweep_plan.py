@@ -7,7 +7,6 @@ is checked cheaply on a benchmark problem; the planner's own sweep is `expensive
 import csv
 import json
 import os
-import shutil
 import subprocess
 import sys
 
@@ -15,11 +14,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
-from tests.helpers import DEFAULT_CONFIG, ROOT
+from tests.helpers import DEFAULT_CONFIG, ROOT, interrupted_sweep, planner_config
 
 TINY_PLANNER = dict(
     n_particles=8,
@@ -36,11 +34,7 @@ PICK_RTOL = 1e-9
 
 @pytest.fixture(scope="module")
 def tiny_config(tmp_path_factory):
-    data = yaml.safe_load(DEFAULT_CONFIG.read_text())
-    data["planner"] = data.get("planner", {}) | TINY_PLANNER
-    path = tmp_path_factory.mktemp("config") / "tiny.yaml"
-    path.write_text(yaml.safe_dump(data))
-    return path
+    return planner_config(tmp_path_factory.mktemp("config") / "tiny.yaml", **TINY_PLANNER)
 
 
 def write_targets(path, rows, header=HEADER):
@@ -205,10 +199,6 @@ def test_sweep_rows_are_the_same_on_1_and_8_devices(sweep_run, tiny_config, tmp_
 @pytest.mark.expensive  # shares the sweep run above
 @pytest.mark.timeout(1200)
 def test_resumed_sweep_ends_with_the_same_rows(sweep_run, tmp_path):
-    copy = tmp_path / "run"
-    shutil.copytree(sweep_run, copy)
-    (copy / "chunks" / "00001.npz").unlink()
-    manifest = json.loads((copy / "manifest.json").read_text())
-    (copy / "manifest.json").write_text(json.dumps(manifest | {"status": "interrupted"}))
+    copy = interrupted_sweep(sweep_run, tmp_path / "run")
     assert cli.main(["sweep", "plan", "--resume", str(copy)]) == 0
     assert (copy / "sweep.csv").read_text() == (sweep_run / "sweep.csv").read_text()
