@@ -9,8 +9,7 @@ run them. A first, untimed sweep fills the compilation cache (the MOPSO program 
 re-checks of the same picks), so both sides run warm; every command is a fresh process, as
 from a shell, and the two sides run in the same session (interleaved figures only: other
 work on the machine moves both). ``gains``: one `hexjax sweep gains` over a size × size grid
-of α1 × α2 on the thesis's 10 s path, wall time of the call (compilation included) and again
-warm.
+of α1 × α2 on the thesis's 10 s path, wall time of the call (compilation included).
 """
 
 import argparse
@@ -52,9 +51,9 @@ def bench_plan(args, scratch: Path) -> None:
 def bench_gains(args, scratch: Path) -> None:
     n = args.size
     params = ["--param", f"kp_rate=0.01:1:{n}:log", "--param", f"kd_rate=0.001:0.1:{n}:log"]
-    first = timed(["sweep", "gains", *params, "--out", str(scratch / "gains-1")])
-    again = timed(["sweep", "gains", *params, "--out", str(scratch / "gains-2")])
-    print(f"sweep gains, {n} x {n} grid, 10 s closed loops: {first:.1f} s, warm {again:.1f} s")
+    wall = timed(["sweep", "gains", *params, "--force", "--out", "runs/bench-sweep-gains"])
+    print(f"sweep gains, {n} x {n} grid, 10 s closed loops, one call: {wall:.1f} s")
+    print("  figures in runs/bench-sweep-gains")
 
 
 def main() -> None:
