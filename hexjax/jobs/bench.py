@@ -126,7 +126,8 @@ def plan(
     candidates = jax.random.uniform(
         key, (batch, problem.lower.size), minval=problem.lower, maxval=problem.upper
     )
-    evaluation, _ = bench.measure(jax.vmap(problem.evaluate), candidates, repeats=max(repeats, 3))
+    batched = jax.vmap(problem.evaluate, in_axes=(None, 0))  # the problem's data traced
+    evaluation, _ = bench.measure(batched, problem.data, candidates, repeats=max(repeats, 3))
     per_sample = evaluation.cost.per(batch * samples)
 
     params = mopso.Params(n_iterations=iterations, **convert.mopso_params(spec.mopso))
