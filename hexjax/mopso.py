@@ -403,6 +403,7 @@ def run_batch(
     callback: Callable[[int, State], None] | None = None,
     chunk: int = 10,
     states: State | None = None,
+    programs: Callable | None = None,
     **params,
 ) -> list[Result]:
     """Runs MOPSO on a batch of P problems at once, ``chunk`` iterations per device call.
@@ -428,12 +429,16 @@ def run_batch(
       chunk: iterations per device call.
       states: batched states from a previous run or callback (numpy arrays are fine), to
         resume.
+      programs: runs the two programs as ``programs(name, fn, *args)`` (returning
+        ``fn(*args)``), e.g. through a `hexjax.program_cache.ProgramCache` that adds the
+        problems' kind to the name (P is in the arguments' shapes); None: `jax.jit`.
       **params: `Params` fields other than ``n_iterations``.
 
     Returns:
       One `Result` a problem, in order (placeholders included).
     """
     params = Params(n_iterations=n_iterations, **params)
+    call = programs or (lambda name, fn, *args: fn(*args))
     n_problems = problems.lower.shape[0]
     # Every input laid out as the chunks leave the state (replicated over the problems'
     # devices, which may span processes), so that a resumed run reuses their compilation.
@@ -444,12 +449,18 @@ def run_batch(
             keys = jax.random.key_data(keys)
         live = np.ones(n_problems, bool) if live is None else np.asarray(live, bool)
         keys, live = sharding.put((keys, live), grid, batched=False)
-        states = _init_batch(problems, keys, Sizes(n_particles, n_repository), params, live)
+        sizes = Sizes(n_particles, n_repository)
+
+        def start(problems, keys, params, live):
+            return _init_batch(problems, keys, sizes, params, live)
+
+        states = call(f"mopso.init_batch {sizes}", start, problems, keys, params, live)
     else:
         states = sharding.put(states, grid, batched=False)
     chunks = [History(np.zeros((n_problems, 0), np.int32), np.zeros((n_problems, 0)))]
     while (done := int(np.min(sharding.fetch(states.iteration)))) < n_iterations:
-        states, history = _run_chunks(problems, params, states, chunk)
+        iterations = functools.partial(_run_chunks, length=chunk)
+        states, history = call(f"mopso.chunks {chunk}", iterations, problems, params, states)
         n_run = n_iterations - done
         chunks.append(History(*[h[:, :n_run] for h in sharding.fetch(history)]))
         if callback is not None:
@@ -483,6 +494,7 @@ def run(
     callback: Callable[[int, State], None] | None = None,
     chunk: int = 10,
     state: State | None = None,
+    programs: Callable | None = None,
     **params,
 ) -> Result:
     """Runs MOPSO for ``n_iterations`` iterations, ``chunk`` iterations per device call.
@@ -502,6 +514,7 @@ def run(
         chunk, e.g. to report progress or save ``jax.tree.map(np.asarray, state)``.
       chunk: iterations per device call.
       state: a state from a previous run or callback (numpy arrays are fine), to resume.
+      programs: as `run_batch`'s.
       **params: `Params` fields other than ``n_iterations``.
 
     Returns:
@@ -521,6 +534,7 @@ def run(
         else lambda done, states: callback(done, _lane(states, 0)),
         chunk=chunk,
         states=None if state is None else batch(state),
+        programs=programs,
         **params,
     )
     return result

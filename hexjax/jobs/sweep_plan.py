@@ -14,7 +14,7 @@ error. The run directory holds:
   ``mean_abs_torque_Nm`` (re-checked at 1 kHz), ``feasible``, the least margin of each
   constraint (``margin_reach`` …), ``pareto_size``, ``hypervolume`` (of the feasible front,
   normalised to its own box, `hexjax.indicators.normalized_hypervolume`) and ``status``;
-- ``fronts.npz``: every front, NaN-padded to the repository's capacity (``F``, ``X``, ``CV``,
+- ``fronts.npz``: every front, NaN-padded to the repository's capacity + 1 (``F``, ``X``, ``CV``,
   ``size``), with ``inputs`` and ``seeds``;
 - ``fronts.png`` (the fronts overlaid, coloured by problem) and, for a grid of targets,
   ``fastest.png``: the fastest feasible motion time of each target (unreachable ones grey);
@@ -194,7 +194,7 @@ def run(
     planner = config.planner
     configs, seeds = _configs(config, spec), spec["seeds"]
     items = [(i, seed) for i in range(len(configs)) for seed in seeds]
-    capacity = planner.n_repository
+    capacity = planner.n_repository + 1  # the polish may keep the unpolished pick beside it
 
     def compute(indices):
         n = len(indices)
@@ -219,7 +219,7 @@ def run(
         if solved:
             fronts = plan.solve_batch([p for _, _, p in solved], [s for _, s, _ in solved], planner)
             for (row, _, planning), front in zip(solved, fronts, strict=True):
-                front, pick = plan.conclude(planning, front, planner)
+                front, pick, *_ = plan.conclude(planning, front, planner)
                 size = front.F.shape[0]
                 rows["objectives"][row] = pick.objectives
                 rows["margins"][row] = list(pick.min_margins.values())
