@@ -775,7 +775,7 @@ def _bench_parsers(sub) -> None:
         default=None,
         help="forward or checkpointed reverse mode (default: the config's tune.gradient)",
     )
-    benchmark("sweep", "The 64-problem sweep (needs `hexjax sweep`).")
+    benchmark("sweep", "The 64-problem sweep (not built yet: benchmarks/bench_sweep.py).")
     pk = benchmark("peaks", "The device's copy bandwidth, matrix and FMA-chain FLOP/s.")
     pk.add_argument("--copy-mib", type=_count, default=None, help="default 1024 GPU, 128 CPU")
     pk.add_argument("--matmul-n", type=_count, default=None, help="default 8192 GPU, 1024 CPU")

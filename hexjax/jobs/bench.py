@@ -387,5 +387,7 @@ def _compare(arrays: dict, reference: Path) -> dict:
 
 
 def sweep(config: Config) -> dict:
-    """The 64-problem sweep: needs `hexjax sweep` (hexjax.jobs.sweep)."""
-    raise InputError("hexjax bench sweep needs `hexjax sweep` (hexjax.jobs.sweep), not here yet")
+    """The 64-problem sweep: not built into `hexjax bench` yet (benchmarks/bench_sweep.py)."""
+    raise InputError(
+        "hexjax bench sweep is not built yet: time sweeps with `python benchmarks/bench_sweep.py`"
+    )
