@@ -41,6 +41,7 @@ __all__ = [
     "disturbance",
     "encoders",
     "figures",
+    "pose_errors",
 ]
 
 DISPLAY = (1e3, 1e3, 1e3, 180 / math.pi, 180 / math.pi, 180 / math.pi)  # SI → mm, deg
@@ -315,6 +316,17 @@ class Figures(NamedTuple):
     healthy_steps: jax.Array
 
 
+def pose_errors(pose: jax.Array, desired_pose: jax.Array) -> jax.Array:
+    """(..., 6) `pose − desired_pose` in mm (x, y, z) and deg, angles wrapped to (−180°, 180°].
+
+    Args:
+      pose, desired_pose: (..., 6) poses, SI.
+    """
+    error = pose - desired_pose
+    error = jnp.concatenate([error[..., :3], kinematics.wrap_angle(error[..., 3:])], axis=-1)
+    return error * jnp.asarray(DISPLAY, error.dtype).reshape((1,) * (error.ndim - 1) + (6,))
+
+
 def figures(rollout: Rollout, desired: Motion, dt: float) -> Figures:
     """The `Figures` of a rollout against its desired motion (any leading batch axes).
 
@@ -324,10 +336,7 @@ def figures(rollout: Rollout, desired: Motion, dt: float) -> Figures:
     n_steps = desired.t.shape[-1]
     steps = jnp.maximum(rollout.diverged_step, 1)[..., None]
     healthy = jnp.arange(n_steps) < steps  # (..., N)
-    error = rollout.trace.pose - desired.pose
-    error = jnp.concatenate([error[..., :3], kinematics.wrap_angle(error[..., 3:])], axis=-1)
-    display = jnp.asarray(DISPLAY, error.dtype).reshape((1,) * (error.ndim - 1) + (6,))
-    error = jnp.abs(error * display)
+    error = jnp.abs(pose_errors(rollout.trace.pose, desired.pose))
     error = jnp.where(healthy[..., None], error, 0.0)
     tau = jnp.where(healthy[..., None], rollout.trace.tau, 0.0)
     steps = steps[..., 0]

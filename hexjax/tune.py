@@ -32,7 +32,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from hexjax import closed_loop, control, kinematics
+from hexjax import closed_loop, control
 from hexjax.closed_loop import Rollout, Scenario
 from hexjax.control import ASMCParams
 from hexjax.dynamics import Model
@@ -135,9 +135,8 @@ def metrics(
       temperature: of the worst-axis soft maximum, mm or deg.
       torque_limit: the servo's, N·m.
     """
-    error = rollout.trace.pose - desired.pose
-    error = jnp.concatenate([error[:, :3], kinematics.wrap_angle(error[:, 3:])], axis=1)
-    rmse = jnp.sqrt(jnp.mean((error * jnp.asarray(closed_loop.DISPLAY)[None]) ** 2, axis=0) + 1e-30)
+    error = closed_loop.pose_errors(rollout.trace.pose, desired.pose)
+    rmse = jnp.sqrt(jnp.mean(error**2, axis=0) + 1e-30)
     worst = temperature * jax.nn.logsumexp(rmse / temperature)
     tau, command = rollout.trace.tau, rollout.trace.tau_command
     chattering = jnp.sum(jnp.abs(jnp.diff(tau, axis=0))) / (tau.shape[0] * dt)
