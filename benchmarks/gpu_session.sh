@@ -7,8 +7,9 @@
 # There, from the repository root, with `.whl` carried:
 #     HEXJAX_GIT_COMMIT=<sha of the tree sent> bash benchmarks/gpu_session.sh [GROUP...]
 # GROUPs, in this order by default (what the targets need first): core (peaks, the
-# thesis-size plan at each fidelity, 4096 rollouts, the sweep), more (the plan's whole swarm in
-# one batch, one tuning step, float32 against float64, kinematics), scaling (200 -> 20 000
+# thesis-size plan at each fidelity with the whole swarm in one batch, 4096 rollouts), sweep
+# (the 64-problem sweep), more (the plan one candidate at a time as on CPU, one tuning step,
+# float32 against float64, kinematics), scaling (200 -> 20 000
 # particles, 250 -> 4000 samples), mjx (256 rollouts on the MJX plant), profiles (two runs
 # under the profiler). All of them need more than one call's 10 minutes: run `core more`, then
 # `peaks scaling mjx profiles` in a second call (peaks again, for the fractions of peak).
@@ -74,17 +75,17 @@ w(load_config('configs/thesis.yaml'), {'planner': {'fidelity': '$fidelity'}}).du
 fi
 core() {
   bench peaks 60 peaks
-  bench plan-thesis 150 plan --repeats 2 "${FULL[@]}"
+  bench plan-thesis 150 plan --repeats 2 --evaluation-batch 200 "${FULL[@]}"
   if ((${#LOW[@]})); then
-    bench plan-thesis-low 120 plan --repeats 2 "${LOW[@]}"
+    bench plan-thesis-low 120 plan --repeats 2 --evaluation-batch 200 "${LOW[@]}"
   fi
   bench simulate-4096 120 simulate --batch 4096 --repeats 2
-  if python3 -c "import hexjax.jobs.sweep" 2>/dev/null; then
-    bench sweep 150 sweep
-  fi
+}
+sweep() {
+  bench sweep 240 sweep
 }
 more() {
-  bench plan-thesis-batch200 120 plan --repeats 2 --evaluation-batch 200 "${FULL[@]}"
+  bench plan-thesis-batch1 120 plan --repeats 1 --evaluation-batch 1 "${FULL[@]}"
   bench tune 150 tune --repeats 2
   bench precision-float64 90 precision --candidates 256
   bench precision-float32 90 precision --candidates 256 --dtype float32 \
@@ -103,13 +104,13 @@ mjx() {
   bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1
 }
 profiles() { # each in a run of its own: a trace of 10^4 scan steps is large and slow to take
-  bench plan-thesis-profile 120 plan --repeats 1 --profile "${FULL[@]}"
+  bench plan-thesis-profile 120 plan --repeats 1 --profile --evaluation-batch 200 "${FULL[@]}"
   bench simulate-4096-profile 120 simulate --batch 4096 --repeats 1 --profile
 }
-for group in "${@:-core more scaling mjx profiles}"; do
+for group in "${@:-core sweep more scaling mjx profiles}"; do
   for g in $group; do
     case $g in
-      core | more | scaling | mjx | profiles) $g ;;
+      core | sweep | more | scaling | mjx | profiles) $g ;;
       peaks) bench peaks 60 peaks ;;
       *) echo "unknown group $g: core, more, scaling, mjx, profiles, peaks" && exit 2 ;;
     esac
