@@ -360,6 +360,12 @@ def _bench_notes(summary: dict) -> list[str]:
         agree = "all" if not beyond else "all but " + ", ".join(beyond)
         lines.append(f"within {tolerance:g} relative: {agree}")
         return lines
+    if "batch_over_one" in summary:
+        problems = summary["sizes"]["problems"]
+        return [
+            f"{problems} problems in {summary['batch_over_one']:.2f}x the time of one: "
+            f"{summary['speedup_over_sequential']:.1f}x faster than {problems} runs in turn"
+        ]
     return []
 
 
@@ -368,7 +374,7 @@ def cmd_bench(args) -> int:
 
     # Before the first computation (importing MJX makes one): the CPU runtime as the
     # measured command sets it.
-    if args.benchmark == "plan":
+    if args.benchmark in ("plan", "sweep"):
         xla_cpu.one_device_per_core()
     elif args.benchmark in ("simulate", "tune", "precision"):
         xla_cpu.prefer_sequential_kernels()
@@ -417,7 +423,15 @@ def cmd_bench(args) -> int:
                 repeats=args.repeats,
             )
         else:
-            summary = bench.sweep(config)
+            summary = bench.sweep(
+                config,
+                args.problems,
+                args.particles,
+                args.iterations,
+                evaluation_batch=args.evaluation_batch,
+                seed=args.seed,
+                **common,
+            )
         write_json(out / "summary.json", summary)
     if summary.get("programs"):
         console.print(_bench_table(summary))
@@ -756,12 +770,6 @@ def _bench_parsers(sub) -> None:
     pl.add_argument(
         "--samples", type=_count, default=1000, help="samples a trajectory (default %(default)s)"
     )
-    pl.add_argument(
-        "--evaluation-batch",
-        type=_count,
-        default=None,
-        help="candidates evaluated together (default: the config's planner.evaluation_batch)",
-    )
     sim = benchmark("simulate", "A vmapped batch of ASMC closed loops (the config's path).")
     sim.add_argument(
         "--batch", type=_count, default=None, help="rollouts (default 4096 on a GPU, 16 on a CPU)"
@@ -775,7 +783,17 @@ def _bench_parsers(sub) -> None:
         default=None,
         help="forward or checkpointed reverse mode (default: the config's tune.gradient)",
     )
-    benchmark("sweep", "The 64-problem sweep (not built yet: benchmarks/bench_sweep.py).")
+    sw = benchmark("sweep", "Planning problems on a grid of targets as one batched program.")
+    sw.add_argument("--problems", type=_count, default=64, help="default %(default)s")
+    sw.add_argument("--particles", type=_count, default=200, help="swarm (default %(default)s)")
+    sw.add_argument("--iterations", type=_count, default=200, help="default %(default)s")
+    for p in (pl, sw):
+        p.add_argument(
+            "--evaluation-batch",
+            type=_count,
+            default=None,
+            help="candidates evaluated together (default: the config's planner.evaluation_batch)",
+        )
     pk = benchmark("peaks", "The device's copy bandwidth, matrix and FMA-chain FLOP/s.")
     pk.add_argument("--copy-mib", type=_count, default=None, help="default 1024 GPU, 128 CPU")
     pk.add_argument("--matmul-n", type=_count, default=None, help="default 8192 GPU, 1024 CPU")

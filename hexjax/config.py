@@ -240,7 +240,9 @@ class PlannerSpec(Section):
     polish: bool = True
     polish_steps: int = Field(20, ge=1)  # adam steps per front member
     polish_learning_rate: float = Field(0.01, gt=0)  # in decision units (intervals: s)
-    evaluation_batch: int = Field(1, ge=1)  # candidates evaluated together (mopso.Problem)
+    # Candidates evaluated together (mopso.Problem.batch_size); null: one at a time on a CPU
+    # (its intermediates stay in cache), the whole swarm at once on a GPU.
+    evaluation_batch: int | None = Field(None, ge=1)
     check_step: float = quantity("time", 1e-3, gt=0)  # re-check step of the pick (Table 5-2)
     weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 1.0)  # pick (t, L, τ)
     checkpoint_every: int = Field(10, ge=1)  # iterations between MOPSO checkpoints

@@ -63,3 +63,42 @@ def test_bench_kinematics_writes_timings_and_positive_costs(tmp_path):
         assert program["achieved"]["flop_per_s"] > 0, name
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "ok" and manifest["verb"] == "bench"
+
+
+def test_sweep_problems_grid_the_targets_and_stack_their_problems():
+    from hexjax.config import load_config, with_overlay
+    from hexjax.errors import InputError
+    from hexjax.jobs import bench as bench_job
+    from hexjax.jobs import plan as plan_job
+
+    config = load_config("configs/thesis.yaml")
+    targets, stacked = bench_job._sweep_problems(config, 5)
+    span = bench_job.SWEEP_SPAN_MM
+    xy = np.array(targets)[:, :2]
+    np.testing.assert_allclose(xy[:3], [[-span, -span], [-span, 0.0], [-span, span]])
+    np.testing.assert_allclose(xy[3:], [[0.0, -span], [0.0, 0.0]])
+    target = config.planner.target.array()
+    np.testing.assert_allclose(np.array(targets)[:, 2], target[2] * 1e3)
+    np.testing.assert_allclose(np.array(targets)[:, 3:], np.broadcast_to(np.degrees(target[3:]), (5, 3)))
+    # Each problem's data is that of its target's lone planning problem.
+    lone = plan_job.planning_problem(plan_job.with_overrides(config, target_mm_deg=targets[4]))
+    for leaf, own in zip(
+        jax.tree.leaves(stacked.data), jax.tree.leaves(lone.problem.data), strict=True
+    ):
+        assert leaf.shape == (5, *np.shape(own))
+        np.testing.assert_array_equal(leaf[4], own)
+    far = with_overlay(config, {"planner": {"target": {"z_mm": 500}}})
+    with pytest.raises(InputError, match="bench sweep: target"):
+        bench_job._sweep_problems(far, 4)
+
+
+@pytest.mark.expensive
+def test_bench_sweep_times_the_batch_against_one_problem(tmp_path):
+    out = tmp_path / "sweep"
+    argv = ["bench", "sweep", "--problems", "2", "--particles", "4", "--iterations", "2"]
+    assert cli.main([*argv, "--repeats", "1", "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    batch, one = (summary["programs"][f"MOPSO, {n}"] for n in ("2 problems", "1 problem"))
+    assert summary["evaluations"] == batch["count"] > one["count"] > 0
+    assert summary["batch_over_one"] == pytest.approx(batch["run_s_median"] / one["run_s_median"])
+    assert len(summary["front_sizes"]) == 2 and min(summary["front_sizes"]) >= 1

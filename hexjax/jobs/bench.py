@@ -16,12 +16,16 @@ the cost of a unit is taken from a program without the loop:
   on the config), the cost of a closed-loop step from the same batch over one step.
 - ``tune``: one tuning step of the config's training batch: the loss forward and its
   gradient (the config's mode).
+- ``sweep``: planning problems on a grid of targets as one batched MOPSO program (the whole
+  run, vmapped over problems) against the same program on one of them, and one swarm
+  evaluation of every problem at once (the cost of a candidate).
 - ``peaks``: the device's measured ceilings (`hexjax.bench.peaks`).
 - ``precision``: the planner's objectives and violations of random candidates and the tracking
   errors of two of the thesis's closed-loop cases, in this process's float type, compared
   with those of another run (float32 against float64: two processes).
 """
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +35,7 @@ import numpy as np
 
 from hexjax import bench, closed_loop, kinematics, mjx_plant, mopso, trajectory
 from hexjax.config import Config, case_on, with_overlay
-from hexjax.errors import InputError
+from hexjax.errors import InputError, UnreachablePoseError
 from hexjax.jobs import convert
 from hexjax.jobs import plan as plan_job
 from hexjax.jobs import simulate as simulate_job
@@ -105,6 +109,22 @@ def _plan_config(config: Config, particles, iterations, samples, evaluation_batc
     return plan_job.with_overrides(config, n_particles=particles, n_iterations=iterations)
 
 
+def _mopso_run(spec, particles: int, iterations: int):
+    """``run(problem, key)``: one MOPSO run of the planner section ``spec``'s settings (initial
+    swarm and every iteration in one scan) to its evaluation count, front size and the
+    feasible share of its last swarm."""
+    params = mopso.Params(n_iterations=iterations, **convert.mopso_params(spec.mopso))
+    sizes = mopso.Sizes(particles, spec.n_repository)
+
+    def run(problem, key):
+        state = mopso.init(problem, key, sizes, params)
+        step = lambda state, _: (mopso.step(problem, params, state), None)
+        state = jax.lax.scan(step, state, length=iterations)[0]
+        return state.n_evaluations, jnp.sum(state.repository.valid), jnp.mean(state.swarm.cv <= 0)
+
+    return run
+
+
 def plan(
     config: Config,
     particles: int,
@@ -130,17 +150,9 @@ def plan(
     evaluation, _ = bench.measure(batched, problem.data, candidates, repeats=max(repeats, 3))
     per_sample = evaluation.cost.per(batch * samples)
 
-    params = mopso.Params(n_iterations=iterations, **convert.mopso_params(spec.mopso))
-    sizes = mopso.Sizes(particles, spec.n_repository)
-
-    def run(key):
-        state = mopso.init(problem, key, sizes, params)
-        step = lambda state, _: (mopso.step(problem, params, state), None)
-        state = jax.lax.scan(step, state, length=iterations)[0]
-        return state.n_evaluations, jnp.sum(state.repository.valid), jnp.mean(state.swarm.cv <= 0)
-
+    run = _mopso_run(spec, particles, iterations)
     whole, (evaluations, front, feasible) = bench.measure(
-        run, key, repeats=repeats, profile_dir=profile_dir
+        lambda key: run(problem, key), key, repeats=repeats, profile_dir=profile_dir
     )
     evaluations = int(evaluations)
     sizes_ = dict(
@@ -386,8 +398,97 @@ def _compare(arrays: dict, reference: Path) -> dict:
     }
 
 
-def sweep(config: Config) -> dict:
-    """The 64-problem sweep: not built into `hexjax bench` yet (benchmarks/bench_sweep.py)."""
-    raise InputError(
-        "hexjax bench sweep is not built yet: time sweeps with `python benchmarks/bench_sweep.py`"
+# Targets of the sweep benchmark: a square grid in x and y within ± this (mm) of home, at the
+# config target's height and angles.
+SWEEP_SPAN_MM = 100.0
+
+
+def _sweep_problems(config: Config, count: int) -> tuple[list[list[float]], mopso.Problem]:
+    """``count`` targets of a square grid (`SWEEP_SPAN_MM`), the first ``count`` cells of the
+    smallest that holds them, row by row, and their planning problems stacked (leading axis
+    ``count``)."""
+    side = math.ceil(math.sqrt(count))
+    axis = np.linspace(-SWEEP_SPAN_MM, SWEEP_SPAN_MM, side) if side > 1 else np.zeros(1)
+    target = config.planner.target.array()
+    rest = [target[2] * 1e3, *np.degrees(target[3:])]
+    targets = [[float(v) for v in (x, y, *rest)] for x in axis for y in axis][:count]
+    problems = []
+    for pose in targets:
+        try:
+            planning = plan_job.planning_problem(
+                plan_job.with_overrides(config, target_mm_deg=pose)
+            )
+        except UnreachablePoseError as err:
+            raise InputError(f"bench sweep: target {pose} (mm, deg): {err}") from None
+        problems.append(planning.problem)
+    return targets, jax.tree.map(lambda *leaves: jnp.stack(leaves), *problems)
+
+
+def sweep(
+    config: Config,
+    problems: int,
+    particles: int,
+    iterations: int,
+    *,
+    evaluation_batch: int | None = None,
+    repeats: int = 1,
+    seed: int = 0,
+    profile_dir=None,
+) -> dict:
+    """``problems`` planning problems (targets on a grid, `SWEEP_SPAN_MM`) as one batched MOPSO
+    program of ``particles × iterations`` each, against the same program on the first problem
+    alone; and one swarm evaluation of every problem at once, the cost of a candidate."""
+    overlay = {} if evaluation_batch is None else {"evaluation_batch": evaluation_batch}
+    config = plan_job.with_overrides(
+        with_overlay(config, {"planner": overlay}), n_particles=particles, n_iterations=iterations
     )
+    targets, stacked = _sweep_problems(config, problems)
+    keys = jax.vmap(lambda s: jax.random.key_data(jax.random.key(s)))(
+        seed + jnp.arange(problems)
+    )
+    shape = (problems, particles, stacked.lower.shape[-1])
+    candidates = jax.random.uniform(
+        jax.random.key(seed), shape, minval=stacked.lower[:, None], maxval=stacked.upper[:, None]
+    )
+    # The problems' data traced: every target's problem is one program.
+    one = jax.vmap(stacked.evaluate, in_axes=(None, 0))
+    evaluation, _ = bench.measure(
+        jax.vmap(one), stacked.data, candidates, repeats=max(repeats, 3)
+    )
+    per_candidate = evaluation.cost.per(problems * particles)
+
+    runs = jax.vmap(_mopso_run(config.planner, particles, iterations))
+    alone = jax.tree.map(lambda a: a[:1], (stacked, keys))
+    single, (evaluations_one, _, _) = bench.measure(runs, *alone, repeats=repeats)
+    batch, (evaluations, fronts, feasible) = bench.measure(
+        runs, stacked, keys, repeats=repeats, profile_dir=profile_dir
+    )
+    total = int(jnp.sum(evaluations))
+    spec = config.planner
+    sizes = dict(
+        problems=problems,
+        particles=particles,
+        iterations=iterations,
+        samples=spec.n_samples,
+        fidelity=spec.fidelity,
+        evaluation_batch=stacked.batch_size,
+        repository=spec.n_repository,
+        span_mm=SWEEP_SPAN_MM,
+    )
+    return _header("sweep", _dtype(), **sizes) | {
+        "programs": {
+            f"evaluation of {problems} x {particles} candidates": evaluation.summary(
+                problems * particles, "candidate"
+            ),
+            f"MOPSO, {problems} problems": batch.summary(total, "candidate", per_candidate),
+            "MOPSO, 1 problem": single.summary(
+                int(evaluations_one[0]), "candidate", per_candidate
+            ),
+        },
+        "batch_over_one": batch.median_s / single.median_s,
+        "speedup_over_sequential": problems * single.median_s / batch.median_s,
+        "evaluations": total,
+        "targets_mm_deg": targets,
+        "front_sizes": np.asarray(fronts).tolist(),
+        "feasible_share": float(jnp.mean(feasible)),
+    }

@@ -148,7 +148,8 @@ def planning_problem(config: Config) -> Planning:
     limits = convert.motion_limits(config)
     lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
     args = (model, limits, jnp.asarray(start), jnp.asarray(end), spec.n_samples, lower, upper)
-    batch = dict(batch_size=spec.evaluation_batch, n_devices=jax.device_count())
+    batch_size = spec.evaluation_batch or (1 if jax.default_backend() == "cpu" else None)
+    batch = dict(batch_size=batch_size, n_devices=jax.device_count())
     nodes = spec.quadrature_nodes if spec.fidelity == "low" else None
     exact = trajectory.problem(*args, **batch)
     problem = exact if nodes is None else trajectory.problem(*args, **batch, quadrature_nodes=nodes)
