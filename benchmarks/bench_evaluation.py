@@ -22,7 +22,7 @@ jax.config.update("jax_enable_x64", True)
 
 from hexjax import trajectory  # noqa: E402  (after x64 is on)
 from hexjax.config import load_config  # noqa: E402
-from hexjax.jobs import plan  # noqa: E402
+from hexjax.jobs import plan_problem  # noqa: E402
 
 
 @contextlib.contextmanager
@@ -51,7 +51,7 @@ def main():
     parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
 
-    planning = plan.planning_problem(load_config(args.config))
+    planning = plan_problem.planning_problem(load_config(args.config))
     with _package_from(args.baseline):
         import hexjax.trajectory as baseline
 

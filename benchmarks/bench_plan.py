@@ -3,10 +3,10 @@
     python benchmarks/bench_plan.py [--particles 200] [--iterations 200] [--samples 1000]
         [--chunk 10] [--numpy-candidates 1]
 
-1. **Run**: MOPSO on the thesis case (`hexjax.jobs.plan.planning_problem` of the default config)
-   with ``--particles`` × ``--iterations`` and ``--samples`` samples a trajectory. Host
-   callbacks after each chunk time it: the first chunk includes the compilation, the others
-   are run time only; compile ≈ first chunk − a later chunk.
+1. **Run**: MOPSO on the thesis case (`hexjax.jobs.plan_problem.planning_problem` of the default
+   config) with ``--particles`` × ``--iterations`` and ``--samples`` samples a trajectory.
+   Host callbacks after each chunk time it: the first chunk includes the compilation, the
+   others are run time only; compile ≈ first chunk − a later chunk.
 2. **Throughput**: one jitted, vmapped evaluation of the whole swarm (objectives and
    constraint violation) against a faithful per-candidate, per-sample NumPy loop of the
    same objective, the way the thesis's MATLAB ran: closed-form IK per sample, crank speeds
@@ -39,7 +39,7 @@ from hexjax.geometry import (  # noqa: E402
     crank_directions,
     platform_angles,
 )
-from hexjax.jobs import convert, plan  # noqa: E402
+from hexjax.jobs import convert, plan, plan_problem  # noqa: E402
 
 FD_STEP = 1e-6
 
@@ -409,7 +409,7 @@ def main():
         )
     args.mopso = convert.mopso_params(spec.mopso)
     config = config.model_copy(update=dict(planner=spec))
-    planning = plan.planning_problem(config)
+    planning = plan_problem.planning_problem(config)
     print(
         f"{jax.device_count()} {jax.devices()[0].platform} devices, float64, thesis case, "
         f"{args.samples} samples a trajectory, MOPSO archive {args.mopso.get('archive', 'grid')}"

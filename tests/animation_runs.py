@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexjax.jobs import plan
+from hexjax.jobs import plan_outputs
 from hexjax.reference import POSE_COLUMNS
 from hexjax.runs import write_json
 from tests.helpers import default_config
@@ -65,9 +65,9 @@ def write_plan_run(out: Path) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     default_config().dump(out / "config.yaml")
     t, pose = motion()
-    rows = np.zeros((t.size, len(plan.TRAJECTORY_COLUMNS)))
+    rows = np.zeros((t.size, len(plan_outputs.TRAJECTORY_COLUMNS)))
     rows[:, 0], rows[:, 1:7] = t, pose
-    _csv(out / "trajectory.csv", plan.TRAJECTORY_COLUMNS, rows)
+    _csv(out / "trajectory.csv", plan_outputs.TRAJECTORY_COLUMNS, rows)
     write_json(out / "summary.json", PLAN_SUMMARY)
     return out
 

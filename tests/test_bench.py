@@ -69,7 +69,7 @@ def test_sweep_problems_grid_the_targets_and_stack_their_problems():
     from hexjax.config import load_config, with_overlay
     from hexjax.errors import InputError
     from hexjax.jobs import bench as bench_job
-    from hexjax.jobs import plan as plan_job
+    from hexjax.jobs.plan_problem import planning_problem, with_overrides
 
     config = load_config("configs/thesis.yaml")
     targets, stacked = bench_job._sweep_problems(config, 5)
@@ -81,7 +81,7 @@ def test_sweep_problems_grid_the_targets_and_stack_their_problems():
     np.testing.assert_allclose(np.array(targets)[:, 2], target[2] * 1e3)
     np.testing.assert_allclose(np.array(targets)[:, 3:], np.broadcast_to(np.degrees(target[3:]), (5, 3)))
     # Each problem's data is that of its target's lone planning problem.
-    lone = plan_job.planning_problem(plan_job.with_overrides(config, target_mm_deg=targets[4]))
+    lone = planning_problem(with_overrides(config, target_mm_deg=targets[4]))
     for leaf, own in zip(
         jax.tree.leaves(stacked.data), jax.tree.leaves(lone.problem.data), strict=True
     ):

@@ -5,12 +5,17 @@ import shutil
 
 import numpy as np
 import pytest
+import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
 from hexjax.config import load_config
 from hexjax.jobs import plan
+from hexjax.jobs.plan_outputs import AXES, DECISION_NAMES, TRAJECTORY_COLUMNS
+from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished, pick_index, recheck
+from hexjax.jobs.plan_problem import planning_problem
 from hexjax.runs import run_directory
+from hexjax.trajectory import OBJECTIVE_NAMES
 from tests.helpers import planner_config
 
 TINY_PLANNER = dict(
@@ -53,7 +58,7 @@ def test_writes_every_file(whole_run):
     missing = [name for name in FILES if not (whole_run / name).is_file()]
     assert not missing, f"missing outputs: {missing}"
     summary = json.loads((whole_run / "summary.json").read_text())
-    assert set(summary["pick"]["objectives"]) == set(plan.OBJECTIVE_NAMES)
+    assert set(summary["pick"]["objectives"]) == set(OBJECTIVE_NAMES)
     for key in ("feasible", "min_margins"):
         assert key in summary["pick"], key
     for key in ("pareto_size", "evaluations", "wall_s"):
@@ -61,7 +66,7 @@ def test_writes_every_file(whole_run):
     assert json.loads((whole_run / "manifest.json").read_text())["status"] == "ok"
 
     header, rows = read_csv(whole_run / "pareto.csv")
-    assert tuple(header) == plan.OBJECTIVE_NAMES + plan.DECISION_NAMES, "pareto.csv columns"
+    assert tuple(header) == OBJECTIVE_NAMES + DECISION_NAMES, "pareto.csv columns"
     assert rows.shape == (summary["pareto_size"], 3 + 36)
 
 
@@ -69,7 +74,7 @@ def test_recorded_objectives_match_trajectory_csv(whole_run):
     summary = json.loads((whole_run / "summary.json").read_text())
     objectives = summary["pick"]["objectives"]
     header, rows = read_csv(whole_run / "trajectory.csv")
-    assert tuple(header) == plan.TRAJECTORY_COLUMNS, "trajectory.csv columns"
+    assert tuple(header) == TRAJECTORY_COLUMNS, "trajectory.csv columns"
     column = {name: rows[:, i] for i, name in enumerate(header)}
     t = column["t"]
     assert np.max(np.diff(t)) <= 1e-3 + 1e-12, "sampled at 1 kHz or finer"
@@ -81,7 +86,7 @@ def test_recorded_objectives_match_trajectory_csv(whole_run):
     )
 
     length = load_config(whole_run / "config.yaml").characteristic_length
-    pose = np.stack([column[a] for a in plan.AXES], axis=1)
+    pose = np.stack([column[a] for a in AXES], axis=1)
     steps = np.diff(pose, axis=0)
     polyline = np.sum(
         np.sqrt(np.sum(steps[:, :3] ** 2, axis=1) + length**2 * np.sum(steps[:, 3:] ** 2, axis=1))
@@ -130,9 +135,9 @@ def test_unreachable_target_is_rejected_naming_the_legs(tiny_config, tmp_path, c
 def test_pick_is_the_least_equal_weight_sum_of_normalised_objectives():
     objectives = np.array([[1.0, 10.0, 100.0], [2.0, 20.0, 50.0], [3.0, 12.0, 60.0]])
     # Normalised: [0, 0, 1], [0.5, 1, 0], [1, 0.2, 0.2] → sums 1, 1.5, 1.4.
-    assert plan.pick_index(objectives, (1, 1, 1)) == 0
-    assert plan.pick_index(objectives, (0, 0, 1)) == 1
-    assert plan.pick_index(np.ones((3, 3)), (1, 1, 1)) == 0, "a degenerate front"
+    assert pick_index(objectives, (1, 1, 1)) == 0
+    assert pick_index(objectives, (0, 0, 1)) == 1
+    assert pick_index(np.ones((3, 3)), (1, 1, 1)) == 0, "a degenerate front"
 
 
 def test_search_at_low_fidelity_is_reported_against_the_full_one(whole_run):
@@ -149,14 +154,14 @@ def test_search_at_low_fidelity_is_reported_against_the_full_one(whole_run):
 
 def test_a_pick_that_fails_its_recheck_gives_way_to_the_next_best(tiny_config):
     config = load_config(tiny_config)
-    planning = plan.planning_problem(config)
+    planning = planning_problem(config)
     lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
     decisions = np.random.default_rng(0).uniform(lower, upper, (3, lower.size))
     decisions[0, -6:] = 0.01  # a 60 ms motion: far beyond the servo limits
     objectives = np.array([[0.06, 0.1, 1.0], [2.0, 0.2, 2.0], [3.0, 0.3, 3.0]])
     front = mopso.Result(decisions, objectives, np.zeros(3), {}, 3, None)
-    capacity = plan.check_capacity(config.planner)
-    pick, rejected = plan.choose(planning, front, (1, 1, 1), config.planner.check_step, capacity)
+    capacity = check_capacity(config.planner)
+    pick, rejected = choose(planning, front, (1, 1, 1), config.planner.check_step, capacity)
     assert rejected == [0], "the infeasible best member is rejected at the re-check"
     assert pick.index == 1 and pick.feasible, "the next best feasible member is taken"
     assert_array_equal(pick.decision, decisions[1])
@@ -188,22 +193,22 @@ def _front(decisions, objectives):
 
 def test_the_polished_pick_is_never_worse_than_the_unpolished_one_at_the_recheck(tiny_config):
     config = load_config(tiny_config)
-    spec, planning = config.planner, plan.planning_problem(config)
-    capacity = plan.check_capacity(spec)
+    spec, planning = config.planner, planning_problem(config)
+    capacity = check_capacity(spec)
     lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
     fast, slow = np.random.default_rng(1).uniform(lower, upper, (2, lower.size))
     fast[-6:], slow[-6:] = 0.1, 0.9  # 0.6 s and 5.4 s motions
-    unpolished = plan.Pick(0, fast, *plan.recheck(planning, fast, spec.check_step, capacity))
+    unpolished = Pick(0, fast, *recheck(planning, fast, spec.check_step, capacity))
     assert unpolished.feasible
     f_fast = unpolished.objectives
     claimed = f_fast - 1.0  # the slow member claims to dominate: its re-check says otherwise
     front = _front(np.stack([slow, fast]), np.stack([claimed, f_fast]))
     args = (unpolished, f_fast, spec.weights, spec.check_step, capacity)
-    pick, rejected, _ = plan.choose_polished(planning, front, *args)
+    pick, rejected, _ = choose_polished(planning, front, *args)
     assert rejected == [0], "the slow member fails the comparison at the re-check"
     assert pick.index == 1 and np.all(pick.objectives <= unpolished.objectives)
 
-    pick, rejected, kept = plan.choose_polished(planning, _front(slow[None], claimed[None]), *args)
+    pick, rejected, kept = choose_polished(planning, _front(slow[None], claimed[None]), *args)
     assert rejected == [0] and pick.index == 1, "the unpolished pick stays, appended"
     assert_array_equal(kept.X[pick.index], fast)
     assert_array_equal(pick.objectives, unpolished.objectives)

@@ -36,10 +36,10 @@ import numpy as np
 from hexjax import bench, closed_loop, kinematics, mjx_plant, mopso, trajectory
 from hexjax.config import Config, case_on, with_overlay
 from hexjax.errors import InputError, UnreachablePoseError
-from hexjax.jobs import convert
-from hexjax.jobs import plan as plan_job
+from hexjax.jobs import convert, plan_problem
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import tune as tune_job
+from hexjax.jobs.plan_outputs import AXES
 from hexjax.runs import environment
 from hexjax.trajectory import OBJECTIVE_NAMES
 
@@ -106,7 +106,7 @@ def _plan_config(config: Config, particles, iterations, samples, evaluation_batc
     if evaluation_batch is not None:
         overlay["evaluation_batch"] = evaluation_batch
     config = with_overlay(config, {"planner": overlay})
-    return plan_job.with_overrides(config, n_particles=particles, n_iterations=iterations)
+    return plan_problem.with_overrides(config, n_particles=particles, n_iterations=iterations)
 
 
 def _mopso_run(spec, particles: int, iterations: int):
@@ -140,7 +140,7 @@ def plan(
     planning problem, and one batch of its evaluation (module docstring)."""
     config = _plan_config(config, particles, iterations, samples, evaluation_batch)
     spec = config.planner
-    problem = plan_job.planning_problem(config).problem
+    problem = plan_problem.planning_problem(config).problem
     batch = problem.batch_size or particles
     key = jax.random.key(seed)
     candidates = jax.random.uniform(
@@ -347,7 +347,7 @@ def precision(
         },
         "diverged": dict(zip(TRACKING_CASES, np.asarray(diverged).tolist(), strict=True)),
         "rmse": {
-            name: dict(zip(plan_job.AXES, row, strict=True))
+            name: dict(zip(AXES, row, strict=True))
             for name, row in zip(TRACKING_CASES, np.asarray(rmse).tolist(), strict=True)
         },
     }
@@ -415,8 +415,8 @@ def _sweep_problems(config: Config, count: int) -> tuple[list[list[float]], mops
     problems = []
     for pose in targets:
         try:
-            planning = plan_job.planning_problem(
-                plan_job.with_overrides(config, target_mm_deg=pose)
+            planning = plan_problem.planning_problem(
+                plan_problem.with_overrides(config, target_mm_deg=pose)
             )
         except UnreachablePoseError as err:
             raise InputError(f"bench sweep: target {pose} (mm, deg): {err}") from None
@@ -439,7 +439,7 @@ def sweep(
     program of ``particles × iterations`` each, against the same program on the first problem
     alone; and one swarm evaluation of every problem at once, the cost of a candidate."""
     overlay = {} if evaluation_batch is None else {"evaluation_batch": evaluation_batch}
-    config = plan_job.with_overrides(
+    config = plan_problem.with_overrides(
         with_overlay(config, {"planner": overlay}), n_particles=particles, n_iterations=iterations
     )
     targets, stacked = _sweep_problems(config, problems)

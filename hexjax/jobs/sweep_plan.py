@@ -32,7 +32,7 @@ from hexjax import plots, trajectory
 from hexjax.config import Config, with_overlay
 from hexjax.errors import InputError, UnreachablePoseError
 from hexjax.indicators import normalized_hypervolume
-from hexjax.jobs import plan, sweep
+from hexjax.jobs import plan, plan_problem, sweep
 from hexjax.trajectory import OBJECTIVE_NAMES, Margins
 
 __all__ = ["TARGET_COLUMNS", "definition", "read_targets", "run"]
@@ -176,7 +176,7 @@ def definition(
 def _configs(config: Config, spec: dict) -> list[Config]:
     if spec["kind"] == "vary":
         return [with_overlay(config, _overlay(spec["names"], cell)) for cell in spec["inputs"]]
-    return [plan.with_overrides(config, target_mm_deg=t) for t in spec["inputs"]]
+    return [plan_problem.with_overrides(config, target_mm_deg=t) for t in spec["inputs"]]
 
 
 def run(
@@ -213,7 +213,7 @@ def run(
         for row, index in enumerate(indices):
             which, seed = items[index]
             try:
-                solved.append((row, seed, plan.planning_problem(configs[which])))
+                solved.append((row, seed, plan_problem.planning_problem(configs[which])))
             except UnreachablePoseError as err:
                 rows["status"][row] = f"unreachable: {err}"
         if solved:

@@ -1,0 +1,99 @@
+"""The outputs of a `hexjax plan` run: ``summary.json``, the CSV files, the figures, the page.
+
+- ``summary.json``: the pick's objectives, feasibility and least margins, the front size,
+  evaluations, wall seconds (`summarize`);
+- ``pareto.csv``: the final repository, objectives then decision variables;
+- ``trajectory.csv``: the pick at 1 kHz, ``t, x … yaw, q1…q6, qd1…qd6, qdd1…qdd6,
+  tau1…tau6`` in SI units;
+- ``pareto_front.png``, ``task_space.png``, ``joint_space.png`` (thesis Figs 5.15–5.18);
+- ``report.html``: the summary table and the figures (`hexjax.jobs.report_page`).
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from hexjax import mopso, plots, trajectory
+from hexjax.jobs import report_page
+from hexjax.jobs.plan_pick import Pick, pick_index
+from hexjax.jobs.plan_problem import Planning
+from hexjax.runs import write_json
+from hexjax.trajectory import OBJECTIVE_NAMES
+
+AXES = ("x", "y", "z", "roll", "pitch", "yaw")
+DECISION_NAMES = tuple(
+    f"c{n}_{axis}" for axis in AXES for n in range(3, 3 + trajectory.N_INCREMENTS)
+) + tuple(f"dt{j}_s" for j in range(1, trajectory.N_INTERVALS + 1))
+TRAJECTORY_COLUMNS = (
+    ("t",) + AXES + tuple(f"{name}{i}" for name in ("q", "qd", "qdd", "tau") for i in range(1, 7))
+)
+
+
+def summarize(
+    front: mopso.Result,
+    fidelity: dict,
+    polished: dict | None,
+    pick: Pick,
+    rejected: list[int],
+    seed: int,
+    wall_s: float,
+    spec,
+) -> dict:
+    """What ``summary.json`` holds: the pick, the front's size and feasibility, the
+    fidelity and polish summaries, the budget, the seed and the search's history."""
+    return {
+        "pick": {
+            "objectives": dict(zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)),
+            "swarm_objectives": dict(
+                zip(OBJECTIVE_NAMES, front.F[pick.index].tolist(), strict=True)
+            ),
+            "feasible": pick.feasible,
+            "min_margins": pick.min_margins,
+            "index": pick.index,
+            "rejected_at_check": rejected,
+            "weights": list(spec.weights),
+            "check_samples": int(pick.motion.t.shape[0]),
+            "check_step_s": float(pick.motion.t[1] - pick.motion.t[0]),
+            "decision": dict(zip(DECISION_NAMES, pick.decision.tolist(), strict=True)),
+        },
+        "pareto_size": int(front.F.shape[0]),
+        "pareto_feasible": int(np.sum(front.CV <= 0)),
+        "fidelity": fidelity,
+        **({} if polished is None else {"polish": polished}),
+        "evaluations": front.evaluations,
+        "wall_s": wall_s,
+        "seed": seed,
+        "n_particles": spec.n_particles,
+        "n_iterations": spec.n_iterations,
+        "n_samples": spec.n_samples,
+        "history": front.history,
+    }
+
+
+def _write_csv(path: Path, columns, rows: np.ndarray) -> None:
+    np.savetxt(path, rows, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+
+
+def write_run(out: Path, planning: Planning, front, pick: Pick, summary: dict) -> None:
+    """Writes the run's files (module docstring) into the run directory ``out``."""
+    write_json(out / "summary.json", summary)
+    _write_csv(out / "pareto.csv", OBJECTIVE_NAMES + DECISION_NAMES, np.hstack([front.F, front.X]))
+    m = pick.motion
+    rows = np.column_stack([m.t, m.pose, m.q, m.q_dot, m.q_ddot, m.tau])
+    _write_csv(out / "trajectory.csv", TRAJECTORY_COLUMNS, rows)
+    limits = planning.limits
+    plots.pareto_front(
+        front.F,
+        pick.index,
+        out / "pareto_front.png",
+        equal_weights_pick=pick_index(front.F, np.ones(front.F.shape[1])),
+        feasible=front.CV <= 0,
+    )
+    plots.task_space_path(m.t, m.pose, planning.start, planning.end, out / "task_space.png")
+    plots.joint_space_motion(
+        m.t,
+        [m.q, m.q_dot, m.q_ddot, m.tau],
+        [limits.pose.angle_limit, limits.speed, limits.acceleration, limits.torque],
+        out / "joint_space.png",
+    )
+    report_page.write(out)

@@ -1,0 +1,101 @@
+"""The planning problem of a config (SPEC §4–§5): what `hexjax.jobs.plan` searches.
+
+`planning_problem` builds it from ``config.planner`` (the search's problem at the config's
+fidelity and the full-fidelity one, with the model, limits and end poses they take as data);
+`programs` calls its compiled programs through the `hexjax.program_cache`.
+"""
+
+import functools
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax import mopso, program_cache, trajectory
+from hexjax.config import Config, with_overlay
+from hexjax.dynamics import Model
+from hexjax.errors import UnreachablePoseError
+from hexjax.jobs import convert
+from hexjax.kinematics import check_reachable
+from hexjax.trajectory import MotionLimits
+
+
+class Planning(NamedTuple):
+    """A config's planning problem and what it is built from."""
+
+    problem: mopso.Problem  # the search's, at the config's fidelity
+    exact: mopso.Problem  # at full fidelity (``n_samples``); ``problem`` when that is full
+    model: Model
+    limits: MotionLimits
+    start: np.ndarray  # (6,) P_0, SI
+    end: np.ndarray  # (6,) P_e, SI
+    key: str  # digest of what its programs depend on besides their arguments (program_cache)
+
+
+def with_overrides(
+    config: Config,
+    *,
+    target_mm_deg=None,
+    n_particles: int | None = None,
+    n_iterations: int | None = None,
+    polish: bool | None = None,
+) -> Config:
+    """``config`` with another target pose (mm, deg), budget or polish in its planner section.
+
+    Raises:
+      ConfigError: naming the planner field and its allowed range (e.g. ``n_particles``).
+    """
+    updates = {}
+    if target_mm_deg is not None:
+        keys = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
+        updates["target"] = dict(zip(keys, target_mm_deg, strict=True))
+    if n_particles is not None:
+        updates["n_particles"] = n_particles
+    if n_iterations is not None:
+        updates["n_iterations"] = n_iterations
+    if polish is not None:
+        updates["polish"] = polish
+    return with_overlay(config, {"planner": updates} if updates else {})
+
+
+@functools.lru_cache(maxsize=8)
+def planning_problem(config: Config) -> Planning:
+    """The planning problem of ``config.planner`` (cached: one compilation per config).
+
+    The swarm is dealt out over every device of JAX's default backend: on a CPU, one per
+    core after `hexjax.xla_cpu.one_device_per_core`, as `hexjax plan` calls it.
+
+    Raises:
+      UnreachablePoseError: a leg cannot reach the start or the target pose (named).
+    """
+    spec = config.planner
+    model = convert.model(config)
+    start, end = spec.start.array(), spec.target.array()
+    for name, pose in (("start", start), ("target", end)):
+        try:
+            check_reachable(model.geometry, pose)
+        except UnreachablePoseError as err:
+            raise UnreachablePoseError(f"planner.{name}: {err}") from None
+    limits = convert.motion_limits(config)
+    lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
+    args = (model, limits, jnp.asarray(start), jnp.asarray(end), spec.n_samples, lower, upper)
+    batch_size = spec.evaluation_batch or (1 if jax.default_backend() == "cpu" else None)
+    batch = dict(batch_size=batch_size, n_devices=jax.device_count())
+    nodes = spec.quadrature_nodes if spec.fidelity == "low" else None
+    exact = trajectory.problem(*args, **batch)
+    problem = exact if nodes is None else trajectory.problem(*args, **batch, quadrature_nodes=nodes)
+    # The model, limits and poses are the problems' data (arguments), not constants: one
+    # exported program serves every problem of these sizes, whatever its target or model.
+    key = program_cache.digest(spec.n_samples, lower, upper, batch, nodes)
+    return Planning(problem, exact, model, limits, start, end, key)
+
+
+def programs(planning: Planning) -> Callable:
+    """``call(name, fn, *args) -> fn(*args)`` for ``planning``'s programs: through the
+    `hexjax.program_cache` when the compilation cache is on, else directly (``fn`` jitted)."""
+    cache = program_cache.default()
+    if cache is None:
+        return lambda name, fn, *args: fn(*args)
+    return lambda name, fn, *args: cache(program_cache.digest(planning.key, name), fn, *args)
