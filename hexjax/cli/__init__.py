@@ -1,0 +1,75 @@
+"""The `hexjax` command line: parse, run a job, write the run directory. Nothing else.
+
+Exit statuses: 0 done; 2 bad input (one message naming the field, argument or file, no
+traceback unless `--debug`); 3 finished, but the plan has no feasible pick or the simulation
+diverged (its summary written); 130 interrupted by SIGINT, 143 by SIGTERM (the run directory
+says `status: interrupted`, and the command that resumes it is printed).
+
+A module a verb group declares its arguments (``add_parsers``) and calls its job in
+`hexjax.jobs`: `workspace`, `export` (``export-mjcf``), `plan`, `simulate`, `tune`, `bench`,
+`animate`, `sweep` (``gains``, ``plan``). `options` holds the argument types and the options
+the verbs share; `common` the console, the exit statuses, the run directory and progress bars.
+"""
+
+import argparse
+import sys
+
+import jax
+
+from hexjax.cli import animate, bench, export, plan, simulate, sweep, tune, workspace
+from hexjax.cli.common import EXIT_BAD_INPUT, EXIT_SIGINT, console
+from hexjax.compilation_cache import cache_compilations
+from hexjax.errors import InputError
+from hexjax.runs import Terminated, resume_command
+
+VERB_GROUPS = (workspace, export, plan, simulate, tune, bench, animate, sweep)  # help's order
+RESUMABLE = ("plan", "tune", "sweep-gains", "sweep-plan")  # and `simulate --all`
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hexjax",
+        description="Model, plan and control a 6-RSS rotary Stewart platform, in JAX.",
+    )
+    sub = parser.add_subparsers(dest="verb", required=True)
+    for group in VERB_GROUPS:
+        group.add_parsers(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the `hexjax` console script; returns the exit status (module docstring)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    jax.config.update("jax_enable_x64", True)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exit_:  # argparse printed the usage and the bad argument
+        return int(exit_.code or 0)
+    if args.verb != "bench":  # a benchmark measures compilation: no cache
+        cache_compilations()
+    args.command, args.out_dir = ["hexjax", *argv], None
+    if args.verb == "animate" or getattr(args, "animate", False):
+        from hexjax.render_mujoco import choose_gl_backend
+
+        choose_gl_backend()  # before anything imports mujoco, which fixes its OpenGL then
+    try:
+        return args.func(args)
+    except InputError as err:
+        if args.debug:
+            raise
+        console.print(f"[red]{err}[/red]")
+        return EXIT_BAD_INPUT
+    except (KeyboardInterrupt, Terminated) as err:
+        how = "terminated" if isinstance(err, Terminated) else "interrupted"
+        console.print(f"[yellow]{how}[/yellow]")
+        _print_resume_hint(args)
+        return err.exit_status if isinstance(err, Terminated) else EXIT_SIGINT
+
+
+def _print_resume_hint(args) -> None:
+    command = resume_command(args.out_dir) if args.out_dir is not None else None
+    resumable = args.verb in RESUMABLE or getattr(args, "all", False)
+    if command is not None and resumable:
+        console.print(f"resume with: {command}", soft_wrap=True)  # one line, to copy
+    elif args.out_dir is not None:
+        console.print(f"the partial run is in {args.out_dir}")

@@ -1,0 +1,47 @@
+"""What every verb of the command line shares: the console, the exit statuses, the run
+directory and the progress bars."""
+
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from hexjax import runs
+from hexjax.errors import InputError
+
+EXIT_BAD_INPUT, EXIT_UNMET, EXIT_SIGINT = 2, 3, 130
+console = Console()
+
+
+def run_directory(args, out, config, *, seed: int | None, resume: bool = False):
+    """`hexjax.runs.run_directory` for this command; its folder kept for the resume hint."""
+    if out is not None and not str(out).strip():  # Path("") is ".": the working directory
+        raise InputError(f"run folder {str(out)!r}: an empty path; name a folder for the run")
+    args.out_dir = Path(out) if out is not None else runs.default_run_dir(args.verb)
+    return runs.run_directory(
+        args.verb,
+        args.out_dir,
+        config,
+        seed=seed,
+        argv=args.command,
+        force=args.force,
+        resume=resume,
+    )
+
+
+def progress_bar() -> Progress:
+    """A rich progress bar with elapsed and remaining time."""
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=console,
+    )
+
+
+def track(bar: Progress, description: str):
+    """A `progress(done, total)` callback that drives a new task of the bar."""
+    task = bar.add_task(description, total=None)
+    return lambda done, total: bar.update(task, completed=done, total=total)

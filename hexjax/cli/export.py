@@ -1,0 +1,22 @@
+"""`hexjax export-mjcf`: the MuJoCo model (MJCF) of a config (`hexjax.mjcf`)."""
+
+from hexjax.cli.common import console, run_directory
+from hexjax.cli.options import add_verb
+from hexjax.config import load_config
+from hexjax.runs import write_json
+
+
+def add_parsers(sub) -> None:
+    add_verb(sub, "export-mjcf", run, "Write the MuJoCo model (MJCF) of the config.")
+
+
+def run(args) -> int:
+    from hexjax import mjcf
+    from hexjax.jobs import convert
+
+    config = load_config(args.config)
+    with run_directory(args, args.out, config, seed=args.seed) as out:
+        path = mjcf.write(convert.model(config), config.servo.torque_limit, out)
+        write_json(out / "summary.json", {"mjcf": path.name})
+        console.print(f"wrote {path} (open it with `python -m mujoco.viewer --mjcf {path}`)")
+    return 0

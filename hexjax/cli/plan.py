@@ -1,0 +1,90 @@
+"""`hexjax plan`: optimal path planning by MOPSO (`hexjax.jobs.plan`)."""
+
+from rich.table import Table
+
+from hexjax.cli.animate import animate_run
+from hexjax.cli.common import EXIT_UNMET, console, progress_bar, run_directory
+from hexjax.cli.options import add_verb, budget_options, pose_mm_deg, resume_option
+from hexjax.config import load_config
+from hexjax.errors import InputError
+from hexjax.runs import read_manifest
+
+
+def add_parsers(sub) -> None:
+    p = add_verb(sub, "plan", run, "Optimal path planning: B-spline trajectories by MOPSO.")
+    p.add_argument(
+        "--target",
+        type=pose_mm_deg,
+        default=None,
+        help="target pose x,y,z,roll,pitch,yaw in mm and deg (default: the config's)",
+    )
+    budget_options(p)
+    p.add_argument(
+        "--no-polish", action="store_true", help="no gradient polish of the front (config: on)"
+    )
+    resume_option(p, "continue the run in DIR from its checkpoint")
+    p.add_argument("--animate", action="store_true", help="also write animation.gif of the pick")
+
+
+def run(args) -> int:
+    from hexjax import xla_cpu
+    from hexjax.jobs import plan, plan_problem
+
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+
+    if args.resume is not None:
+        out, manifest = args.resume, read_manifest(args.resume)
+        if manifest is None or manifest.get("verb") != "plan":
+            raise InputError(f"--resume {out}: no plan run to continue there")
+        config, seed = load_config(f"{out}/config.yaml"), manifest["seed"]
+    else:
+        out, seed = args.out, args.seed
+        config = plan_problem.with_overrides(
+            load_config(args.config),
+            target_mm_deg=args.target,
+            n_particles=args.particles,
+            n_iterations=args.iterations,
+            polish=False if args.no_polish else None,
+        )
+    plan_problem.planning_problem(config)  # an unreachable target fails here, before the run
+    spec = config.planner
+    # A resumed run keeps its directory's config.yaml; a new one plans with the config.yaml
+    # it writes, so that a resume from that file continues exactly the same problem.
+    recorded = None if args.resume is not None else config
+    resume = args.resume is not None
+    with (
+        run_directory(args, out, recorded, seed=seed, resume=resume) as out,
+        progress_bar() as bar,
+    ):
+        config = load_config(out / "config.yaml")
+        task = bar.add_task(
+            f"MOPSO {spec.n_particles}×{spec.n_iterations}", total=spec.n_iterations
+        )
+        result = plan.run(
+            config,
+            out,
+            seed,
+            resume=resume,
+            progress=lambda done, total: bar.update(task, completed=done),
+        )
+        if args.animate:
+            animate_run(out)
+    summary = result.summary
+    table = Table(title=f"Optimal path: the pick of {summary['pareto_size']} on the front")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for name, value in summary["pick"]["objectives"].items():
+        table.add_row(name, f"{value:.4g}")
+    table.add_row("feasible at 1 kHz", str(summary["pick"]["feasible"]))
+    for name, value in summary["pick"]["min_margins"].items():
+        table.add_row(f"least margin: {name}", f"{value:+.3f}")
+    table.add_row("evaluations", str(summary["evaluations"]))
+    table.add_row("wall [s]", f"{summary['wall_s']:.1f}")
+    console.print(table)
+    console.print(f"wrote {out}")
+    if rejected := summary["pick"]["rejected_at_check"]:
+        console.print(f"members {rejected} failed the 1 kHz re-check: the next best was taken")
+    if not summary["pick"]["feasible"]:
+        console.print("[yellow]the pick is not feasible at the re-check step[/yellow]")
+        return EXIT_UNMET
+    return 0

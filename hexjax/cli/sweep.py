@@ -1,0 +1,159 @@
+"""`hexjax sweep gains` and `hexjax sweep plan`: batched sweeps, sharded over the devices (and
+processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.gains`, `hexjax.jobs.sweep_plan`)."""
+
+from pathlib import Path
+
+from hexjax.cli.common import console, progress_bar, run_directory
+from hexjax.cli.options import add_verb, budget_options, case_option, count, resume_option
+from hexjax.config import load_config
+from hexjax.errors import InputError
+from hexjax.runs import read_manifest, write_json
+
+
+def add_parsers(sub) -> None:
+    sw = sub.add_parser("sweep", help="Batched sweeps, sharded over the devices.")
+    sweeps = sw.add_subparsers(dest="sweep", required=True)
+    ga = _sweep_verb(sweeps, "gains", run_gains, "A grid of controller parameters, closed loop.")
+    ga.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="NAME=LO:HI:N[:log]",
+        help="a controller parameter and its values (its name as in the config's control:)",
+    )
+    case_option(ga)
+    ga.add_argument(
+        "--tuned", default=None, metavar="YAML", help="a tuned.yaml whose point to mark"
+    )
+    ga.add_argument(
+        "--chunk", type=count, default=128, help="cells per batched call (default %(default)s)"
+    )
+    sp = _sweep_verb(sweeps, "plan", run_plan, "Many planning problems, batched MOPSO programs.")
+    inputs = sp.add_mutually_exclusive_group()
+    inputs.add_argument(
+        "--targets", default=None, metavar="CSV", help="targets x_mm,y_mm,z_mm,roll_deg,… a row"
+    )
+    inputs.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        metavar="COORD=LO:HI:N",
+        help="a grid over one or two target coordinates (x_mm …), the others at home",
+    )
+    inputs.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar="KEY=LO:HI:N[:log]",
+        help="a grid over config values, e.g. inertia.platform_mass_kg=2:6:5",
+    )
+    sp.add_argument("--seeds", type=count, default=1, help="seeds a problem, from --seed")
+    budget_options(sp)
+
+
+def _sweep_verb(sweeps, name, run, help):
+    """A sweep: the run options, ``--resume`` and the options of a run over processes."""
+    p = add_verb(sweeps, name, run, help)
+    resume_option(p, "continue the sweep in DIR")
+    p.add_argument(
+        "--coordinator",
+        default=None,
+        metavar="HOST:PORT",
+        help="run as one of several processes (hosts) that process 0 at HOST:PORT gathers",
+    )
+    p.add_argument("--processes", type=count, default=1, help="with --coordinator: how many")
+    p.add_argument(
+        "--process-id", type=int, default=0, help="with --coordinator: this one's, from 0"
+    )
+    return p
+
+
+def _join_processes(args) -> None:
+    """`hexjax.sharding.join` if the command names a coordinator; before any computation."""
+    from hexjax import sharding
+
+    if args.coordinator is not None:
+        if not 0 <= args.process_id < args.processes:
+            raise InputError(
+                f"--process-id {args.process_id}: between 0 and --processes {args.processes} − 1"
+            )
+        sharding.join(args.coordinator, args.processes, args.process_id)
+
+
+def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
+    """A sweep's run: a new one (``config`` and ``definition`` recorded) or a resumed one."""
+    from hexjax.jobs import sweep
+
+    args.verb = f"sweep-{args.sweep}"
+    resume = args.resume is not None
+    if resume:
+        manifest = read_manifest(args.resume)
+        if manifest is None or manifest.get("verb") != args.verb:
+            raise InputError(f"--resume {args.resume}: no {args.verb} run to continue there")
+        definition = sweep.read_definition(args.resume)
+    out = args.resume if resume else args.out
+    recorded = None if resume else config
+    with (
+        run_directory(args, out, recorded, seed=definition["seed"], resume=resume) as out,
+        progress_bar() as bar,
+    ):
+        if not resume:
+            sweep.write_definition(out, definition)
+        # The config as recorded: a resume, which reads it back, continues the same problems.
+        config = load_config(out / "config.yaml")
+        task = bar.add_task(f"{args.verb}: chunks", total=None)
+        summary = job.run(
+            config,
+            out,
+            definition,
+            progress=lambda done, total: bar.update(task, completed=done, total=total),
+        )
+        write_json(out / "summary.json", summary)
+    return out, summary
+
+
+def run_gains(args) -> int:
+    from hexjax import xla_cpu
+    from hexjax.jobs import gains, sweep
+    from hexjax.jobs import simulate as simulate_job
+
+    _join_processes(args)
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    config = None
+    if args.resume is None:
+        if not args.param:
+            raise InputError("sweep gains: give at least one --param NAME=LO:HI:N[:log]")
+        config, _ = simulate_job.configure(args.config, case=args.case)
+        gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
+    definition = {"params": args.param, "tuned": args.tuned, "seed": args.seed, "chunk": args.chunk}
+    out, summary = _sweep_run(args, config, definition, gains)
+    best = summary["best"]
+    shown = ", ".join(f"{k} {v:.4g}" for k, v in best.items() if k != "diverged")
+    console.print(f"{summary['cells']} cells, {summary['diverged']} diverged; best: {shown}")
+    console.print(f"wrote {out}")
+    return 0
+
+
+def run_plan(args) -> int:
+    from hexjax import xla_cpu
+    from hexjax.jobs import plan_problem, sweep_plan
+
+    _join_processes(args)
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    config = definition = None
+    if args.resume is None:
+        config = plan_problem.with_overrides(
+            load_config(args.config), n_particles=args.particles, n_iterations=args.iterations
+        )
+        seeds = list(range(args.seed, args.seed + args.seeds))
+        definition = sweep_plan.definition(
+            config, targets=args.targets, grid=args.grid, vary=args.vary, seeds=seeds
+        )
+        definition["seed"] = args.seed
+    out, summary = _sweep_run(args, config, definition, sweep_plan)
+    console.print(
+        f"{summary['problems']} problems: {summary['feasible']} feasible picks, "
+        f"{summary['unreachable']} unreachable"
+    )
+    console.print(f"wrote {out}")
+    return 0

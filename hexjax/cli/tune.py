@@ -1,0 +1,53 @@
+"""`hexjax tune`: gradient tuning of the ASMC on the config's training cases
+(`hexjax.jobs.tune`)."""
+
+from rich.table import Table
+
+from hexjax.cli.common import console, progress_bar, run_directory
+from hexjax.cli.options import add_verb, count, resume_option
+from hexjax.config import load_config
+
+
+def add_parsers(sub) -> None:
+    p = add_verb(sub, "tune", run, "Gradient tuning of the ASMC on the config's training cases.")
+    p.add_argument("--steps", type=count, default=None, help="optimiser steps (default: config)")
+    resume_option(p, "continue the tuning in DIR from its checkpoint")
+
+
+def run(args) -> int:
+    from hexjax import xla_cpu
+    from hexjax.jobs import tune
+
+    xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
+
+    resume = args.resume is not None
+    out = args.resume if resume else args.out
+    config = load_config(f"{out}/config.yaml" if resume else args.config)
+    recorded = None if resume else config
+    steps = args.steps or config.tune.steps
+    with (
+        run_directory(args, out, recorded, seed=args.seed, resume=resume) as out,
+        progress_bar() as bar,
+    ):
+        task = bar.add_task("tuning (compiling)", total=steps)
+
+        def progress(done, total, loss, grad_norm):
+            description = f"tuning: loss {loss:.4f}, |grad| {grad_norm:.3g}"
+            bar.update(task, completed=done, description=description)
+
+        summary = tune.run(config, out, steps=steps, resume=resume, progress=progress)
+    table = Table(title="Held-out cases: worst-axis RMSE (mm, deg) and chattering (N·m/s)")
+    for column in ["case", "RMSE before", "RMSE after", "chattering before", "after"]:
+        table.add_column(column, justify="right")
+    for row in summary["held_out"]:
+        before, after = row["before"], row["after"]
+        table.add_row(
+            row["case"],
+            f"{before['worst_rmse']:.4f}",
+            f"{after['worst_rmse']:.4f}",
+            f"{before['chattering']:.4g}",
+            f"{after['chattering']:.4g}",
+        )
+    console.print(table)
+    console.print(f"wrote {out} (tuned parameters: {out / 'tuned.yaml'})")
+    return 0
