@@ -154,6 +154,11 @@ def _notes(summary: dict) -> list[str]:
     return []
 
 
+def _planner(args) -> dict:
+    """The planner's options of `bench plan` and `bench sweep`."""
+    return dict(evaluation_batch=args.evaluation_batch, seed=args.seed)
+
+
 def run(args) -> int:
     from hexjax import xla_cpu
 
@@ -178,13 +183,7 @@ def run(args) -> int:
             )
         elif args.benchmark == "plan":
             summary = bench.plan(
-                config,
-                args.particles,
-                args.iterations,
-                args.samples,
-                evaluation_batch=args.evaluation_batch,
-                seed=args.seed,
-                **common,
+                config, args.particles, args.iterations, args.samples, **_planner(args), **common
             )
         elif args.benchmark == "simulate":
             batch = args.batch or (4096 if gpu else 16)
@@ -209,13 +208,7 @@ def run(args) -> int:
             )
         else:
             summary = bench.sweep(
-                config,
-                args.problems,
-                args.particles,
-                args.iterations,
-                evaluation_batch=args.evaluation_batch,
-                seed=args.seed,
-                **common,
+                config, args.problems, args.particles, args.iterations, **_planner(args), **common
             )
         write_json(out / "summary.json", summary)
     if summary.get("programs"):
