@@ -79,7 +79,9 @@ def test_sweep_problems_grid_the_targets_and_stack_their_problems():
     np.testing.assert_allclose(xy[3:], [[0.0, -span], [0.0, 0.0]])
     target = config.planner.target.array()
     np.testing.assert_allclose(np.array(targets)[:, 2], target[2] * 1e3)
-    np.testing.assert_allclose(np.array(targets)[:, 3:], np.broadcast_to(np.degrees(target[3:]), (5, 3)))
+    np.testing.assert_allclose(
+        np.array(targets)[:, 3:], np.broadcast_to(np.degrees(target[3:]), (5, 3))
+    )
     # Each problem's data is that of its target's lone planning problem.
     lone = planning_problem(with_overrides(config, target_mm_deg=targets[4]))
     for leaf, own in zip(

@@ -443,18 +443,14 @@ def sweep(
         with_overlay(config, {"planner": overlay}), n_particles=particles, n_iterations=iterations
     )
     targets, stacked = _sweep_problems(config, problems)
-    keys = jax.vmap(lambda s: jax.random.key_data(jax.random.key(s)))(
-        seed + jnp.arange(problems)
-    )
+    keys = jax.vmap(lambda s: jax.random.key_data(jax.random.key(s)))(seed + jnp.arange(problems))
     shape = (problems, particles, stacked.lower.shape[-1])
     candidates = jax.random.uniform(
         jax.random.key(seed), shape, minval=stacked.lower[:, None], maxval=stacked.upper[:, None]
     )
     # The problems' data traced: every target's problem is one program.
     one = jax.vmap(stacked.evaluate, in_axes=(None, 0))
-    evaluation, _ = bench.measure(
-        jax.vmap(one), stacked.data, candidates, repeats=max(repeats, 3)
-    )
+    evaluation, _ = bench.measure(jax.vmap(one), stacked.data, candidates, repeats=max(repeats, 3))
     per_candidate = evaluation.cost.per(problems * particles)
 
     runs = jax.vmap(_mopso_run(config.planner, particles, iterations))
@@ -481,9 +477,7 @@ def sweep(
                 problems * particles, "candidate"
             ),
             f"MOPSO, {problems} problems": batch.summary(total, "candidate", per_candidate),
-            "MOPSO, 1 problem": single.summary(
-                int(evaluations_one[0]), "candidate", per_candidate
-            ),
+            "MOPSO, 1 problem": single.summary(int(evaluations_one[0]), "candidate", per_candidate),
         },
         "batch_over_one": batch.median_s / single.median_s,
         "speedup_over_sequential": problems * single.median_s / batch.median_s,
