@@ -8,7 +8,8 @@
 #     HEXJAX_GIT_COMMIT=<sha of the tree sent> bash benchmarks/gpu_session.sh [GROUP...]
 # GROUPs, in this order by default (what the issue's targets need first): core (peaks, the
 # thesis-size plan at each fidelity with the whole swarm in one batch, 4096 rollouts), sweep
-# (the 64-problem sweep), more (the plan one candidate at a time as on CPU, one tuning step,
+# (the 64-problem sweep), jobs (`hexjax plan` cold then warm, `hexjax sweep plan` of 64 targets
+# and `sweep gains` of 32 x 32, as a user runs them), more (the plan one candidate at a time as on CPU, one tuning step,
 # float32 against float64, kinematics), scaling (200 -> 20 000
 # particles, 250 -> 4000 samples), mjx (256 rollouts on the MJX plant), profiles (two runs
 # under the profiler). All of them need more than one call's 10 minutes: run `core more`, then
@@ -84,6 +85,37 @@ core() {
 sweep() {
   bench sweep 240 sweep
 }
+# job NAME SECONDS ARGS...: `hexjax ARGS --out $RUNS/NAME` as a user runs it (the persistent
+# compilation cache on), its wall time and log beside it; skipped once under 20 s are left.
+job() {
+  local name=$1 limit=$2
+  shift 2
+  local left=$((BUDGET - ($(date +%s) - START)))
+  if ((left < 20)); then
+    echo "--- $name: skipped, budget spent" | tee -a "$RUNS/status.txt"
+    return
+  fi
+  ((limit > left)) && limit=$left
+  echo "--- $name (at most ${limit} s): hexjax $*"
+  local t0=$(date +%s.%N)
+  timeout -k 10 "$limit" python3 -m hexjax "$@" --out "$RUNS/$name" --force >"$RUNS/$name.log" 2>&1
+  local rc=$? wall
+  wall=$(python3 -c "import time; print(f'{time.time() - $t0:.1f}')")
+  tail -n 8 "$RUNS/$name.log"
+  echo "--- $name: exit $rc, process wall $wall s, at $(($(date +%s) - START)) s" \
+    | tee -a "$RUNS/status.txt"
+}
+jobs() { # the commands themselves: a first (cold) and a second (warm) plan, the 64-target sweep
+  python3 -c "from hexjax.config import load_config, with_overlay as w
+w(load_config('configs/thesis.yaml'), {'planner': {'batch_problems': 64}}).dump(
+    '/tmp/thesis-batch64.yaml')" || exit 1
+  job plan-cold 150 plan
+  job plan-warm 90 plan
+  job sweep-plan-64 200 sweep plan --config /tmp/thesis-batch64.yaml \
+    --grid x_mm=-100:100:8 --grid y_mm=-100:100:8
+  job sweep-gains-32x32 150 sweep gains --param kp_rate=0.01:1:32:log \
+    --param kd_rate=0.001:0.1:32:log
+}
 more() {
   bench plan-thesis-batch1 120 plan --repeats 1 --evaluation-batch 1 "${FULL[@]}"
   bench tune 150 tune --repeats 2
@@ -107,10 +139,10 @@ profiles() { # each in a run of its own: a trace of 10^4 scan steps is large and
   bench plan-thesis-profile 120 plan --repeats 1 --profile --evaluation-batch 200 "${FULL[@]}"
   bench simulate-4096-profile 120 simulate --batch 4096 --repeats 1 --profile
 }
-for group in "${@:-core sweep more scaling mjx profiles}"; do
+for group in "${@:-core sweep jobs more scaling mjx profiles}"; do
   for g in $group; do
     case $g in
-      core | sweep | more | scaling | mjx | profiles) $g ;;
+      core | sweep | jobs | more | scaling | mjx | profiles) $g ;;
       peaks) bench peaks 60 peaks ;;
       *) echo "unknown group $g: core, more, scaling, mjx, profiles, peaks" && exit 2 ;;
     esac
