@@ -7,13 +7,14 @@
 # There, from the repository root, with `.whl` carried:
 #     HEXJAX_GIT_COMMIT=<sha of the tree sent> bash benchmarks/gpu_session.sh [GROUP...]
 # GROUPs, in this order by default (what the issue's targets need first): core (peaks, the
-# thesis-size plan at each fidelity with the whole swarm in one batch, 4096 rollouts), sweep
-# (the 64-problem sweep), jobs (`hexjax plan` cold then warm, `hexjax sweep plan` of 64 targets
-# and `sweep gains` of 32 x 32, as a user runs them), more (the plan one candidate at a time as on CPU, one tuning step,
-# float32 against float64, kinematics), scaling (200 -> 20 000
-# particles, 250 -> 4000 samples), mjx (256 rollouts on the MJX plant), profiles (two runs
-# under the profiler). All of them need more than one call's 10 minutes: run `core more`, then
-# `peaks scaling mjx profiles` in a second call (peaks again, for the fractions of peak).
+# thesis-size plan at the default low fidelity with the whole swarm in one batch, 4096
+# rollouts), sweep (the 64-problem sweep), jobs (`hexjax plan` cold then warm, `hexjax sweep
+# plan` of 64 targets and `sweep gains` of 32 x 32, as a user runs them), more (the plan at
+# full fidelity, and one candidate at a time as on a CPU, one tuning step, float32 against
+# float64, kinematics), scaling (200 -> 20 000 particles, 250 -> 4000 samples), mjx (256
+# rollouts on the MJX plant), profiles (two runs under the profiler). All of them need more
+# than one call's 10 minutes: run `core sweep`, then `peaks jobs more`, then `peaks scaling mjx
+# profiles` (peaks again in each call, for the fractions of peak).
 #
 # Writes under $OUT (at most 8 files come back): bench-runs.tar.gz (every run folder:
 # summary.json, manifest.json, config.yaml, the log), summaries.json (every summary.json in
@@ -60,26 +61,16 @@ bench() {
   echo "--- $name: exit $rc at $(($(date +%s) - START)) s" | tee -a "$RUNS/status.txt"
 }
 
-# Where the planner has fidelities (planner.fidelity), every plan run but one is at full
-# fidelity (n_samples a trajectory), from a config written here; plan-thesis-low at low.
-FULL=(--config configs/thesis.yaml)
-LOW=()
-if python3 -c "import hexjax.config as c; assert 'fidelity' in c.PlannerSpec.model_fields" \
-  2>/dev/null; then
-  for fidelity in full low; do
-    python3 -c "from hexjax.config import load_config, with_overlay as w
-w(load_config('configs/thesis.yaml'), {'planner': {'fidelity': '$fidelity'}}).dump(
-    '/tmp/thesis-$fidelity.yaml')" || exit 1
-  done
-  FULL=(--config /tmp/thesis-full.yaml)
-  LOW=(--config /tmp/thesis-low.yaml)
-fi
+# The plan runs but plan-thesis-low are at full fidelity (n_samples a trajectory), from a
+# config written here; plan-thesis-low at the default, low.
+python3 -c "from hexjax.config import load_config, with_overlay as w
+w(load_config('configs/thesis.yaml'), {'planner': {'fidelity': 'full'}}).dump(
+    '/tmp/thesis-full.yaml')" || exit 1
+FULL=(--config /tmp/thesis-full.yaml)
+LOW=(--config configs/thesis.yaml)
 core() {
   bench peaks 60 peaks
-  bench plan-thesis 150 plan --repeats 2 --evaluation-batch 200 "${FULL[@]}"
-  if ((${#LOW[@]})); then
-    bench plan-thesis-low 120 plan --repeats 2 --evaluation-batch 200 "${LOW[@]}"
-  fi
+  bench plan-thesis-low 120 plan --repeats 2 --evaluation-batch 200 "${LOW[@]}"
   bench simulate-4096 120 simulate --batch 4096 --repeats 2
 }
 sweep() {
@@ -117,6 +108,7 @@ w(load_config('configs/thesis.yaml'), {'planner': {'batch_problems': 64}}).dump(
     --param kd_rate=0.001:0.1:32:log
 }
 more() {
+  bench plan-thesis 150 plan --repeats 2 --evaluation-batch 200 "${FULL[@]}"
   bench plan-thesis-batch1 120 plan --repeats 1 --evaluation-batch 1 "${FULL[@]}"
   bench tune 150 tune --repeats 2
   bench precision-float64 90 precision --candidates 256
