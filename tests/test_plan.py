@@ -1,7 +1,10 @@
-"""`hexjax plan` on a tiny budget: its files, their consistency, and checkpoint resume."""
+"""`hexjax plan` on a tiny budget: its files, their consistency, and checkpoint resume (in
+this process, and of a subprocess stopped by SIGINT)."""
 
 import json
+import shlex
 import shutil
+import signal
 
 import numpy as np
 import pytest
@@ -17,6 +20,7 @@ from hexjax.jobs.plan_problem import planning_problem
 from hexjax.runs import run_directory
 from hexjax.trajectory import OBJECTIVE_NAMES
 from tests.helpers import planner_config
+from tests.subprocesses import finish, manifest, signal_once_started, start
 
 TINY_PLANNER = dict(
     n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2, polish=False
@@ -33,6 +37,9 @@ FILES = (
     "joint_space.png",
     "report.html",
 )
+# Long enough that a signal sent once the first checkpoint is written lands before the end;
+# the programs of `TINY_PLANNER` (the iteration count is an argument of theirs, not a shape).
+LONGER_PLANNER = TINY_PLANNER | dict(n_iterations=40)
 CSV_RTOL = 1e-8  # trajectory.csv holds 10 significant digits
 ARC_RTOL = 1e-5  # trapezoid of exact speeds against the polyline through 1 ms samples
 
@@ -113,6 +120,38 @@ def test_resumed_run_ends_with_the_front_of_an_uninterrupted_run(whole_run, tmp_
     assert cli.main(["plan", "--resume", str(tmp_path)]) == 0
     for name in ("pareto.csv", "trajectory.csv"):
         assert_array_equal(read_csv(tmp_path / name)[1], read_csv(whole_run / name)[1], name)
+
+
+@pytest.mark.timeout(400)
+def test_sigint_stops_a_plan_and_its_resume_command_ends_on_the_same_front(tmp_path):
+    """Only the interrupted run is a subprocess (a real SIGINT); the runs before and after it
+    are in-process, on the programs compiled for `whole_run` above, which the subprocess loads
+    from the compilation and program caches."""
+    config = planner_config(tmp_path / "longer.yaml", **LONGER_PLANNER)
+    seed, whole, out = "5", tmp_path / "whole", tmp_path / "stopped"
+    argv = ["plan", "--config", str(config), "--seed", seed, "--out"]
+    assert cli.main([*argv, str(whole)]) in (0, 3), "the uninterrupted run"
+
+    process = start([*argv, str(out)])
+    # Once a checkpoint is written: the resume continues from it, not from the start.
+    signal_once_started(process, out, signal.SIGINT, ready="checkpoint.npz")
+    status, output = finish(process)
+    assert status == 130, f"exit {status}:\n{output}"
+    stopped = manifest(out)
+    assert (stopped["status"], stopped["signal"]) == ("interrupted", "SIGINT"), stopped
+    assert "Traceback" not in output, output
+    hint = [line for line in output.splitlines() if line.startswith("resume with: ")]
+    assert hint, f"no resume command printed:\n{output}"
+    command = shlex.split(hint[-1].removeprefix("resume with: "))
+    assert command[-2:] == ["--resume", str(out)], command
+    assert "--out" not in command and "plan" in command, command
+    assert (out / "checkpoint.npz").is_file(), "the checkpoint to resume from"
+    resumed = command[command.index("plan") :]  # after `hexjax` or `python -m hexjax`
+    assert cli.main(resumed) in (0, 3), "the resumed run"
+    finished = manifest(out)
+    assert finished["status"] == "ok" and finished["seed"] == int(seed), finished
+    assert finished["resumes"]["status"] == "interrupted", finished
+    assert_array_equal(read_csv(out / "pareto.csv")[1], read_csv(whole / "pareto.csv")[1])
 
 
 def test_unreachable_target_is_rejected_naming_the_legs(tiny_config, tmp_path, capsys):

@@ -1,0 +1,79 @@
+"""`python -m hexjax` in a subprocess, and signals sent to it once its run has started.
+
+The subprocess gets this process's device count, so that the programs this process compiled
+(and left in the compilation and program caches, see hexjax.compilation_cache and
+hexjax.program_cache) serve it: their cache keys hold the count.
+"""
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import jax
+import pytest
+
+from tests.helpers import ROOT
+
+TIMEOUT_S = 240
+
+
+@contextlib.contextmanager
+def _sigint_catchable():
+    """A child inherits an ignored SIGINT (a shell's background job); let it see Ctrl-C."""
+    previous = signal.getsignal(signal.SIGINT)
+    if previous == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        if previous == signal.SIG_IGN:
+            signal.signal(signal.SIGINT, previous)
+
+
+def start(args: list[str]) -> subprocess.Popen:
+    """`python -m hexjax ARGS` from the repository root, stdout and stderr piped together."""
+    with _sigint_catchable():
+        return subprocess.Popen(
+            [sys.executable, "-m", "hexjax", *args],
+            cwd=ROOT,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            # Rich must not wrap the resume command.
+            env=os.environ | {"COLUMNS": "200", "JAX_NUM_CPU_DEVICES": str(jax.device_count())},
+        )
+
+
+def finish(process: subprocess.Popen) -> tuple[int, str]:
+    """Exit status and output of a process, killed after `TIMEOUT_S`."""
+    try:
+        output, _ = process.communicate(timeout=TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        output, _ = process.communicate()
+        pytest.fail(f"{process.args} ran past {TIMEOUT_S} s:\n{output}")
+    return process.returncode, output
+
+
+def signal_once_started(process: subprocess.Popen, out, signum, ready="manifest.json") -> None:
+    """Send `signum` once `out/ready` exists (and a moment after, so the run is inside its run
+    directory); fail if the process ends first or the file never comes."""
+    deadline = time.monotonic() + TIMEOUT_S
+    while not (out / ready).exists():
+        if process.poll() is not None or time.monotonic() > deadline:
+            process.kill()
+            output, _ = process.communicate()
+            pytest.fail(f"no {ready} before the end (exit {process.returncode}):\n{output}")
+        time.sleep(0.02)
+    time.sleep(0.5 if ready == "manifest.json" else 0.0)
+    assert process.poll() is None, "the run ended before the signal: make it longer"
+    process.send_signal(signum)
+
+
+def manifest(out) -> dict:
+    """The manifest.json of the run folder `out`."""
+    return json.loads((out / "manifest.json").read_text())
