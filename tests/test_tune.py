@@ -42,11 +42,23 @@ def _central_differences(loss, theta):
     )
 
 
+def _value_and_jacfwd(f):
+    """Jitted ``x ↦ (f(x), ∂f/∂x)`` for (n,) `x`: the value from the forward-mode pass itself,
+    so that the differences and the gradient share one compiled program."""
+
+    def both(x):
+        push = lambda tangent: jax.jvp(f, (x,), (tangent,))
+        return jax.vmap(push, out_axes=(None, 0))(jnp.eye(x.shape[0], dtype=x.dtype))
+
+    return jax.jit(both)
+
+
 @pytest.mark.timeout(300)
 def test_forward_gradient_matches_central_differences(small):
     theta = _away_from_the_start(small)
-    numeric = _central_differences(jax.jit(lambda th: small.loss_of(th)[0]), theta)
-    forward = np.asarray(jax.jit(jax.jacfwd(lambda th: small.loss_of(th)[0]))(theta))
+    loss_and_gradient = _value_and_jacfwd(lambda th: small.loss_of(th)[0])
+    numeric = _central_differences(lambda th: loss_and_gradient(th)[0], theta)
+    forward = np.asarray(loss_and_gradient(theta)[1])
     scale = np.max(np.abs(numeric))
     assert scale > 1e-3, "the loss moves with the parameters"
     np.testing.assert_allclose(forward, numeric, rtol=0, atol=FD_TOL * scale)
