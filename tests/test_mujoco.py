@@ -30,6 +30,7 @@ LOOP_VIOLATION_TOL = 20e-6  # m, over 1 s of PD-held motion
 FK_PER_VIOLATION = 20.0  # |FK(q) − plate pose| per m of loop violation (m/m and rad/m·r_p)
 MJX_TOL = 1e-7  # m and rad, MJX against MuJoCo CPU after MJX_STEPS
 MJX_STEPS = 30
+PLATE_ROWS = 200  # rows of every plate-pose read-out: the longest, the 0.2 s open loop
 
 
 @pytest.fixture(scope="module")
@@ -53,15 +54,24 @@ def poses(model):
     return poses
 
 
+@jax.jit
 def _qpos(plant, poses):
-    return np.asarray(jax.jit(jax.vmap(P.qpos_at_pose, (None, 0)))(plant, poses))
+    """(n, nq) qpos rows of (n, 6) poses; called with the module's `poses` only (one compile)."""
+    return jax.vmap(P.qpos_at_pose, (None, 0))(plant, poses)
+
+
+@jax.jit
+def _read_plate_poses(plant, template, qpos):
+    return jax.vmap(lambda q: P.plate_pose(plant, template.replace(qpos=q)))(qpos)
 
 
 def _plate_poses(plant, qpos):
-    """(n, 6) plate poses read off (n, nq) qpos rows by the plant's sensor."""
+    """(n, 6) plate poses read off (n, nq) qpos rows by the plant's sensor, n ≤ `PLATE_ROWS`:
+    padded to that many rows, so that every call runs one compiled program."""
+    qpos = np.asarray(qpos)
+    padded = np.concatenate([qpos, np.repeat(qpos[-1:], PLATE_ROWS - len(qpos), axis=0)])
     template = mjx.make_data(plant.model)
-    read = lambda q: P.plate_pose(plant, template.replace(qpos=q))
-    return np.asarray(jax.jit(jax.vmap(read))(jnp.asarray(qpos)))
+    return np.asarray(_read_plate_poses(plant, template, jnp.asarray(padded)))[: len(qpos)]
 
 
 def _loop_violation(m, d) -> float:
@@ -122,7 +132,7 @@ def test_holding_torques_match_mj_inverse(model, plant, mj_model, poses):
         jax.jit(jax.vmap(D.inverse_dynamics, (None, 0, 0, 0)))(model, poses, zeros, zeros)
     )
     worst = 0.0
-    for qpos, tau in zip(_qpos(plant, poses), expected, strict=True):
+    for qpos, tau in zip(np.asarray(_qpos(plant, poses)), expected, strict=True):
         d.qpos[:], d.qvel[:], d.qacc[:] = qpos, 0.0, 0.0
         mujoco.mj_inverse(m, d)
         moment = np.zeros((m.nu, m.nv))
@@ -159,7 +169,7 @@ def test_open_loop_motion_matches_analytic(model, plant, mj_model, poses):
         jnp.asarray(torques)
     )
     m, d = mj_model, mujoco.MjData(mj_model)
-    d.qpos[:] = _qpos(plant, pose[None])[0]
+    d.qpos[:] = np.asarray(_qpos(plant, poses))[0]
     qpos = []
     for tau in torques:
         d.ctrl[:] = tau
@@ -238,7 +248,8 @@ def test_mjx_matches_mujoco_cpu(model, plant, poses):
     mjx_poses = np.asarray(jax.jit(jax.vmap(rollout))(starts, jnp.asarray(torques)))
     m, d = plant.mj_model, mujoco.MjData(plant.mj_model)
     worst = 0.0
-    for qpos0, tau_sequence, expected in zip(_qpos(plant, starts), torques, mjx_poses, strict=True):
+    starts_qpos = np.asarray(_qpos(plant, poses))[:2]
+    for qpos0, tau_sequence, expected in zip(starts_qpos, torques, mjx_poses, strict=True):
         mujoco.mj_resetData(m, d)
         d.qpos[:] = qpos0
         qpos = []
