@@ -358,8 +358,8 @@ def test_a_diverged_simulation_exits_3_and_force_runs_it_again(tmp_path, capsys)
     base = os.path.relpath(DEFAULT_CONFIG, case.parent)
     case.write_text(
         f"base: {base}\ntitle: diverges at once\n"
-        "simulation: {duration_s: 0.05, divergence_error_deg: 1.0e-6}\n"
-    )
+        "simulation: {duration_s: 0.4, divergence_error_deg: 1.0e-6}\n"
+    )  # 0.4 s: the closed-loop program of tests/test_simulate_job.py and the golden run
     out = tmp_path / "run"
     argv = ["simulate", "--case", str(case), "--out", str(out)]
     assert cli.main(argv) == 3, "a diverged run exits 3"

@@ -53,7 +53,9 @@ def test_cli_simulate_writes_the_run(tmp_path):
     from hexjax import cli
 
     case = tmp_path / "short.yaml"
-    case.write_text(f"base: {DEFAULT_CONFIG}\ntitle: short\nsimulation:\n  duration_s: 0.2\n")
+    # 0.4 s as the golden run's case (tests/golden/case-short.yaml): one closed-loop program,
+    # compiled once into the compilation cache, serves the simulate runs of the suite.
+    case.write_text(f"base: {DEFAULT_CONFIG}\ntitle: short\nsimulation:\n  duration_s: 0.4\n")
     params = tmp_path / "params.yaml"
     params.write_text("control:\n  kp_initial_N_m_rad: 7\n")
     out = tmp_path / "run"
@@ -63,5 +65,5 @@ def test_cli_simulate_writes_the_run(tmp_path):
     assert set(summary["rmse"]) == set(report.AXIS_KEYS), "summary axes"
     assert summary["diverged"] is False, "short nominal run"
     rows = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
-    assert len(rows) == 200 and rows["kp1"][0] == 7.0, "trajectory.csv rows and K_p(0) override"
+    assert len(rows) == 400 and rows["kp1"][0] == 7.0, "trajectory.csv rows and K_p(0) override"
     assert (out / "manifest.json").exists() and (out / "config.yaml").exists(), "run directory"
