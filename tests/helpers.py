@@ -1,5 +1,5 @@
 """Shared test fixtures: the default config, small planner configs, random reachable poses,
-an interrupted sweep."""
+an interrupted sweep, what a command printed."""
 
 import json
 import shutil
@@ -77,3 +77,9 @@ def interrupted_sweep(run: Path, into: Path) -> Path:
     manifest = json.loads((into / "manifest.json").read_text())
     (into / "manifest.json").write_text(json.dumps(manifest | {"status": "interrupted"}))
     return into
+
+
+def printed(capsys) -> str:
+    """What was printed so far, stdout then stderr, its whitespace collapsed to single spaces
+    (rich wraps a long message at the terminal's width)."""
+    return " ".join(" ".join(capsys.readouterr()).split())

@@ -21,7 +21,7 @@ from tests.animation_runs import (
     write_plan_run,
     write_simulate_run,
 )
-from tests.helpers import default_config
+from tests.helpers import default_config, printed
 
 POSITION_ATOL = 1e-9  # m: the scene's and MuJoCo's joints against the kinematics
 ANGLE_ATOL = 1e-9  # rad
@@ -203,4 +203,4 @@ def test_animate_bad_arguments(tmp_path, args):
 
 def test_animate_needs_a_run_folder(tmp_path, capsys):
     assert cli.main(["animate", str(tmp_path)]) == 2
-    assert "animate a plan or a simulate run folder" in capsys.readouterr().out
+    assert "animate a plan or a simulate run folder" in printed(capsys)

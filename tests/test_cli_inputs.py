@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from hexjax import cli, mjcf, reference
 from hexjax.errors import InputError
 from hexjax.jobs import plan, simulate, workspace
-from tests.helpers import DEFAULT_CONFIG
+from tests.helpers import DEFAULT_CONFIG, printed
 from tests.test_config import _VALUES, _leaf_paths
 
 
@@ -269,8 +269,8 @@ def test_unreadable_config_and_unmakeable_out_exit_2(args, says, tmp_path, no_jo
     argv = ["workspace", *(_fill(a, paths, tmp_path / "runs" / "fresh") for a in args)]
     capsys.readouterr()
     assert cli.main(argv) == 2
-    printed = " ".join(" ".join(capsys.readouterr()).split())
-    assert says in printed, printed
+    said = printed(capsys)
+    assert says in said, said
 
 
 # --- configs through a real command ---------------------------------------------------------
@@ -343,10 +343,10 @@ def test_crank_inertia_below_its_mass_at_its_com_is_a_config_error(tmp_path, cap
     path.write_text(yaml.safe_dump(data))
     capsys.readouterr()
     status = cli.main(["export-mjcf", "--config", str(path), "--out", str(tmp_path / "out")])
-    printed = " ".join(" ".join(capsys.readouterr()).split())  # rich may wrap the message
-    assert status == 2, printed
+    said = printed(capsys)
+    assert status == 2, said
     for field in ("inertia.crank_inertia_kg_m2", "crank_mass_kg", "crank_com_mm"):
-        assert field in printed, f"the message names {field}: {printed}"
+        assert field in said, f"the message names {field}: {said}"
 
 
 # --- exit status 3 and --force --------------------------------------------------------------
@@ -370,8 +370,8 @@ def test_a_diverged_simulation_exits_3_and_force_runs_it_again(tmp_path, capsys)
     (out / "summary.json").write_text("{}")
     capsys.readouterr()
     assert cli.main(argv) == 2, "a finished run is not written over"
-    printed = " ".join(" ".join(capsys.readouterr()).split())
-    assert "--force" in printed and str(out) in printed, printed
+    said = printed(capsys)
+    assert "--force" in said and str(out) in said, said
     assert json.loads((out / "summary.json").read_text()) == {}, "left as it was"
 
     assert cli.main([*argv, "--force"]) == 3, "forced: runs again"

@@ -21,12 +21,11 @@ def test_closed_loop_is_differentiable_in_the_gains(config, model):
     params = convert.controller_params(config.control)
     scenario = convert.scenario(config)._replace(disturbance_amplitude=jnp.asarray(0.5))
     controller = C.make_controller(model, "asmc", config.control.switching)
+    plant = CL.analytic_plant(model, unroll_stages=False)  # its gradient compiles 3x faster
 
     def loss(gain):
         p = params._replace(sliding=params.sliding._replace(switching_gain=jnp.full(6, gain)))
-        rollout = CL.closed_loop(
-            CL.analytic_plant(model), controller, p, desired, scenario, jax.random.key(0), DT
-        )
+        rollout = CL.closed_loop(plant, controller, p, desired, scenario, jax.random.key(0), DT)
         return jnp.mean((rollout.trace.pose[:, :3] - desired.pose[:, :3]) ** 2)
 
     # One compile: the forward-mode pass gives the loss too, for the differences.

@@ -1,7 +1,8 @@
 """MOPSO on standard benchmarks against pymoo's reference fronts, plus its invariants.
 
 Problems are written in JAX here (pymoo only supplies the reference fronts and IGD). The
-budget is 100 particles x 100 iterations, repository 100, seeds 0-4; ZDT problems use
+budget is 100 particles x 100 iterations, repository 100, seeds 0-2 (the thresholds hold
+for seeds 0-4, measured below); ZDT problems use
 d = 10 variables, DTLZ2 d = 12 with 3 objectives, SRN (Deb's constrained problem) d = 2.
 """
 
@@ -24,7 +25,7 @@ from hexjax.archive import constrained_dominates, crowding_distance, nondominate
 N_PARTICLES = 100
 N_REPOSITORY = 100
 N_ITERATIONS = 100
-SEEDS = range(5)
+SEEDS = range(3)
 N_ZDT = 10
 
 

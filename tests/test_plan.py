@@ -19,7 +19,7 @@ from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished,
 from hexjax.jobs.plan_problem import planning_problem
 from hexjax.runs import run_directory
 from hexjax.trajectory import OBJECTIVE_NAMES
-from tests.helpers import planner_config
+from tests.helpers import planner_config, printed
 from tests.subprocesses import finish, manifest, signal_once_started, start
 
 TINY_PLANNER = dict(
@@ -167,7 +167,7 @@ def test_unreachable_target_is_rejected_naming_the_legs(tiny_config, tmp_path, c
         ]
     )
     assert status == 2
-    assert "leg 1" in capsys.readouterr().out
+    assert "leg 1" in printed(capsys)
     assert not (tmp_path / "run").exists(), "no run directory for a rejected target"
 
 

@@ -17,7 +17,7 @@ from hexjax import cli, closed_loop
 from hexjax.errors import InputError
 from hexjax.jobs import sweep
 from hexjax.motion import Motion
-from tests.helpers import ROOT, interrupted_sweep
+from tests.helpers import ROOT, interrupted_sweep, printed
 
 SHORT_CASE = ROOT / "tests" / "golden" / "case-short.yaml"
 RTOL = 1e-9  # the vmapped grid against the lone run: the same arithmetic, other batching
@@ -63,7 +63,7 @@ def test_bad_param_exits_2_naming_it(param, named, tmp_path, capsys):
     out = tmp_path / "run"
     argv = ["sweep", "gains", "--case", str(SHORT_CASE), "--param", param, "--out", str(out)]
     assert cli.main(argv) == 2
-    assert named in capsys.readouterr().out
+    assert named in printed(capsys)
     assert not out.exists(), "no run directory for rejected input"
 
 

@@ -17,7 +17,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
-from tests.helpers import DEFAULT_CONFIG, ROOT, interrupted_sweep, planner_config
+from tests.helpers import DEFAULT_CONFIG, ROOT, interrupted_sweep, planner_config, printed
 
 TINY_PLANNER = dict(
     n_particles=8,
@@ -64,7 +64,7 @@ def sweep(config, out, *args):
 def test_malformed_targets_exit_2_naming_the_column(header, rows, named, tmp_path, capsys):
     targets = write_targets(tmp_path / "t.csv", rows, header)
     assert sweep(DEFAULT_CONFIG, tmp_path / "run", "--targets", str(targets)) == 2
-    assert named in capsys.readouterr().out
+    assert named in printed(capsys)
     assert not (tmp_path / "run").exists(), "no run directory for rejected input"
 
 
@@ -81,7 +81,7 @@ def test_malformed_targets_exit_2_naming_the_column(header, rows, named, tmp_pat
 )
 def test_malformed_grid_or_vary_exits_2_naming_it(args, named, tmp_path, capsys):
     assert sweep(DEFAULT_CONFIG, tmp_path / "run", *args) == 2
-    assert named in capsys.readouterr().out
+    assert named in printed(capsys)
 
 
 def test_unreachable_targets_are_rows_not_a_crash(tiny_config, tmp_path):

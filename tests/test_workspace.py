@@ -8,6 +8,7 @@ import pytest
 
 from hexjax import cli, workspace
 from hexjax.jobs import convert
+from tests.helpers import printed
 
 from .helpers import default_config
 
@@ -99,4 +100,4 @@ def test_cli_reports_a_bad_config(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("geometry: {}\n")
     assert cli.main(["workspace", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
-    assert "invalid config" in capsys.readouterr().out
+    assert "invalid config" in printed(capsys)
