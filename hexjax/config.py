@@ -268,15 +268,18 @@ class TuneSpec(Section):
 
     `training` and `held_out` name case overlays (as `hexjax simulate --case` takes them, a
     file or a name in `configs/cases/`), each applied to this config; training runs last
-    `duration` on the analytic plant with tanh switching, held-out ones as their case says.
+    `duration` on the analytic plant with tanh switching (a thin one where the case deploys
+    sign switching: `hexjax.tune.SIGN_LAYER_SCALE`), held-out ones as their case says.
     """
 
-    steps: int = Field(25, ge=1)  # optimiser steps
+    steps: int = Field(20, ge=1)  # optimiser steps
     learning_rate: float = Field(0.1, gt=0)  # adam's, on the log-parameters; cosine decay
     clip_norm: float = Field(1.0, gt=0)  # clip_by_global_norm of the gradient
-    duration: float = quantity("time", 3.0, gt=0)  # training horizon of every scenario
+    duration: float = quantity("time", 2.0, gt=0)  # training horizon of every scenario
     smooth_max: float = Field(0.02, gt=0)  # temperature of the worst-axis RMSE's soft max
-    chattering_weight: float = Field(10.0, ge=0)  # on chattering above the initial one
+    chattering_weight: float = Field(10.0, ge=0)  # w_c of the hinge on chattering
+    # its knee: a training scenario's chattering relative to its initial one (hexjax.tune)
+    chattering_margin: float = Field(1.0, gt=0)
     torque_weight: float = Field(10.0, ge=0)  # on torque commanded beyond the servo limit
     per_joint: bool = False  # one value per joint, or one shared by the six
     gradient: Literal["reverse", "forward"] = "reverse"  # autodiff mode (see hexjax.tune)
@@ -286,6 +289,7 @@ class TuneSpec(Section):
         "tune/thesis",
         "tune/thesis-disturbed",
         "tune/thesis-encoders",
+        "tune/thesis-sign",
         "tune/multisine-heavy",
         "tune/multisine-friction",
     )

@@ -6,14 +6,27 @@ a joint ((7, 6) θ); the rest of the controller's parameters (ω, ξ, Q) stay as
 
 The loss of θ is the mean, over a vmapped `Batch` of training scenarios, of
 
-    worst / worst₀ + w_c · max(0, chattering / chattering₀ − 1)² + w_τ · excess / τ_max²
+    worst / worst₀ + w_c · max(0, chattering / chattering₀ − m)² + w_τ · excess / τ_max²
 
 with `worst` a soft maximum (temperature `smooth_max`, mm or deg) of the six task-space RMSEs,
 `chattering` the total variation of the torque per second, and `excess` the mean squared
 torque commanded beyond the servo limit; the subscript ₀ marks the scenario's figures under
-the initial parameters (`Metrics` of `evaluate`), so every scenario weighs alike and the
-loss starts at 1. A run that diverges is frozen at its last healthy state by the closed loop,
-so its loss is large but finite.
+the initial parameters (`Metrics` of `evaluate`), so every scenario weighs alike. The
+chattering term is a squared hinge (smooth, C¹, zero up to its knee) on each scenario's
+chattering relative to its own initial chattering, knee at `m` (`Weights.chattering_margin`).
+A knee below 1 asks every training scenario to chatter less than the initial parameters do;
+where the torque's variation is the tracking torque itself (a noise-free path the initial
+parameters already track, as the thesis's nominal path) no parameters can, and the push only
+trades tracking away (measured: 0.95 held the nominal scenario at its start value throughout
+while the others lost tracking), so the default knee is 1. The loss starts at
+1 + w_c · max(0, 1 − m)² (+ the torque term). A run that diverges is frozen at its last
+healthy state by the closed loop, so its loss is large but finite.
+
+Every scenario trains with tanh switching, K tanh(s / φ). A scenario to be deployed with
+sign switching (`Batch.layer_scale` < 1) trains with K tanh(s / (ε φ)), ε =
+`SIGN_LAYER_SCALE`: a layer thin against the sensor noise in s, so that its chattering answers
+to K as sign switching's does (K sign(s) flips by 2K whatever φ), where a plain tanh would let
+a wider φ hide a larger K.
 
 Gradients: reverse mode (`jax.grad` through the scan in `jax.checkpoint`ed chunks, memory
 O(N / chunk + chunk) steps) or forward mode (`jax.jacfwd`, one tangent a parameter, memory of
@@ -39,11 +52,13 @@ from hexjax.dynamics import Model
 from hexjax.motion import Motion
 
 __all__ = [
+    "SIGN_LAYER_SCALE",
     "TUNED",
     "Batch",
     "Metrics",
     "TuneState",
     "Weights",
+    "chattering_hinge",
     "evaluate",
     "from_params",
     "init",
@@ -51,7 +66,9 @@ __all__ = [
     "make_step",
     "metrics",
     "optimizer",
+    "start",
     "to_params",
+    "unit_metrics",
 ]
 
 # ASMC parameters tuned: (term of `ASMCParams`, field).
@@ -65,6 +82,11 @@ TUNED = (
     ("adaptive", "kd_initial"),
 )
 
+# ε of the tanh that stands in for sign switching in training (module docstring): with the
+# thesis's φ = 0.05 rad/s the layer is 0.005 rad/s, below the noise in s of 0.5–1 deg/s
+# speed noise.
+SIGN_LAYER_SCALE = 0.1
+
 
 class Batch(NamedTuple):
     """Training scenarios, every leaf with a leading axis S.
@@ -74,12 +96,15 @@ class Batch(NamedTuple):
       scenario: `closed_loop.Scenario`s (disturbance, sensors, servo lag and bias).
       desired: the desired `Motion`s, N steps each.
       key: (S, …) PRNG keys of the sensor noise.
+      layer_scale: (S,) factor on the boundary layer φ while training: 1, or
+        `SIGN_LAYER_SCALE` for a scenario deployed with sign switching.
     """
 
     plant: Model
     scenario: Scenario
     desired: Motion
     key: jax.Array
+    layer_scale: jax.Array
 
 
 class Weights(NamedTuple):
@@ -88,6 +113,7 @@ class Weights(NamedTuple):
     smooth_max: jax.Array  # temperature of the worst-axis soft maximum, mm or deg
     chattering: jax.Array  # w_c
     torque: jax.Array  # w_τ
+    chattering_margin: jax.Array  # m, the knee of the hinge on chattering / chattering₀
 
 
 class Metrics(NamedTuple):
@@ -154,12 +180,15 @@ def evaluate(
     checkpoint_chunk: int | None = None,
 ) -> Metrics:
     """The `Metrics` (each (S,)) of every training scenario under θ."""
+    params = to_params(theta, base)
 
-    def one(plant, scenario, desired, key):
+    def one(plant, scenario, desired, key, layer_scale):
+        layer = params.sliding.boundary_layer * layer_scale
+        sliding = params.sliding._replace(boundary_layer=layer)
         rollout = closed_loop.closed_loop(
             closed_loop.analytic_plant(plant, unroll_stages=False),
             controller,
-            to_params(theta, base),
+            params._replace(sliding=sliding),
             desired,
             scenario,
             key,
@@ -168,7 +197,7 @@ def evaluate(
         )
         return metrics(rollout, desired, dt, weights.smooth_max, scenario.torque_limit)
 
-    return jax.vmap(one)(batch.plant, batch.scenario, batch.desired, batch.key)
+    return jax.vmap(one)(*batch)
 
 
 def loss(
@@ -180,8 +209,9 @@ def loss(
     weights: Weights,
     dt: float,
     checkpoint_chunk: int | None = None,
-) -> tuple[jax.Array, jax.Array]:
-    """() the loss of θ (module docstring) and (S,) each scenario's part of it.
+) -> tuple[jax.Array, tuple[jax.Array, Metrics]]:
+    """() the loss of θ (module docstring), and its parts: (S,) each scenario's share and the
+    scenarios' `Metrics` under θ.
 
     Args:
       theta: (7,) or (7, 6) log-parameters.
@@ -194,10 +224,15 @@ def loss(
       checkpoint_chunk: see `closed_loop.closed_loop` (reverse mode).
     """
     now = evaluate(theta, base, batch, controller, weights, dt, checkpoint_chunk)
-    chattering = jnp.maximum(now.chattering / initial.chattering - 1.0, 0.0) ** 2
+    chattering = chattering_hinge(now.chattering / initial.chattering, weights.chattering_margin)
     torque = now.excess / batch.scenario.torque_limit**2
     each = now.worst / initial.worst + weights.chattering * chattering + weights.torque * torque
-    return jnp.mean(each), each
+    return jnp.mean(each), (each, now)
+
+
+def chattering_hinge(ratio: jax.Array, margin: jax.Array) -> jax.Array:
+    """max(0, ratio − margin)²: zero at or below the margin, C¹ at it (any shape)."""
+    return jnp.maximum(ratio - margin, 0.0) ** 2
 
 
 class TuneState(NamedTuple):
@@ -207,11 +242,14 @@ class TuneState(NamedTuple):
       theta: the log-parameters.
       opt_state: optax's state.
       step: () int, steps taken.
+      initial: the training scenarios' `Metrics` under the initial parameters, (S,) each: the
+        loss's reference (`start` measures it).
     """
 
     theta: jax.Array
     opt_state: Any
     step: jax.Array
+    initial: Metrics
 
 
 def optimizer(learning_rate: float, steps: int, clip_norm: float) -> optax.GradientTransformation:
@@ -221,31 +259,53 @@ def optimizer(learning_rate: float, steps: int, clip_norm: float) -> optax.Gradi
     return optax.apply_if_finite(chain, max_consecutive_errors=steps + 1)
 
 
-def init(theta: jax.Array, opt: optax.GradientTransformation) -> TuneState:
-    """The `TuneState` before the first step."""
-    return TuneState(theta, opt.init(theta), jnp.asarray(0))
+def init(theta: jax.Array, opt: optax.GradientTransformation, initial: Metrics) -> TuneState:
+    """The `TuneState` before the first step, against the reference `initial`."""
+    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial)
+
+
+def unit_metrics(scenarios: int, dtype: Any) -> Metrics:
+    """`Metrics` of ones, (S,) each: a stand-in reference of the loss (`start`)."""
+    return Metrics(*(jnp.ones(scenarios, dtype) for _ in Metrics._fields))
+
+
+def start(
+    step: Callable[[TuneState], tuple[TuneState, dict]],
+    theta: jax.Array,
+    opt: optax.GradientTransformation,
+    scenarios: int,
+) -> TuneState:
+    """The `TuneState` before the first step, its reference the training scenarios' `Metrics`
+    at θ as one call of `step` measures them (against `unit_metrics`; its update is dropped).
+
+    So a tuning compiles one program, the step's: a separate forward program for the reference
+    compiled for 66–87 s on the default batch (2-core CPU, shared), one step runs in 10–16 s.
+    """
+    _, info = step(init(theta, opt, unit_metrics(scenarios, theta.dtype)))
+    return init(theta, opt, info["metrics"])
 
 
 def make_step(
-    loss_of: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
+    loss_of: Callable[[jax.Array, Metrics], tuple[jax.Array, tuple[jax.Array, Metrics]]],
     opt: optax.GradientTransformation,
     mode: str = "forward",
 ) -> Callable[[TuneState], tuple[TuneState, dict]]:
     """One jitted optimiser step: `step(state) -> (state, info)`.
 
     Args:
-      loss_of: θ -> (loss, per-scenario losses), e.g. `loss` with everything else bound.
+      loss_of: (θ, reference `Metrics`) -> (loss, (per-scenario losses, `Metrics` under θ)),
+        e.g. `loss` with everything else bound.
       opt: the optimiser.
       mode: "forward" (`jax.jacfwd`) or "reverse" (`jax.grad`) differentiation.
 
     Returns:
-      the step; `info` holds `loss` () and `losses` (S,) at the state's θ (before the
-      update) and `grad_norm` ().
+      the step; `info` holds `loss` (), `losses` (S,) and `metrics` at the state's θ (before
+      the update) and `grad_norm` ().
     """
 
-    def with_aux(theta):
-        value, losses = loss_of(theta)
-        return value, (value, losses)
+    def with_aux(theta, initial):
+        value, (losses, now) = loss_of(theta, initial)
+        return value, (value, losses, now)
 
     if mode == "forward":
         value_and_grad = jax.jacfwd(with_aux, has_aux=True)
@@ -256,10 +316,11 @@ def make_step(
 
     @jax.jit
     def step(state: TuneState) -> tuple[TuneState, dict]:
-        grad, (value, losses) = value_and_grad(state.theta)
+        grad, (value, losses, now) = value_and_grad(state.theta, state.initial)
         updates, opt_state = opt.update(grad, state.opt_state, state.theta)
         theta = optax.apply_updates(state.theta, updates)
-        info = {"loss": value, "losses": losses, "grad_norm": optax.global_norm(grad)}
-        return TuneState(theta, opt_state, state.step + 1), info
+        info = {"loss": value, "losses": losses, "metrics": now}
+        info["grad_norm"] = optax.global_norm(grad)
+        return TuneState(theta, opt_state, state.step + 1, state.initial), info
 
     return step

@@ -1,6 +1,7 @@
 """The tuning loop: a few steps lower the loss; a resumed tuning ends where an uninterrupted
 one does (`hexjax.jobs.tune.run`, checkpoints)."""
 
+import numpy as np
 import pytest
 
 from hexjax import tune
@@ -11,22 +12,33 @@ SMALL = {"duration_s": 0.2, "training": ["tune/multisine-heavy", "tune/multisine
 
 
 @pytest.fixture(scope="module")
-def small(config):
-    return job.problem(with_overlay(config, {"tune": SMALL}))
+def small_config(config):
+    return with_overlay(config, {"tune": SMALL})
+
+
+@pytest.fixture(scope="module")
+def small(small_config):
+    return job.problem(small_config)
 
 
 @pytest.mark.expensive  # minutes of compilation on 2 cores
 @pytest.mark.timeout(300)
-def test_a_few_steps_lower_the_loss(small):
+def test_a_few_steps_lower_the_loss(small_config, small):
     opt = tune.optimizer(0.1, 4, 1.0)
     step = tune.make_step(small.loss_of, opt, "forward")
-    state = tune.init(small.theta, opt)
+    state = tune.start(step, small.theta, opt, len(small.titles))
+    initial = small.evaluate(small.theta)
+    np.testing.assert_allclose(state.initial, initial, rtol=1e-12, err_msg="measured reference")
     first = None
     for _ in range(4):
         state, info = step(state)
         first = float(info["loss"]) if first is None else first
-    assert first == pytest.approx(1.0, rel=1e-9), "the loss starts at 1 (its own reference)"
-    after = float(small.loss_of(state.theta)[0])
+    spec, limit = small_config.tune, small_config.servo.torque_limit
+    hinge = spec.chattering_weight * max(1.0 - spec.chattering_margin, 0.0) ** 2  # ratio 1
+    torque = spec.torque_weight * float(np.mean(initial.excess)) / limit**2
+    start = 1.0 + hinge + torque  # each worst-axis RMSE is its own reference at the start
+    assert first == pytest.approx(start, rel=1e-9), f"the loss starts at {start}"
+    after = float(small.loss_of(state.theta, initial)[0])
     assert after < 0.97 * first, f"loss {first:.4f} → {after:.4f} after four steps"
 
 

@@ -237,7 +237,8 @@ def tune(
         config = with_overlay(config, {"tune": {"gradient": gradient}})
     tuning = tune_job.problem(config)
     gradient = config.tune.gradient
-    loss = lambda theta: tuning.loss_of(theta)[0]
+    initial = tuning.evaluate(tuning.theta)
+    loss = lambda theta: tuning.loss_of(theta, initial)[0]
     differentiate = jax.jacfwd if gradient == "forward" else jax.grad
     forward, _ = bench.measure(loss, tuning.theta, repeats=repeats)
     grad, _ = bench.measure(

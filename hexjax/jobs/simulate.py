@@ -43,7 +43,9 @@ __all__ = [
 ]
 
 
-@functools.partial(jax.jit, static_argnames=("plant_kind", "controller_kind", "switching", "dt"))
+@functools.partial(
+    jax.jit, static_argnames=("plant_kind", "controller_kind", "switching", "dt", "unroll_stages")
+)
 def rollout(
     plant_arg,
     nominal,
@@ -56,10 +58,12 @@ def rollout(
     controller_kind,
     switching,
     dt,
+    unroll_stages=True,
 ):
-    """`closed_loop` jitted with plant and nominal model as arguments, so runs share a compile."""
+    """`closed_loop` jitted with plant and nominal model as arguments, so runs share a compile;
+    `unroll_stages`: of the analytic plant's RK4 (`closed_loop.analytic_plant`)."""
     if plant_kind == "analytic":
-        plant = closed_loop.analytic_plant(plant_arg)
+        plant = closed_loop.analytic_plant(plant_arg, unroll_stages)
     else:
         plant = mjx_plant.closed_loop_plant(plant_arg)
     controller = control.make_controller(nominal, controller_kind, switching)
@@ -182,10 +186,15 @@ def rollout_inputs(config: Config, seed: int = 0) -> tuple[tuple, dict[str, Any]
     return args, static
 
 
-def run_config(config: Config, seed: int = 0) -> RunResult:
-    """Simulate what a config describes: its controller on its plant along its reference."""
+def run_config(config: Config, seed: int = 0, unroll_stages: bool = True) -> RunResult:
+    """Simulate what a config describes: its controller on its plant along its reference.
+
+    `unroll_stages=False` rolls the analytic plant's RK4 stages: a few runs of a program
+    compile in a third of the time and run a little slower (the tune job's held-out cases).
+    """
     sim = config.simulation
     args, static = rollout_inputs(config, seed)
+    static["unroll_stages"] = unroll_stages
     desired = args[3]
     start = time.perf_counter()
     compiled = rollout.lower(*args, **static).compile()

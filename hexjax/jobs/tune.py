@@ -1,7 +1,8 @@
 """The tune job: gradient tuning of the ASMC on the config's training cases (`hexjax.tune`).
 
 `training_batch` turns the `tune.training` cases into one vmapped `hexjax.tune.Batch` (each
-case applied to the config, lasting `tune.duration`, on the analytic plant); `run` optimises,
+case applied to the config, lasting `tune.duration`, on the analytic plant; a case deployed
+with sign switching trains with the thin tanh of `hexjax.tune.SIGN_LAYER_SCALE`); `run` optimises,
 checkpoints every `tune.checkpoint_every` steps (`checkpoint.npz`: θ, the optimiser state,
 the loss history) and writes the run directory:
 
@@ -43,15 +44,16 @@ class Tuning(NamedTuple):
       titles: the training cases' titles.
       base: the controller params of the config (the start, and the untuned ones).
       theta: the initial log-parameters.
-      loss_of: θ -> (loss, per-scenario losses).
-      initial: the training scenarios' `tune.Metrics` under the config's params.
+      loss_of: (θ, reference `tune.Metrics`) -> (loss, (per-scenario losses, metrics)).
+      evaluate: θ -> the training scenarios' `tune.Metrics` (jitted; `tune.start` measures
+        the reference of a tuning without it).
     """
 
     titles: list[str]
     base: control.ASMCParams
     theta: jax.Array
     loss_of: Callable
-    initial: tune.Metrics
+    evaluate: Callable
 
 
 def _case(config: Config, name: str) -> tuple[Config, str]:
@@ -73,7 +75,10 @@ def training_batch(config: Config) -> tuple[tune.Batch, list[str]]:
         case = with_overlay(case, {"simulation": {"duration_s": spec.duration}})
         desired = simulate_job.build_reference(case)
         key = jax.random.PRNGKey(index)
-        parts.append((convert.plant_model(case), convert.scenario(case), desired, key))
+        scale = tune.SIGN_LAYER_SCALE if case.control.switching == "sign" else 1.0
+        parts.append(
+            (convert.plant_model(case), convert.scenario(case), desired, key, jnp.asarray(scale))
+        )
         titles.append(title)
     stacked = jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts)
     return tune.Batch(*stacked), titles
@@ -97,16 +102,16 @@ def problem(config: Config) -> Tuning:
         jnp.asarray(spec.smooth_max),
         jnp.asarray(spec.chattering_weight),
         jnp.asarray(spec.torque_weight),
+        jnp.asarray(spec.chattering_margin),
     )
     chunk = spec.checkpoint_chunk if spec.gradient == "reverse" else None
     theta = tune.from_params(base, spec.per_joint)
     evaluate = jax.jit(lambda th: tune.evaluate(th, base, batch, controller, weights, dt))
-    initial = jax.tree.map(jax.lax.stop_gradient, evaluate(theta))
 
-    def loss_of(th):
+    def loss_of(th, initial):
         return tune.loss(th, base, batch, initial, controller, weights, dt, chunk)
 
-    return Tuning(titles, base, theta, loss_of, initial)
+    return Tuning(titles, base, theta, loss_of, evaluate)
 
 
 def tuned_overlay(config: Config, params: control.ASMCParams) -> dict:
@@ -165,10 +170,12 @@ def run(
     steps = spec.steps if steps is None else steps
     tuning = problem(config)
     opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm)
-    state, history = tune.init(tuning.theta, opt), []
-    if resume and (out / CHECKPOINT).exists():
-        state, history = _load(out / CHECKPOINT, state)
     step = tune.make_step(tuning.loss_of, opt, spec.gradient)
+    if resume and (out / CHECKPOINT).exists():
+        unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
+        state, history = _load(out / CHECKPOINT, tune.init(tuning.theta, opt, unit))
+    else:
+        state, history = tune.start(step, tuning.theta, opt, len(tuning.titles)), []
     while int(state.step) < steps:
         state, info = step(state)
         history.append([float(info["loss"]), *np.asarray(info["losses"]).tolist()])
@@ -215,8 +222,8 @@ def _figures(summary: dict) -> dict:
 def _held_out(config: Config, name: str, overlay: dict, seed: int) -> dict:
     """Before / after figures of one held-out case, as `hexjax simulate` runs it."""
     case, title = _case(config, name)
-    before = simulate_job.run_config(case, seed).summary
-    after = simulate_job.run_config(with_overlay(case, overlay), seed).summary
+    before = simulate_job.run_config(case, seed, unroll_stages=False).summary
+    after = simulate_job.run_config(with_overlay(case, overlay), seed, unroll_stages=False).summary
     return {"case": name, "title": title, "before": _figures(before), "after": _figures(after)}
 
 
