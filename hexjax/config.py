@@ -268,8 +268,7 @@ class TuneSpec(Section):
 
     `training` and `held_out` name case overlays (as `hexjax simulate --case` takes them, a
     file or a name in `configs/cases/`), each applied to this config; training runs last
-    `duration` on the analytic plant with tanh switching (a thin one where the case deploys
-    sign switching: `hexjax.tune.SIGN_LAYER_SCALE`), held-out ones as their case says.
+    `duration` on the analytic plant with tanh switching, held-out ones as their case says.
     """
 
     steps: int = Field(20, ge=1)  # optimiser steps
@@ -289,7 +288,6 @@ class TuneSpec(Section):
         "tune/thesis",
         "tune/thesis-disturbed",
         "tune/thesis-encoders",
-        "tune/thesis-sign",
         "tune/multisine-heavy",
         "tune/multisine-friction",
     )

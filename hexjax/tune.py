@@ -22,12 +22,6 @@ while the others lost tracking), so the default knee is 1. The loss starts at
 1 + w_c · max(0, 1 − m)² (+ the torque term). A run that diverges is frozen at its last
 healthy state by the closed loop, so its loss is large but finite.
 
-Every scenario trains with tanh switching, K tanh(s / φ). A scenario to be deployed with
-sign switching (`Batch.layer_scale` < 1) trains with K tanh(s / (ε φ)), ε =
-`SIGN_LAYER_SCALE`: a layer thin against the sensor noise in s, so that its chattering answers
-to K as sign switching's does (K sign(s) flips by 2K whatever φ), where a plain tanh would let
-a wider φ hide a larger K.
-
 Gradients: reverse mode (`jax.grad` through the scan in `jax.checkpoint`ed chunks, memory
 O(N / chunk + chunk) steps) or forward mode (`jax.jacfwd`, one tangent a parameter, memory of
 one rollout). On the default batch (five 3 s scenarios, 2-core CPU) the reverse gradient cost
@@ -52,7 +46,6 @@ from hexjax.dynamics import Model
 from hexjax.motion import Motion
 
 __all__ = [
-    "SIGN_LAYER_SCALE",
     "TUNED",
     "Batch",
     "Metrics",
@@ -82,11 +75,6 @@ TUNED = (
     ("adaptive", "kd_initial"),
 )
 
-# ε of the tanh that stands in for sign switching in training (module docstring): with the
-# thesis's φ = 0.05 rad/s the layer is 0.005 rad/s, below the noise in s of 0.5–1 deg/s
-# speed noise.
-SIGN_LAYER_SCALE = 0.1
-
 
 class Batch(NamedTuple):
     """Training scenarios, every leaf with a leading axis S.
@@ -96,15 +84,12 @@ class Batch(NamedTuple):
       scenario: `closed_loop.Scenario`s (disturbance, sensors, servo lag and bias).
       desired: the desired `Motion`s, N steps each.
       key: (S, …) PRNG keys of the sensor noise.
-      layer_scale: (S,) factor on the boundary layer φ while training: 1, or
-        `SIGN_LAYER_SCALE` for a scenario deployed with sign switching.
     """
 
     plant: Model
     scenario: Scenario
     desired: Motion
     key: jax.Array
-    layer_scale: jax.Array
 
 
 class Weights(NamedTuple):
@@ -182,13 +167,11 @@ def evaluate(
     """The `Metrics` (each (S,)) of every training scenario under θ."""
     params = to_params(theta, base)
 
-    def one(plant, scenario, desired, key, layer_scale):
-        layer = params.sliding.boundary_layer * layer_scale
-        sliding = params.sliding._replace(boundary_layer=layer)
+    def one(plant, scenario, desired, key):
         rollout = closed_loop.closed_loop(
             closed_loop.analytic_plant(plant, unroll_stages=False),
             controller,
-            params._replace(sliding=sliding),
+            params,
             desired,
             scenario,
             key,

@@ -1,7 +1,7 @@
 """Gradient tuning of the ASMC: gradients against finite differences (forward and reverse mode,
 the checkpointed scan), finite over 10 s, the loss going down, a diverging candidate, the
-tuned file through `simulate`, the chattering hinge and the thin tanh of sign-switching
-scenarios, and a resumed tuning ending where an uninterrupted one does."""
+tuned file through `simulate`, the chattering hinge, and a resumed tuning ending where an
+uninterrupted one does."""
 
 import jax
 import jax.numpy as jnp
@@ -124,17 +124,11 @@ def test_tuned_file_round_trips_through_simulate(config, small, tmp_path):
         )
 
 
-def test_training_batch_thins_the_layer_of_sign_switching_cases(config):
-    cfg = with_overlay(config, {"tune": SMALL | {"training": ["tune/thesis-sign", "tune/thesis"]}})
-    batch, _ = job.training_batch(cfg)
-    np.testing.assert_array_equal(batch.layer_scale, [tune.SIGN_LAYER_SCALE, 1.0])
-
-
 @pytest.fixture(scope="module")
 def tiny_loss(config):
-    """The small problem at 0.1 s with a free reference: `loss(θ, batch, reference)` -> (S,)
-    each scenario's loss and `evaluate(θ, batch)` -> `tune.Metrics` from one compiled
-    program; θ, the batch, the weights."""
+    """The small problem at 0.1 s with a free reference: `loss(θ, reference)` -> (S,) each
+    scenario's loss and `evaluate(θ)` -> `tune.Metrics` from one compiled program; θ, the
+    batch, the weights."""
     cfg = with_overlay(config, {"tune": SMALL | {"duration_s": 0.1}})
     batch, _ = job.training_batch(cfg)
     base = convert.controller_params(cfg.control)
@@ -142,41 +136,26 @@ def tiny_loss(config):
     weights = tune.Weights(*map(jnp.asarray, (0.02, 30.0, 10.0, 0.95)))
     dt = cfg.simulation.time_step
     parts = jax.jit(
-        lambda theta, batch, initial: tune.loss(
-            theta, base, batch, initial, controller, weights, dt
-        )[1]
+        lambda theta, initial: tune.loss(theta, base, batch, initial, controller, weights, dt)[1]
     )
-    unit = tune.unit_metrics(batch.key.shape[0], batch.layer_scale.dtype)
+    theta = tune.from_params(base, False)
+    unit = tune.unit_metrics(batch.key.shape[0], theta.dtype)
 
-    def loss(theta, batch, initial):
-        return parts(theta, batch, initial)[0]
+    def loss(theta, initial):
+        return parts(theta, initial)[0]
 
-    def evaluate(theta, batch):
-        return parts(theta, batch, unit)[1]
+    def evaluate(theta):
+        return parts(theta, unit)[1]
 
-    return loss, evaluate, tune.from_params(base, False), batch, weights
+    return loss, evaluate, theta, batch, weights
 
 
 def test_chattering_hinge_is_zero_below_the_margin_and_squared_above(tiny_loss):
     loss, evaluate, theta, batch, weights = tiny_loss
-    now = evaluate(theta, batch)
+    now = evaluate(theta)
     torque = weights.torque * now.excess / batch.scenario.torque_limit**2
     for ratio in (0.5, 0.95, 1.0, 1.3):  # chattering / chattering₀, against the margin 0.95
         initial = now._replace(chattering=now.chattering / ratio)
         expected = 1.0 + weights.chattering * max(ratio - 0.95, 0.0) ** 2 + torque
-        np.testing.assert_allclose(loss(theta, batch, initial), expected, rtol=1e-9)
+        np.testing.assert_allclose(loss(theta, initial), expected, rtol=1e-9)
     assert float(now.chattering.min()) > 0, "the tiny rollouts chatter: the ratio is defined"
-
-
-def test_a_sign_switching_scenario_trains_with_the_layer_thinned(tiny_loss):
-    _, evaluate, theta, batch, _ = tiny_loss
-    layer = [name for _, name in tune.TUNED].index("boundary_layer")
-    thin_first = batch._replace(layer_scale=batch.layer_scale.at[0].set(tune.SIGN_LAYER_SCALE))
-    mixed = evaluate(theta, thin_first)
-    plain = evaluate(theta, batch)
-    thinned = evaluate(theta.at[layer].add(np.log(tune.SIGN_LAYER_SCALE)), batch)
-    for index, want in ((0, thinned), (1, plain)):
-        np.testing.assert_allclose(
-            [m[index] for m in mixed], [m[index] for m in want], rtol=1e-8, err_msg=f"{index}"
-        )
-    assert not np.isclose(mixed.chattering[0], plain.chattering[0]), "the layer matters"

@@ -1,8 +1,7 @@
 """The tune job: gradient tuning of the ASMC on the config's training cases (`hexjax.tune`).
 
 `training_batch` turns the `tune.training` cases into one vmapped `hexjax.tune.Batch` (each
-case applied to the config, lasting `tune.duration`, on the analytic plant; a case deployed
-with sign switching trains with the thin tanh of `hexjax.tune.SIGN_LAYER_SCALE`); `run` optimises,
+case applied to the config, lasting `tune.duration`, on the analytic plant); `run` optimises,
 checkpoints every `tune.checkpoint_every` steps (`checkpoint.npz`: θ, the optimiser state,
 the loss history) and writes the run directory:
 
@@ -75,10 +74,7 @@ def training_batch(config: Config) -> tuple[tune.Batch, list[str]]:
         case = with_overlay(case, {"simulation": {"duration_s": spec.duration}})
         desired = simulate_job.build_reference(case)
         key = jax.random.PRNGKey(index)
-        scale = tune.SIGN_LAYER_SCALE if case.control.switching == "sign" else 1.0
-        parts.append(
-            (convert.plant_model(case), convert.scenario(case), desired, key, jnp.asarray(scale))
-        )
+        parts.append((convert.plant_model(case), convert.scenario(case), desired, key))
         titles.append(title)
     stacked = jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts)
     return tune.Batch(*stacked), titles
