@@ -18,6 +18,9 @@
    problem, at a smaller budget (``--peer-*``), every front re-evaluated at ``--samples``,
    and the share of each front that another's dominates.
 4. **Gradient cost** (``--gradient-cost``): one polish gradient in low-fidelity evaluations.
+5. **Fidelity** (``--fidelity-hv``): hypervolume of the front that a low-fidelity search finds
+   against that of a full-fidelity search, equal sizes and iterations (``--peer-*``), both
+   fronts re-evaluated at ``--samples``, seed by seed.
 """
 
 import argparse
@@ -250,7 +253,6 @@ def compare_with_peers(planning, config, args):
     from pymoo.algorithms.moo.mopso_cd import MOPSO_CD
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem as PymooProblem
-    from pymoo.indicators.hv import HV
     from pymoo.optimize import minimize
 
     search, exact = (jitted_evaluation(p) for p in (planning.problem, planning.exact))
@@ -301,9 +303,7 @@ def compare_with_peers(planning, config, args):
                 seed=seed,
             )
             fronts[name].append(feasible_front(found.X))
-    union = np.concatenate([f for runs in fronts.values() for f in runs])
-    ideal, nadir = union.min(axis=0), union.max(axis=0)
-    indicator = HV(ref_point=np.full(3, 1.1))
+    hypervolumes = normalised_hypervolumes(fronts)
     print(
         f"hexapod problem, {args.peer_particles} x {args.peer_iterations}, search at "
         f"{spec.fidelity} fidelity, fronts at {args.samples} samples, budgets {budgets} "
@@ -311,7 +311,7 @@ def compare_with_peers(planning, config, args):
     )
     means = {}
     for name, runs in fronts.items():
-        hv = [indicator((f - ideal) / (nadir - ideal)) if len(f) else 0.0 for f in runs]
+        hv = hypervolumes[name]
         means[name] = np.mean(hv)
         sizes = [len(f) for f in runs]
         print(f"  {name:15s} HV {np.mean(hv):.4f} ± {np.std(hv):.4f}, feasible front sizes {sizes}")
@@ -325,6 +325,50 @@ def compare_with_peers(planning, config, args):
             for others in fronts.values()
         ]
         print(f"  {name:16s}" + "".join(f"{share:16.0%}" for share in shares))
+
+
+def normalised_hypervolumes(fronts: dict[str, list[np.ndarray]]) -> dict[str, list[float]]:
+    """Each front's hypervolume, the fronts normalised by the ideal and nadir points of their
+    union, reference point 1.1 in every objective (an empty front: 0)."""
+    from pymoo.indicators.hv import HV
+
+    union = np.concatenate([f for runs in fronts.values() for f in runs])
+    ideal, nadir = union.min(axis=0), union.max(axis=0)
+    indicator = HV(ref_point=np.full(union.shape[1], 1.1))
+    return {
+        name: [indicator((f - ideal) / (nadir - ideal)) if len(f) else 0.0 for f in runs]
+        for name, runs in fronts.items()
+    }
+
+
+def compare_fidelities(config, args):
+    """Hypervolume of the low-fidelity search's front against the full-fidelity search's, at
+    equal swarm size and iterations, seed by seed; both fronts re-evaluated at full fidelity
+    (``--samples``), only their feasible members counted."""
+    fronts = {"low": [], "full": []}
+    for seed in range(args.peer_seeds):
+        for fidelity in fronts:
+            spec = config.planner.model_copy(update=dict(fidelity=fidelity))
+            planning = plan_problem.planning_problem(config.model_copy(update=dict(planner=spec)))
+            result = mopso.run(
+                planning.problem,
+                jax.random.key(seed),
+                args.peer_particles,
+                spec.n_repository,
+                args.peer_iterations,
+                **args.mopso,
+            )
+            front = plan.exact_front(planning, result)
+            fronts[fidelity].append(front.F[front.CV <= 0])
+    hv = normalised_hypervolumes(fronts)
+    ratios = np.array(hv["low"]) / np.array(hv["full"])
+    of_means = np.mean(hv["low"]) / np.mean(hv["full"])
+    print(
+        f"fidelity, {args.peer_particles} x {args.peer_iterations}, fronts at {args.samples} "
+        f"samples, seeds 0-{args.peer_seeds - 1}: HV low {np.round(hv['low'], 4).tolist()}, "
+        f"full {np.round(hv['full'], 4).tolist()}; low / full per seed "
+        f"{np.round(ratios, 4).tolist()}, of the means {of_means:.2%}"
+    )
 
 
 def gradient_cost(planning, config, n_members=100, steps=20):
@@ -392,6 +436,9 @@ def main():
         "--gradient-cost", action="store_true", help="one polish gradient in evaluations"
     )
     parser.add_argument(
+        "--fidelity-hv", action="store_true", help="HV of a low- against a full-fidelity search"
+    )
+    parser.add_argument(
         "--single-device", action="store_true", help="one CPU device, not one per core"
     )
     parser.add_argument(
@@ -419,6 +466,8 @@ def main():
         gradient_cost(planning, config)
     if args.peers:
         compare_with_peers(planning, config, args)
+    if args.fidelity_hv:
+        compare_fidelities(config, args)
     if args.skip_run:
         return
     chunks, cpu, result = time_run(planning, args)
