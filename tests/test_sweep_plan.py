@@ -173,7 +173,8 @@ def test_sweep_rows_equal_lone_plans(sweep_run, tiny_config, tmp_path):
 def test_sweep_rows_are_the_same_on_1_and_8_devices(sweep_run, tiny_config, tmp_path):
     targets = sweep_run.parent / "targets.csv"
     for n_devices in (1, 8):
-        env = os.environ | {"XLA_FLAGS": f"--xla_force_host_platform_device_count={n_devices}"}
+        flags = f"{os.environ['XLA_FLAGS']} --xla_force_host_platform_device_count={n_devices}"
+        env = os.environ | {"XLA_FLAGS": flags}
         out = tmp_path / f"devices-{n_devices}"
         command = [
             sys.executable,
