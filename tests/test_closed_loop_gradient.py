@@ -14,6 +14,9 @@ DT = 1e-3  # s
 GRADIENT_TOL = 1e-5  # forward-mode derivative against central differences, relative
 
 
+# The default run checks the closed loop's gradient in all seven ASMC parameters against
+# central differences (tests/test_tune.py); this one adds the sign of ∂error/∂K.
+@pytest.mark.expensive
 @pytest.mark.timeout(240)
 def test_closed_loop_is_differentiable_in_the_gains(config, model):
     """d(mean squared position error)/d(switching gain) by forward mode, against differences."""

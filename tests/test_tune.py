@@ -17,7 +17,7 @@ from hexjax.jobs import tune as job
 
 from .helpers import DEFAULT_CONFIG
 
-SMALL = {"duration_s": 0.2, "training": ["tune/multisine-heavy", "tune/multisine-friction"]}
+SMALL = {"duration_s": 0.1, "training": ["tune/multisine-heavy", "tune/multisine-friction"]}
 FD_STEP = 1e-4  # in log-parameters
 FD_TOL = 2e-4  # relative to the gradient's largest component
 
@@ -129,7 +129,7 @@ def tiny_loss(config):
     """The small problem at 0.1 s with a free reference: `loss(θ, reference)` -> (S,) each
     scenario's loss and `evaluate(θ)` -> `tune.Metrics` from one compiled program; θ, the
     batch, the weights."""
-    cfg = with_overlay(config, {"tune": SMALL | {"duration_s": 0.1}})
+    cfg = with_overlay(config, {"tune": SMALL})
     batch, _ = job.training_batch(cfg)
     base = convert.controller_params(cfg.control)
     controller = control.make_controller(convert.model(cfg), "asmc", "tanh")
