@@ -237,6 +237,19 @@ def time_run(planning, args):
     return np.diff([started] + stamps), np.diff(cpu), result
 
 
+def peer_search(planning, spec, args, seed: int) -> mopso.Result:
+    """MOPSO on the planning problem at the comparisons' budget: ``--peer-particles`` ×
+    ``--peer-iterations``, the repository of ``spec``, from ``seed``."""
+    return mopso.run(
+        planning.problem,
+        jax.random.key(seed),
+        args.peer_particles,
+        spec.n_repository,
+        args.peer_iterations,
+        **args.mopso,
+    )
+
+
 def compare_with_peers(planning, config, args):
     """Hypervolume of MOPSO's front, polished and not, against pymoo's NSGA-II, MOPSO-CD and
     CMOPSO at equal cost.
@@ -282,14 +295,7 @@ def compare_with_peers(planning, config, args):
     spec = config.planner
     budgets = []
     for seed in range(args.peer_seeds):
-        result = mopso.run(
-            planning.problem,
-            jax.random.key(seed),
-            args.peer_particles,
-            spec.n_repository,
-            args.peer_iterations,
-            **args.mopso,
-        )
+        result = peer_search(planning, spec, args, seed)
         front = plan.exact_front(planning, result) if spec.fidelity == "low" else result
         fronts["MOPSO"].append(front.F[front.CV <= 0])
         polished, cost = plan.polish_front(planning, front, spec)
@@ -350,14 +356,7 @@ def compare_fidelities(config, args):
         for fidelity in fronts:
             spec = config.planner.model_copy(update=dict(fidelity=fidelity))
             planning = plan_problem.planning_problem(config.model_copy(update=dict(planner=spec)))
-            result = mopso.run(
-                planning.problem,
-                jax.random.key(seed),
-                args.peer_particles,
-                spec.n_repository,
-                args.peer_iterations,
-                **args.mopso,
-            )
+            result = peer_search(planning, spec, args, seed)
             front = plan.exact_front(planning, result)
             fronts[fidelity].append(front.F[front.CV <= 0])
     hv = normalised_hypervolumes(fronts)
