@@ -351,12 +351,15 @@ def compare_fidelities(config, args):
     """Hypervolume of the low-fidelity search's front against the full-fidelity search's, at
     equal swarm size and iterations, seed by seed; both fronts re-evaluated at full fidelity
     (``--samples``), only their feasible members counted."""
-    fronts = {"low": [], "full": []}
+    specs = {f: config.planner.model_copy(update=dict(fidelity=f)) for f in ("low", "full")}
+    plannings = {
+        f: plan_problem.planning_problem(config.model_copy(update=dict(planner=spec)))
+        for f, spec in specs.items()
+    }
+    fronts = {fidelity: [] for fidelity in specs}
     for seed in range(args.peer_seeds):
-        for fidelity in fronts:
-            spec = config.planner.model_copy(update=dict(fidelity=fidelity))
-            planning = plan_problem.planning_problem(config.model_copy(update=dict(planner=spec)))
-            result = peer_search(planning, spec, args, seed)
+        for fidelity, planning in plannings.items():
+            result = peer_search(planning, specs[fidelity], args, seed)
             front = plan.exact_front(planning, result)
             fronts[fidelity].append(front.F[front.CV <= 0])
     hv = normalised_hypervolumes(fronts)

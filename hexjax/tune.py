@@ -302,8 +302,12 @@ def make_step(
         grad, (value, losses, now) = value_and_grad(state.theta, state.initial)
         updates, opt_state = opt.update(grad, state.opt_state, state.theta)
         theta = optax.apply_updates(state.theta, updates)
-        info = {"loss": value, "losses": losses, "metrics": now}
-        info["grad_norm"] = optax.global_norm(grad)
+        info = {
+            "loss": value,
+            "losses": losses,
+            "metrics": now,
+            "grad_norm": optax.global_norm(grad),
+        }
         return TuneState(theta, opt_state, state.step + 1, state.initial), info
 
     return step
