@@ -119,6 +119,8 @@ class _BodyPoints(NamedTuple):
     platform_joints: jax.Array  # (6, 3) B_i
 
 
+# Jitted, as `kinematics.legs`: traced once for its every use under jvp and vmap below.
+@jax.jit
 def _body_points(model: Model, pose: jax.Array) -> _BodyPoints:
     geom = model.geometry
     q = inverse_kinematics(geom, pose)
