@@ -186,11 +186,12 @@ def rollout_inputs(config: Config, seed: int = 0) -> tuple[tuple, dict[str, Any]
     return args, static
 
 
-def run_config(config: Config, seed: int = 0, unroll_stages: bool = True) -> RunResult:
+def run_config(config: Config, seed: int = 0, unroll_stages: bool = False) -> RunResult:
     """Simulate what a config describes: its controller on its plant along its reference.
 
-    `unroll_stages=False` rolls the analytic plant's RK4 stages: a few runs of a program
-    compile in a third of the time and run a little slower (the tune job's held-out cases).
+    The analytic plant's RK4 stages are rolled by default (`unroll_stages`): for one run
+    that is the faster program (the thesis's 10 s default on the 2-core CPU: compiled in
+    17.9 s against 26.0 s unrolled, and run in 1.0 s against 1.5 s).
     """
     sim = config.simulation
     args, static = rollout_inputs(config, seed)

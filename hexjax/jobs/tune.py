@@ -41,6 +41,7 @@ class Tuning(NamedTuple):
 
     Attributes:
       titles: the training cases' titles.
+      batch: the training scenarios, stacked (`tune.Batch`, leading axis S).
       base: the controller params of the config (the start, and the untuned ones).
       theta: the initial log-parameters.
       loss_of: (θ, reference `tune.Metrics`) -> (loss, (per-scenario losses, metrics)).
@@ -49,6 +50,7 @@ class Tuning(NamedTuple):
     """
 
     titles: list[str]
+    batch: tune.Batch
     base: control.ASMCParams
     theta: jax.Array
     loss_of: Callable
@@ -107,7 +109,7 @@ def problem(config: Config) -> Tuning:
     def loss_of(th, initial):
         return tune.loss(th, base, batch, initial, controller, weights, dt, chunk)
 
-    return Tuning(titles, base, theta, loss_of, evaluate)
+    return Tuning(titles, batch, base, theta, loss_of, evaluate)
 
 
 def tuned_overlay(config: Config, params: control.ASMCParams) -> dict:
@@ -218,8 +220,8 @@ def _figures(summary: dict) -> dict:
 def _held_out(config: Config, name: str, overlay: dict, seed: int) -> dict:
     """Before / after figures of one held-out case, as `hexjax simulate` runs it."""
     case, title = _case(config, name)
-    before = simulate_job.run_config(case, seed, unroll_stages=False).summary
-    after = simulate_job.run_config(with_overlay(case, overlay), seed, unroll_stages=False).summary
+    before = simulate_job.run_config(case, seed).summary
+    after = simulate_job.run_config(with_overlay(case, overlay), seed).summary
     return {"case": name, "title": title, "before": _figures(before), "after": _figures(after)}
 
 
