@@ -336,12 +336,14 @@ def step(problem: Problem, params: Params, state: State) -> State:
     probability = _mutation_probability(state.iteration, params.n_iterations, params.mu)
     mutant_x, mutated = _mutate(key_mutate, x, probability, problem)
     # Moved particles and mutants in one call, so that the program holds the (expensive)
-    # evaluation once; of the mutants only the mutated rows are computed.
+    # evaluation once; of the mutants only the mutated rows are computed: a swarm's worth of
+    # rows of each problem a batch (of every problem of a sweep together), unless the problem
+    # sets its batch.
     points = evaluate(
         problem,
         jnp.concatenate([x, mutant_x]),
         jnp.concatenate([jnp.ones_like(mutated), mutated]) & running,
-        problem.batch_size or n_particles,
+        problem_batch=n_particles,
     )
     swarm = jax.tree.map(lambda a: a[:n_particles], points)
     mutants = jax.tree.map(lambda a: a[n_particles:], points)

@@ -107,7 +107,11 @@ def _evaluate_front(
 
 
 def _evaluate_problems(
-    problem: Problem, x: jax.Array, active: jax.Array, batch_size: int | None
+    problem: Problem,
+    x: jax.Array,
+    active: jax.Array,
+    batch_size: int | None,
+    problem_batch: int | None,
 ) -> Points:
     """`evaluate` of P problems at once: ``problem`` with (P, …) leaves, ``x (P, k, d)``,
     ``active (P, k)``; the active rows of all of them gathered and dealt out together."""
@@ -115,7 +119,7 @@ def _evaluate_problems(
     n_devices = problem.n_devices
     rows, on = x.reshape(n_problems * k, d), active.reshape(n_problems * k)
     owner = jnp.repeat(jnp.arange(n_problems), k)
-    batch_size = batch_size or n_problems * k
+    batch_size = batch_size or n_problems * (problem_batch or k)
     n_rows = sharding.padded_length(n_problems * k, batch_size * n_devices)
     order = jnp.argsort(~on, stable=True)
     # Sorted row i goes to device i mod n_devices (an even share each): device j's block of
@@ -149,11 +153,13 @@ def evaluate(
     x: jax.Array,
     active: jax.Array | None = None,
     batch_size: int | None = None,
+    problem_batch: int | None = None,
 ) -> Points:
     """Evaluates the rows of ``x (k, d)`` where ``active (k,)`` holds, as `run` does.
 
-    ``batch_size`` rows at a time (default: the problem's, or all rows at once when it has
-    none); every row when ``active`` is None.
+    ``batch_size`` rows at a time (default: the problem's); where neither is set,
+    ``problem_batch`` rows of each problem at a time (P × ``problem_batch`` under `jax.vmap`
+    over P problems), or all rows at once. Every row when ``active`` is None.
 
     Active rows are gathered to the front and dealt out in turn over ``problem.n_devices``
     devices (`hexjax.sharding`), so each gets an even share; the cost follows the active count
@@ -171,7 +177,7 @@ def evaluate(
     @jax.custom_batching.custom_vmap
     def one(problem, x, active):
         points = _evaluate_problems(
-            *jax.tree.map(lambda a: a[None], (problem, x, active)), batch_size
+            *jax.tree.map(lambda a: a[None], (problem, x, active)), batch_size, problem_batch
         )
         return jax.tree.map(lambda a: a[0], points)
 
@@ -181,7 +187,7 @@ def evaluate(
             return leaf if is_batched else jnp.broadcast_to(leaf, (n_problems,) + leaf.shape)
 
         args = jax.tree.map(batched, (problem, x, active), tuple(in_batched))
-        points = _evaluate_problems(*args, batch_size)
+        points = _evaluate_problems(*args, batch_size, problem_batch)
         return points, jax.tree.map(lambda _: True, points)
 
     return one(problem, x, active)
