@@ -1,5 +1,5 @@
-"""Test-wide settings (float64, rank promotion an error, two CPU devices, LLVM's
-optimisations off, the compilation cache) and shared fixtures."""
+"""Test-wide settings (float64, rank promotion an error, two CPU devices, XLA:CPU set to compile
+fast, the compilation cache) and shared fixtures."""
 
 import os
 
@@ -8,6 +8,7 @@ import pytest
 
 from hexjax.compilation_cache import cache_compilations
 from hexjax.render_mujoco import choose_gl_backend
+from tests.subprocesses import DEFAULT_EMITTERS, OLDER_EMITTERS_FLAG
 
 # MuJoCo renders offscreen (EGL or OSMesa, where found): chosen before anything imports mujoco.
 choose_gl_backend()
@@ -16,12 +17,19 @@ jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 # Two CPU devices, as `hexjax plan` makes on a 2-core machine: sharded evaluation is tested.
 jax.config.update("jax_num_cpu_devices", 2)
-# XLA:CPU's backend at -O0, for this process and the commands it starts (before JAX's first
-# computation): most of the suite's time is compiling, and a golden-run, closed-loop and MOPSO
-# subset took 175 s at -O0 against 213 s at the default, with no result changed (neither
-# level allows fast-math). Users' programs compile at the default level; the flags are part
-# of the persistent cache's key, so the two never mix.
-os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_backend_optimization_level=0"
+# XLA:CPU at -O0 and with its older fusion emitters, for this process and the commands it
+# starts (before JAX's first computation): most of the suite's time is compiling. Measured on
+# the 2-core machine from an empty cache: the whole suite took 786 s at XLA's defaults (before
+# other trims), 580 s at -O0, 435 s with the older emitters too. Neither allows fast-math, and
+# every comparison with an independent reference holds under them; the older emitters round
+# one multiply-add of a vmapped program differently from the unbatched one, so the two
+# bit-for-bit batch tests run at the defaults (`tests.subprocesses.on_default_emitters`).
+# Users' programs compile with XLA's defaults; the flags are part of the persistent cache's
+# key, so the two never mix.
+FAST_COMPILE_FLAGS = ["--xla_backend_optimization_level=0"]
+if not os.environ.get(DEFAULT_EMITTERS):
+    FAST_COMPILE_FLAGS.append(OLDER_EMITTERS_FLAG)
+os.environ["XLA_FLAGS"] = " ".join([os.environ.get("XLA_FLAGS", ""), *FAST_COMPILE_FLAGS])
 # Compiled programs kept on disk, as the command line keeps them (most of the suite's time is
 # XLA compiling): a second run of the suite on the same machine compiles little.
 cache_compilations()

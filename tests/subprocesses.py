@@ -1,4 +1,5 @@
-"""`python -m hexjax` in a subprocess, and signals sent to it once its run has started.
+"""`python -m hexjax` in a subprocess, signals sent to it once its run has started, and a test
+run in a pytest process of its own on XLA:CPU's default fusion emitters.
 
 The subprocess gets this process's device count, so that the programs this process compiled
 (and left in the compilation and program caches, see hexjax.compilation_cache and
@@ -6,6 +7,7 @@ hexjax.program_cache) serve it: their cache keys hold the count.
 """
 
 import contextlib
+import functools
 import json
 import os
 import signal
@@ -19,6 +21,10 @@ import pytest
 from tests.helpers import ROOT
 
 TIMEOUT_S = 240
+# The suite's XLA flag for faster compiles (tests/conftest.py), and the environment variable
+# that keeps it out of a process.
+OLDER_EMITTERS_FLAG = "--xla_cpu_use_fusion_emitters=false"
+DEFAULT_EMITTERS = "HEXJAX_TEST_DEFAULT_EMITTERS"
 
 
 @contextlib.contextmanager
@@ -77,3 +83,27 @@ def signal_once_started(process: subprocess.Popen, out, signum, ready="manifest.
 def manifest(out) -> dict:
     """The manifest.json of the run folder `out`."""
     return json.loads((out / "manifest.json").read_text())
+
+
+def on_default_emitters(test):
+    """Runs a fixture-free `test` in a pytest process of its own on XLA:CPU's default fusion
+    emitters: for bit-for-bit comparisons, which the suite's older emitters break by one
+    rounding (tests/conftest.py). In that process the test runs as written."""
+
+    @functools.wraps(test)
+    def in_its_own_process():
+        if os.environ.get(DEFAULT_EMITTERS):
+            return test()
+        flags = os.environ.get("XLA_FLAGS", "").replace(OLDER_EMITTERS_FLAG, "")
+        node = f"{test.__module__.replace('.', '/')}.py::{test.__name__}"
+        result = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider", node],
+            cwd=ROOT,
+            env=os.environ | {DEFAULT_EMITTERS: "1", "XLA_FLAGS": flags},
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT_S,
+        )
+        assert result.returncode == 0, f"{node} on the default emitters:\n{result.stdout[-4000:]}"
+
+    return in_its_own_process

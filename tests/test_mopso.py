@@ -74,7 +74,11 @@ BENCHMARKS = {
         {"grid": 2.5, "crowding": 1.5},
     ),
 }
-CASES = [(name, archive) for name in BENCHMARKS for archive in mopso.ARCHIVES]
+# The thesis's grid archive on every problem; the crowding archive on one problem of each kind
+# (two objectives, three, constrained): each case compiles a MOPSO of its own.
+CASES = [(name, "grid") for name in BENCHMARKS] + [
+    (name, "crowding") for name in ("zdt1", "dtlz2", "srn")
+]
 
 
 @functools.cache

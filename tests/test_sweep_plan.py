@@ -18,6 +18,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
 from tests.helpers import DEFAULT_CONFIG, ROOT, interrupted_sweep, planner_config, printed
+from tests.subprocesses import OLDER_EMITTERS_FLAG, on_default_emitters
 
 TINY_PLANNER = dict(
     n_particles=8,
@@ -115,6 +116,7 @@ def _keys(*seeds):
     return jnp.stack([jax.random.key_data(jax.random.key(s)) for s in seeds])
 
 
+@on_default_emitters
 def test_a_problem_in_a_batch_runs_as_it_does_alone():
     problems = [_problem(0.2), _problem(0.7)]
     batch = mopso.run_batch(_stack(*problems), _keys(3, 4), 16, 8, 6, chunk=3)
@@ -130,6 +132,7 @@ def test_a_problem_in_a_batch_runs_as_it_does_alone():
     assert_array_equal(with_placeholder[0].F, batch[0].F, "a placeholder changes nothing")
 
 
+@on_default_emitters
 def test_a_batch_gives_the_same_fronts_on_one_and_two_devices():
     fronts = [
         mopso.run_batch(_stack(_problem(0.2, n), _problem(0.6, n)), _keys(0, 1), 16, 8, 6, chunk=3)
@@ -172,8 +175,10 @@ def test_sweep_rows_equal_lone_plans(sweep_run, tiny_config, tmp_path):
 @pytest.mark.timeout(1200)
 def test_sweep_rows_are_the_same_on_1_and_8_devices(sweep_run, tiny_config, tmp_path):
     targets = sweep_run.parent / "targets.csv"
-    for n_devices in (1, 8):
-        flags = f"{os.environ['XLA_FLAGS']} --xla_force_host_platform_device_count={n_devices}"
+    rows = {}
+    for n_devices in (1, 8):  # on XLA:CPU's default emitters, as tests.subprocesses says why
+        flags = os.environ["XLA_FLAGS"].replace(OLDER_EMITTERS_FLAG, "")
+        flags = f"{flags} --xla_force_host_platform_device_count={n_devices}"
         env = os.environ | {"XLA_FLAGS": flags}
         out = tmp_path / f"devices-{n_devices}"
         command = [
@@ -194,7 +199,8 @@ def test_sweep_rows_are_the_same_on_1_and_8_devices(sweep_run, tiny_config, tmp_
         subprocess.run(command, cwd=ROOT, env=env, check=True, capture_output=True)
         manifest = json.loads((out / "manifest.json").read_text())
         assert manifest["status"] == "ok"
-        assert (out / "sweep.csv").read_text() == (sweep_run / "sweep.csv").read_text(), n_devices
+        rows[n_devices] = (out / "sweep.csv").read_text()
+    assert rows[8] == rows[1]
 
 
 @pytest.mark.expensive  # shares the sweep run above

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 
-from hexjax import control, tune
+from hexjax import tune
 from hexjax.config import with_overlay
 from hexjax.jobs import convert
 from hexjax.jobs import simulate as simulate_job
@@ -17,9 +17,15 @@ from hexjax.jobs import tune as job
 
 from .helpers import DEFAULT_CONFIG
 
-SMALL = {"duration_s": 0.1, "training": ["tune/multisine-heavy", "tune/multisine-friction"]}
+# A knee below 1 puts the chattering hinge on at the start, so that the tests below see it.
+SMALL = {
+    "duration_s": 0.1,
+    "training": ["tune/multisine-heavy", "tune/multisine-friction"],
+    "chattering_margin": 0.95,
+}
 FD_STEP = 1e-4  # in log-parameters
-FD_TOL = 2e-4  # relative to the gradient's largest component
+FD_TOL = 2e-4  # relative to the largest derivative compared
+DIRECTIONS = 2  # random directions of the forward-mode check
 
 
 def _tuning(config, **tune_section):
@@ -38,39 +44,55 @@ def _loss(tuning):
 
 
 def _away_from_the_start(tuning):
-    """θ off the initial point, where the chattering hinge is not at its kink."""
+    """θ off the initial point."""
     return tuning.theta + jnp.linspace(-0.15, 0.2, tuning.theta.shape[0])
 
 
-def _central_differences(loss, theta):
-    eye = np.eye(theta.shape[0])
+def _central_differences(loss, theta, directions):
+    """(k,) central differences of `loss` at θ along each of the (k, n) directions."""
     return np.array(
-        [(loss(theta + FD_STEP * e) - loss(theta - FD_STEP * e)) / (2 * FD_STEP) for e in eye]
+        [
+            (loss(theta + FD_STEP * d) - loss(theta - FD_STEP * d)) / (2 * FD_STEP)
+            for d in directions
+        ]
     )
 
 
-def _value_and_jacfwd(tuning):
-    """Jitted ``(θ, reference) ↦ (loss, ∂loss/∂θ, (per-scenario losses, metrics at θ))`` for
-    (n,) θ: the value from the forward-mode pass itself, so that the reference, the
-    differences and the gradient share one compiled program."""
+@pytest.fixture(scope="module")
+def pushforward(small):
+    """Jitted ``(θ, reference, (k, n) tangents) ↦ (loss, (k,) derivatives along the tangents,
+    (per-scenario losses, metrics at θ))`` of the small problem: the value from the forward-mode
+    pass itself, so that the tests below share one compiled program."""
 
-    def both(theta, initial):
-        loss = lambda th: tuning.loss_of(th, initial)
+    def both(theta, initial, tangents):
+        loss = lambda th: small.loss_of(th, initial)
         push = lambda tangent: jax.jvp(loss, (theta,), (tangent,), has_aux=True)
-        eye = jnp.eye(theta.shape[0], dtype=theta.dtype)
-        return jax.vmap(push, out_axes=(None, 0, None))(eye)
+        return jax.vmap(push, out_axes=(None, 0, None))(tangents)
 
     return jax.jit(both)
 
 
+def _directions(tuning):
+    """(DIRECTIONS, n) random unit vectors in θ: a wrong component of the gradient shows in
+    every direction that weighs it, as in `jax.test_util.check_jvp`."""
+    n = tuning.theta.shape[0]
+    d = jax.random.normal(jax.random.key(0), (DIRECTIONS, n), tuning.theta.dtype)
+    return d / jnp.linalg.norm(d, axis=1, keepdims=True)
+
+
+def _start(tuning, pushforward):
+    """The training scenarios' metrics at the initial θ, the reference of the loss."""
+    unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
+    return pushforward(tuning.theta, unit, _directions(tuning))[2][1]
+
+
 @pytest.mark.timeout(300)
-def test_forward_gradient_matches_central_differences(small):
-    loss_and_gradient = _value_and_jacfwd(small)
-    unit = tune.unit_metrics(len(small.titles), small.theta.dtype)
-    initial = loss_and_gradient(small.theta, unit)[2][1]  # the metrics at the start
+def test_forward_derivatives_match_central_differences(small, pushforward):
+    directions, initial = _directions(small), _start(small, pushforward)
     theta = _away_from_the_start(small)
-    numeric = _central_differences(lambda th: loss_and_gradient(th, initial)[0], theta)
-    forward = np.asarray(loss_and_gradient(theta, initial)[1])
+    loss = lambda th: pushforward(th, initial, directions)[0]
+    numeric = _central_differences(loss, theta, directions)
+    forward = np.asarray(pushforward(theta, initial, directions)[1])
     scale = np.max(np.abs(numeric))
     assert scale > 1e-3, "the loss moves with the parameters"
     np.testing.assert_allclose(forward, numeric, rtol=0, atol=FD_TOL * scale)
@@ -81,7 +103,8 @@ def test_forward_gradient_matches_central_differences(small):
 def test_reverse_checkpointed_gradient_matches_central_differences(config):
     tuning = _tuning(config, gradient="reverse", checkpoint_chunk=20)
     theta, loss = _away_from_the_start(tuning), _loss(tuning)
-    numeric = _central_differences(jax.jit(loss), theta)
+    basis = np.eye(theta.shape[0])
+    numeric = _central_differences(jax.jit(loss), theta, basis)
     reverse = np.asarray(jax.jit(jax.grad(loss))(theta))
     scale = np.max(np.abs(numeric))
     np.testing.assert_allclose(reverse, numeric, rtol=0, atol=FD_TOL * scale)
@@ -124,38 +147,14 @@ def test_tuned_file_round_trips_through_simulate(config, small, tmp_path):
         )
 
 
-@pytest.fixture(scope="module")
-def tiny_loss(config):
-    """The small problem at 0.1 s with a free reference: `loss(θ, reference)` -> (S,) each
-    scenario's loss and `evaluate(θ)` -> `tune.Metrics` from one compiled program; θ, the
-    batch, the weights."""
-    cfg = with_overlay(config, {"tune": SMALL})
-    batch, _ = job.training_batch(cfg)
-    base = convert.controller_params(cfg.control)
-    controller = control.make_controller(convert.model(cfg), "asmc", "tanh")
-    weights = tune.Weights(*map(jnp.asarray, (0.02, 30.0, 10.0, 0.95)))
-    dt = cfg.simulation.time_step
-    parts = jax.jit(
-        lambda theta, initial: tune.loss(theta, base, batch, initial, controller, weights, dt)[1]
-    )
-    theta = tune.from_params(base, False)
-    unit = tune.unit_metrics(batch.key.shape[0], theta.dtype)
-
-    def loss(theta, initial):
-        return parts(theta, initial)[0]
-
-    def evaluate(theta):
-        return parts(theta, unit)[1]
-
-    return loss, evaluate, theta, batch, weights
-
-
-def test_chattering_hinge_is_zero_below_the_margin_and_squared_above(tiny_loss):
-    loss, evaluate, theta, batch, weights = tiny_loss
-    now = evaluate(theta)
-    torque = weights.torque * now.excess / batch.scenario.torque_limit**2
-    for ratio in (0.5, 0.95, 1.0, 1.3):  # chattering / chattering₀, against the margin 0.95
+def test_chattering_hinge_is_zero_below_the_margin_and_squared_above(config, small, pushforward):
+    directions, now = _directions(small), _start(small, pushforward)
+    spec = with_overlay(config, {"tune": SMALL}).tune
+    margin, weight = spec.chattering_margin, spec.chattering_weight
+    torque = spec.torque_weight * now.excess / small.batch.scenario.torque_limit**2
+    for ratio in (0.5, 0.95, 1.0, 1.3):  # chattering / chattering₀, against the margin
         initial = now._replace(chattering=now.chattering / ratio)
-        expected = 1.0 + weights.chattering * max(ratio - 0.95, 0.0) ** 2 + torque
-        np.testing.assert_allclose(loss(theta, initial), expected, rtol=1e-9)
+        each = pushforward(small.theta, initial, directions)[2][0]
+        expected = 1.0 + weight * max(ratio - margin, 0.0) ** 2 + torque
+        np.testing.assert_allclose(each, expected, rtol=1e-9)
     assert float(now.chattering.min()) > 0, "the tiny rollouts chatter: the ratio is defined"
