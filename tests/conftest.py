@@ -19,11 +19,12 @@ jax.config.update("jax_numpy_rank_promotion", "raise")
 jax.config.update("jax_num_cpu_devices", 2)
 # XLA:CPU at -O0 and with its older fusion emitters, for this process and the commands it
 # starts (before JAX's first computation): most of the suite's time is compiling. Measured on
-# the 2-core machine from an empty cache: the whole suite took 786 s at XLA's defaults (before
-# other trims), 580 s at -O0, 435 s with the older emitters too. Neither allows fast-math, and
-# every comparison with an independent reference holds under them; the older emitters round
-# one multiply-add of a vmapped program differently from the unbatched one, so the two
-# bit-for-bit batch tests run at the defaults (`tests.subprocesses.on_default_emitters`).
+# the 2-core machine from an empty cache: -O0 took a golden-run, closed-loop and MOPSO subset
+# from 213 to 175 s; the whole suite then took 580 s at -O0 alone and 435 s with the older
+# emitters too (with the other trims of 2026-12-17). Neither allows fast-math, and every comparison
+# with an independent reference holds under them; the older emitters round one multiply-add
+# of a vmapped program differently from the unbatched one, so the two bit-for-bit batch tests
+# run at the defaults (`tests.subprocesses.on_default_emitters`).
 # Users' programs compile with XLA's defaults; the flags are part of the persistent cache's
 # key, so the two never mix.
 FAST_COMPILE_FLAGS = ["--xla_backend_optimization_level=0"]
