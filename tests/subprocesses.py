@@ -85,6 +85,11 @@ def manifest(out) -> dict:
     return json.loads((out / "manifest.json").read_text())
 
 
+def default_emitter_flags() -> str:
+    """This process's XLA_FLAGS without the suite's older-emitters flag."""
+    return os.environ.get("XLA_FLAGS", "").replace(OLDER_EMITTERS_FLAG, "")
+
+
 def on_default_emitters(test):
     """Runs a fixture-free `test` in a pytest process of its own on XLA:CPU's default fusion
     emitters: for bit-for-bit comparisons, which the suite's older emitters break by one
@@ -94,12 +99,11 @@ def on_default_emitters(test):
     def in_its_own_process():
         if os.environ.get(DEFAULT_EMITTERS):
             return test()
-        flags = os.environ.get("XLA_FLAGS", "").replace(OLDER_EMITTERS_FLAG, "")
         node = f"{test.__module__.replace('.', '/')}.py::{test.__name__}"
         result = subprocess.run(
             [sys.executable, "-m", "pytest", "-q", "-n", "0", "-p", "no:cacheprovider", node],
             cwd=ROOT,
-            env=os.environ | {DEFAULT_EMITTERS: "1", "XLA_FLAGS": flags},
+            env=os.environ | {DEFAULT_EMITTERS: "1", "XLA_FLAGS": default_emitter_flags()},
             capture_output=True,
             text=True,
             timeout=TIMEOUT_S,

@@ -18,7 +18,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
 from tests.helpers import DEFAULT_CONFIG, ROOT, interrupted_sweep, planner_config, printed
-from tests.subprocesses import OLDER_EMITTERS_FLAG, on_default_emitters
+from tests.subprocesses import default_emitter_flags, on_default_emitters
 
 TINY_PLANNER = dict(
     n_particles=8,
@@ -177,8 +177,7 @@ def test_sweep_rows_are_the_same_on_1_and_8_devices(sweep_run, tiny_config, tmp_
     targets = sweep_run.parent / "targets.csv"
     rows = {}
     for n_devices in (1, 8):  # on XLA:CPU's default emitters, as tests.subprocesses says why
-        flags = os.environ["XLA_FLAGS"].replace(OLDER_EMITTERS_FLAG, "")
-        flags = f"{flags} --xla_force_host_platform_device_count={n_devices}"
+        flags = f"{default_emitter_flags()} --xla_force_host_platform_device_count={n_devices}"
         env = os.environ | {"XLA_FLAGS": flags}
         out = tmp_path / f"devices-{n_devices}"
         command = [
