@@ -8,7 +8,8 @@ is smoothed (log-sum-exp at a small temperature) and the constraint violation en
 penalty ``ρ · cv(y)``; the box bounds are kept by clipping after each step. Each member keeps
 the iterate of least g among those without violation (the start itself, if none is better).
 
-Pure functions of arrays; `polish` descends one member, vmap it over a front. Written for
+Pure functions of arrays; `polish` descends a front's members together, one `lax.scan` whose
+step evaluates them all (vmapped) — traced once, not batched after the fact. Written for
 `hexjax.jobs.plan`, independent of the hexapod: ``evaluate`` is any differentiable
 ``y (d,) -> (f (m,), cv ())``.
 """
@@ -66,42 +67,43 @@ def polish(
     settings: Settings,
     steps: int,
 ) -> tuple[jax.Array, jax.Array]:
-    """One member descended along its own Chebyshev scalarisation by adam.
+    """Each member descended along its own Chebyshev scalarisation by adam.
 
     Args:
       evaluate: ``y (d,) -> (f (m,), cv ())``, differentiable (objectives minimised, cv >= 0).
-      x: (d,) the member.
-      f: (m,) its objectives (sets its weights: `chebyshev_weights`).
+      x: (k, d) the members.
+      f: (k, m) their objectives (set their weights: `chebyshev_weights`).
       lower, upper: (d,) box bounds.
       lowest, spread: (m,) the front's least objectives and their range (> 0).
       settings: hyperparameters.
       steps: gradient steps (static).
 
     Returns:
-      ``(y (d,), g ())``: the iterate (``x`` included) of least scalarisation without
-      violation, and that scalarisation (``x`` and +inf if every iterate violates).
+      ``(y (k, d), g (k,))``: each member's iterate (its start included) of least
+      scalarisation without violation, and that scalarisation (the start and +inf if every
+      iterate violates).
     """
-    weights = chebyshev_weights(f, lowest, spread)
+    weights = jax.vmap(chebyshev_weights, (0, None, None))(f, lowest, spread)
 
-    def loss(y):
+    def loss(y, weights):
         f_y, cv = evaluate(y)
         g = scalarisation(f_y, weights, lowest, spread, settings.temperature)
         return g + settings.penalty * cv, (g, cv)
 
+    gradients = jax.vmap(jax.value_and_grad(loss, has_aux=True))
     optimiser = optax.adam(settings.learning_rate)
 
     def step(carry, _):
         y, state, best, best_g = carry
-        (_, (g, cv)), grad = jax.value_and_grad(loss, has_aux=True)(y)
+        (_, (g, cv)), grad = gradients(y, weights)
         better = (cv <= 0) & (g < best_g)  # g and cv of y, before this step
-        best, best_g = jnp.where(better, y, best), jnp.where(better, g, best_g)
+        best, best_g = jnp.where(better[:, None], y, best), jnp.where(better, g, best_g)
         updates, state = optimiser.update(jnp.nan_to_num(grad), state)
-        y = jnp.clip(optax.apply_updates(y, updates), lower, upper)
+        y = jnp.clip(optax.apply_updates(y, updates), lower[None], upper[None])
         return (y, state, best, best_g), None
 
-    carry = (x, optimiser.init(x), x, jnp.asarray(jnp.inf, x.dtype))
-    (y, _, best, best_g), _ = jax.lax.scan(step, carry, length=steps)
-    f_y, cv = evaluate(y)  # the last iterate, not yet evaluated in the scan
-    g = scalarisation(f_y, weights, lowest, spread, settings.temperature)
-    better = (cv <= 0) & (g < best_g)
-    return jnp.where(better, y, best), jnp.where(better, g, best_g)
+    carry = (x, optimiser.init(x), x, jnp.full(x.shape[:1], jnp.inf, x.dtype))
+    # steps + 1 evaluations: the last iterate's too (its own update is not used), so that the
+    # program holds the evaluation's gradient only, not a separate evaluation as well.
+    (_, _, best, best_g), _ = jax.lax.scan(step, carry, length=steps + 1)
+    return best, best_g

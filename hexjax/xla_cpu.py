@@ -1,6 +1,6 @@
 """Process-wide settings of XLA's CPU runtime, for the workloads that gain from them.
 
-Both take effect only if made before JAX's first computation, which creates the CPU backend;
+All take effect only if made before JAX's first computation, which creates the CPU backend;
 later they change nothing. Other backends ignore them.
 
 - Sequential kernels. XLA:CPU runs independent kernels of a program concurrently on its
@@ -12,16 +12,28 @@ later they change nothing. Other backends ignore them.
   that keeps about one core busy; split into one CPU device per core, the planner deals its
   candidates out over the devices (`hexjax.mopso.Problem.n_devices`): a swarm's evaluation
   7.4 → 3.3 ms a candidate on 2 cores (`benchmarks/bench_plan.py`). `hexjax plan` does so.
+- Older fusion emitters. XLA:CPU's default (MLIR) fusion emitters compile the planner's
+  programs more slowly than the older ones and run them no faster: a cold thesis-size
+  `hexjax plan` 154 → 120 s on a 2-core CPU (its polish program compiles in 33 s instead of
+  53 s), warm 30.3 → 30.2 s, the same pick to 1e-15. `hexjax plan` and `hexjax sweep plan`
+  use them.
 """
 
 import os
 
 import jax
 
-__all__ = ["SEQUENTIAL_FLAG", "one_device_per_core", "prefer_sequential_kernels", "usable_cores"]
+__all__ = [
+    "OLDER_EMITTERS_FLAG",
+    "SEQUENTIAL_FLAG",
+    "older_fusion_emitters",
+    "one_device_per_core",
+    "prefer_sequential_kernels",
+    "usable_cores",
+]
 
 SEQUENTIAL_FLAG = "--xla_cpu_enable_concurrency_optimized_scheduler=false"
-_FLAG_NAME = SEQUENTIAL_FLAG.split("=")[0]
+OLDER_EMITTERS_FLAG = "--xla_cpu_use_fusion_emitters=false"
 _DEVICE_COUNT_FLAG = "--xla_force_host_platform_device_count"
 
 
@@ -34,10 +46,26 @@ def prefer_sequential_kernels() -> bool:
     Returns:
       True if the flag was added.
     """
+    return _add_flag(SEQUENTIAL_FLAG)
+
+
+def older_fusion_emitters() -> bool:
+    """Ask XLA:CPU for its older fusion emitters, for this process.
+
+    Appends `OLDER_EMITTERS_FLAG` to `XLA_FLAGS` unless the user's `XLA_FLAGS` already sets
+    that option (theirs wins).
+
+    Returns:
+      True if the flag was added.
+    """
+    return _add_flag(OLDER_EMITTERS_FLAG)
+
+
+def _add_flag(flag: str) -> bool:
     flags = os.environ.get("XLA_FLAGS", "")
-    if _FLAG_NAME in flags:
+    if flag.split("=")[0] in flags:
         return False
-    os.environ["XLA_FLAGS"] = f"{flags} {SEQUENTIAL_FLAG}".strip()
+    os.environ["XLA_FLAGS"] = f"{flags} {flag}".strip()
     return True
 
 

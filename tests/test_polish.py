@@ -23,9 +23,7 @@ def two_discs(x):
 @jax.jit
 def polish_all(x):
     f = jax.vmap(two_discs)(x)[0]
-    y, g = jax.vmap(
-        lambda x, f: polish.polish(two_discs, x, f, LOWER, UPPER, LOWEST, SPREAD, SETTINGS, 60)
-    )(x, f)
+    y, g = polish.polish(two_discs, x, f, LOWER, UPPER, LOWEST, SPREAD, SETTINGS, 60)
     return f, y, g
 
 

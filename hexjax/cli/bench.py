@@ -166,6 +166,7 @@ def run(args) -> int:
     # measured command sets it.
     if args.benchmark in ("plan", "sweep"):
         xla_cpu.one_device_per_core()
+        xla_cpu.older_fusion_emitters()
     elif args.benchmark in ("simulate", "tune", "precision"):
         xla_cpu.prefer_sequential_kernels()
     from hexjax.jobs import bench

@@ -31,6 +31,7 @@ def run(args) -> int:
     from hexjax.jobs import plan, plan_problem
 
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    xla_cpu.older_fusion_emitters()
 
     if args.resume is not None:
         out, manifest = args.resume, read_manifest(args.resume)

@@ -140,6 +140,7 @@ def run_plan(args) -> int:
 
     _join_processes(args)
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    xla_cpu.older_fusion_emitters()
     config = definition = None
     if args.resume is None:
         config = plan_problem.with_overrides(

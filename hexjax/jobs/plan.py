@@ -85,10 +85,7 @@ def _polish_members(
     def evaluate(y):
         return trajectory.evaluate_quadrature(model, limits, start, end, n_nodes, y, required)
 
-    def one(x, f):
-        return polish.polish(evaluate, x, f, lower, upper, lowest, spread, settings, steps)
-
-    return jax.vmap(one)(x, f)
+    return polish.polish(evaluate, x, f, lower, upper, lowest, spread, settings, steps)
 
 
 def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.Result, dict]:
