@@ -263,6 +263,17 @@ class PlannerSpec(Section):
         return self
 
 
+TunedName = Literal[
+    "kp_rate",
+    "kd_rate",
+    "surface_slope",
+    "switching_gain",
+    "boundary_layer",
+    "kp_initial",
+    "kd_initial",
+]  # the fields of `hexjax.tune.TUNED`
+
+
 class TuneSpec(Section):
     """Gradient tuning of the controller (`hexjax.tune`, `hexjax tune`).
 
@@ -281,6 +292,8 @@ class TuneSpec(Section):
     chattering_margin: float = Field(1.0, gt=0)
     torque_weight: float = Field(10.0, ge=0)  # on torque commanded beyond the servo limit
     per_joint: bool = False  # one value per joint, or one shared by the six
+    # parameters held at this config's values (hexjax.tune.TUNED's names)
+    fixed: tuple[TunedName, ...] = ()
     gradient: Literal["reverse", "forward"] = "reverse"  # autodiff mode (see hexjax.tune)
     checkpoint_chunk: int = Field(100, ge=1)  # reverse mode: steps per rematerialised chunk
     checkpoint_every: int = Field(5, ge=1)  # optimiser steps between checkpoints
@@ -299,6 +312,12 @@ class TuneSpec(Section):
         "tune/held-sign",
         "tune/held-mjx",
     )
+
+    @model_validator(mode="after")
+    def _check(self) -> "TuneSpec":
+        if len(set(self.fixed)) == len(TunedName.__args__):
+            raise ValueError(f"fixed = {list(self.fixed)}: every parameter held, none to tune")
+        return self
 
 
 class Config(Section):

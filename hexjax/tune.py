@@ -29,7 +29,8 @@ one rollout). On the default batch (five 3 s scenarios, 2-core CPU) the reverse 
 rolled in these programs (`closed_loop.analytic_plant`), which cuts their compile time
 threefold. The optimiser is optax's adam on a cosine-decayed rate after
 `clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
-skipped instead of poisoning θ.
+skipped instead of poisoning θ; parameters named ``fixed`` keep their start (e.g. the
+switching gain K, whose value sets the chattering of a deployment with sign switching).
 """
 
 from collections.abc import Callable
@@ -235,10 +236,34 @@ class TuneState(NamedTuple):
     initial: Metrics
 
 
-def optimizer(learning_rate: float, steps: int, clip_norm: float) -> optax.GradientTransformation:
-    """adam on a cosine-decayed rate after `clip_by_global_norm`; non-finite steps skipped."""
+def optimizer(
+    learning_rate: float, steps: int, clip_norm: float, fixed: tuple[str, ...] = ()
+) -> optax.GradientTransformation:
+    """adam on a cosine-decayed rate after `clip_by_global_norm`; non-finite steps skipped.
+
+    Args:
+      learning_rate: adam's initial rate, on θ.
+      steps: optimiser steps (the decay's length).
+      clip_norm: of the gradient's global norm.
+      fixed: `TUNED` field names (e.g. ``"switching_gain"``) held at their start: their
+        gradient rows are zeroed before the clip, so they never move.
+    """
+    names = [name for _, name in TUNED]
+    unknown = sorted(set(fixed) - set(names))
+    if unknown:
+        raise ValueError(f"fixed: {', '.join(unknown)} not among {', '.join(names)}")
+    free = jnp.asarray([name not in fixed for name in names])
+
+    def hold(updates, state, params=None):
+        rows = free.reshape(free.shape + (1,) * (updates.ndim - 1))
+        return jnp.where(rows, updates, 0.0), state
+
     schedule = optax.cosine_decay_schedule(learning_rate, max(steps, 1), alpha=0.1)
-    chain = optax.chain(optax.clip_by_global_norm(clip_norm), optax.adam(schedule))
+    chain = optax.chain(
+        optax.GradientTransformation(lambda params: optax.EmptyState(), hold),
+        optax.clip_by_global_norm(clip_norm),
+        optax.adam(schedule),
+    )
     return optax.apply_if_finite(chain, max_consecutive_errors=steps + 1)
 
 

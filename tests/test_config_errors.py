@@ -4,13 +4,14 @@ YAML key, the value as written and what is allowed."""
 import copy
 import math
 import re
+import typing
 
 import pydantic
 import pytest
 import yaml
 from pydantic import model_validator
 
-from hexjax.config import load_config, parse_config
+from hexjax.config import TunedName, load_config, parse_config
 from hexjax.config_fields import Section, error_message
 from hexjax.errors import ConfigError
 
@@ -133,3 +134,12 @@ def test_a_whole_config_check_prints_its_message_not_the_config():
         _Checked.model_validate({"length": 2.0})
     expected = "invalid config:\n  geometry: the rods cannot reach the home pose"
     assert error_message(info.value, _Checked) == expected
+
+
+def test_a_held_tuning_parameter_must_be_one_of_the_tuned(raw):
+    message = _message(raw | {"tune": {"fixed": ["switching_gain", "gain"]}})
+    assert "tune.fixed" in message and "'gain'" in message, message
+    assert "switching_gain" in message and "kd_initial" in message, "the allowed names"
+    every = list(typing.get_args(TunedName))
+    message = _message(raw | {"tune": {"fixed": every}})
+    assert "tune" in message and "none to tune" in message, message

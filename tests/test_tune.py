@@ -3,14 +3,17 @@ the checkpointed scan), finite over 10 s, the loss going down, a diverging candi
 tuned file through `simulate`, the chattering hinge, and a resumed tuning ending where an
 uninterrupted one does."""
 
+import typing
+
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optax
 import pytest
 import yaml
 
 from hexjax import tune
-from hexjax.config import with_overlay
+from hexjax.config import TunedName, with_overlay
 from hexjax.jobs import convert
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import tune as job
@@ -158,3 +161,31 @@ def test_chattering_hinge_is_zero_below_the_margin_and_squared_above(config, sma
         expected = 1.0 + weight * max(ratio - margin, 0.0) ** 2 + torque
         np.testing.assert_allclose(each, expected, rtol=1e-9)
     assert float(now.chattering.min()) > 0, "the tiny rollouts chatter: the ratio is defined"
+
+
+@pytest.mark.parametrize("shape", [(7,), (7, 6)])
+def test_fixed_parameters_never_move_and_are_left_out_of_the_clip(shape):
+    fixed = ("switching_gain", "boundary_layer")
+    rows = [i for i, (_, name) in enumerate(tune.TUNED) if name in fixed]
+    opt = tune.optimizer(0.1, 4, 1.0, fixed)
+    theta = jnp.zeros(shape)
+    state = opt.init(theta)
+    grads = jax.random.normal(jax.random.key(0), (3, *shape))
+    moved = theta
+    for grad in grads:
+        updates, state = opt.update(grad.at[jnp.asarray(rows)].set(1e6), state, moved)
+        moved = optax.apply_updates(moved, updates)
+    np.testing.assert_array_equal(moved[jnp.asarray(rows)], 0.0, err_msg="held at the start")
+    free = tune.optimizer(0.1, 4, 1.0)
+    state, expected = free.init(theta), theta
+    for grad in grads:  # the same steps without the held rows' gradient, nor their norm
+        updates, state = free.update(grad.at[jnp.asarray(rows)].set(0.0), state, expected)
+        expected = optax.apply_updates(expected, updates)
+    np.testing.assert_allclose(moved, expected, rtol=1e-12, atol=1e-15)
+    assert np.all(np.abs(np.delete(np.asarray(moved), rows, axis=0)) > 0), "the others move"
+    with pytest.raises(ValueError, match="gain"):
+        tune.optimizer(0.1, 4, 1.0, ("gain",))
+
+
+def test_the_configs_names_of_held_parameters_are_the_tuned_ones():
+    assert typing.get_args(TunedName) == tuple(name for _, name in tune.TUNED)

@@ -167,7 +167,7 @@ def run(
     started, spec = time.perf_counter(), config.tune
     steps = spec.steps if steps is None else steps
     tuning = problem(config)
-    opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm)
+    opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
     step = tune.make_step(tuning.loss_of, opt, spec.gradient)
     if resume and (out / CHECKPOINT).exists():
         unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
