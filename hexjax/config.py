@@ -8,7 +8,7 @@ field (as written in the YAML), the value and what is allowed.
 
 import math
 from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar, Literal, get_args
 
 import numpy as np
 import pydantic
@@ -315,7 +315,7 @@ class TuneSpec(Section):
 
     @model_validator(mode="after")
     def _check(self) -> "TuneSpec":
-        if len(set(self.fixed)) == len(TunedName.__args__):
+        if len(set(self.fixed)) == len(get_args(TunedName)):
             raise ValueError(f"fixed = {list(self.fixed)}: every parameter held, none to tune")
         return self
 

@@ -8,7 +8,8 @@ import pytest
 
 from hexjax.compilation_cache import cache_compilations
 from hexjax.render_mujoco import choose_gl_backend
-from tests.subprocesses import DEFAULT_EMITTERS, OLDER_EMITTERS_FLAG
+from hexjax.xla_cpu import OLDER_EMITTERS_FLAG
+from tests.subprocesses import DEFAULT_EMITTERS
 
 # MuJoCo renders offscreen (EGL or OSMesa, where found): chosen before anything imports mujoco.
 choose_gl_backend()
@@ -25,8 +26,9 @@ jax.config.update("jax_num_cpu_devices", 2)
 # with an independent reference holds under them; the older emitters round one multiply-add
 # of a vmapped program differently from the unbatched one, so the two bit-for-bit batch tests
 # run at the defaults (`tests.subprocesses.on_default_emitters`).
-# Users' programs compile with XLA's defaults; the flags are part of the persistent cache's
-# key, so the two never mix.
+# Users' programs compile at XLA's default level (`hexjax plan` and `sweep plan` with the older
+# emitters too, `hexjax.xla_cpu`); the flags are part of the persistent cache's key, so the
+# suite's programs and theirs never mix.
 FAST_COMPILE_FLAGS = ["--xla_backend_optimization_level=0"]
 if not os.environ.get(DEFAULT_EMITTERS):
     FAST_COMPILE_FLAGS.append(OLDER_EMITTERS_FLAG)

@@ -18,12 +18,12 @@ import time
 import jax
 import pytest
 
+from hexjax.xla_cpu import OLDER_EMITTERS_FLAG
 from tests.helpers import ROOT
 
 TIMEOUT_S = 240
-# The suite's XLA flag for faster compiles (tests/conftest.py), and the environment variable
-# that keeps it out of a process.
-OLDER_EMITTERS_FLAG = "--xla_cpu_use_fusion_emitters=false"
+# The environment variable that keeps the suite's older-emitters flag (tests/conftest.py,
+# `hexjax.xla_cpu.OLDER_EMITTERS_FLAG`) out of a process.
 DEFAULT_EMITTERS = "HEXJAX_TEST_DEFAULT_EMITTERS"
 
 
