@@ -254,13 +254,12 @@ def optimizer(
         raise ValueError(f"fixed: {', '.join(unknown)} not among {', '.join(names)}")
     free = jnp.asarray([name not in fixed for name in names])
 
-    def hold(updates, state, params=None):
-        rows = free.reshape(free.shape + (1,) * (updates.ndim - 1))
-        return jnp.where(rows, updates, 0.0), state
+    def hold(updates, params=None):
+        return jnp.where(free.reshape(free.shape + (1,) * (updates.ndim - 1)), updates, 0.0)
 
     schedule = optax.cosine_decay_schedule(learning_rate, max(steps, 1), alpha=0.1)
     chain = optax.chain(
-        optax.GradientTransformation(lambda params: optax.EmptyState(), hold),
+        optax.stateless(hold),
         optax.clip_by_global_norm(clip_norm),
         optax.adam(schedule),
     )
