@@ -12,7 +12,8 @@
 # plan` of 64 targets and `sweep gains` of 32 x 32, as a user runs them), more (the plan at
 # full fidelity, and one candidate at a time as on a CPU, one tuning step, float32 against
 # float64, kinematics), scaling (200 -> 20 000 particles, 250 -> 4000 samples), mjx (256
-# rollouts on the MJX plant), profiles (two runs under the profiler). All of them need more
+# rollouts on the MJX plant), profiles (two runs under the profiler, each with kernels.txt:
+# benchmarks/trace_kernels.py's account of the device's time). All of them need more
 # than one call's 10 minutes: run `core sweep`, then `peaks jobs more`, then `peaks scaling mjx
 # profiles` (peaks again in each call, for the fractions of peak).
 #
@@ -127,9 +128,18 @@ scaling() {
 mjx() {
   bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1
 }
+# kernels NAME STEPS: what the device spent run NAME's profile on, STEPS dependent steps a run.
+kernels() {
+  [ -d "$RUNS/$1/profile" ] || return
+  python3 benchmarks/trace_kernels.py "$RUNS/$1/profile" --steps "$2" --top 25 \
+    >"$RUNS/$1/kernels.txt" 2>&1
+  head -c 6000 "$RUNS/$1/kernels.txt"
+}
 profiles() { # each in a run of its own: a trace of 10^4 scan steps is large and slow to take
-  bench plan-thesis-profile 120 plan --repeats 1 --profile --evaluation-batch 200 "${FULL[@]}"
   bench simulate-4096-profile 120 simulate --batch 4096 --repeats 1 --profile
+  kernels simulate-4096-profile 10000
+  bench plan-thesis-profile 120 plan --repeats 1 --profile --evaluation-batch 200 "${FULL[@]}"
+  kernels plan-thesis-profile 200
 }
 for group in "${@:-core sweep jobs more scaling mjx profiles}"; do
   for g in $group; do
