@@ -51,8 +51,7 @@ def main():
 
     def quadrature(decision, k):
         spline = trajectory.decode(decision, start, end)
-        t, weights = trajectory.low_fidelity_times(spline, k)
-        motion = trajectory.motion_at(model, spline, t)
+        motion, weights = trajectory.low_fidelity_motion(model, spline, k)
         f = trajectory.quadrature_objectives(motion, weights, spline.knots[-1], length)
         return f, least(motion)
 

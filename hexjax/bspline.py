@@ -11,12 +11,16 @@ callers ``jax.vmap`` over times and over batches of splines, ``jax.jit`` anythin
 decision variables of the planner). Gradients with respect to knots are exact wherever
 ``t`` is not itself a knot.
 
-Evaluation is de Boor's algorithm; derivatives are exact B-splines of one degree less
-on the derived control points (thesis Eq. 3-16/3-17).
+A point is evaluated by de Boor's algorithm (`evaluate`); derivatives are exact B-splines
+of one degree less on the derived control points (thesis Eq. 3-16/3-17). Many points are
+sampled from each knot span's polynomial (`span_polynomials`, from the Cox–de Boor basis at
+the span starts, all spans and degrees in one dense recursion without gathers), by Horner's
+rule: at any instants (`sample`), or at offsets laid out span by span (`sample_spans`).
 """
 
 import dataclasses
 import functools
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
@@ -116,12 +120,42 @@ class BSpline:
         return BSpline(knots, ctrl, self.degree - 1)
 
 
+def _basis(knots: jax.Array, n_ctrl: int, degree: int, t: jax.Array) -> list[jax.Array]:
+    """Every B-spline basis function of degree 0 … ``degree`` at the instants ``t``.
+
+    The Cox–de Boor recursion on the whole knot vector at once: a one-hot span indicator (the
+    span of `_span`, so values are one-sided from the right), then
+    ``N_{i,r} = a_{i,r} N_{i,r−1} + (1 − a_{i+1,r}) N_{i+1,r−1}`` with
+    ``a_{i,r} = (t − u_i) / (u_{i+r} − u_i)`` (0 over an empty support, where ``N_{i,r−1}`` is
+    0 too). Dense arithmetic on (M, m) arrays: no gathers, so reverse mode is dense too.
+
+    Args:
+      knots: (m,) = (n + degree + 1,) knot vector, s.
+      n_ctrl: n, the control points (static).
+      degree: p (static).
+      t: (M,) instants, s, within ``[knots[degree], knots[n]]``.
+
+    Returns:
+      ``levels[r]`` (M, m − 1 − r): ``N_{i,r}(t)`` for i = 0 … m − 2 − r, r = 0 … p.
+    """
+    span = _span(knots, n_ctrl, degree, t)
+    basis = (jnp.arange(knots.size - 1)[None, :] == span[:, None]).astype(knots.dtype)
+    levels = [basis]
+    for r in range(1, degree + 1):
+        a = _safe_ratio(t[:, None] - knots[None, :-r], (knots[r:] - knots[:-r])[None, :])
+        basis = a[:, :-1] * basis[:, :-1] + (1.0 - a[:, 1:]) * basis[:, 1:]
+        levels.append(basis)
+    return levels
+
+
 def span_polynomials(spline: BSpline) -> tuple[jax.Array, jax.Array]:
     """The spline as a polynomial on each knot span, in Taylor form about the span's start.
 
     On span ``k`` (``knots[k] <= t < knots[k + 1]``, k = degree … n − 1) the spline is
     ``Σ_j c[k, j] (t − knots[k])^j`` with ``c[k, j] = s^(j)(knots[k]) / j!``, the one-sided
-    derivatives from the derivative splines (exact).
+    derivatives: the j-th derivative spline (degree p − j, on ``knots[j : m − j]``) has the
+    basis ``N_{i+j, p−j}`` of the spline's own knots, so one `_basis` recursion at the span
+    starts gives every order (exact).
 
     Args:
       spline: degree p, (n, d) control points.
@@ -132,19 +166,38 @@ def span_polynomials(spline: BSpline) -> tuple[jax.Array, jax.Array]:
     """
     degree, n_ctrl = spline.degree, spline.ctrl.shape[0]
     starts = spline.knots[degree:n_ctrl]
-    derivatives, factorial = [], 1.0
+    levels = _basis(spline.knots, n_ctrl, degree, starts)
+    knots, ctrl, factorial, coefficients = spline.knots, spline.ctrl, 1.0, []
     for j in range(degree + 1):
-        derivatives.append(jax.vmap(spline.value)(starts) / factorial)
+        basis = levels[degree - j][:, j : j + ctrl.shape[0]]  # (n − p, n − j)
+        coefficients.append(jnp.sum(basis[:, :, None] * ctrl[None], axis=1) / factorial)
         if j < degree:
-            spline, factorial = spline.derivative(), factorial * (j + 1)
-    return starts, jnp.stack(derivatives, axis=1)
+            knots, ctrl = derivative(knots, ctrl, degree - j)
+            factorial *= j + 1
+    return starts, jnp.stack(coefficients, axis=1)
+
+
+def _horner(
+    coefficients: Sequence[jax.Array], h: jax.Array
+) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Value, first and second derivative of ``Σ_j c_j h^j`` by Horner's rule.
+
+    ``coefficients[j]`` is c_j; every c_j broadcasts against ``h``, and so do the results.
+    """
+    value = coefficients[-1]
+    first = second = jnp.zeros_like(value)
+    for c in coefficients[-2::-1]:
+        second = second * h + 2 * first
+        first = first * h + value
+        value = value * h + c
+    return value, first, second
 
 
 def sample(spline: BSpline, ts: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Value, first and second derivative of a spline of degree >= 2 at many times.
 
-    Horner's rule on the `span_polynomials`: de Boor runs once per span and derivative order
-    instead of once per sample, and each sample costs a few multiply-adds.
+    Horner's rule on the `span_polynomials`: the basis is built once per span instead of once
+    per sample, and each sample costs a few multiply-adds.
 
     Args:
       spline: spline of degree >= 2 with (n, d) control points.
@@ -166,10 +219,27 @@ def sample(spline: BSpline, ts: jax.Array) -> tuple[jax.Array, jax.Array, jax.Ar
     for k in range(1, starts.size):
         c = jnp.where((span >= k)[None, None], coefficients[k, ..., None], c)  # (p + 1, d, N)
         start = jnp.where(span >= k, starts[k], start)
-    h = (ts - start)[None]
-    value, first, second = c[degree], jnp.zeros_like(c[0]), jnp.zeros_like(c[0])
-    for j in range(degree - 1, -1, -1):  # Horner, with the first two derivatives alongside
-        second = second * h + 2 * first
-        first = first * h + value
-        value = value * h + c[j]
+    value, first, second = _horner(c, (ts - start)[None])
     return value.T, first.T, second.T
+
+
+def sample_spans(spline: BSpline, offsets: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """Value, first and second derivative of a spline of degree >= 2 at offsets into each span.
+
+    Where the caller knows each instant's span (quadrature nodes on the knot spans), Horner's
+    rule on that span's polynomial, without `sample`'s search and selects.
+
+    Args:
+      spline: spline of degree p >= 2 with (n, d) control points: n − p knot spans.
+      offsets: (n − p, M) instants as offsets from their span's start, s (row k: span
+        ``degree + k``; within the span, or the polynomial is extrapolated).
+
+    Returns:
+      ``(values, first, second)``, each (n − p, M, d), as `sample`.
+    """
+    if spline.degree < 2:
+        raise ValueError(f"sampling needs a second derivative, not degree {spline.degree}")
+    _, coefficients = span_polynomials(spline)  # (n − p, p + 1, d)
+    c = [coefficients[:, j, :, None] for j in range(spline.degree + 1)]  # (n − p, d, 1)
+    value, first, second = _horner(c, offsets[:, None, :])
+    return tuple(jnp.swapaxes(x, 1, 2) for x in (value, first, second))

@@ -25,7 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax import sampled
-from hexjax.bspline import BSpline, sample
+from hexjax.bspline import BSpline, sample, sample_spans
 from hexjax.dynamics import Model
 from hexjax.mopso import Problem
 from hexjax.motion import Motion
@@ -141,36 +141,53 @@ def sample_times(spline: BSpline, n_samples: int) -> jax.Array:
     return jnp.linspace(0.0, 1.0, n_samples, dtype=spline.knots.dtype) * spline.knots[-1]
 
 
-def quadrature_times(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Array]:
+def quadrature_rule(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Array]:
     """Gauss–Legendre nodes and weights on every knot span of ``[0, t_6]``.
 
     ``n_nodes`` nodes per span integrate a polynomial of degree ``2 n_nodes − 1`` on it
-    exactly: ``∫_0^{t_6} y dt ≈ Σ_k w_k y(t_k)``.
+    exactly: ``∫_0^{t_6} y dt ≈ Σ_k Σ_j w[k, j] y(t_k + offsets[k, j])``, ``t_k`` the start of
+    span k (`span_ends`).
 
     Args:
       spline: the trajectory (its knots give the spans, all of positive length).
       n_nodes: nodes per span (static).
 
     Returns:
-      ``(t, w)``, each (n_spans · n_nodes,), span by span: instants and weights, s.
+      ``(offsets, weights)``, each (n_spans, n_nodes): the nodes as offsets from their span's
+      start, and their weights, s.
     """
     nodes, weights = np.polynomial.legendre.leggauss(n_nodes)
     ends = span_ends(spline)
     half = 0.5 * (ends[1:] - ends[:-1])[:, None]  # (n_spans, 1)
-    t = (ends[:-1, None] + half * (1.0 + nodes[None, :])).ravel()
-    return t, (half * weights[None, :]).ravel()
+    return half * (1.0 + nodes[None, :]), half * weights[None, :]
 
 
-def low_fidelity_times(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Array]:
-    """The instants of `evaluate_quadrature`: the inner knots, then the `quadrature_times`.
+def low_fidelity_motion(model: Model, spline: BSpline, n_nodes: int) -> tuple[Motion, jax.Array]:
+    """The motion at the instants of `evaluate_quadrature`, and their quadrature weights.
+
+    The instants are the inner knots ``t_1 … t_5``, then the `quadrature_rule`'s nodes span
+    by span: N = n_spans − 1 + n_spans · n_nodes. Each is sampled on its own span's
+    polynomial (`hexjax.bspline.sample_spans`).
+
+    Args:
+      model: dynamic model (its geometry gives the kinematics).
+      spline: pose trajectory, (6,)-valued, of degree >= 2.
+      n_nodes: Gauss–Legendre nodes per knot span (static).
 
     Returns:
-      ``(t, w)``, each (n_spans − 1 + n_spans · n_nodes,): instants and quadrature weights
-      (0 at the knots), s.
+      ``(motion, weights)``: the `Motion` at the N instants and their (N,) weights, s (0 at
+      the knots).
     """
-    inner = span_ends(spline)[1:-1]
-    nodes, weights = quadrature_times(spline, n_nodes)
-    return jnp.concatenate([inner, nodes]), jnp.concatenate([jnp.zeros_like(inner), weights])
+    offsets, weights = quadrature_rule(spline, n_nodes)
+    offsets = jnp.concatenate([jnp.zeros_like(offsets[:, :1]), offsets], axis=1)
+    weights = jnp.concatenate([jnp.zeros_like(weights[:, :1]), weights], axis=1)
+
+    def instants(x):  # (n_spans, 1 + n_nodes, ...) -> (N, ...): span starts but t_0, then nodes
+        return jnp.concatenate([x[1:, 0], x[:, 1:].reshape(-1, *x.shape[2:])])
+
+    t = instants(span_ends(spline)[:-1, None] + offsets)
+    pose = (instants(x) for x in sample_spans(spline, offsets))
+    return _motion(model, t, *pose), instants(weights)
 
 
 def span_ends(spline: BSpline) -> jax.Array:
@@ -203,7 +220,12 @@ def motion_at(model: Model, spline: BSpline, t: jax.Array) -> Motion:
     Returns:
       The `Motion`.
     """
-    pose, pose_dot, pose_ddot = sample(spline, t)
+    return _motion(model, t, *sample(spline, t))
+
+
+def _motion(model: Model, t, pose, pose_dot, pose_ddot) -> Motion:
+    """The `Motion` of a pose curve sampled at ``t (N,)``: ``pose`` and its two time
+    derivatives, each (N, 6), with the crank motion and torques (`hexjax.sampled`)."""
     cranks = sampled.crank_motion(model, pose.T, pose_dot.T, pose_ddot.T)
     return Motion(t, pose, pose_dot, pose_ddot, *(x.T for x in cranks))
 
@@ -370,8 +392,7 @@ def evaluate_quadrature(
       ``decision``.
     """
     spline = decode(decision, start, end)
-    t, weights = low_fidelity_times(spline, n_nodes)
-    motion = motion_at(model, spline, t)
+    motion, weights = low_fidelity_motion(model, spline, n_nodes)
     length = limits.pose.characteristic_length
     f = quadrature_objectives(motion, weights, spline.knots[-1], length)
     return f, constraint_violation(margins(model, limits, motion), required)

@@ -16,12 +16,14 @@ N_CTRL = 9
 DIM = 3
 
 
-def random_spline(seed: int, degree: int) -> bspline.BSpline:
-    """Clamped spline on [0, T] with random interior knots (one of them doubled)."""
+def random_spline(seed: int, degree: int, repeated: bool = True) -> bspline.BSpline:
+    """Clamped spline on [0, T] with random interior knots (one of them doubled, if
+    ``repeated``)."""
     rng = np.random.default_rng(seed)
     n_interior = N_CTRL - degree - 1
     interior = np.sort(rng.uniform(0.1, 2.9, n_interior))
-    interior[-1] = interior[-2]  # a repeated knot: the derivative guards must hold
+    if repeated:  # the derivative guards must hold
+        interior[-1] = interior[-2]
     knots = np.concatenate([np.zeros(degree + 1), interior, np.full(degree + 1, 3.0)])
     ctrl = rng.normal(size=(N_CTRL, DIM))
     return bspline.BSpline(jnp.asarray(knots), jnp.asarray(ctrl), degree)
@@ -43,6 +45,52 @@ def test_value_and_derivatives_match_scipy(degree):
         assert_allclose(
             ours, expected, rtol=0, atol=VALUE_RTOL * scale, err_msg=f"derivative {order}"
         )
+
+
+@pytest.mark.parametrize("degree", [3, 5])
+def test_samples_on_spans_match_scipy(degree):
+    spline = random_spline(20 + degree, degree)
+    starts = spline.knots[degree:N_CTRL]
+    lengths = spline.knots[degree + 1 : N_CTRL + 1] - starts  # one of them 0: a repeated knot
+    fractions = jnp.asarray([0.0, 0.13, 0.5, 0.91])
+    offsets = lengths[:, None] * fractions[None, :]
+    reference = ScipyBSpline(np.asarray(spline.knots), np.asarray(spline.ctrl), degree)
+    ts = np.asarray(starts[:, None] + offsets).ravel()
+    for order, ours in enumerate(jax.jit(bspline.sample_spans)(spline, offsets)):
+        expected = reference.derivative(order)(ts) if order else reference(ts)
+        assert_allclose(
+            np.asarray(ours).reshape(ts.size, DIM),
+            expected,
+            rtol=0,
+            atol=VALUE_RTOL * np.max(np.abs(expected)),
+            err_msg=f"derivative {order}",
+        )
+
+
+def test_sampling_gradient_with_respect_to_knots_matches_finite_differences():
+    """The planner differentiates `sample` and `sample_spans` in the knots (its intervals,
+    never 0: a span of length 0 would have to open under the finite difference, where the
+    spans' Taylor coefficients grow like its inverse powers)."""
+    spline = random_spline(4, 5, repeated=False)
+    ts = jnp.asarray([0.31, 1.234, 2.71])  # no knot within FD_STEP: spans do not change
+    fractions = jnp.asarray([0.05, 0.6])  # of each span, as the quadrature nodes
+    weights = jnp.asarray([1.0, -2.0, 0.5])
+
+    def loss(knots):
+        moved = bspline.BSpline(knots, spline.ctrl, spline.degree)
+        at_times = bspline.sample(moved, ts)
+        lengths = knots[6 : N_CTRL + 1] - knots[5:N_CTRL]
+        on_spans = bspline.sample_spans(moved, lengths[:, None] * fractions[None, :])
+        return sum(jnp.sum(x @ weights) for x in (*at_times, *on_spans))
+
+    grad = jax.jit(jax.grad(loss))(spline.knots)
+    step = 1e-6
+    difference = jax.jit(
+        jax.vmap(lambda e: loss(spline.knots + step * e) - loss(spline.knots - step * e))
+    )
+    central = difference(jnp.eye(spline.knots.shape[0])) / (2 * step)
+    assert bool(jnp.all(jnp.isfinite(grad))), "finite gradient despite repeated knots"
+    assert_allclose(grad, central, rtol=1e-5, atol=1e-5, err_msg="d samples / d knots")
 
 
 @jax.jit

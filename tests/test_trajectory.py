@@ -186,19 +186,37 @@ LOW_RTOL = {"path_length": 1e-4, "mean_abs_torque_Nm": 5e-3}
 def test_quadrature_integrates_a_piecewise_polynomial_exactly():
     _, start, end = thesis_case()
     spline = trajectory.decode(random_decision(5), start, end)
-    t, w = (np.asarray(a) for a in trajectory.quadrature_times(spline, 3))
+    offsets, w = (np.asarray(a) for a in trajectory.quadrature_rule(spline, 3))
     knots = np.asarray(trajectory.span_ends(spline))
+    assert np.all((offsets > 0) & (offsets < np.diff(knots)[:, None])), "nodes inside spans"
     # Degree 5 = 2·3 − 1, different on every span: Σ_j ∫ (t − t_j)^5 over span j.
-    span = np.searchsorted(knots, t, side="right") - 1
     exact = np.sum(np.diff(knots) ** 6 / 6)
-    assert_allclose(np.sum(w * (t - knots[span]) ** 5), exact, rtol=1e-13, err_msg="∫ degree 5")
+    assert_allclose(np.sum(w * offsets**5), exact, rtol=1e-13, err_msg="∫ degree 5")
     assert_allclose(np.sum(w), knots[-1], rtol=1e-14, err_msg="∫ 1 dt = t_6")
+
+
+def test_low_fidelity_motion_is_the_motion_at_its_instants():
+    """Sampled span by span, the low-fidelity instants give what `motion_at` gives at them."""
+    model, _ = model_and_limits()
+    _, start, end = thesis_case()
+    spline = trajectory.decode(random_decision(6), start, end)
+    low, weights = jax.jit(trajectory.low_fidelity_motion, static_argnums=2)(model, spline, 3)
+    knots = np.asarray(trajectory.span_ends(spline))
+    n_spans = knots.size - 1
+    assert low.t.shape == weights.shape == (n_spans - 1 + 3 * n_spans,)
+    assert_allclose(low.t[: n_spans - 1], knots[1:-1], rtol=1e-15, err_msg="inner knots first")
+    assert np.all(np.diff(low.t[n_spans - 1 :]) > 0), "then the nodes in order"
+    assert_allclose(weights[: n_spans - 1], 0.0, err_msg="knots weigh nothing")
+    reference = jax.jit(trajectory.motion_at)(model, spline, low.t)
+    for name, ours, theirs in zip(low._fields, low, reference, strict=True):
+        scale = np.max(np.abs(theirs))
+        assert_allclose(ours, theirs, rtol=0, atol=1e-12 * scale, err_msg=name)
 
 
 @functools.partial(jax.jit, static_argnames=("n_samples", "n_nodes"))
 def _low_and_full(model, limits, start, end, decision, n_samples, n_nodes):
     spline = trajectory.decode(decision, start, end)
-    low = trajectory.motion_at(model, spline, trajectory.low_fidelity_times(spline, n_nodes)[0])
+    low, _ = trajectory.low_fidelity_motion(model, spline, n_nodes)
     full = trajectory.evaluate_motion(model, spline, n_samples)
     least = [
         jnp.stack([jnp.min(m) for m in trajectory.margins(model, limits, motion)])
