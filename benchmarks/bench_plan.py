@@ -374,8 +374,11 @@ def compare_fidelities(config, args):
 
 
 def gradient_cost(planning, config, n_members=100, steps=20):
-    """Seconds of one polish gradient over one low-fidelity evaluation, per member (the
-    polish's k in evaluations-equivalent: `hexjax.jobs.plan.GRADIENT_EVALUATIONS`)."""
+    """The polish's two costs in low-fidelity evaluations, per member
+    (`hexjax.jobs.plan.GRADIENT_EVALUATIONS` and `FULL_EVALUATIONS`): seconds of one polish
+    gradient (a front's worth vmapped on one device) and of one full-fidelity evaluation (as
+    `hexjax.jobs.plan.exact_front` runs it, on every device) over one low-fidelity evaluation
+    (as the search runs it)."""
     spec = config.planner
     problem = planning.problem
     x = jax.random.uniform(
@@ -389,25 +392,37 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     settings = polish.Settings(spec.polish_learning_rate, **plan.POLISH_SETTINGS)
     args = (planning.model, planning.limits, planning.start, planning.end, problem.lower)
     args += (problem.upper, x, f, settings, plan.POLISH_REQUIRED)
+    search, exact = (jax.jit(lambda x, p=p: mopso.evaluate(p, x)) for p in (problem, planning.exact))
 
-    def polish_members():
-        return plan._polish_members(*args, n_nodes=spec.quadrature_nodes, steps=steps)
+    def repeated(fn):
+        def work():
+            for _ in range(steps):
+                jax.block_until_ready(fn(x))
 
-    def evaluations():
-        for _ in range(steps):
-            jax.block_until_ready(evaluate(x))
+        return work
 
-    jax.block_until_ready(polish_members())
-    seconds = {"polish": [], "evaluations": []}
+    works = {
+        "polish": lambda: plan._polish_members(*args, n_nodes=spec.quadrature_nodes, steps=steps),
+        "evaluations": repeated(evaluate),
+        "search evaluations": repeated(search),
+        "full evaluations": repeated(exact),
+    }
+    for work in works.values():
+        jax.block_until_ready(work())
+    seconds = {name: [] for name in works}
     for _ in range(3):
-        for name, work in (("polish", polish_members), ("evaluations", evaluations)):
+        for name, work in works.items():
             t0 = time.perf_counter()
             jax.block_until_ready(work())
             seconds[name].append(time.perf_counter() - t0)
-    ratio = np.array(seconds["polish"]) / np.array(seconds["evaluations"])
+    seconds = {name: np.array(s) for name, s in seconds.items()}
+    gradient = seconds["polish"] / seconds["evaluations"]
+    full = seconds["full evaluations"] / seconds["search evaluations"]
     print(
         f"polish of {n_members} members x {steps} steps against {steps} evaluations of them "
-        f"(one device): one gradient = {np.round(ratio, 2).tolist()} evaluations by round"
+        f"(one device): one gradient = {np.round(gradient, 2).tolist()} evaluations by round; "
+        f"a full-fidelity evaluation as exact_front runs it = {np.round(full, 1).tolist()} "
+        "low-fidelity evaluations as the search runs them"
     )
 
 

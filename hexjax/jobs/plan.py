@@ -66,12 +66,12 @@ def exact_front(planning: Planning, front: mopso.Result) -> mopso.Result:
 # (`benchmarks/bench_fidelity.py --interval 0.05 0.25`); the pose margins agreed.
 POLISH_REQUIRED = Margins(0.0, 0.0, 0.0, 0.0, 0.0, 0.05, 0.05, 0.05)
 POLISH_SETTINGS = dict(penalty=100.0, temperature=0.01)  # ρ on the violation, smooth max's T
-# The polish's cost in low-fidelity evaluations: one gradient (a front's worth vmapped on one
-# device: 5.55, 4.51 and 14.98 by round on a loaded 2-core CPU, `benchmarks/bench_plan.py
-# --gradient-cost`) and one full-fidelity evaluation of its result (6.0 against 0.36–0.46 ms a
-# candidate on 2 devices).
-GRADIENT_EVALUATIONS = 5.5
-FULL_EVALUATIONS = 15.0
+# The polish's cost in low-fidelity evaluations, each rounded up from the median of
+# `benchmarks/bench_plan.py --gradient-cost` on the 2-core CPU (2026-12-17, nine and three
+# rounds): one gradient (a front's worth vmapped on one device: 3.48–4.31, median 3.68) and one
+# full-fidelity evaluation of its result (as `exact_front` runs it: 15.0–17.6, median 16.4).
+GRADIENT_EVALUATIONS = 3.8
+FULL_EVALUATIONS = 16.5
 
 
 @functools.partial(jax.jit, static_argnames=("n_nodes", "steps"))
