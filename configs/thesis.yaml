@@ -77,7 +77,7 @@ planner:
   fidelity: low  # the swarm by quadrature, 4 Gauss-Legendre nodes a knot span; the front exact
   quadrature_nodes: 4
   polish: true  # each front member descends its Chebyshev scalarisation by gradient
-  polish_steps: 40
+  polish_steps: 20
   polish_learning_rate: 0.03
   check_step_s: 0.001  # the pick is re-checked at 1 kHz
   weights: [1, 1, 1]  # pick: time, path length, mean torque
