@@ -223,7 +223,10 @@ def test_polished_pick_dominates_or_equals_the_no_polish_pick(tiny_config, tmp_p
     pick, unpolished = summary["pick"]["objectives"], polished["unpolished_pick"]
     assert summary["pick"]["feasible"], "the pick holds at 1 kHz"
     assert all(pick[k] <= unpolished[k] for k in pick), f"{pick} against {unpolished}"
-    assert without["pick"]["objectives"] == unpolished, "the unpolished pick is --no-polish's"
+    # The same member, re-checked by the two runs' programs: equal up to summation order.
+    assert without["pick"]["objectives"] == pytest.approx(unpolished, rel=1e-12, abs=0), (
+        "the unpolished pick is --no-polish's"
+    )
 
 
 def _front(decisions, objectives):
