@@ -148,19 +148,6 @@ def _basis(knots: jax.Array, n_ctrl: int, degree: int, t: jax.Array) -> list[jax
     return levels
 
 
-def _combine(basis: jax.Array, ctrl: jax.Array) -> jax.Array:
-    """(M, d) ``Σ_i basis[:, i] ctrl[i]`` of a basis (M, n) and control points (n, d).
-
-    The sum written out in index order rather than as a reduction, whose order XLA chooses by
-    the layout and vectorisation of the program around it: so every bit of the result is the
-    same in any program (a sweep's rows on 1 and on 8 devices, `tests/test_sweep_plan.py`).
-    """
-    total = basis[:, 0, None] * ctrl[None, 0]
-    for i in range(1, ctrl.shape[0]):
-        total = total + basis[:, i, None] * ctrl[None, i]
-    return total
-
-
 def span_polynomials(spline: BSpline) -> tuple[jax.Array, jax.Array]:
     """The spline as a polynomial on each knot span, in Taylor form about the span's start.
 
@@ -183,7 +170,10 @@ def span_polynomials(spline: BSpline) -> tuple[jax.Array, jax.Array]:
     knots, ctrl, factorial, coefficients = spline.knots, spline.ctrl, 1.0, []
     for j in range(degree + 1):
         basis = levels[degree - j][:, j : j + ctrl.shape[0]]  # (n − p, n − j)
-        coefficients.append(_combine(basis, ctrl) / factorial)
+        # A matrix product, not a sum of products: XLA ordered that reduction differently in
+        # a sweep on 1 and on 8 devices (rows unequal in their last digits), the product not.
+        value = jnp.matmul(basis, ctrl, precision=jax.lax.Precision.HIGHEST)
+        coefficients.append(value / factorial)
         if j < degree:
             knots, ctrl = derivative(knots, ctrl, degree - j)
             factorial *= j + 1
