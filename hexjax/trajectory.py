@@ -223,7 +223,9 @@ def motion_at(model: Model, spline: BSpline, t: jax.Array) -> Motion:
     return _motion(model, t, *sample(spline, t))
 
 
-def _motion(model: Model, t, pose, pose_dot, pose_ddot) -> Motion:
+def _motion(
+    model: Model, t: jax.Array, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
+) -> Motion:
     """The `Motion` of a pose curve sampled at ``t (N,)``: ``pose`` and its two time
     derivatives, each (N, 6), with the crank motion and torques (`hexjax.sampled`)."""
     cranks = sampled.crank_motion(model, pose.T, pose_dot.T, pose_ddot.T)
