@@ -7,9 +7,9 @@ under PROFILE_DIR) and prints, per device timeline (a GPU stream, XLA's op and m
 its events, their busy time (nested events counted once), the span from its first event's
 start to its last event's end, and the busy share of that span (the rest is the device
 waiting: launches, host round trips, dependencies); then its K costliest event names with
-count, total and mean time. With
-``--steps`` (the dependent steps of a scanned program, e.g. 10 000 for 10 s at 1 kHz) it also
-gives events and busy microseconds a step. Host timelines are left out.
+count, total and mean time. With ``--steps`` (the dependent steps of a scanned program, e.g.
+10 000 for 10 s at 1 kHz) it also gives events and busy microseconds a step. Host timelines
+are left out.
 """
 
 import argparse
