@@ -392,9 +392,7 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     settings = polish.Settings(spec.polish_learning_rate, **plan.POLISH_SETTINGS)
     args = (planning.model, planning.limits, planning.start, planning.end, problem.lower)
     args += (problem.upper, x, f, settings, plan.POLISH_REQUIRED)
-    search, exact = (
-        jax.jit(lambda x, p=p: mopso.evaluate(p, x)) for p in (problem, planning.exact)
-    )
+    search, exact = (jitted_evaluation(p) for p in (problem, planning.exact))
 
     def repeated(fn):
         def work():
