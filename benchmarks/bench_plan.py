@@ -389,9 +389,11 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     )
     evaluate = jax.jit(lambda x: mopso.evaluate(problem, x, batch_size=n_members))
     f = np.asarray(evaluate(x).f)
+    lowest, spread = f.min(axis=0), f.max(axis=0) - f.min(axis=0)
+    weights = jax.vmap(polish.chebyshev_weights, (0, None, None))(f, lowest, spread)
     settings = polish.Settings(spec.polish_learning_rate, **plan.POLISH_SETTINGS)
     args = (planning.model, planning.limits, planning.start, planning.end, problem.lower)
-    args += (problem.upper, x, f, settings, plan.POLISH_REQUIRED)
+    args += (problem.upper, x, weights, lowest, spread, settings, plan.POLISH_REQUIRED)
     search, exact = (jitted_evaluation(p) for p in (problem, planning.exact))
 
     def repeated(fn):

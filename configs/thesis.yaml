@@ -79,6 +79,7 @@ planner:
   polish: true  # each front member descends its Chebyshev scalarisation by gradient
   polish_steps: 20
   polish_learning_rate: 0.03
+  polish_gap_fill: true  # then as many rays the front leaves uncovered as the repository has room for
   check_step_s: 0.001  # the pick is re-checked at 1 kHz
   weights: [1, 1, 1]  # pick: time, path length, mean torque
   checkpoint_every: 10

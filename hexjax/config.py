@@ -240,6 +240,7 @@ class PlannerSpec(Section):
     polish: bool = True
     polish_steps: int = Field(20, ge=1)  # adam steps per front member
     polish_learning_rate: float = Field(0.03, gt=0)  # in decision units (intervals: s)
+    polish_gap_fill: bool = True  # then polish rays the front leaves uncovered, to capacity
     # Candidates evaluated together (mopso.Problem.batch_size); null: one at a time on a CPU
     # (its intermediates stay in cache), the whole swarm at once on a GPU.
     evaluation_batch: int | None = Field(None, ge=1)

@@ -8,20 +8,27 @@ is smoothed (log-sum-exp at a small temperature) and the constraint violation en
 penalty ``ρ · cv(y)``; the box bounds are kept by clipping after each step. Each member keeps
 the iterate of least g among those without violation (the start itself, if none is better).
 
+The same descent fills the front's gaps: `gap_rays` picks the rays of a simplex lattice of
+directions farthest from every member's, and the member nearest each; that member descended
+along the ray's weights (`ray_weights`) lands on the front where the ray meets it, a new
+member wherever no other dominates it.
+
 Pure functions of arrays; `polish` descends a front's members together, one `lax.scan` whose
 step evaluates them all (vmapped) — traced once, not batched after the fact. Written for
 `hexjax.jobs.plan`, independent of the hexapod: ``evaluate`` is any differentiable
 ``y (d,) -> (f (m,), cv ())``.
 """
 
+import itertools
 from collections.abc import Callable
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 
-__all__ = ["Settings", "chebyshev_weights", "polish", "scalarisation"]
+__all__ = ["Settings", "chebyshev_weights", "gap_rays", "polish", "ray_weights", "scalarisation"]
 
 UTOPIA = 0.05  # z* below the ideal point, as a fraction of each objective's range on the front
 
@@ -44,6 +51,53 @@ def chebyshev_weights(f: jax.Array, lowest: jax.Array, spread: jax.Array) -> jax
     return inverse / jnp.sum(inverse)
 
 
+def ray_weights(directions: jax.Array) -> jax.Array:
+    """(..., m) Chebyshev weights that aim at the rays ``directions (..., m)`` (positive, each
+    summing to 1) from z*: ``w ∝ 1 / direction``, normalised to sum 1."""
+    inverse = 1.0 / directions
+    return inverse / jnp.sum(inverse, axis=-1, keepdims=True)
+
+
+def _simplex_lattice(m: int, partitions: int) -> np.ndarray:
+    """(r, m) every point of the unit simplex whose coordinates are multiples of
+    1 / ``partitions`` (Das and Dennis's lattice)."""
+    heads = [
+        c for c in itertools.product(range(partitions + 1), repeat=m - 1) if sum(c) <= partitions
+    ]
+    grid = np.array(heads).reshape(-1, m - 1)
+    return np.column_stack([grid, partitions - grid.sum(axis=1)]) / partitions
+
+
+def gap_rays(f_hat: np.ndarray, count: int, partitions: int = 20) -> tuple[np.ndarray, np.ndarray]:
+    """The ``count`` rays from z* that a front's members leave most uncovered.
+
+    A member's ray is the direction of ``f̂ − z*`` (as a point of the unit simplex); the
+    candidates are the points of a simplex lattice (``partitions`` parts an edge) within the
+    members' range of directions, chosen greedily each farthest (Euclidean, on the simplex)
+    from every member and every ray chosen before it.
+
+    Args:
+      f_hat: (k, m) the members' normalised objectives (as `chebyshev_weights` normalises).
+      count: rays wanted (at most the lattice points in range).
+
+    Returns:
+      ``(nearest (count,), directions (count, m))``: each ray's nearest member (a row of
+      ``f_hat``) and its direction, positive and summing to 1.
+    """
+    shifted = np.asarray(f_hat) + UTOPIA
+    members = shifted / shifted.sum(axis=1, keepdims=True)
+    lattice = _simplex_lattice(members.shape[1], partitions)
+    inside = np.all((lattice >= members.min(axis=0)) & (lattice <= members.max(axis=0)), axis=1)
+    lattice = lattice[inside]
+    to_members = np.linalg.norm(lattice[:, None] - members[None], axis=-1)
+    uncovered = to_members.min(axis=1)
+    chosen = []
+    for _ in range(min(count, len(lattice))):
+        chosen.append(int(np.argmax(uncovered)))
+        uncovered = np.minimum(uncovered, np.linalg.norm(lattice - lattice[chosen[-1]], axis=-1))
+    return to_members[chosen].argmin(axis=1), lattice[chosen]
+
+
 def scalarisation(
     f: jax.Array,
     weights: jax.Array,
@@ -59,7 +113,7 @@ def scalarisation(
 def polish(
     evaluate: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
     x: jax.Array,
-    f: jax.Array,
+    weights: jax.Array,
     lower: jax.Array,
     upper: jax.Array,
     lowest: jax.Array,
@@ -72,7 +126,8 @@ def polish(
     Args:
       evaluate: ``y (d,) -> (f (m,), cv ())``, differentiable (objectives minimised, cv >= 0).
       x: (k, d) the members.
-      f: (k, m) their objectives (set their weights: `chebyshev_weights`).
+      weights: (k, m) each member's scalarisation weights (`chebyshev_weights` of its own
+        objectives descends towards the front along its ray).
       lower, upper: (d,) box bounds.
       lowest, spread: (m,) the front's least objectives and their range (> 0).
       settings: hyperparameters.
@@ -83,7 +138,6 @@ def polish(
       scalarisation without violation, and that scalarisation (the start and +inf if every
       iterate violates).
     """
-    weights = jax.vmap(chebyshev_weights, (0, None, None))(f, lowest, spread)
 
     def loss(y, weights):
         f_y, cv = evaluate(y)

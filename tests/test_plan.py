@@ -220,6 +220,8 @@ def test_polished_pick_dominates_or_equals_the_no_polish_pick(tiny_config, tmp_p
     without = json.loads((runs["no-polish"] / "summary.json").read_text())
     polished = summary["polish"]
     assert 0 <= polished["accepted"] <= polished["members"]
+    assert 0 <= polished["gap_members"] <= polished["gap_rays"]
+    assert summary["pareto_size"] <= data["planner"]["n_repository"] + 1, "capacity kept"
     pick, unpolished = summary["pick"]["objectives"], polished["unpolished_pick"]
     assert summary["pick"]["feasible"], "the pick holds at 1 kHz"
     assert all(pick[k] <= unpolished[k] for k in pick), f"{pick} against {unpolished}"

@@ -4,7 +4,7 @@ feasible, on a problem whose front is known."""
 import jax
 import jax.numpy as jnp
 import numpy as np
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import polish
 
@@ -23,7 +23,8 @@ def two_discs(x):
 @jax.jit
 def polish_all(x):
     f = jax.vmap(two_discs)(x)[0]
-    y, g = polish.polish(two_discs, x, f, LOWER, UPPER, LOWEST, SPREAD, SETTINGS, 60)
+    weights = jax.vmap(polish.chebyshev_weights, (0, None, None))(f, LOWEST, SPREAD)
+    y, g = polish.polish(two_discs, x, weights, LOWER, UPPER, LOWEST, SPREAD, SETTINGS, 60)
     return f, y, g
 
 
@@ -49,3 +50,31 @@ def test_weights_point_at_the_member():
     shifted = np.asarray(f) + polish.UTOPIA
     assert_allclose(weights * shifted, np.full(2, np.mean(weights * shifted)), rtol=1e-12)
     assert_allclose(weights.sum(), 1.0, rtol=1e-15)
+
+
+def test_gap_rays_aim_into_the_widest_gap_first():
+    # Members crowd both ends of a two-objective front; the gap between them is at 1:1.
+    f_hat = np.array([[0.0, 1.0], [0.05, 0.9], [0.1, 0.8], [0.8, 0.1], [0.9, 0.05], [1.0, 0.0]])
+    nearest, directions = polish.gap_rays(f_hat, 3)
+    assert_allclose(directions.sum(axis=1), 1.0, rtol=1e-12)
+    assert abs(directions[0, 0] - 0.5) <= 0.05, f"first ray {directions[0]}, not into the gap"
+    shifted = f_hat + polish.UTOPIA
+    members = shifted / shifted.sum(axis=1, keepdims=True)
+    assert np.all(directions >= members.min(axis=0)) and np.all(directions <= members.max(axis=0))
+    distance = np.linalg.norm(directions[:, None] - members[None], axis=-1)
+    assert_array_equal(nearest, distance.argmin(axis=1))
+    assert len({tuple(d) for d in directions}) == 3, "distinct rays"
+    assert polish.gap_rays(f_hat, 10**4)[0].size <= 21, "no more rays than the lattice holds"
+
+
+def test_a_member_polished_along_a_ray_lands_where_the_ray_meets_the_front():
+    direction = jnp.array([[0.3, 0.7]])
+    # On the front x = (s, 0), f = (s², (1 − s)²); the ray holds f + z*'s ratio 3 : 7.
+    s = np.linspace(0.0, 1.0, 100_001)
+    s = s[np.argmin(np.abs(7 * (s**2 + polish.UTOPIA) - 3 * ((1 - s) ** 2 + polish.UTOPIA)))]
+    x = jnp.array([[0.6, 0.3]])
+    weights = polish.ray_weights(direction)
+    y, g = polish.polish(two_discs, x, weights, LOWER, UPPER, LOWEST, SPREAD, SETTINGS, 200)
+    assert_allclose(np.asarray(y)[0], [s, 0.0], atol=0.02)
+    start = polish.scalarisation(two_discs(x[0])[0], weights[0], LOWEST, SPREAD, 0.01)
+    assert g[0] < start

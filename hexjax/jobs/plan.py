@@ -76,43 +76,46 @@ FULL_EVALUATIONS = 16.5
 
 @functools.partial(jax.jit, static_argnames=("n_nodes", "steps"))
 def _polish_members(
-    model, limits, start, end, lower, upper, x, f, settings, required, n_nodes, steps
+    model,
+    limits,
+    start,
+    end,
+    lower,
+    upper,
+    x,
+    weights,
+    lowest,
+    spread,
+    settings,
+    required,
+    n_nodes,
+    steps,
 ):
-    """Every row of ``x (k, d)`` (objectives ``f (k, m)``) polished; see `hexjax.polish`."""
-    lowest = jnp.min(f, axis=0)
-    spread = jnp.maximum(jnp.max(f, axis=0) - lowest, 1e-12)
+    """Every row of ``x (k, d)`` polished along its ``weights (k, m)``; see `hexjax.polish`."""
 
     def evaluate(y):
         return trajectory.evaluate_quadrature(model, limits, start, end, n_nodes, y, required)
 
-    return polish.polish(evaluate, x, f, lower, upper, lowest, spread, settings, steps)
+    return polish.polish(evaluate, x, weights, lower, upper, lowest, spread, settings, steps)
 
 
-def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.Result, dict]:
-    """The front after every feasible member's gradient polish, at full fidelity.
+def _padded(a: np.ndarray, rows: int) -> np.ndarray:
+    """``a`` with its last row repeated to ``rows`` rows."""
+    return np.concatenate([a, np.repeat(a[-1:], rows - a.shape[0], axis=0)])
 
-    Each feasible member descends its Chebyshev scalarisation at low fidelity
-    (`hexjax.polish`, ``polish_steps`` steps), the result is evaluated at full fidelity and
-    replaces the member if it is feasible there and dominates or equals it; the members
-    then re-enter by dominance (the dominated ones leave).
 
-    Returns:
-      ``(front, summary)``: the polished front (the same arrays' layout as ``front``) and the
-      polish's counts and cost.
+def _polished(planning: Planning, spec, x, weights, lowest, spread, capacity: int):
+    """``(y, f, cv)``: the rows of ``x (k, d)`` each polished along its ``weights (k, m)``
+    (`_polish_members`, objectives normalised by ``lowest`` and ``spread``), at full fidelity.
+
+    The rows go through the programs padded to ``capacity`` (the repository's), so that
+    every polish of a planning problem runs the same two programs.
     """
-    feasible = front.CV <= 0
-    if not feasible.any():
-        return front, {"members": 0, "accepted": 0, "evaluations_equivalent": 0.0}
-    capacity = front.state.repository.valid.shape[0]
-    rows = np.flatnonzero(feasible)
-    x = np.zeros((capacity, front.X.shape[1]))
-    f = np.tile(front.F[rows[0]], (capacity, 1))  # padding, inside the front's range
-    x[: rows.size], f[: rows.size] = front.X[rows], front.F[rows]
-    x[rows.size :] = front.X[rows[0]]
+    rows = x.shape[0]
     settings = polish.Settings(spec.polish_learning_rate, **POLISH_SETTINGS)
     steps, nodes = spec.polish_steps, spec.quadrature_nodes
     call = programs(planning)
-    polished, _ = call(
+    y, _ = call(
         f"polish {nodes} {steps}",
         functools.partial(_polish_members, n_nodes=nodes, steps=steps),
         planning.model,
@@ -121,14 +124,76 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
         planning.end,
         planning.problem.lower,
         planning.problem.upper,
-        x,
-        f,
+        _padded(x, capacity),
+        _padded(weights, capacity),
+        lowest,
+        spread,
         settings,
         POLISH_REQUIRED,
     )
-    active = np.arange(capacity) < rows.size
-    points = call("exact", _evaluate, planning.exact, polished, active)
-    y, f_y, cv_y = (np.asarray(a)[: rows.size] for a in (polished, points.f, points.cv))
+    points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
+    return tuple(np.asarray(a)[:rows] for a in (y, points.f, points.cv))
+
+
+def _nondominated_rows(F: np.ndarray, CV: np.ndarray, capacity: int) -> np.ndarray:
+    """(k,) bool: the rows of ``F (k, m)``, ``CV (k,)`` (k <= 2 ``capacity``) that no other
+    dominates, by one program of 2 ``capacity`` rows (the padding infeasible)."""
+    pad = 2 * capacity - F.shape[0]
+    mask = _nondominated(
+        jnp.asarray(np.pad(F, ((0, pad), (0, 0)), mode="edge")),
+        jnp.asarray(np.pad(CV, (0, pad), constant_values=np.inf)),
+    )
+    return np.asarray(mask)[: F.shape[0]]
+
+
+_nondominated = jax.jit(archive.nondominated_mask)
+
+
+def _fill_gaps(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
+    """``(X, F, CV, rays, kept)``: the front ``X, F, CV`` with the polish of as many of its
+    gaps' rays (`polish.gap_rays`) as it has room for below ``capacity``, each from the
+    member nearest it; ``kept`` of the ``rays`` results join it (feasible at full fidelity,
+    moved, and undominated), and the members they dominate leave."""
+    members = np.flatnonzero(CV <= 0)
+    nearest, directions = polish.gap_rays((F[members] - lowest) / spread, capacity - X.shape[0])
+    if not nearest.size:
+        return X, F, CV, 0, 0
+    starts = X[members[nearest]]
+    weights = np.asarray(polish.ray_weights(directions))
+    y, f_y, cv_y = _polished(planning, spec, starts, weights, lowest, spread, capacity)
+    new = (cv_y <= 0) & np.any(y != starts, axis=1)
+    keep = _nondominated_rows(np.vstack([F, f_y[new]]), np.concatenate([CV, cv_y[new]]), capacity)
+    X, F = np.vstack([X, y[new]])[keep], np.vstack([F, f_y[new]])[keep]
+    CV = np.concatenate([CV, cv_y[new]])[keep]
+    return X, F, CV, int(nearest.size), int(keep[-new.sum() :].sum()) if new.any() else 0
+
+
+def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.Result, dict]:
+    """The front after the gradient polish of its feasible members, and of its gaps.
+
+    Each feasible member descends its Chebyshev scalarisation at low fidelity
+    (`hexjax.polish`, ``polish_steps`` steps), the result is evaluated at full fidelity and
+    replaces the member if it is feasible there and dominates or equals it; the members
+    then re-enter by dominance (the dominated ones leave). With ``polish_gap_fill``, as many
+    rays as the repository has room for after that (`polish.gap_rays`) are polished from
+    their nearest members the same way; each result feasible at full fidelity joins the
+    front unless a member dominates it (and dominated members leave).
+
+    Returns:
+      ``(front, summary)``: the polished front (the same arrays' layout as ``front``, at
+      most the repository's capacity of rows) and the polish's counts and cost.
+    """
+    feasible = front.CV <= 0
+    if not feasible.any():
+        return front, {"members": 0, "accepted": 0, "evaluations_equivalent": 0.0}
+    capacity = front.state.repository.valid.shape[0]
+    rows = np.flatnonzero(feasible)
+    lowest = front.F[rows].min(axis=0)
+    spread = np.maximum(front.F[rows].max(axis=0) - lowest, 1e-12)
+    own = np.asarray(
+        jax.vmap(polish.chebyshev_weights, (0, None, None))(front.F[rows], lowest, spread)
+    )
+    y, f_y, cv_y = _polished(planning, spec, front.X[rows], own, lowest, spread, capacity)
     accepted = (cv_y <= 0) & np.all(f_y <= front.F[rows], axis=1)
     X, F, CV = front.X.copy(), front.F.copy(), front.CV.copy()
     X[rows[accepted]], F[rows[accepted]], CV[rows[accepted]] = (
@@ -136,17 +201,22 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
         f_y[accepted],
         cv_y[accepted],
     )
-    keep = np.asarray(_nondominated(jnp.asarray(F), jnp.asarray(CV)))
+    keep = _nondominated_rows(F, CV, capacity)
+    X, F, CV = X[keep], F[keep], CV[keep]
+    rays, gap_members = 0, 0
+    if spec.polish_gap_fill and X.shape[0] < capacity:
+        X, F, CV, rays, gap_members = _fill_gaps(planning, spec, X, F, CV, lowest, spread, capacity)
+    steps = spec.polish_steps
+    polished = rows.size + rays
     summary = {
         "members": int(rows.size),
         "accepted": int(accepted.sum()),
+        "gap_rays": int(rays),
+        "gap_members": gap_members,
         "steps": steps,
-        "evaluations_equivalent": rows.size * (steps * GRADIENT_EVALUATIONS + FULL_EVALUATIONS),
+        "evaluations_equivalent": polished * (steps * GRADIENT_EVALUATIONS + FULL_EVALUATIONS),
     }
-    return front._replace(X=X[keep], F=F[keep], CV=CV[keep]), summary
-
-
-_nondominated = jax.jit(archive.nondominated_mask)
+    return front._replace(X=X, F=F, CV=CV), summary
 
 
 def solve_batch(
