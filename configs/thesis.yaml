@@ -77,7 +77,7 @@ planner:
   fidelity: low  # the swarm by quadrature, 4 Gauss-Legendre nodes a knot span; the front exact
   quadrature_nodes: 4
   polish: true  # each front member descends its Chebyshev scalarisation by gradient
-  polish_steps: 20
+  polish_steps: 40
   polish_learning_rate: 0.03
   polish_gap_fill: true  # then as many rays the front leaves uncovered as the repository has room for
   check_step_s: 0.001  # the pick is re-checked at 1 kHz

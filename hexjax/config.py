@@ -238,7 +238,7 @@ class PlannerSpec(Section):
     quadrature_nodes: int = Field(4, ge=1, le=64)  # low fidelity: nodes per knot span
     # Gradient polish of the front after the swarm (SPEC §8.2, `hexjax.polish`).
     polish: bool = True
-    polish_steps: int = Field(20, ge=1)  # adam steps per front member
+    polish_steps: int = Field(40, ge=1)  # adam steps per front member
     polish_learning_rate: float = Field(0.03, gt=0)  # in decision units (intervals: s)
     polish_gap_fill: bool = True  # then polish rays the front leaves uncovered, to capacity
     # Candidates evaluated together (mopso.Problem.batch_size); null: one at a time on a CPU

@@ -67,11 +67,11 @@ def exact_front(planning: Planning, front: mopso.Result) -> mopso.Result:
 POLISH_REQUIRED = Margins(0.0, 0.0, 0.0, 0.0, 0.0, 0.05, 0.05, 0.05)
 POLISH_SETTINGS = dict(penalty=100.0, temperature=0.01)  # ρ on the violation, smooth max's T
 # The polish's cost in low-fidelity evaluations, each rounded up from the median of
-# `benchmarks/bench_plan.py --gradient-cost` on the 2-core CPU (2026-12-17, nine and three
-# rounds): one gradient (a front's worth vmapped on one device: 3.48–4.31, median 3.68) and one
-# full-fidelity evaluation of its result (as `exact_front` runs it: 15.0–17.6, median 16.4).
+# `benchmarks/bench_plan.py --gradient-cost` on the 2-core CPU (2026-12-17, six rounds): one
+# gradient (a front's worth vmapped on one device: 3.00–4.56, median 3.80) and one
+# full-fidelity evaluation of its result (as `exact_front` runs it: 15.5–24.0, median 21.35).
 GRADIENT_EVALUATIONS = 3.8
-FULL_EVALUATIONS = 16.5
+FULL_EVALUATIONS = 21.4
 
 
 @functools.partial(jax.jit, static_argnames=("n_nodes", "steps"))
