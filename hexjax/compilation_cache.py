@@ -8,6 +8,12 @@ version) has its own directory, ``$XDG_CACHE_HOME/hexjax/jax/<jax version>-<mach
 (``XDG_CACHE_HOME`` defaults to ``~/.cache``). A directory the user chose
 (``JAX_COMPILATION_CACHE_DIR`` or the ``jax_compilation_cache_dir`` option) wins.
 
+Every program is kept, not only those that took a second or more to compile (JAX's default
+``jax_persistent_cache_min_compile_time_secs``): a warm thesis-size `hexjax plan` would
+otherwise compile some 66 small programs again (~1 s on a 2-core CPU; its process wall,
+median of six interleaved warm runs each, 19.2 s against 20.7 s). A threshold the user set
+(``JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS``) wins.
+
 Log noise. Each program loaded from the cache makes XLA:CPU log the warning "Assume version
 compatibility. PjRt-IFRT does not track XLA executable versions." (jaxlib 0.9). Turning the
 cache on therefore raises XLA's C++ log threshold from warnings to errors, unless the user set
@@ -35,13 +41,15 @@ __all__ = ["cache_compilations", "cpu_description", "machine_key"]
 # /proc/cpuinfo fields that fix the code XLA:CPU generates (x86: model, flags; Arm: the rest).
 _CPU_FIELDS = ("model name", "flags", "Features", "CPU implementer", "CPU part")
 _ABSL_ERROR = 2  # absl LogSeverity: 0 info, 1 warning, 2 error, 3 fatal
+_MIN_COMPILE_TIME = "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"
 _JAX_LOG_LEVEL = "1"  # the TF_CPP_MIN_LOG_LEVEL that `import jax` sets if the user set none
 
 
 def cache_compilations() -> Path:
     """Turn JAX's persistent compilation cache on, in this machine type's directory.
 
-    Leaves a directory the user chose as it is, and quiets XLA's warnings (see the module).
+    Leaves a directory and a compile-time threshold the user chose as they are, keeps every
+    program otherwise, and quiets XLA's warnings (see the module).
 
     Returns:
       The cache directory.
@@ -50,6 +58,8 @@ def cache_compilations() -> Path:
         base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
         directory = base / "hexjax" / "jax" / f"{jax.__version__}-{machine_key()}"
         jax.config.update("jax_compilation_cache_dir", str(directory))
+    if _MIN_COMPILE_TIME not in os.environ:
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     if os.environ.get("TF_CPP_MIN_LOG_LEVEL", _JAX_LOG_LEVEL) == _JAX_LOG_LEVEL:
         jaxlib_utils.absl_set_min_log_level(_ABSL_ERROR)
     return Path(jax.config.jax_compilation_cache_dir)

@@ -14,9 +14,13 @@ from hexjax.compilation_cache import cache_compilations, cpu_description, machin
 
 @pytest.fixture
 def cache_dir_option():
-    saved = jax.config.jax_compilation_cache_dir
+    saved = (
+        jax.config.jax_compilation_cache_dir,
+        jax.config.jax_persistent_cache_min_compile_time_secs,
+    )
     yield
-    jax.config.update("jax_compilation_cache_dir", saved)
+    jax.config.update("jax_compilation_cache_dir", saved[0])
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", saved[1])
 
 
 def test_the_cache_is_per_machine_type_unless_the_user_chose(
@@ -28,6 +32,17 @@ def test_the_cache_is_per_machine_type_unless_the_user_chose(
     assert cache_compilations() == expected
     jax.config.update("jax_compilation_cache_dir", str(tmp_path / "mine"))
     assert cache_compilations() == tmp_path / "mine", "the user's directory wins"
+
+
+def test_every_program_is_kept_unless_the_user_set_a_threshold(monkeypatch, cache_dir_option):
+    monkeypatch.delenv("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", raising=False)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    cache_compilations()
+    assert jax.config.jax_persistent_cache_min_compile_time_secs == 0.0
+    monkeypatch.setenv("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "2.5")
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 2.5)
+    cache_compilations()
+    assert jax.config.jax_persistent_cache_min_compile_time_secs == 2.5, "the user's wins"
 
 
 def test_machines_of_other_cpus_get_other_keys(tmp_path, monkeypatch):
