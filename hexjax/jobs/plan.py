@@ -4,10 +4,11 @@
 whole-swarm MOPSO with a checkpoint of its state every ``checkpoint_every`` iterations (at
 low fidelity by default: quadrature on the knot spans, SPEC §8.1), re-evaluates the final
 repository at full fidelity (``n_samples``; a member that fails there is infeasible),
-polishes the front's feasible members by gradient when ``polish`` is on, picks the "average
-best" feasible member and re-checks it every ``check_step`` (`hexjax.jobs.plan_pick`), and
-writes the run directory (`hexjax.jobs.plan_outputs`: ``summary.json``, ``pareto.csv``,
-``trajectory.csv``, the figures and ``report.html``) with:
+polishes the front's feasible members by gradient when ``polish`` is on (and fills its gaps
+with ``polish_gap_fill``), picks the "average best" feasible member and re-checks it every
+``check_step`` (`hexjax.jobs.plan_pick`), and writes the run directory
+(`hexjax.jobs.plan_outputs`: ``summary.json``, ``pareto.csv``, ``trajectory.csv``, the figures
+and ``report.html``) with:
 
 - ``checkpoint.npz``: the latest MOPSO state and the seed; `run` with ``resume=True``
   continues from it and ends with exactly the front of an uninterrupted run.
