@@ -79,6 +79,14 @@ def run(args) -> int:
     table.add_row("feasible at 1 kHz", str(summary["pick"]["feasible"]))
     for name, value in summary["pick"]["min_margins"].items():
         table.add_row(f"least margin: {name}", f"{value:+.3f}")
+    if polished := summary.get("polish"):
+        table.add_row(
+            "polish: members improved", f"{polished['accepted']} of {polished['members']}"
+        )
+        if polished.get("gap_rays"):
+            table.add_row(
+                "polish: gaps filled", f"{polished['gap_members']} of {polished['gap_rays']}"
+            )
     table.add_row("evaluations", str(summary["evaluations"]))
     table.add_row("wall [s]", f"{summary['wall_s']:.1f}")
     console.print(table)
