@@ -1,5 +1,6 @@
 """Gradient polish (`hexjax.polish`): a member descends its Chebyshev scalarisation and stays
-feasible, on a problem whose front is known."""
+feasible, and one aimed along a gap's ray lands where the ray meets the front, on a problem
+whose front is known."""
 
 import jax
 import jax.numpy as jnp
@@ -76,5 +77,6 @@ def test_a_member_polished_along_a_ray_lands_where_the_ray_meets_the_front():
     weights = polish.ray_weights(direction)
     y, g = polish.polish(two_discs, x, weights, LOWER, UPPER, LOWEST, SPREAD, SETTINGS, 200)
     assert_allclose(np.asarray(y)[0], [s, 0.0], atol=0.02)
-    start = polish.scalarisation(two_discs(x[0])[0], weights[0], LOWEST, SPREAD, 0.01)
+    f = two_discs(x[0])[0]
+    start = polish.scalarisation(f, weights[0], LOWEST, SPREAD, SETTINGS.temperature)
     assert g[0] < start
