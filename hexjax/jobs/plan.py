@@ -163,10 +163,11 @@ def _fill_gaps(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int
     weights = np.asarray(polish.ray_weights(directions))
     y, f_y, cv_y = _polished(planning, spec, starts, weights, lowest, spread, capacity)
     new = (cv_y <= 0) & np.any(y != starts, axis=1)
+    before = X.shape[0]
     keep = _nondominated_rows(np.vstack([F, f_y[new]]), np.concatenate([CV, cv_y[new]]), capacity)
     X, F = np.vstack([X, y[new]])[keep], np.vstack([F, f_y[new]])[keep]
     CV = np.concatenate([CV, cv_y[new]])[keep]
-    return X, F, CV, int(nearest.size), int(keep[-new.sum() :].sum()) if new.any() else 0
+    return X, F, CV, int(nearest.size), int(keep[before:].sum())
 
 
 def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.Result, dict]:
@@ -205,7 +206,7 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
     keep = _nondominated_rows(F, CV, capacity)
     X, F, CV = X[keep], F[keep], CV[keep]
     rays, gap_members = 0, 0
-    if spec.polish_gap_fill and X.shape[0] < capacity:
+    if spec.polish_gap_fill:
         X, F, CV, rays, gap_members = _fill_gaps(planning, spec, X, F, CV, lowest, spread, capacity)
     steps = spec.polish_steps
     polished = rows.size + rays
