@@ -119,7 +119,13 @@ def _same_cell(cell: jax.Array) -> jax.Array:
     return jnp.all(cell[:, None, :] == cell[None, :, :], axis=-1)
 
 
-def _cell_roulette_logits(same_cell: jax.Array, valid: jax.Array, pressure: jax.Array) -> jax.Array:
+def _cell_counts(same_cell: jax.Array, valid: jax.Array) -> jax.Array:
+    """(k,) ints: how many members share each point's grid cell; ``same_cell`` from
+    `_same_cell`, ``valid (k,)`` the current members."""
+    return jnp.sum(same_cell & valid[None, :], axis=1)
+
+
+def _cell_roulette_logits(count: jax.Array, valid: jax.Array, pressure: jax.Array) -> jax.Array:
     """Log-probabilities of picking each member by the two-stage grid roulette.
 
     The MATLAB code picks an occupied cell with probability ∝ ``exp(pressure · count)``,
@@ -127,14 +133,13 @@ def _cell_roulette_logits(same_cell: jax.Array, valid: jax.Array, pressure: jax.
     ``exp(pressure · count) / count``, which is sampled here in one draw.
 
     Args:
-      same_cell: (k, k) bool from `_same_cell`.
+      count: (k,) members in each point's cell, from `_cell_counts`.
       valid: (k,) bool, current members.
       pressure: () ``-beta`` for leader selection, ``+gamma`` for deletion.
 
     Returns:
       (k,) unnormalised logits, -inf for non-members.
     """
-    count = jnp.sum(same_cell & valid[None, :], axis=1)
     return jnp.where(valid, pressure * count - jnp.log(jnp.maximum(count, 1)), -jnp.inf)
 
 
@@ -144,7 +149,8 @@ def _truncate(
     """Deletes members one at a time by crowded-cell roulette until ``capacity`` remain.
 
     As the MATLAB code's ``DeleteOneRepMemebr`` loop: cell counts shrink with each
-    deletion, the grid itself is not recomputed.
+    deletion, the grid itself is not recomputed. The counts are kept up to date, one column
+    of ``same_cell`` a deletion, not summed again: O(k) a deletion, not O(k²).
 
     Args:
       key: PRNG key.
@@ -161,12 +167,13 @@ def _truncate(
         return jnp.sum(carry[1]) > capacity
 
     def delete_one(carry):
-        key, valid = carry
+        key, valid, count = carry
         key, draw = jax.random.split(key)
-        victim = jax.random.categorical(draw, _cell_roulette_logits(same_cell, valid, gamma))
-        return key, valid.at[victim].set(False)
+        victim = jax.random.categorical(draw, _cell_roulette_logits(count, valid, gamma))
+        return key, valid.at[victim].set(False), count - same_cell[:, victim]
 
-    return jax.lax.while_loop(over_capacity, delete_one, (key, valid))[1]
+    carry = (key, valid, _cell_counts(same_cell, valid))
+    return jax.lax.while_loop(over_capacity, delete_one, carry)[1]
 
 
 def crowding_distance(f: jax.Array, valid: jax.Array) -> jax.Array:
@@ -275,7 +282,10 @@ def select_leaders(
       leader_fraction: the least crowded share the crowding archive draws leaders from.
     """
     if archive == "grid":
-        logits = _cell_roulette_logits(_same_cell(repository.cell), repository.valid, -beta)
+        same_cell = _same_cell(repository.cell)
+        logits = _cell_roulette_logits(
+            _cell_counts(same_cell, repository.valid), repository.valid, -beta
+        )
         return repository.members.x[jax.random.categorical(key, logits, shape=(n,))]
     distance = crowding_distance(repository.members.f, repository.valid)
     size = jnp.sum(repository.valid)

@@ -249,8 +249,10 @@ class PlannerSpec(Section):
     checkpoint_every: int = Field(10, ge=1)  # iterations between MOPSO checkpoints
     # Problems in one batched MOPSO program: a sweep runs its problems this many at a time,
     # and a lone plan runs as such a batch too (the rest placeholders, never evaluated), so
-    # that it equals its row of a sweep by construction.
-    batch_problems: int = Field(8, ge=1)
+    # that it equals its row of a sweep by construction. null: 1 on a CPU, where each
+    # placeholder's swarm bookkeeping costs as much time as a live problem's; 64 on a GPU,
+    # whose lanes run side by side.
+    batch_problems: int | None = Field(None, ge=1)
     mopso: MopsoSpec = MopsoSpec()
 
     @model_validator(mode="after")

@@ -18,8 +18,8 @@ from pymoo.indicators.igd import IGD
 from pymoo.problems import get_problem
 from pymoo.util.ref_dirs import get_reference_directions
 
+from hexjax import archive, mopso
 from hexjax import benchmark_problems as problems
-from hexjax import mopso
 from hexjax.archive import constrained_dominates, crowding_distance, nondominated_mask
 
 N_PARTICLES = 100
@@ -265,6 +265,26 @@ def test_crowding_distance_matches_a_direct_loop():
     assert np.all(got[~valid] == -np.inf), "non-members"
     single = crowding_distance(jnp.asarray(f), jnp.asarray(np.arange(15) == 5))
     assert single[5] == np.inf, "a lone member is an extreme"
+
+
+def test_grid_truncation_draws_each_victim_from_the_counts_of_the_members_left():
+    """The deletion roulette against a loop that recounts every cell's members before each
+    draw, with the same keys: the same members remain."""
+    rng = np.random.default_rng(5)
+    gamma = jnp.asarray(2.0)
+    for trial in range(20):
+        cell = jnp.asarray(rng.integers(0, 3, (60, 3)), jnp.int32)
+        valid = jnp.asarray(rng.random(60) < 0.7)
+        key = jax.random.key_data(jax.random.key(trial))
+        same_cell = archive._same_cell(cell)
+        expected, draw_key = valid, key
+        while int(jnp.sum(expected)) > 20:
+            draw_key, draw = jax.random.split(draw_key)
+            count = jnp.sum(same_cell & expected[None, :], axis=1)
+            logits = jnp.where(expected, gamma * count - jnp.log(jnp.maximum(count, 1)), -jnp.inf)
+            expected = expected.at[jax.random.categorical(draw, logits)].set(False)
+        got = archive._truncate(key, same_cell, valid, 20, gamma)
+        assert_array_equal(got, expected, err_msg=f"trial {trial}")
 
 
 def test_unknown_archive_is_rejected():

@@ -12,7 +12,7 @@ import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
-from hexjax.config import load_config
+from hexjax.config import load_config, with_overlay
 from hexjax.jobs import plan
 from hexjax.jobs.plan_outputs import AXES, DECISION_NAMES, TRAJECTORY_COLUMNS
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished, pick_index, recheck
@@ -204,6 +204,29 @@ def test_a_pick_that_fails_its_recheck_gives_way_to_the_next_best(tiny_config):
     assert rejected == [0], "the infeasible best member is rejected at the re-check"
     assert pick.index == 1 and pick.feasible, "the next best feasible member is taken"
     assert_array_equal(pick.decision, decisions[1])
+
+
+def test_a_lone_plan_is_a_batch_of_batch_problems_lanes_one_by_default_on_a_cpu(
+    tiny_config, monkeypatch
+):
+    """The search's batch: the configured `planner.batch_problems`, one live; by default on
+    a CPU only the live one (each placeholder lane costs as much bookkeeping as a problem)."""
+    lanes = []
+
+    class Stop(Exception):
+        pass
+
+    def spy(problems, keys, *args, live, **kwargs):
+        lanes.append((problems.lower.shape[0], int(np.sum(live))))
+        raise Stop
+
+    monkeypatch.setattr(mopso, "run_batch", spy)
+    config = load_config(tiny_config)
+    for batch in (None, 3):
+        spec = with_overlay(config, {"planner": {"batch_problems": batch}}).planner
+        with pytest.raises(Stop):
+            plan.solve_batch([planning_problem(config)], [0], spec)
+    assert lanes == [(1, 1), (3, 1)]
 
 
 @pytest.mark.expensive  # minutes to compile the polish's gradient; cheap: the two tests below

@@ -28,7 +28,7 @@ from hexjax import archive, mopso, polish, sharding, trajectory
 from hexjax.config import Config
 from hexjax.jobs import convert, plan_outputs
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished
-from hexjax.jobs.plan_problem import Planning, planning_problem, programs
+from hexjax.jobs.plan_problem import Planning, batch_problems, planning_problem, programs
 from hexjax.trajectory import OBJECTIVE_NAMES, Margins
 
 CHECKPOINT = "checkpoint.npz"
@@ -229,9 +229,9 @@ def solve_batch(
     states: mopso.State | None = None,
     callback: Callable[[int, mopso.State], None] | None = None,
 ) -> list[mopso.Result]:
-    """MOPSO on up to ``spec.batch_problems`` planning problems as one batched program.
+    """MOPSO on up to `batch_problems` ``(spec)`` planning problems as one batched program.
 
-    The batch always holds ``spec.batch_problems`` problems, the missing ones placeholders
+    The batch always holds that many problems, the missing ones placeholders
     (copies of the last, never evaluated), so that a problem's front is the same, bit for
     bit, alone (`run`) or among others (a sweep's chunk).
 
@@ -245,20 +245,20 @@ def solve_batch(
     Returns:
       The fronts of ``plannings`` (at the search's fidelity), in order.
     """
-    count = len(plannings)
-    if not 1 <= count <= spec.batch_problems:
-        raise ValueError(f"{count} problems: between 1 and batch_problems {spec.batch_problems}")
+    count, size = len(plannings), batch_problems(spec)
+    if not 1 <= count <= size:
+        raise ValueError(f"{count} problems: between 1 and batch_problems {size}")
     if len({p.key for p in plannings}) != 1:
         raise ValueError("the problems of a batch must be of one kind (the same Planning.key)")
     problems = jax.tree.map(lambda *a: jnp.stack(a), *[p.problem for p in plannings])
     keys = jnp.stack([jax.random.key_data(jax.random.key(s)) for s in seeds])
     fronts = mopso.run_batch(
-        sharding.pad(problems, spec.batch_problems),
-        sharding.pad(keys, spec.batch_problems),
+        sharding.pad(problems, size),
+        sharding.pad(keys, size),
         spec.n_particles,
         spec.n_repository,
         spec.n_iterations,
-        live=np.arange(spec.batch_problems) < count,
+        live=np.arange(size) < count,
         callback=callback,
         chunk=spec.checkpoint_every,
         states=states,

@@ -92,6 +92,12 @@ def planning_problem(config: Config) -> Planning:
     return Planning(problem, exact, model, limits, start, end, key)
 
 
+def batch_problems(spec) -> int:
+    """Problems a batched MOPSO program holds: the planner section ``spec``'s
+    ``batch_problems``, or its default for JAX's backend (1 on a CPU, 64 on a GPU)."""
+    return spec.batch_problems or (1 if jax.default_backend() == "cpu" else 64)
+
+
 def programs(planning: Planning) -> Callable:
     """``call(name, fn, *args) -> fn(*args)`` for ``planning``'s programs: through the
     `hexjax.program_cache` when the compilation cache is on, else directly (``fn`` jitted)."""

@@ -254,7 +254,12 @@ def run(
         sweep.write_csv(out / CSV, [*spec["names"], *RESULT_COLUMNS], table)
 
     rows = sweep.run_chunks(
-        out, len(items), planner.batch_problems, compute, on_rows=write, progress=progress
+        out,
+        len(items),
+        plan_problem.batch_problems(planner),
+        compute,
+        on_rows=write,
+        progress=progress,
     )
     inputs = np.array([spec["inputs"][i] for i, _ in items], float)
     np.savez(
@@ -279,7 +284,7 @@ def run(
         "problems": len(items),
         "unreachable": int(np.sum(np.char.startswith(status, "unreachable"))),
         "feasible": int(np.sum(rows["feasible"])),
-        "batch_problems": planner.batch_problems,
+        "batch_problems": plan_problem.batch_problems(planner),
         "n_particles": planner.n_particles,
         "n_iterations": planner.n_iterations,
     }
