@@ -229,7 +229,7 @@ def solve_batch(
     states: mopso.State | None = None,
     callback: Callable[[int, mopso.State], None] | None = None,
 ) -> list[mopso.Result]:
-    """MOPSO on up to `batch_problems` ``(spec)`` planning problems as one batched program.
+    """MOPSO on up to ``batch_problems(spec)`` planning problems as one batched program.
 
     The batch always holds that many problems, the missing ones placeholders
     (copies of the last, never evaluated), so that a problem's front is the same, bit for
