@@ -250,8 +250,8 @@ class PlannerSpec(Section):
     # Problems in one batched MOPSO program: a sweep runs its problems this many at a time,
     # and a lone plan runs as such a batch too (the rest placeholders, never evaluated), so
     # that it equals its row of a sweep by construction. null: 1 on a CPU, where each
-    # placeholder lane costs as much swarm bookkeeping as a live problem; 64 on a GPU, whose
-    # lanes run side by side.
+    # placeholder lane costs as much swarm bookkeeping as a live problem; 8 on a GPU, whose
+    # lanes run side by side but whose evaluation batch spans every lane's swarm, live or not.
     batch_problems: int | None = Field(None, ge=1)
     mopso: MopsoSpec = MopsoSpec()
 

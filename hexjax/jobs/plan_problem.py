@@ -94,8 +94,8 @@ def planning_problem(config: Config) -> Planning:
 
 def batch_problems(spec) -> int:
     """Problems a batched MOPSO program holds: the planner section ``spec``'s
-    ``batch_problems``, or its default for JAX's backend (1 on a CPU, 64 on a GPU)."""
-    return spec.batch_problems or (1 if jax.default_backend() == "cpu" else 64)
+    ``batch_problems``, or its default for JAX's backend (1 on a CPU, 8 on a GPU)."""
+    return spec.batch_problems or (1 if jax.default_backend() == "cpu" else 8)
 
 
 def programs(planning: Planning) -> Callable:
