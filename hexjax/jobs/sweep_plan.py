@@ -192,6 +192,7 @@ def run(
       The summary (``summary.json``).
     """
     planner = config.planner
+    batch = plan_problem.batch_problems(planner)  # problems a chunk
     configs, seeds = _configs(config, spec), spec["seeds"]
     items = [(i, seed) for i in range(len(configs)) for seed in seeds]
     capacity = planner.n_repository + 1  # the polish may keep the unpolished pick beside it
@@ -253,14 +254,7 @@ def run(
             )
         sweep.write_csv(out / CSV, [*spec["names"], *RESULT_COLUMNS], table)
 
-    rows = sweep.run_chunks(
-        out,
-        len(items),
-        plan_problem.batch_problems(planner),
-        compute,
-        on_rows=write,
-        progress=progress,
-    )
+    rows = sweep.run_chunks(out, len(items), batch, compute, on_rows=write, progress=progress)
     inputs = np.array([spec["inputs"][i] for i, _ in items], float)
     np.savez(
         out / "fronts.npz",
@@ -284,7 +278,7 @@ def run(
         "problems": len(items),
         "unreachable": int(np.sum(np.char.startswith(status, "unreachable"))),
         "feasible": int(np.sum(rows["feasible"])),
-        "batch_problems": plan_problem.batch_problems(planner),
+        "batch_problems": batch,
         "n_particles": planner.n_particles,
         "n_iterations": planner.n_iterations,
     }
