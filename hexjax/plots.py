@@ -11,9 +11,11 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 
 
-def _save(fig, path: str | Path) -> Path:
+def _save(fig, path: str | Path, *, tight: bool = True) -> Path:
+    """Writes ``fig`` to ``path``, cropped to what it draws when ``tight`` (which draws it
+    twice: leave it to figures whose margins are fixed to fit)."""
     path = Path(path)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
+    fig.savefig(path, dpi=120, bbox_inches="tight" if tight else None)
     plt.close(fig)
     return path
 
@@ -200,7 +202,8 @@ def pareto_front(
     shown = np.asarray(objectives) * np.array([scale for _, scale in _OBJECTIVE_AXES])
     ok = np.ones(len(shown), bool) if feasible is None else np.asarray(feasible, bool)
     other = equal_weights_pick if equal_weights_pick not in (None, pick) else None
-    fig = plt.figure(figsize=(11, 8.5))  # a fixed layout: constrained costs 3 s more a front
+    # A fixed layout that fits its labels: constrained costs 3 s more a front, a tight crop 0.35 s.
+    fig = plt.figure(figsize=(11, 8.5))
     grid = fig.add_gridspec(
         2, 2, left=0.06, right=0.97, bottom=0.11, top=0.95, wspace=0.3, hspace=0.25
     )
@@ -242,7 +245,7 @@ def pareto_front(
         ax.set(xlabel=_OBJECTIVE_AXES[i][0], ylabel=_OBJECTIVE_AXES[j][0])
         ax.grid(alpha=0.3)
     fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4)
-    return _save(fig, path)
+    return _save(fig, path, tight=False)
 
 
 def task_space_path(

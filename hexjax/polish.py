@@ -13,8 +13,9 @@ directions farthest from every member's, and the member nearest each; that membe
 along the ray's weights (`ray_weights`) lands on the front where the ray meets it, a new
 member wherever no other dominates it.
 
-Pure functions of arrays; `polish` descends a front's members together, one `lax.scan` whose
-step evaluates them all (vmapped) — traced once, not batched after the fact. Written for
+Pure functions of arrays; `polish` descends a front's members a batch at a time, one
+`lax.scan` a batch whose step evaluates its members (vmapped) — traced once, not batched
+after the fact. Written for
 `hexjax.jobs.plan`, independent of the hexapod: ``evaluate`` is any differentiable
 ``y (d,) -> (f (m,), cv ())``.
 """
@@ -27,6 +28,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
+
+from hexjax import sharding
 
 __all__ = ["Settings", "chebyshev_weights", "gap_rays", "polish", "ray_weights", "scalarisation"]
 
@@ -120,8 +123,15 @@ def polish(
     spread: jax.Array,
     settings: Settings,
     steps: int,
+    *,
+    count: jax.Array | None = None,
+    batch_size: int | None = None,
 ) -> tuple[jax.Array, jax.Array]:
     """Each member descended along its own Chebyshev scalarisation by adam.
+
+    A member's descent does not depend on the others' (adam is elementwise), so the first
+    ``count`` rows go ``batch_size`` at a time, one `jax.lax.scan` a batch, in a loop that
+    stops after the last batch holding one of them: the cost follows ``count``, not ``k``.
 
     Args:
       evaluate: ``y (d,) -> (f (m,), cv ())``, differentiable (objectives minimised, cv >= 0).
@@ -132,6 +142,9 @@ def polish(
       lowest, spread: (m,) the front's least objectives and their range (> 0).
       settings: hyperparameters.
       steps: gradient steps (static).
+      count: () int, the rows descended (the first ``count``; default all ``k``); the
+        others are returned as they are, with +inf.
+      batch_size: rows descended together (static; default all ``k`` at once).
 
     Returns:
       ``(y (k, d), g (k,))``: each member's iterate (its start included) of least
@@ -147,7 +160,7 @@ def polish(
     gradients = jax.vmap(jax.value_and_grad(loss, has_aux=True))
     optimiser = optax.adam(settings.learning_rate)
 
-    def step(carry, _):
+    def step(carry, weights):
         y, state, best, best_g = carry
         (_, (g, cv)), grad = gradients(y, weights)
         better = (cv <= 0) & (g < best_g)  # g and cv of y, before this step
@@ -156,8 +169,31 @@ def polish(
         y = jnp.clip(optax.apply_updates(y, updates), lower[None], upper[None])
         return (y, state, best, best_g), None
 
-    carry = (x, optimiser.init(x), x, jnp.full(x.shape[:1], jnp.inf, x.dtype))
-    # steps + 1 evaluations: the last iterate's too (its own update is not used), so that the
-    # program holds the evaluation's gradient only, not a separate evaluation as well.
-    (_, _, best, best_g), _ = jax.lax.scan(step, carry, length=steps + 1)
-    return best, best_g
+    def descend(x, weights):
+        carry = (x, optimiser.init(x), x, jnp.full(x.shape[:1], jnp.inf, x.dtype))
+        # steps + 1 evaluations: the last iterate's too (its own update is not used), so that
+        # the program holds the evaluation's gradient only, not a separate evaluation as well.
+        (_, _, best, best_g), _ = jax.lax.scan(
+            lambda carry, _: step(carry, weights), carry, length=steps + 1
+        )
+        return best, best_g
+
+    k = x.shape[0]
+    batch_size = batch_size or k
+    count = k if count is None else count
+    rows = sharding.padded_length(k, batch_size)
+    x_rows, weight_rows = sharding.pad((x, weights), rows)
+
+    def one_batch(i, results):
+        start = i * batch_size
+        batch = (jax.lax.dynamic_slice_in_dim(a, start, batch_size) for a in (x_rows, weight_rows))
+        return jax.tree.map(
+            lambda whole, part: jax.lax.dynamic_update_slice_in_dim(whole, part, start, 0),
+            results,
+            descend(*batch),
+        )
+
+    untouched = (x_rows, jnp.full((rows,), jnp.inf, x.dtype))
+    y, g = jax.lax.fori_loop(0, -(-count // batch_size), one_batch, untouched)
+    descended = jnp.arange(k) < count  # not the rest of the last batch
+    return jnp.where(descended[:, None], y[:k], x), jnp.where(descended, g[:k], jnp.inf)

@@ -28,7 +28,13 @@ from hexjax import archive, mopso, polish, sharding, trajectory
 from hexjax.config import Config
 from hexjax.jobs import convert, plan_outputs
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished
-from hexjax.jobs.plan_problem import Planning, batch_problems, planning_problem, programs
+from hexjax.jobs.plan_problem import (
+    Planning,
+    batch_problems,
+    planning_problem,
+    polish_batch,
+    programs,
+)
 from hexjax.trajectory import OBJECTIVE_NAMES, Margins
 
 CHECKPOINT = "checkpoint.npz"
@@ -75,7 +81,7 @@ GRADIENT_EVALUATIONS = 3.8
 FULL_EVALUATIONS = 21.4
 
 
-@functools.partial(jax.jit, static_argnames=("n_nodes", "steps"))
+@functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "batch_size"))
 def _polish_members(
     model,
     limits,
@@ -89,15 +95,23 @@ def _polish_members(
     spread,
     settings,
     required,
+    count,
     n_nodes,
     steps,
+    batch_size,
 ):
-    """Every row of ``x (k, d)`` polished along its ``weights (k, m)``; see `hexjax.polish`."""
+    """The first ``count`` rows of ``x (k, d)`` polished along their ``weights (k, m)``,
+    ``batch_size`` at a time; see `hexjax.polish`."""
 
     def evaluate(y):
         return trajectory.evaluate_quadrature(model, limits, start, end, n_nodes, y, required)
 
-    return polish.polish(evaluate, x, weights, lower, upper, lowest, spread, settings, steps)
+    return polish.polish(
+        evaluate,
+        *(x, weights, lower, upper, lowest, spread, settings, steps),
+        count=count,
+        batch_size=batch_size,
+    )
 
 
 def _padded(a: np.ndarray, rows: int) -> np.ndarray:
@@ -110,15 +124,16 @@ def _polished(planning: Planning, spec, x, weights, lowest, spread, capacity: in
     (`_polish_members`, objectives normalised by ``lowest`` and ``spread``), at full fidelity.
 
     The rows go through the programs padded to ``capacity`` (the repository's), so that
-    every polish of a planning problem runs the same two programs.
+    every polish of a planning problem runs the same two programs; both cost what the ``k``
+    rows need (the polish ``polish_batch(spec)`` rows at a time), not ``capacity``.
     """
     rows = x.shape[0]
     settings = polish.Settings(spec.polish_learning_rate, **POLISH_SETTINGS)
-    steps, nodes = spec.polish_steps, spec.quadrature_nodes
+    steps, nodes, batch = spec.polish_steps, spec.quadrature_nodes, polish_batch(spec)
     call = programs(planning)
     y, _ = call(
-        f"polish {nodes} {steps}",
-        functools.partial(_polish_members, n_nodes=nodes, steps=steps),
+        f"polish {nodes} {steps} {batch}",
+        functools.partial(_polish_members, n_nodes=nodes, steps=steps, batch_size=batch),
         planning.model,
         planning.limits,
         planning.start,
@@ -131,6 +146,7 @@ def _polished(planning: Planning, spec, x, weights, lowest, spread, capacity: in
         spread,
         settings,
         POLISH_REQUIRED,
+        np.asarray(rows),
     )
     points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
     return tuple(np.asarray(a)[:rows] for a in (y, points.f, points.cv))

@@ -98,6 +98,13 @@ def batch_problems(spec) -> int:
     return spec.batch_problems or (1 if jax.default_backend() == "cpu" else 8)
 
 
+def polish_batch(spec) -> int:
+    """Members the polish descends together: the planner section ``spec``'s
+    ``polish_batch``, or its default for JAX's backend (25 on a CPU, the whole repository
+    on a GPU)."""
+    return spec.polish_batch or (25 if jax.default_backend() == "cpu" else spec.n_repository)
+
+
 def programs(planning: Planning) -> Callable:
     """``call(name, fn, *args) -> fn(*args)`` for ``planning``'s programs: through the
     `hexjax.program_cache` when the compilation cache is on, else directly (``fn`` jitted)."""
