@@ -376,25 +376,25 @@ def compare_fidelities(config, args):
 def gradient_cost(planning, config, n_members=100, steps=20):
     """The polish's two costs in low-fidelity evaluations, per member
     (`hexjax.jobs.plan.GRADIENT_EVALUATIONS` and `FULL_EVALUATIONS`): seconds of one polish
-    gradient (a front's worth vmapped on one device) and of one full-fidelity evaluation (as
-    `hexjax.jobs.plan.exact_front` runs it, on every device) over one low-fidelity evaluation
-    (as the search runs it)."""
+    gradient as the job takes them (`polish_batch` rows at a time on each of the search's
+    devices) and of one full-fidelity evaluation as `hexjax.jobs.plan.exact_front` runs it,
+    each over one low-fidelity evaluation as the search runs it."""
     spec = config.planner
     problem = planning.problem
+    batch = plan_problem.polish_batch(spec)
     x = jax.random.uniform(
         jax.random.key(1),
         (n_members, problem.lower.size),
         minval=problem.lower,
         maxval=problem.upper,
     )
-    evaluate = jax.jit(lambda x: mopso.evaluate(problem, x, batch_size=n_members))
-    f = np.asarray(evaluate(x).f)
+    search, exact = (jitted_evaluation(p) for p in (problem, planning.exact))
+    f = np.asarray(search(x)[0])
     lowest, spread = f.min(axis=0), f.max(axis=0) - f.min(axis=0)
     weights = jax.vmap(polish.chebyshev_weights, (0, None, None))(f, lowest, spread)
     settings = polish.Settings(spec.polish_learning_rate, **plan.POLISH_SETTINGS)
     args = (planning.model, planning.limits, planning.start, planning.end, problem.lower)
     args += (problem.upper, x, weights, lowest, spread, settings, plan.POLISH_REQUIRED)
-    search, exact = (jitted_evaluation(p) for p in (problem, planning.exact))
 
     def repeated(fn):
         def work():
@@ -404,8 +404,14 @@ def gradient_cost(planning, config, n_members=100, steps=20):
         return work
 
     works = {
-        "polish": lambda: plan._polish_members(*args, n_nodes=spec.quadrature_nodes, steps=steps),
-        "evaluations": repeated(evaluate),
+        "polish": lambda: plan._polish_members(
+            *args,
+            n_members,
+            n_nodes=spec.quadrature_nodes,
+            steps=steps,
+            batch_size=batch,
+            n_devices=problem.n_devices,
+        ),
         "search evaluations": repeated(search),
         "full evaluations": repeated(exact),
     }
@@ -418,13 +424,14 @@ def gradient_cost(planning, config, n_members=100, steps=20):
             jax.block_until_ready(work())
             seconds[name].append(time.perf_counter() - t0)
     seconds = {name: np.array(s) for name, s in seconds.items()}
-    gradient = seconds["polish"] / seconds["evaluations"]
+    gradient = seconds["polish"] / seconds["search evaluations"]
     full = seconds["full evaluations"] / seconds["search evaluations"]
     print(
-        f"polish of {n_members} members x {steps} steps against {steps} evaluations of them "
-        f"(one device): one gradient = {np.round(gradient, 2).tolist()} evaluations by round; "
-        f"a full-fidelity evaluation as exact_front runs it = {np.round(full, 1).tolist()} "
-        "low-fidelity evaluations as the search runs them"
+        f"polish of {n_members} members x {steps} steps ({batch} at a time on each of "
+        f"{problem.n_devices} devices) and {steps} full-fidelity evaluations of them as "
+        f"exact_front runs them, against {steps} low-fidelity evaluations of them as the search "
+        f"runs them: one gradient = {np.round(gradient, 2).tolist()} evaluations by round, "
+        f"a full-fidelity evaluation = {np.round(full, 1).tolist()}"
     )
 
 

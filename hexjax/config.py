@@ -241,10 +241,10 @@ class PlannerSpec(Section):
     polish_steps: int = Field(40, ge=1)  # adam steps per front member
     polish_learning_rate: float = Field(0.03, gt=0)  # in decision units (intervals: s)
     polish_gap_fill: bool = True  # then polish rays the front leaves uncovered, to capacity
-    # Members polished together (one vmap), batch after batch, so that a polish of a few
-    # members (a gap fill of a few rays) costs a batch, not the repository. null: 25 on a
-    # CPU (a thesis front polished in batches of 25 took 0.8x the time of one batch of 100),
-    # the whole repository on a GPU.
+    # Members a device polishes together (one vmap), batch after batch, so that a polish of
+    # a few members (a gap fill of a few rays) costs a batch, not the repository. null: 25 on
+    # a CPU (98 members on two devices: 0.96-1.01 s, 1.10-1.20 in batches of 16; 29 rays 0.49
+    # and 0.31 s), the whole repository on a GPU.
     polish_batch: int | None = Field(None, ge=1)
     # Candidates evaluated together (mopso.Problem.batch_size); null: one at a time on a CPU
     # (its intermediates stay in cache), the whole swarm at once on a GPU.

@@ -13,11 +13,10 @@ directions farthest from every member's, and the member nearest each; that membe
 along the ray's weights (`ray_weights`) lands on the front where the ray meets it, a new
 member wherever no other dominates it.
 
-Pure functions of arrays; `polish` descends a front's members a batch at a time, one
-`lax.scan` a batch whose step evaluates its members (vmapped) — traced once, not batched
-after the fact. Written for
-`hexjax.jobs.plan`, independent of the hexapod: ``evaluate`` is any differentiable
-``y (d,) -> (f (m,), cv ())``.
+Pure functions of arrays; `polish` deals a front's members out over devices, each descending
+its share a batch at a time, one `lax.scan` a batch whose step evaluates its members
+(vmapped) — traced once, not batched after the fact. Written for `hexjax.jobs.plan`,
+independent of the hexapod: ``evaluate`` is any differentiable ``y (d,) -> (f (m,), cv ())``.
 """
 
 import itertools
@@ -126,12 +125,15 @@ def polish(
     *,
     count: jax.Array | None = None,
     batch_size: int | None = None,
+    n_devices: int = 1,
 ) -> tuple[jax.Array, jax.Array]:
     """Each member descended along its own Chebyshev scalarisation by adam.
 
     A member's descent does not depend on the others' (adam is elementwise), so the first
-    ``count`` rows go ``batch_size`` at a time, one `jax.lax.scan` a batch, in a loop that
-    stops after the last batch holding one of them: the cost follows ``count``, not ``k``.
+    ``count`` rows are dealt out in turn over ``n_devices`` devices (`hexjax.sharding`), and
+    each device descends its share ``batch_size`` rows at a time, one `jax.lax.scan` a batch,
+    in a loop that stops after its last batch holding one of them: the cost follows
+    ``count``, not ``k``.
 
     Args:
       evaluate: ``y (d,) -> (f (m,), cv ())``, differentiable (objectives minimised, cv >= 0).
@@ -144,7 +146,8 @@ def polish(
       steps: gradient steps (static).
       count: () int, the rows descended (the first ``count``; default all ``k``); the
         others are returned as they are, with +inf.
-      batch_size: rows descended together (static; default all ``k`` at once).
+      batch_size: rows a device descends together (static; default its whole share).
+      n_devices: the first ``n_devices`` of `jax.devices()` share the rows (static).
 
     Returns:
       ``(y (k, d), g (k,))``: each member's iterate (its start included) of least
@@ -179,21 +182,30 @@ def polish(
         return best, best_g
 
     k = x.shape[0]
-    batch_size = batch_size or k
     count = k if count is None else count
-    rows = sharding.padded_length(k, batch_size)
-    x_rows, weight_rows = sharding.pad((x, weights), rows)
+    batch_size = batch_size or -(-k // n_devices)
+    rows = sharding.padded_length(k, batch_size * n_devices)
+    # Row i goes to device i mod n_devices: device j's block holds rows j, j + n_devices, …
+    deal = np.arange(rows).reshape(-1, n_devices).T.reshape(-1)
 
-    def one_batch(i, results):
-        start = i * batch_size
-        batch = (jax.lax.dynamic_slice_in_dim(a, start, batch_size) for a in (x_rows, weight_rows))
-        return jax.tree.map(
-            lambda whole, part: jax.lax.dynamic_update_slice_in_dim(whole, part, start, 0),
-            results,
-            descend(*batch),
-        )
+    def on_each_device(x, weights, row):
+        def one_batch(i, results):
+            start = i * batch_size
+            batch = (jax.lax.dynamic_slice_in_dim(a, start, batch_size) for a in (x, weights))
+            return jax.tree.map(
+                lambda whole, part: jax.lax.dynamic_update_slice_in_dim(whole, part, start, 0),
+                results,
+                descend(*batch),
+            )
 
-    untouched = (x_rows, jnp.full((rows,), jnp.inf, x.dtype))
-    y, g = jax.lax.fori_loop(0, -(-count // batch_size), one_batch, untouched)
-    descended = jnp.arange(k) < count  # not the rest of the last batch
-    return jnp.where(descended[:, None], y[:k], x), jnp.where(descended, g[:k], jnp.inf)
+        mine = jnp.sum(row < count)  # the block's first rows: its rows ascend
+        untouched = (x, jnp.full(x.shape[:1], jnp.inf, x.dtype))
+        return jax.lax.fori_loop(0, -(-mine // batch_size), one_batch, untouched)
+
+    grid = sharding.mesh(n_devices)
+    y, g = sharding.map_blocks(on_each_device, grid)(
+        *(a[deal] for a in sharding.pad((x, weights), rows)), jnp.asarray(deal)
+    )
+    y, g = y[np.argsort(deal)][:k], g[np.argsort(deal)][:k]
+    descended = jnp.arange(k) < count  # not the rest of a device's last batch
+    return jnp.where(descended[:, None], y, x), jnp.where(descended, g, jnp.inf)

@@ -2,6 +2,9 @@
 feasible, and one aimed along a gap's ray lands where the ray meets the front, on a problem
 whose front is known."""
 
+import functools
+import itertools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -82,18 +85,18 @@ def test_a_member_polished_along_a_ray_lands_where_the_ray_meets_the_front():
     assert g[0] < start
 
 
-def test_members_polished_in_batches_equal_one_batch_and_the_rest_stay_as_they_are():
+def test_members_polished_in_batches_over_devices_equal_one_batch_and_the_rest_stay():
     x = jnp.asarray(np.random.default_rng(1).uniform([0.1, 0.2], [0.7, 0.9], (16, 2)))
     f, whole, whole_g = polish_all(x)
     weights = jax.vmap(polish.chebyshev_weights, (0, None, None))(f, LOWEST, SPREAD)
 
-    @jax.jit
-    def in_batches(count):
+    @functools.partial(jax.jit, static_argnames="n_devices")
+    def in_batches(count, n_devices):
         args = (x, weights, LOWER, UPPER, LOWEST, SPREAD, SETTINGS, 60)
-        return polish.polish(two_discs, *args, count=count, batch_size=3)
+        return polish.polish(two_discs, *args, count=count, batch_size=3, n_devices=n_devices)
 
-    for count in (16, 7, 1):
-        y, g = (np.asarray(a) for a in in_batches(count))
+    for count, n_devices in itertools.product((16, 7, 1), (1, 2)):
+        y, g = (np.asarray(a) for a in in_batches(count, n_devices))
         # the same descent; a batch of 3 may round otherwise than one of 16 (vector widths)
         assert_allclose(y[:count], np.asarray(whole)[:count], rtol=1e-13, atol=1e-15)
         assert_allclose(g[:count], np.asarray(whole_g)[:count], rtol=1e-13)

@@ -73,15 +73,16 @@ def exact_front(planning: Planning, front: mopso.Result) -> mopso.Result:
 # (`benchmarks/bench_fidelity.py --interval 0.05 0.25`); the pose margins agreed.
 POLISH_REQUIRED = Margins(0.0, 0.0, 0.0, 0.0, 0.0, 0.05, 0.05, 0.05)
 POLISH_SETTINGS = dict(penalty=100.0, temperature=0.01)  # ρ on the violation, smooth max's T
-# The polish's cost in low-fidelity evaluations, each rounded up from the median of
-# `benchmarks/bench_plan.py --gradient-cost` on the 2-core CPU (2026-12-17, six rounds): one
-# gradient (a front's worth vmapped on one device: 3.00–4.56, median 3.80) and one
-# full-fidelity evaluation of its result (as `exact_front` runs it: 15.5–24.0, median 21.35).
-GRADIENT_EVALUATIONS = 3.8
-FULL_EVALUATIONS = 21.4
+# The polish's cost in low-fidelity evaluations as the search runs them, each rounded up from
+# the median of `benchmarks/bench_plan.py --gradient-cost` on the 2-core CPU (2026-12-17, six
+# rounds): one gradient (as the job takes them, `polish_batch` rows at a time on each device:
+# 3.67–4.63, median 4.03) and one full-fidelity evaluation of its result (as `exact_front`
+# runs it: 17.8–22.9, median 20.4).
+GRADIENT_EVALUATIONS = 4.1
+FULL_EVALUATIONS = 20.4
 
 
-@functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "batch_size"))
+@functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "batch_size", "n_devices"))
 def _polish_members(
     model,
     limits,
@@ -99,9 +100,10 @@ def _polish_members(
     n_nodes,
     steps,
     batch_size,
+    n_devices,
 ):
     """The first ``count`` rows of ``x (k, d)`` polished along their ``weights (k, m)``,
-    ``batch_size`` at a time; see `hexjax.polish`."""
+    ``batch_size`` at a time on each of ``n_devices``; see `hexjax.polish`."""
 
     def evaluate(y):
         return trajectory.evaluate_quadrature(model, limits, start, end, n_nodes, y, required)
@@ -111,6 +113,7 @@ def _polish_members(
         *(x, weights, lower, upper, lowest, spread, settings, steps),
         count=count,
         batch_size=batch_size,
+        n_devices=n_devices,
     )
 
 
@@ -125,15 +128,19 @@ def _polished(planning: Planning, spec, x, weights, lowest, spread, capacity: in
 
     The rows go through the programs padded to ``capacity`` (the repository's), so that
     every polish of a planning problem runs the same two programs; both cost what the ``k``
-    rows need (the polish ``polish_batch(spec)`` rows at a time), not ``capacity``.
+    rows need, not ``capacity``. The polish deals them out over the devices the search
+    evaluates on, each descending ``polish_batch(spec)`` rows at a time.
     """
     rows = x.shape[0]
     settings = polish.Settings(spec.polish_learning_rate, **POLISH_SETTINGS)
     steps, nodes, batch = spec.polish_steps, spec.quadrature_nodes, polish_batch(spec)
+    devices = planning.problem.n_devices  # as the search evaluates
     call = programs(planning)
     y, _ = call(
-        f"polish {nodes} {steps} {batch}",
-        functools.partial(_polish_members, n_nodes=nodes, steps=steps, batch_size=batch),
+        f"polish {nodes} {steps} {batch} {devices}",
+        functools.partial(
+            _polish_members, n_nodes=nodes, steps=steps, batch_size=batch, n_devices=devices
+        ),
         planning.model,
         planning.limits,
         planning.start,
