@@ -246,8 +246,9 @@ class PlannerSpec(Section):
     # a CPU (98 members on two devices: 0.96-1.01 s, 1.10-1.20 in batches of 16; 29 rays 0.49
     # and 0.31 s), the whole repository on a GPU.
     polish_batch: int | None = Field(None, ge=1)
-    # Candidates evaluated together (mopso.Problem.batch_size); null: one at a time on a CPU
-    # (its intermediates stay in cache), the whole swarm at once on a GPU.
+    # Candidates evaluated together (mopso.Problem.batch_size). null: on a CPU one at a time
+    # at full fidelity (its intermediates stay in cache) and 4 by quadrature (a thesis-size
+    # search 2.56-2.63 s against 3.37-3.63 s one at a time); the whole swarm on a GPU.
     evaluation_batch: int | None = Field(None, ge=1)
     check_step: float = quantity("time", 1e-3, gt=0)  # re-check step of the pick (Table 5-2)
     weights: tuple[NonNegative, NonNegative, NonNegative] = (1.0, 1.0, 1.0)  # pick (t, L, τ)

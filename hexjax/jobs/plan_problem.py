@@ -81,15 +81,29 @@ def planning_problem(config: Config) -> Planning:
     limits = convert.motion_limits(config)
     lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
     args = (model, limits, jnp.asarray(start), jnp.asarray(end), spec.n_samples, lower, upper)
-    batch_size = spec.evaluation_batch or (1 if jax.default_backend() == "cpu" else None)
-    batch = dict(batch_size=batch_size, n_devices=jax.device_count())
+    n_devices = jax.device_count()
     nodes = spec.quadrature_nodes if spec.fidelity == "low" else None
-    exact = trajectory.problem(*args, **batch)
-    problem = exact if nodes is None else trajectory.problem(*args, **batch, quadrature_nodes=nodes)
+    exact = trajectory.problem(*args, batch_size=_evaluation_batch(spec, None), n_devices=n_devices)
+    problem = exact
+    if nodes is not None:
+        batch_size = _evaluation_batch(spec, nodes)
+        problem = trajectory.problem(
+            *args, batch_size=batch_size, n_devices=n_devices, quadrature_nodes=nodes
+        )
     # The model, limits and poses are the problems' data (arguments), not constants: one
     # exported program serves every problem of these sizes, whatever its target or model.
-    key = program_cache.digest(spec.n_samples, lower, upper, batch, nodes)
+    batches = (exact.batch_size, problem.batch_size, n_devices)
+    key = program_cache.digest(spec.n_samples, lower, upper, batches, nodes)
     return Planning(problem, exact, model, limits, start, end, key)
+
+
+def _evaluation_batch(spec, quadrature_nodes: int | None) -> int | None:
+    """Candidates evaluated together at full fidelity (``quadrature_nodes`` None) or by
+    quadrature: the planner section ``spec``'s ``evaluation_batch``, or its default for JAX's
+    backend (on a CPU 1 at full fidelity and 4 by quadrature, on a GPU the whole swarm)."""
+    if spec.evaluation_batch or jax.default_backend() != "cpu":
+        return spec.evaluation_batch
+    return 1 if quadrature_nodes is None else 4
 
 
 def batch_problems(spec) -> int:
