@@ -1,21 +1,29 @@
-"""Traced programs kept on disk, so that a repeated job neither traces nor lowers them.
+"""Compiled programs kept on disk: a repeated job neither traces, lowers nor compiles them.
 
 JAX's persistent compilation cache (`hexjax.compilation_cache`) skips XLA's compilation of a
-program seen before, but every process still traces the Python function to a jaxpr and
-lowers it to StableHLO first: for the planner's programs, whose evaluation holds thousands
-of operations, that is 2–8 s a program on a 2-core CPU, most of a warm run's fixed cost.
-A `ProgramCache` exports each program once (`jax.export`, flat arrays in and out) and later
-processes deserialize it; XLA then finds the compiled program in the compilation cache.
+program seen before, but every process still traces the Python function to a jaxpr, lowers
+it to StableHLO and hashes that for the cache's key first: for the planner's programs, whose
+evaluation holds thousands of operations, that is 2–8 s a program on a 2-core CPU. A
+`ProgramCache` keeps each program's executable (`jax.experimental.serialize_executable`;
+flat arrays in and out) and, under the program's name, which executable it is; later
+processes load and call it. (Loading an exported program instead, `jax.export`, still lowered
+its call and looked it up in the compilation cache: a warm thesis-size `hexjax plan` took
+12.4–12.8 s that way, 11.6–11.9 s loading executables; 2-core CPU, 2026-12-17.)
 
 A program is named by the caller's key (everything its function closes over, or holds as
 static arguments, that is not in the arrays passed to it), the shapes and dtypes of those
-arrays, the device count, the JAX version and a digest of hexjax's source, so a change of any
-of them exports a new program. Entries are written atomically; a missing or unreadable one
-is exported again.
+arrays, what its executable is built for (the devices' count, kind and platform version, the
+machine type of `hexjax.compilation_cache.machine_key`, the JAX version, ``XLA_FLAGS``,
+float64 on or off) and a digest of hexjax's source. A name not kept is traced and lowered;
+the executable is keyed by a digest of the lowered program, so a new name whose program did
+not change (an edit elsewhere in hexjax) loads the kept executable instead of compiling.
+Entries are written atomically; a missing or unreadable one is made again.
 """
 
+import contextlib
 import functools
 import hashlib
+import os
 import pickle
 import re
 from collections.abc import Callable
@@ -24,7 +32,9 @@ from typing import Any
 
 import jax
 import numpy as np
-from jax import export
+from jax.experimental import serialize_executable
+
+from hexjax import compilation_cache
 
 __all__ = ["ProgramCache", "default", "digest"]
 
@@ -39,6 +49,22 @@ def _source_digest() -> str:
         sha.update(path.relative_to(_PACKAGE).as_posix().encode())
         sha.update(path.read_bytes())
     return sha.hexdigest()
+
+
+@functools.cache
+def _build() -> tuple:
+    """What an executable is built for besides its program: devices, machine, XLA and its
+    options (all fixed once JAX's backend is up)."""
+    device = jax.devices()[0]
+    return (
+        jax.__version__,
+        jax.device_count(),
+        device.device_kind,
+        device.client.platform_version,
+        compilation_cache.machine_key(),
+        os.environ.get("XLA_FLAGS", ""),
+        bool(jax.config.jax_enable_x64),
+    )
 
 
 def _structure(treedef) -> str:
@@ -75,14 +101,14 @@ def _cache_in(directory: str) -> "ProgramCache":
 
 
 class ProgramCache:
-    """Exported programs in ``directory``, called in place of tracing their functions."""
+    """Compiled programs in ``directory``, called in place of tracing their functions."""
 
     def __init__(self, directory: str | Path):
         self.directory = Path(directory)
         self._programs: dict[str, Callable] = {}
 
     def __call__(self, key: str, fn: Callable, *args):
-        """``fn(*args)``, by the program exported under ``key`` for these arguments' shapes.
+        """``fn(*args)``, by the program compiled under ``key`` for these arguments' shapes.
 
         Args:
           key: names everything ``fn`` depends on besides ``args``, e.g. a `digest` of the
@@ -94,53 +120,94 @@ class ProgramCache:
         """
         leaves, treedef = jax.tree.flatten(args)
         avals = [(np.shape(x), str(jax.numpy.result_type(x))) for x in leaves]
-        name = digest(
-            key,
-            _structure(treedef),
-            repr(avals),
-            jax.__version__,
-            jax.device_count(),
-            _source_digest(),
-        )
+        name = digest(key, _structure(treedef), repr(avals), _build(), _source_digest())
         program = self._programs.get(name)
         if program is None:
-            program = self._programs[name] = self._load(name) or self._export(
+            program = self._programs[name] = self._load(name) or self._compile(
                 name, fn, treedef, leaves
             )
         return program(*leaves)
 
     def _load(self, name: str) -> Callable | None:
+        """The program named ``name``, from its entry and its executable; None if either is
+        missing or unreadable."""
         try:
-            blob = (self.directory / f"{name}.bin").read_bytes()
-            exported, out_tree = pickle.loads(blob)
-            exported = export.deserialize(bytearray(exported))
-        except (OSError, ValueError, pickle.UnpicklingError, EOFError):
+            program, out_tree = pickle.loads((self.directory / f"{name}.bin").read_bytes())
+            return _caller(self._executable(program), out_tree)
+        except _UNREADABLE:
             return None
-        return _caller(exported, out_tree)
 
-    def _export(self, name: str, fn: Callable, treedef, leaves) -> Callable:
+    def _executable(self, program: str) -> jax.stages.Compiled:
+        """The executable of the lowered program of digest ``program``, loaded.
+
+        Raises:
+          OSError, ValueError, IndexError, pickle.UnpicklingError, EOFError: it is missing
+            or unreadable.
+        """
+        blob = (self.directory / f"{program}.exe").read_bytes()
+        executable, in_tree, out_tree, device_ids = pickle.loads(blob)
+        devices = [jax.devices()[i] for i in device_ids]
+        return serialize_executable.deserialize_and_load(
+            executable, in_tree, out_tree, execution_devices=devices
+        )
+
+    def _compile(self, name: str, fn: Callable, treedef, leaves) -> Callable:
+        """Traces and lowers ``fn``; loads the executable of the same lowered program if one
+        is kept (a program whose name changed, not its code), else compiles and keeps it."""
         out_trees = []
 
-        def flat(*leaves):
+        def program(*leaves):
             leaves_out, out_tree = jax.tree.flatten(fn(*jax.tree.unflatten(treedef, leaves)))
             out_trees.append(out_tree)
             return leaves_out
 
-        exported = export.export(jax.jit(flat))(*leaves)
-        self.directory.mkdir(parents=True, exist_ok=True)
-        partial = self.directory / f"{name}.partial"
-        partial.write_bytes(pickle.dumps((exported.serialize(), out_trees[0])))
-        partial.replace(self.directory / f"{name}.bin")
-        return _caller(exported, out_trees[0])
+        lowered = jax.jit(program, keep_unused=True).lower(*leaves)  # called with every leaf
+        code = hashlib.sha256(lowered.as_text().encode()).hexdigest()
+        try:
+            compiled = self._executable(code)
+        except _UNREADABLE:
+            # Not through JAX's cache: an executable loaded from it serializes without its
+            # machine code (jaxlib 0.9: "Function … not found" when the copy runs).
+            with _not_in_compilation_cache():
+                compiled = lowered.compile()
+            device_ids = [d.id for d in compiled.runtime_executable().local_devices()]
+            _write(
+                self.directory / f"{code}.exe",
+                (*serialize_executable.serialize(compiled), device_ids),
+            )
+        _write(self.directory / f"{name}.bin", (code, out_trees[0]))
+        return _caller(compiled, out_trees[0])
 
 
-def _caller(exported: export.Exported, out_tree) -> Callable:
-    """A jitted call of an exported program, on its device count, with pytree outputs."""
-    mesh = jax.sharding.Mesh(np.asarray(jax.devices()[: exported.nr_devices]), ("devices",))
-    replicated = jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec())
-    call = jax.jit(
-        exported.call,
-        in_shardings=(replicated,) * len(exported.in_avals),
-        out_shardings=replicated,
+_UNREADABLE = (OSError, ValueError, IndexError, pickle.UnpicklingError, EOFError)
+
+
+def _write(path: Path, entry: Any) -> None:
+    """``entry`` pickled into ``path`` atomically."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_suffix(".partial")
+    partial.write_bytes(pickle.dumps(entry))
+    partial.replace(path)
+
+
+@contextlib.contextmanager
+def _not_in_compilation_cache():
+    """JAX's persistent compilation cache neither read nor written within the block (a
+    compile-time threshold above any compile keeps it from writing; what it never holds it
+    cannot read), the threshold restored after it."""
+    option = "jax_persistent_cache_min_compile_time_secs"
+    threshold = getattr(jax.config, option)
+    jax.config.update(option, float("inf"))
+    try:
+        yield
+    finally:
+        jax.config.update(option, threshold)
+
+
+def _caller(compiled: jax.stages.Compiled, out_tree) -> Callable:
+    """The compiled program's call, on its inputs placed as it was compiled for, with pytree
+    outputs."""
+    (placement, _) = compiled.input_shardings
+    return lambda *leaves: jax.tree.unflatten(
+        out_tree, compiled(*jax.device_put(leaves, placement))
     )
-    return lambda *leaves: jax.tree.unflatten(out_tree, call(*leaves))

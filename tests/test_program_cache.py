@@ -1,6 +1,7 @@
-"""Exported programs on disk (`hexjax.program_cache`): loaded in place of tracing, keyed by
-what they depend on, rebuilt when unreadable."""
+"""Compiled programs on disk (`hexjax.program_cache`): loaded in place of tracing, keyed by
+what they depend on and what they were built for, rebuilt when unreadable."""
 
+import os
 from typing import NamedTuple
 
 import jax
@@ -28,9 +29,9 @@ def test_a_second_cache_loads_the_program_without_tracing(tmp_path, monkeypatch)
     assert len(list(tmp_path.glob("*.bin"))) == 1, "one program written"
 
     def no_tracing(*args, **kwargs):
-        raise AssertionError("exported again")
+        raise AssertionError("compiled again")
 
-    monkeypatch.setattr(program_cache.export, "export", no_tracing)
+    monkeypatch.setattr(program_cache.ProgramCache, "_compile", no_tracing)
     again = program_cache.ProgramCache(tmp_path)("pair", lambda *a: no_tracing(), x, scale)
     for got, want in zip(again, first, strict=True):
         assert_array_equal(got, want)
@@ -50,7 +51,47 @@ def test_shapes_keys_and_static_fields_name_distinct_programs(tmp_path):
     assert program_cache.digest(np.zeros(2)) != program_cache.digest(np.ones(2)), "values"
 
 
-def test_an_unreadable_entry_is_exported_again(tmp_path):
+def test_a_program_built_for_other_devices_or_xla_options_is_another(tmp_path, monkeypatch):
+    x, scale = jnp.ones(3), {"by": jnp.asarray(1.0)}
+    program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
+    built = program_cache._build()
+    assert jax.device_count() in built and built[-2] == os.environ.get("XLA_FLAGS", "")
+    for i in (1, 5):  # the device count, the XLA options
+        other = tuple(f"{part} other" if j == i else part for j, part in enumerate(built))
+        monkeypatch.setattr(program_cache, "_build", lambda other=other: other)
+        program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
+    assert len(list(tmp_path.glob("*.bin"))) == 3
+
+
+def test_a_lost_executable_is_compiled_again_and_its_copy_runs(tmp_path):
+    # Compiled again while JAX's compilation cache is on (conftest): had the first compile gone
+    # into it, the second would load it from there, and a copy of a loaded executable lacks
+    # its machine code ("Function ... not found" when it runs).
+    x, scale = jnp.ones(3), {"by": jnp.asarray(4.0)}
+    program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
+    (executable,) = tmp_path.glob("*.exe")
+    executable.unlink()
+    program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
+    assert executable.exists(), "kept again"
+    result = program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
+    assert_array_equal(result.scaled, np.full(3, 4.0))
+
+
+def test_a_new_name_for_an_unchanged_program_loads_its_executable(tmp_path, monkeypatch):
+    x, scale = jnp.ones(3), {"by": jnp.asarray(5.0)}
+    program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
+    monkeypatch.setattr(program_cache, "_source_digest", lambda: "hexjax edited elsewhere")
+
+    def no_compiling(*args, **kwargs):
+        raise AssertionError("compiled again")
+
+    monkeypatch.setattr(jax.stages.Lowered, "compile", no_compiling)
+    result = program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
+    assert_array_equal(result.scaled, np.full(3, 5.0))
+    assert len(list(tmp_path.glob("*.bin"))) == 2 and len(list(tmp_path.glob("*.exe"))) == 1
+
+
+def test_an_unreadable_entry_is_made_again(tmp_path):
     x, scale = jnp.ones(3), {"by": jnp.asarray(3.0)}
     program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
     (entry,) = tmp_path.glob("*.bin")
@@ -69,7 +110,7 @@ def test_a_sharded_program_runs_on_its_devices(tmp_path, n_devices):
         return jax.shard_map(lambda a: a * 2.0, mesh=mesh, in_specs=spec, out_specs=spec)(x)
 
     x = jnp.arange(4.0)
-    for _ in range(2):  # exported, then loaded
+    for _ in range(2):  # compiled, then loaded
         result = program_cache.ProgramCache(tmp_path)("sharded", sharded, x)
         assert_array_equal(result, np.arange(4.0) * 2.0)
 
