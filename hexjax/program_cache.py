@@ -89,10 +89,13 @@ def digest(*parts: Any) -> str:
 
 def default() -> "ProgramCache | None":
     """The cache beside JAX's persistent compilation cache (``<its directory>/programs``), or
-    None when that is off (`hexjax.compilation_cache.cache_compilations` turns it on); one
+    None when that is off (`hexjax.compilation_cache.cache_compilations` turns it on) or the
+    devices span several processes (an executable is kept for this process's devices); one
     object per directory, so that its loaded programs are reused."""
     directory = jax.config.jax_compilation_cache_dir
-    return None if directory is None else _cache_in(str(Path(directory) / "programs"))
+    if directory is None or jax.process_count() > 1:
+        return None
+    return _cache_in(str(Path(directory) / "programs"))
 
 
 @functools.cache
@@ -141,12 +144,13 @@ class ProgramCache:
         """The executable of the lowered program of digest ``program``, loaded.
 
         Raises:
-          OSError, ValueError, IndexError, pickle.UnpicklingError, EOFError: it is missing
+          OSError, ValueError, KeyError, pickle.UnpicklingError, EOFError: it is missing
             or unreadable.
         """
         blob = (self.directory / f"{program}.exe").read_bytes()
         executable, in_tree, out_tree, device_ids = pickle.loads(blob)
-        devices = [jax.devices()[i] for i in device_ids]
+        by_id = {device.id: device for device in jax.devices()}
+        devices = [by_id[i] for i in device_ids]
         return serialize_executable.deserialize_and_load(
             executable, in_tree, out_tree, execution_devices=devices
         )
@@ -166,10 +170,12 @@ class ProgramCache:
         try:
             compiled = self._executable(code)
         except _UNREADABLE:
-            # Not through JAX's cache: an executable loaded from it serializes without its
-            # machine code (jaxlib 0.9: "Function … not found" when the copy runs).
-            with _not_in_compilation_cache():
+            # Kept only if compiled here: a copy of an executable loaded from JAX's cache
+            # lacks its machine code (jaxlib 0.9: "Function … not found" when it runs).
+            with _not_in_compilation_cache(), _compilation_cache_hits() as hits:
                 compiled = lowered.compile()
+            if hits:
+                return _caller(compiled, out_trees[0])
             device_ids = [d.id for d in compiled.runtime_executable().local_devices()]
             _write(
                 self.directory / f"{code}.exe",
@@ -179,7 +185,7 @@ class ProgramCache:
         return _caller(compiled, out_trees[0])
 
 
-_UNREADABLE = (OSError, ValueError, IndexError, pickle.UnpicklingError, EOFError)
+_UNREADABLE = (OSError, ValueError, KeyError, pickle.UnpicklingError, EOFError)
 
 
 def _write(path: Path, entry: Any) -> None:
@@ -192,9 +198,9 @@ def _write(path: Path, entry: Any) -> None:
 
 @contextlib.contextmanager
 def _not_in_compilation_cache():
-    """JAX's persistent compilation cache neither read nor written within the block (a
-    compile-time threshold above any compile keeps it from writing; what it never holds it
-    cannot read), the threshold restored after it."""
+    """JAX's persistent compilation cache not written within the block (a compile-time
+    threshold above any compile), so that it never holds the programs kept here; the
+    threshold restored after it."""
     option = "jax_persistent_cache_min_compile_time_secs"
     threshold = getattr(jax.config, option)
     jax.config.update(option, float("inf"))
@@ -202,6 +208,22 @@ def _not_in_compilation_cache():
         yield
     finally:
         jax.config.update(option, threshold)
+
+
+@contextlib.contextmanager
+def _compilation_cache_hits():
+    """The hits of JAX's persistent compilation cache within the block, a list."""
+    hits = []
+
+    def listen(event: str, **_) -> None:
+        if event == "/jax/compilation_cache/cache_hits":
+            hits.append(event)
+
+    jax.monitoring.register_event_listener(listen)
+    try:
+        yield hits
+    finally:
+        jax.monitoring.unregister_event_listener(listen)
 
 
 def _caller(compiled: jax.stages.Compiled, out_tree) -> Callable:

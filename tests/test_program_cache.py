@@ -1,6 +1,7 @@
 """Compiled programs on disk (`hexjax.program_cache`): loaded in place of tracing, keyed by
 what they depend on and what they were built for, rebuilt when unreadable."""
 
+import contextlib
 import os
 from typing import NamedTuple
 
@@ -75,6 +76,18 @@ def test_a_lost_executable_is_compiled_again_and_its_copy_runs(tmp_path):
     assert executable.exists(), "kept again"
     result = program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
     assert_array_equal(result.scaled, np.full(3, 4.0))
+
+
+def test_an_executable_from_jaxs_cache_is_used_but_not_kept(tmp_path, monkeypatch):
+    monkeypatch.setattr(program_cache, "_not_in_compilation_cache", contextlib.nullcontext)
+    x, scale = jnp.ones(7), {"by": jnp.asarray(6.0)}  # a shape of this test's own
+    program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)  # now in JAX's cache
+    for entry in tmp_path.iterdir():
+        entry.unlink()
+    for _ in range(2):
+        result = program_cache.ProgramCache(tmp_path)("pair", pair, x, scale)
+        assert_array_equal(result.scaled, np.full(7, 6.0))
+        assert not list(tmp_path.glob("*.exe")), "a copy of a loaded executable lacks its code"
 
 
 def test_a_new_name_for_an_unchanged_program_loads_its_executable(tmp_path, monkeypatch):

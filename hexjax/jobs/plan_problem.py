@@ -121,7 +121,8 @@ def polish_batch(spec) -> int:
 
 def programs(planning: Planning) -> Callable:
     """``call(name, fn, *args) -> fn(*args)`` for ``planning``'s programs: through the
-    `hexjax.program_cache` when the compilation cache is on, else directly (``fn`` jitted)."""
+    `hexjax.program_cache` where it serves (`hexjax.program_cache.default`), else directly
+    (``fn`` jitted)."""
     cache = program_cache.default()
     if cache is None:
         return lambda name, fn, *args: fn(*args)
