@@ -185,22 +185,12 @@ def polish(
     count = k if count is None else count
     batch_size = batch_size or -(-k // n_devices)
     rows = sharding.padded_length(k, batch_size * n_devices)
-    # Row i goes to device i mod n_devices: device j's block holds rows j, j + n_devices, …
-    deal = np.arange(rows).reshape(-1, n_devices).T.reshape(-1)
+    deal = sharding.dealt(rows, n_devices)
 
     def on_each_device(x, weights, row):
-        def one_batch(i, results):
-            start = i * batch_size
-            batch = (jax.lax.dynamic_slice_in_dim(a, start, batch_size) for a in (x, weights))
-            return jax.tree.map(
-                lambda whole, part: jax.lax.dynamic_update_slice_in_dim(whole, part, start, 0),
-                results,
-                descend(*batch),
-            )
-
         mine = jnp.sum(row < count)  # the block's first rows: its rows ascend
         untouched = (x, jnp.full(x.shape[:1], jnp.inf, x.dtype))
-        return jax.lax.fori_loop(0, -(-mine // batch_size), one_batch, untouched)
+        return sharding.batch_loop(descend, (x, weights), mine, batch_size, untouched)
 
     grid = sharding.mesh(n_devices)
     y, g = sharding.map_blocks(on_each_device, grid)(

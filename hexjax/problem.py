@@ -87,23 +87,12 @@ def _evaluate_front(
     """
     f_shape, cv_shape = jax.eval_shape(evaluate_one, *jax.tree.map(lambda a: a[0], rows))
     n_rows = active.shape[0]
-
-    def one_batch(i, results):
-        f, cv = results
-        start = i * batch_size
-        batch = jax.tree.map(lambda a: jax.lax.dynamic_slice_in_dim(a, start, batch_size), rows)
-        f_batch, cv_batch = jax.vmap(evaluate_one)(*batch)
-        return (
-            jax.lax.dynamic_update_slice_in_dim(f, f_batch, start, 0),
-            jax.lax.dynamic_update_slice_in_dim(cv, cv_batch, start, 0),
-        )
-
     unevaluated = (
         jnp.full((n_rows,) + f_shape.shape, jnp.inf, f_shape.dtype),
         jnp.full((n_rows,), jnp.inf, cv_shape.dtype),
     )
-    n_active = -(-jnp.sum(active, dtype=jnp.int32) // batch_size)
-    return jax.lax.fori_loop(0, n_active, one_batch, unevaluated)
+    n_active = jnp.sum(active, dtype=jnp.int32)
+    return sharding.batch_loop(jax.vmap(evaluate_one), rows, n_active, batch_size, unevaluated)
 
 
 def _evaluate_problems(
@@ -124,7 +113,7 @@ def _evaluate_problems(
     order = jnp.argsort(~on, stable=True)
     # Sorted row i goes to device i mod n_devices (an even share each): device j's block of
     # the layout holds sorted rows j, j + n_devices, …
-    deal = np.arange(n_rows).reshape(-1, n_devices).T.reshape(-1)
+    deal = sharding.dealt(n_rows, n_devices)
     layout = sharding.pad(order, n_rows)[deal]
     on_layout = jnp.pad(on[order], (0, n_rows - on.shape[0]))[deal]
 

@@ -11,7 +11,8 @@ the whole result from `fetch`).
 
 `map_blocks` is `jax.shard_map` over the mesh's one axis: the blocks are independent (no
 collectives), so a row's result does not depend on the device count, only on the program
-each device runs on its block.
+each device runs on its block. `dealt` deals rows out over the blocks in turn (an even share
+of the first rows each), and `batch_loop` runs a block in batches up to its last live row.
 """
 
 from collections.abc import Callable
@@ -23,7 +24,18 @@ import numpy as np
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
-__all__ = ["AXIS", "fetch", "join", "map_blocks", "mesh", "pad", "padded_length", "put"]
+__all__ = [
+    "AXIS",
+    "batch_loop",
+    "dealt",
+    "fetch",
+    "join",
+    "map_blocks",
+    "mesh",
+    "pad",
+    "padded_length",
+    "put",
+]
 
 AXIS = "batch"  # the mesh's one axis
 
@@ -72,6 +84,35 @@ def pad(tree: Any, length: int) -> Any:
         return jnp.pad(leaf, [(0, length - leaf.shape[0])] + [(0, 0)] * (leaf.ndim - 1), "edge")
 
     return jax.tree.map(one, tree)
+
+
+def dealt(n_rows: int, n_devices: int) -> np.ndarray:
+    """(n_rows,) rows dealt out in turn over ``n_devices`` equal blocks: block j holds rows j,
+    j + n_devices, …; position p of the layout holds row ``dealt[p]``, and row r sits at
+    ``np.argsort(dealt)[r]``. ``n_rows`` is a multiple of ``n_devices`` (`padded_length`)."""
+    return np.arange(n_rows).reshape(-1, n_devices).T.reshape(-1)
+
+
+def batch_loop(fn: Callable, rows: tuple, count: jax.Array, batch_size: int, results: Any) -> Any:
+    """``results`` with the rows of each batch up to the one holding row ``count`` − 1 set to
+    ``fn`` of that batch.
+
+    The batches are ``batch_size`` rows of ``rows`` (a tuple of pytrees whose leaves share
+    the leading axis, a multiple of ``batch_size`` long), ``fn(*batch)`` gives a pytree like ``results``'s with ``batch_size``
+    rows; a loop over them stops after the last batch holding one of the first ``count``
+    rows (a traced count: one program serves every count), the later rows keep ``results``.
+    """
+
+    def one_batch(i, results):
+        start = i * batch_size
+        batch = jax.tree.map(lambda a: jax.lax.dynamic_slice_in_dim(a, start, batch_size), rows)
+        return jax.tree.map(
+            lambda whole, part: jax.lax.dynamic_update_slice_in_dim(whole, part, start, 0),
+            results,
+            fn(*batch),
+        )
+
+    return jax.lax.fori_loop(0, -(-count // batch_size), one_batch, results)
 
 
 def map_blocks(fn: Callable, grid: Mesh, n_batched: int | None = None) -> Callable:

@@ -50,6 +50,19 @@ def test_blocks_over_devices_give_the_rows_of_one_program(n_devices):
     assert_array_equal(sharding.fetch(got), np.sum(np.asarray(rows), axis=1) * 3.0)
 
 
+def test_rows_dealt_in_turn_and_batches_run_up_to_the_last_live_row():
+    deal = sharding.dealt(6, 2)
+    assert_array_equal(deal, [0, 2, 4, 1, 3, 5]), "block j holds rows j, j + 2, ..."
+    assert_array_equal(deal[np.argsort(deal)], np.arange(6)), "argsort finds a row's position"
+    rows = (jnp.arange(9.0),)
+    for count, touched in ((0, 0), (1, 3), (3, 3), (4, 6), (9, 9)):
+        out = jax.jit(sharding.batch_loop, static_argnums=(0, 3))(
+            lambda a: a * 10, rows, count, 3, jnp.full(9, -1.0)
+        )
+        want = np.where(np.arange(9) < touched, np.arange(9.0) * 10, -1.0)
+        assert_array_equal(out, want), f"count {count}: batches of 3 up to row {touched}"
+
+
 def test_too_many_devices_is_refused():
     with pytest.raises(ValueError, match="n_devices"):
         sharding.mesh(jax.device_count() + 1)

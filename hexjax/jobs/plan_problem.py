@@ -91,7 +91,7 @@ def planning_problem(config: Config) -> Planning:
             *args, batch_size=batch_size, n_devices=n_devices, quadrature_nodes=nodes
         )
     # The model, limits and poses are the problems' data (arguments), not constants: one
-    # exported program serves every problem of these sizes, whatever its target or model.
+    # compiled program serves every problem of these sizes, whatever its target or model.
     batches = (exact.batch_size, problem.batch_size, n_devices)
     key = program_cache.digest(spec.n_samples, lower, upper, batches, nodes)
     return Planning(problem, exact, model, limits, start, end, key)
