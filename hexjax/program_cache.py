@@ -144,8 +144,7 @@ class ProgramCache:
         """The executable of the lowered program of digest ``program``, loaded.
 
         Raises:
-          OSError, ValueError, KeyError, pickle.UnpicklingError, EOFError: it is missing
-            or unreadable.
+          One of `_UNREADABLE`: it is missing or unreadable.
         """
         blob = (self.directory / f"{program}.exe").read_bytes()
         executable, in_tree, out_tree, device_ids = pickle.loads(blob)
@@ -174,18 +173,33 @@ class ProgramCache:
             # lacks its machine code (jaxlib 0.9: "Function … not found" when it runs).
             with _not_in_compilation_cache(), _compilation_cache_hits() as hits:
                 compiled = lowered.compile()
-            if hits:
+            kept = None if hits else _serialized(compiled)
+            if kept is None:
                 return _caller(compiled, out_trees[0])
-            device_ids = [d.id for d in compiled.runtime_executable().local_devices()]
-            _write(
-                self.directory / f"{code}.exe",
-                (*serialize_executable.serialize(compiled), device_ids),
-            )
+            _write(self.directory / f"{code}.exe", kept)
         _write(self.directory / f"{name}.bin", (code, out_trees[0]))
         return _caller(compiled, out_trees[0])
 
 
-_UNREADABLE = (OSError, ValueError, KeyError, pickle.UnpicklingError, EOFError)
+# What a missing, truncated or foreign entry raises (XLA's error: an executable it cannot load).
+_UNREADABLE = (
+    OSError,
+    ValueError,
+    KeyError,
+    pickle.UnpicklingError,
+    EOFError,
+    jax.errors.JaxRuntimeError,
+)
+
+
+def _serialized(compiled: jax.stages.Compiled) -> tuple | None:
+    """The executable as `ProgramCache` keeps it, with its devices; None where the backend
+    cannot serialize it (it is then compiled in each process)."""
+    try:
+        executable = serialize_executable.serialize(compiled)
+    except (ValueError, NotImplementedError):
+        return None
+    return (*executable, [d.id for d in compiled.runtime_executable().local_devices()])
 
 
 def _write(path: Path, entry: Any) -> None:

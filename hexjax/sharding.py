@@ -98,9 +98,10 @@ def batch_loop(fn: Callable, rows: tuple, count: jax.Array, batch_size: int, res
     ``fn`` of that batch.
 
     The batches are ``batch_size`` rows of ``rows`` (a tuple of pytrees whose leaves share
-    the leading axis, a multiple of ``batch_size`` long), ``fn(*batch)`` gives a pytree like ``results``'s with ``batch_size``
-    rows; a loop over them stops after the last batch holding one of the first ``count``
-    rows (a traced count: one program serves every count), the later rows keep ``results``.
+    the leading axis, a multiple of ``batch_size`` long), ``fn(*batch)`` gives a pytree like
+    ``results``'s with ``batch_size`` rows; a loop over them stops after the last batch
+    holding one of the first ``count`` rows (a traced count: one program serves every
+    count), the later rows keep ``results``.
     """
 
     def one_batch(i, results):
