@@ -203,9 +203,10 @@ def _serialized(compiled: jax.stages.Compiled) -> tuple | None:
 
 
 def _write(path: Path, entry: Any) -> None:
-    """``entry`` pickled into ``path`` atomically."""
+    """``entry`` pickled into ``path`` atomically (processes writing it at once each write
+    their own partial file)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_suffix(".partial")
+    partial = path.with_suffix(f".{os.getpid()}.partial")
     partial.write_bytes(pickle.dumps(entry))
     partial.replace(path)
 
