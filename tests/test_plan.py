@@ -16,7 +16,7 @@ from hexjax.config import load_config, with_overlay
 from hexjax.jobs import plan
 from hexjax.jobs.plan_outputs import AXES, DECISION_NAMES, TRAJECTORY_COLUMNS
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished, pick_index, recheck
-from hexjax.jobs.plan_problem import planning_problem
+from hexjax.jobs.plan_problem import planning_problem, polish_batch
 from hexjax.runs import run_directory
 from hexjax.trajectory import OBJECTIVE_NAMES
 from tests.helpers import planner_config, printed
@@ -227,6 +227,17 @@ def test_a_lone_plan_is_a_batch_of_batch_problems_lanes_one_by_default_on_a_cpu(
         with pytest.raises(Stop):
             plan.solve_batch([planning_problem(config)], [0], spec)
     assert lanes == [(1, 1), (3, 1)]
+
+
+def test_on_a_cpu_the_search_takes_4_full_fidelity_1_the_polish_25_unless_set(tiny_config):
+    config = load_config(tiny_config)
+    planning = planning_problem(config)
+    assert (planning.problem.batch_size, planning.exact.batch_size) == (4, 1)
+    assert polish_batch(config.planner) == 25
+    chosen = with_overlay(config, {"planner": {"evaluation_batch": 2, "polish_batch": 7}})
+    planning = planning_problem(chosen)
+    assert (planning.problem.batch_size, planning.exact.batch_size) == (2, 2)
+    assert polish_batch(chosen.planner) == 7
 
 
 @pytest.mark.expensive  # minutes to compile the polish's gradient; cheap: the two tests below
