@@ -427,7 +427,7 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     gradient = seconds["polish"] / seconds["search evaluations"]
     full = seconds["full evaluations"] / seconds["search evaluations"]
     print(
-        f"polish of {n_members} members x {steps} steps ({batch} at a time on each of "
+        f"polish of {n_members} members x {steps} steps ({batch or 'all'} at a time on each of "
         f"{problem.n_devices} devices) and {steps} full-fidelity evaluations of them as "
         f"exact_front runs them, against {steps} low-fidelity evaluations of them as the search "
         f"runs them: one gradient = {np.round(gradient, 2).tolist()} evaluations by round, "

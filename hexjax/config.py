@@ -244,7 +244,7 @@ class PlannerSpec(Section):
     # Members a device polishes together (one vmap), batch after batch, so that a polish of
     # a few members (a gap fill of a few rays) costs a batch, not the repository. null: 25 on
     # a CPU (on two devices, 98 members in 0.96-1.01 s and 29 rays in 0.47-0.49 s; batches
-    # of 16: 1.10-1.20 s and 0.29-0.31 s), the whole repository on a GPU.
+    # of 16: 1.10-1.20 s and 0.29-0.31 s); on a GPU each device's whole share at once.
     polish_batch: int | None = Field(None, ge=1)
     # Candidates evaluated together (mopso.Problem.batch_size). null: on a CPU one at a time
     # at full fidelity (its intermediates stay in cache) and 4 by quadrature (a thesis-size

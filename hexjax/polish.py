@@ -196,6 +196,7 @@ def polish(
     y, g = sharding.map_blocks(on_each_device, grid)(
         *(a[deal] for a in sharding.pad((x, weights), rows)), jnp.asarray(deal)
     )
-    y, g = y[np.argsort(deal)][:k], g[np.argsort(deal)][:k]
+    position = np.argsort(deal)[:k]  # of each row in the layout
+    y, g = y[position], g[position]
     descended = jnp.arange(k) < count  # not the rest of a device's last batch
     return jnp.where(descended[:, None], y, x), jnp.where(descended, g, jnp.inf)

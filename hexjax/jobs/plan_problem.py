@@ -97,26 +97,29 @@ def planning_problem(config: Config) -> Planning:
     return Planning(problem, exact, model, limits, start, end, key)
 
 
+def _chosen_or_default(chosen, on_cpu, otherwise):
+    """A planner setting: ``chosen`` where the config sets it, else the default for JAX's
+    backend."""
+    return chosen or (on_cpu if jax.default_backend() == "cpu" else otherwise)
+
+
 def _evaluation_batch(spec, quadrature_nodes: int | None) -> int | None:
     """Candidates evaluated together at full fidelity (``quadrature_nodes`` None) or by
-    quadrature: the planner section ``spec``'s ``evaluation_batch``, or its default for JAX's
-    backend (on a CPU 1 at full fidelity and 4 by quadrature, on a GPU the whole swarm)."""
-    if spec.evaluation_batch or jax.default_backend() != "cpu":
-        return spec.evaluation_batch
-    return 1 if quadrature_nodes is None else 4
+    quadrature: the planner section ``spec``'s ``evaluation_batch``, or its default (on a
+    CPU 1 at full fidelity and 4 by quadrature, on a GPU the whole swarm)."""
+    return _chosen_or_default(spec.evaluation_batch, 1 if quadrature_nodes is None else 4, None)
 
 
 def batch_problems(spec) -> int:
     """Problems a batched MOPSO program holds: the planner section ``spec``'s
-    ``batch_problems``, or its default for JAX's backend (1 on a CPU, 8 on a GPU)."""
-    return spec.batch_problems or (1 if jax.default_backend() == "cpu" else 8)
+    ``batch_problems``, or its default (1 on a CPU, 8 on a GPU)."""
+    return _chosen_or_default(spec.batch_problems, 1, 8)
 
 
-def polish_batch(spec) -> int:
-    """Members the polish descends together: the planner section ``spec``'s
-    ``polish_batch``, or its default for JAX's backend (25 on a CPU, the whole repository
-    on a GPU)."""
-    return spec.polish_batch or (25 if jax.default_backend() == "cpu" else spec.n_repository)
+def polish_batch(spec) -> int | None:
+    """Members a device polishes together: the planner section ``spec``'s ``polish_batch``,
+    or its default (25 on a CPU; on a GPU None, each device's whole share at once)."""
+    return _chosen_or_default(spec.polish_batch, 25, None)
 
 
 def programs(planning: Planning) -> Callable:
