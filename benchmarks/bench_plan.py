@@ -258,7 +258,9 @@ def compare_with_peers(planning, config, args):
     gets MOPSO's evaluations plus the polish's evaluations-equivalent. Every front is
     re-evaluated at full fidelity (``--samples``) and only its feasible members count; the
     fronts are normalised by the ideal and nadir points of their union, reference point 1.1
-    in every objective. The peers get the constraint violation as their one inequality
+    in every objective; the ratio to the best peer is also given normalised by the union of
+    the fronts that the issue's target compares (the polished front and the peers'), without
+    the unpolished front's far members. The peers get the constraint violation as their one inequality
     constraint (pymoo's MOPSO-CD and CMOPSO do not use it: their infeasible members drop out
     at the re-evaluation).
     """
@@ -309,7 +311,9 @@ def compare_with_peers(planning, config, args):
                 seed=seed,
             )
             fronts[name].append(feasible_front(found.X))
+    compared = ["MOPSO polished", *peers]  # the fronts the target compares
     hypervolumes = normalised_hypervolumes(fronts)
+    hypervolumes_compared = normalised_hypervolumes({name: fronts[name] for name in compared})
     print(
         f"hexapod problem, {args.peer_particles} x {args.peer_iterations}, search at "
         f"{spec.fidelity} fidelity, fronts at {args.samples} samples, budgets {budgets} "
@@ -322,7 +326,17 @@ def compare_with_peers(planning, config, args):
         sizes = [len(f) for f in runs]
         print(f"  {name:15s} HV {np.mean(hv):.4f} ± {np.std(hv):.4f}, feasible front sizes {sizes}")
     best = max(means[name] for name in peers)
-    print(f"  polished / best peer: {means['MOPSO polished'] / best:.1%}")
+    print(
+        f"  polished / best peer, normalised by the union of every front: "
+        f"{means['MOPSO polished'] / best:.1%}"
+    )
+    means = {name: np.mean(hypervolumes_compared[name]) for name in compared}
+    best = max(means[name] for name in peers)
+    print(
+        "  normalised by the union of the polished front and the peers' only: "
+        + ", ".join(f"{name} HV {means[name]:.4f}" for name in compared)
+        + f"; polished / best peer: {means['MOPSO polished'] / best:.1%}"
+    )
     print("  share of a front dominated by another's, same seed, mean over seeds (row by column):")
     print("  " + " " * 16 + "".join(f"{name:>16s}" for name in fronts))
     for name, runs in fronts.items():

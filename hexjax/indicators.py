@@ -1,41 +1,53 @@
-"""Quality indicators of a Pareto front (numpy, on a finished front)."""
+"""Quality indicators of a Pareto front: its hypervolume, exact and differentiable (JAX)."""
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["hypervolume", "normalized_hypervolume"]
+__all__ = ["dominated_volume", "hypervolume", "normalized_hypervolume"]
 
 
-def _hypervolume_2d(points: np.ndarray, reference: np.ndarray) -> float:
-    """Area dominated by ``points (k, 2)`` (minimised) and bounded by ``reference (2,)``."""
-    points = points[np.all(points < reference, axis=1)]
-    if points.size == 0:
-        return 0.0
-    points = points[np.argsort(points[:, 0], kind="stable")]
-    best_y = np.minimum.accumulate(points[:, 1])
-    right = np.append(points[1:, 0], reference[0])
-    return float(np.sum((right - points[:, 0]) * (reference[1] - best_y)))
+def _dominated_area(points: jax.Array, reference: jax.Array) -> jax.Array:
+    """() area dominated by ``points (k, 2)`` (minimised, each at most ``reference (2,)``)."""
+    order = jnp.argsort(points[:, 0])
+    x, y = points[order, 0], points[order, 1]
+    lowest_y = jax.lax.cummin(y)
+    widths = jnp.diff(jnp.append(x, reference[0]))
+    return jnp.sum(widths * (reference[1] - lowest_y))
+
+
+def dominated_volume(points: jax.Array, reference: jax.Array) -> jax.Array:
+    """() volume dominated by ``points (k, m)`` (minimised, m = 2 or 3) up to ``reference (m,)``.
+
+    Exact and differentiable almost everywhere (where no two points tie in an objective): a
+    coordinate beyond the reference is clipped to it, so such a point adds nothing and gets
+    no gradient. For three objectives the volume is sliced along the first one, each slice
+    the area of the points at or below it in the other two (O(k² log k), every slice at once:
+    fine for a repository of a few hundred).
+    """
+    points = jnp.minimum(points, reference[None])
+    if points.shape[1] == 2:
+        return _dominated_area(points, reference)
+    if points.shape[1] != 3:
+        raise ValueError(f"hypervolume of {points.shape[1]} objectives: 2 or 3")
+    order = jnp.argsort(points[:, 0])
+    points = points[order]
+    heights = jnp.diff(jnp.append(points[:, 0], reference[0]))
+    below = jnp.arange(points.shape[0])[None, :] <= jnp.arange(points.shape[0])[:, None]
+    # Slice i holds the first i + 1 points; the others moved to the reference add nothing.
+    slices = jnp.where(below[..., None], points[None, :, 1:], reference[None, None, 1:])
+    areas = jax.vmap(_dominated_area, (0, None))(slices, reference[1:])
+    return jnp.sum(heights * areas)
 
 
 def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
-    """Volume dominated by ``points (k, m)`` (minimised, m = 2 or 3) up to ``reference (m,)``.
-
-    Exact: for three objectives, slices along the first one, each the 2-D area of the points
-    at or below it (O(k² log k), fine for a repository of a few hundred).
-    """
+    """`dominated_volume` of a finished front ``points (k, m)``, as a float."""
     points, reference = np.asarray(points, float), np.asarray(reference, float)
-    points = points[np.all(points < reference, axis=1)]
-    if points.shape[1] == 2:
-        return _hypervolume_2d(points, reference)
-    if points.shape[1] != 3:
+    if points.shape[1] not in (2, 3):
         raise ValueError(f"hypervolume of {points.shape[1]} objectives: 2 or 3")
-    levels = np.unique(points[:, 0])
-    tops = np.append(levels[1:], reference[0])
-    return float(
-        sum(
-            (top - level) * _hypervolume_2d(points[points[:, 0] <= level, 1:], reference[1:])
-            for level, top in zip(levels, tops, strict=True)
-        )
-    )
+    if points.shape[0] == 0:
+        return 0.0
+    return float(dominated_volume(jnp.asarray(points), jnp.asarray(reference)))
 
 
 def normalized_hypervolume(front: np.ndarray, margin: float = 0.1) -> float:

@@ -13,6 +13,11 @@ directions farthest from every member's, and the member nearest each; that membe
 along the ray's weights (`ray_weights`) lands on the front where the ray meets it, a new
 member wherever no other dominates it.
 
+Last, the members move together: `ascend_hypervolume` climbs the front's hypervolume (the
+objectives normalised as above, reference 1.1 in each) by the gradient of its exact volume
+(`hexjax.indicators.dominated_volume`) through every member's evaluation, which spreads the
+members along the front where the volume gains most and brings each nearer to it.
+
 Pure functions of arrays; `polish` deals a front's members out over devices, each descending
 its share a batch at a time, one `lax.scan` a batch whose step evaluates its members
 (vmapped) — traced once, not batched after the fact. Written for `hexjax.jobs.plan`,
@@ -29,10 +34,20 @@ import numpy as np
 import optax
 
 from hexjax import sharding
+from hexjax.indicators import dominated_volume
 
-__all__ = ["Settings", "chebyshev_weights", "gap_rays", "polish", "ray_weights", "scalarisation"]
+__all__ = [
+    "Settings",
+    "ascend_hypervolume",
+    "chebyshev_weights",
+    "gap_rays",
+    "polish",
+    "ray_weights",
+    "scalarisation",
+]
 
 UTOPIA = 0.05  # z* below the ideal point, as a fraction of each objective's range on the front
+REFERENCE = 1.1  # the hypervolume's reference point in each normalised objective
 
 
 class Settings(NamedTuple):
@@ -200,3 +215,79 @@ def polish(
     y, g = y[position], g[position]
     descended = jnp.arange(k) < count  # not the rest of a device's last batch
     return jnp.where(descended[:, None], y, x), jnp.where(descended, g, jnp.inf)
+
+
+def ascend_hypervolume(
+    evaluate: Callable[[jax.Array], tuple[jax.Array, jax.Array]],
+    x: jax.Array,
+    lower: jax.Array,
+    upper: jax.Array,
+    lowest: jax.Array,
+    spread: jax.Array,
+    learning_rate: jax.Array,
+    penalty: jax.Array,
+    steps: int,
+    *,
+    count: jax.Array | None = None,
+    n_devices: int = 1,
+) -> jax.Array:
+    """The members moved together up their front's hypervolume by adam.
+
+    The loss is ``−HV(f̂) + ρ Σ cv`` with ``f̂ = (f − lowest) / spread`` of the members
+    without violation (a violating member counts as at the reference, so only the penalty
+    moves it) and the reference `REFERENCE` in each objective. Each step evaluates every
+    member once, under `jax.vjp`: the rows are dealt out over ``n_devices`` devices
+    (`hexjax.sharding`), each device gathers every row's objectives (``all_gather``), takes
+    the volume's gradient and pulls its own rows' share back through their evaluations.
+
+    Args:
+      evaluate: ``y (d,) -> (f (m,), cv ())``, differentiable (objectives minimised, cv >= 0).
+      x: (k, d) the members.
+      lower, upper: (d,) box bounds.
+      lowest, spread: (m,) the objectives' normalisation (spread > 0).
+      learning_rate: () adam's, in decision units.
+      penalty: () ρ, on the constraint violation.
+      steps: gradient steps (static).
+      count: () int, the members (the first ``count`` rows; default all ``k``); the other
+        rows neither count in the volume nor move.
+      n_devices: the first ``n_devices`` of `jax.devices()` share the rows (static).
+
+    Returns:
+      (k, d): each member's last iterate without violation (its start if none).
+    """
+    k = x.shape[0]
+    count = k if count is None else count
+    rows = sharding.padded_length(k, n_devices)
+    deal = sharding.dealt(rows, n_devices)
+    reference = jnp.full(lowest.shape, REFERENCE, x.dtype)
+    gradient_of_volume = jax.grad(dominated_volume)
+    optimiser = optax.adam(learning_rate)
+
+    def on_each_device(x, row):
+        member = row < count
+
+        def step(carry, _):
+            y, state, kept = carry
+            (f, cv), pull_back = jax.vjp(jax.vmap(evaluate), y)
+            counted = member & (cv <= 0)
+            f_hat = jnp.where(counted[:, None], (f - lowest[None]) / spread[None], reference[None])
+            every = jax.lax.all_gather(f_hat, sharding.AXIS, tiled=True)
+            mine = jax.lax.dynamic_slice_in_dim(
+                gradient_of_volume(every, reference),
+                jax.lax.axis_index(sharding.AXIS) * y.shape[0],
+                y.shape[0],
+            )
+            (grad,) = pull_back((-mine / spread[None], jnp.where(member, penalty, 0.0)))
+            kept = jnp.where(counted[:, None], y, kept)
+            updates, state = optimiser.update(jnp.nan_to_num(grad), state)
+            y = jnp.clip(optax.apply_updates(y, updates), lower[None], upper[None])
+            return (y, state, kept), None
+
+        # steps + 1 evaluations: the last iterate's too (its own update is not used).
+        (_, _, kept), _ = jax.lax.scan(step, (x, optimiser.init(x), x), length=steps + 1)
+        return kept
+
+    y = sharding.map_blocks(on_each_device, sharding.mesh(n_devices))(
+        sharding.pad(x, rows)[deal], jnp.asarray(deal)
+    )
+    return y[np.argsort(deal)[:k]]

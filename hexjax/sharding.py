@@ -9,9 +9,10 @@ GPU or many, and over several processes after `jax.distributed.initialize` (``ja
 is then every process's devices; each process passes the whole host array to `put` and gets
 the whole result from `fetch`).
 
-`map_blocks` is `jax.shard_map` over the mesh's one axis: the blocks are independent (no
-collectives), so a row's result does not depend on the device count, only on the program
-each device runs on its block. `dealt` deals rows out over the blocks in turn (an even share
+`map_blocks` is `jax.shard_map` over the mesh's one axis: the blocks are independent unless
+the mapped function gathers over `AXIS` (the polish's hypervolume ascent does), so a row's
+result does not depend on the device count, only on the program each device runs on its
+block. `dealt` deals rows out over the blocks in turn (an even share
 of the first rows each), and `batch_loop` runs a block in batches up to its last live row.
 """
 
@@ -135,7 +136,8 @@ def map_blocks(fn: Callable, grid: Mesh, n_batched: int | None = None) -> Callab
     def mapped(*args):
         count = len(args) if n_batched is None else n_batched
         specs = tuple(split if i < count else whole for i in range(len(args)))
-        # Purely local work, no collectives: nothing for the varying-axes check to check.
+        # Local work, or gathers whose results every block then holds whole: the varying-axes
+        # check has nothing to add.
         return jax.shard_map(fn, mesh=grid, in_specs=specs, out_specs=split, check_vma=False)(*args)
 
     return mapped

@@ -1,18 +1,51 @@
-"""The hypervolume of a front against pymoo's."""
+"""The hypervolume of a front against pymoo's, and its gradient against finite differences."""
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 from pymoo.indicators.hv import HV
 
-from hexjax.indicators import hypervolume, normalized_hypervolume
+from hexjax.indicators import dominated_volume, hypervolume, normalized_hypervolume
+
+jax.config.update("jax_enable_x64", True)
+
+
+def _front(rng, k, m):
+    """k points of the unit sphere's positive part: mutually non-dominated."""
+    points = np.abs(rng.normal(size=(k, m)))
+    return points / np.linalg.norm(points, axis=1, keepdims=True)
 
 
 @pytest.mark.parametrize("m", [2, 3])
 def test_hypervolume_matches_pymoo(m):
-    points = np.random.default_rng(m).uniform(size=(40, m))
+    rng = np.random.default_rng(m)
     reference = np.full(m, 1.1)
-    assert_allclose(hypervolume(points, reference), HV(ref_point=reference)(points), rtol=1e-12)
+    for points in (rng.uniform(size=(40, m)), _front(rng, 60, m), rng.uniform(0, 1.3, (30, m))):
+        assert_allclose(
+            hypervolume(points, reference), HV(ref_point=reference)(points), rtol=1e-12
+        )
+    assert hypervolume(np.zeros((0, m)), reference) == 0.0
+
+
+@pytest.mark.parametrize("m", [2, 3])
+def test_gradient_of_the_dominated_volume_matches_central_differences(m):
+    rng = np.random.default_rng(10 + m)
+    points = np.vstack([_front(rng, 25, m), np.full((1, m), 1.2)])  # the last: beyond
+    reference = np.full(m, 1.1)
+    gradient = np.asarray(jax.grad(dominated_volume)(jnp.asarray(points), jnp.asarray(reference)))
+    step = 1e-6
+    numeric = np.zeros_like(points)
+    for index in np.ndindex(points.shape):
+        shift = np.zeros_like(points)
+        shift[index] = step
+        numeric[index] = (
+            HV(ref_point=reference)(points + shift) - HV(ref_point=reference)(points - shift)
+        ) / (2 * step)
+    assert_allclose(gradient, numeric, atol=1e-7)
+    assert np.all(gradient[:-1] < 0)  # every front point's improvement adds volume
+    assert np.all(gradient[-1] == 0)
 
 
 def test_normalized_hypervolume_ignores_units_and_keeps_its_bounds():

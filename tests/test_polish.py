@@ -1,6 +1,7 @@
 """Gradient polish (`hexjax.polish`): a member descends its Chebyshev scalarisation and stays
-feasible, and one aimed along a gap's ray lands where the ray meets the front, on a problem
-whose front is known."""
+feasible, one aimed along a gap's ray lands where the ray meets the front, and members
+climbing their hypervolume together spread along the front, on a problem whose front is
+known."""
 
 import functools
 import itertools
@@ -11,6 +12,7 @@ import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import polish
+from hexjax.indicators import hypervolume
 
 SETTINGS = polish.Settings(learning_rate=0.02, penalty=100.0, temperature=0.01)
 LOWER, UPPER = jnp.zeros(2), jnp.ones(2)
@@ -102,3 +104,52 @@ def test_members_polished_in_batches_over_devices_equal_one_batch_and_the_rest_s
         assert_allclose(g[:count], np.asarray(whole_g)[:count], rtol=1e-13)
         assert_array_equal(y[count:], np.asarray(x)[count:]), "rows past count not descended"
         assert np.all(np.isinf(g[count:]))
+
+
+def _volume(x):
+    f, cv = jax.vmap(two_discs)(jnp.asarray(x))
+    reference = np.full(2, polish.REFERENCE)
+    return hypervolume(np.asarray(f)[np.asarray(cv) <= 0], reference)
+
+
+@functools.partial(jax.jit, static_argnames=("steps", "n_devices"))
+def climb(x, count, steps=60, n_devices=1):
+    return polish.ascend_hypervolume(
+        two_discs,
+        x,
+        LOWER,
+        UPPER,
+        LOWEST,
+        SPREAD,
+        0.01,
+        100.0,
+        steps,
+        count=count,
+        n_devices=n_devices,
+    )
+
+
+def test_members_climbing_the_hypervolume_spread_along_the_front_and_stay_feasible():
+    # Crowded near one end of the front x = (s, 0), s in [0, 0.8], and a little off it.
+    s = np.linspace(0.05, 0.25, 8)
+    x = jnp.asarray(np.column_stack([s, np.full(8, 0.05)]))
+    y = np.asarray(climb(x, 8))
+    _, cv = jax.vmap(two_discs)(jnp.asarray(y))
+    assert np.all(np.asarray(cv) <= 0), "every member ends feasible"
+    assert _volume(y) > _volume(x) + 0.05, f"volume {_volume(y)} from {_volume(x)}"
+    assert y[:, 0].max() > 0.4, "the members spread out along the front"
+    assert np.max(np.abs(y[:, 1])) < 0.01, "onto the front"
+    # its gradient steps alone: halving the steps climbs less far
+    assert _volume(np.asarray(climb(x, 8, steps=20))) < _volume(y)
+
+
+def test_the_climb_keeps_a_members_last_feasible_iterate_and_ignores_rows_past_count():
+    x = jnp.asarray([[0.2, 0.1], [0.5, 0.1], [0.95, 0.3], [0.3, 0.0]])
+    y = np.asarray(climb(x, 3))
+    assert_array_equal(y[3], np.asarray(x)[3]), "a row past count does not move"
+    alone = np.asarray(climb(x[:3], 3))
+    assert_allclose(y[:3], alone, rtol=1e-13), "nor counts in the volume"
+    assert np.all(np.asarray(jax.vmap(two_discs)(jnp.asarray(y[:3]))[1]) <= 0)
+    assert y[2, 0] <= 0.8, "the infeasible member is brought back by the penalty"
+    for n_devices in (1, 2):
+        assert_allclose(np.asarray(climb(x, 3, n_devices=n_devices)), y, rtol=1e-13)

@@ -4,11 +4,11 @@
 whole-swarm MOPSO with a checkpoint of its state every ``checkpoint_every`` iterations (at
 low fidelity by default: quadrature on the knot spans, SPEC §8.1), re-evaluates the final
 repository at full fidelity (``n_samples``; a member that fails there is infeasible),
-polishes the front's feasible members by gradient when ``polish`` is on (and fills its gaps
-with ``polish_gap_fill``), picks the "average best" feasible member and re-checks it every
-``check_step`` (`hexjax.jobs.plan_pick`), and writes the run directory
-(`hexjax.jobs.plan_outputs`: ``summary.json``, ``pareto.csv``, ``trajectory.csv``, the figures
-and ``report.html``) with:
+polishes the front's feasible members by gradient when ``polish`` is on (fills its gaps with
+``polish_gap_fill``, then climbs its hypervolume for ``polish_hypervolume_steps``), picks the
+"average best" feasible member and re-checks it every ``check_step``
+(`hexjax.jobs.plan_pick`), and writes the run directory (`hexjax.jobs.plan_outputs`:
+``summary.json``, ``pareto.csv``, ``trajectory.csv``, the figures and ``report.html``) with:
 
 - ``checkpoint.npz``: the latest MOPSO state and the seed; `run` with ``resume=True``
   continues from it and ends with exactly the front of an uninterrupted run.
@@ -26,6 +26,7 @@ import numpy as np
 
 from hexjax import archive, mopso, polish, sharding, trajectory
 from hexjax.config import Config
+from hexjax.indicators import hypervolume
 from hexjax.jobs import convert, plan_outputs
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished
 from hexjax.jobs.plan_problem import (
@@ -104,16 +105,49 @@ def _polish_members(
 ):
     """The first ``count`` rows of ``x (k, d)`` polished along their ``weights (k, m)``,
     ``batch_size`` at a time on each of ``n_devices``; see `hexjax.polish`."""
-
-    def evaluate(y):
-        return trajectory.evaluate_quadrature(model, limits, start, end, n_nodes, y, required)
-
     return polish.polish(
-        evaluate,
+        _polish_evaluation(model, limits, start, end, n_nodes, required),
         *(x, weights, lower, upper, lowest, spread, settings, steps),
         count=count,
         batch_size=batch_size,
         n_devices=n_devices,
+    )
+
+
+@functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "n_devices"))
+def _climb_members(
+    model,
+    limits,
+    start,
+    end,
+    lower,
+    upper,
+    x,
+    lowest,
+    spread,
+    learning_rate,
+    penalty,
+    required,
+    count,
+    n_nodes,
+    steps,
+    n_devices,
+):
+    """The first ``count`` rows of ``x (k, d)`` moved together up their hypervolume (objectives
+    normalised by ``lowest`` and ``spread``) on ``n_devices``; see `polish.ascend_hypervolume`."""
+    return polish.ascend_hypervolume(
+        _polish_evaluation(model, limits, start, end, n_nodes, required),
+        *(x, lower, upper, lowest, spread, learning_rate, penalty, steps),
+        count=count,
+        n_devices=n_devices,
+    )
+
+
+def _polish_evaluation(model, limits, start, end, n_nodes: int, required: Margins) -> Callable:
+    """``y (d,) -> (f (m,), cv ())``: a candidate's low-fidelity evaluation with the polish's
+    least margins (`trajectory.evaluate_quadrature`)."""
+    return functools.partial(
+        trajectory.evaluate_quadrature, model, limits, start, end, n_nodes, required=required
     )
 
 
@@ -193,6 +227,53 @@ def _fill_gaps(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int
     return X, F, CV, int(nearest.size), int(keep[before:].sum())
 
 
+def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
+    """``(X, F, CV, before, after)``: the front ``X, F, CV`` (feasible) after its members
+    climbed its hypervolume together (`_climb_members`, ``polish_hypervolume_steps``), if
+    that raised the hypervolume at full fidelity (objectives normalised by ``lowest`` and
+    ``spread``, reference `polish.REFERENCE`), ``before`` and ``after`` it.
+
+    A member's result replaces it if it is feasible at full fidelity; the members then
+    re-enter by dominance. Like `_polished`, the rows go through programs of ``capacity``.
+    """
+    rows = X.shape[0]
+    call = programs(planning)
+    nodes, steps = spec.quadrature_nodes, spec.polish_hypervolume_steps
+    devices = planning.problem.n_devices
+    y = call(
+        f"climb {nodes} {steps} {devices}",
+        functools.partial(_climb_members, n_nodes=nodes, steps=steps, n_devices=devices),
+        planning.model,
+        planning.limits,
+        planning.start,
+        planning.end,
+        planning.problem.lower,
+        planning.problem.upper,
+        _padded(X, capacity),
+        lowest,
+        spread,
+        np.asarray(spec.polish_hypervolume_learning_rate),
+        np.asarray(POLISH_SETTINGS["penalty"]),
+        POLISH_REQUIRED,
+        np.asarray(rows),
+    )
+    points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
+    y, f_y, cv_y = (np.asarray(a)[:rows] for a in (y, points.f, points.cv))
+    moved = cv_y <= 0
+    X_new, F_new, CV_new = X.copy(), F.copy(), CV.copy()
+    X_new[moved], F_new[moved], CV_new[moved] = y[moved], f_y[moved], cv_y[moved]
+    keep = _nondominated_rows(F_new, CV_new, capacity)
+    X_new, F_new, CV_new = X_new[keep], F_new[keep], CV_new[keep]
+    reference = np.full(F.shape[1], polish.REFERENCE)
+    before, after = (
+        hypervolume((f[cv <= 0] - lowest) / spread, reference)
+        for f, cv in ((F, CV), (F_new, CV_new))
+    )
+    if after < before:
+        return X, F, CV, before, before
+    return X_new, F_new, CV_new, before, after
+
+
 def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.Result, dict]:
     """The front after the gradient polish of its feasible members, and of its gaps.
 
@@ -202,7 +283,8 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
     then re-enter by dominance (the dominated ones leave). With ``polish_gap_fill``, as many
     rays as the repository has room for after that (`polish.gap_rays`) are polished from
     their nearest members the same way; each result feasible at full fidelity joins the
-    front unless a member dominates it (and dominated members leave).
+    front unless a member dominates it (and dominated members leave). Last, the members
+    climb the front's hypervolume together for ``polish_hypervolume_steps`` (`_climbed`).
 
     Returns:
       ``(front, summary)``: the polished front (the same arrays' layout as ``front``, at
@@ -231,16 +313,22 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
     rays, gap_members = 0, 0
     if spec.polish_gap_fill:
         X, F, CV, rays, gap_members = _fill_gaps(planning, spec, X, F, CV, lowest, spread, capacity)
-    steps = spec.polish_steps
-    polished = rows.size + rays
+    steps, climbers = spec.polish_steps, X.shape[0]
     summary = {
         "members": int(rows.size),
         "accepted": int(accepted.sum()),
         "gap_rays": int(rays),
         "gap_members": gap_members,
         "steps": steps,
-        "evaluations_equivalent": polished * (steps * GRADIENT_EVALUATIONS + FULL_EVALUATIONS),
     }
+    if spec.polish_hypervolume_steps:
+        X, F, CV, before, after = _climbed(planning, spec, X, F, CV, lowest, spread, capacity)
+        summary["hypervolume"] = {"before": before, "after": after, "members": climbers}
+    summary["evaluations_equivalent"] = (rows.size + rays) * (
+        steps * GRADIENT_EVALUATIONS + FULL_EVALUATIONS
+    ) + bool(spec.polish_hypervolume_steps) * climbers * (
+        spec.polish_hypervolume_steps * GRADIENT_EVALUATIONS + FULL_EVALUATIONS
+    )
     return front._replace(X=X, F=F, CV=CV), summary
 
 
