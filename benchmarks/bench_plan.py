@@ -260,9 +260,9 @@ def compare_with_peers(planning, config, args):
     fronts are normalised by the ideal and nadir points of their union, reference point 1.1
     in every objective; the ratio to the best peer is also given normalised by the union of
     the fronts that the issue's target compares (the polished front and the peers'), without
-    the unpolished front's far members. The peers get the constraint violation as their one inequality
-    constraint (pymoo's MOPSO-CD and CMOPSO do not use it: their infeasible members drop out
-    at the re-evaluation).
+    the unpolished front's far members. The peers get the constraint violation as their one
+    inequality constraint (pymoo's MOPSO-CD and CMOPSO do not use it: their infeasible
+    members drop out at the re-evaluation).
     """
     from pymoo.algorithms.moo.cmopso import CMOPSO
     from pymoo.algorithms.moo.mopso_cd import MOPSO_CD

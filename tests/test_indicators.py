@@ -23,9 +23,7 @@ def test_hypervolume_matches_pymoo(m):
     rng = np.random.default_rng(m)
     reference = np.full(m, 1.1)
     for points in (rng.uniform(size=(40, m)), _front(rng, 60, m), rng.uniform(0, 1.3, (30, m))):
-        assert_allclose(
-            hypervolume(points, reference), HV(ref_point=reference)(points), rtol=1e-12
-        )
+        assert_allclose(hypervolume(points, reference), HV(ref_point=reference)(points), rtol=1e-12)
     assert hypervolume(np.zeros((0, m)), reference) == 0.0
 
 
