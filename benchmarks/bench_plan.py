@@ -388,11 +388,12 @@ def compare_fidelities(config, args):
 
 
 def gradient_cost(planning, config, n_members=100, steps=20):
-    """The polish's two costs in low-fidelity evaluations, per member
-    (`hexjax.jobs.plan.GRADIENT_EVALUATIONS` and `FULL_EVALUATIONS`): seconds of one polish
-    gradient as the job takes them (`polish_batch` rows at a time on each of the search's
-    devices) and of one full-fidelity evaluation as `hexjax.jobs.plan.exact_front` runs it,
-    each over one low-fidelity evaluation as the search runs it."""
+    """The polish's three costs in low-fidelity evaluations, per member
+    (`hexjax.jobs.plan.GRADIENT_EVALUATIONS`, `CLIMB_EVALUATIONS` and `FULL_EVALUATIONS`):
+    seconds of one polish gradient as the job takes them (`polish_batch` rows at a time on
+    each of the search's devices), of one step of the hypervolume's climb (every row at once)
+    and of one full-fidelity evaluation as `hexjax.jobs.plan.exact_front` runs it, each over
+    one low-fidelity evaluation as the search runs it."""
     spec = config.planner
     problem = planning.problem
     batch = plan_problem.polish_batch(spec)
@@ -426,6 +427,19 @@ def gradient_cost(planning, config, n_members=100, steps=20):
             batch_size=batch,
             n_devices=problem.n_devices,
         ),
+        "climb": lambda: plan._climb_members(
+            *args[:6],
+            x,
+            lowest,
+            spread,
+            spec.polish_hypervolume_learning_rate,
+            plan.POLISH_SETTINGS["penalty"],
+            plan.POLISH_REQUIRED,
+            n_members,
+            n_nodes=spec.quadrature_nodes,
+            steps=steps,
+            n_devices=problem.n_devices,
+        ),
         "search evaluations": repeated(search),
         "full evaluations": repeated(exact),
     }
@@ -438,14 +452,18 @@ def gradient_cost(planning, config, n_members=100, steps=20):
             jax.block_until_ready(work())
             seconds[name].append(time.perf_counter() - t0)
     seconds = {name: np.array(s) for name, s in seconds.items()}
-    gradient = seconds["polish"] / seconds["search evaluations"]
-    full = seconds["full evaluations"] / seconds["search evaluations"]
+    gradient, climb, full = (
+        seconds[name] / seconds["search evaluations"]
+        for name in ("polish", "climb", "full evaluations")
+    )
     print(
         f"polish of {n_members} members x {steps} steps ({batch or 'all'} at a time on each of "
-        f"{problem.n_devices} devices) and {steps} full-fidelity evaluations of them as "
-        f"exact_front runs them, against {steps} low-fidelity evaluations of them as the search "
-        f"runs them: one gradient = {np.round(gradient, 2).tolist()} evaluations by round, "
-        f"a full-fidelity evaluation = {np.round(full, 1).tolist()}"
+        f"{problem.n_devices} devices), their climb of the hypervolume ({steps} steps, all "
+        f"together) and {steps} full-fidelity evaluations of them as exact_front runs them, "
+        f"against {steps} low-fidelity evaluations of them as the search runs them: one "
+        f"gradient = {np.round(gradient, 2).tolist()} evaluations by round, one step of the "
+        f"climb = {np.round(climb, 2).tolist()}, a full-fidelity evaluation = "
+        f"{np.round(full, 1).tolist()}"
     )
 
 

@@ -240,10 +240,10 @@ class PlannerSpec(Section):
     polish: bool = True
     polish_steps: int = Field(40, ge=1)  # adam steps per front member
     polish_learning_rate: float = Field(0.03, gt=0)  # in decision units (intervals: s)
-    polish_gap_fill: bool = True  # then polish rays the front leaves uncovered, to capacity
-    # Last, adam steps of every member together up the front's hypervolume (0: none).
+    # Then adam steps of every member together up the front's hypervolume (0: none).
     polish_hypervolume_steps: int = Field(40, ge=0)
     polish_hypervolume_learning_rate: float = Field(0.003, gt=0)  # in decision units
+    polish_gap_fill: bool = True  # last, polish rays the front leaves uncovered, to capacity
     # Members a device polishes together (one vmap), batch after batch, so that a polish of
     # a few members (a gap fill of a few rays) costs a batch, not the repository. null: 25 on
     # a CPU (on two devices, 98 members in 0.96-1.01 s and 29 rays in 0.47-0.49 s; batches

@@ -8,19 +8,20 @@ is smoothed (log-sum-exp at a small temperature) and the constraint violation en
 penalty ``ρ · cv(y)``; the box bounds are kept by clipping after each step. Each member keeps
 the iterate of least g among those without violation (the start itself, if none is better).
 
-The same descent fills the front's gaps: `gap_rays` picks the rays of a simplex lattice of
-directions farthest from every member's, and the member nearest each; that member descended
-along the ray's weights (`ray_weights`) lands on the front where the ray meets it, a new
-member wherever no other dominates it.
-
-Last, the members move together: `ascend_hypervolume` climbs the front's hypervolume (the
+The members can also move together: `ascend_hypervolume` climbs the front's hypervolume (the
 objectives normalised as above, reference 1.1 in each) by the gradient of its exact volume
 (`hexjax.indicators.dominated_volume`) through every member's evaluation, which spreads the
 members along the front where the volume gains most and brings each nearer to it.
 
+The same descent as the first fills the front's gaps: `gap_rays` picks the rays of a simplex
+lattice of directions farthest from every member's, and the member nearest each; that member
+descended along the ray's weights (`ray_weights`) lands on the front where the ray meets it,
+a new member wherever no other dominates it.
+
 Pure functions of arrays; `polish` deals a front's members out over devices, each descending
 its share a batch at a time, one `lax.scan` a batch whose step evaluates its members
-(vmapped) — traced once, not batched after the fact. Written for `hexjax.jobs.plan`,
+(vmapped) — traced once, not batched after the fact; `ascend_hypervolume` deals them out the
+same way, in one batch a device. Written for `hexjax.jobs.plan`,
 independent of the hexapod: ``evaluate`` is any differentiable ``y (d,) -> (f (m,), cv ())``.
 """
 

@@ -255,6 +255,9 @@ def test_polished_pick_dominates_or_equals_the_no_polish_pick(tiny_config, tmp_p
     polished = summary["polish"]
     assert 0 <= polished["accepted"] <= polished["members"]
     assert 0 <= polished["gap_members"] <= polished["gap_rays"]
+    climbed = polished["hypervolume"]
+    assert 0 < climbed["before"] <= climbed["after"], "the climb never loses hypervolume"
+    assert climbed["members"] <= polished["members"]
     assert summary["pareto_size"] <= data["planner"]["n_repository"] + 1, "capacity kept"
     pick, unpolished = summary["pick"]["objectives"], polished["unpolished_pick"]
     assert summary["pick"]["feasible"], "the pick holds at 1 kHz"

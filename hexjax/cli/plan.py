@@ -83,6 +83,11 @@ def run(args) -> int:
         table.add_row(
             "polish: members improved", f"{polished['accepted']} of {polished['members']}"
         )
+        if climbed := polished.get("hypervolume"):
+            table.add_row(
+                "polish: hypervolume climbed",
+                f"{climbed['before']:.4f} -> {climbed['after']:.4f}",
+            )
         if polished.get("gap_rays"):
             table.add_row(
                 "polish: gaps filled", f"{polished['gap_members']} of {polished['gap_rays']}"

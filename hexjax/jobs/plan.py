@@ -4,8 +4,8 @@
 whole-swarm MOPSO with a checkpoint of its state every ``checkpoint_every`` iterations (at
 low fidelity by default: quadrature on the knot spans, SPEC §8.1), re-evaluates the final
 repository at full fidelity (``n_samples``; a member that fails there is infeasible),
-polishes the front's feasible members by gradient when ``polish`` is on (fills its gaps with
-``polish_gap_fill``, then climbs its hypervolume for ``polish_hypervolume_steps``), picks the
+polishes the front's feasible members by gradient when ``polish`` is on (climbs its
+hypervolume for ``polish_hypervolume_steps``, fills its gaps with ``polish_gap_fill``), picks the
 "average best" feasible member and re-checks it every ``check_step``
 (`hexjax.jobs.plan_pick`), and writes the run directory (`hexjax.jobs.plan_outputs`:
 ``summary.json``, ``pareto.csv``, ``trajectory.csv``, the figures and ``report.html``) with:
@@ -75,12 +75,20 @@ def exact_front(planning: Planning, front: mopso.Result) -> mopso.Result:
 POLISH_REQUIRED = Margins(0.0, 0.0, 0.0, 0.0, 0.0, 0.05, 0.05, 0.05)
 POLISH_SETTINGS = dict(penalty=100.0, temperature=0.01)  # ρ on the violation, smooth max's T
 # The polish's cost in low-fidelity evaluations as the search runs them, each rounded up from
-# the median of `benchmarks/bench_plan.py --gradient-cost` on the 2-core CPU (2026-12-17, six
-# rounds): one gradient (as the job takes them, `polish_batch` rows at a time on each device:
-# 3.67–4.63, median 4.03) and one full-fidelity evaluation of its result (as `exact_front`
-# runs it: 17.8–22.9, median 20.4).
-GRADIENT_EVALUATIONS = 4.1
-FULL_EVALUATIONS = 20.4
+# the median of `benchmarks/bench_plan.py --gradient-cost` on the 2-core CPU (2026-12-18, nine
+# rounds; 2026-12-17's six gave 4.03 and 20.4): one gradient (as the job takes them,
+# `polish_batch` rows at a time on each device: 5.28–7.83, median 5.48), one step of the
+# hypervolume's climb (every row at once: 6.05–7.83, median 6.65) and one full-fidelity
+# evaluation of a result (as `exact_front` runs it: 21.0–33.7, median 27.4).
+GRADIENT_EVALUATIONS = 5.5
+CLIMB_EVALUATIONS = 6.7
+FULL_EVALUATIONS = 27.4
+
+
+def _polish_cost(members: int, steps: int, per_step: float) -> float:
+    """Evaluations-equivalent of ``members`` rows descended ``steps`` steps of ``per_step``
+    evaluations each, then each evaluated at full fidelity."""
+    return members * (steps * per_step + FULL_EVALUATIONS)
 
 
 @functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "batch_size", "n_devices"))
@@ -280,11 +288,12 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
     Each feasible member descends its Chebyshev scalarisation at low fidelity
     (`hexjax.polish`, ``polish_steps`` steps), the result is evaluated at full fidelity and
     replaces the member if it is feasible there and dominates or equals it; the members
-    then re-enter by dominance (the dominated ones leave). With ``polish_gap_fill``, as many
-    rays as the repository has room for after that (`polish.gap_rays`) are polished from
-    their nearest members the same way; each result feasible at full fidelity joins the
-    front unless a member dominates it (and dominated members leave). Last, the members
-    climb the front's hypervolume together for ``polish_hypervolume_steps`` (`_climbed`).
+    then re-enter by dominance (the dominated ones leave). Then the members climb the
+    front's hypervolume together for ``polish_hypervolume_steps`` steps (`_climbed`). With
+    ``polish_gap_fill``, as many rays as the repository has room for after that
+    (`polish.gap_rays`) are polished from their nearest members as the members were; each
+    result feasible at full fidelity joins the front unless a member dominates it (and
+    dominated members leave).
 
     Returns:
       ``(front, summary)``: the polished front (the same arrays' layout as ``front``, at
@@ -310,25 +319,18 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
     )
     keep = _nondominated_rows(F, CV, capacity)
     X, F, CV = X[keep], F[keep], CV[keep]
+    steps, climb_steps, climbers = spec.polish_steps, spec.polish_hypervolume_steps, X.shape[0]
+    summary = {"members": int(rows.size), "accepted": int(accepted.sum()), "steps": steps}
+    cost = _polish_cost(rows.size, steps, GRADIENT_EVALUATIONS)
+    if climb_steps:
+        X, F, CV, before, after = _climbed(planning, spec, X, F, CV, lowest, spread, capacity)
+        summary["hypervolume"] = {"before": before, "after": after, "members": climbers}
+        cost += _polish_cost(climbers, climb_steps, CLIMB_EVALUATIONS)
     rays, gap_members = 0, 0
     if spec.polish_gap_fill:
         X, F, CV, rays, gap_members = _fill_gaps(planning, spec, X, F, CV, lowest, spread, capacity)
-    steps, climbers = spec.polish_steps, X.shape[0]
-    summary = {
-        "members": int(rows.size),
-        "accepted": int(accepted.sum()),
-        "gap_rays": int(rays),
-        "gap_members": gap_members,
-        "steps": steps,
-    }
-    if spec.polish_hypervolume_steps:
-        X, F, CV, before, after = _climbed(planning, spec, X, F, CV, lowest, spread, capacity)
-        summary["hypervolume"] = {"before": before, "after": after, "members": climbers}
-    summary["evaluations_equivalent"] = (rows.size + rays) * (
-        steps * GRADIENT_EVALUATIONS + FULL_EVALUATIONS
-    ) + bool(spec.polish_hypervolume_steps) * climbers * (
-        spec.polish_hypervolume_steps * GRADIENT_EVALUATIONS + FULL_EVALUATIONS
-    )
+        cost += _polish_cost(rays, steps, GRADIENT_EVALUATIONS)
+    summary.update(gap_rays=rays, gap_members=gap_members, evaluations_equivalent=cost)
     return front._replace(X=X, F=F, CV=CV), summary
 
 
