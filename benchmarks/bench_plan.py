@@ -408,8 +408,7 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     lowest, spread = f.min(axis=0), f.max(axis=0) - f.min(axis=0)
     weights = jax.vmap(polish.chebyshev_weights, (0, None, None))(f, lowest, spread)
     settings = polish.Settings(spec.polish_learning_rate, **plan.POLISH_SETTINGS)
-    args = (planning.model, planning.limits, planning.start, planning.end, problem.lower)
-    args += (problem.upper, x, weights, lowest, spread, settings, plan.POLISH_REQUIRED)
+    descent = plan._descent(planning)
 
     def repeated(fn):
         def work():
@@ -420,22 +419,15 @@ def gradient_cost(planning, config, n_members=100, steps=20):
 
     works = {
         "polish": lambda: plan._polish_members(
-            *args,
-            n_members,
+            *(descent, x, weights, lowest, spread, settings, n_members),
             n_nodes=spec.quadrature_nodes,
             steps=steps,
             batch_size=batch,
             n_devices=problem.n_devices,
         ),
         "climb": lambda: plan._climb_members(
-            *args[:6],
-            x,
-            lowest,
-            spread,
-            spec.polish_hypervolume_learning_rate,
-            plan.POLISH_SETTINGS["penalty"],
-            plan.POLISH_REQUIRED,
-            n_members,
+            *(descent, x, lowest, spread, spec.polish_hypervolume_learning_rate),
+            *(plan.POLISH_SETTINGS["penalty"], n_members),
             n_nodes=spec.quadrature_nodes,
             steps=steps,
             n_devices=problem.n_devices,

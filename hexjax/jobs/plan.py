@@ -26,6 +26,7 @@ import numpy as np
 
 from hexjax import archive, mopso, polish, sharding, trajectory
 from hexjax.config import Config
+from hexjax.dynamics import Model
 from hexjax.indicators import hypervolume
 from hexjax.jobs import convert, plan_outputs
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished
@@ -36,7 +37,7 @@ from hexjax.jobs.plan_problem import (
     polish_batch,
     programs,
 )
-from hexjax.trajectory import OBJECTIVE_NAMES, Margins
+from hexjax.trajectory import OBJECTIVE_NAMES, Margins, MotionLimits
 
 CHECKPOINT = "checkpoint.npz"
 
@@ -91,31 +92,43 @@ def _polish_cost(members: int, steps: int, per_step: float) -> float:
     return members * (steps * per_step + FULL_EVALUATIONS)
 
 
+class _Descent(NamedTuple):
+    """What the polish's descents evaluate a candidate with, a pytree of arrays."""
+
+    model: Model
+    limits: MotionLimits
+    start: jax.Array  # (6,) P_0, SI
+    end: jax.Array  # (6,) P_e, SI
+    lower: jax.Array  # (d,) the decision's box
+    upper: jax.Array  # (d,)
+    required: Margins  # least margins at low fidelity (`POLISH_REQUIRED`)
+
+    def evaluation(self, n_nodes: int) -> Callable:
+        """``y (d,) -> (f (m,), cv ())`` at low fidelity (`trajectory.evaluate_quadrature`)."""
+        return functools.partial(
+            trajectory.evaluate_quadrature,
+            *(self.model, self.limits, self.start, self.end, n_nodes),
+            required=self.required,
+        )
+
+
+def _descent(planning: Planning) -> _Descent:
+    """The planning problem's `_Descent`."""
+    bounds = (planning.problem.lower, planning.problem.upper)
+    return _Descent(
+        planning.model, planning.limits, planning.start, planning.end, *bounds, POLISH_REQUIRED
+    )
+
+
 @functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "batch_size", "n_devices"))
 def _polish_members(
-    model,
-    limits,
-    start,
-    end,
-    lower,
-    upper,
-    x,
-    weights,
-    lowest,
-    spread,
-    settings,
-    required,
-    count,
-    n_nodes,
-    steps,
-    batch_size,
-    n_devices,
+    descent, x, weights, lowest, spread, settings, count, *, n_nodes, steps, batch_size, n_devices
 ):
     """The first ``count`` rows of ``x (k, d)`` polished along their ``weights (k, m)``,
     ``batch_size`` at a time on each of ``n_devices``; see `hexjax.polish`."""
     return polish.polish(
-        _polish_evaluation(model, limits, start, end, n_nodes, required),
-        *(x, weights, lower, upper, lowest, spread, settings, steps),
+        descent.evaluation(n_nodes),
+        *(x, weights, descent.lower, descent.upper, lowest, spread, settings, steps),
         count=count,
         batch_size=batch_size,
         n_devices=n_devices,
@@ -124,38 +137,15 @@ def _polish_members(
 
 @functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "n_devices"))
 def _climb_members(
-    model,
-    limits,
-    start,
-    end,
-    lower,
-    upper,
-    x,
-    lowest,
-    spread,
-    learning_rate,
-    penalty,
-    required,
-    count,
-    n_nodes,
-    steps,
-    n_devices,
+    descent, x, lowest, spread, learning_rate, penalty, count, *, n_nodes, steps, n_devices
 ):
     """The first ``count`` rows of ``x (k, d)`` moved together up their hypervolume (objectives
     normalised by ``lowest`` and ``spread``) on ``n_devices``; see `polish.ascend_hypervolume`."""
     return polish.ascend_hypervolume(
-        _polish_evaluation(model, limits, start, end, n_nodes, required),
-        *(x, lower, upper, lowest, spread, learning_rate, penalty, steps),
+        descent.evaluation(n_nodes),
+        *(x, descent.lower, descent.upper, lowest, spread, learning_rate, penalty, steps),
         count=count,
         n_devices=n_devices,
-    )
-
-
-def _polish_evaluation(model, limits, start, end, n_nodes: int, required: Margins) -> Callable:
-    """``y (d,) -> (f (m,), cv ())``: a candidate's low-fidelity evaluation with the polish's
-    least margins (`trajectory.evaluate_quadrature`)."""
-    return functools.partial(
-        trajectory.evaluate_quadrature, model, limits, start, end, n_nodes, required=required
     )
 
 
@@ -183,18 +173,12 @@ def _polished(planning: Planning, spec, x, weights, lowest, spread, capacity: in
         functools.partial(
             _polish_members, n_nodes=nodes, steps=steps, batch_size=batch, n_devices=devices
         ),
-        planning.model,
-        planning.limits,
-        planning.start,
-        planning.end,
-        planning.problem.lower,
-        planning.problem.upper,
+        _descent(planning),
         _padded(x, capacity),
         _padded(weights, capacity),
         lowest,
         spread,
         settings,
-        POLISH_REQUIRED,
         np.asarray(rows),
     )
     points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
@@ -251,18 +235,12 @@ def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
     y = call(
         f"climb {nodes} {steps} {devices}",
         functools.partial(_climb_members, n_nodes=nodes, steps=steps, n_devices=devices),
-        planning.model,
-        planning.limits,
-        planning.start,
-        planning.end,
-        planning.problem.lower,
-        planning.problem.upper,
+        _descent(planning),
         _padded(X, capacity),
         lowest,
         spread,
         np.asarray(spec.polish_hypervolume_learning_rate),
         np.asarray(POLISH_SETTINGS["penalty"]),
-        POLISH_REQUIRED,
         np.asarray(rows),
     )
     points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
