@@ -481,6 +481,12 @@ def main():
     parser.add_argument("--peer-particles", type=int, default=40)
     parser.add_argument("--peer-iterations", type=int, default=40)
     parser.add_argument("--peer-seeds", type=int, default=5)
+    parser.add_argument(
+        "--hypervolume-steps",
+        type=int,
+        default=None,
+        help="override planner.polish_hypervolume_steps",
+    )
     parser.add_argument("--skip-run", action="store_true", help="skip parts 1 and 2")
     parser.add_argument(
         "--gradient-cost", action="store_true", help="one polish gradient in evaluations"
@@ -500,6 +506,8 @@ def main():
 
     config = load_config(args.config)
     spec = config.planner.model_copy(update=dict(n_samples=args.samples))
+    if args.hypervolume_steps is not None:
+        spec = spec.model_copy(update=dict(polish_hypervolume_steps=args.hypervolume_steps))
     if args.archive:
         spec = spec.model_copy(
             update=dict(mopso=spec.mopso.model_copy(update=dict(archive=args.archive)))

@@ -240,8 +240,11 @@ class PlannerSpec(Section):
     polish: bool = True
     polish_steps: int = Field(40, ge=1)  # adam steps per front member
     polish_learning_rate: float = Field(0.03, gt=0)  # in decision units (intervals: s)
-    # Then adam steps of every member together up the front's hypervolume (0: none).
-    polish_hypervolume_steps: int = Field(40, ge=0)
+    # Then adam steps of every member together up the front's hypervolume (0: none). 40
+    # lift it by ~0.5 % of the union's box for ~1.6x the polish's evaluations; off by
+    # default: on the 2-core CPU the climb's program adds ~35 s to a cold thesis-size plan
+    # (92 s in all) and its steps ~4 s to a warm one.
+    polish_hypervolume_steps: int = Field(0, ge=0)
     polish_hypervolume_learning_rate: float = Field(0.003, gt=0)  # in decision units
     polish_gap_fill: bool = True  # last, polish rays the front leaves uncovered, to capacity
     # Members a device polishes together (one vmap), batch after batch, so that a polish of

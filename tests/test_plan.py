@@ -243,7 +243,7 @@ def test_on_a_cpu_the_search_takes_4_full_fidelity_1_the_polish_25_unless_set(ti
 @pytest.mark.expensive  # minutes to compile the polish's gradient; cheap: the two tests below
 def test_polished_pick_dominates_or_equals_the_no_polish_pick(tiny_config, tmp_path):
     data = yaml.safe_load(tiny_config.read_text())
-    data["planner"]["polish"] = True
+    data["planner"].update(polish=True, polish_hypervolume_steps=4)
     config = tmp_path / "polish.yaml"
     config.write_text(yaml.safe_dump(data))
     runs = {"polish": tmp_path / "polish", "no-polish": tmp_path / "no-polish"}
