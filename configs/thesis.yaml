@@ -79,7 +79,7 @@ planner:
   polish: true  # each front member descends its Chebyshev scalarisation by gradient
   polish_steps: 40
   polish_learning_rate: 0.03
-  polish_hypervolume_steps: 0  # then every member together climbs the front's hypervolume (40: +~35 s cold, +~4 s warm)
+  polish_hypervolume_steps: 0  # then every member together climbs the front's hypervolume (40: +~24 s cold, +~1.5 s warm)
   polish_hypervolume_learning_rate: 0.003
   polish_gap_fill: true  # last, as many rays the front leaves uncovered as the repository has room for
   check_step_s: 0.001  # the pick is re-checked at 1 kHz
