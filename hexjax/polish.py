@@ -21,8 +21,8 @@ a new member wherever no other dominates it.
 Pure functions of arrays; `polish` deals a front's members out over devices, each descending
 its share a batch at a time, one `lax.scan` a batch whose step evaluates its members
 (vmapped) — traced once, not batched after the fact; `ascend_hypervolume` deals them out the
-same way, in one batch a device. Written for `hexjax.jobs.plan`,
-independent of the hexapod: ``evaluate`` is any differentiable ``y (d,) -> (f (m,), cv ())``.
+same way, in one batch a device. Written for `hexjax.jobs.plan`, independent of the hexapod:
+``evaluate`` is any differentiable ``y (d,) -> (f (m,), cv ())``.
 """
 
 import itertools

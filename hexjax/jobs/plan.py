@@ -245,9 +245,9 @@ def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
     )
     points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
     y, f_y, cv_y = (np.asarray(a)[:rows] for a in (y, points.f, points.cv))
-    moved = cv_y <= 0
+    feasible = cv_y <= 0
     X_new, F_new, CV_new = X.copy(), F.copy(), CV.copy()
-    X_new[moved], F_new[moved], CV_new[moved] = y[moved], f_y[moved], cv_y[moved]
+    X_new[feasible], F_new[feasible], CV_new[feasible] = y[feasible], f_y[feasible], cv_y[feasible]
     keep = _nondominated_rows(F_new, CV_new, capacity)
     X_new, F_new, CV_new = X_new[keep], F_new[keep], CV_new[keep]
     reference = np.full(F.shape[1], polish.REFERENCE)
