@@ -241,9 +241,10 @@ class PlannerSpec(Section):
     polish_steps: int = Field(40, ge=1)  # adam steps per front member
     polish_learning_rate: float = Field(0.03, gt=0)  # in decision units (intervals: s)
     # Then adam steps of every member together up the front's hypervolume (0: none). 40
-    # lift it past 102 % of the best peer's for ~1.6x the polish's evaluations; off by
-    # default: on the 2-core CPU a thesis-size plan with them took 92.3 s cold and 14.2-15.8 s
-    # warm, without 68.4 s and 13.1-13.9 s (its program's compilation, its steps).
+    # lifted the polished front to 102.4 % of the best peer's hypervolume at equal cost (101.9
+    # % without; README); off by default: on the 2-core CPU a thesis-size plan with them took
+    # 92.3 s cold and 14.2-15.8 s warm, without 68.4 s and 13.1-13.9 s (the climb's program's
+    # compilation, its steps).
     polish_hypervolume_steps: int = Field(0, ge=0)
     polish_hypervolume_learning_rate: float = Field(0.003, gt=0)  # in decision units
     polish_gap_fill: bool = True  # last, polish rays the front leaves uncovered, to capacity
