@@ -268,6 +268,29 @@ def test_polished_pick_dominates_or_equals_the_no_polish_pick(tiny_config, tmp_p
     )
 
 
+def test_a_climb_is_kept_only_where_feasible_and_only_if_it_raises_the_hypervolume():
+    X = np.arange(8.0).reshape(4, 2)
+    F = np.array([[0.0, 1.0], [0.4, 0.6], [0.6, 0.4], [1.0, 0.0]])
+    CV = np.zeros(4)
+    lowest, spread = np.zeros(2), np.ones(2)
+    y = X + 100.0
+    better = F - np.array([[0.0, 0.0], [0.1, 0.1], [0.3, 0.0], [0.0, 0.0]])
+    cv = np.array([0.0, 0.0, 0.5, 0.0])  # the third's result violates: it stays
+    X_k, F_k, CV_k, before, after = plan._kept_if_higher(
+        (X, F, CV), (y, better, cv), lowest, spread, 4
+    )
+    assert after > before
+    assert_array_equal(F_k, [better[0], better[1], F[2], better[3]])
+    assert_array_equal(X_k, [y[0], y[1], X[2], y[3]])
+    # A member moved onto another's point, dominated: out, and the volume shrinks: all kept.
+    worse = F.copy()
+    worse[1] = [0.6, 0.45]
+    X_k, F_k, _, before, after = plan._kept_if_higher(
+        (X, F, CV), (y, worse, np.zeros(4)), lowest, spread, 4
+    )
+    assert after == before and X_k is X and F_k is F
+
+
 def _front(decisions, objectives):
     return mopso.Result(decisions, objectives, np.zeros(len(decisions)), {}, 0, None)
 

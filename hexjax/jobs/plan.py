@@ -226,7 +226,8 @@ def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
     ``spread``, reference `polish.REFERENCE`), ``before`` and ``after`` it.
 
     A member's result replaces it if it is feasible at full fidelity; the members then
-    re-enter by dominance. Like `_polished`, the rows go through programs of ``capacity``.
+    re-enter by dominance (`_kept_if_higher`). Like `_polished`, the rows go through programs
+    of ``capacity``.
     """
     rows = X.shape[0]
     call = programs(planning)
@@ -244,10 +245,21 @@ def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
         np.asarray(rows),
     )
     points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
-    y, f_y, cv_y = (np.asarray(a)[:rows] for a in (y, points.f, points.cv))
-    feasible = cv_y <= 0
-    X_new, F_new, CV_new = X.copy(), F.copy(), CV.copy()
-    X_new[feasible], F_new[feasible], CV_new[feasible] = y[feasible], f_y[feasible], cv_y[feasible]
+    climbed = tuple(np.asarray(a)[:rows] for a in (y, points.f, points.cv))
+    return _kept_if_higher((X, F, CV), climbed, lowest, spread, capacity)
+
+
+def _kept_if_higher(front, climbed, lowest, spread, capacity: int):
+    """``(X, F, CV, before, after)``: the ``front`` ``(X, F, CV)`` with each member replaced by
+    its row of ``climbed`` ``(y, f_y, cv_y)`` where that is feasible, the dominated members
+    then out, if that raises the feasible members' hypervolume (objectives normalised by
+    ``lowest`` and ``spread``, reference `polish.REFERENCE`); else ``front`` itself, ``after``
+    equal to ``before``."""
+    X, F, CV = front
+    feasible = climbed[2] <= 0
+    X_new, F_new, CV_new = (a.copy() for a in front)
+    for old, new in zip((X_new, F_new, CV_new), climbed, strict=True):
+        old[feasible] = new[feasible]
     keep = _nondominated_rows(F_new, CV_new, capacity)
     X_new, F_new, CV_new = X_new[keep], F_new[keep], CV_new[keep]
     reference = np.full(F.shape[1], polish.REFERENCE)
