@@ -201,7 +201,6 @@ def polish(
     count = k if count is None else count
     batch_size = batch_size or -(-k // n_devices)
     rows = sharding.padded_length(k, batch_size * n_devices)
-    deal = sharding.dealt(rows, n_devices)
 
     def on_each_device(x, weights, row):
         mine = jnp.sum(row < count)  # the block's first rows: its rows ascend
@@ -209,11 +208,7 @@ def polish(
         return sharding.batch_loop(descend, (x, weights), mine, batch_size, untouched)
 
     grid = sharding.mesh(n_devices)
-    y, g = sharding.map_blocks(on_each_device, grid)(
-        *(a[deal] for a in sharding.pad((x, weights), rows)), jnp.asarray(deal)
-    )
-    position = np.argsort(deal)[:k]  # of each row in the layout
-    y, g = y[position], g[position]
+    y, g = sharding.map_dealt(on_each_device, grid, (x, weights), rows)
     descended = jnp.arange(k) < count  # not the rest of a device's last batch
     return jnp.where(descended[:, None], y, x), jnp.where(descended, g, jnp.inf)
 
@@ -258,8 +253,6 @@ def ascend_hypervolume(
     """
     k = x.shape[0]
     count = k if count is None else count
-    rows = sharding.padded_length(k, n_devices)
-    deal = sharding.dealt(rows, n_devices)
     reference = jnp.full(lowest.shape, REFERENCE, x.dtype)
     gradient_of_volume = jax.grad(dominated_volume)
     optimiser = optax.adam(learning_rate)
@@ -288,7 +281,5 @@ def ascend_hypervolume(
         (_, _, kept), _ = jax.lax.scan(step, (x, optimiser.init(x), x), length=steps + 1)
         return kept
 
-    y = sharding.map_blocks(on_each_device, sharding.mesh(n_devices))(
-        sharding.pad(x, rows)[deal], jnp.asarray(deal)
-    )
-    return y[np.argsort(deal)[:k]]
+    rows = sharding.padded_length(k, n_devices)
+    return sharding.map_dealt(on_each_device, sharding.mesh(n_devices), (x,), rows)

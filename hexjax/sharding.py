@@ -12,8 +12,9 @@ the whole result from `fetch`).
 `map_blocks` is `jax.shard_map` over the mesh's one axis: the blocks are independent unless
 the mapped function gathers over `AXIS` (the polish's hypervolume ascent does), so a row's
 result does not depend on the device count, only on the program each device runs on its
-block. `dealt` deals rows out over the blocks in turn (an even share
-of the first rows each), and `batch_loop` runs a block in batches up to its last live row.
+block. `dealt` deals rows out over the blocks in turn (an even share of the first rows each),
+`map_dealt` maps over blocks so dealt, and `batch_loop` runs a block in batches up to its
+last live row.
 """
 
 from collections.abc import Callable
@@ -32,6 +33,7 @@ __all__ = [
     "fetch",
     "join",
     "map_blocks",
+    "map_dealt",
     "mesh",
     "pad",
     "padded_length",
@@ -141,6 +143,23 @@ def map_blocks(fn: Callable, grid: Mesh, n_batched: int | None = None) -> Callab
         return jax.shard_map(fn, mesh=grid, in_specs=specs, out_specs=split, check_vma=False)(*args)
 
     return mapped
+
+
+def map_dealt(fn: Callable, grid: Mesh, rows: tuple, length: int) -> Any:
+    """``fn(*blocks, row)`` on every device of ``grid``, the rows dealt out in turn, its
+    outputs back in row order.
+
+    ``rows`` is a tuple of pytrees whose leaves share the leading axis (k rows); they are
+    padded to ``length`` (a multiple of the device count, `padded_length`) and dealt out
+    (`dealt`); ``row`` holds each block's row indices (padding rows: k and up). The outputs
+    have the blocks' leading axis; their first k rows, in row order, are returned.
+    """
+    k = jax.tree.leaves(rows)[0].shape[0]
+    deal = dealt(length, grid.devices.size)
+    laid_out = jax.tree.map(lambda a: a[deal], pad(rows, length))
+    outputs = map_blocks(fn, grid)(*laid_out, jnp.asarray(deal))
+    position = np.argsort(deal)[:k]  # of each row in the layout
+    return jax.tree.map(lambda a: a[position], outputs)
 
 
 def put(tree: Any, grid: Mesh, batched: bool = True) -> Any:

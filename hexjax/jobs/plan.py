@@ -149,6 +149,13 @@ def _climb_members(
     )
 
 
+def _with_exact(call: Callable, planning: Planning, y: jax.Array, rows: int) -> tuple:
+    """``(y, f, cv)`` of the first ``rows`` rows of ``y (capacity, d)``, their objectives and
+    violations at full fidelity (the ``exact`` program, the other rows skipped)."""
+    points = call("exact", _evaluate, planning.exact, y, np.arange(y.shape[0]) < rows)
+    return tuple(np.asarray(a)[:rows] for a in (y, points.f, points.cv))
+
+
 def _padded(a: np.ndarray, rows: int) -> np.ndarray:
     """``a`` with its last row repeated to ``rows`` rows."""
     return np.concatenate([a, np.repeat(a[-1:], rows - a.shape[0], axis=0)])
@@ -181,8 +188,7 @@ def _polished(planning: Planning, spec, x, weights, lowest, spread, capacity: in
         settings,
         np.asarray(rows),
     )
-    points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
-    return tuple(np.asarray(a)[:rows] for a in (y, points.f, points.cv))
+    return _with_exact(call, planning, y, rows)
 
 
 def _nondominated_rows(F: np.ndarray, CV: np.ndarray, capacity: int) -> np.ndarray:
@@ -244,8 +250,7 @@ def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
         np.asarray(POLISH_SETTINGS["penalty"]),
         np.asarray(rows),
     )
-    points = call("exact", _evaluate, planning.exact, y, np.arange(capacity) < rows)
-    climbed = tuple(np.asarray(a)[:rows] for a in (y, points.f, points.cv))
+    climbed = _with_exact(call, planning, y, rows)
     return _kept_if_higher((X, F, CV), climbed, lowest, spread, capacity)
 
 
