@@ -42,7 +42,7 @@ from hexjax.geometry import (  # noqa: E402
     crank_directions,
     platform_angles,
 )
-from hexjax.jobs import convert, plan, plan_problem  # noqa: E402
+from hexjax.jobs import convert, plan, plan_polish, plan_problem  # noqa: E402
 
 FD_STEP = 1e-6
 
@@ -300,7 +300,7 @@ def compare_with_peers(planning, config, args):
         result = peer_search(planning, spec, args, seed)
         front = plan.exact_front(planning, result) if spec.fidelity == "low" else result
         fronts["MOPSO"].append(front.F[front.CV <= 0])
-        polished, cost = plan.polish_front(planning, front, spec)
+        polished, cost = plan_polish.polish_front(planning, front, spec)
         fronts["MOPSO polished"].append(polished.F[polished.CV <= 0])
         budgets.append(result.evaluations + int(cost["evaluations_equivalent"]))
         for name, algorithm in peers.items():
@@ -389,7 +389,7 @@ def compare_fidelities(config, args):
 
 def gradient_cost(planning, config, n_members=100, steps=20):
     """The polish's three costs in low-fidelity evaluations, per member
-    (`hexjax.jobs.plan.GRADIENT_EVALUATIONS`, `CLIMB_EVALUATIONS` and `FULL_EVALUATIONS`):
+    (`hexjax.jobs.plan_polish.GRADIENT_EVALUATIONS`, `CLIMB_EVALUATIONS` and `FULL_EVALUATIONS`):
     seconds of one polish gradient as the job takes them (`polish_batch` rows at a time on
     each of the search's devices), of one step of the hypervolume's climb (every row at once)
     and of one full-fidelity evaluation as `hexjax.jobs.plan.exact_front` runs it, each over
@@ -407,8 +407,8 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     f = np.asarray(search(x)[0])
     lowest, spread = f.min(axis=0), f.max(axis=0) - f.min(axis=0)
     weights = jax.vmap(polish.chebyshev_weights, (0, None, None))(f, lowest, spread)
-    settings = polish.Settings(spec.polish_learning_rate, **plan.POLISH_SETTINGS)
-    descent = plan._descent(planning)
+    settings = polish.Settings(spec.polish_learning_rate, **plan_polish.POLISH_SETTINGS)
+    descent = plan_polish._descent(planning)
 
     def repeated(fn):
         def work():
@@ -418,16 +418,16 @@ def gradient_cost(planning, config, n_members=100, steps=20):
         return work
 
     works = {
-        "polish": lambda: plan._polish_members(
+        "polish": lambda: plan_polish._polish_members(
             *(descent, x, weights, lowest, spread, settings, n_members),
             n_nodes=spec.quadrature_nodes,
             steps=steps,
             batch_size=batch,
             n_devices=problem.n_devices,
         ),
-        "climb": lambda: plan._climb_members(
+        "climb": lambda: plan_polish._climb_members(
             *(descent, x, lowest, spread, spec.polish_hypervolume_learning_rate),
-            *(plan.POLISH_SETTINGS["penalty"], n_members),
+            *(plan_polish.POLISH_SETTINGS["penalty"], n_members),
             n_nodes=spec.quadrature_nodes,
             steps=steps,
             n_devices=problem.n_devices,

@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
 from hexjax.config import load_config, with_overlay
-from hexjax.jobs import plan
+from hexjax.jobs import plan, plan_polish
 from hexjax.jobs.plan_outputs import AXES, DECISION_NAMES, TRAJECTORY_COLUMNS
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished, pick_index, recheck
 from hexjax.jobs.plan_problem import planning_problem, polish_batch
@@ -276,7 +276,7 @@ def test_a_climb_is_kept_only_where_feasible_and_only_if_it_raises_the_hypervolu
     y = X + 100.0
     better = F - np.array([[0.0, 0.0], [0.1, 0.1], [0.3, 0.0], [0.0, 0.0]])
     cv = np.array([0.0, 0.0, 0.5, 0.0])  # the third's result violates: it stays
-    X_k, F_k, CV_k, before, after = plan._kept_if_higher(
+    X_k, F_k, CV_k, before, after = plan_polish._kept_if_higher(
         (X, F, CV), (y, better, cv), lowest, spread, 4
     )
     assert after > before
@@ -285,7 +285,7 @@ def test_a_climb_is_kept_only_where_feasible_and_only_if_it_raises_the_hypervolu
     # A member moved onto another's point, dominated: out, and the volume shrinks: all kept.
     worse = F.copy()
     worse[1] = [0.6, 0.45]
-    X_k, F_k, _, before, after = plan._kept_if_higher(
+    X_k, F_k, _, before, after = plan_polish._kept_if_higher(
         (X, F, CV), (y, worse, np.zeros(4)), lowest, spread, 4
     )
     assert after == before and X_k is X and F_k is F

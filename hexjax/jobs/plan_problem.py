@@ -122,6 +122,11 @@ def polish_batch(spec) -> int | None:
     return _chosen_or_default(spec.polish_batch, 25, None)
 
 
+# The planning problem's evaluation of a fixed-size block of rows (`mopso.evaluate`), jitted
+# once for every program that runs it.
+evaluate_rows = jax.jit(mopso.evaluate)
+
+
 def programs(planning: Planning) -> Callable:
     """``call(name, fn, *args) -> fn(*args)`` for ``planning``'s programs: through the
     `hexjax.program_cache` where it serves (`hexjax.program_cache.default`), else directly
