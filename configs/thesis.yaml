@@ -76,6 +76,7 @@ planner:
   n_samples: 1000  # per candidate trajectory at full fidelity
   fidelity: low  # the swarm by quadrature, 4 Gauss-Legendre nodes a knot span; the front exact
   quadrature_nodes: 4
+  search_dtype: float64  # the swarm's float type (float32: faster; the front is checked in float64)
   polish: true  # each front member descends its Chebyshev scalarisation by gradient
   polish_steps: 40
   polish_learning_rate: 0.03

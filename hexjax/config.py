@@ -236,6 +236,10 @@ class PlannerSpec(Section):
     # (the final repository re-evaluated at n_samples), or "full", n_samples throughout.
     fidelity: Literal["low", "full"] = "low"
     quadrature_nodes: int = Field(4, ge=1, le=64)  # low fidelity: nodes per knot span
+    # The swarm's float type. float32 is within 1e-3 of float64 on the objectives (docs/
+    # BENCHMARKS.md, float32 against float64); the front's full-fidelity check, its polish
+    # and the pick's re-check stay float64 either way.
+    search_dtype: Literal["float64", "float32"] = "float64"
     # Gradient polish of the front after the swarm (SPEC §8.2, `hexjax.polish`).
     polish: bool = True
     polish_steps: int = Field(40, ge=1)  # adam steps per front member

@@ -60,9 +60,16 @@ class Geometry:
         return dataclasses.replace(self, **changes)
 
 
+def _like(x: jax.Array, constant: np.ndarray) -> jax.Array:
+    """A numpy constant in the float type of ``x``, so that a float32 geometry stays float32
+    with float64 on."""
+    return jnp.asarray(constant, jnp.result_type(x))
+
+
 def _pair_angles(pair_angle: jax.Array) -> jax.Array:
     """(6,) angular positions, rad, of the joints of three pairs of separation `pair_angle`."""
-    return 2 * np.pi / 3 * LEG_PAIR + PAIR_OFFSET + LEG_SIDE * pair_angle / 2
+    centres = 2 * np.pi / 3 * LEG_PAIR + PAIR_OFFSET
+    return _like(pair_angle, centres) + _like(pair_angle, LEG_SIDE) * pair_angle / 2
 
 
 def base_angles(geom: Geometry) -> jax.Array:
@@ -77,7 +84,7 @@ def platform_angles(geom: Geometry) -> jax.Array:
 
 def crank_directions(geom: Geometry) -> jax.Array:
     """(6,) β_i, horizontal direction of each crank plane (crank at λ = 0), rad."""
-    return base_angles(geom) + LEG_SIDE * geom.crank_plane_angle
+    return base_angles(geom) + _like(geom.crank_plane_angle, LEG_SIDE) * geom.crank_plane_angle
 
 
 def crank_axes(geom: Geometry) -> jax.Array:

@@ -36,7 +36,8 @@ def _rotation(wp: jax.Array, wq: jax.Array) -> tuple[jax.Array, jax.Array]:
     )
     settled = gamma == 0
     zeta = (beta - alpha) / jnp.where(settled, 1.0, 2 * gamma)
-    t = jnp.where(zeta >= 0, 1.0, -1.0) / (jnp.abs(zeta) + jnp.sqrt(1 + zeta**2))
+    sign = jnp.where(zeta >= 0, 1, -1).astype(zeta.dtype)
+    t = sign / (jnp.abs(zeta) + jnp.sqrt(1 + zeta**2))
     t = jnp.where(settled, 0.0, t)
     cosine = 1 / jnp.sqrt(1 + t**2)
     return cosine, cosine * t

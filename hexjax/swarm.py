@@ -186,7 +186,7 @@ def _move(
     """
     x, v = state.swarm.x, state.velocity
     r1, r2 = jax.random.uniform(key, (2,) + x.shape, x.dtype)
-    inertia = params.w * params.w_damp**state.iteration
+    inertia = (params.w * params.w_damp**state.iteration).astype(x.dtype)  # an int power
     v = inertia * v + params.c1 * r1 * (state.best.x - x) + params.c2 * r2 * (leaders - x)
     x = x + v
     lower, upper = problem.lower[None, :], problem.upper[None, :]
@@ -213,7 +213,7 @@ def _mutate(
     """
     key_apply, key_dim, key_value = jax.random.split(key, 3)
     n, d = x.shape
-    mutated = jax.random.uniform(key_apply, (n,)) < probability
+    mutated = jax.random.uniform(key_apply, (n,), x.dtype) < probability
     dim = jax.random.randint(key_dim, (n,), 0, d)
     lower, upper = problem.lower[dim], problem.upper[dim]
     value = jnp.take_along_axis(x, dim[:, None], axis=1)[:, 0]
@@ -251,7 +251,8 @@ def init(
         key = jax.random.key_data(key)
     key, key_x, key_repository = jax.random.split(key, 3)
     shape = (sizes.n_particles, problem.lower.shape[0])
-    x = jax.random.uniform(key_x, shape, minval=problem.lower[None], maxval=problem.upper[None])
+    lower, upper = problem.lower[None], problem.upper[None]
+    x = jax.random.uniform(key_x, shape, lower.dtype, minval=lower, maxval=upper)
     swarm = evaluate(problem, x, jnp.broadcast_to(live, shape[:1]))
     capacity = sizes.n_repository
     empty = Repository(
@@ -290,6 +291,7 @@ def step(problem: Problem, params: Params, state: State) -> State:
     leaders = _select_leaders(key_leaders, state.repository, n_particles, params)
     x, velocity = _move(key_move, problem, params, state, leaders)
     probability = _mutation_probability(state.iteration, params.n_iterations, params.mu)
+    probability = probability.astype(x.dtype)  # not the default float type of its int ratio
     mutant_x, mutated = _mutate(key_mutate, x, probability, problem)
     # Moved particles and mutants in one call, so that the program holds the (expensive)
     # evaluation once; of the mutants only the mutated rows are computed: a swarm's worth of

@@ -156,7 +156,9 @@ def quadrature_rule(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Array
       ``(offsets, weights)``, each (n_spans, n_nodes): the nodes as offsets from their span's
       start, and their weights, s.
     """
-    nodes, weights = np.polynomial.legendre.leggauss(n_nodes)
+    nodes, weights = (
+        jnp.asarray(x, spline.knots.dtype) for x in np.polynomial.legendre.leggauss(n_nodes)
+    )
     ends = span_ends(spline)
     half = 0.5 * (ends[1:] - ends[:-1])[:, None]  # (n_spans, 1)
     return half * (1.0 + nodes[None, :]), half * weights[None, :]

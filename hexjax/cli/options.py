@@ -80,7 +80,14 @@ def case_option(p) -> None:
     p.add_argument("--case", default=None, help="case name in configs/cases/, or a case file")
 
 
-def budget_options(p: argparse.ArgumentParser) -> None:
-    """The planner's swarm size and iterations, the config's by default."""
+def planner_options(p: argparse.ArgumentParser) -> None:
+    """The planner's swarm size, iterations and search float type, the config's by default."""
     p.add_argument("--particles", type=count, default=None, help="swarm size (default: config)")
     p.add_argument("--iterations", type=count, default=None, help="iterations (default: config)")
+    p.add_argument(
+        "--dtype",
+        choices=["float64", "float32"],
+        default=None,
+        help="the swarm's float type; the front is checked, polished and picked in float64 "
+        "(default: config, planner.search_dtype)",
+    )

@@ -4,7 +4,7 @@ from rich.table import Table
 
 from hexjax.cli.animate import animate_run
 from hexjax.cli.common import EXIT_UNMET, console, progress_bar, run_directory
-from hexjax.cli.options import add_verb, budget_options, pose_mm_deg, resume_option
+from hexjax.cli.options import add_verb, planner_options, pose_mm_deg, resume_option
 from hexjax.config import load_config
 from hexjax.errors import InputError
 from hexjax.runs import read_manifest
@@ -18,7 +18,7 @@ def add_parsers(sub) -> None:
         default=None,
         help="target pose x,y,z,roll,pitch,yaw in mm and deg (default: the config's)",
     )
-    budget_options(p)
+    planner_options(p)
     p.add_argument(
         "--no-polish", action="store_true", help="no gradient polish of the front (config: on)"
     )
@@ -46,6 +46,7 @@ def run(args) -> int:
             n_particles=args.particles,
             n_iterations=args.iterations,
             polish=False if args.no_polish else None,
+            search_dtype=args.dtype,
         )
     plan_problem.planning_problem(config)  # an unreachable target fails here, before the run
     spec = config.planner

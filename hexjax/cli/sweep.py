@@ -4,7 +4,7 @@ processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.gains`, `hexjax.jobs.sw
 from pathlib import Path
 
 from hexjax.cli.common import console, progress_bar, run_directory
-from hexjax.cli.options import add_verb, budget_options, case_option, count, resume_option
+from hexjax.cli.options import add_verb, planner_options, case_option, count, resume_option
 from hexjax.config import load_config
 from hexjax.errors import InputError
 from hexjax.runs import read_manifest, write_json
@@ -48,7 +48,7 @@ def add_parsers(sub) -> None:
         help="a grid over config values, e.g. inertia.platform_mass_kg=2:6:5",
     )
     sp.add_argument("--seeds", type=count, default=1, help="seeds a problem, from --seed")
-    budget_options(sp)
+    planner_options(sp)
 
 
 def _sweep_verb(sweeps, name, run, help):
@@ -144,7 +144,10 @@ def run_plan(args) -> int:
     config = definition = None
     if args.resume is None:
         config = plan_problem.with_overrides(
-            load_config(args.config), n_particles=args.particles, n_iterations=args.iterations
+            load_config(args.config),
+            n_particles=args.particles,
+            n_iterations=args.iterations,
+            search_dtype=args.dtype,
         )
         seeds = list(range(args.seed, args.seed + args.seeds))
         definition = sweep_plan.definition(

@@ -87,7 +87,9 @@ def solve_batch(
       callback: as `mopso.run_batch`'s.
 
     Returns:
-      The fronts of ``plannings`` (at the search's fidelity), in order.
+      The fronts of ``plannings`` (at the search's fidelity), in order, in float64: with
+      ``spec.search_dtype`` float32 the search runs with JAX's float64 off (`jax.enable_x64`),
+      its problems, states and every array it makes in float32, and its fronts are cast.
     """
     count, size = len(plannings), batch_problems(spec)
     if not 1 <= count <= size:
@@ -96,8 +98,11 @@ def solve_batch(
         raise ValueError("the problems of a batch must be of one kind (the same Planning.key)")
     problems = jax.tree.map(lambda *a: jnp.stack(a), *[p.problem for p in plannings])
     keys = jnp.stack([jax.random.key_data(jax.random.key(s)) for s in seeds])
+    problems = sharding.pad(problems, size)
+    if spec.search_dtype == "float32":  # the search computes in its data's float type
+        problems, states = _floats_as(np.float32, (problems, states))
     fronts = mopso.run_batch(
-        sharding.pad(problems, size),
+        problems,
         sharding.pad(keys, size),
         spec.n_particles,
         spec.n_repository,
@@ -109,7 +114,29 @@ def solve_batch(
         programs=programs(plannings[0]),
         **convert.mopso_params(spec.mopso),
     )
+    if spec.search_dtype == "float32":
+        fronts = [_float64_result(front) for front in fronts]
     return fronts[:count]
+
+
+def _floats_as(dtype, tree):
+    """``tree`` with its floating-point arrays as numpy arrays of ``dtype`` (the other
+    leaves, and None, as they are)."""
+    floating = lambda a: hasattr(a, "dtype") and np.issubdtype(a.dtype, np.floating)
+    return jax.tree.map(lambda a: np.asarray(a, dtype) if floating(a) else a, tree)
+
+
+def _float64_result(front: mopso.Result) -> mopso.Result:
+    """A float32 search's `mopso.Result` with every floating-point array in float64: its
+    state on the device (it may span processes), the rest in numpy."""
+    upcast = lambda a: a.astype(jnp.float64) if jnp.issubdtype(a.dtype, jnp.floating) else a
+    return front._replace(
+        X=front.X.astype(np.float64),
+        F=front.F.astype(np.float64),
+        CV=front.CV.astype(np.float64),
+        history=_floats_as(np.float64, front.history),
+        state=jax.tree.map(upcast, front.state),
+    )
 
 
 class Conclusion(NamedTuple):
@@ -199,7 +226,7 @@ def run(
 
 def _fidelity_summary(front: mopso.Result, search: mopso.Result, spec) -> dict:
     """How the search's objectives and feasibility compare with the full-fidelity ones."""
-    summary = {"search": spec.fidelity}
+    summary = {"search": spec.fidelity, "search_dtype": spec.search_dtype}
     if spec.fidelity == "low":
         error = np.abs(search.F - front.F) / np.abs(front.F)
         summary |= {

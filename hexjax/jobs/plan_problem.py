@@ -41,22 +41,21 @@ def with_overrides(
     n_particles: int | None = None,
     n_iterations: int | None = None,
     polish: bool | None = None,
+    search_dtype: str | None = None,
 ) -> Config:
-    """``config`` with another target pose (mm, deg), budget or polish in its planner section.
+    """``config`` with another target pose (mm, deg), budget, polish or search float type in
+    its planner section.
 
     Raises:
       ConfigError: naming the planner field and its allowed range (e.g. ``n_particles``).
     """
-    updates = {}
+    fields = dict(
+        n_particles=n_particles, n_iterations=n_iterations, polish=polish, search_dtype=search_dtype
+    )
+    updates = {name: value for name, value in fields.items() if value is not None}
     if target_mm_deg is not None:
         keys = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
         updates["target"] = dict(zip(keys, target_mm_deg, strict=True))
-    if n_particles is not None:
-        updates["n_particles"] = n_particles
-    if n_iterations is not None:
-        updates["n_iterations"] = n_iterations
-    if polish is not None:
-        updates["polish"] = polish
     return with_overlay(config, {"planner": updates} if updates else {})
 
 
