@@ -21,6 +21,7 @@
 5. **Fidelity** (``--fidelity-hv``): hypervolume of the front that a low-fidelity search finds
    against that of a full-fidelity search, equal sizes and iterations (``--peer-*``), both
    fronts re-evaluated at ``--samples``, seed by seed.
+6. **Float type** (``--dtype-hv``): the same for a float32 search against a float64 one.
 """
 
 import argparse
@@ -361,28 +362,31 @@ def normalised_hypervolumes(fronts: dict[str, list[np.ndarray]]) -> dict[str, li
     }
 
 
-def compare_fidelities(config, args):
-    """Hypervolume of the low-fidelity search's front against the full-fidelity search's, at
-    equal swarm size and iterations, seed by seed; both fronts re-evaluated at full fidelity
-    (``--samples``), only their feasible members counted."""
-    specs = {f: config.planner.model_copy(update=dict(fidelity=f)) for f in ("low", "full")}
+def compare_searches(config, args, field: str, values: tuple[str, str]):
+    """Hypervolume of the front a search finds with ``planner.<field>`` at ``values[0]``
+    against at ``values[1]``, at equal swarm size and iterations (``--peer-*``), seed by
+    seed, as `hexjax.jobs.plan.solve_batch` runs it; both fronts re-evaluated at full
+    fidelity (``--samples``), only their feasible members counted."""
+    budget = dict(n_particles=args.peer_particles, n_iterations=args.peer_iterations)
+    specs = {v: config.planner.model_copy(update={field: v} | budget) for v in values}
     plannings = {
-        f: plan_problem.planning_problem(config.model_copy(update=dict(planner=spec)))
-        for f, spec in specs.items()
+        v: plan_problem.planning_problem(config.model_copy(update=dict(planner=spec)))
+        for v, spec in specs.items()
     }
-    fronts = {fidelity: [] for fidelity in specs}
+    fronts = {v: [] for v in values}
     for seed in range(args.peer_seeds):
-        for fidelity, planning in plannings.items():
-            result = peer_search(planning, specs[fidelity], args, seed)
+        for v, planning in plannings.items():
+            (result,) = plan.solve_batch([planning], [seed], specs[v])
             front = plan.exact_front(planning, result)
-            fronts[fidelity].append(front.F[front.CV <= 0])
+            fronts[v].append(front.F[front.CV <= 0])
     hv = normalised_hypervolumes(fronts)
-    ratios = np.array(hv["low"]) / np.array(hv["full"])
-    of_means = np.mean(hv["low"]) / np.mean(hv["full"])
+    first, second = values
+    ratios = np.array(hv[first]) / np.array(hv[second])
+    of_means = np.mean(hv[first]) / np.mean(hv[second])
     print(
-        f"fidelity, {args.peer_particles} x {args.peer_iterations}, fronts at {args.samples} "
-        f"samples, seeds 0-{args.peer_seeds - 1}: HV low {np.round(hv['low'], 4).tolist()}, "
-        f"full {np.round(hv['full'], 4).tolist()}; low / full per seed "
+        f"{field}, {args.peer_particles} x {args.peer_iterations}, fronts at {args.samples} "
+        f"samples, seeds 0-{args.peer_seeds - 1}: HV {first} {np.round(hv[first], 4).tolist()}, "
+        f"{second} {np.round(hv[second], 4).tolist()}; {first} / {second} per seed "
         f"{np.round(ratios, 4).tolist()}, of the means {of_means:.2%}"
     )
 
@@ -495,6 +499,9 @@ def main():
         "--fidelity-hv", action="store_true", help="HV of a low- against a full-fidelity search"
     )
     parser.add_argument(
+        "--dtype-hv", action="store_true", help="HV of a float32 against a float64 search"
+    )
+    parser.add_argument(
         "--single-device", action="store_true", help="one CPU device, not one per core"
     )
     parser.add_argument(
@@ -525,7 +532,9 @@ def main():
     if args.peers:
         compare_with_peers(planning, config, args)
     if args.fidelity_hv:
-        compare_fidelities(config, args)
+        compare_searches(config, args, "fidelity", ("low", "full"))
+    if args.dtype_hv:
+        compare_searches(config, args, "search_dtype", ("float32", "float64"))
     if args.skip_run:
         return
     chunks, cpu, result = time_run(planning, args)

@@ -53,8 +53,8 @@ def _source_digest() -> str:
 
 @functools.cache
 def _build() -> tuple:
-    """What an executable is built for besides its program and float64's state: devices,
-    machine, XLA and its options (all fixed once JAX's backend is up)."""
+    """What an executable is built for besides its program: devices, machine, XLA and its
+    options (all fixed once JAX's backend is up)."""
     device = jax.devices()[0]
     return (
         jax.__version__,
@@ -63,6 +63,7 @@ def _build() -> tuple:
         device.client.platform_version,
         compilation_cache.machine_key(),
         os.environ.get("XLA_FLAGS", ""),
+        bool(jax.config.jax_enable_x64),
     )
 
 
@@ -122,8 +123,7 @@ class ProgramCache:
         """
         leaves, treedef = jax.tree.flatten(args)
         avals = [(np.shape(x), str(jax.numpy.result_type(x))) for x in leaves]
-        x64 = bool(jax.config.jax_enable_x64)  # a process's, or a `jax.enable_x64` context's
-        name = digest(key, _structure(treedef), repr(avals), _build(), x64, _source_digest())
+        name = digest(key, _structure(treedef), repr(avals), _build(), _source_digest())
         program = self._programs.get(name)
         if program is None:
             program = self._programs[name] = self._load(name) or self._compile(

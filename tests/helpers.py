@@ -1,5 +1,5 @@
 """Shared test fixtures: the default config, small planner configs, random reachable poses,
-an interrupted sweep, what a command printed."""
+an interrupted sweep, what a command printed, the float64 values of a traced program."""
 
 import json
 import shutil
@@ -7,6 +7,7 @@ from functools import lru_cache
 from pathlib import Path
 
 import jax
+import jax.extend
 import jax.numpy as jnp
 import numpy as np
 import yaml
@@ -83,3 +84,24 @@ def printed(capsys) -> str:
     """What was printed so far, stdout then stderr, its whitespace collapsed to single spaces
     (rich wraps a long message at the terminal's width)."""
     return " ".join(" ".join(capsys.readouterr()).split())
+
+
+def float64_values(closed: jax.extend.core.ClosedJaxpr) -> list[str]:
+    """The primitives (and where they were traced) of every equation of a traced program,
+    nested programs included, that makes a float64 value."""
+    found = []
+
+    def walk(jaxpr):
+        for eqn in jaxpr.eqns:
+            if any(getattr(v.aval, "dtype", None) == jnp.float64 for v in eqn.outvars):
+                where = jax.extend.source_info_util.summarize(eqn.source_info)
+                found.append(f"{eqn.primitive.name} at {where}")
+            for param in eqn.params.values():
+                for inner in param if isinstance(param, (tuple, list)) else [param]:
+                    if isinstance(inner, jax.extend.core.ClosedJaxpr):
+                        walk(inner.jaxpr)
+                    elif isinstance(inner, jax.extend.core.Jaxpr):
+                        walk(inner)
+
+    walk(closed.jaxpr)
+    return found

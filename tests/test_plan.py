@@ -6,6 +6,8 @@ import shlex
 import shutil
 import signal
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 import yaml
@@ -16,7 +18,7 @@ from hexjax.config import load_config, with_overlay
 from hexjax.jobs import plan, plan_polish
 from hexjax.jobs.plan_outputs import AXES, DECISION_NAMES, TRAJECTORY_COLUMNS
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished, pick_index, recheck
-from hexjax.jobs.plan_problem import planning_problem, polish_batch
+from hexjax.jobs.plan_problem import evaluate_rows, planning_problem, polish_batch
 from hexjax.runs import run_directory
 from hexjax.trajectory import OBJECTIVE_NAMES
 from tests.helpers import planner_config, printed
@@ -42,6 +44,7 @@ FILES = (
 LONGER_PLANNER = TINY_PLANNER | dict(n_iterations=40)
 CSV_RTOL = 1e-8  # trajectory.csv holds 10 significant digits
 ARC_RTOL = 1e-5  # trapezoid of exact speeds against the polyline through 1 ms samples
+FLOAT32_RTOL = 1e-5  # a float32 search's objectives against their float64 evaluation
 
 
 @pytest.fixture(scope="module")
@@ -316,3 +319,50 @@ def test_the_polished_pick_is_never_worse_than_the_unpolished_one_at_the_recheck
     assert rejected == [0] and pick.index == 1, "the unpolished pick stays, appended"
     assert_array_equal(kept.X[pick.index], fast)
     assert_array_equal(pick.objectives, unpolished.objectives)
+
+
+def test_a_float32_search_computes_in_float32_and_returns_its_front_in_float64(tiny_config):
+    config = with_overlay(load_config(tiny_config), {"planner": {"search_dtype": "float32"}})
+    planning = planning_problem(config)
+    float_types = []
+
+    def on_chunk(done, states):
+        leaves = jax.tree.leaves(states)
+        float_types.extend({str(a.dtype) for a in leaves if jnp.issubdtype(a.dtype, jnp.floating)})
+
+    (search,) = plan.solve_batch([planning], [0], config.planner, callback=on_chunk)
+    assert set(float_types) == {"float32"}, "every float the search carries"
+    assert (search.X.dtype, search.F.dtype, search.CV.dtype) == (np.float64,) * 3
+    assert_array_equal(search.X, search.X.astype(np.float32), "decisions found in float32")
+    in_float64 = evaluate_rows(
+        planning.problem, jnp.asarray(search.X), np.ones(len(search.X), bool)
+    )
+    f64 = np.asarray(in_float64.f)
+    assert_allclose(search.F, f64, rtol=FLOAT32_RTOL, err_msg="float32 objectives")
+    assert not np.array_equal(search.F, f64), "evaluated in float32, not float64"
+
+
+def test_plan_dtype_float32_is_recorded_and_its_run_resumes_on_the_same_front(
+    tiny_config, tmp_path
+):
+    whole, resumed = tmp_path / "whole", tmp_path / "resumed"
+    argv = ["plan", "--config", str(tiny_config), "--dtype", "float32"]
+    assert cli.main([*argv, "--out", str(whole)]) == 0
+    assert load_config(whole / "config.yaml").planner.search_dtype == "float32"
+    assert json.loads((whole / "summary.json").read_text())["fidelity"]["search_dtype"] == "float32"
+    with np.load(whole / plan.CHECKPOINT) as arrays:
+        kinds = {arrays[name].dtype for name in arrays.files if arrays[name].dtype.kind == "f"}
+    assert kinds == {np.dtype(np.float32)}, "the checkpoint holds the float32 search"
+
+    resumed.mkdir()
+    shutil.copy(whole / "config.yaml", resumed / "config.yaml")
+
+    def interrupt(done, total):
+        raise KeyboardInterrupt
+
+    config = load_config(resumed / "config.yaml")
+    with pytest.raises(KeyboardInterrupt), run_directory("plan", resumed, None, seed=0, argv=argv):
+        plan.run(config, resumed, seed=0, progress=interrupt)
+    assert cli.main(["plan", "--resume", str(resumed)]) == 0
+    for name in ("pareto.csv", "trajectory.csv"):
+        assert_array_equal(read_csv(resumed / name)[1], read_csv(whole / name)[1], name)

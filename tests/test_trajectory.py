@@ -16,7 +16,8 @@ from scipy.interpolate import BSpline as ScipyBSpline
 
 from hexjax import dynamics, kinematics, trajectory
 from hexjax.jobs import convert
-from tests.helpers import default_config
+from hexjax.jobs.plan_problem import planning_problem
+from tests.helpers import default_config, float64_values
 
 N_SAMPLES = 64
 REST_ATOL = 1e-12  # velocity and acceleration at the ends, SI
@@ -248,3 +249,16 @@ def test_low_fidelity_agrees_with_full_fidelity_on_random_candidates():
     assert np.all(signs), f"constraint signs differ: {np.argwhere(~signs)}"
     # The coarse grid sees no more than the fine one (up to its few instants off the grid).
     assert np.all(least_low >= least_full - 1e-6), "a coarse extremum beyond the fine one"
+
+
+@pytest.mark.parametrize("fidelity", ["low", "full"])
+def test_a_float32_problem_is_evaluated_without_a_float64_value(fidelity):
+    planning = planning_problem(default_config())
+    problem = planning.problem if fidelity == "low" else planning.exact
+    as_float32 = lambda a: a.astype(jnp.float32) if jnp.issubdtype(a.dtype, jnp.floating) else a
+    problem = jax.tree.map(as_float32, problem)
+    decision = (problem.lower + problem.upper) / 2
+    traced = jax.make_jaxpr(lambda x: problem.evaluate(problem.data, x))(decision)
+    assert not float64_values(traced), "float64 enters at: " + ", ".join(float64_values(traced)[:4])
+    f, cv = jax.eval_shape(lambda x: problem.evaluate(problem.data, x), decision)
+    assert (f.dtype, cv.dtype) == (jnp.float32, jnp.float32)

@@ -4,7 +4,7 @@ processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.gains`, `hexjax.jobs.sw
 from pathlib import Path
 
 from hexjax.cli.common import console, progress_bar, run_directory
-from hexjax.cli.options import add_verb, planner_options, case_option, count, resume_option
+from hexjax.cli.options import add_verb, case_option, count, planner_options, resume_option
 from hexjax.config import load_config
 from hexjax.errors import InputError
 from hexjax.runs import read_manifest, write_json

@@ -88,8 +88,8 @@ def solve_batch(
 
     Returns:
       The fronts of ``plannings`` (at the search's fidelity), in order, in float64: with
-      ``spec.search_dtype`` float32 the search runs with JAX's float64 off (`jax.enable_x64`),
-      its problems, states and every array it makes in float32, and its fronts are cast.
+      ``spec.search_dtype`` float32 the search runs on float32 problems and states (its
+      programs compute in their data's float type), and its fronts are cast.
     """
     count, size = len(plannings), batch_problems(spec)
     if not 1 <= count <= size:
@@ -115,7 +115,7 @@ def solve_batch(
         **convert.mopso_params(spec.mopso),
     )
     if spec.search_dtype == "float32":
-        fronts = [_float64_result(front) for front in fronts]
+        return [_float64_result(front) for front in fronts[:count]]
     return fronts[:count]
 
 
@@ -131,10 +131,7 @@ def _float64_result(front: mopso.Result) -> mopso.Result:
     state on the device (it may span processes), the rest in numpy."""
     upcast = lambda a: a.astype(jnp.float64) if jnp.issubdtype(a.dtype, jnp.floating) else a
     return front._replace(
-        X=front.X.astype(np.float64),
-        F=front.F.astype(np.float64),
-        CV=front.CV.astype(np.float64),
-        history=_floats_as(np.float64, front.history),
+        **_floats_as(np.float64, dict(X=front.X, F=front.F, CV=front.CV, history=front.history)),
         state=jax.tree.map(upcast, front.state),
     )
 
