@@ -236,8 +236,9 @@ class PlannerSpec(Section):
     # (the final repository re-evaluated at n_samples), or "full", n_samples throughout.
     fidelity: Literal["low", "full"] = "low"
     quadrature_nodes: int = Field(4, ge=1, le=64)  # low fidelity: nodes per knot span
-    # The swarm's float type. float32 is within 1e-3 of float64 on the objectives (docs/
-    # BENCHMARKS.md, float32 against float64); the front's full-fidelity check, its polish
+    # The swarm's float type. float32 is within 1e-3 of float64 on the objectives; a
+    # thesis-size float32 search ran 1.3-1.5x faster on the 2-core CPU for a front of 99.3 %
+    # of the hypervolume (docs/BENCHMARKS.md). The front's full-fidelity check, its polish
     # and the pick's re-check stay float64 either way.
     search_dtype: Literal["float64", "float32"] = "float64"
     # Gradient polish of the front after the swarm (SPEC §8.2, `hexjax.polish`).
