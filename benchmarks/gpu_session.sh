@@ -12,10 +12,10 @@
 # plan` of 64 targets and `sweep gains` of 32 x 32, as a user runs them), more (the plan at
 # full fidelity, and one candidate at a time as on a CPU, one tuning step, float32 against
 # float64, kinematics), scaling (200 -> 20 000 particles, 250 -> 4000 samples), mjx (256
-# rollouts on the MJX plant), profiles (two runs under the profiler, each with kernels.txt:
-# benchmarks/trace_kernels.py's account of the device's time). All of them need more
-# than one call's 10 minutes: run `core sweep`, then `peaks jobs more`, then `peaks scaling mjx
-# profiles` (peaks again in each call, for the fractions of peak).
+# rollouts on the MJX plant), variants (the 4096 rollouts as one CUDA graph), profiles (two
+# runs under the profiler, each with kernels.txt: benchmarks/trace_kernels.py's account of the
+# device's time). All of them need more than one call's 10 minutes: run `core sweep`, then `peaks jobs more`, then `peaks scaling mjx
+# variants profiles` (peaks again in each call, for the fractions of peak).
 #
 # Writes under $OUT (at most 8 files come back): bench-runs.tar.gz (every run folder:
 # summary.json, manifest.json, config.yaml, the log), summaries.json (every summary.json in
@@ -128,6 +128,13 @@ scaling() {
 mjx() {
   bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1
 }
+# The 4096 rollouts again with XLA recording the whole scan, its while loop included, as one
+# CUDA graph (command buffers with conditional nodes), against `core`'s simulate-4096: whether
+# launching the step's kernels one by one is what bounds its 10^4 dependent steps.
+variants() {
+  XLA_FLAGS="${XLA_FLAGS:-} --xla_gpu_enable_command_buffer=FUSION,CUBLAS,CUBLASLT,CUSTOM_CALL,CONDITIONAL,WHILE --xla_gpu_graph_min_graph_size=1" \
+    bench simulate-4096-graphs 120 simulate --batch 4096 --repeats 2
+}
 # kernels NAME STEPS: what the device spent run NAME's profile on, STEPS dependent steps a run.
 kernels() {
   [ -d "$RUNS/$1/profile" ] || return
@@ -141,12 +148,12 @@ profiles() { # each in a run of its own: a trace of 10^4 scan steps is large and
   bench plan-thesis-profile 120 plan --repeats 1 --profile --evaluation-batch 200 "${FULL[@]}"
   kernels plan-thesis-profile 200
 }
-for group in "${@:-core sweep jobs more scaling mjx profiles}"; do
+for group in "${@:-core sweep jobs more scaling mjx variants profiles}"; do
   for g in $group; do
     case $g in
-      core | sweep | jobs | more | scaling | mjx | profiles) $g ;;
+      core | sweep | jobs | more | scaling | mjx | variants | profiles) $g ;;
       peaks) bench peaks 60 peaks ;;
-      *) echo "unknown group $g: core, more, scaling, mjx, profiles, peaks" && exit 2 ;;
+      *) echo "unknown group $g: core, sweep, jobs, more, scaling, mjx, variants, profiles, peaks" && exit 2 ;;
     esac
   done
 done
