@@ -1,15 +1,19 @@
 """`python -m hexjax` stopped by a signal: SIGTERM exits 143, the manifest ends
 `status: interrupted` (SIGINT, 130, and the resume it prints: tests/test_plan.py, beside the
-plan runs whose compiled programs it shares). Run on its own:
+plan runs whose compiled programs it shares); the resume hint prints its command as it is. Run
+on its own:
 `pytest -n 0 tests/test_cli_signals.py`.
 """
 
 import os
 import signal
+from types import SimpleNamespace
 
 import pytest
 
-from tests.helpers import DEFAULT_CONFIG
+from hexjax import cli
+from hexjax.runs import resume_command, run_directory
+from tests.helpers import DEFAULT_CONFIG, printed
 from tests.subprocesses import finish, manifest, signal_once_started, start
 
 
@@ -27,3 +31,14 @@ def test_sigterm_stops_a_simulation_with_status_interrupted(tmp_path):
     assert (recorded["status"], recorded["signal"]) == ("interrupted", "SIGTERM"), recorded
     assert "Traceback" not in output, output
     assert not (out / "summary.json").exists(), "no summary of a run that did not finish"
+
+
+def test_the_resume_hint_prints_its_command_as_it_is(tmp_path, capsys):
+    out = tmp_path / "sweep [1]"
+    argv = ["hexjax", "sweep", "plan", "--grid", "x_mm=-100:100:9", "--out", str(out)]
+    with pytest.raises(KeyboardInterrupt), run_directory("sweep-plan", out, None, seed=0, argv=argv):
+        raise KeyboardInterrupt
+    cli._print_resume_hint(SimpleNamespace(verb="sweep-plan", out_dir=out))
+    hint = printed(capsys)
+    assert hint == f"resume with: {resume_command(out)}", "no markup, no emoji codes"
+    assert "x_mm=-100:100:9" in hint and "sweep [1]" in hint

@@ -170,7 +170,9 @@ def test_unreachable_target_is_rejected_naming_the_legs(tiny_config, tmp_path, c
         ]
     )
     assert status == 2
-    assert "leg 1" in printed(capsys)
+    message = printed(capsys)
+    assert "leg 1" in message
+    assert "pose [x, y, z mm, roll, pitch, yaw deg] = [0.0, 0.0, 5000.0" in message, "verbatim"
     assert not (tmp_path / "run").exists(), "no run directory for a rejected target"
 
 

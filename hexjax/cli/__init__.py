@@ -57,11 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         if args.debug:
             raise
-        console.print(f"[red]{err}[/red]")
+        console.print(str(err), style="red")
         return EXIT_BAD_INPUT
     except (KeyboardInterrupt, Terminated) as err:
         how = "terminated" if isinstance(err, Terminated) else "interrupted"
-        console.print(f"[yellow]{how}[/yellow]")
+        console.print(how, style="yellow")
         _print_resume_hint(args)
         return err.exit_status if isinstance(err, Terminated) else EXIT_SIGINT
 

@@ -43,7 +43,7 @@ def animate_run(run_dir, out=None, fps=None, speed=1.0, renderer="auto") -> None
 
     result = animate.run(run_dir, out, fps=fps, speed=speed, renderer=renderer)
     if result.fallback is not None:
-        console.print(f"[yellow]{result.fallback}; drawn with matplotlib[/yellow]")
+        console.print(f"{result.fallback}; drawn with matplotlib", style="yellow")
     pace = "true speed" if result.speed == 1 else f"{result.speed:.3g}× speed"
     console.print(
         f"wrote {result.path} ({result.frames} frames, {result.fps:.3g} fps, {pace}, "

@@ -10,7 +10,9 @@ from hexjax import runs
 from hexjax.errors import InputError
 
 EXIT_BAD_INPUT, EXIT_UNMET, EXIT_SIGINT = 2, 3, 130
-console = Console()
+# Printed text is printed as it is: no rich markup (an error's "[x, y, z mm, …]" would vanish
+# as an unknown tag) and no emoji codes (a grid's "-100:100:9" would print "-100💯9").
+console = Console(markup=False, emoji=False)
 
 
 def run_directory(args, out, config, *, seed: int | None, resume: bool = False):
@@ -32,7 +34,7 @@ def run_directory(args, out, config, *, seed: int | None, resume: bool = False):
 def progress_bar() -> Progress:
     """A rich progress bar with elapsed and remaining time."""
     return Progress(
-        TextColumn("[bold]{task.description}"),
+        TextColumn("{task.description}", style="bold", markup=False),
         BarColumn(),
         TextColumn("{task.completed}/{task.total}"),
         TimeElapsedColumn(),

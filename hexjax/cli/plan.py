@@ -100,6 +100,6 @@ def run(args) -> int:
     if rejected := summary["pick"]["rejected_at_check"]:
         console.print(f"members {rejected} failed the 1 kHz re-check: the next best was taken")
     if not summary["pick"]["feasible"]:
-        console.print("[yellow]the pick is not feasible at the re-check step[/yellow]")
+        console.print("the pick is not feasible at the re-check step", style="yellow")
         return EXIT_UNMET
     return 0

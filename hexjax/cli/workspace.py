@@ -25,8 +25,9 @@ def run(args) -> int:
             report = job.run(config, out, args.seed, args.samples, lambda d: track(bar, d))
         if report.home_violations:
             console.print(
-                f"[yellow]warning: the home pose itself violates "
-                f"{', '.join(report.home_violations)}; every single-axis bound is 0[/yellow]"
+                f"warning: the home pose itself violates {', '.join(report.home_violations)}; "
+                "every single-axis bound is 0",
+                style="yellow",
             )
         table = Table(title="Single-axis workspace (others at home)")
         for column in ["axis", "lower", "upper", "limited by (lower / upper)", "thesis"]:
