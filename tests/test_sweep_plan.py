@@ -77,6 +77,7 @@ def test_malformed_targets_exit_2_naming_the_column(header, rows, named, tmp_pat
         (["--vary", "inertia.platform_mass_kg=-1:2:3"], "platform_mass_kg"),
         (["--vary", "inertia.no_such_key=1:2:3"], "no_such_key"),
         (["--vary", "platform_mass_kg=1:2:3"], "section.key"),
+        (["--vary", "planner.n_particles=10:20:2"], "--vary planner.n_particles"),
         ([], "one of --targets"),
     ],
 )
@@ -95,6 +96,16 @@ def test_unreachable_targets_are_rows_not_a_crash(tiny_config, tmp_path):
     for row in rows:
         assert row["status"].startswith("unreachable") and "leg 1 (margin" in row["status"]
         assert row["feasible"] == "false" and row["time_s"] == ""
+
+
+def test_a_varied_model_that_cannot_reach_home_is_a_row_not_a_crash(tiny_config, tmp_path):
+    out = tmp_path / "run"
+    assert sweep(tiny_config, out, "--vary", "geometry.rod_length_mm=100:200:2") == 0
+    rows = read_rows(out / "sweep.csv")
+    assert [row["geometry.rod_length_mm"] for row in rows] == ["100.0", "200.0"]
+    for row in rows:
+        assert row["status"].startswith("unreachable: geometry: the rods cannot reach the home")
+        assert "leg 1 margin" in row["status"] and row["feasible"] == "false"
 
 
 def _stack(*problems):

@@ -30,7 +30,7 @@ import numpy as np
 
 from hexjax import plots, trajectory
 from hexjax.config import Config, with_overlay
-from hexjax.errors import InputError, UnreachablePoseError
+from hexjax.errors import ConfigError, InputError, UnreachablePoseError
 from hexjax.indicators import normalized_hypervolume
 from hexjax.jobs import plan, plan_problem, sweep
 from hexjax.trajectory import OBJECTIVE_NAMES, Margins
@@ -167,6 +167,11 @@ def definition(
             raise InputError(
                 f"--vary {axis.name}: a config key as section.key, e.g. inertia.platform_mass_kg"
             )
+        if axis.name.startswith("planner."):
+            raise InputError(
+                f"--vary {axis.name}: every problem of a sweep has the config's planner; vary "
+                "the target with --grid or --targets, the budget with --particles, --iterations"
+            )
         for end in (axis.values[0], axis.values[-1]):
             with_overlay(config, _overlay([axis.name], [end]))
     cells = sweep.grid_values(axes).tolist()
@@ -217,6 +222,9 @@ def run(
                 solved.append((row, seed, plan_problem.planning_problem(configs[which])))
             except UnreachablePoseError as err:
                 rows["status"][row] = f"unreachable: {err}"
+            except ConfigError as err:  # a varied model whose rods cannot reach the home pose
+                reason = str(err).removeprefix("invalid config:")
+                rows["status"][row] = "unreachable: " + " ".join(reason.split())
         if solved:
             fronts = plan.solve_batch([p for _, _, p in solved], [s for _, s, _ in solved], planner)
             for (row, _, planning), front in zip(solved, fronts, strict=True):
