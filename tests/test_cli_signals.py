@@ -36,7 +36,8 @@ def test_sigterm_stops_a_simulation_with_status_interrupted(tmp_path):
 def test_the_resume_hint_prints_its_command_as_it_is(tmp_path, capsys):
     out = tmp_path / "sweep [1]"
     argv = ["hexjax", "sweep", "plan", "--grid", "x_mm=-100:100:9", "--out", str(out)]
-    with pytest.raises(KeyboardInterrupt), run_directory("sweep-plan", out, None, seed=0, argv=argv):
+    started = run_directory("sweep-plan", out, None, seed=0, argv=argv)
+    with pytest.raises(KeyboardInterrupt), started:
         raise KeyboardInterrupt
     cli._print_resume_hint(SimpleNamespace(verb="sweep-plan", out_dir=out))
     hint = printed(capsys)

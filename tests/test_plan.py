@@ -176,6 +176,18 @@ def test_unreachable_target_is_rejected_naming_the_legs(tiny_config, tmp_path, c
     assert not (tmp_path / "run").exists(), "no run directory for a rejected target"
 
 
+def test_a_target_past_the_workspace_exits_3_saying_no_member_is_feasible(
+    tiny_config, tmp_path, capsys
+):
+    out = tmp_path / "run"
+    argv = ["plan", "--config", str(tiny_config), "--out", str(out), "--target", "0,0,190,0,0,0"]
+    assert cli.main(argv) == 3, "reachable, but past the workspace box: no feasible pick"
+    message = printed(capsys)
+    assert "no member of the front is feasible at the re-check step" in message
+    assert "the next best was taken" not in message
+    assert json.loads((out / "summary.json").read_text())["pick"]["feasible"] is False
+
+
 def test_pick_is_the_least_equal_weight_sum_of_normalised_objectives():
     objectives = np.array([[1.0, 10.0, 100.0], [2.0, 20.0, 50.0], [3.0, 12.0, 60.0]])
     # Normalised: [0, 0, 1], [0.5, 1, 0], [1, 0.2, 0.2] → sums 1, 1.5, 1.4.

@@ -67,6 +67,24 @@ def test_bad_param_exits_2_naming_it(param, named, tmp_path, capsys):
     assert not out.exists(), "no run directory for rejected input"
 
 
+@pytest.mark.parametrize(
+    ("options", "named"),
+    [
+        (["--coordinator", "localhost:1"], "--coordinator: give --processes"),
+        (["--coordinator", "localhost:1", "--processes", "2"], "--process-id"),
+        (["--processes", "2"], "--processes: only with --coordinator"),
+        (["--process-id", "1"], "--process-id: only with --coordinator"),
+        (["--coordinator", "localhost:1", "--processes", "2", "--process-id", "2"], "between 0"),
+    ],
+)
+def test_a_run_over_processes_needs_all_three_options(options, named, tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["sweep", "gains", "--param", "kp_rate=0.1:1:2", "--out", str(out), *options]
+    assert cli.main(argv) == 2
+    assert named in printed(capsys)
+    assert not out.exists(), "no run directory for rejected input"
+
+
 def test_figures_cover_the_healthy_steps():
     rng = np.random.default_rng(0)
     n, dt, diverged_at = 50, 1e-3, 31

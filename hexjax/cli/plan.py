@@ -97,9 +97,13 @@ def run(args) -> int:
     table.add_row("wall [s]", f"{summary['wall_s']:.1f}")
     console.print(table)
     console.print(f"wrote {out}")
+    if not summary["pick"]["feasible"]:
+        console.print(
+            f"no member of the front is feasible at the re-check step ({summary['pareto_feasible']}"
+            f" of {summary['pareto_size']} feasible at full fidelity); the pick is the least bad",
+            style="yellow",
+        )
+        return EXIT_UNMET
     if rejected := summary["pick"]["rejected_at_check"]:
         console.print(f"members {rejected} failed the 1 kHz re-check: the next best was taken")
-    if not summary["pick"]["feasible"]:
-        console.print("the pick is not feasible at the re-check step", style="yellow")
-        return EXIT_UNMET
     return 0

@@ -61,9 +61,9 @@ def _sweep_verb(sweeps, name, run, help):
         metavar="HOST:PORT",
         help="run as one of several processes (hosts) that process 0 at HOST:PORT gathers",
     )
-    p.add_argument("--processes", type=count, default=1, help="with --coordinator: how many")
+    p.add_argument("--processes", type=count, default=None, help="with --coordinator: how many")
     p.add_argument(
-        "--process-id", type=int, default=0, help="with --coordinator: this one's, from 0"
+        "--process-id", type=int, default=None, help="with --coordinator: this one's, from 0"
     )
     return p
 
@@ -72,12 +72,19 @@ def _join_processes(args) -> None:
     """`hexjax.sharding.join` if the command names a coordinator; before any computation."""
     from hexjax import sharding
 
-    if args.coordinator is not None:
-        if not 0 <= args.process_id < args.processes:
-            raise InputError(
-                f"--process-id {args.process_id}: between 0 and --processes {args.processes} − 1"
-            )
-        sharding.join(args.coordinator, args.processes, args.process_id)
+    given = [name for name in ("processes", "process_id") if getattr(args, name) is not None]
+    if args.coordinator is None:
+        if given:
+            options = " and ".join(f"--{name.replace('_', '-')}" for name in given)
+            raise InputError(f"{options}: only with --coordinator HOST:PORT (a run over processes)")
+        return
+    if len(given) < 2:
+        raise InputError("--coordinator: give --processes N and this process's --process-id")
+    if not 0 <= args.process_id < args.processes:
+        raise InputError(
+            f"--process-id {args.process_id}: between 0 and --processes {args.processes} − 1"
+        )
+    sharding.join(args.coordinator, args.processes, args.process_id)
 
 
 def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
@@ -156,8 +163,8 @@ def run_plan(args) -> int:
         definition["seed"] = args.seed
     out, summary = _sweep_run(args, config, definition, sweep_plan)
     console.print(
-        f"{summary['problems']} problems: {summary['feasible']} feasible picks, "
-        f"{summary['unreachable']} unreachable"
+        f"problems: {summary['problems']}, feasible picks: {summary['feasible']}, "
+        f"unreachable: {summary['unreachable']}"
     )
     console.print(f"wrote {out}")
     return 0
