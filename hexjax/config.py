@@ -403,7 +403,8 @@ def read_yaml(path: str | Path, what: str = "config") -> Any:
       ConfigError: the file is missing or unreadable, or not YAML.
     """
     try:
-        return yaml.safe_load(Path(path).read_text())
+        with open(path, encoding="utf-8") as stream:  # a YAML error names the file, line, column
+            return yaml.safe_load(stream)
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:  # a binary file: not text
         raise ConfigError(f"cannot read {what} {path}: {err}") from None
 

@@ -139,8 +139,10 @@ def test_missing_field_says_how_to_give_it(raw):
 
 def test_unreadable_file_is_a_config_error(tmp_path):
     (tmp_path / "bad.yaml").write_text("geometry: [unclosed")
-    with pytest.raises(ConfigError, match="cannot read config"):
+    with pytest.raises(ConfigError, match="cannot read config") as raised:
         load_config(tmp_path / "bad.yaml")
+    assert "<unicode string>" not in str(raised.value), "the YAML error names the file"
+    assert f'in "{tmp_path / "bad.yaml"}", line 1' in str(raised.value)
     with pytest.raises(ConfigError, match="cannot read config"):
         load_config(tmp_path / "absent.yaml")
 

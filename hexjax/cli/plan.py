@@ -16,7 +16,8 @@ def add_parsers(sub) -> None:
         "--target",
         type=pose_mm_deg,
         default=None,
-        help="target pose x,y,z,roll,pitch,yaw in mm and deg (default: the config's)",
+        help="target pose x,y,z,roll,pitch,yaw in mm and deg (default: the config's); one "
+        "that starts with a minus sign as --target=-50,0,0,0,0,0",
     )
     planner_options(p)
     p.add_argument(
