@@ -4,7 +4,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["dominated_volume", "hypervolume", "normalized_hypervolume"]
+__all__ = ["dominated_volume", "hypervolume", "least_and_range", "normalized_hypervolume"]
+
+# An objective whose values on a front differ by at most this share of their magnitude is
+# constant but for round-off: scaling it to [0, 1] would weigh its noise like a trade-off.
+CONSTANT_RTOL = 1e-9
 
 
 def _dominated_area(points: jax.Array, reference: jax.Array) -> jax.Array:
@@ -50,15 +54,24 @@ def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
     return float(dominated_volume(jnp.asarray(points), jnp.asarray(reference)))
 
 
+def least_and_range(front: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(lowest, spread)``, each (m,): each objective's least value on a front (k, m), k ≥ 1,
+    and its range; 1 for an objective constant up to round-off (`CONSTANT_RTOL`), so that
+    ``(front - lowest) / spread`` keeps it at 0 rather than scaling its noise to [0, 1]."""
+    lowest, highest = front.min(axis=0), front.max(axis=0)
+    magnitude = np.maximum(np.abs(lowest), np.abs(highest))
+    varies = highest - lowest > CONSTANT_RTOL * magnitude
+    return lowest, np.where(varies, highest - lowest, 1.0)
+
+
 def normalized_hypervolume(front: np.ndarray, margin: float = 0.1) -> float:
     """Hypervolume of a front scaled to its own ideal–nadir box, reference ``1 + margin``.
 
     Comparable across problems of different units and scales: 0 for an empty front, at most
-    ``(1 + margin)^m``. A degenerate objective (one value) is scaled by 1.
+    ``(1 + margin)^m``. A degenerate objective (one value) is scaled by 1 (`least_and_range`).
     """
     front = np.asarray(front, float)
     if front.shape[0] == 0:
         return 0.0
-    lowest, highest = front.min(axis=0), front.max(axis=0)
-    spread = np.where(highest > lowest, highest - lowest, 1.0)
+    lowest, spread = least_and_range(front)
     return hypervolume((front - lowest) / spread, np.full(front.shape[1], 1.0 + margin))

@@ -7,7 +7,12 @@ import pytest
 from numpy.testing import assert_allclose
 from pymoo.indicators.hv import HV
 
-from hexjax.indicators import dominated_volume, hypervolume, normalized_hypervolume
+from hexjax.indicators import (
+    dominated_volume,
+    hypervolume,
+    least_and_range,
+    normalized_hypervolume,
+)
 
 jax.config.update("jax_enable_x64", True)
 
@@ -52,3 +57,10 @@ def test_normalized_hypervolume_ignores_units_and_keeps_its_bounds():
     assert_allclose(normalized_hypervolume(scaled), normalized_hypervolume(front), rtol=1e-12)
     assert 0 < normalized_hypervolume(front) <= 1.1**3
     assert normalized_hypervolume(np.zeros((0, 3))) == 0.0
+
+
+def test_an_objective_constant_up_to_round_off_has_range_one():
+    front = np.array([[1.0, 0.0, 1.7 + 2e-16, 5.0], [0.5, 0.0, 1.7, 5.0 + 1e-6]])
+    lowest, spread = least_and_range(front)
+    assert_allclose(lowest, [0.5, 0.0, 1.7, 5.0])
+    assert_allclose(spread, [0.5, 1.0, 1.0, 1e-6], rtol=1e-9)  # a real 2e-7 trade-off is kept

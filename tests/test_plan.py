@@ -208,6 +208,12 @@ def test_search_at_low_fidelity_is_reported_against_the_full_one(whole_run):
     assert summary["pareto_feasible"] + infeasible <= summary["pareto_size"], "counts"
 
 
+def test_an_objective_constant_up_to_round_off_does_not_sway_the_pick():
+    # A motion from home to home: no path, the holding torque the same but for round-off.
+    objectives = np.array([[1.0, 0.0, 1.7 + 2e-16], [0.5, 0.0, 1.7 + 6e-16], [0.8, 0.0, 1.7]])
+    assert pick_index(objectives, (1, 1, 1)) == 1, "the fastest, not the torque's noise"
+
+
 def test_a_pick_that_fails_its_recheck_gives_way_to_the_next_best(tiny_config):
     config = load_config(tiny_config)
     planning = planning_problem(config)

@@ -225,7 +225,8 @@ def _fidelity_summary(front: mopso.Result, search: mopso.Result, spec) -> dict:
     """How the search's objectives and feasibility compare with the full-fidelity ones."""
     summary = {"search": spec.fidelity, "search_dtype": spec.search_dtype}
     if spec.fidelity == "low":
-        error = np.abs(search.F - front.F) / np.abs(front.F)
+        scale = np.where(front.F != 0, np.abs(front.F), 1.0)  # absolute where it is 0
+        error = np.abs(search.F - front.F) / scale
         summary |= {
             "quadrature_nodes": spec.quadrature_nodes,
             "largest_relative_error": dict(

@@ -14,6 +14,7 @@ import jax
 import numpy as np
 
 from hexjax import mopso, trajectory
+from hexjax.indicators import least_and_range
 from hexjax.jobs.plan_problem import Planning, programs
 from hexjax.motion import Motion
 from hexjax.trajectory import Margins
@@ -49,7 +50,8 @@ class Pick(NamedTuple):
 
 def pick_order(objectives: np.ndarray, weights) -> np.ndarray:
     """Rows from the "average best" member on: weighted sums of min-max normalised objectives,
-    ascending (ties in row order).
+    ascending (ties in row order); an objective constant up to round-off counts for nothing
+    (`hexjax.indicators.least_and_range`).
 
     Args:
       objectives: (k, m) objectives of the repository, k >= 1.
@@ -58,8 +60,7 @@ def pick_order(objectives: np.ndarray, weights) -> np.ndarray:
     Returns:
       (k,) row indices.
     """
-    lowest, highest = objectives.min(axis=0), objectives.max(axis=0)
-    spread = np.where(highest > lowest, highest - lowest, 1.0)
+    lowest, spread = least_and_range(objectives)
     return np.argsort(((objectives - lowest) / spread) @ np.asarray(weights, float), stable=True)
 
 

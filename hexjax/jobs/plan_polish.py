@@ -18,7 +18,7 @@ import numpy as np
 
 from hexjax import archive, mopso, polish, trajectory
 from hexjax.dynamics import Model
-from hexjax.indicators import hypervolume
+from hexjax.indicators import hypervolume, least_and_range
 from hexjax.jobs.plan_problem import Planning, evaluate_rows, polish_batch, programs
 from hexjax.trajectory import Margins, MotionLimits
 
@@ -251,8 +251,7 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
         return front, {"members": 0, "accepted": 0, "evaluations_equivalent": 0.0}
     capacity = front.state.repository.valid.shape[0]
     rows = np.flatnonzero(feasible)
-    lowest = front.F[rows].min(axis=0)
-    spread = np.maximum(front.F[rows].max(axis=0) - lowest, 1e-12)
+    lowest, spread = least_and_range(front.F[rows])
     own = np.asarray(
         jax.vmap(polish.chebyshev_weights, (0, None, None))(front.F[rows], lowest, spread)
     )
