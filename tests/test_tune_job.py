@@ -1,12 +1,17 @@
 """The tuning loop: a few steps lower the loss; a resumed tuning ends where an uninterrupted
-one does (`hexjax.jobs.tune.run`, checkpoints)."""
+one does (`hexjax.jobs.tune.run`, checkpoints). And what `hexjax tune` refuses before it
+tunes."""
+
+import json
+import os
 
 import numpy as np
 import pytest
 
-from hexjax import tune
+from hexjax import cli, tune
 from hexjax.config import with_overlay
 from hexjax.jobs import tune as job
+from tests.helpers import DEFAULT_CONFIG, printed
 
 SMALL = {"duration_s": 0.2, "training": ["tune/multisine-heavy", "tune/multisine-friction"]}
 
@@ -59,3 +64,43 @@ def test_resumed_tuning_ends_where_an_uninterrupted_one_does(config, tmp_path):
     assert resumed["loss_history"] == whole["loss_history"], "the same losses, step by step"
     assert resumed["tuned"] == whole["tuned"], "the same tuned parameters"
     assert (tmp_path / "cut" / "loss.png").stat().st_size > 0
+
+
+# --- the command line -------------------------------------------------------------------------
+
+
+class _Tuned(Exception):
+    """Raised in place of the tune job: the command reached it."""
+
+
+@pytest.fixture
+def no_tuning(monkeypatch):
+    """`hexjax.jobs.tune.run` raises `_Tuned`; XLA_FLAGS restored after the test."""
+    monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
+
+    def reached(*args, **kwargs):
+        raise _Tuned
+
+    monkeypatch.setattr(job, "run", reached)
+
+
+def _files(folder):
+    return {p.name: p.read_bytes() for p in folder.iterdir()} if folder.exists() else None
+
+
+@pytest.mark.parametrize("verb", ["workspace", "plan", None], ids=["workspace", "plan", "none"])
+def test_resume_of_no_tune_run_exits_2_and_writes_nothing(verb, tmp_path, no_tuning, capsys):
+    run = tmp_path / "run"
+    if verb is not None:
+        run.mkdir()
+        status = "ok" if verb == "workspace" else "interrupted"
+        manifest = {"verb": verb, "seed": 0, "status": status, "command": ["hexjax", verb]}
+        (run / "manifest.json").write_text(json.dumps(manifest))
+        (run / "config.yaml").write_text(DEFAULT_CONFIG.read_text())
+        (run / "summary.json").write_text("{}")
+    before = _files(run)
+    capsys.readouterr()
+    assert cli.main(["tune", "--resume", str(run)]) == 2
+    said = printed(capsys)
+    assert f"--resume {run}: no tune run to continue there" in said, said
+    assert _files(run) == before, "nothing written"

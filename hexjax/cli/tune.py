@@ -6,6 +6,8 @@ from rich.table import Table
 from hexjax.cli.common import console, progress_bar, run_directory
 from hexjax.cli.options import add_verb, count, resume_option
 from hexjax.config import load_config
+from hexjax.errors import InputError
+from hexjax.runs import read_manifest
 
 
 def add_parsers(sub) -> None:
@@ -22,6 +24,8 @@ def run(args) -> int:
 
     resume = args.resume is not None
     out = args.resume if resume else args.out
+    if resume and (read_manifest(out) or {}).get("verb") != "tune":
+        raise InputError(f"--resume {out}: no tune run to continue there")
     config = load_config(f"{out}/config.yaml" if resume else args.config)
     recorded = None if resume else config
     steps = args.steps or config.tune.steps
