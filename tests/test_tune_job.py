@@ -104,3 +104,22 @@ def test_resume_of_no_tune_run_exits_2_and_writes_nothing(verb, tmp_path, no_tun
     said = printed(capsys)
     assert f"--resume {run}: no tune run to continue there" in said, said
     assert _files(run) == before, "nothing written"
+
+
+def test_a_resumed_tune_keeps_its_steps(tmp_path, no_tuning, monkeypatch, capsys):
+    run, asked = tmp_path / "run", []
+
+    def interrupted(config, out, *, steps=None, **kwargs):
+        asked.append((config.tune.steps, steps))
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(job, "run", interrupted)
+    argv = ["tune", "--config", str(DEFAULT_CONFIG), "--out", str(run), "--steps", "3"]
+    assert cli.main(argv) == 130
+    assert cli.main(["tune", "--resume", str(run)]) == 130
+    assert asked == [(3, 3), (3, 3)], "the resumed run tunes the 3 steps it was started with"
+    capsys.readouterr()
+    assert cli.main(["tune", "--resume", str(run), "--steps", "5"]) == 2
+    said = printed(capsys)
+    assert "--steps 5" in said and "tunes 3 steps" in said, said
+    assert len(asked) == 2, "not run"

@@ -5,7 +5,7 @@ from rich.table import Table
 
 from hexjax.cli.common import console, progress_bar, run_directory
 from hexjax.cli.options import add_verb, count, resume_option
-from hexjax.config import load_config
+from hexjax.config import load_config, with_overlay
 from hexjax.errors import InputError
 from hexjax.runs import read_manifest
 
@@ -27,8 +27,15 @@ def run(args) -> int:
     if resume and (read_manifest(out) or {}).get("verb") != "tune":
         raise InputError(f"--resume {out}: no tune run to continue there")
     config = load_config(f"{out}/config.yaml" if resume else args.config)
+    if resume and args.steps not in (None, config.tune.steps):
+        raise InputError(
+            f"--steps {args.steps}: the run in {out} tunes {config.tune.steps} steps, "
+            "and a resumed run keeps its length; leave --steps out"
+        )
+    if args.steps is not None:  # recorded in the run's config.yaml, which a resume reads
+        config = with_overlay(config, {"tune": {"steps": args.steps}})
     recorded = None if resume else config
-    steps = args.steps or config.tune.steps
+    steps = config.tune.steps
     with (
         run_directory(args, out, recorded, seed=args.seed, resume=resume) as out,
         progress_bar() as bar,
