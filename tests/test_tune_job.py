@@ -7,9 +7,11 @@ import os
 
 import numpy as np
 import pytest
+import yaml
 
 from hexjax import cli, tune
 from hexjax.config import with_overlay
+from hexjax.errors import ConfigError
 from hexjax.jobs import tune as job
 from tests.helpers import DEFAULT_CONFIG, printed
 
@@ -123,3 +125,28 @@ def test_a_resumed_tune_keeps_its_steps(tmp_path, no_tuning, monkeypatch, capsys
     said = printed(capsys)
     assert "--steps 5" in said and "tunes 3 steps" in said, said
     assert len(asked) == 2, "not run"
+
+
+@pytest.mark.parametrize("field", ["training", "held_out"])
+def test_an_unknown_case_exits_2_before_the_run(field, tmp_path, no_tuning, capsys):
+    data = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    data["tune"] = {field: ["tune/held-heavy", "tune/nope"]}
+    path, run = tmp_path / "config.yaml", tmp_path / "run"
+    path.write_text(yaml.safe_dump(data))
+    capsys.readouterr()
+    assert cli.main(["tune", "--config", str(path), "--out", str(run)]) == 2
+    said = printed(capsys)
+    assert f"tune.{field}: case 'tune/nope'" in said, said
+    assert not run.exists(), "no run folder written"
+
+
+@pytest.mark.parametrize("field", ["training", "held_out"])
+def test_the_job_checks_every_case_before_it_tunes(field, config, tmp_path, monkeypatch):
+    def tuned(config):
+        raise AssertionError("the tuning problem built: the case was not checked before")
+
+    monkeypatch.setattr(job, "problem", tuned)
+    bad = with_overlay(config, {"tune": {field: ["tune/nope"]}})
+    with pytest.raises(ConfigError, match=f"tune.{field}: case 'tune/nope'"):
+        job.run(bad, tmp_path)
+    assert not list(tmp_path.iterdir()), "nothing written"

@@ -34,6 +34,7 @@ def run(args) -> int:
         )
     if args.steps is not None:  # recorded in the run's config.yaml, which a resume reads
         config = with_overlay(config, {"tune": {"steps": args.steps}})
+    tune.cases(config)  # a case that cannot be read or run fails here, before the run
     recorded = None if resume else config
     steps = config.tune.steps
     with (

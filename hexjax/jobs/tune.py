@@ -31,7 +31,15 @@ from hexjax.jobs import convert
 from hexjax.jobs import simulate as simulate_job
 from hexjax.runs import write_json
 
-__all__ = ["CHECKPOINT", "Tuning", "held_out_table", "run", "training_batch", "tuned_overlay"]
+__all__ = [
+    "CHECKPOINT",
+    "Tuning",
+    "cases",
+    "held_out_table",
+    "run",
+    "training_batch",
+    "tuned_overlay",
+]
 
 CHECKPOINT = "checkpoint.npz"
 
@@ -57,22 +65,50 @@ class Tuning(NamedTuple):
     evaluate: Callable
 
 
-def _case(config: Config, name: str) -> tuple[Config, str]:
-    return case_on(config, simulate_job.case_path(name))
+def _cases(config: Config, field: str) -> list[tuple[Config, str]]:
+    """The cases `config.tune.<field>` names, each applied to `config`, with their titles.
+
+    Raises:
+      ConfigError: a case that cannot be read or is invalid on the config (field and name).
+    """
+    cases = []
+    for name in getattr(config.tune, field):
+        try:
+            cases.append(case_on(config, simulate_job.case_path(name)))
+        except ConfigError as err:
+            raise ConfigError(f"tune.{field}: case {name!r}: {err}") from None
+    return cases
+
+
+def _training_cases(config: Config) -> list[tuple[Config, str]]:
+    """`_cases` of `tune.training`, each checked to be on the analytic plant."""
+    training = _cases(config, "training")
+    for name, (case, _) in zip(config.tune.training, training, strict=True):
+        if case.simulation.plant.kind != "analytic":
+            raise ConfigError(f"tune.training: case {name!r} must run on the analytic plant")
+    return training
+
+
+def cases(config: Config) -> tuple[list[tuple[Config, str]], list[tuple[Config, str]]]:
+    """The `tune.training` and the `tune.held_out` cases applied to a config, with their
+    titles: every name resolved and checked, so that a bad one fails before a tuning starts.
+
+    Raises:
+      ConfigError: a case that cannot be read or is invalid on the config, or a training case
+        that is not on the analytic plant.
+    """
+    return _training_cases(config), _cases(config, "held_out")
 
 
 def training_batch(config: Config) -> tuple[tune.Batch, list[str]]:
     """The `tune.training` cases of a config as one `tune.Batch`, and their titles.
 
     Raises:
-      ConfigError: a case that is not on the analytic plant, or cannot be read.
+      ConfigError: see `cases`.
       UnreachablePoseError: a case's path out of reach.
     """
     spec, parts, titles = config.tune, [], []
-    for index, name in enumerate(spec.training):
-        case, title = _case(config, name)
-        if case.simulation.plant.kind != "analytic":
-            raise ConfigError(f"tune.training: case {name!r} must run on the analytic plant")
+    for index, (case, title) in enumerate(_training_cases(config)):
         case = with_overlay(case, {"simulation": {"duration_s": spec.duration}})
         desired = simulate_job.build_reference(case)
         key = jax.random.PRNGKey(index)
@@ -166,6 +202,7 @@ def run(
     """
     started, spec = time.perf_counter(), config.tune
     steps = spec.steps if steps is None else steps
+    _, held_out = cases(config)  # every case checked before the tuning
     tuning = problem(config)
     opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
     step = tune.make_step(tuning.loss_of, opt, spec.gradient)
@@ -187,7 +224,8 @@ def run(
     (out / "tuned.yaml").write_text(yaml.safe_dump(overlay, sort_keys=False))
     plots.tuning_loss(np.asarray(history), tuning.titles, out / "loss.png")
     rows = [
-        _held_out(config, name, overlay, seed=index) for index, name in enumerate(spec.held_out)
+        _held_out(name, case, title, overlay, seed=index)
+        for index, (name, (case, title)) in enumerate(zip(spec.held_out, held_out, strict=True))
     ]
     summary = {
         "steps": steps,
@@ -217,9 +255,9 @@ def _figures(summary: dict) -> dict:
     }
 
 
-def _held_out(config: Config, name: str, overlay: dict, seed: int) -> dict:
-    """Before / after figures of one held-out case, as `hexjax simulate` runs it."""
-    case, title = _case(config, name)
+def _held_out(name: str, case: Config, title: str, overlay: dict, seed: int) -> dict:
+    """Before / after figures of one held-out case (`case`, the config with it applied), as
+    `hexjax simulate` runs it."""
     before = simulate_job.run_config(case, seed).summary
     after = simulate_job.run_config(with_overlay(case, overlay), seed).summary
     return {"case": name, "title": title, "before": _figures(before), "after": _figures(after)}
