@@ -1,10 +1,11 @@
 """The tuning loop: a few steps lower the loss; a resumed tuning ends where an uninterrupted
-one does (`hexjax.jobs.tune.run`, checkpoints). And what `hexjax tune` refuses before it
-tunes."""
+one does (`hexjax.jobs.tune.run`, checkpoints); the summary's loss is the tuned parameters'. And
+what `hexjax tune` refuses before it tunes."""
 
 import json
 import os
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 import yaml
@@ -12,6 +13,7 @@ import yaml
 from hexjax import cli, tune
 from hexjax.config import with_overlay
 from hexjax.errors import ConfigError
+from hexjax.jobs import convert
 from hexjax.jobs import tune as job
 from tests.helpers import DEFAULT_CONFIG, printed
 
@@ -150,3 +152,21 @@ def test_the_job_checks_every_case_before_it_tunes(field, config, tmp_path, monk
     with pytest.raises(ConfigError, match=f"tune.{field}: case 'tune/nope'"):
         job.run(bad, tmp_path)
     assert not list(tmp_path.iterdir()), "nothing written"
+
+
+def test_the_summarys_loss_is_that_of_the_tuned_parameters(config, tmp_path, monkeypatch):
+    base = convert.controller_params(config.control)
+    theta = tune.from_params(base, False)
+
+    def loss_of(th, initial):  # a quadratic stand-in for the closed loop: compiles at once
+        value = jnp.sum((th - theta - 1.0) ** 2)
+        return value, (value[None], tune.unit_metrics(1, th.dtype))
+
+    toy = job.Tuning(["toy"], None, base, theta, loss_of, None)
+    monkeypatch.setattr(job, "problem", lambda config: toy)
+    summary = job.run(with_overlay(config, {"tune": {"held_out": []}}), tmp_path, steps=1)
+    with np.load(tmp_path / job.CHECKPOINT) as saved:
+        tuned = saved["leaf0"]  # the state's first leaf: θ after the step
+    assert summary["loss"] == pytest.approx(float(loss_of(tuned, None)[0]), rel=1e-12)
+    assert summary["loss_history"] == [float(loss_of(theta, None)[0]), summary["loss"]]
+    assert summary["loss"] < summary["loss_history"][0], "one step lowered it"

@@ -7,10 +7,12 @@ the loss history) and writes the run directory:
 
 - `tuned.yaml`: a `control:` section with the tuned values, for
   `hexjax simulate --controller-params DIR/tuned.yaml`;
-- `loss.png`: the loss, total and per training scenario, over the steps;
+- `loss.png`: the loss, total and per training scenario, at the start and after each step
+  (the last point the tuned parameters');
 - `report.md` and `summary.json`: before / after on the held-out cases (`tune.held_out`, each
   as its case file says: its path, plant, switching), worst-axis RMSE, max error,
-  chattering, max |τ|, diverged.
+  chattering, max |τ|, diverged; `summary.json` also the loss at the tuned parameters
+  (`loss`) and `loss_history`, the total of `loss.png`.
 """
 
 import time
@@ -180,6 +182,12 @@ def _load(path: Path, like: tune.TuneState) -> tuple[tune.TuneState, list[list[f
     return jax.tree.unflatten(jax.tree.structure(like), leaves), history
 
 
+def _losses(info: dict) -> list[float]:
+    """A row of the loss history from a step's `info`: the total loss, then each training
+    scenario's, at the θ the step started from."""
+    return [float(info["loss"]), *np.asarray(info["losses"]).tolist()]
+
+
 def run(
     config: Config,
     out: Path,
@@ -213,16 +221,20 @@ def run(
         state, history = tune.start(step, tuning.theta, opt, len(tuning.titles)), []
     while int(state.step) < steps:
         state, info = step(state)
-        history.append([float(info["loss"]), *np.asarray(info["losses"]).tolist()])
+        history.append(_losses(info))
         done = int(state.step)
         if done % spec.checkpoint_every == 0 or done == steps:
             _save(out / CHECKPOINT, state, history)
         if progress is not None:
             progress(done, steps, float(info["loss"]), float(info["grad_norm"]))
+    # A step's info holds the loss at the θ it starts from; that of the tuned θ is one more
+    # call of the step, its update dropped (so no other program compiles).
+    _, info = step(state)
+    losses = np.asarray([*history, _losses(info)])
     tuned = tune.to_params(state.theta, tuning.base)
     overlay = tuned_overlay(config, tuned)
     (out / "tuned.yaml").write_text(yaml.safe_dump(overlay, sort_keys=False))
-    plots.tuning_loss(np.asarray(history), tuning.titles, out / "loss.png")
+    plots.tuning_loss(losses, tuning.titles, out / "loss.png")
     rows = [
         _held_out(name, case, title, overlay, seed=index)
         for index, (name, (case, title)) in enumerate(zip(spec.held_out, held_out, strict=True))
@@ -230,8 +242,8 @@ def run(
     summary = {
         "steps": steps,
         "gradient": spec.gradient,
-        "loss": history[-1][0] if history else None,
-        "loss_history": [h[0] for h in history],
+        "loss": float(losses[-1, 0]),
+        "loss_history": losses[:, 0].tolist(),
         "training": tuning.titles,
         "tuned": overlay["control"],
         "held_out": rows,
