@@ -1,6 +1,7 @@
 """The simulate job: cases, overrides, reference files, the reach check, the CLI run."""
 
 import json
+import os
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ from hexjax.errors import ConfigError, InputError, UnreachablePoseError
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import simulate_report as report
 
-from .helpers import DEFAULT_CONFIG, ROOT, thesis_path
+from .helpers import DEFAULT_CONFIG, ROOT, printed, thesis_path
 
 CASES = ROOT / "configs" / "cases"
 MASS_FACTOR = 5.0  # case 2
@@ -67,3 +68,24 @@ def test_cli_simulate_writes_the_run(tmp_path):
     rows = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     assert len(rows) == 400 and rows["kp1"][0] == 7.0, "trajectory.csv rows and K_p(0) override"
     assert (out / "manifest.json").exists() and (out / "config.yaml").exists(), "run directory"
+
+
+def test_cli_all_exits_3_on_a_diverged_case_and_says_why_cases_did_not_run(
+    tmp_path, monkeypatch, capsys
+):
+    from hexjax import cli
+
+    monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
+    why = "reference runs/plan/trajectory.csv does not exist"
+    ran = {
+        "case1": {"diverged": True, "diverged_at_s": 0.25},
+        "case2": {"diverged": False, "diverged_at_s": None},
+    }
+    monkeypatch.setattr(simulate_job, "run_cases", lambda *a, **k: (ran, {"case4": why}))
+    capsys.readouterr()
+    assert cli.main(["simulate", "--all", "--out", str(tmp_path / "run")]) == 3
+    said = printed(capsys)
+    assert f"case4 did not run: {why}" in said, said
+    assert "case1 diverged at 0.250 s" in said and "case2 diverged" not in said, said
+    ran["case1"] = ran["case2"]
+    assert cli.main(["simulate", "--all", "--out", str(tmp_path / "bounded")]) == 0

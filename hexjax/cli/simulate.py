@@ -63,7 +63,7 @@ def run(args) -> int:
         resume = args.resume is not None
         out = args.resume if resume else args.out
         with run_directory(args, out, None, seed=args.seed, resume=resume) as out:
-            simulate.run_cases(
+            summaries, problems = simulate.run_cases(
                 args.config,
                 out,
                 plant=args.plant,
@@ -71,8 +71,13 @@ def run(args) -> int:
                 resume=resume,
                 progress=lambda name: console.print(f"running {name}"),
             )
+        for name, why in problems.items():
+            console.print(f"[yellow]{name} did not run: {why}[/yellow]")
+        diverged = {name: s["diverged_at_s"] for name, s in summaries.items() if s["diverged"]}
+        for name, at in diverged.items():
+            console.print(f"[yellow]{name} diverged at {at:.3f} s[/yellow]")
         console.print(f"wrote {out / 'report.md'}")
-        return 0
+        return EXIT_UNMET if diverged else 0
     config, title = simulate.configure(
         args.config,
         case=args.case,
