@@ -89,3 +89,34 @@ def test_cli_all_exits_3_on_a_diverged_case_and_says_why_cases_did_not_run(
     assert "case1 diverged at 0.250 s" in said and "case2 diverged" not in said, said
     ran["case1"] = ran["case2"]
     assert cli.main(["simulate", "--all", "--out", str(tmp_path / "bounded")]) == 0
+
+
+def test_cli_all_passes_reference_and_controller_params_to_the_cases(tmp_path, monkeypatch, capsys):
+    from hexjax import cli
+
+    monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
+    configs = []
+
+    def recorded(config, seed=0):
+        configs.append(config)
+        raise InputError("not run in this test")
+
+    monkeypatch.setattr(simulate_job, "run_config", recorded)
+    path = tmp_path / "path.csv"
+    path.write_text("t,x,y,z,roll,pitch,yaw\n0,0,0,0,0,0,0\n0.5,0.001,0,0,0,0,0\n")
+    params = tmp_path / "params.yaml"
+    params.write_text("control:\n  kp_initial_N_m_rad: 7\n")
+    argv = ["simulate", "--all", "--reference", str(path), "--controller-params", str(params)]
+    assert cli.main([*argv, "--out", str(tmp_path / "run")]) == 0
+    names = [name for _, names, _ in report.CASE_TABLES for name in names]
+    cases = dict(zip(names, configs, strict=True))
+    for name, config in cases.items():
+        assert np.all(config.control.kp_initial == 7.0), f"{name}: the controller params"
+        planned = name.startswith("case4")
+        assert (config.simulation.reference == str(path)) == planned, f"{name}: its path"
+
+    params.write_text("control: {kp_initial_N_m_rad: -1}\n")
+    capsys.readouterr()
+    assert cli.main([*argv, "--out", str(tmp_path / "bad")]) == 2, "bad params: bad input"
+    assert "kp_initial" in printed(capsys)
+    assert not (tmp_path / "bad").exists(), "before the run"

@@ -18,13 +18,15 @@ def add_parsers(sub) -> None:
         "--reference",
         default=None,
         metavar="CSV",
-        help="pose path to track (columns t, x, y, z, roll, pitch, yaw; SI)",
+        help="pose path to track (columns t, x, y, z, roll, pitch, yaw; SI); with --all, in "
+        "place of case 4's planned path",
     )
     p.add_argument(
         "--controller-params",
         default=None,
         metavar="YAML",
-        help="a `control:` section overriding the controller's parameters",
+        help="a `control:` section overriding the controller's parameters (with --all, "
+        "every case's)",
     )
     p.add_argument(
         "--plant",
@@ -50,6 +52,7 @@ def _summary_table(title: str, summary: dict) -> Table:
 def run(args) -> int:
     from hexjax import xla_cpu
     from hexjax.jobs import simulate
+    from hexjax.reference import read_pose_csv
 
     xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
 
@@ -60,12 +63,18 @@ def run(args) -> int:
             "--animate: one run at a time; animate a case's folder with hexjax animate"
         )
     if args.all:
+        # What every case shares fails here, before the run; a case's own problem is reported.
+        simulate.configure(args.config, controller_params=args.controller_params)
+        if args.reference is not None:
+            read_pose_csv(args.reference)
         resume = args.resume is not None
         out = args.resume if resume else args.out
         with run_directory(args, out, None, seed=args.seed, resume=resume) as out:
             summaries, problems = simulate.run_cases(
                 args.config,
                 out,
+                reference_csv=args.reference,
+                controller_params=args.controller_params,
                 plant=args.plant,
                 seed=args.seed,
                 resume=resume,

@@ -70,6 +70,16 @@ def rollout(
     return closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt)
 
 
+# The desired paths `simulation.reference` names, (t, the simulation section) -> poses; any
+# other reference is a CSV of poses.
+NAMED_PATHS = {
+    "thesis": lambda t, sim: reference.thesis_test_path(t, sim.reference_scale),
+    "multisine": lambda t, sim: reference.multisine_path(
+        t, sim.multisine_seed, sim.reference_scale
+    ),
+}
+
+
 def build_reference(config: Config) -> Motion:
     """The desired motion of a run, checked for reach: the config's `simulation.reference`.
 
@@ -84,13 +94,9 @@ def build_reference(config: Config) -> Motion:
     """
     sim = config.simulation
     dt = sim.time_step
-    paths = {
-        "thesis": lambda t: reference.thesis_test_path(t, sim.reference_scale),
-        "multisine": lambda t: reference.multisine_path(t, sim.multisine_seed, sim.reference_scale),
-    }
-    if sim.reference in paths:
+    if sim.reference in NAMED_PATHS:
         times = jnp.arange(round(sim.duration / dt)) * dt
-        poses = reference.sample_path(paths[sim.reference], times)
+        poses = reference.sample_path(functools.partial(NAMED_PATHS[sim.reference], sim=sim), times)
     else:
         path = Path(sim.reference)
         if not path.exists():
@@ -218,6 +224,8 @@ def run_cases(
     config: str | Path,
     out: Path,
     *,
+    reference_csv: str | Path | None = None,
+    controller_params: str | Path | None = None,
     plant: str | None = None,
     seed: int = 0,
     resume: bool = False,
@@ -233,6 +241,9 @@ def run_cases(
     Args:
       config: base config YAML of every case.
       out: report folder.
+      reference_csv: a pose CSV in place of the planned path of the cases that track one
+        (case 4's; the others keep theirs).
+      controller_params: as `configure`'s, for every case.
       plant: "analytic" or "mjx" for every case; none: each case's own.
       seed: sensor-noise seed.
       resume: keep the cases already in `out` (an interrupted report's).
@@ -251,7 +262,11 @@ def run_cases(
             if progress is not None:
                 progress(name)
             try:
-                cfg, title = configure(config, case=name, plant=plant)
+                cfg, title = configure(
+                    config, case=name, controller_params=controller_params, plant=plant
+                )
+                if reference_csv is not None and cfg.simulation.reference not in NAMED_PATHS:
+                    cfg = with_overlay(cfg, {"simulation": {"reference": str(reference_csv)}})
                 result = run_config(cfg, seed)
             except InputError as err:
                 problems[name] = str(err)
