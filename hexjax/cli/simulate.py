@@ -81,10 +81,10 @@ def run(args) -> int:
                 progress=lambda name: console.print(f"running {name}"),
             )
         for name, why in problems.items():
-            console.print(f"[yellow]{name} did not run: {why}[/yellow]")
+            console.print(f"{name} did not run: {why}", style="yellow")
         diverged = {name: s["diverged_at_s"] for name, s in summaries.items() if s["diverged"]}
         for name, at in diverged.items():
-            console.print(f"[yellow]{name} diverged at {at:.3f} s[/yellow]")
+            console.print(f"{name} diverged at {at:.3f} s", style="yellow")
         console.print(f"wrote {out / 'report.md'}")
         return EXIT_UNMET if diverged else 0
     config, title = simulate.configure(
