@@ -131,12 +131,13 @@ def read_manifest(path: str | Path) -> dict[str, Any] | None:
 
 
 def check_run_directory(path: str | Path, *, force: bool = False, resume: bool = False) -> None:
-    """Refuse to write over a finished run in `path` unless `force`; `resume` needs a run.
+    """Refuse to write over a finished run, or into a folder of other files, in `path` unless
+    `force`; `resume` needs a run.
 
     Raises:
       InputError: `path` holds a finished run (manifest status "ok") and neither `force` nor
-        `resume` is given; `resume` and no run in `path`; both `force` and `resume`; `path`
-        is a file.
+        `resume` is given; `path` is a folder of files but no run and `force` is not given;
+        `resume` and no run in `path`; both `force` and `resume`; `path` is a file.
     """
     if force and resume:
         raise InputError("--force and --resume exclude each other: overwrite a run, or continue it")
@@ -149,6 +150,11 @@ def check_run_directory(path: str | Path, *, force: bool = False, resume: bool =
         raise InputError(
             f"--out {path} holds a finished run ({MANIFEST}: status ok); "
             "pass --force to overwrite it or --resume to continue it"
+        )
+    if manifest is None and Path(path).is_dir() and any(Path(path).iterdir()) and not force:
+        raise InputError(
+            f"--out {path} is a folder of other files, not a run: give a new or empty folder, "
+            "or pass --force to write the run into it"
         )
 
 

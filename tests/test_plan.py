@@ -3,7 +3,6 @@ this process, and of a subprocess stopped by SIGINT)."""
 
 import json
 import shlex
-import shutil
 import signal
 
 import jax
@@ -108,21 +107,20 @@ def test_recorded_objectives_match_trajectory_csv(whole_run):
 
 
 def test_resumed_run_ends_with_the_front_of_an_uninterrupted_run(whole_run, tmp_path):
-    shutil.copy(whole_run / "config.yaml", tmp_path / "config.yaml")
-    config = load_config(tmp_path / "config.yaml")
+    config, out = load_config(whole_run / "config.yaml"), tmp_path / "run"
 
     def interrupt(done, total):
         raise KeyboardInterrupt
 
-    argv = ["hexjax", "plan", "--out", str(tmp_path)]
-    with pytest.raises(KeyboardInterrupt), run_directory("plan", tmp_path, None, seed=0, argv=argv):
-        plan.run(config, tmp_path, seed=0, progress=interrupt)
-    assert (tmp_path / plan.CHECKPOINT).is_file(), "checkpoint written before the interruption"
-    assert not (tmp_path / "pareto.csv").exists(), "interrupted before the end"
+    argv = ["hexjax", "plan", "--out", str(out)]
+    with pytest.raises(KeyboardInterrupt), run_directory("plan", out, config, seed=0, argv=argv):
+        plan.run(config, out, seed=0, progress=interrupt)
+    assert (out / plan.CHECKPOINT).is_file(), "checkpoint written before the interruption"
+    assert not (out / "pareto.csv").exists(), "interrupted before the end"
 
-    assert cli.main(["plan", "--resume", str(tmp_path)]) == 0
+    assert cli.main(["plan", "--resume", str(out)]) == 0
     for name in ("pareto.csv", "trajectory.csv"):
-        assert_array_equal(read_csv(tmp_path / name)[1], read_csv(whole_run / name)[1], name)
+        assert_array_equal(read_csv(out / name)[1], read_csv(whole_run / name)[1], name)
 
 
 @pytest.mark.timeout(400)
@@ -374,14 +372,12 @@ def test_plan_dtype_float32_is_recorded_and_its_run_resumes_on_the_same_front(
         kinds = {arrays[name].dtype for name in arrays.files if arrays[name].dtype.kind == "f"}
     assert kinds == {np.dtype(np.float32)}, "the checkpoint holds the float32 search"
 
-    resumed.mkdir()
-    shutil.copy(whole / "config.yaml", resumed / "config.yaml")
-
     def interrupt(done, total):
         raise KeyboardInterrupt
 
-    config = load_config(resumed / "config.yaml")
-    with pytest.raises(KeyboardInterrupt), run_directory("plan", resumed, None, seed=0, argv=argv):
+    config = load_config(whole / "config.yaml")
+    started = run_directory("plan", resumed, config, seed=0, argv=argv)
+    with pytest.raises(KeyboardInterrupt), started:
         plan.run(config, resumed, seed=0, progress=interrupt)
     assert cli.main(["plan", "--resume", str(resumed)]) == 0
     for name in ("pareto.csv", "trajectory.csv"):

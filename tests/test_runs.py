@@ -1,5 +1,6 @@
-"""Run directories: a finished run is kept unless forced, an unfinished one can be resumed, and
-SIGTERM or Ctrl-C leaves `status: interrupted`, never `running`."""
+"""Run directories: a finished run, or a folder of other files, is kept unless forced, an
+unfinished one can be resumed, and SIGTERM or Ctrl-C leaves `status: interrupted`, never
+`running`."""
 
 import json
 import signal
@@ -34,6 +35,16 @@ def test_a_finished_run_is_kept_unless_forced(tmp_path):
     assert "--force to overwrite" in message and "--resume to continue" in message
     _run(tmp_path, force=True)
     assert _status(tmp_path) == "ok", "forced: written over"
+
+
+def test_a_folder_of_other_files_is_kept_unless_forced(tmp_path):
+    (tmp_path / "config.yaml").write_text("mine")
+    with pytest.raises(InputError, match="a folder of other files, not a run"):
+        _run(tmp_path)
+    assert (tmp_path / "config.yaml").read_text() == "mine", "untouched"
+    assert not (tmp_path / "manifest.json").exists()
+    _run(tmp_path, force=True)
+    assert _status(tmp_path) == "ok", "forced: the run written into it"
 
 
 def test_an_unfinished_run_is_resumed_and_the_manifest_says_so(tmp_path):
