@@ -1,6 +1,8 @@
 """What every verb of the command line shares: the console, the exit statuses, the run
 directory and the progress bars."""
 
+import os
+import sys
 from pathlib import Path
 
 from rich.console import Console
@@ -11,8 +13,10 @@ from hexjax.errors import InputError
 
 EXIT_BAD_INPUT, EXIT_UNMET, EXIT_SIGINT = 2, 3, 130
 # Printed text is printed as it is: no rich markup (an error's "[x, y, z mm, …]" would vanish
-# as an unknown tag) and no emoji codes (a grid's "-100:100:9" would print "-100💯9").
-console = Console(markup=False, emoji=False)
+# as an unknown tag) and no emoji codes (a grid's "-100:100:9" would print "-100💯9"). Into a
+# log or a pipe, 160 columns (rich's 80 cut a bench table's values), unless COLUMNS says.
+_WIDTH = None if sys.stdout.isatty() or os.environ.get("COLUMNS") else 160
+console = Console(markup=False, emoji=False, width=_WIDTH)
 
 
 def run_directory(args, out, config, *, seed: int | None, resume: bool = False):
