@@ -336,6 +336,16 @@ def _grid_norm(values: np.ndarray):
     return None
 
 
+def _cell_edges(centres: Sequence[float], log: bool) -> np.ndarray:
+    """Edges of the cells centred on ``centres``, midway in the axis's own space: geometric
+    midpoints on a log axis, arithmetic on a linear one; the outer edges half a step out
+    (half a unit, or a factor e^0.5 on a log axis, for a single value)."""
+    c = np.log(centres) if log else np.asarray(centres, float)
+    half = np.diff(c) / 2 if len(c) > 1 else np.array([0.5])
+    edges = np.concatenate([[c[0] - half[0]], c[:-1] + half, [c[-1] + half[-1]]])
+    return np.exp(edges) if log else edges
+
+
 def gain_maps(
     axes: Sequence[Sequence[float]],
     names: Sequence[str],
@@ -373,7 +383,8 @@ def gain_maps(
                 ax.axvline(point[0], color=f"C{i + 1}", ls="--", label=label)
         else:
             u, v = np.asarray(axes[0]), np.asarray(axes[1])
-            mesh = ax.pcolormesh(u, v, values.T, shading="nearest", norm=_grid_norm(values))
+            edges = [_cell_edges(a, log) for a, log in zip((u, v), logs, strict=True)]
+            mesh = ax.pcolormesh(*edges, values.T, shading="flat", norm=_grid_norm(values))
             fig.colorbar(mesh, ax=ax, label=title)
             cu, cv = np.meshgrid(u, v, indexing="ij")
             if diverged.any():

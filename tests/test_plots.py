@@ -18,3 +18,27 @@ def test_dominated_staircase_is_the_union_of_the_quadrants():
     # Probes on an edge may fall either way; none of these is (continuous draws).
     assert np.array_equal(inside, dominated), f"{np.sum(inside != dominated)} probes disagree"
     assert 0.2 < dominated.mean() < 0.9, "the probes span both sides"
+
+
+def test_gain_maps_centres_log_cells_on_their_values(monkeypatch, tmp_path):
+    figures = []
+    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    u, v = np.geomspace(0.01, 10, 4), np.linspace(1, 3, 3)
+    values = np.arange(12.0) + 1
+    plots.gain_maps(
+        [u, v],
+        ["a", "b"],
+        [True, False],
+        {"f": values},
+        np.zeros(12, bool),
+        {"mark": (0.1, 2)},
+        tmp_path / "g.png",
+    )
+    (mesh,) = figures[0].axes[0].collections
+    corners = mesh.get_coordinates()  # (len(v) + 1, len(u) + 1, 2)
+    x, y = corners[0, :, 0], corners[:, 0, 1]
+    assert np.allclose(x[1:-1], np.sqrt(u[1:] * u[:-1]))  # geometric midpoints
+    assert np.allclose(np.sqrt(x[1:] * x[:-1]), u)  # each column centred on its value in log
+    assert np.allclose((y[1:] + y[:-1]) / 2, v)
+    assert np.allclose(y, [0.5, 1.5, 2.5, 3.5])
+    assert np.array_equal(mesh.get_array().reshape(3, 4), values.reshape(4, 3).T)
