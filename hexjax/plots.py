@@ -41,7 +41,8 @@ def workspace_slices(
         for col, (name, values) in enumerate([("type I", type1), ("type II", type2)]):
             ax = axes[row, col]
             mesh = ax.pcolormesh(u * 1e3, v * 1e3, values, shading="auto", cmap="viridis")
-            fig.colorbar(mesh, ax=ax, label=f"{name} measure")
+            # In the axes' own box, so that it is as tall as the axes' equal-aspect box.
+            fig.colorbar(mesh, cax=ax.inset_axes([1.03, 0, 0.04, 1]), label=f"{name} measure")
             if boxes is not None:
                 (u0, u1), (v0, v1) = np.asarray(boxes[row]) * 1e3
                 ax.plot([u0, u1, u1, u0, u0], [v0, v0, v1, v1, v0], "r--", lw=1, label="thesis box")
