@@ -206,7 +206,7 @@ def pareto_front(
     # A fixed layout that fits its labels: constrained costs 3 s more a front, a tight crop 0.35 s.
     fig = plt.figure(figsize=(11, 8.5))
     grid = fig.add_gridspec(
-        2, 2, left=0.06, right=0.97, bottom=0.11, top=0.95, wspace=0.3, hspace=0.25
+        2, 2, left=0.08, right=0.97, bottom=0.11, top=0.95, wspace=0.3, hspace=0.25
     )
     ax = fig.add_subplot(grid[0, 0], projection="3d")
     ax.scatter(*shown[ok].T, c=shown[ok, 2], cmap="viridis", s=14)
