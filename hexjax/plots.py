@@ -422,6 +422,12 @@ def overlaid_fronts(fronts: np.ndarray, labels: Sequence[str], path: str | Path)
     return _save(fig, path)
 
 
+def _unit_label(name: str) -> str:
+    """A column's name as an axis label: ``x_mm`` -> ``x [mm]``, ``roll_deg`` -> ``roll [deg]``."""
+    stem, _, unit = name.rpartition("_")
+    return f"{stem} [{unit}]" if stem else name
+
+
 def fastest_time_map(
     axes: Sequence[Sequence[float]], names: Sequence[str], time: np.ndarray, path: str | Path
 ) -> Path:
@@ -429,7 +435,7 @@ def fastest_time_map(
 
     Args:
       axes: one or two coordinates' values (mm or deg), the first slowest in ``time``.
-      names: their names (``x_mm`` …).
+      names: their names (``x_mm`` …), labelled ``x [mm]`` ….
       time: (n_cells,) s, NaN where no feasible motion was found (or the target is out of
         reach).
       path: PNG to write.
@@ -440,12 +446,12 @@ def fastest_time_map(
     ax.set_facecolor("0.8")  # the masked cells: unreachable, or nothing feasible found
     if len(axes) == 1:
         ax.plot(axes[0], time, "C0o-")
-        ax.set(xlabel=names[0], ylabel="fastest feasible time [s]")
+        ax.set(xlabel=_unit_label(names[0]), ylabel="fastest feasible time [s]")
     else:
         cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
         mesh = ax.pcolormesh(axes[0], axes[1], time.T, shading="nearest", cmap=cmap)
         fig.colorbar(mesh, ax=ax, label="fastest feasible time [s]")
-        ax.set(xlabel=names[0], ylabel=names[1])
+        ax.set(xlabel=_unit_label(names[0]), ylabel=_unit_label(names[1]))
         ax.set_aspect("equal")
     ax.set_title("Fastest feasible motion from home (grey: unreachable or none found)")
     return _save(fig, path)
