@@ -8,7 +8,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.colors import LogNorm  # noqa: E402
+from matplotlib.cm import ScalarMappable  # noqa: E402
+from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 
 
 def _save(fig, path: str | Path, *, tight: bool = True) -> Path:
@@ -403,7 +404,8 @@ def overlaid_fronts(fronts: np.ndarray, labels: Sequence[str], path: str | Path)
 
     Args:
       fronts: (P, k, 3) time s, path length m, mean |τ| N·m; NaN rows are padding.
-      labels: (P,) a legend entry a front (shown for up to 12 fronts).
+      labels: (P,) a legend entry a front (for up to 12 fronts; past that, a colour bar over
+        the fronts' order names the first and the last).
       path: PNG to write.
     """
     fronts = np.asarray(fronts, float)
@@ -417,6 +419,11 @@ def overlaid_fronts(fronts: np.ndarray, labels: Sequence[str], path: str | Path)
     axes[1].set(xlabel="time [s]", ylabel="path length [mm]")
     if len(fronts) <= 12:
         axes[0].legend(fontsize=7)
+    else:
+        order = ScalarMappable(Normalize(0, len(fronts) - 1), "viridis")
+        bar = fig.colorbar(order, ax=axes, location="bottom", shrink=0.6, aspect=40)
+        bar.set_ticks([0, len(fronts) - 1], labels=[labels[0], labels[-1]])
+        bar.set_label("front, in the order of sweep.csv")
     for ax in axes:
         ax.grid(alpha=0.3)
     return _save(fig, path)
