@@ -132,6 +132,16 @@ def servo_response(
     return _save(fig, path)
 
 
+def _plain_y(ax, rel: float = 1e-3) -> None:
+    """Plain y tick labels, no offset (``1e-15+5e-3``), the limits widened to ±``rel`` of
+    their size where the values are that nearly constant."""
+    ax.ticklabel_format(axis="y", useOffset=False)
+    low, high = ax.get_ylim()
+    centre, half = (low + high) / 2, (high - low) / 2
+    half = max(half, rel * abs(centre))
+    ax.set_ylim(centre - half, centre + half)
+
+
 def adaptive_gains(
     t: np.ndarray, kp: np.ndarray, kd: np.ndarray, path: str | Path, title: str = ""
 ) -> Path:
@@ -143,6 +153,8 @@ def adaptive_gains(
     axes[0].set(ylabel="K_p diagonal [N·m/rad]", title=title)
     axes[1].set(ylabel="K_d diagonal [N·m·s/rad]", xlabel="t [s]")
     axes[0].legend(fontsize=8, ncol=3)
+    for ax in axes:
+        _plain_y(ax)
     return _save(fig, path)
 
 
