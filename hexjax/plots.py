@@ -10,6 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 
 def _save(fig, path: str | Path, *, tight: bool = True) -> Path:
@@ -59,6 +60,12 @@ _POSE_LABELS = ("x [mm]", "y [mm]", "z [mm]", "roll [deg]", "pitch [deg]", "yaw 
 _POSE_SCALE = np.array([1e3, 1e3, 1e3, 180 / np.pi, 180 / np.pi, 180 / np.pi])  # SI → mm, deg
 
 
+def _few_ticks_3d(ax) -> None:
+    """Few, round ticks on each axis of a 3-D view, whose foreshortened axes crowd labels."""
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(4, steps=[1, 2, 5, 10]))
+
+
 def path_3d(desired: np.ndarray, actual: np.ndarray, path: str | Path, title: str = "") -> Path:
     """3-D view of the plate position: desired (N, 3) m against the plant's (N, 3) m."""
     fig = plt.figure(figsize=(6, 5.5))
@@ -66,6 +73,7 @@ def path_3d(desired: np.ndarray, actual: np.ndarray, path: str | Path, title: st
     ax.plot(*(np.asarray(desired) * 1e3).T, "k--", lw=1, label="desired")
     ax.plot(*(np.asarray(actual) * 1e3).T, "C0", lw=1, label="plant")
     ax.set(xlabel="x [mm]", ylabel="y [mm]", zlabel="z [mm]", title=title)
+    _few_ticks_3d(ax)
     ax.legend()
     return _save(fig, path)
 
@@ -229,6 +237,7 @@ def pareto_front(
         ax.scatter(*shown[other], facecolors="none", edgecolors="k", s=80, marker="D")
     ax.set(xlabel=_OBJECTIVE_AXES[0][0], ylabel=_OBJECTIVE_AXES[1][0])
     ax.set_zlabel(_OBJECTIVE_AXES[2][0])
+    _few_ticks_3d(ax)
     ax.set_title(f"Pareto front ({len(shown)} members, {int(ok.sum())} feasible)")
     for cell, (i, j) in zip([(0, 1), (1, 0), (1, 1)], [(0, 1), (0, 2), (1, 2)], strict=True):
         ax = fig.add_subplot(grid[cell])
@@ -286,6 +295,7 @@ def task_space_path(
     ax.plot(*shown[:, :3].T)
     ax.scatter(*ends[:, :3].T, c=["green", "red"], s=30)
     ax.set(xlabel="x [mm]", ylabel="y [mm]", zlabel="z [mm]", title="translation path")
+    _few_ticks_3d(ax)
     return _save(fig, path)
 
 
