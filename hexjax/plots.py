@@ -10,7 +10,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.cm import ScalarMappable  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+from matplotlib.ticker import (  # noqa: E402
+    LogFormatterSciNotation,
+    MaxNLocator,
+    NullFormatter,
+    ScalarFormatter,
+)
 
 
 def _save(fig, path: str | Path, *, tight: bool = True) -> Path:
@@ -341,6 +346,13 @@ def tuning_loss(history: np.ndarray, titles: Sequence[str], path: str | Path) ->
     ax.plot(steps, history[:, 0], "k", lw=2.5, label="total (mean)")
     ax.set(xlabel="step", ylabel="loss (1 = the thesis's parameters)", yscale="log")
     ax.set_title("Gradient tuning of the ASMC")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    low, high = ax.get_ylim()
+    if high < 10 * low:  # under a decade, where the log ticks label one or two values
+        ax.yaxis.set(major_locator=MaxNLocator(8), major_formatter=ScalarFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
+    else:  # over a decade: label some of the 2 … 9 ticks too, up to two decades
+        ax.yaxis.set_minor_formatter(LogFormatterSciNotation(minor_thresholds=(2, 1)))
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
     return _save(fig, path)
