@@ -85,7 +85,9 @@ class Section(BaseModel):
         return key, None
 
     def to_yaml_dict(self) -> dict[str, Any]:
-        """This section with unit keys in display units (mm, deg), ready to dump as YAML."""
+        """This section with unit keys in display units (mm, deg), ready to dump as YAML; a
+        value that no float in display units reads back to exactly is written in SI (its
+        `_m`, `_rad` key), so that loading the dump gives back the same values, bit for bit."""
         out = {}
         for name in type(self).model_fields:
             value = getattr(self, name)
@@ -95,9 +97,31 @@ class Section(BaseModel):
             elif kind is None:
                 out[name] = value
             else:
-                suffix, factor = next(iter(UNITS[kind].items()))
-                out[f"{name}_{suffix}"] = _scale(value, 1.0 / factor)
+                for suffix, factor in UNITS[kind].items():  # the display unit first, SI last
+                    shown = _exactly_in(value, factor)
+                    if shown is not _INEXACT:
+                        out[f"{name}_{suffix}"] = shown
+                        break
         return out
+
+
+_INEXACT = object()  # `_exactly_in`'s answer for a value no float in the unit reads back to
+
+
+def _exactly_in(value: Any, factor: float) -> Any:
+    """An SI value (a number or a nested list) in the unit of `factor`: the float nearest
+    ``value / factor`` (or one of its neighbours) that `_scale` reads back to exactly
+    ``value``; `_INEXACT` if there is none. Factor 1 (SI) is always exact."""
+    if isinstance(value, (list, tuple)):
+        parts = [_exactly_in(v, factor) for v in value]
+        return _INEXACT if any(p is _INEXACT for p in parts) else parts
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or factor == 1.0:
+        return value
+    shown = value / factor
+    for candidate in (shown, math.nextafter(shown, math.inf), math.nextafter(shown, -math.inf)):
+        if _scale(candidate, factor) == value:
+            return candidate
+    return _INEXACT
 
 
 def _scale(value: Any, factor: float) -> Any:

@@ -9,7 +9,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hexjax.config import ConfigError, load_config, parse_config
+from hexjax.config import ConfigError, load_config, parse_config, with_overlay
 from hexjax.jobs import convert
 
 from .helpers import DEFAULT_CONFIG
@@ -35,16 +35,28 @@ def test_default_config_is_si_inside(raw):
     assert config.servo.angle_limit == pytest.approx(math.radians(deg)), "deg → rad"
 
 
-def test_dump_round_trips(tmp_path):
+@pytest.mark.parametrize("seed", range(4))
+def test_dump_reads_back_bit_for_bit(tmp_path, seed):
+    # Other values than the default's: unit conversion (mm -> m, deg -> rad) on load must not
+    # move one by an ulp (a sweep's config, re-read, would then plan another problem).
+    rng = np.random.default_rng(seed)
     config = load_config(DEFAULT_CONFIG)
+    shown = config.to_yaml_dict()
+    overlay = {
+        section: {
+            key: value * (1 + 1e-3 * rng.standard_normal())
+            for key, value in shown[section].items()
+            if isinstance(value, float) and key.endswith(("_mm", "_deg"))
+        }
+        for section in ("geometry", "servo", "joints", "workspace")
+    }
+    config = with_overlay(config, overlay)
     config.dump(tmp_path / "config.yaml")
     again = load_config(tmp_path / "config.yaml")
-    # Unit conversion (×1e-3, ÷1e-3) may move a value by an ulp; nothing more.
     flat_again, flat = dict(_flatten(again.model_dump())), dict(_flatten(config.model_dump()))
     assert flat_again.keys() == flat.keys(), "same fields"
     for key, value in flat.items():
-        numeric = isinstance(value, float)
-        assert flat_again[key] == (pytest.approx(value, rel=1e-14) if numeric else value), key
+        assert flat_again[key] == value, key
 
 
 def _flatten(value, prefix=""):
