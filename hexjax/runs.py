@@ -245,9 +245,10 @@ def run_directory(
         raise InputError(f"cannot make the run folder {path}: {err}") from None
     if config is not None:
         config.dump(path / "config.yaml")
-    start = time.time()
+    start, command = time.time(), list(sys.argv if argv is None else argv)
+    started_with = (previous or {}).get("command") or command  # a resume keeps the first one
     manifest = {
-        "command": list(sys.argv if argv is None else argv),
+        "command": started_with,
         "verb": verb,
         **environment(),
         "seed": seed,
@@ -257,6 +258,7 @@ def run_directory(
     }
     if previous is not None:
         manifest["resumes"] = {k: previous.get(k) for k in ("start_time", "status", "signal")}
+        manifest["resumed_with"] = command
     write_json(path / MANIFEST, manifest)
     ending: dict[str, Any] = {"status": "failed"}
     try:

@@ -18,6 +18,7 @@ from hypothesis import strategies as st
 from hexjax import cli, mjcf, reference
 from hexjax.errors import InputError
 from hexjax.jobs import plan, simulate, workspace
+from hexjax.runs import run_directory
 from tests.helpers import DEFAULT_CONFIG, printed
 from tests.test_config import _VALUES, _leaf_paths
 
@@ -376,3 +377,17 @@ def test_a_diverged_simulation_exits_3_and_force_runs_it_again(tmp_path, capsys)
 
     assert cli.main([*argv, "--force"]) == 3, "forced: runs again"
     assert json.loads((out / "summary.json").read_text())["diverged"] is True
+
+
+def test_a_resume_refuses_an_option_that_would_change_the_run(tmp_path, no_jobs, capsys):
+    run, target = tmp_path / "run", ["--particles", "20", "--target", "0,0,-20,0,0,5"]
+    argv = ["hexjax", "plan", *target, "--out", str(run)]
+    with pytest.raises(KeyboardInterrupt), run_directory("plan", run, None, seed=0, argv=argv):
+        raise KeyboardInterrupt
+    (run / "config.yaml").write_text(DEFAULT_CONFIG.read_text())
+    assert cli.main(["plan", "--resume", str(run), "--particles", "30", "--seed", "4"]) == 2
+    said = printed(capsys)
+    assert "--seed, --particles would change it" in said and "leave them out" in said, said
+    for same in ([*target, "--resume", str(run)], ["--resume", str(run)]):  # the hint's, bare
+        with pytest.raises(_ReachedJob):
+            cli.main(["plan", *same])

@@ -52,9 +52,14 @@ def test_an_unfinished_run_is_resumed_and_the_manifest_says_so(tmp_path):
         raise KeyboardInterrupt
     manifest = read_manifest(tmp_path)
     assert (manifest["status"], manifest["signal"]) == ("interrupted", "SIGINT")
-    _run(tmp_path, resume=True)
+    with run_directory(
+        "plan", tmp_path, None, argv=["hexjax", "plan", "--resume", "OUT"], resume=True
+    ):
+        pass
     manifest = read_manifest(tmp_path)
     assert manifest["status"] == "ok"
+    assert manifest["command"] == ARGV, "the command it was started with, kept"
+    assert manifest["resumed_with"] == ["hexjax", "plan", "--resume", "OUT"]
     assert manifest["resumes"]["status"] == "interrupted", "records what it continued"
     assert manifest["resumes"]["signal"] == "SIGINT"
 

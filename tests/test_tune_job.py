@@ -125,7 +125,7 @@ def test_a_resumed_tune_keeps_its_steps(tmp_path, no_tuning, monkeypatch, capsys
     capsys.readouterr()
     assert cli.main(["tune", "--resume", str(run), "--steps", "5"]) == 2
     said = printed(capsys)
-    assert "--steps 5" in said and "tunes 3 steps" in said, said
+    assert "--steps would change it" in said and "--steps 3)" in said, said
     assert len(asked) == 2, "not run"
 
 

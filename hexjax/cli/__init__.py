@@ -12,6 +12,9 @@ the verbs share; `common` the console, the exit statuses, the run directory and 
 """
 
 import argparse
+import contextlib
+import io
+import itertools
 import sys
 
 import jax
@@ -20,7 +23,7 @@ from hexjax.cli import animate, bench, export, plan, simulate, sweep, tune, work
 from hexjax.cli.common import EXIT_BAD_INPUT, EXIT_SIGINT, console
 from hexjax.compilation_cache import cache_compilations
 from hexjax.errors import InputError
-from hexjax.runs import Terminated, resume_command
+from hexjax.runs import Terminated, read_manifest, resume_command
 
 VERB_GROUPS = (workspace, export, plan, simulate, tune, bench, animate, sweep)  # help's order
 RESUMABLE = ("plan", "tune", "sweep-gains", "sweep-plan")  # and `simulate --all`
@@ -41,8 +44,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the `hexjax` console script; returns the exit status (module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     jax.config.update("jax_enable_x64", True)
+    parser = build_parser()
     try:
-        args = build_parser().parse_args(argv)
+        args = parser.parse_args(argv)
     except SystemExit as exit_:  # argparse printed the usage and the bad argument
         return int(exit_.code or 0)
     if args.verb != "bench":  # a benchmark measures compilation: no cache
@@ -53,6 +57,7 @@ def main(argv: list[str] | None = None) -> int:
 
         choose_gl_backend()  # before anything imports mujoco, which fixes its OpenGL then
     try:
+        _check_resumed_options(parser, args, argv)
         return args.func(args)
     except InputError as err:
         if args.debug:
@@ -64,6 +69,39 @@ def main(argv: list[str] | None = None) -> int:
         console.print(how, style="yellow")
         _print_resume_hint(args)
         return err.exit_status if isinstance(err, Terminated) else EXIT_SIGINT
+
+
+# What a resume may give besides the run's own options: where the run is, and how to run it.
+_RESUME_FREE = {"resume", "out", "force", "debug", "coordinator", "processes", "process_id"}
+_RESUME_FREE |= {"command", "out_dir"}  # set by `main`, not by the command line
+
+
+def _check_resumed_options(parser, args, argv: list[str]) -> None:
+    """With ``--resume DIR``, refuse an option whose value differs from the run's recorded
+    command: the run continues as it was started (its ``config.yaml``), so such an option
+    would be ignored. The recorded options themselves (the printed resume command) pass."""
+    resume = getattr(args, "resume", None)
+    manifest = read_manifest(resume) if resume is not None else None
+    if manifest is None or not manifest.get("command"):
+        return  # the verb says there is no run to continue
+    verb = list(itertools.takewhile(lambda token: not token.startswith("-"), argv))
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):  # argparse's usage, if it fails
+            recorded = vars(parser.parse_args(list(map(str, manifest["command"][1:]))))
+            plain = vars(parser.parse_args([*verb, "--resume", str(resume)]))
+    except SystemExit:  # a command this version does not parse: nothing to compare
+        return
+    changed = [
+        "--" + name.replace("_", "-")
+        for name, value in vars(args).items()
+        if name not in _RESUME_FREE and value not in (plain.get(name), recorded.get(name))
+    ]
+    if changed:
+        raise InputError(
+            f"--resume {resume} continues the run as it was started "
+            f"({' '.join(map(str, manifest['command']))}); {', '.join(changed)} would change it: "
+            "leave them out, or start a new run with --out"
+        )
 
 
 def _print_resume_hint(args) -> None:

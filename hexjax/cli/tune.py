@@ -27,11 +27,6 @@ def run(args) -> int:
     if resume and (read_manifest(out) or {}).get("verb") != "tune":
         raise InputError(f"--resume {out}: no tune run to continue there")
     config = load_config(f"{out}/config.yaml" if resume else args.config)
-    if resume and args.steps not in (None, config.tune.steps):
-        raise InputError(
-            f"--steps {args.steps}: the run in {out} tunes {config.tune.steps} steps, "
-            "and a resumed run keeps its length; leave --steps out"
-        )
     if args.steps is not None:  # recorded in the run's config.yaml, which a resume reads
         config = with_overlay(config, {"tune": {"steps": args.steps}})
     tune.cases(config)  # a case that cannot be read or run fails here, before the run
