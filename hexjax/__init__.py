@@ -8,6 +8,7 @@ A config file becomes the library's pytrees at the edge:
 dynamic `Model` (`hexjax.jobs.convert` has the others).
 """
 
+from hexjax._version import __version__
 from hexjax.config import Config, load_config
 from hexjax.errors import ConfigError, InputError, UnreachablePoseError
 from hexjax.geometry import Geometry
@@ -15,6 +16,7 @@ from hexjax.jobs.convert import geometry as geometry_of
 from hexjax.jobs.convert import model as model_of
 
 __all__ = [
+    "__version__",
     "Config",
     "ConfigError",
     "Geometry",
@@ -24,4 +26,3 @@ __all__ = [
     "load_config",
     "model_of",
 ]
-__version__ = "0.1.0"

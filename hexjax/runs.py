@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from hexjax._version import __version__
 from hexjax.errors import InputError
 
 MANIFEST = "manifest.json"
@@ -56,22 +57,26 @@ def default_run_dir(verb: str, root: str | Path = "runs") -> Path:
 
 
 def _git_commit() -> str | None:
-    """HEAD of the checkout hexjax runs from; where there is no git repository (a copy of
-    the tree on another machine), the environment variable ``HEXJAX_GIT_COMMIT``, if set."""
+    """HEAD of hexjax's own source tree: the git repository whose top folder holds the
+    imported `hexjax` package (an installed copy inside another repository, a virtual
+    environment's site-packages say, has none). Where there is none (a copy of the tree on
+    another machine), the environment variable ``HEXJAX_GIT_COMMIT``, if set."""
     fallback = os.environ.get("HEXJAX_GIT_COMMIT") or None
+    package = Path(__file__).resolve().parent
     try:
         out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(__file__).resolve().parent,
+            ["git", "rev-parse", "--show-toplevel", "HEAD"],
+            cwd=package,
             capture_output=True,
             text=True,
             timeout=5,
         )
     except (OSError, subprocess.SubprocessError):
         return fallback
-    if out.returncode != 0:
+    lines = out.stdout.split()
+    if out.returncode != 0 or len(lines) != 2 or Path(lines[0]).resolve() != package.parent:
         return fallback
-    return out.stdout.strip() or fallback
+    return lines[1]
 
 
 def _version(package: str) -> str | None:
@@ -92,7 +97,7 @@ def environment() -> dict[str, Any]:
     """Where this process runs: hexjax's version and git commit, Python, jax, jaxlib and
     mujoco versions, and JAX's default device (e.g. "gpu:NVIDIA H100 80GB HBM3")."""
     return {
-        "hexjax_version": _version("hexjax"),
+        "hexjax_version": __version__,
         "git_commit": _git_commit(),
         "python": platform.python_version(),
         "jax_version": _version("jax"),

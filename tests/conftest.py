@@ -8,7 +8,7 @@ import pytest
 
 from hexjax.compilation_cache import cache_compilations
 from hexjax.render_mujoco import choose_gl_backend
-from hexjax.xla_cpu import OLDER_EMITTERS_FLAG
+from hexjax import xla_cpu
 from tests.subprocesses import DEFAULT_EMITTERS
 
 # MuJoCo renders offscreen (EGL or OSMesa, where found): chosen before anything imports mujoco.
@@ -29,10 +29,10 @@ jax.config.update("jax_num_cpu_devices", 2)
 # Users' programs compile at XLA's default level (`hexjax plan` and `sweep plan` with the older
 # emitters too, `hexjax.xla_cpu`); the flags are part of the persistent cache's key, so the
 # suite's programs and theirs never mix.
-FAST_COMPILE_FLAGS = ["--xla_backend_optimization_level=0"]
+# On an XLA without the older emitters (jaxlib >= 0.11) the suite runs on the defaults.
+os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_backend_optimization_level=0"
 if not os.environ.get(DEFAULT_EMITTERS):
-    FAST_COMPILE_FLAGS.append(OLDER_EMITTERS_FLAG)
-os.environ["XLA_FLAGS"] = " ".join([os.environ.get("XLA_FLAGS", ""), *FAST_COMPILE_FLAGS])
+    xla_cpu.older_fusion_emitters()
 # Compiled programs kept on disk, as the command line keeps them (most of the suite's time is
 # XLA compiling): a second run of the suite on the same machine compiles little.
 cache_compilations()

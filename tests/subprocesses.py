@@ -18,12 +18,12 @@ import time
 import jax
 import pytest
 
-from hexjax.xla_cpu import OLDER_EMITTERS_FLAG
+from hexjax.xla_cpu import OLDER_EMITTERS
 from tests.helpers import ROOT
 
 TIMEOUT_S = 240
 # The environment variable that keeps the suite's older-emitters flag (tests/conftest.py,
-# `hexjax.xla_cpu.OLDER_EMITTERS_FLAG`) out of a process.
+# `hexjax.xla_cpu.OLDER_EMITTERS`) out of a process.
 DEFAULT_EMITTERS = "HEXJAX_TEST_DEFAULT_EMITTERS"
 
 
@@ -87,7 +87,7 @@ def manifest(out) -> dict:
 
 def default_emitter_flags() -> str:
     """This process's XLA_FLAGS without the suite's older-emitters flag."""
-    return os.environ.get("XLA_FLAGS", "").replace(OLDER_EMITTERS_FLAG, "")
+    return os.environ.get("XLA_FLAGS", "").replace(OLDER_EMITTERS.setting, "")
 
 
 def on_default_emitters(test):

@@ -133,3 +133,37 @@ def test_resume_command_replaces_the_run_options(tmp_path, command, expected):
         pass
     assert resume_command(path) == expected.format(dir=f"'{path}'"), "quoted for the shell"
     assert resume_command(tmp_path / "none") is None
+
+
+def test_the_manifest_names_hexjaxs_own_release_and_tree(tmp_path):
+    """The version is hexjax's; the commit is its own tree's HEAD, and none for a copy of the
+    package inside another git repository (a site-packages in a user's project)."""
+    import shutil
+
+    import hexjax
+    from hexjax.runs import environment
+    from tests.helpers import ROOT
+
+    recorded = environment()
+    assert recorded["hexjax_version"] == hexjax.__version__
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True)
+    if head.returncode == 0:  # a clone, not an exported tree
+        assert recorded["git_commit"] == head.stdout.strip(), "this tree's HEAD"
+    other = tmp_path / "project"
+    shutil.copytree(ROOT / "hexjax", other / "site" / "hexjax")
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(other)]
+    subprocess.run([*git, "init", "-q"], check=True)
+    subprocess.run([*git, "commit", "-q", "--allow-empty", "-m", "other"], check=True)
+    script = "from hexjax.runs import _git_commit; import hexjax; print(hexjax.__file__, _git_commit())"
+    printed = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=other / "site",
+        env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert printed.returncode == 0, printed.stderr[-2000:]
+    where, commit = printed.stdout.split()
+    assert where.startswith(str(other)), "the copy was imported"
+    assert commit == "None", "another repository's HEAD is not hexjax's commit"
