@@ -20,7 +20,7 @@
 # Writes under $OUT (at most 8 files come back): bench-runs.tar.gz (every run folder:
 # summary.json, manifest.json, config.yaml, the log), summaries.json (every summary.json in
 # one), profiles.tar.gz (the profiles, if under 16 MiB), gpu.txt, session.log; prints a table
-# last.
+# last. Exits 1 if any run failed, timed out or was skipped for want of budget.
 set -u
 BUDGET=${BENCH_BUDGET_S:-540}
 OUT=${OUT:-/tmp/bench-out}
@@ -29,6 +29,7 @@ PROFILES=/tmp/bench-profiles
 mkdir -p "$OUT" "$RUNS" "$PROFILES"
 exec > >(tee "$OUT/session.log") 2>&1
 START=$(date +%s)
+UNFINISHED=0 # runs that failed, timed out or were skipped
 export PYTHONUNBUFFERED=1 COLUMNS=150 TF_CPP_MIN_LOG_LEVEL=2
 export PYTHONPATH=$PWD${PYTHONPATH:+:$PYTHONPATH} # hexjax from this tree, also for scripts
 # The device machine runs as root with a fixed image: keep its JAX, add the missing wheels.
@@ -51,6 +52,7 @@ bench() {
   local left=$((BUDGET - ($(date +%s) - START)))
   if ((left < 20)); then
     echo "--- $name: skipped, budget spent" | tee -a "$RUNS/status.txt"
+    UNFINISHED=$((UNFINISHED + 1))
     return
   fi
   ((limit > left)) && limit=$left
@@ -58,6 +60,7 @@ bench() {
   timeout -k 10 "$limit" python3 -m hexjax bench "$@" --out "$RUNS/$name" --force \
     >"$RUNS/$name.log" 2>&1
   local rc=$?
+  ((rc == 0)) || UNFINISHED=$((UNFINISHED + 1))
   tail -n 14 "$RUNS/$name.log"
   echo "--- $name: exit $rc at $(($(date +%s) - START)) s" | tee -a "$RUNS/status.txt"
 }
@@ -85,6 +88,7 @@ job() {
   local left=$((BUDGET - ($(date +%s) - START)))
   if ((left < 20)); then
     echo "--- $name: skipped, budget spent" | tee -a "$RUNS/status.txt"
+    UNFINISHED=$((UNFINISHED + 1))
     return
   fi
   ((limit > left)) && limit=$left
@@ -92,6 +96,7 @@ job() {
   local t0=$(date +%s.%N)
   timeout -k 10 "$limit" python3 -m hexjax "$@" --out "$RUNS/$name" --force >"$RUNS/$name.log" 2>&1
   local rc=$? wall
+  ((rc == 0)) || UNFINISHED=$((UNFINISHED + 1))
   wall=$(python3 -c "import time; print(f'{time.time() - $t0:.1f}')")
   tail -n 8 "$RUNS/$name.log"
   echo "--- $name: exit $rc, process wall $wall s, at $(($(date +%s) - START)) s" \
@@ -165,4 +170,5 @@ tar czf "$OUT/bench-runs.tar.gz" -C "$(dirname "$RUNS")" "$(basename "$RUNS")"
 tar czf "$OUT/profiles.tar.gz" -C "$(dirname "$PROFILES")" "$(basename "$PROFILES")"
 python3 benchmarks/bench_table.py "$RUNS" --json "$OUT/summaries.json"
 cat "$RUNS/status.txt"
-echo "session: $(($(date +%s) - START)) s"
+echo "session: $(($(date +%s) - START)) s, $UNFINISHED runs unfinished"
+((UNFINISHED == 0))
