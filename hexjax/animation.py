@@ -313,8 +313,9 @@ def write(images: Iterable[np.ndarray], path: str | Path, fps: float) -> int:
             image = image[: image.shape[0] // 2 * 2, : image.shape[1] // 2 * 2]
             if stream is None:
                 stream = container.add_stream("h264", rate=Fraction(fps).limit_denominator(1001))
-                stream.height, stream.width = image.shape[:2]
-                stream.pix_fmt = "yuv420p"
+                codec = stream.codec_context
+                codec.height, codec.width = image.shape[:2]
+                codec.pix_fmt = "yuv420p"
             frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
             container.mux(stream.encode(frame))
             count += 1

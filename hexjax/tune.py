@@ -330,7 +330,7 @@ def make_step(
             "loss": value,
             "losses": losses,
             "metrics": now,
-            "grad_norm": optax.global_norm(grad),
+            "grad_norm": optax.tree.norm(grad),
         }
         return TuneState(theta, opt_state, state.step + 1, state.initial), info
 

@@ -181,7 +181,7 @@ def test_animate_mp4_with_matplotlib(tmp_path):
     with av.open(str(out)) as video:
         stream = video.streams.video[0]
         count = sum(1 for _ in video.decode(stream))
-        assert (stream.width, stream.height) == (160, 120)
+        assert (stream.codec_context.width, stream.codec_context.height) == (160, 120)
         assert float(stream.average_rate) == pytest.approx(40)
     assert count == result.frames >= animation.MIN_FRAMES
     assert not (run / "report.html").exists(), "an animation outside the folder: no report"

@@ -2,6 +2,7 @@
 prints none of XLA's cache warnings."""
 
 import os
+import re
 import subprocess
 import sys
 
@@ -86,4 +87,6 @@ def _run_twice(tmp_path, **env) -> str:
 def test_a_warm_start_prints_no_cache_warnings_unless_the_user_asks(tmp_path):
     assert "Assume version compatibility" not in _run_twice(tmp_path / "quiet")
     loud = _run_twice(tmp_path / "loud", TF_CPP_MIN_LOG_LEVEL="0")
-    assert "Assume version compatibility" in loud, "the user's log level wins"
+    # XLA's info and warning lines (`I1222 03:06:17.312403 …`) print at the user's level; the
+    # cache warning itself is jaxlib 0.9's (0.12 logs none).
+    assert re.search(r"^[IW]\d{4} ", loud, re.MULTILINE), f"the user's log level wins:\n{loud}"
