@@ -5,13 +5,17 @@
 seconds, status), the command's `summary.json`, and its CSVs and plots. The manifest is
 written when the run starts and again when it ends, however it ends, so an interrupted run
 still says what it was: `status` is "ok", "interrupted" (Ctrl-C, or SIGTERM from `timeout` or
-a batch scheduler; `signal` names which) or "failed: …". A folder that holds a finished run is
-not written over unless asked (`force`); an unfinished one can be continued (`resume`), with
-the command that `resume_command` gives.
+a batch scheduler; `signal` names which) or "failed: …". A folder that holds a finished run,
+or the saved progress of an unfinished one (`hexjax.saved`: a checkpoint, chunks), is not
+written over unless asked (`force`, which clears that progress); an unfinished one can be
+continued (`resume`), with the command that `resume_command` gives. While a run writes its
+folder it holds the folder's lock (`lock_folder`): a second writer is refused, naming the
+holder's pid.
 """
 
 import contextlib
 import datetime as dt
+import fcntl
 import json
 import os
 import platform
@@ -28,10 +32,12 @@ from typing import Any
 
 import numpy as np
 
+from hexjax import saved
 from hexjax._version import __version__
 from hexjax.errors import InputError
 
 MANIFEST = "manifest.json"
+LOCK = ".hexjax.lock"  # held by the process writing the folder, its pid inside
 # Options of a recorded command that a resume replaces, each with whether it takes a value.
 _RUN_OPTIONS = {"--out": True, "--resume": True, "--force": False}
 
@@ -87,9 +93,9 @@ def _version(package: str) -> str | None:
 
 
 def _device() -> str:
-    import jax
+    from hexjax import platforms
 
-    device = jax.devices()[0]
+    device = platforms.start()[0]
     return f"{device.platform}:{getattr(device, 'device_kind', '')}".rstrip(":")
 
 
@@ -126,22 +132,35 @@ def write_json(path: str | Path, value: Any) -> Path:
     return path
 
 
+# The manifest's fields that are read back, and the types a readable manifest gives them.
+_MANIFEST_TYPES = {"command": list, "verb": str, "seed": (int, type(None)), "status": str}
+
+
 def read_manifest(path: str | Path) -> dict[str, Any] | None:
-    """The manifest of the run in folder `path`, or None if it holds none (or none readable)."""
+    """The manifest of the run in folder `path`, or None if it holds none (or none readable:
+    not JSON, not an object, or a field that is read back of the wrong type)."""
     try:
         manifest = json.loads((Path(path) / MANIFEST).read_text())
-    except (OSError, ValueError):
+    except (OSError, ValueError):  # UnicodeDecodeError is a ValueError
         return None
-    return manifest if isinstance(manifest, dict) else None
+    if not isinstance(manifest, dict):
+        return None
+    for key, kind in _MANIFEST_TYPES.items():
+        if key in manifest and not isinstance(manifest[key], kind):
+            return None
+    if not all(isinstance(word, str) for word in manifest.get("command", [])):
+        return None
+    return manifest
 
 
 def check_run_directory(path: str | Path, *, force: bool = False, resume: bool = False) -> None:
-    """Refuse to write over a finished run, or into a folder of other files, in `path` unless
-    `force`; `resume` needs a run.
+    """Refuse to write over a finished run, an unfinished run's saved progress, or a folder of
+    other files, in `path` unless `force`; `resume` needs a run.
 
     Raises:
       InputError: `path` holds a finished run (manifest status "ok") and neither `force` nor
-        `resume` is given; `path` is a folder of files but no run and `force` is not given;
+        `resume` is given; `path` holds a checkpoint or chunks (`hexjax.saved.progress_in`)
+        and neither is given; `path` is a folder of files but no run and `force` is not given;
         `resume` and no run in `path`; both `force` and `resume`; `path` is a file.
     """
     if force and resume:
@@ -156,7 +175,15 @@ def check_run_directory(path: str | Path, *, force: bool = False, resume: bool =
             f"--out {path} holds a finished run ({MANIFEST}: status ok); "
             "pass --force to overwrite it or --resume to continue it"
         )
-    if manifest is None and Path(path).is_dir() and any(Path(path).iterdir()) and not force:
+    progress = saved.progress_in(path) if Path(path).is_dir() else []
+    if progress and not (force or resume):
+        raise InputError(
+            f"--out {path} holds the saved progress of an unfinished run "
+            f"({', '.join(progress)}): pass --resume {path} to continue it, or --force to "
+            "discard it and start anew"
+        )
+    others = [p for p in Path(path).iterdir() if p.name != LOCK] if Path(path).is_dir() else []
+    if manifest is None and others and not force:
         raise InputError(
             f"--out {path} is a folder of other files, not a run: give a new or empty folder, "
             "or pass --force to write the run into it"
@@ -214,6 +241,53 @@ def _raise_terminated(signum: int, frame: Any) -> None:
 
 
 @contextlib.contextmanager
+def lock_folder(path: str | Path) -> Iterator[None]:
+    """Hold the folder `path` (which exists) for this process while inside: a lock file in it
+    (`LOCK`, `fcntl.flock`ed, this process's pid inside), removed on the way out.
+
+    The kernel releases the lock of a process that ends, however it ends, so a lock file left
+    by a killed one blocks nobody.
+
+    Raises:
+      InputError: another process holds the folder (its pid named); the folder cannot be
+        written.
+    """
+    lock = Path(path) / LOCK
+    while True:
+        try:
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as err:
+            raise InputError(f"cannot write into the run folder {path}: {err.strerror}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise InputError(
+                f"the run folder {path} is being written by another process (pid {holder}): "
+                "wait for it to end, or give this run another folder"
+            ) from None
+        if _is_file(fd, lock):
+            break
+        os.close(fd)  # a holder that ended removed that file between our open and lock: again
+    try:
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()}\n".encode())
+        yield
+    finally:
+        lock.unlink(missing_ok=True)  # while held: the next writer makes a new one
+        os.close(fd)
+
+
+def _is_file(fd: int, path: Path) -> bool:
+    """Whether the open file `fd` is the file now at `path`."""
+    try:
+        return os.path.samestat(os.fstat(fd), os.stat(path))
+    except FileNotFoundError:
+        return False
+
+
+@contextlib.contextmanager
 def run_directory(
     verb: str,
     out: str | Path | None,
@@ -224,10 +298,12 @@ def run_directory(
     force: bool = False,
     resume: bool = False,
 ) -> Iterator[Path]:
-    """Create the run directory, write config and manifest, yield the path.
+    """Create the run directory, lock it, write config and manifest, yield the path.
 
     On exit the manifest gains `wall_s` and `status`: "ok", "interrupted" (with `signal`,
-    "SIGINT" for Ctrl-C or "SIGTERM") or "failed: …". Inside, SIGTERM raises `Terminated`.
+    "SIGINT" for Ctrl-C or "SIGTERM") or "failed: …", and the folder's lock is released.
+    Inside, SIGTERM raises `Terminated`. JAX's backends are started (`environment`) before the
+    folder is made, so that a platform that cannot start here leaves none.
 
     Args:
       verb: the CLI verb, for the default folder name.
@@ -235,19 +311,32 @@ def run_directory(
       config: a `hexjax.config.Config` (dumped as `config.yaml`), or None.
       seed: the run's PRNG seed, if any.
       argv: the command line; `sys.argv` if None.
-      force: write over a finished run in `out`.
+      force: write over a finished run in `out`, its saved progress cleared.
       resume: continue the (unfinished) run in `out`; the manifest records what it resumes.
 
     Raises:
-      InputError: see `check_run_directory`.
+      InputError: see `check_run_directory` and `lock_folder`; a JAX platform that cannot
+        start (`hexjax.platforms.start`).
     """
     path = Path(out) if out is not None else default_run_dir(verb)
     check_run_directory(path, force=force, resume=resume)
-    previous = read_manifest(path) if resume else None
+    where = environment()
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:  # a file on the way, no permission
         raise InputError(f"cannot make the run folder {path}: {err}") from None
+    with lock_folder(path):
+        check_run_directory(path, force=force, resume=resume)  # again, now that it is ours
+        if force:
+            saved.clear_progress(path)
+        with _manifest(path, verb, config, where, seed, argv, resume):
+            yield path
+
+
+@contextlib.contextmanager
+def _manifest(path: Path, verb: str, config, where: dict, seed, argv, resume: bool):
+    """`run_directory`'s config and manifest, written at the start and at the end."""
+    previous = read_manifest(path) if resume else None
     if config is not None:
         config.dump(path / "config.yaml")
     start, command = time.time(), list(sys.argv if argv is None else argv)
@@ -255,7 +344,7 @@ def run_directory(
     manifest = {
         "command": started_with,
         "verb": verb,
-        **environment(),
+        **where,
         "seed": seed,
         "start_time": dt.datetime.fromtimestamp(start, dt.timezone.utc).isoformat(),
         "wall_s": None,
@@ -268,7 +357,7 @@ def run_directory(
     ending: dict[str, Any] = {"status": "failed"}
     try:
         with terminate_on_sigterm():
-            yield path
+            yield
         ending = {"status": "ok"}
     except KeyboardInterrupt:
         ending = {"status": "interrupted", "signal": "SIGINT"}

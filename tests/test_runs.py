@@ -1,17 +1,21 @@
-"""Run directories: a finished run, or a folder of other files, is kept unless forced, an
-unfinished one can be resumed, and SIGTERM or Ctrl-C leaves `status: interrupted`, never
-`running`."""
+"""Run directories: a finished run, an unfinished one's saved progress, or a folder of other
+files, is kept unless forced (which clears that progress), an unfinished one can be resumed,
+a folder has one writer at a time (a second refused, naming the first's pid; a killed one's
+lock blocks nobody), and SIGTERM or Ctrl-C leaves `status: interrupted`, never `running`."""
 
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
+from hexjax import saved
 from hexjax.errors import InputError
-from hexjax.runs import Terminated, read_manifest, resume_command, run_directory
+from hexjax.runs import LOCK, Terminated, read_manifest, resume_command, run_directory
 
 ARGV = ["hexjax", "plan", "--config", "c.yaml", "--out", "OUT"]
 
@@ -64,6 +68,44 @@ def test_an_unfinished_run_is_resumed_and_the_manifest_says_so(tmp_path):
     assert manifest["resumes"]["signal"] == "SIGINT"
 
 
+def _interrupted_with(path, progress: str) -> None:
+    """An interrupted run in `path` that saved `progress` ("checkpoint" or "chunks")."""
+    with pytest.raises(KeyboardInterrupt), run_directory("plan", path, None, argv=ARGV):
+        if progress == "chunks":
+            (path / saved.CHUNKS).mkdir()
+        name = saved.CHECKPOINT if progress == "checkpoint" else f"{saved.CHUNKS}/00000.npz"
+        saved.save(path / name, {"x": np.zeros(2)}, saved.fingerprint("plan"))
+        raise KeyboardInterrupt
+
+
+@pytest.mark.parametrize("progress", ["checkpoint", "chunks"])
+def test_a_new_run_into_saved_progress_is_refused_unless_forced_which_clears_it(tmp_path, progress):
+    _interrupted_with(tmp_path, progress)
+    with pytest.raises(InputError, match="saved progress of an unfinished run") as info:
+        _run(tmp_path)
+    assert "--resume" in str(info.value) and "--force" in str(info.value)
+    assert _status(tmp_path) == "interrupted", "untouched"
+    with run_directory("plan", tmp_path, None, argv=ARGV, force=True):
+        assert saved.progress_in(tmp_path) == [], "forced: the old progress cleared"
+    _interrupted_with(tmp_path / "again", progress)
+    _run(tmp_path / "again", resume=True)  # a resume keeps it
+    assert saved.progress_in(tmp_path / "again") != []
+
+
+def test_a_second_writer_is_refused_naming_the_first_ones_pid(tmp_path):
+    with run_directory("plan", tmp_path, None, argv=ARGV):
+        assert (tmp_path / LOCK).read_text().strip() == str(os.getpid())
+        for options in ({}, {"resume": True}):
+            with pytest.raises(
+                InputError, match=f"being written by another process .pid {os.getpid()}"
+            ):
+                _run(tmp_path, **options)
+        assert _status(tmp_path) == "running", "the second writer wrote nothing"
+    assert _status(tmp_path) == "ok"
+    assert not (tmp_path / LOCK).exists(), "released and removed at the end"
+    _run(tmp_path, force=True)
+
+
 def test_resume_needs_a_run_and_excludes_force(tmp_path):
     with pytest.raises(InputError, match=r"--resume .*: no run to continue there"):
         _run(tmp_path / "empty", resume=True)
@@ -100,6 +142,24 @@ def test_sigterm_from_outside_ends_the_run_as_interrupted(tmp_path):
     manifest = read_manifest(tmp_path)
     assert (manifest["status"], manifest["signal"]) == ("interrupted", "SIGTERM")
     assert manifest["wall_s"] < 30, "ended at once, not after its sleep"
+    assert not (tmp_path / LOCK).exists(), "the lock released"
+
+
+def test_another_process_holds_the_folder_until_it_ends_even_killed(tmp_path):
+    process = subprocess.Popen(
+        [sys.executable, "-c", _SLEEPER, str(tmp_path)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert process.stdout.readline().strip() == "ready"
+        with pytest.raises(InputError, match=f"another process .pid {process.pid}.") as info:
+            _run(tmp_path, resume=True)
+        assert str(tmp_path) in str(info.value)
+    finally:
+        process.kill()  # SIGKILL: no handler runs, the lock file stays
+        process.wait(timeout=30)
+    assert (tmp_path / LOCK).exists(), "a stale lock file"
+    _run(tmp_path, resume=True)  # which blocks nobody
+    assert _status(tmp_path) == "ok"
 
 
 def test_sigterm_raises_terminated_inside_and_the_previous_handler_returns(tmp_path):
@@ -154,7 +214,8 @@ def test_the_manifest_names_hexjaxs_own_release_and_tree(tmp_path):
     git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(other)]
     subprocess.run([*git, "init", "-q"], check=True)
     subprocess.run([*git, "commit", "-q", "--allow-empty", "-m", "other"], check=True)
-    script = "from hexjax.runs import _git_commit; import hexjax; print(hexjax.__file__, _git_commit())"
+    script = "from hexjax.runs import _git_commit; import hexjax\n"
+    script += "print(hexjax.__file__, _git_commit())"
     printed = subprocess.run(
         [sys.executable, "-c", script],
         cwd=other / "site",

@@ -28,11 +28,12 @@ def add_parsers(sub) -> None:
 
 
 def run(args) -> int:
-    from hexjax import xla_cpu
+    from hexjax import platforms, xla_cpu
     from hexjax.jobs import plan, plan_problem
 
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
     xla_cpu.older_fusion_emitters()
+    platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
 
     if args.resume is not None:
         out, manifest = args.resume, read_manifest(args.resume)

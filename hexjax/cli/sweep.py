@@ -114,24 +114,27 @@ def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
             out,
             definition,
             progress=lambda done, total: bar.update(task, completed=done, total=total),
+            notice=lambda message: console.print(message, style="yellow"),
         )
         write_json(out / "summary.json", summary)
     return out, summary
 
 
 def run_gains(args) -> int:
-    from hexjax import xla_cpu
+    from hexjax import platforms, xla_cpu
     from hexjax.jobs import gains, sweep
     from hexjax.jobs import simulate as simulate_job
 
     _join_processes(args)
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
     config = None
     if args.resume is None:
         if not args.param:
             raise InputError("sweep gains: give at least one --param NAME=LO:HI:N[:log]")
         config, _ = simulate_job.configure(args.config, case=args.case)
         gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
+        gains.read_tuned(args.tuned)  # a bad --tuned file fails here, before the run
     definition = {"params": args.param, "tuned": args.tuned, "seed": args.seed, "chunk": args.chunk}
     out, summary = _sweep_run(args, config, definition, gains)
     best = summary["best"]
@@ -142,12 +145,13 @@ def run_gains(args) -> int:
 
 
 def run_plan(args) -> int:
-    from hexjax import xla_cpu
+    from hexjax import platforms, xla_cpu
     from hexjax.jobs import plan_problem, sweep_plan
 
     _join_processes(args)
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
     xla_cpu.older_fusion_emitters()
+    platforms.start()
     config = definition = None
     if args.resume is None:
         config = plan_problem.with_overrides(

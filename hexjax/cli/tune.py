@@ -17,10 +17,11 @@ def add_parsers(sub) -> None:
 
 
 def run(args) -> int:
-    from hexjax import xla_cpu
+    from hexjax import platforms, xla_cpu
     from hexjax.jobs import tune
 
     xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
+    platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
 
     resume = args.resume is not None
     out = args.resume if resume else args.out

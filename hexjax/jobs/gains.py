@@ -24,13 +24,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import closed_loop, plots, sharding
+from hexjax import closed_loop, plots, saved, sharding
 from hexjax.config import Config, ControlSpec, read_yaml, with_overlay
 from hexjax.errors import ConfigError, InputError
 from hexjax.jobs import convert, sweep
 from hexjax.jobs import simulate as simulate_job
 
-__all__ = ["COLUMNS", "GainAxis", "gain_axes", "run", "with_values"]
+__all__ = ["COLUMNS", "GainAxis", "gain_axes", "read_tuned", "run", "with_values"]
 
 COLUMNS = ("worst_rmse_mm", "max_error_mm", "chattering", "max_abs_torque_Nm", "diverged")
 CSV = "gains.csv"
@@ -133,6 +133,21 @@ def _point(config: Config, gains: list[GainAxis]) -> list[float] | None:
     return point
 
 
+def read_tuned(path: str | None) -> dict | None:
+    """The overlay of a ``--tuned`` file (a ``tuned.yaml``: only a ``control:`` section), or
+    None without one.
+
+    Raises:
+      ConfigError: the file is missing, unreadable, or holds more than a ``control:`` section.
+    """
+    if path is None:
+        return None
+    tuned = read_yaml(path, "tuned parameters")
+    if not isinstance(tuned, dict) or set(tuned) - {"control"}:
+        raise ConfigError(f"{path}: expected only a `control:` section")
+    return tuned
+
+
 def _rows(values: np.ndarray, figures: dict[str, np.ndarray]) -> list[list]:
     return [
         [*cell, *(figures[name][i] for name in COLUMNS)] for i, cell in enumerate(values.tolist())
@@ -145,6 +160,7 @@ def run(
     definition: dict,
     *,
     progress: Callable[[int, int], None] | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> dict:
     """Runs (or resumes) the gain grid of ``definition`` and writes the run directory.
 
@@ -154,13 +170,19 @@ def run(
       definition: ``params`` (the ``--param`` texts), ``tuned`` (a ``tuned.yaml`` or None),
         ``seed`` (sensor noise) and ``chunk`` (cells per chunk), as `sweep.json` holds it.
       progress: called as ``progress(chunks_done, n_chunks)``.
+      notice: as `hexjax.jobs.sweep.run_chunks`'s: a saved chunk that is computed again.
 
     Returns:
       The summary (``summary.json``).
+
+    Raises:
+      InputError: not the analytic plant, a bad ``--param`` or ``--tuned`` file: before any
+        cell is computed.
     """
     if config.simulation.plant.kind != "analytic":
         raise InputError("sweep gains: the grid runs on the analytic plant (simulation.plant)")
     gains = gain_axes(config, [sweep.parse_axis(t, "--param") for t in definition["params"]])
+    tuned = read_tuned(definition.get("tuned"))
     values = sweep.grid_values([g.axis for g in gains])
     factors = np.array([g.factor for g in gains])
     args, static = simulate_job.rollout_inputs(config, definition["seed"])
@@ -192,12 +214,12 @@ def run(
         n = len(rows["diverged"])
         sweep.write_csv(out / CSV, [*names, *COLUMNS], _rows(values[:n], rows))
 
-    figures = sweep.run_chunks(out, len(values), chunk, compute, on_rows=write, progress=progress)
+    mark = saved.fingerprint("sweep gains", config, definition=definition)
+    figures = sweep.run_chunks(
+        out, len(values), chunk, compute, mark, on_rows=write, progress=progress, notice=notice
+    )
     marks = {"thesis": _point(config, gains)}
-    if definition.get("tuned") is not None:
-        tuned = read_yaml(definition["tuned"], "tuned parameters")
-        if not isinstance(tuned, dict) or set(tuned) - {"control"}:
-            raise ConfigError(f"{definition['tuned']}: expected only a `control:` section")
+    if tuned is not None:
         marks["tuned"] = _point(with_overlay(config, tuned), gains)
     marks = {label: point for label, point in marks.items() if point is not None}
     if len(gains) <= 2:

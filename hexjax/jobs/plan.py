@@ -10,8 +10,9 @@ hypervolume for ``polish_hypervolume_steps``, fills its gaps with ``polish_gap_f
 (`hexjax.jobs.plan_pick`), and writes the run directory (`hexjax.jobs.plan_outputs`:
 ``summary.json``, ``pareto.csv``, ``trajectory.csv``, the figures and ``report.html``) with:
 
-- ``checkpoint.npz``: the latest MOPSO state and the seed; `run` with ``resume=True``
-  continues from it and ends with exactly the front of an uninterrupted run.
+- ``checkpoint.npz``: the latest MOPSO state, with the fingerprint of the run (`fingerprint`:
+  its config and seed, `hexjax.saved`); `run` with ``resume=True`` continues from it and ends
+  with exactly the front of an uninterrupted run, and refuses one another run saved.
 """
 
 import time
@@ -23,7 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import mopso, sharding
+from hexjax import mopso, saved, sharding
 from hexjax.config import Config
 from hexjax.jobs import convert, plan_outputs
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished
@@ -37,7 +38,7 @@ from hexjax.jobs.plan_problem import (
 )
 from hexjax.trajectory import OBJECTIVE_NAMES
 
-CHECKPOINT = "checkpoint.npz"
+CHECKPOINT = saved.CHECKPOINT
 
 
 class Plan(NamedTuple):
@@ -167,15 +168,10 @@ def conclude(planning: Planning, search: mopso.Result, spec) -> Conclusion:
     return Conclusion(front, pick, rejected, fidelity, polished)
 
 
-def _save_checkpoint(path: Path, state: mopso.State, seed: int) -> None:
-    partial = path.with_suffix(".partial.npz")
-    np.savez(partial, seed=seed, **mopso.state_arrays(state))
-    partial.replace(path)  # atomic: an interrupted save leaves the last checkpoint intact
-
-
-def _load_checkpoint(path: Path) -> tuple[mopso.State, int]:
-    with np.load(path) as arrays:
-        return mopso.state_from_arrays(arrays), int(arrays["seed"])
+def fingerprint(config: Config, seed: int) -> dict:
+    """What a plan's checkpoint comes from: the resolved config (its planner's sizes in it)
+    and the seed (`hexjax.saved.fingerprint`)."""
+    return saved.fingerprint("plan", config, seed=seed)
 
 
 def run(
@@ -191,25 +187,29 @@ def run(
     Args:
       config: the validated config.
       out: existing run directory.
-      seed: PRNG seed; with ``resume`` the checkpoint's seed is used.
+      seed: PRNG seed.
       resume: continue from ``out/checkpoint.npz`` (from the start if the run was stopped
-        before its first checkpoint).
+        before its first checkpoint), which must be this config's and seed's.
       progress: called as ``progress(iterations_done, n_iterations)`` after each chunk of
         ``checkpoint_every`` iterations, once the checkpoint is written.
 
     Returns:
       The `Plan`.
+
+    Raises:
+      SavedFileError: with ``resume``, a checkpoint that is damaged or another run's
+        (`hexjax.saved.load`), before any computation.
     """
     started = time.perf_counter()
     out = Path(out)
-    spec = config.planner
-    planning = planning_problem(config)
+    spec, mark = config.planner, fingerprint(config, seed)
     state = None
     if resume and (out / CHECKPOINT).exists():
-        state, seed = _load_checkpoint(out / CHECKPOINT)
+        state = mopso.state_from_arrays(saved.load(out / CHECKPOINT, mark))
+    planning = planning_problem(config)
 
     def on_chunk(done: int, state: mopso.State) -> None:
-        _save_checkpoint(out / CHECKPOINT, state, seed)
+        saved.save(out / CHECKPOINT, mopso.state_arrays(state), mark)
         if progress is not None:
             progress(done, spec.n_iterations)
 

@@ -2,11 +2,13 @@
 
 A sweep (`hexjax sweep gains`, `hexjax sweep plan`) is a list of items — grid cells, planning
 problems — computed chunk by chunk, each chunk one batched, sharded program. `run_chunks`
-saves every finished chunk as ``chunks/NNNNN.npz`` in the run directory (atomically) and
-hands the rows finished so far, in input order, to a callback (which rewrites the sweep's
-CSV, so rows appear as chunks finish); a resumed sweep loads the saved chunks instead of
-computing them, so it ends with the rows of an uninterrupted one. ``sweep.json`` holds the
-sweep's definition, which a resume reads back.
+saves every finished chunk as ``chunks/NNNNN.npz`` in the run directory (atomically, with the
+fingerprint of the sweep and of the chunk's place in it: `hexjax.saved`) and hands the rows
+finished so far, in input order, to a callback (which rewrites the sweep's CSV, so rows appear
+as chunks finish); a resumed sweep loads the saved chunks instead of computing them, so it
+ends with the rows of an uninterrupted one. A chunk that is damaged or another sweep's is
+computed again, and said so, never used. ``sweep.json`` holds the sweep's definition, which a
+resume reads back.
 """
 
 import csv
@@ -19,6 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from hexjax import saved
 from hexjax.errors import InputError
 from hexjax.runs import write_json
 
@@ -33,7 +36,7 @@ __all__ = [
 ]
 
 DEFINITION = "sweep.json"
-CHUNKS = "chunks"
+CHUNKS = saved.CHUNKS
 
 
 class Axis(NamedTuple):
@@ -108,9 +111,11 @@ def run_chunks(
     n_items: int,
     chunk_size: int,
     compute: Callable[[np.ndarray], dict[str, np.ndarray]],
+    fingerprint: dict,
     *,
     on_rows: Callable[[dict[str, np.ndarray]], None] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> dict[str, np.ndarray]:
     """Computes ``n_items`` items in chunks of ``chunk_size``, saving and resuming each.
 
@@ -119,8 +124,13 @@ def run_chunks(
       n_items: items in all.
       chunk_size: items per chunk (the last one may hold fewer).
       compute: ``compute(indices (c,)) -> {name: (c, …) array}`` for the items of a chunk.
+      fingerprint: what produces the items (`hexjax.saved.fingerprint`: the sweep's command,
+        config and definition); a saved chunk is used only if it has the same, and the same
+        place in the same layout.
       on_rows: called after each chunk with every finished item's arrays, in item order.
       progress: called as ``progress(chunks_done, n_chunks)``, first with 0.
+      notice: called with a message for each saved chunk that is not used (damaged or
+        another sweep's) and is computed again.
 
     Returns:
       ``{name: (n_items, …)}``, the chunks concatenated.
@@ -132,15 +142,18 @@ def run_chunks(
         progress(0, n_chunks)
     for index in range(n_chunks):
         path = _chunk_path(out, index)
+        indices = np.arange(index * chunk_size, min((index + 1) * chunk_size, n_items))
+        mark = fingerprint | {"chunk": index, "items": [int(indices[0]), len(indices), n_items]}
+        rows = None
         if path.exists():
-            with np.load(path) as saved:
-                rows = dict(saved)
-        else:
-            indices = np.arange(index * chunk_size, min((index + 1) * chunk_size, n_items))
+            try:
+                rows = saved.load(path, mark)
+            except saved.SavedFileError as err:
+                if notice is not None:
+                    notice(f"{err}; computing chunk {index} again")
+        if rows is None:
             rows = {name: np.asarray(value) for name, value in compute(indices).items()}
-            partial = path.with_suffix(".partial.npz")
-            np.savez(partial, **rows)
-            partial.replace(path)  # atomic: an interrupted save leaves no half chunk
+            saved.save(path, rows, mark)
         finished.append(rows)
         joined = {name: np.concatenate([r[name] for r in finished]) for name in rows}
         if on_rows is not None:

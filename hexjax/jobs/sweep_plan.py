@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hexjax import plots, trajectory
+from hexjax import plots, saved, trajectory
 from hexjax.config import Config, with_overlay
 from hexjax.errors import ConfigError, InputError, UnreachablePoseError
 from hexjax.indicators import normalized_hypervolume
@@ -190,8 +190,11 @@ def run(
     spec: dict,
     *,
     progress: Callable[[int, int], None] | None = None,
+    notice: Callable[[str], None] | None = None,
 ) -> dict:
     """Runs (or resumes) the planning sweep of ``spec`` (`definition`) into ``out``.
+
+    ``progress`` and ``notice`` are `hexjax.jobs.sweep.run_chunks`'s.
 
     Returns:
       The summary (``summary.json``).
@@ -262,7 +265,10 @@ def run(
             )
         sweep.write_csv(out / CSV, [*spec["names"], *RESULT_COLUMNS], table)
 
-    rows = sweep.run_chunks(out, len(items), batch, compute, on_rows=write, progress=progress)
+    mark = saved.fingerprint("sweep plan", config, definition=spec)
+    rows = sweep.run_chunks(
+        out, len(items), batch, compute, mark, on_rows=write, progress=progress, notice=notice
+    )
     inputs = np.array([spec["inputs"][i] for i, _ in items], float)
     np.savez(
         out / "fronts.npz",

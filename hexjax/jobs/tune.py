@@ -3,7 +3,8 @@
 `training_batch` turns the `tune.training` cases into one vmapped `hexjax.tune.Batch` (each
 case applied to the config, lasting `tune.duration`, on the analytic plant); `run` optimises,
 checkpoints every `tune.checkpoint_every` steps (`checkpoint.npz`: θ, the optimiser state,
-the loss history) and writes the run directory:
+the loss history, with the fingerprint of the run's config and steps, `hexjax.saved`) and
+writes the run directory:
 
 - `tuned.yaml`: a `control:` section with the tuned values, for
   `hexjax simulate --controller-params DIR/tuned.yaml`;
@@ -25,7 +26,7 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
-from hexjax import control, plots, tune
+from hexjax import control, plots, saved, tune
 from hexjax.config import Config, ControlSpec, case_on, with_overlay
 from hexjax.config_fields import UNITS
 from hexjax.errors import ConfigError
@@ -43,7 +44,7 @@ __all__ = [
     "tuned_overlay",
 ]
 
-CHECKPOINT = "checkpoint.npz"
+CHECKPOINT = saved.CHECKPOINT
 
 
 class Tuning(NamedTuple):
@@ -168,18 +169,18 @@ def _yaml_key(section, name: str) -> str:
     return name if unit is None else f"{name}_{next(iter(UNITS[unit]))}"
 
 
-def _save(path: Path, state: tune.TuneState, history: list[list[float]]) -> None:
+def _checkpoint(state: tune.TuneState, history: list[list[float]]) -> dict[str, np.ndarray]:
+    """The arrays of a checkpoint: the state's leaves (``leaf0`` …) and the loss history."""
     leaves = {f"leaf{i}": np.asarray(x) for i, x in enumerate(jax.tree.leaves(state))}
-    partial = path.with_suffix(".partial.npz")
-    np.savez(partial, history=np.asarray(history), **leaves)
-    partial.replace(path)  # atomic: an interrupted save keeps the last checkpoint
+    return {"history": np.asarray(history), **leaves}
 
 
-def _load(path: Path, like: tune.TuneState) -> tuple[tune.TuneState, list[list[float]]]:
-    with np.load(path) as arrays:
-        leaves = [jnp.asarray(arrays[f"leaf{i}"]) for i in range(len(jax.tree.leaves(like)))]
-        history = arrays["history"].tolist()
-    return jax.tree.unflatten(jax.tree.structure(like), leaves), history
+def _restored(
+    arrays: dict[str, np.ndarray], like: tune.TuneState
+) -> tuple[tune.TuneState, list[list[float]]]:
+    """`_checkpoint`'s state (laid out as ``like``) and loss history."""
+    leaves = [jnp.asarray(arrays[f"leaf{i}"]) for i in range(len(jax.tree.leaves(like)))]
+    return jax.tree.unflatten(jax.tree.structure(like), leaves), arrays["history"].tolist()
 
 
 def _losses(info: dict) -> list[float]:
@@ -207,16 +208,22 @@ def run(
 
     Returns:
       the summary (what `summary.json` holds).
+
+    Raises:
+      SavedFileError: with ``resume``, a checkpoint that is damaged or another run's
+        (`hexjax.saved.load`), before any computation.
     """
     started, spec = time.perf_counter(), config.tune
     steps = spec.steps if steps is None else steps
+    mark = saved.fingerprint("tune", config, steps=steps)
+    arrays = saved.load(out / CHECKPOINT, mark) if resume and (out / CHECKPOINT).exists() else None
     _, held_out = cases(config)  # every case checked before the tuning
     tuning = problem(config)
     opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
     step = tune.make_step(tuning.loss_of, opt, spec.gradient)
-    if resume and (out / CHECKPOINT).exists():
+    if arrays is not None:
         unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
-        state, history = _load(out / CHECKPOINT, tune.init(tuning.theta, opt, unit))
+        state, history = _restored(arrays, tune.init(tuning.theta, opt, unit))
     else:
         state, history = tune.start(step, tuning.theta, opt, len(tuning.titles)), []
     while int(state.step) < steps:
@@ -224,7 +231,7 @@ def run(
         history.append(_losses(info))
         done = int(state.step)
         if done % spec.checkpoint_every == 0 or done == steps:
-            _save(out / CHECKPOINT, state, history)
+            saved.save(out / CHECKPOINT, _checkpoint(state, history), mark)
         if progress is not None:
             progress(done, steps, float(info["loss"]), float(info["grad_norm"]))
     # A step's info holds the loss at the θ it starts from; that of the tuned θ is one more
