@@ -8,6 +8,7 @@ written as a GIF or an MP4. An animation written into the run directory joins it
 `report.html`.
 """
 
+import os
 from pathlib import Path
 from typing import NamedTuple
 
@@ -83,6 +84,21 @@ def open_renderer(
     return MatplotlibRenderer(scene, *size), why
 
 
+def _check_writable(out: Path) -> None:
+    """Refuse an animation file whose folder is missing or cannot be written, before rendering.
+
+    Raises:
+      InputError: naming the folder.
+    """
+    folder = out.parent
+    if not folder.is_dir():
+        raise InputError(
+            f"--out {out}: there is no folder {folder}; make it first, or name an existing one"
+        )
+    if not os.access(folder, os.W_OK | os.X_OK) or (out.exists() and not os.access(out, os.W_OK)):
+        raise InputError(f"--out {out}: cannot write into the folder {folder} (permission)")
+
+
 def run(
     run_dir: str | Path,
     out: str | Path | None = None,
@@ -104,11 +120,13 @@ def run(
       size: (width, height) of the frames, pixels.
 
     Raises:
-      InputError: a folder that is no such run, a bad `out`, `fps`, `speed` or `renderer`.
+      InputError: a folder that is no such run, a bad `out` (its suffix, or a folder that is
+        missing or not writable: before any frame is rendered), `fps`, `speed` or `renderer`.
     """
     run_dir = Path(run_dir)
     out = run_dir / ANIMATION if out is None else Path(out)
     suffix = animation.check_format(out)
+    _check_writable(out)
     if renderer not in RENDERERS:
         raise InputError(f"--renderer {renderer}: expected one of {', '.join(RENDERERS)}")
     for name, value in (("--fps", fps), ("--speed", speed)):
