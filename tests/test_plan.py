@@ -14,6 +14,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli, mopso
 from hexjax.config import load_config, with_overlay
+from hexjax.errors import InputError
 from hexjax.jobs import plan, plan_polish
 from hexjax.jobs.plan_outputs import AXES, DECISION_NAMES, TRAJECTORY_COLUMNS
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished, pick_index, recheck
@@ -121,6 +122,30 @@ def test_resumed_run_ends_with_the_front_of_an_uninterrupted_run(whole_run, tmp_
     assert cli.main(["plan", "--resume", str(out)]) == 0
     for name in ("pareto.csv", "trajectory.csv"):
         assert_array_equal(read_csv(out / name)[1], read_csv(whole_run / name)[1], name)
+
+
+def test_a_checkpoint_of_another_run_is_refused_on_resume_naming_what_differs(
+    whole_run, tmp_path, monkeypatch, capsys
+):
+    """The issue's case, mirrored: a checkpoint of one swarm size (here `whole_run`'s 8
+    particles) put into the folder of an interrupted run of another (40) was resumed, the
+    summary saying 40 over the other run's front."""
+    config = with_overlay(load_config(whole_run / "config.yaml"), {"planner": {"n_particles": 40}})
+    out = tmp_path / "run"
+    argv = ["hexjax", "plan", "--particles", "40", "--out", str(out)]
+    with pytest.raises(KeyboardInterrupt), run_directory("plan", out, config, seed=0, argv=argv):
+        raise KeyboardInterrupt  # before its first checkpoint
+    (out / plan.CHECKPOINT).write_bytes((whole_run / plan.CHECKPOINT).read_bytes())
+    monkeypatch.setattr(plan, "solve_batch", lambda *a, **k: pytest.fail("the search ran"))
+    capsys.readouterr()
+    assert cli.main(["plan", "--resume", str(out)]) == 2
+    said = printed(capsys)
+    assert "checkpoint.npz was saved by another run" in said, said
+    assert "config.planner.n_particles: 8 there, 40 here" in said, said
+    with pytest.raises(InputError, match="config.planner.n_particles: 8 there, 40 here"):
+        plan.run(config, out, seed=0, resume=True)
+    with pytest.raises(InputError, match="seed: 0 there, 1 here"):
+        plan.run(load_config(whole_run / "config.yaml"), whole_run, seed=1, resume=True)
 
 
 @pytest.mark.timeout(400)

@@ -12,7 +12,7 @@ import yaml
 
 from hexjax import cli, tune
 from hexjax.config import with_overlay
-from hexjax.errors import ConfigError
+from hexjax.errors import ConfigError, InputError
 from hexjax.jobs import convert
 from hexjax.jobs import tune as job
 from tests.helpers import DEFAULT_CONFIG, printed
@@ -154,19 +154,43 @@ def test_the_job_checks_every_case_before_it_tunes(field, config, tmp_path, monk
     assert not list(tmp_path.iterdir()), "nothing written"
 
 
-def test_the_summarys_loss_is_that_of_the_tuned_parameters(config, tmp_path, monkeypatch):
+@pytest.fixture
+def toy(config, monkeypatch):
+    """`hexjax.jobs.tune.problem` gives a quadratic stand-in for the closed loop (it compiles
+    at once); the toy `Tuning`."""
     base = convert.controller_params(config.control)
     theta = tune.from_params(base, False)
 
-    def loss_of(th, initial):  # a quadratic stand-in for the closed loop: compiles at once
+    def loss_of(th, initial):
         value = jnp.sum((th - theta - 1.0) ** 2)
         return value, (value[None], tune.unit_metrics(1, th.dtype))
 
     toy = job.Tuning(["toy"], None, base, theta, loss_of, None)
     monkeypatch.setattr(job, "problem", lambda config: toy)
+    return toy
+
+
+def test_the_summarys_loss_is_that_of_the_tuned_parameters(config, tmp_path, toy):
+    theta, loss_of = toy.theta, toy.loss_of
     summary = job.run(with_overlay(config, {"tune": {"held_out": []}}), tmp_path, steps=1)
     with np.load(tmp_path / job.CHECKPOINT) as saved:
         tuned = saved["leaf0"]  # the state's first leaf: θ after the step
     assert summary["loss"] == pytest.approx(float(loss_of(tuned, None)[0]), rel=1e-12)
     assert summary["loss_history"] == [float(loss_of(theta, None)[0]), summary["loss"]]
     assert summary["loss"] < summary["loss_history"][0], "one step lowered it"
+
+
+@pytest.mark.parametrize(
+    "change, named",
+    [({"steps": 2}, "steps: 1 there, 2 here"), ({"learning_rate": 0.5}, "tune.learning_rate")],
+)
+def test_a_checkpoint_of_another_tuning_is_refused_before_any_step(
+    config, tmp_path, toy, monkeypatch, change, named
+):
+    cfg = with_overlay(config, {"tune": {"held_out": []}})
+    job.run(cfg, tmp_path, steps=1)
+    steps = change.get("steps", 1)
+    other = with_overlay(cfg, {"tune": {k: v for k, v in change.items() if k != "steps"}})
+    monkeypatch.setattr(tune, "make_step", lambda *a: pytest.fail("a step was made"))
+    with pytest.raises(InputError, match=f"checkpoint.npz was saved by another run: .*{named}"):
+        job.run(other, tmp_path, steps=steps, resume=True)
