@@ -27,6 +27,7 @@ from hexjax.config_fields import (
     quantity,
 )
 from hexjax.errors import ConfigError
+from hexjax.yaml_files import read_yaml
 
 
 class GeometrySpec(Section):
@@ -394,19 +395,6 @@ def load_config(path: str | Path) -> Config:
       ConfigError: on unreadable YAML or any invalid field.
     """
     return parse_config(read_yaml(path))
-
-
-def read_yaml(path: str | Path, what: str = "config") -> Any:
-    """The content of a YAML file; `what` it holds names it in the error.
-
-    Raises:
-      ConfigError: the file is missing or unreadable, or not YAML.
-    """
-    try:
-        with open(path, encoding="utf-8") as stream:  # a YAML error names the file, line, column
-            return yaml.safe_load(stream)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:  # a binary file: not text
-        raise ConfigError(f"cannot read {what} {path}: {err}") from None
 
 
 def merge(base: dict, overlay: dict) -> dict:

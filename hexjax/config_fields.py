@@ -15,6 +15,8 @@ import pydantic
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 from pydantic.fields import FieldInfo
 
+from hexjax.errors import clipped, quoted
+
 # Unit kinds: accepted key suffixes and their factor to SI. The first suffix is the one
 # written when a config is saved.
 UNITS: dict[str, dict[str, float]] = {
@@ -64,7 +66,7 @@ class Section(BaseModel):
         for key, value in data.items():
             name, factor = cls._split_unit_key(key)
             if name in out:
-                raise ValueError(f"{name!r} given twice (as {key!r} and another unit)")
+                raise ValueError(f"{quoted(name)} given twice (as {quoted(key)} and another unit)")
             out[name] = _scale(value, factor) if factor is not None else value
         return out
 
@@ -81,7 +83,7 @@ class Section(BaseModel):
                     return name, factor
             if key == name:
                 units = ", ".join(f"{name}_{s}" for s in UNITS[kind])
-                raise ValueError(f"{key!r} needs a unit in its key: one of {units}")
+                raise ValueError(f"{quoted(key)} needs a unit in its key: one of {units}")
         return key, None
 
     def to_yaml_dict(self) -> dict[str, Any]:
@@ -175,15 +177,23 @@ PositiveJoints = joint_value(gt=0)
 NonNegativeJoints = joint_value(ge=0)
 
 
+MAX_ERROR_LINES = 20  # a validation's errors that a message lists; the rest are counted
+
+
 def error_message(err: pydantic.ValidationError, root: type[Section]) -> str:
-    """All of a validation's errors, one a line: YAML key, value as written, what is allowed."""
-    return "invalid config:\n  " + "\n  ".join(_error_line(e, root) for e in err.errors())
+    """A validation's errors, one a line (the first `MAX_ERROR_LINES`): YAML key, value as
+    written (`hexjax.errors.quoted`), what is allowed."""
+    errors = err.errors()
+    lines = [_error_line(e, root) for e in errors[:MAX_ERROR_LINES]]
+    if len(errors) > MAX_ERROR_LINES:
+        lines.append(f"… and {len(errors) - MAX_ERROR_LINES:,} more")
+    return "invalid config:\n  " + "\n  ".join(lines)
 
 
 def _error_line(error: dict[str, Any], root: type[Section]) -> str:
     """One pydantic error as `key = value: what is allowed`, in the key's display unit."""
     loc = [str(p) for p in error["loc"] if p not in (_ONE, _SIX)]
-    key, shown = _yaml_key(root, loc), error.get("input")
+    key, shown = clipped(_yaml_key(root, loc)), error.get("input")
     if error["type"] == "extra_forbidden":
         return f"{key}: unknown key; allowed here: {_allowed_keys(root, loc[:-1])}"
     if error["type"] == "missing":
@@ -195,7 +205,7 @@ def _error_line(error: dict[str, Any], root: type[Section]) -> str:
     suffix, factor = next(iter(UNITS[unit].items())) if unit else ("", 1.0)
     if unit is not None:
         shown = _as_written(shown, factor)
-    return f"{key} = {shown!r}: {_requirement(error, root, loc, factor, suffix)}"
+    return f"{key} = {quoted(shown)}: {_requirement(error, root, loc, factor, suffix)}"
 
 
 def _requirement(
@@ -210,7 +220,7 @@ def _requirement(
 
 
 def _pydantic_message(error: dict[str, Any]) -> str:
-    return error["msg"].removeprefix("Value error, ")
+    return clipped(error["msg"].removeprefix("Value error, "))
 
 
 def _as_written(value: Any, factor: float) -> Any:

@@ -15,7 +15,6 @@ torques (the controller's model gives its own). Sources:
 letting the IK clip silently.
 """
 
-import csv
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -26,7 +25,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from hexjax import kinematics
-from hexjax.errors import InputError
+from hexjax.csv_files import Row, read_table
+from hexjax.errors import InputError, clipped, quoted
 from hexjax.geometry import Geometry
 from hexjax.motion import Motion
 
@@ -36,6 +36,7 @@ __all__ = [
     "interpolate_poses",
     "joint_reference",
     "multisine_path",
+    "pose_table",
     "read_pose_csv",
     "sample_path",
     "thesis_test_path",
@@ -200,17 +201,24 @@ def read_pose_csv(path: str | Path, suffix: str = "") -> tuple[np.ndarray, np.nd
       times (M,) s and poses (M, 6) SI.
 
     Raises:
-      InputError: an unreadable file, a missing column, too few rows, a value that is not a
-        finite number or a time that does not increase; naming the file, line and column.
+      InputError: an unreadable file (`hexjax.csv_files.read_table`), a missing column, too few
+        rows, a value that is not a finite number or a time that does not increase; naming the
+        file, line and column.
     """
-    path = Path(path)
-    header, rows = _read_csv(path)
+    return pose_table(path, *read_table(path, "pose reference"), suffix)
+
+
+def pose_table(
+    path: str | Path, header: list[str], rows: list[Row], suffix: str = ""
+) -> tuple[np.ndarray, np.ndarray]:
+    """`read_pose_csv` of a table already read (`read_table`'s header and rows of `path`)."""
     wanted = ("t", *(column + suffix for column in POSE_COLUMNS))
     missing = [c for c in wanted if c not in header]
     if missing:
         raise InputError(
             f"{path}: missing column {', '.join(missing)}; a pose reference needs the columns "
-            f"{', '.join(wanted)} (s, m, rad); the header has {', '.join(header) or 'nothing'}"
+            f"{', '.join(wanted)} (s, m, rad); the header has "
+            f"{clipped(', '.join(header)) or 'nothing'}"
         )
     if len(rows) < 2:
         raise InputError(f"{path}: {len(rows)} data row(s); a pose reference needs two or more")
@@ -224,27 +232,16 @@ def read_pose_csv(path: str | Path, suffix: str = "") -> tuple[np.ndarray, np.nd
     return table[:, 0], table[:, 1:]
 
 
-def _read_csv(path: Path) -> tuple[list[str], list[tuple[int, dict[str, str | None]]]]:
-    """The header of a CSV file and its data rows, each with its line number (1-based)."""
+def _cell(path: str | Path, line: int, column: str, text: str) -> float:
+    """The finite number in one cell of a pose CSV."""
     try:
-        with path.open(newline="") as file:
-            reader = csv.DictReader(file)
-            header = list(reader.fieldnames or [])
-            rows = [(reader.line_num, row) for row in reader]
-    except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise InputError(f"cannot read pose reference {path}: {err}") from None
-    return header, rows
-
-
-def _cell(path: Path, line: int, column: str, text: str | None) -> float:
-    """The finite number in one cell of a pose CSV (a short row leaves `text` None)."""
-    try:
-        value = float(text) if text is not None else math.nan
+        value = float(text)
     except ValueError:
         value = math.nan
     if not math.isfinite(value):
-        shown = "no value" if text is None else repr(text)
-        raise InputError(f"{path}, line {line}, column {column}: {shown} is not a finite number")
+        raise InputError(
+            f"{path}, line {line}, column {column}: {quoted(text)} is not a finite number"
+        )
     return value
 
 

@@ -30,7 +30,6 @@ def test_a_good_file_gives_times_and_poses(tmp_path):
         ("0.5,0.01,0,0,inf,0,0.02,9", "roll", "'inf'"),
         ("0.5,0.01,0,0,0,abc,0.02,9", "pitch", "'abc'"),
         ("0.5,0.01,0,0,0,0,,9", "yaw", "''"),
-        ("0.5,0.01,0,0,0", "pitch", "no value"),
     ],
 )
 def test_a_value_that_is_not_a_finite_number_is_named(tmp_path, line, cell, shown):
@@ -48,7 +47,7 @@ def test_a_missing_column_is_named_with_what_is_needed(tmp_path):
     ):
         read_pose_csv(path)
     path = _csv(tmp_path, [])
-    with pytest.raises(InputError, match=r"missing column t, x, y, z, roll, pitch, yaw; .*nothing"):
+    with pytest.raises(InputError, match=r"poses\.csv: empty, no header"):
         read_pose_csv(path)
 
 

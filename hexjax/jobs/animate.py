@@ -15,9 +15,10 @@ import numpy as np
 
 from hexjax import animation, mjcf
 from hexjax.config import load_config
+from hexjax.csv_files import read_table
 from hexjax.errors import InputError
 from hexjax.jobs import convert, report_page
-from hexjax.reference import read_pose_csv
+from hexjax.reference import pose_table
 from hexjax.render_mpl import MatplotlibRenderer
 from hexjax.render_mujoco import MujocoRenderer, choose_gl_backend
 
@@ -43,15 +44,15 @@ def read_motion(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | Non
     of a run's `trajectory.csv`.
 
     Raises:
-      InputError: no `trajectory.csv`, or one without the pose columns (named).
+      InputError: no `trajectory.csv`, or one without the pose columns, cut short or
+        otherwise unreadable (file, line and column named).
     """
     path = run_dir / "trajectory.csv"
     if not path.exists():
         raise InputError(f"{run_dir}: no trajectory.csv; animate a plan or a simulate run folder")
-    t, pose = read_pose_csv(path)
-    with path.open() as file:
-        tracking = "x_des" in file.readline().strip().split(",")
-    desired = read_pose_csv(path, suffix="_des")[1] if tracking else None
+    header, rows = read_table(path, "trajectory")
+    t, pose = pose_table(path, header, rows)
+    desired = pose_table(path, header, rows, suffix="_des")[1] if "x_des" in header else None
     return t, pose, desired
 
 

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax import closed_loop, control, mjx_plant, plots, reference
-from hexjax.config import Config, ConfigError, load_case, load_config, read_yaml, with_overlay
+from hexjax.config import Config, ConfigError, load_case, load_config, with_overlay
 from hexjax.errors import InputError
 from hexjax.jobs import convert, report_page
 from hexjax.jobs.simulate_report import (
@@ -30,6 +30,7 @@ from hexjax.jobs.simulate_report import (
 )
 from hexjax.motion import Motion
 from hexjax.runs import write_json
+from hexjax.yaml_files import read_yaml
 
 __all__ = [
     "RunResult",

@@ -21,7 +21,6 @@ error. The run directory holds:
 - ``sweep.json`` (the definition) and ``chunks/`` (`hexjax.jobs.sweep.run_chunks`).
 """
 
-import csv
 import math
 from collections.abc import Callable
 from pathlib import Path
@@ -30,8 +29,10 @@ import numpy as np
 
 from hexjax import plots, trajectory
 from hexjax.config import Config, with_overlay
-from hexjax.errors import ConfigError, InputError, UnreachablePoseError
+from hexjax.csv_files import read_table
+from hexjax.errors import ConfigError, InputError, UnreachablePoseError, clipped, quoted
 from hexjax.indicators import normalized_hypervolume
+from hexjax.limits import check_count
 from hexjax.jobs import plan, plan_problem, sweep
 from hexjax.trajectory import OBJECTIVE_NAMES, Margins
 
@@ -54,21 +55,15 @@ def read_targets(path: str | Path) -> list[list[float]]:
     """The targets of a CSV, one a row: columns ``x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg``.
 
     Raises:
-      InputError: the file is unreadable or empty, a column is missing or unknown, or a
-        value is not a finite number (row and column named).
+      InputError: the file is unreadable or empty (`hexjax.csv_files.read_table`), a column
+        is missing or unknown, or a value is not a finite number (row and column named).
     """
-    try:
-        with Path(path).open(newline="") as file:
-            reader = csv.DictReader(file)
-            columns = [c.strip() for c in reader.fieldnames or []]
-            rows = list(reader)
-    except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise InputError(f"--targets {path}: cannot read it: {err}") from None
+    columns, rows = read_table(path, "--targets")
     missing = [c for c in TARGET_COLUMNS if c not in columns]
     unknown = [c for c in columns if c not in TARGET_COLUMNS]
     if missing or unknown:
         found = f"missing column(s) {', '.join(missing)}" if missing else ""
-        extra = f"unknown column(s) {', '.join(unknown)}" if unknown else ""
+        extra = f"unknown column(s) {clipped(', '.join(unknown))}" if unknown else ""
         raise InputError(
             f"--targets {path}: {'; '.join(filter(None, [found, extra]))}; "
             f"expected the columns {','.join(TARGET_COLUMNS)}"
@@ -76,18 +71,17 @@ def read_targets(path: str | Path) -> list[list[float]]:
     if not rows:
         raise InputError(f"--targets {path}: no targets (a header and one row a target)")
     targets = []
-    for number, row in enumerate(rows, start=2):
-        row = {k.strip(): v for k, v in row.items() if k is not None}
+    for number, row in rows:
         values = []
         for column in TARGET_COLUMNS:
-            text = (row.get(column) or "").strip()
+            text = row[column].strip()
             try:
                 value = float(text)
             except ValueError:
                 value = math.nan
             if not math.isfinite(value):
                 raise InputError(
-                    f"--targets {path}, line {number}, column {column}: {text!r} is not a "
+                    f"--targets {path}, line {number}, column {column}: {quoted(text)} is not a "
                     "finite number"
                 )
             values.append(value)
@@ -140,19 +134,18 @@ def definition(
 
     Raises:
       InputError: none or more than one of ``targets``, ``grid``, ``vary``; a malformed file
-        or axis; ConfigError: a varied value the config does not accept (named).
+        or axis; more than `sweep.MAX_CELLS` problems (inputs × seeds); ConfigError: a varied
+        value the config does not accept (named).
     """
     if sum(map(bool, (targets, grid, vary))) != 1:
         raise InputError("sweep plan: give one of --targets FILE, --grid AXIS…, --vary KEY…")
     if targets:
-        return {
-            "kind": "targets",
-            "names": list(TARGET_COLUMNS),
-            "inputs": read_targets(targets),
-            "seeds": seeds,
-        }
+        inputs = read_targets(targets)
+        check_count(len(inputs) * len(seeds), sweep.MAX_CELLS, "--targets × --seeds", sweep.SPLIT)
+        return {"kind": "targets", "names": list(TARGET_COLUMNS), "inputs": inputs, "seeds": seeds}
     if grid:
         axes = [sweep.parse_axis(text, "--grid") for text in grid]
+        sweep.check_grid([*axes, sweep.Axis("--seeds", tuple(seeds))])
         return {
             "kind": "grid",
             "names": list(TARGET_COLUMNS),
@@ -174,6 +167,7 @@ def definition(
             )
         for end in (axis.values[0], axis.values[-1]):
             with_overlay(config, _overlay([axis.name], [end]))
+    sweep.check_grid([*axes, sweep.Axis("--seeds", tuple(seeds))])
     cells = sweep.grid_values(axes).tolist()
     return {"kind": "vary", "names": names, "axes": list(vary), "inputs": cells, "seeds": seeds}
 
