@@ -4,6 +4,8 @@ import argparse
 import math
 from collections.abc import Callable
 
+from hexjax.errors import InputError, quoted
+
 DEFAULT_CONFIG = "configs/thesis.yaml"
 RUN_DIR = "runs/<verb>-<time>"  # a verb's default run directory, as its help shows it
 
@@ -18,15 +20,31 @@ def _checked(convert: Callable[[str], float], allowed: Callable, expected: str) 
         except ValueError:
             value = None
         if value is None or not allowed(value):
-            raise argparse.ArgumentTypeError(f"{text!r}: expected {expected}")
+            raise argparse.ArgumentTypeError(f"{quoted(text)}: expected {expected}")
         return value
 
     return parse
 
 
+SEED_END = 2**63  # a PRNG seed is an int64 (jax.random.PRNGKey): 0 … 2**63 − 1 here
+
 count = _checked(int, lambda v: v >= 1, "a whole number >= 1")  # an argument's count
-seed = _checked(int, lambda v: 0 <= v < 2**63, "a whole number >= 0")  # a PRNG seed
+seed = _checked(int, lambda v: 0 <= v < SEED_END, f"a whole number from 0 to {SEED_END - 1}")
 positive = _checked(float, lambda v: math.isfinite(v) and v > 0, "a number > 0")  # a rate
+
+
+def check_seeds(first: int, count: int, what: str) -> None:
+    """Refuse seeds ``first … first + count − 1`` (``what`` uses them) past the PRNG's range,
+    before any is used.
+
+    Raises:
+      InputError: naming the last seed and the largest ``--seed`` that fits.
+    """
+    if first + count > SEED_END:
+        raise InputError(
+            f"--seed {first}: {what} use the seeds {first} … {first + count - 1}, past "
+            f"{SEED_END - 1}, the largest the PRNG takes; give --seed {SEED_END - count} or less"
+        )
 
 
 def pose_mm_deg(text: str) -> list[float]:
@@ -37,7 +55,7 @@ def pose_mm_deg(text: str) -> list[float]:
         values = []
     if len(values) != 6 or not all(map(math.isfinite, values)):
         raise argparse.ArgumentTypeError(
-            f"{text!r}: expected six finite numbers x,y,z,roll,pitch,yaw (mm, deg)"
+            f"{quoted(text)}: expected six finite numbers x,y,z,roll,pitch,yaw (mm, deg)"
         )
     return values
 

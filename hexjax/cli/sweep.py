@@ -4,9 +4,17 @@ processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.gains`, `hexjax.jobs.sw
 from pathlib import Path
 
 from hexjax.cli.common import console, progress_bar, run_directory
-from hexjax.cli.options import add_verb, case_option, count, planner_options, resume_option
+from hexjax.cli.options import (
+    add_verb,
+    case_option,
+    check_seeds,
+    count,
+    planner_options,
+    resume_option,
+)
 from hexjax.config import load_config
 from hexjax.errors import InputError
+from hexjax.limits import check_count
 from hexjax.runs import read_manifest, write_json
 
 
@@ -143,7 +151,7 @@ def run_gains(args) -> int:
 
 def run_plan(args) -> int:
     from hexjax import xla_cpu
-    from hexjax.jobs import plan_problem, sweep_plan
+    from hexjax.jobs import plan_problem, sweep, sweep_plan
 
     _join_processes(args)
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
@@ -156,6 +164,8 @@ def run_plan(args) -> int:
             n_iterations=args.iterations,
             search_dtype=args.dtype,
         )
+        check_seeds(args.seed, args.seeds, f"--seeds {args.seeds}")
+        check_count(args.seeds, sweep.MAX_CELLS, "--seeds", sweep.SPLIT)
         seeds = list(range(args.seed, args.seed + args.seeds))
         definition = sweep_plan.definition(
             config, targets=args.targets, grid=args.grid, vary=args.vary, seeds=seeds

@@ -25,10 +25,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax import closed_loop, plots, sharding
-from hexjax.config import Config, ControlSpec, read_yaml, with_overlay
+from hexjax.config import Config, ControlSpec, with_overlay
 from hexjax.errors import ConfigError, InputError
 from hexjax.jobs import convert, sweep
 from hexjax.jobs import simulate as simulate_job
+from hexjax.yaml_files import read_yaml
 
 __all__ = ["COLUMNS", "GainAxis", "gain_axes", "run", "with_values"]
 
@@ -66,7 +67,8 @@ def gain_axes(config: Config, axes: list[sweep.Axis]) -> list[GainAxis]:
 
     Raises:
       InputError: a name that is no parameter of the controller, or written without a unit
-        its field needs; ConfigError: an end outside the field's allowed range (named).
+        its field needs, or a grid too large (`sweep.check_grid`); ConfigError: an end
+        outside the field's allowed range (named).
     """
     params = convert.controller_params(config.control)
     known = _params_fields(params)
@@ -86,6 +88,7 @@ def gain_axes(config: Config, axes: list[sweep.Axis]) -> list[GainAxis]:
         out.append(GainAxis(axis, field, 1.0 if factor is None else factor))
     if len({a.field for a in out}) < len(out):
         raise InputError("--param: each parameter once")
+    sweep.check_grid(axes)
     return out
 
 

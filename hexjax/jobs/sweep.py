@@ -19,12 +19,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from hexjax.errors import InputError
+from hexjax.errors import InputError, quoted
+from hexjax.limits import check_count
 from hexjax.runs import write_json
 
 __all__ = [
     "DEFINITION",
     "Axis",
+    "check_grid",
     "grid_values",
     "parse_axis",
     "read_definition",
@@ -34,6 +36,8 @@ __all__ = [
 
 DEFINITION = "sweep.json"
 CHUNKS = "chunks"
+MAX_CELLS = 1_000_000  # items of one sweep (grid cells, problems), checked before any is made
+SPLIT = "split the sweep into several runs, each over part of an axis's LO:HI, or give fewer N"
 
 
 class Axis(NamedTuple):
@@ -52,15 +56,16 @@ def parse_axis(text: str, option: str) -> Axis:
       option: the option it came with (``--param``), for the message.
 
     Raises:
-      InputError: naming the option, the argument and what is expected.
+      InputError: naming the option, the argument and what is expected (N at most
+        `MAX_CELLS`).
     """
-    expected = f"{option} {text!r}: expected NAME=LO:HI:N or NAME=LO:HI:N:log"
+    expected = f"{option} {quoted(text)}: expected NAME=LO:HI:N or NAME=LO:HI:N:log"
     name, sep, spec = text.partition("=")
     parts = spec.split(":")
     if not sep or not name.strip() or len(parts) not in (3, 4):
         raise InputError(expected)
     if len(parts) == 4 and parts[3] != "log":
-        raise InputError(f"{expected} (the fourth field, {parts[3]!r}, can only be 'log')")
+        raise InputError(f"{expected} (the fourth field, {quoted(parts[3])}, can only be 'log')")
     try:
         lo, hi, count = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
@@ -68,16 +73,33 @@ def parse_axis(text: str, option: str) -> Axis:
     if not (math.isfinite(lo) and math.isfinite(hi)) or count < 1:
         raise InputError(f"{expected} (LO, HI finite, N >= 1)")
     if count == 1 and lo != hi:
-        raise InputError(f"{option} {text!r}: N = 1 needs LO = HI")
+        raise InputError(f"{option} {quoted(text)}: N = 1 needs LO = HI")
+    check_count(count, MAX_CELLS, f"{option} {quoted(text)}: N", SPLIT)
     log = len(parts) == 4
     if log and not (lo > 0 and hi > 0):
-        raise InputError(f"{option} {text!r}: a log axis needs LO > 0 and HI > 0")
+        raise InputError(f"{option} {quoted(text)}: a log axis needs LO > 0 and HI > 0")
     values = np.geomspace(lo, hi, count) if log else np.linspace(lo, hi, count)
     return Axis(name.strip(), tuple(float(v) for v in values), log)
 
 
+def check_grid(axes: Sequence[Axis]) -> None:
+    """Refuse a grid of more than `MAX_CELLS` cells, before any is made.
+
+    Raises:
+      InputError: naming each axis's size and the cells in all.
+    """
+    sizes = [len(axis.values) for axis in axes]
+    names = " × ".join(f"{axis.name} {n:,}" for axis, n in zip(axes, sizes, strict=True))
+    check_count(math.prod(sizes), MAX_CELLS, f"a grid of {names} values: cells", SPLIT)
+
+
 def grid_values(axes: Sequence[Axis]) -> np.ndarray:
-    """(n_cells, n_axes) every combination of the axes' values, the first axis slowest."""
+    """(n_cells, n_axes) every combination of the axes' values, the first axis slowest.
+
+    Raises:
+      InputError: see `check_grid`.
+    """
+    check_grid(axes)
     return np.array(list(itertools.product(*(axis.values for axis in axes))), float).reshape(
         -1, len(axes)
     )

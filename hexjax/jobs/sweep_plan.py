@@ -32,8 +32,8 @@ from hexjax.config import Config, with_overlay
 from hexjax.csv_files import read_table
 from hexjax.errors import ConfigError, InputError, UnreachablePoseError, clipped, quoted
 from hexjax.indicators import normalized_hypervolume
-from hexjax.limits import check_count
 from hexjax.jobs import plan, plan_problem, sweep
+from hexjax.limits import check_count
 from hexjax.trajectory import OBJECTIVE_NAMES, Margins
 
 __all__ = ["TARGET_COLUMNS", "definition", "read_targets", "run"]
