@@ -22,10 +22,12 @@ from PIL import Image, ImageDraw, ImageFont
 from hexjax.errors import InputError
 from hexjax.geometry import Geometry, base_joints, crank_axes
 from hexjax.kinematics import angle_between, legs, platform_position, rod_in_joint_frames
+from hexjax.limits import check_count
 from hexjax.rotations import matvec
 from hexjax.workspace import PoseLimits
 
 MIN_FRAMES = 30
+MAX_FRAMES = 10_000  # 6.7 min at 25 fps; checked before any frame is computed
 DEFAULT_FPS, FAST_FPS = 25.0, 50.0  # the default, and the default of short motions
 # A crank or a joint is drawn as binding from this fraction of its limit on.
 BINDING = 0.9
@@ -61,12 +63,21 @@ def frame_times(
       suffix: the file type, ".gif" or ".mp4" (see `playable_fps`).
       fps: frames per second of the file; None: `DEFAULT_FPS` (or `FAST_FPS`, see above).
       speed: seconds of motion per second of playback.
+
+    Raises:
+      InputError: more than `MAX_FRAMES` frames (named, with how to make fewer).
     """
     duration = max(end - start, 0.0)
     rates = [DEFAULT_FPS, FAST_FPS] if fps is None else [fps]
     for rate in rates:
         rate = playable_fps(rate, suffix)
         count = math.floor(round(duration * rate / speed, 9)) + 1
+        check_count(
+            count,
+            MAX_FRAMES,
+            f"a {duration:g} s motion at --speed {speed:g} and {rate:g} fps: frames",
+            "a higher --speed or a lower --fps",
+        )
         if count >= MIN_FRAMES:
             times = start + np.arange(count) * speed / rate
             return Timing(np.append(times, end) if times[-1] < end else times, rate, speed)

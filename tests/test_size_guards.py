@@ -8,10 +8,15 @@ Run on its own: `pytest -n 0 tests/test_size_guards.py`.
 
 import time
 
+import jax
+import jax.numpy as jnp
+import numpy as np
 import pytest
 
 from hexjax import cli
-from tests.helpers import printed
+from hexjax.jobs import simulate as simulate_job
+from tests.animation_runs import write_plan_run
+from tests.helpers import DEFAULT_CONFIG, default_config, printed
 
 
 def _refused(capsys, argv: list[str]) -> str:
@@ -66,3 +71,81 @@ def test_a_seed_past_the_prngs_range_is_an_argument_error(verb, capsys):
 def test_a_tune_seed_past_the_range_of_its_cases_is_refused(tmp_path, capsys):
     message = _refused(capsys, ["tune", "--seed", str(2**63 - 2), "--out", str(tmp_path / "t")])
     assert "the cases' sensor noises use the seeds" in message, message
+
+
+@pytest.mark.parametrize(
+    "args, says",
+    [
+        (["--speed", "0.00001"], "--speed 1e-05: expected a number from 0.001 to 1000"),
+        (["--fps", "0.001"], "--fps 0.001: expected a number from 1 to 100"),
+        (["--fps", "1000"], "--fps 1000: expected a number from 1 to 100"),
+        (["--speed", "0.001"], "0.8 s motion at --speed 0.001 and 25 fps: frames: 20,001, more"),
+    ],
+)
+def test_an_animation_of_too_many_frames_or_an_unplayable_rate_is_refused(
+    args, says, tmp_path, capsys
+):
+    run = write_plan_run(tmp_path / "run")
+    message = _refused(capsys, ["animate", str(run), *args])
+    assert says in message, message
+    assert not (run / "animation.gif").exists()
+
+
+def _case(tmp_path, simulation: str) -> str:
+    case = tmp_path / "case.yaml"
+    case.write_text(f"base: {DEFAULT_CONFIG}\nsimulation: {{{simulation}}}\n")
+    return str(case)
+
+
+def test_a_closed_loop_too_large_for_the_memory_is_refused_before_allocation(tmp_path, capsys):
+    out = tmp_path / "sim"
+    argv = ["simulate", "--case", _case(tmp_path, "time_step_s: 1.0e-9"), "--out", str(out)]
+    message = _refused(capsys, argv)
+    assert "10,000,000,000 control steps: about 6.32e+03 GB of memory, more than 50%" in message
+    assert "a longer time_step_s or a shorter duration_s" in message, message
+    assert not out.exists()
+
+
+def test_a_time_step_longer_than_the_duration_is_refused(tmp_path, capsys):
+    argv = ["simulate", "--case", _case(tmp_path, "time_step_s: 20")]
+    message = _refused(capsys, [*argv, "--out", str(tmp_path / "sim")])
+    assert "duration_s = 10 and time_step_s = 20: 0 control step(s); a run needs 2" in message
+
+
+def test_a_gain_chunk_too_large_for_the_memory_is_refused(tmp_path, capsys):
+    param = ["--param", "kp_rate=0.01:1:1000000", "--chunk", "1000000"]
+    message = _refused(capsys, ["sweep", "gains", *param, "--out", str(tmp_path / "g")])
+    assert "control steps of each of 1,000,000 runs side by side: about" in message
+    assert "fewer cells a chunk (--chunk)" in message, message
+    assert not (tmp_path / "g").exists(), "refused before a run folder"
+
+
+def test_sweep_gains_without_a_planned_path_advises_only_its_own_options(
+    tmp_path, capsys, monkeypatch
+):
+    monkeypatch.chdir(tmp_path)  # no runs/plan/trajectory.csv here
+    case = DEFAULT_CONFIG.parent / "cases" / "case4.yaml"
+    argv = ["sweep", "gains", "--case", str(case), "--config", str(DEFAULT_CONFIG)]
+    message = _refused(capsys, [*argv, "--param", "kp_rate=0.1:1:2", "--out", "g"])
+    assert "reference runs/plan/trajectory.csv does not exist" in message, message
+    assert "--reference" not in message and "simulation.reference" in message
+
+
+def test_tune_seed_seeds_the_sensor_noise_of_its_cases(tmp_path, capsys, monkeypatch):
+    from hexjax.jobs import tune as tune_job
+
+    monkeypatch.setattr(simulate_job, "build_reference", lambda case: jnp.zeros(3))
+    batch, _ = tune_job.training_batch(default_config(), seed=7)
+    keys = [jax.random.PRNGKey(7 + i) for i in range(batch.key.shape[0])]
+    np.testing.assert_array_equal(batch.key, np.stack(keys), err_msg="case i: seed 7 + i")
+    seen = {}
+    monkeypatch.setattr(tune_job, "run", lambda *a, **kw: seen.update(kw) or _Stop.throw())
+    with pytest.raises(_Stop):
+        cli.main(["tune", "--seed", "7", "--out", str(tmp_path / "t")])
+    assert seen["seed"] == 7, "the command line passes --seed to the run"
+
+
+class _Stop(Exception):
+    @classmethod
+    def throw(cls):
+        raise cls

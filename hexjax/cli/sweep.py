@@ -1,6 +1,7 @@
 """`hexjax sweep gains` and `hexjax sweep plan`: batched sweeps, sharded over the devices (and
 processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.gains`, `hexjax.jobs.sweep_plan`)."""
 
+import math
 from pathlib import Path
 
 from hexjax.cli.common import console, progress_bar, run_directory
@@ -139,7 +140,9 @@ def run_gains(args) -> int:
         if not args.param:
             raise InputError("sweep gains: give at least one --param NAME=LO:HI:N[:log]")
         config, _ = simulate_job.configure(args.config, case=args.case)
-        gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
+        axes = gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
+        cells = math.prod(len(a.axis.values) for a in axes)
+        simulate_job.check_steps(config, runs=min(args.chunk, cells))  # before a run folder
     definition = {"params": args.param, "tuned": args.tuned, "seed": args.seed, "chunk": args.chunk}
     out, summary = _sweep_run(args, config, definition, gains)
     best = summary["best"]

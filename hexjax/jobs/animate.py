@@ -24,6 +24,10 @@ from hexjax.render_mujoco import MujocoRenderer, choose_gl_backend
 
 ANIMATION = "animation.gif"
 RENDERERS = ("auto", "mujoco", "matplotlib")
+# What a file can play (a GIF's frame delay: whole centiseconds, 2 cs or more; under 1 fps a
+# frame is a slide) and the playback speeds that make a watchable animation.
+FPS_RANGE = (1.0, 100.0)
+SPEED_RANGE = (0.001, 1000.0)
 
 
 class Animation(NamedTuple):
@@ -112,9 +116,9 @@ def run(
     suffix = animation.check_format(out)
     if renderer not in RENDERERS:
         raise InputError(f"--renderer {renderer}: expected one of {', '.join(RENDERERS)}")
-    for name, value in (("--fps", fps), ("--speed", speed)):
-        if value is not None and not value > 0:
-            raise InputError(f"{name} {value}: expected a number > 0")
+    for name, value, (lo, hi) in (("--fps", fps, FPS_RANGE), ("--speed", speed, SPEED_RANGE)):
+        if value is not None and not lo <= value <= hi:
+            raise InputError(f"{name} {value:g}: expected a number from {lo:g} to {hi:g}")
     if not (run_dir / "config.yaml").exists():
         raise InputError(f"{run_dir}: no config.yaml; animate a plan or a simulate run folder")
     config = load_config(run_dir / "config.yaml")

@@ -165,6 +165,7 @@ def run(
         raise InputError("sweep gains: the grid runs on the analytic plant (simulation.plant)")
     gains = gain_axes(config, [sweep.parse_axis(t, "--param") for t in definition["params"]])
     values = sweep.grid_values([g.axis for g in gains])
+    simulate_job.check_steps(config, runs=min(definition["chunk"], len(values)))
     factors = np.array([g.factor for g in gains])
     args, static = simulate_job.rollout_inputs(config, definition["seed"])
     paths = tuple(_params_fields(args[2])[g.field] for g in gains)

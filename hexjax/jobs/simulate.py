@@ -28,6 +28,7 @@ from hexjax.jobs.simulate_report import (
     write_report,
     write_run,
 )
+from hexjax.limits import check_memory
 from hexjax.motion import Motion
 from hexjax.runs import write_json
 from hexjax.yaml_files import read_yaml
@@ -36,6 +37,7 @@ __all__ = [
     "RunResult",
     "build_reference",
     "case_path",
+    "check_steps",
     "configure",
     "rollout",
     "rollout_inputs",
@@ -81,6 +83,42 @@ NAMED_PATHS = {
 }
 
 
+# Bytes a closed-loop step keeps, float64: the desired `Motion` (t and six (6,) rows) once,
+# and each run's `closed_loop.Trace` (seven (6,) rows); XLA's temporaries come on top.
+DESIRED_STEP_BYTES, RUN_STEP_BYTES = 8 * (1 + 6 * 6), 8 * 7 * 6
+MIN_STEPS = 2  # a run's figures (chattering: a difference of torques) need two steps
+
+
+def check_steps(config: Config, end: float | None = None, runs: int = 1) -> int:
+    """The control steps of a run of `end` s (default `simulation.duration`) at the config's
+    time step, checked before anything is allocated: two or more, and ``runs`` runs side by
+    side (a gain grid's chunk) within the machine's memory (`hexjax.limits.check_memory`).
+
+    Raises:
+      ConfigError: a time step too long for the duration, or too short for the memory.
+    """
+    sim = config.simulation
+    end = sim.duration if end is None else end
+    steps = round(end / sim.time_step)
+    given = f"simulation.duration_s = {end:g} and time_step_s = {sim.time_step:g}"
+    if steps < MIN_STEPS:
+        raise ConfigError(
+            f"{given}: {steps} control step(s); a run needs {MIN_STEPS} or more: time_step_s "
+            f"at most duration_s / {MIN_STEPS}"
+        )
+    runs_text = f" of each of {runs:,} runs side by side" if runs > 1 else ""
+    try:
+        check_memory(
+            steps * (DESIRED_STEP_BYTES + runs * RUN_STEP_BYTES),
+            f"{given}: {steps:,} control steps{runs_text}",
+            "a longer time_step_s or a shorter duration_s"
+            + (", or fewer cells a chunk (--chunk)" if runs > 1 else ", or split the run"),
+        )
+    except InputError as err:
+        raise ConfigError(str(err)) from None
+    return steps
+
+
 def build_reference(config: Config) -> Motion:
     """The desired motion of a run, checked for reach: the config's `simulation.reference`.
 
@@ -91,24 +129,25 @@ def build_reference(config: Config) -> Motion:
 
     Raises:
       InputError: the CSV is missing (for case 4: it needs `hexjax plan` output).
+      ConfigError: too few steps, or too many for the memory (`check_steps`).
       kinematics.UnreachablePoseError: the path leaves the reachable workspace.
     """
     sim = config.simulation
     dt = sim.time_step
     if sim.reference in NAMED_PATHS:
-        times = jnp.arange(round(sim.duration / dt)) * dt
+        times = jnp.arange(check_steps(config)) * dt
         poses = reference.sample_path(functools.partial(NAMED_PATHS[sim.reference], sim=sim), times)
     else:
         path = Path(sim.reference)
         if not path.exists():
             raise InputError(
-                f"reference {path} does not exist: a planned path needs `hexjax plan` output "
-                "(its trajectory.csv), or pass --reference CSV with columns t, x, y, z, roll, "
-                "pitch, yaw (SI)"
+                f"reference {path} does not exist: a planned path is `hexjax plan --out DIR` "
+                "output (DIR/trajectory.csv); or point simulation.reference (in the config or "
+                "the case) at a CSV with columns t, x, y, z, roll, pitch, yaw (SI)"
             )
         sample_times, sample_poses = reference.read_pose_csv(path)
         end = max(sim.duration, float(sample_times[-1] - sample_times[0]))
-        times = sample_times[0] + np.arange(round(end / dt)) * dt
+        times = sample_times[0] + np.arange(check_steps(config, end)) * dt
         poses = reference.interpolate_poses(sample_times, sample_poses, times)
     geom = convert.geometry(config)
     desired = reference.joint_reference(geom, jnp.asarray(times), *map(jnp.asarray, poses))
@@ -163,7 +202,9 @@ def configure(
         simulation["plant"] = {"kind": plant}
     if simulation:
         overlay["simulation"] = simulation
-    return with_overlay(cfg, overlay), title
+    cfg = with_overlay(cfg, overlay)
+    check_steps(cfg)  # before a run folder: the reference checks again, with a CSV's length
+    return cfg, title
 
 
 def rollout_inputs(config: Config, seed: int = 0) -> tuple[tuple, dict[str, Any]]:
