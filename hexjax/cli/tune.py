@@ -4,7 +4,7 @@
 from rich.table import Table
 
 from hexjax.cli.common import console, progress_bar, run_directory
-from hexjax.cli.options import add_verb, count, resume_option
+from hexjax.cli.options import add_verb, check_seeds, count, resume_option
 from hexjax.config import load_config, with_overlay
 from hexjax.errors import InputError
 from hexjax.runs import read_manifest
@@ -24,16 +24,19 @@ def run(args) -> int:
 
     resume = args.resume is not None
     out = args.resume if resume else args.out
-    if resume and (read_manifest(out) or {}).get("verb") != "tune":
+    manifest = read_manifest(out) if resume else None
+    if resume and (manifest or {}).get("verb") != "tune":
         raise InputError(f"--resume {out}: no tune run to continue there")
+    seed = manifest.get("seed", 0) if resume else args.seed  # a resume keeps the run's noise
     config = load_config(f"{out}/config.yaml" if resume else args.config)
     if args.steps is not None:  # recorded in the run's config.yaml, which a resume reads
         config = with_overlay(config, {"tune": {"steps": args.steps}})
-    tune.cases(config)  # a case that cannot be read or run fails here, before the run
+    training, held_out = tune.cases(config)  # a case that cannot be read or run fails here
+    check_seeds(seed, max(len(training), len(held_out)), "the cases' sensor noises")
     recorded = None if resume else config
     steps = config.tune.steps
     with (
-        run_directory(args, out, recorded, seed=args.seed, resume=resume) as out,
+        run_directory(args, out, recorded, seed=seed, resume=resume) as out,
         progress_bar() as bar,
     ):
         task = bar.add_task("tuning (compiling)", total=steps)
@@ -42,7 +45,7 @@ def run(args) -> int:
             description = f"tuning: loss {loss:.4f}, |grad| {grad_norm:.3g}"
             bar.update(task, completed=done, description=description)
 
-        summary = tune.run(config, out, steps=steps, resume=resume, progress=progress)
+        summary = tune.run(config, out, steps=steps, resume=resume, seed=seed, progress=progress)
     table = Table(title="Held-out cases: worst-axis RMSE (mm, deg) and chattering (N·m/s)")
     for column in ["case", "RMSE before", "RMSE after", "chattering before", "after"]:
         table.add_column(column, justify="right")

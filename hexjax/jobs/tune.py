@@ -102,8 +102,9 @@ def cases(config: Config) -> tuple[list[tuple[Config, str]], list[tuple[Config, 
     return _training_cases(config), _cases(config, "held_out")
 
 
-def training_batch(config: Config) -> tuple[tune.Batch, list[str]]:
-    """The `tune.training` cases of a config as one `tune.Batch`, and their titles.
+def training_batch(config: Config, seed: int = 0) -> tuple[tune.Batch, list[str]]:
+    """The `tune.training` cases of a config as one `tune.Batch`, and their titles; case i's
+    sensor noise drawn from seed ``seed + i``.
 
     Raises:
       ConfigError: see `cases`.
@@ -113,15 +114,16 @@ def training_batch(config: Config) -> tuple[tune.Batch, list[str]]:
     for index, (case, title) in enumerate(_training_cases(config)):
         case = with_overlay(case, {"simulation": {"duration_s": spec.duration}})
         desired = simulate_job.build_reference(case)
-        key = jax.random.PRNGKey(index)
+        key = jax.random.PRNGKey(seed + index)
         parts.append((convert.plant_model(case), convert.scenario(case), desired, key))
         titles.append(title)
     stacked = jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts)
     return tune.Batch(*stacked), titles
 
 
-def problem(config: Config) -> Tuning:
-    """The tuning problem of a config: its training batch, loss and starting point.
+def problem(config: Config, seed: int = 0) -> Tuning:
+    """The tuning problem of a config: its training batch (`training_batch` of ``seed``), loss
+    and starting point.
 
     Raises:
       ConfigError: the controller is not the ASMC (only its parameters are tuned).
@@ -131,7 +133,7 @@ def problem(config: Config) -> Tuning:
             f"control.controller = {config.control.controller!r}: `hexjax tune` tunes asmc"
         )
     spec, dt = config.tune, config.simulation.time_step
-    batch, titles = training_batch(config)
+    batch, titles = training_batch(config, seed)
     base = convert.controller_params(config.control)
     controller = control.make_controller(convert.model(config), "asmc", "tanh")
     weights = tune.Weights(
@@ -194,6 +196,7 @@ def run(
     *,
     steps: int | None = None,
     resume: bool = False,
+    seed: int = 0,
     progress: Callable[[int, int, float, float], None] | None = None,
 ) -> dict:
     """Tune, checkpoint, evaluate on the held-out cases and write the run directory.
@@ -203,6 +206,7 @@ def run(
       out: existing run directory.
       steps: optimiser steps (default `tune.steps`).
       resume: continue from `out/checkpoint.npz` (from the start if there is none).
+      seed: of the sensor noise: training case i's and held-out case i's is ``seed + i``.
       progress: called as `progress(step, steps, loss, grad_norm)` after each step.
 
     Returns:
@@ -211,7 +215,7 @@ def run(
     started, spec = time.perf_counter(), config.tune
     steps = spec.steps if steps is None else steps
     _, held_out = cases(config)  # every case checked before the tuning
-    tuning = problem(config)
+    tuning = problem(config, seed)
     opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
     step = tune.make_step(tuning.loss_of, opt, spec.gradient)
     if resume and (out / CHECKPOINT).exists():
@@ -236,7 +240,7 @@ def run(
     (out / "tuned.yaml").write_text(yaml.safe_dump(overlay, sort_keys=False))
     plots.tuning_loss(losses, tuning.titles, out / "loss.png")
     rows = [
-        _held_out(name, case, title, overlay, seed=index)
+        _held_out(name, case, title, overlay, seed=seed + index)
         for index, (name, (case, title)) in enumerate(zip(spec.held_out, held_out, strict=True))
     ]
     summary = {
