@@ -17,6 +17,8 @@ block. `dealt` deals rows out over the blocks in turn (an even share of the firs
 last live row.
 """
 
+import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -26,8 +28,11 @@ import numpy as np
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from hexjax.errors import InputError
+
 __all__ = [
     "AXIS",
+    "JOIN_TIMEOUT",
     "batch_loop",
     "dealt",
     "fetch",
@@ -43,19 +48,58 @@ __all__ = [
 AXIS = "batch"  # the mesh's one axis
 
 
-def join(coordinator: str, n_processes: int, process_id: int) -> None:
+JOIN_TIMEOUT = 60.0  # s a process waits for the others to join, by default
+
+
+def join(
+    coordinator: str, n_processes: int, process_id: int, timeout: float = JOIN_TIMEOUT
+) -> None:
     """Join a computation over several processes (hosts), before JAX's first computation.
 
     `jax.distributed.initialize` with CPU collectives by gloo (GPUs use NCCL): afterwards
-    `jax.devices()` lists every process's devices, and `mesh` spans them all.
+    `jax.devices()` lists every process's devices, and `mesh` spans them all. JAX's wait for
+    the other processes is deaf to Ctrl-C and ends, when they do not come, in a C++ abort;
+    so it runs in a daemon thread, with a longer deadline of its own, while this thread waits
+    for it in short slices that a Ctrl-C interrupts (`KeyboardInterrupt`) and gives up after
+    ``timeout`` s. The process should then end (the daemon thread is still waiting).
 
     Args:
       coordinator: ``host:port`` of process 0, which every process can reach.
       n_processes: how many processes take part.
       process_id: this one's index, 0 … n_processes − 1.
+      timeout: seconds to wait for every process to join.
+
+    Raises:
+      InputError: not every process joined within ``timeout`` s, or JAX refused to join.
     """
     jax.config.update("jax_cpu_collectives_implementation", "gloo")
-    jax.distributed.initialize(coordinator, num_processes=n_processes, process_id=process_id)
+    failure: list[BaseException] = []
+
+    def initialize():
+        try:
+            jax.distributed.initialize(
+                coordinator,
+                num_processes=n_processes,
+                process_id=process_id,
+                initialization_timeout=int(timeout) + 600,  # never before ours
+            )
+        except Exception as err:  # handed to the waiting thread, which raises it as input
+            failure.append(err)
+
+    joining = threading.Thread(target=initialize, name="hexjax-join", daemon=True)
+    joining.start()
+    deadline = time.monotonic() + timeout
+    while joining.is_alive() and time.monotonic() < deadline:
+        joining.join(0.2)  # a slice: Ctrl-C raises KeyboardInterrupt here
+    where = f"--coordinator {coordinator} (process {process_id} of {n_processes})"
+    if joining.is_alive():
+        raise InputError(
+            f"{where}: the other processes did not join within {timeout:g} s; start every "
+            "process with the same --coordinator and --processes, each with its own "
+            "--process-id, or wait longer with --coordinator-timeout S"
+        )
+    if failure:
+        raise InputError(f"{where}: could not join: {failure[0]}")
 
 
 def mesh(n_devices: int | None = None) -> Mesh:

@@ -1,9 +1,11 @@
 """`hexjax.sharding`: padding, blocks over devices, and one computation over two processes."""
 
 import os
+import signal
 import socket
 import subprocess
 import sys
+import time
 
 import jax
 import jax.numpy as jnp
@@ -13,6 +15,7 @@ from numpy.testing import assert_array_equal
 
 from hexjax import sharding
 from tests.helpers import ROOT
+from tests.subprocesses import finish, start
 
 # Two processes of one CPU device each join, lay 6 rows (padded to 8) over their 2 devices,
 # square them block by block, and each print the whole result.
@@ -89,3 +92,40 @@ def test_two_processes_compute_one_sharded_batch():
     expected = f"2 {[float(x) ** 2 + 0.5 for x in range(6)]}"
     for output in outputs:
         assert output.strip().splitlines()[-1] == expected, output
+
+
+def _lone_process(process_id: int, port: int, timeout: str) -> subprocess.Popen:
+    """`hexjax sweep gains` as one of two processes whose peer never comes."""
+    argv = ["sweep", "gains", "--param", "kp_rate=0.1:1:2", "--coordinator", f"localhost:{port}"]
+    argv += ["--processes", "2", "--process-id", str(process_id)]
+    return start([*argv, "--coordinator-timeout", timeout, "--out", "runs/never-written"])
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("process_id", [0, 1])
+def test_a_process_whose_peer_never_comes_exits_2_after_its_timeout(process_id):
+    began = time.monotonic()
+    status, output = finish(_lone_process(process_id, _free_port(), "3"))
+    assert status == 2, f"exit {status}:\n{output}"
+    assert "the other processes did not join within 3 s" in output, output
+    assert "--coordinator-timeout" in output and "Check failure" not in output, output
+    assert time.monotonic() - began < 60, "its own timeout, not JAX's five minutes"
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_stops_a_process_waiting_for_its_peer():
+    port = _free_port()
+    process = _lone_process(0, port, "100")
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:  # process 0 listens once it waits for its peer
+        with socket.socket() as s:
+            if s.connect_ex(("localhost", port)) == 0:
+                break
+        time.sleep(0.1)
+    time.sleep(0.5)
+    began = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    status, output = finish(process)
+    assert status == 130, f"exit {status}:\n{output}"
+    assert "interrupted" in output and "Traceback" not in output, output
+    assert time.monotonic() - began < 20, "Ctrl-C heard while waiting"

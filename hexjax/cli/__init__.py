@@ -73,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
 
 # What a resume may give besides the run's own options: where the run is, and how to run it.
 _RESUME_FREE = {"resume", "out", "force", "debug", "coordinator", "processes", "process_id"}
+_RESUME_FREE |= {"coordinator_timeout"}
 _RESUME_FREE |= {"command", "out_dir"}  # set by `main`, not by the command line
 
 

@@ -11,6 +11,7 @@ from hexjax.cli.options import (
     check_seeds,
     count,
     planner_options,
+    positive,
     resume_option,
 )
 from hexjax.config import load_config
@@ -74,6 +75,13 @@ def _sweep_verb(sweeps, name, run, help):
     p.add_argument(
         "--process-id", type=int, default=None, help="with --coordinator: this one's, from 0"
     )
+    p.add_argument(
+        "--coordinator-timeout",
+        type=positive,
+        default=None,
+        metavar="S",
+        help="with --coordinator: seconds to wait for every process to join (default 60)",
+    )
     return p
 
 
@@ -81,19 +89,21 @@ def _join_processes(args) -> None:
     """`hexjax.sharding.join` if the command names a coordinator; before any computation."""
     from hexjax import sharding
 
-    given = [name for name in ("processes", "process_id") if getattr(args, name) is not None]
+    options = ("processes", "process_id", "coordinator_timeout")
+    given = [name for name in options if getattr(args, name) is not None]
     if args.coordinator is None:
         if given:
             options = " and ".join(f"--{name.replace('_', '-')}" for name in given)
             raise InputError(f"{options}: only with --coordinator HOST:PORT (a run over processes)")
         return
-    if len(given) < 2:
+    if not {"processes", "process_id"} <= set(given):
         raise InputError("--coordinator: give --processes N and this process's --process-id")
     if not 0 <= args.process_id < args.processes:
         raise InputError(
             f"--process-id {args.process_id}: between 0 and --processes {args.processes} − 1"
         )
-    sharding.join(args.coordinator, args.processes, args.process_id)
+    timeout = args.coordinator_timeout or sharding.JOIN_TIMEOUT
+    sharding.join(args.coordinator, args.processes, args.process_id, timeout)
 
 
 def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
