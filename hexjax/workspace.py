@@ -286,13 +286,21 @@ class VolumeEstimate(NamedTuple):
     n_samples: int
 
 
+SAMPLE_CHUNK = 100_000  # poses of one vmapped call of `feasible_volume`
+
+
+def sampled_count(n_samples: int, chunk: int = SAMPLE_CHUNK) -> int:
+    """The poses `feasible_volume` samples for `n_samples`: rounded up to whole chunks."""
+    return -(-n_samples // chunk) * chunk
+
+
 def feasible_volume(
     geom: Geometry,
     limits: PoseLimits,
     box: np.ndarray,
     key: jax.Array,
     n_samples: int = 1_000_000,
-    chunk: int = 100_000,
+    chunk: int = SAMPLE_CHUNK,
     progress=None,
 ) -> VolumeEstimate:
     """Monte-Carlo feasible volume of the 6-D box, `n_samples` poses in vmapped chunks.
@@ -306,14 +314,14 @@ def feasible_volume(
       progress: optional callable `progress(done, total)` called after each chunk.
     """
     box = np.asarray(box, dtype=float)
-    n_chunks = -(-n_samples // chunk)
+    n_chunks = sampled_count(n_samples, chunk) // chunk
     hits = 0.0
     for i, sub in enumerate(jax.random.split(key, n_chunks)):
         poses = sample_box(sub, jnp.asarray(box), chunk)
         hits += float(feasible_fraction(geom, limits, poses)) * chunk
         if progress is not None:
             progress(i + 1, n_chunks)
-    n = n_chunks * chunk
+    n = sampled_count(n_samples, chunk)
     fraction = hits / n
     return VolumeEstimate(
         box=box,

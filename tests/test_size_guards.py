@@ -149,3 +149,15 @@ class _Stop(Exception):
     @classmethod
     def throw(cls):
         raise cls
+
+
+def test_workspace_says_on_the_console_how_its_samples_were_rounded(tmp_path, capsys, monkeypatch):
+    from hexjax.jobs import workspace as workspace_job
+
+    monkeypatch.setattr(workspace_job, "run", lambda *a, **kw: _Stop.throw())
+    with pytest.raises(_Stop):
+        cli.main(["workspace", "--samples", "1000", "--out", str(tmp_path / "w")])
+    said = printed(capsys)
+    assert "--samples 1000: 100000 poses a box, rounded up to whole chunks of 100000" in said
+    message = _refused(capsys, ["workspace", "--samples", str(10**12)])
+    assert "--samples: 1,000,000,000,000, more than the 1,000,000,000 allowed" in message

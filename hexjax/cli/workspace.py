@@ -5,6 +5,9 @@ from rich.table import Table
 from hexjax.cli.common import console, progress_bar, run_directory, track
 from hexjax.cli.options import add_verb, count
 from hexjax.config import load_config
+from hexjax.limits import check_count
+
+MAX_SAMPLES = 10**9  # Monte-Carlo poses a box: 10⁴ chunks
 
 
 def add_parsers(sub) -> None:
@@ -17,9 +20,17 @@ def add_parsers(sub) -> None:
 
 def run(args) -> int:
     from hexjax.jobs import workspace as job
-    from hexjax.workspace import AXES, LIMIT_NAMES
+    from hexjax.workspace import AXES, LIMIT_NAMES, SAMPLE_CHUNK, sampled_count
 
     config = load_config(args.config)
+    check_count(args.samples, MAX_SAMPLES, "--samples", "fewer poses, or several runs (--seed)")
+    sampled = sampled_count(args.samples)
+    if sampled != args.samples:  # summary.json's n_samples says it too
+        console.print(
+            f"--samples {args.samples}: {sampled} poses a box, rounded up to whole chunks of "
+            f"{SAMPLE_CHUNK}",
+            style="yellow",
+        )
     with run_directory(args, args.out, config, seed=args.seed) as out:
         with progress_bar() as bar:
             report = job.run(config, out, args.seed, args.samples, lambda d: track(bar, d))
