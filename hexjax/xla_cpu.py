@@ -127,7 +127,9 @@ def one_device_per_core() -> bool:
       True if the count was set.
     """
     if not hasattr(jax.config, "jax_num_cpu_devices"):
-        _log.debug("one device per core skipped: jax %s has no jax_num_cpu_devices", jax.__version__)
+        _log.debug(
+            "one device per core skipped: jax %s has no jax_num_cpu_devices", jax.__version__
+        )
         return False
     if jax.config.jax_num_cpu_devices != -1 or _DEVICE_COUNT_FLAG in os.environ.get(
         "XLA_FLAGS", ""

@@ -6,9 +6,9 @@ import os
 import jax
 import pytest
 
+from hexjax import xla_cpu
 from hexjax.compilation_cache import cache_compilations
 from hexjax.render_mujoco import choose_gl_backend
-from hexjax import xla_cpu
 from tests.subprocesses import DEFAULT_EMITTERS
 
 # MuJoCo renders offscreen (EGL or OSMesa, where found): chosen before anything imports mujoco.

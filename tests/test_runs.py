@@ -154,7 +154,9 @@ def test_the_manifest_names_hexjaxs_own_release_and_tree(tmp_path):
     git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(other)]
     subprocess.run([*git, "init", "-q"], check=True)
     subprocess.run([*git, "commit", "-q", "--allow-empty", "-m", "other"], check=True)
-    script = "from hexjax.runs import _git_commit; import hexjax; print(hexjax.__file__, _git_commit())"
+    script = (
+        "from hexjax.runs import _git_commit; import hexjax; print(hexjax.__file__, _git_commit())"
+    )
     printed = subprocess.run(
         [sys.executable, "-c", script],
         cwd=other / "site",
