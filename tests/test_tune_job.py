@@ -182,15 +182,19 @@ def test_the_summarys_loss_is_that_of_the_tuned_parameters(config, tmp_path, toy
 
 @pytest.mark.parametrize(
     "change, named",
-    [({"steps": 2}, "steps: 1 there, 2 here"), ({"learning_rate": 0.5}, "tune.learning_rate")],
+    [
+        ({"steps": 2}, "steps: 1 there, 2 here"),
+        ({"seed": 3}, "seed: 0 there, 3 here"),
+        ({"learning_rate": 0.5}, "tune.learning_rate"),
+    ],
 )
 def test_a_checkpoint_of_another_tuning_is_refused_before_any_step(
     config, tmp_path, toy, monkeypatch, change, named
 ):
     cfg = with_overlay(config, {"tune": {"held_out": []}})
     job.run(cfg, tmp_path, steps=1)
-    steps = change.get("steps", 1)
-    other = with_overlay(cfg, {"tune": {k: v for k, v in change.items() if k != "steps"}})
+    options = {"steps": change.get("steps", 1), "seed": change.get("seed", 0)}
+    other = with_overlay(cfg, {"tune": {k: v for k, v in change.items() if k not in options}})
     monkeypatch.setattr(tune, "make_step", lambda *a: pytest.fail("a step was made"))
     with pytest.raises(InputError, match=f"checkpoint.npz was saved by another run: .*{named}"):
-        job.run(other, tmp_path, steps=steps, resume=True)
+        job.run(other, tmp_path, resume=True, **options)

@@ -1,12 +1,22 @@
 """`hexjax sweep gains` and `hexjax sweep plan`: batched sweeps, sharded over the devices (and
 processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.gains`, `hexjax.jobs.sweep_plan`)."""
 
+import math
 from pathlib import Path
 
 from hexjax.cli.common import console, progress_bar, run_directory
-from hexjax.cli.options import add_verb, case_option, count, planner_options, resume_option
+from hexjax.cli.options import (
+    add_verb,
+    case_option,
+    check_seeds,
+    count,
+    planner_options,
+    positive,
+    resume_option,
+)
 from hexjax.config import load_config
 from hexjax.errors import InputError
+from hexjax.limits import check_count
 from hexjax.runs import read_manifest, write_json
 
 
@@ -65,6 +75,13 @@ def _sweep_verb(sweeps, name, run, help):
     p.add_argument(
         "--process-id", type=int, default=None, help="with --coordinator: this one's, from 0"
     )
+    p.add_argument(
+        "--coordinator-timeout",
+        type=positive,
+        default=None,
+        metavar="S",
+        help="with --coordinator: seconds to wait for every process to join (default 60)",
+    )
     return p
 
 
@@ -72,19 +89,21 @@ def _join_processes(args) -> None:
     """`hexjax.sharding.join` if the command names a coordinator; before any computation."""
     from hexjax import sharding
 
-    given = [name for name in ("processes", "process_id") if getattr(args, name) is not None]
+    options = ("processes", "process_id", "coordinator_timeout")
+    given = [name for name in options if getattr(args, name) is not None]
     if args.coordinator is None:
         if given:
             options = " and ".join(f"--{name.replace('_', '-')}" for name in given)
             raise InputError(f"{options}: only with --coordinator HOST:PORT (a run over processes)")
         return
-    if len(given) < 2:
+    if not {"processes", "process_id"} <= set(given):
         raise InputError("--coordinator: give --processes N and this process's --process-id")
     if not 0 <= args.process_id < args.processes:
         raise InputError(
             f"--process-id {args.process_id}: between 0 and --processes {args.processes} − 1"
         )
-    sharding.join(args.coordinator, args.processes, args.process_id)
+    timeout = args.coordinator_timeout or sharding.JOIN_TIMEOUT
+    sharding.join(args.coordinator, args.processes, args.process_id, timeout)
 
 
 def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
@@ -133,7 +152,9 @@ def run_gains(args) -> int:
         if not args.param:
             raise InputError("sweep gains: give at least one --param NAME=LO:HI:N[:log]")
         config, _ = simulate_job.configure(args.config, case=args.case)
-        gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
+        axes = gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
+        cells = math.prod(len(a.axis.values) for a in axes)
+        simulate_job.check_steps(config, runs=min(args.chunk, cells))  # before a run folder
         gains.read_tuned(args.tuned)  # a bad --tuned file fails here, before the run
     definition = {"params": args.param, "tuned": args.tuned, "seed": args.seed, "chunk": args.chunk}
     out, summary = _sweep_run(args, config, definition, gains)
@@ -146,7 +167,7 @@ def run_gains(args) -> int:
 
 def run_plan(args) -> int:
     from hexjax import platforms, xla_cpu
-    from hexjax.jobs import plan_problem, sweep_plan
+    from hexjax.jobs import plan_problem, sweep, sweep_plan
 
     _join_processes(args)
     xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
@@ -160,6 +181,8 @@ def run_plan(args) -> int:
             n_iterations=args.iterations,
             search_dtype=args.dtype,
         )
+        check_seeds(args.seed, args.seeds, f"--seeds {args.seeds}")
+        check_count(args.seeds, sweep.MAX_CELLS, "--seeds", sweep.SPLIT)
         seeds = list(range(args.seed, args.seed + args.seeds))
         definition = sweep_plan.definition(
             config, targets=args.targets, grid=args.grid, vary=args.vary, seeds=seeds

@@ -16,14 +16,19 @@ import numpy as np
 
 from hexjax import animation, mjcf
 from hexjax.config import load_config
+from hexjax.csv_files import read_table
 from hexjax.errors import InputError
 from hexjax.jobs import convert, report_page
-from hexjax.reference import read_pose_csv
+from hexjax.reference import pose_table
 from hexjax.render_mpl import MatplotlibRenderer
 from hexjax.render_mujoco import MujocoRenderer, choose_gl_backend
 
 ANIMATION = "animation.gif"
 RENDERERS = ("auto", "mujoco", "matplotlib")
+# What a file can play (a GIF's frame delay: whole centiseconds, 2 cs or more; under 1 fps a
+# frame is a slide) and the playback speeds that make a watchable animation.
+FPS_RANGE = (1.0, 100.0)
+SPEED_RANGE = (0.001, 1000.0)
 
 
 class Animation(NamedTuple):
@@ -44,15 +49,15 @@ def read_motion(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray | Non
     of a run's `trajectory.csv`.
 
     Raises:
-      InputError: no `trajectory.csv`, or one without the pose columns (named).
+      InputError: no `trajectory.csv`, or one without the pose columns, cut short or
+        otherwise unreadable (file, line and column named).
     """
     path = run_dir / "trajectory.csv"
     if not path.exists():
         raise InputError(f"{run_dir}: no trajectory.csv; animate a plan or a simulate run folder")
-    t, pose = read_pose_csv(path)
-    with path.open() as file:
-        tracking = "x_des" in file.readline().strip().split(",")
-    desired = read_pose_csv(path, suffix="_des")[1] if tracking else None
+    header, rows = read_table(path, "trajectory")
+    t, pose = pose_table(path, header, rows)
+    desired = pose_table(path, header, rows, suffix="_des")[1] if "x_des" in header else None
     return t, pose, desired
 
 
@@ -129,9 +134,9 @@ def run(
     _check_writable(out)
     if renderer not in RENDERERS:
         raise InputError(f"--renderer {renderer}: expected one of {', '.join(RENDERERS)}")
-    for name, value in (("--fps", fps), ("--speed", speed)):
-        if value is not None and not value > 0:
-            raise InputError(f"{name} {value}: expected a number > 0")
+    for name, value, (lo, hi) in (("--fps", fps, FPS_RANGE), ("--speed", speed, SPEED_RANGE)):
+        if value is not None and not lo <= value <= hi:
+            raise InputError(f"{name} {value:g}: expected a number from {lo:g} to {hi:g}")
     if not (run_dir / "config.yaml").exists():
         raise InputError(f"{run_dir}: no config.yaml; animate a plan or a simulate run folder")
     config = load_config(run_dir / "config.yaml")
