@@ -164,7 +164,7 @@ class ProgramCache:
             out_trees.append(out_tree)
             return leaves_out
 
-        lowered = jax.jit(program, keep_unused=True).lower(*leaves)  # called with every leaf
+        lowered = jax.jit(program, keep_unused=True).lower(*map(_without_layout, leaves))
         code = hashlib.sha256(lowered.as_text().encode()).hexdigest()
         try:
             compiled = self._executable(code)
@@ -239,6 +239,22 @@ def _compilation_cache_hits():
         yield hits
     finally:
         jax.monitoring.unregister_event_listener(listen)
+
+
+def _without_layout(leaf: Any) -> Any:
+    """A `jax.Array` as the abstract value of its shape, dtype, weak type and sharding (where
+    it is committed to its devices), without its memory layout; any other leaf as it is.
+
+    The outputs of an executable loaded from the cache carry their layout in their abstract
+    value (jax 0.12), and a program traced on them with a `lax.while_loop` refuses its own
+    carry, whose layout is left to XLA ("carry input and carry output must have equal types …
+    the layouts do not match"). Every array here has the default layout, so the compiled
+    program takes them as they are.
+    """
+    if not isinstance(leaf, jax.Array):
+        return leaf
+    sharding = leaf.sharding if leaf.committed else None
+    return jax.ShapeDtypeStruct(leaf.shape, leaf.dtype, sharding=sharding, weak_type=leaf.weak_type)
 
 
 def _caller(compiled: jax.stages.Compiled, out_tree) -> Callable:

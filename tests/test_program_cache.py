@@ -39,6 +39,27 @@ def test_a_second_cache_loads_the_program_without_tracing(tmp_path, monkeypatch)
     assert_array_equal(again.scaled, np.asarray(x) * 2.0, "the program's result")
 
 
+def test_a_loaded_programs_outputs_feed_a_new_program_with_a_loop(tmp_path):
+    """jax 0.12 gives a loaded executable's outputs their layout in their abstract value; a
+    program traced on them with a `lax.while_loop` refused its own carry ("the layouts do
+    not match"), as a sweep's chunk program did after its loaded start."""
+    x = jnp.ones((2, 3))
+    program_cache.ProgramCache(tmp_path)("pair", pair, x, {"by": jnp.asarray(2.0)})
+    cache = program_cache.ProgramCache(tmp_path)  # another process's, say: it loads "pair"
+    state = cache("pair", pair, x, {"by": jnp.asarray(2.0)})
+
+    def three_times(state):
+        def body(carry):
+            count, state = carry
+            return count + 1, Pair(state.total + 1.0, state.scaled * 2.0)
+
+        return jax.lax.while_loop(lambda carry: carry[0] < 3, body, (0, state))[1]
+
+    out = cache("three times", three_times, state)
+    assert_array_equal(out.total, 6.0 + 3.0, "the total, three times plus one")
+    assert_array_equal(out.scaled, np.full((2, 3), 16.0), "the scaled, three times doubled")
+
+
 def test_shapes_keys_and_static_fields_name_distinct_programs(tmp_path):
     cache = program_cache.ProgramCache(tmp_path)
     x, scale = jnp.ones(3), {"by": jnp.asarray(1.0)}
