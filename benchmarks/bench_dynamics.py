@@ -15,10 +15,9 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from hexjax import dynamics as D
-from hexjax import mjx_plant as P
-from hexjax.config import load_config
-from hexjax.jobs import convert
+from hexjax.config import convert, load_config
+from hexjax.mechanism import dynamics as D
+from hexjax.mjx import plant as P
 
 SOLVERS = {"cg": mujoco.mjtSolver.mjSOL_CG, "newton": mujoco.mjtSolver.mjSOL_NEWTON}
 

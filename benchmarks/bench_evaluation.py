@@ -4,8 +4,8 @@
         [--rounds 3]
 
 PATH is another checkout of hexjax (``git worktree add /tmp/base REV``). Both versions'
-`hexjax.trajectory.evaluate` (objectives and constraint violation of one candidate) run on the
-same random candidates of the thesis case, each as one jitted `lax.map`, in alternating rounds
+`hexjax.planning.trajectory.evaluate` (objectives and constraint violation of one candidate) run on
+the same random candidates of the thesis case, each as one jitted `lax.map`, in alternating rounds
 in one process, so that a machine whose speed drifts affects both alike. Prints the compile
 time, the milliseconds per candidate of every round, and how far the two results differ.
 """
@@ -20,9 +20,9 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import trajectory  # noqa: E402  (after x64 is on)
 from hexjax.config import load_config  # noqa: E402
 from hexjax.jobs import plan_problem  # noqa: E402
+from hexjax.planning import trajectory  # noqa: E402  (after x64 is on)
 
 
 @contextlib.contextmanager
@@ -53,7 +53,7 @@ def main():
 
     planning = plan_problem.planning_problem(load_config(args.config))
     with _package_from(args.baseline):
-        import hexjax.trajectory as baseline
+        import hexjax.planning.trajectory as baseline
 
     key = jax.random.PRNGKey(0)
     problem = planning.problem

@@ -5,7 +5,7 @@
 Random candidates of the thesis case (intervals drawn from ``--interval``, s: short ones come
 near the servo limits) are evaluated at ``--reference`` uniform samples and by each rule:
 Gauss–Legendre with k nodes a knot span (constraints at the nodes and the inner knots, as
-`hexjax.trajectory.evaluate_quadrature`) and uniform samples. Prints, per rule, the largest
+`hexjax.planning.trajectory.evaluate_quadrature`) and uniform samples. Prints, per rule, the largest
 relative error of path length and mean |τ|, the candidates whose feasibility differs, and per
 constraint the largest amount by which the rule's least margin exceeds the reference's.
 """
@@ -18,9 +18,8 @@ import numpy as np
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import trajectory  # noqa: E402  (after x64 is on)
-from hexjax.config import load_config  # noqa: E402
-from hexjax.jobs import convert  # noqa: E402
+from hexjax.config import convert, load_config  # noqa: E402
+from hexjax.planning import trajectory  # noqa: E402  (after x64 is on)
 
 
 def main():

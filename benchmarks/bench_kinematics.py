@@ -16,10 +16,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import kinematics as K
-from hexjax.config import load_config
-from hexjax.geometry import LEG_PAIR, LEG_SIDE, PAIR_OFFSET
-from hexjax.jobs import convert
+from hexjax.config import convert, load_config
+from hexjax.mechanism import kinematics as K
+from hexjax.mechanism.geometry import LEG_PAIR, LEG_SIDE, PAIR_OFFSET
 
 
 def numpy_rotation(roll, pitch, yaw):
@@ -51,7 +50,8 @@ def geometry_dict(config) -> dict:
 
 
 def numpy_ik(p, pose):
-    """Closed-form IK and margins for one pose, plain NumPy (the formulas of hexjax.kinematics)."""
+    """Closed-form IK and margins for one pose, plain NumPy (the formulas of
+    hexjax.mechanism.kinematics)."""
     x, y, z, roll, pitch, yaw = pose
     rotation = numpy_rotation(roll, pitch, yaw)
     q = np.empty(6)

@@ -27,8 +27,8 @@ from pymoo.util.ref_dirs import get_reference_directions
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import benchmark_problems as problems  # noqa: E402  (after x64 is on)
-from hexjax import mopso  # noqa: E402
+from hexjax.moo import mopso  # noqa: E402
+from hexjax.moo import standard_problems as problems  # noqa: E402  (after x64 is on)
 
 N_ZDT = 30  # variables, as in Zitzler, Deb & Thiele (2000)
 N_DTLZ2 = 12  # variables for 3 objectives, as in Deb et al. (2002)

@@ -35,15 +35,17 @@ from scipy.interpolate import BSpline as ScipyBSpline
 
 jax.config.update("jax_enable_x64", True)
 
-from hexjax import mopso, polish, trajectory, xla_cpu  # noqa: E402  (after x64 is on)
-from hexjax.config import load_config  # noqa: E402
-from hexjax.geometry import (  # noqa: E402
+from hexjax.config import convert, load_config  # noqa: E402
+from hexjax.jobs import plan, plan_polish, plan_problem  # noqa: E402
+from hexjax.mechanism.geometry import (  # noqa: E402
     base_joints,
     crank_axes,
     crank_directions,
     platform_angles,
 )
-from hexjax.jobs import convert, plan, plan_polish, plan_problem  # noqa: E402
+from hexjax.moo import mopso, polish  # noqa: E402  (after x64 is on)
+from hexjax.planning import trajectory  # noqa: E402  (after x64 is on)
+from hexjax.runtime import xla_cpu  # noqa: E402  (after x64 is on)
 
 FD_STEP = 1e-6
 

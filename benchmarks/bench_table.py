@@ -16,7 +16,7 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from hexjax.bench import format_si
+from hexjax.runtime.measure import format_si
 
 
 def main() -> None:

@@ -5,15 +5,15 @@ and adaptive sliding-mode control, as pure, batched, differentiable JAX function
 
 A config file becomes the library's pytrees at the edge:
 `hexjax.geometry_of(hexjax.load_config(path))` is its `Geometry`, `hexjax.model_of(config)` its
-dynamic `Model` (`hexjax.jobs.convert` has the others).
+dynamic `Model` (`hexjax.config.convert` has the others).
 """
 
 from hexjax._version import __version__
 from hexjax.config import Config, load_config
+from hexjax.config.convert import geometry as geometry_of
+from hexjax.config.convert import model as model_of
 from hexjax.errors import ConfigError, InputError, UnreachablePoseError
-from hexjax.geometry import Geometry
-from hexjax.jobs.convert import geometry as geometry_of
-from hexjax.jobs.convert import model as model_of
+from hexjax.mechanism.geometry import Geometry
 
 __all__ = [
     "__version__",

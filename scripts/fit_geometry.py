@@ -2,7 +2,7 @@
 
 The thesis's table of dimensions is lost; its workspace (Chapter 3.1) is not:
 x, y ±200 mm, z −50…+140 mm, roll/pitch/yaw ±15°. This script searches geometry and limit
-values for a design whose `hexjax.workspace.single_axis_bounds` reproduces those bounds:
+values for a design whose `hexjax.mechanism.workspace.single_axis_bounds` reproduces those bounds:
 an elitist evolution strategy whose every generation is one vmapped, jitted call,
 minimising the summed squared log-ratio of the 12 scanned bounds to the thesis's, with
 penalties that keep the planner's target and the controller's test path inside the limits.
@@ -18,9 +18,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax.config import load_config
-from hexjax.jobs import convert
-from hexjax.workspace import PoseLimits, half_axis_extents, pose_margins, single_axis_bounds
+from hexjax.config import convert, load_config
+from hexjax.mechanism.workspace import (
+    PoseLimits,
+    half_axis_extents,
+    pose_margins,
+    single_axis_bounds,
+)
 
 jax.config.update("jax_enable_x64", True)
 

@@ -5,9 +5,9 @@ from pathlib import Path
 
 import numpy as np
 
+from hexjax.control.reference import POSE_COLUMNS
+from hexjax.files.runs import write_json
 from hexjax.jobs import plan_outputs
-from hexjax.reference import POSE_COLUMNS
-from hexjax.runs import write_json
 from tests.helpers import default_config
 
 DURATION = 0.8  # s: a sub-second motion, like a fast pick

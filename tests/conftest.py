@@ -6,9 +6,9 @@ import os
 import jax
 import pytest
 
-from hexjax import xla_cpu
-from hexjax.compilation_cache import cache_compilations
-from hexjax.render_mujoco import choose_gl_backend
+from hexjax.runtime import xla_cpu
+from hexjax.runtime.compilation_cache import cache_compilations
+from hexjax.viz.render_mujoco import choose_gl_backend
 from tests.subprocesses import DEFAULT_EMITTERS
 
 # MuJoCo renders offscreen (EGL or OSMesa, where found): chosen before anything imports mujoco.
@@ -27,7 +27,7 @@ jax.config.update("jax_num_cpu_devices", 2)
 # of a vmapped program differently from the unbatched one, so the two bit-for-bit batch tests
 # run at the defaults (`tests.subprocesses.on_default_emitters`).
 # Users' programs compile at XLA's default level (`hexjax plan` and `sweep plan` with the older
-# emitters too, `hexjax.xla_cpu`); the flags are part of the persistent cache's key, so the
+# emitters too, `hexjax.runtime.xla_cpu`); the flags are part of the persistent cache's key, so the
 # suite's programs and theirs never mix.
 # On an XLA without the older emitters (jaxlib >= 0.11) the suite runs on the defaults.
 os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} --xla_backend_optimization_level=0"
@@ -49,6 +49,6 @@ def config():
 @pytest.fixture(scope="session")
 def model(config):
     """The dynamic model of the default config."""
-    from hexjax.jobs import convert
+    from hexjax.config import convert
 
     return convert.model(config)

@@ -12,11 +12,10 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
-from hexjax.config import Config, load_config
-from hexjax.geometry import Geometry
-from hexjax.jobs import convert
+from hexjax.config import Config, convert, load_config
 from hexjax.jobs import simulate as simulate_job
-from hexjax.workspace import is_feasible, sample_box
+from hexjax.mechanism.geometry import Geometry
+from hexjax.mechanism.workspace import is_feasible, sample_box
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_CONFIG = ROOT / "configs" / "thesis.yaml"

@@ -2,8 +2,8 @@
 run in a pytest process of its own on XLA:CPU's default fusion emitters.
 
 The subprocess gets this process's device count, so that the programs this process compiled
-(and left in the compilation and program caches, see hexjax.compilation_cache and
-hexjax.program_cache) serve it: their cache keys hold the count.
+(and left in the compilation and program caches, see hexjax.runtime.compilation_cache and
+hexjax.runtime.program_cache) serve it: their cache keys hold the count.
 """
 
 import contextlib
@@ -18,12 +18,12 @@ import time
 import jax
 import pytest
 
-from hexjax.xla_cpu import OLDER_EMITTERS
+from hexjax.runtime.xla_cpu import OLDER_EMITTERS
 from tests.helpers import ROOT
 
 TIMEOUT_S = 240
 # The environment variable that keeps the suite's older-emitters flag (tests/conftest.py,
-# `hexjax.xla_cpu.OLDER_EMITTERS`) out of a process.
+# `hexjax.runtime.xla_cpu.OLDER_EMITTERS`) out of a process.
 DEFAULT_EMITTERS = "HEXJAX_TEST_DEFAULT_EMITTERS"
 
 

@@ -10,10 +10,18 @@ import pytest
 from numpy.testing import assert_allclose
 from PIL import Image
 
-from hexjax import animation, cli, mjcf, render_mujoco
-from hexjax.jobs import animate, convert
-from hexjax.kinematics import angle_between, crank_tips, inverse_kinematics, platform_joints
-from hexjax.render_mpl import MatplotlibRenderer
+from hexjax import cli
+from hexjax.config import convert
+from hexjax.jobs import animate
+from hexjax.mechanism.kinematics import (
+    angle_between,
+    crank_tips,
+    inverse_kinematics,
+    platform_joints,
+)
+from hexjax.mjx import mjcf
+from hexjax.viz import animation, render_mujoco
+from hexjax.viz.render_mpl import MatplotlibRenderer
 from tests.animation_runs import (
     DESIRED_OFFSET,
     DURATION,

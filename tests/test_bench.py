@@ -1,4 +1,5 @@
-"""`hexjax bench`: timings and XLA's cost (`hexjax.bench`), and the kinematics benchmark's run."""
+"""`hexjax bench`: timings and XLA's cost (`runtime.measure`), and the kinematics benchmark's
+run."""
 
 import json
 
@@ -7,13 +8,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hexjax import bench, cli
+from hexjax import cli
+from hexjax.runtime import measure
 
 
 def test_cost_of_an_elementwise_program_counts_its_operations_and_bytes():
     n = 1000
     x, y, z = (jnp.linspace(0.0, 1.0, n) + k for k in range(3))
-    measurement, out = bench.measure(lambda x, y, z: jnp.sin(x * y + z), x, y, z, repeats=2)
+    measurement, out = measure.measure(lambda x, y, z: jnp.sin(x * y + z), x, y, z, repeats=2)
     np.testing.assert_allclose(out, np.sin(np.asarray(x) * y + z), err_msg="the program's output")
     cost = measurement.cost
     assert cost.flops == 2 * n, "one multiply and one add an element"
@@ -32,16 +34,16 @@ def test_cost_of_an_elementwise_program_counts_its_operations_and_bytes():
 
 
 def test_fma_chain_counts_two_flops_a_step_and_xla_agrees():
-    rate = bench.fma_chain_rate(4096, depth=8, repeats=1)
+    rate = measure.fma_chain_rate(4096, depth=8, repeats=1)
     assert rate["xla_flops"] == 2 * 8 * 4096, "XLA's count of the chain"
     assert rate["flop_per_s"] == pytest.approx(2 * 8 * 4096 / rate["seconds"])
 
 
 def test_relative_difference_is_the_norm_of_the_difference_over_the_reference():
     a, b = np.array([1.0, 2.0, 2.0]), np.array([1.0, 2.0, 3.0])
-    assert bench.relative_difference(a, b) == pytest.approx(1 / np.sqrt(14))
-    assert bench.relative_difference(b, b) == 0.0
-    assert bench.relative_difference(a, np.zeros(3)) == float("inf")
+    assert measure.relative_difference(a, b) == pytest.approx(1 / np.sqrt(14))
+    assert measure.relative_difference(b, b) == 0.0
+    assert measure.relative_difference(a, np.zeros(3)) == float("inf")
 
 
 def test_bench_kinematics_writes_timings_and_positive_costs(tmp_path):

@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.interpolate import BSpline as ScipyBSpline
 
-from hexjax import bspline
+from hexjax.planning import bspline
 
 VALUE_RTOL = 1e-12  # float64 de Boor against scipy's Cox-de Boor
 FD_STEP = 1e-6  # s, central finite differences

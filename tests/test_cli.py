@@ -9,7 +9,7 @@ from types import SimpleNamespace
 import jax
 import jaxlib.version
 
-from hexjax import xla_cpu
+from hexjax.runtime import xla_cpu
 
 
 def test_device_split_leaves_a_chosen_count(monkeypatch):
@@ -60,7 +60,7 @@ def test_every_flag_hexjax_adds_is_known_to_this_xla():
     """A process with every flag the command line may add starts its CPU backend (an unknown
     flag aborts it: exit -6)."""
     script = (
-        "from hexjax import xla_cpu\n"
+        "from hexjax.runtime import xla_cpu\n"
         "xla_cpu.prefer_sequential_kernels(); xla_cpu.older_fusion_emitters()\n"
         "import jax; print(jax.devices('cpu'))\n"
     )

@@ -12,10 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hexjax import animation, cli, saved
+from hexjax import cli
 from hexjax.errors import InputError
-from hexjax.jobs import gains, sweep
-from hexjax.runs import read_manifest, run_directory
+from hexjax.files import saved
+from hexjax.files.runs import read_manifest, run_directory
+from hexjax.jobs import sweep, sweep_gains
+from hexjax.viz import animation
 from tests.animation_runs import write_plan_run
 from tests.helpers import printed
 from tests.subprocesses import finish, start
@@ -29,8 +31,8 @@ class _Reached(Exception):
 
 @pytest.fixture
 def gains_job(monkeypatch):
-    """`hexjax.jobs.gains.run` records the saved progress of its folder, then raises `_Reached`;
-    XLA_FLAGS restored after the test."""
+    """`hexjax.jobs.sweep_gains.run` records the saved progress of its folder, then raises
+    `_Reached`; XLA_FLAGS restored after the test."""
     monkeypatch.setenv("XLA_FLAGS", os.environ.get("XLA_FLAGS", ""))
     found = []
 
@@ -38,7 +40,7 @@ def gains_job(monkeypatch):
         found.append(saved.progress_in(out))
         raise _Reached
 
-    monkeypatch.setattr(gains, "run", reached)
+    monkeypatch.setattr(sweep_gains, "run", reached)
     return found
 
 
@@ -88,7 +90,7 @@ def test_the_gains_job_reads_its_tuned_file_before_any_cell(config, tmp_path, mo
     monkeypatch.setattr(sweep, "run_chunks", computed)
     definition = {"params": ["kp_rate=0.05:0.2:2"], "tuned": str(tmp_path / "gone.yaml")}
     with pytest.raises(InputError, match="gone.yaml"):
-        gains.run(config, tmp_path, definition | {"seed": 0, "chunk": 2})
+        sweep_gains.run(config, tmp_path, definition | {"seed": 0, "chunk": 2})
 
 
 def test_animate_into_a_missing_folder_is_refused_before_rendering(tmp_path, monkeypatch, capsys):

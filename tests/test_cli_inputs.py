@@ -15,10 +15,12 @@ import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from hexjax import cli, mjcf, reference
+from hexjax import cli
 from hexjax.errors import InputError
+from hexjax.files import pose_csv
+from hexjax.files.runs import run_directory
 from hexjax.jobs import plan, simulate, workspace
-from hexjax.runs import run_directory
+from hexjax.mjx import mjcf
 from tests.helpers import DEFAULT_CONFIG, printed
 from tests.test_config import _VALUES, _leaf_paths
 
@@ -35,7 +37,7 @@ def _fake_run_config(config, seed=0):
     """`simulate.run_config` up to its first expensive step: a CSV reference is read (and
     checked), then the job is reached."""
     if config.simulation.reference != "thesis":
-        reference.read_pose_csv(config.simulation.reference)
+        pose_csv.read_pose_csv(config.simulation.reference)
     raise _ReachedJob
 
 

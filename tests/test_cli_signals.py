@@ -12,7 +12,7 @@ from types import SimpleNamespace
 import pytest
 
 from hexjax import cli
-from hexjax.runs import resume_command, run_directory
+from hexjax.files.runs import resume_command, run_directory
 from tests.helpers import DEFAULT_CONFIG, printed
 from tests.subprocesses import finish, manifest, signal_once_started, start
 

@@ -12,11 +12,11 @@ import pytest
 import scipy.integrate
 import scipy.linalg
 
-from hexjax import closed_loop as CL
-from hexjax import control as C
-from hexjax.jobs import convert
+from hexjax.config import convert
+from hexjax.control import closed_loop as CL
+from hexjax.control import controllers as C
 from hexjax.jobs import simulate_report as report
-from hexjax.kinematics import UnreachablePoseError
+from hexjax.mechanism.kinematics import UnreachablePoseError
 
 from .helpers import thesis_path
 

@@ -4,9 +4,9 @@ import jax
 import jax.numpy as jnp
 import pytest
 
-from hexjax import closed_loop as CL
-from hexjax import control as C
-from hexjax.jobs import convert
+from hexjax.config import convert
+from hexjax.control import closed_loop as CL
+from hexjax.control import controllers as C
 
 from .helpers import thesis_path
 

@@ -9,8 +9,8 @@ import sys
 import jax
 import pytest
 
-from hexjax import compilation_cache
-from hexjax.compilation_cache import cache_compilations, cpu_description, machine_key
+from hexjax.runtime import compilation_cache
+from hexjax.runtime.compilation_cache import cache_compilations, cpu_description, machine_key
 
 
 @pytest.fixture
@@ -62,7 +62,7 @@ def test_machines_of_other_cpus_get_other_keys(tmp_path, monkeypatch):
 
 
 _JIT = """
-from hexjax.compilation_cache import cache_compilations
+from hexjax.runtime.compilation_cache import cache_compilations
 import jax, jax.numpy as jnp
 jax.config.update("jax_persistent_cache_min_compile_time_secs", 0)
 jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)

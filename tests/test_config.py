@@ -9,8 +9,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hexjax.config import ConfigError, load_config, parse_config, with_overlay
-from hexjax.jobs import convert
+from hexjax.config import ConfigError, convert, load_config, parse_config, with_overlay
 
 from .helpers import DEFAULT_CONFIG
 

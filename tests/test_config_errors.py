@@ -12,7 +12,7 @@ import yaml
 from pydantic import model_validator
 
 from hexjax.config import TunedName, load_config, parse_config
-from hexjax.config_fields import Section, error_message
+from hexjax.config.fields import Section, error_message
 from hexjax.errors import ConfigError
 
 from .helpers import DEFAULT_CONFIG

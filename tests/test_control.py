@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from hexjax import control as C
-from hexjax import dynamics as D
-from hexjax import reference as R
-from hexjax.jobs import convert
+from hexjax.config import convert
+from hexjax.control import controllers as C
+from hexjax.control import reference as R
+from hexjax.mechanism import dynamics as D
 
 LYAPUNOV_TOL = 1e-10  # residual of P D + Dᵀ P + Q, relative to |Q|
 GRADIENT_TOL = 1e-6  # autodiff against central differences, relative

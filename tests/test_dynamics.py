@@ -5,10 +5,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hexjax import dynamics as D
-from hexjax import integrate
-from hexjax.kinematics import ik_margin, inverse_kinematics, joint_motion
-from hexjax.rotations import euler_zyx_to_matrix
+from hexjax.mechanism import dynamics as D
+from hexjax.mechanism import integrate
+from hexjax.mechanism.kinematics import ik_margin, inverse_kinematics, joint_motion
+from hexjax.mechanism.rotations import euler_zyx_to_matrix
 
 from .helpers import random_feasible_poses
 

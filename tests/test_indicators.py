@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 from pymoo.indicators.hv import HV
 
-from hexjax.indicators import (
+from hexjax.moo.indicators import (
     dominated_volume,
     hypervolume,
     least_and_range,

@@ -5,9 +5,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hexjax import kinematics as K
-from hexjax.geometry import N_LEGS
-from hexjax.rotations import euler_zyx_to_matrix, matrix_to_euler_zyx
+from hexjax.mechanism import kinematics as K
+from hexjax.mechanism.geometry import N_LEGS
+from hexjax.mechanism.rotations import euler_zyx_to_matrix, matrix_to_euler_zyx
 
 from .helpers import default_geometry, random_feasible_poses
 

@@ -1,11 +1,11 @@
-"""`hexjax.linalg` against LAPACK, and its derivatives against finite differences."""
+"""`hexjax.mechanism.linalg` against LAPACK, and its derivatives against finite differences."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hexjax.linalg import inverse_condition, singular_values, solve, spd_solve
+from hexjax.mechanism.linalg import inverse_condition, singular_values, solve, spd_solve
 
 VALUE_TOL = 1e-13  # relative to σ_max
 FD_STEP = 1e-6

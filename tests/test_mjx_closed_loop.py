@@ -4,11 +4,11 @@ import jax
 import numpy as np
 import pytest
 
-from hexjax import closed_loop as CL
-from hexjax import control as C
-from hexjax import mjx_plant
-from hexjax.jobs import convert
+from hexjax.config import convert
+from hexjax.control import closed_loop as CL
+from hexjax.control import controllers as C
 from hexjax.jobs import simulate_report as report
+from hexjax.mjx import plant as mjx_plant
 
 from .helpers import thesis_path
 

@@ -3,12 +3,12 @@
 import subprocess
 import sys
 
-from hexjax.mjx_import import without_warp_notices
+from hexjax.mjx.mujoco_mjx import without_warp_notices
 
 
 def test_importing_the_mjx_plant_prints_nothing():
     done = subprocess.run(
-        [sys.executable, "-c", "import hexjax.mjx_plant"], capture_output=True, text=True
+        [sys.executable, "-c", "import hexjax.mjx.plant"], capture_output=True, text=True
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout == "", "no 'Failed to import warp' notices"

@@ -18,9 +18,9 @@ from pymoo.indicators.igd import IGD
 from pymoo.problems import get_problem
 from pymoo.util.ref_dirs import get_reference_directions
 
-from hexjax import archive, mopso
-from hexjax import benchmark_problems as problems
-from hexjax.archive import constrained_dominates, crowding_distance, nondominated_mask
+from hexjax.moo import archive, mopso
+from hexjax.moo import standard_problems as problems
+from hexjax.moo.archive import constrained_dominates, crowding_distance, nondominated_mask
 
 N_PARTICLES = 100
 N_REPOSITORY = 100

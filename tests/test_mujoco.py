@@ -1,7 +1,7 @@
 """The MJCF model against the analytic dynamics and kinematics; MJX against MuJoCo CPU.
 
 MuJoCo C runs the Newton solver here; the MJX plant and its CPU twin run CG (the plant's
-default, see `hexjax.mjx_plant`). Every test carries a timeout: a solver must never hang CI.
+default, see `hexjax.mjx.plant`). Every test carries a timeout: a solver must never hang CI.
 """
 
 import jax
@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 from mujoco import mjx
 
-from hexjax import dynamics as D
-from hexjax import integrate, mjcf
-from hexjax import mjx_plant as P
-from hexjax.kinematics import forward_kinematics, ik_margin, inverse_kinematics
+from hexjax.mechanism import dynamics as D
+from hexjax.mechanism import integrate
+from hexjax.mechanism.kinematics import forward_kinematics, ik_margin, inverse_kinematics
+from hexjax.mjx import mjcf
+from hexjax.mjx import plant as P
 
 from .helpers import random_feasible_poses
 

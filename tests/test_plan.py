@@ -12,15 +12,16 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
-from hexjax import cli, mopso
+from hexjax import cli
 from hexjax.config import load_config, with_overlay
 from hexjax.errors import InputError
+from hexjax.files.runs import run_directory
 from hexjax.jobs import plan, plan_polish
 from hexjax.jobs.plan_outputs import AXES, DECISION_NAMES, TRAJECTORY_COLUMNS
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished, pick_index, recheck
 from hexjax.jobs.plan_problem import evaluate_rows, planning_problem, polish_batch
-from hexjax.runs import run_directory
-from hexjax.trajectory import OBJECTIVE_NAMES
+from hexjax.moo import mopso
+from hexjax.planning.trajectory import OBJECTIVE_NAMES
 from tests.helpers import planner_config, printed
 from tests.subprocesses import finish, manifest, signal_once_started, start
 

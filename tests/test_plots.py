@@ -3,7 +3,7 @@
 import numpy as np
 from matplotlib.path import Path
 
-from hexjax import plots
+from hexjax.viz import plots
 
 
 def test_dominated_staircase_is_the_union_of_the_quadrants():

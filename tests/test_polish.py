@@ -1,4 +1,4 @@
-"""Gradient polish (`hexjax.polish`): a member descends its Chebyshev scalarisation and stays
+"""Gradient polish (`hexjax.moo.polish`): a member descends its Chebyshev scalarisation and stays
 feasible, one aimed along a gap's ray lands where the ray meets the front, and members
 climbing their hypervolume together spread along the front, on a problem whose front is
 known."""
@@ -11,8 +11,8 @@ import jax.numpy as jnp
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
 
-from hexjax import polish
-from hexjax.indicators import hypervolume
+from hexjax.moo import polish
+from hexjax.moo.indicators import hypervolume
 
 SETTINGS = polish.Settings(learning_rate=0.02, penalty=100.0, temperature=0.01)
 LOWER, UPPER = jnp.zeros(2), jnp.ones(2)

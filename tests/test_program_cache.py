@@ -1,4 +1,4 @@
-"""Compiled programs on disk (`hexjax.program_cache`): loaded in place of tracing, keyed by
+"""Compiled programs on disk (`hexjax.runtime.program_cache`): loaded in place of tracing, keyed by
 what they depend on and what they were built for, rebuilt when unreadable."""
 
 import contextlib
@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from hexjax import program_cache
+from hexjax.runtime import program_cache
 
 
 class Pair(NamedTuple):

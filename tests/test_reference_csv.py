@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from hexjax.control.reference import interpolate_poses
 from hexjax.errors import InputError
-from hexjax.reference import interpolate_poses, read_pose_csv
+from hexjax.files.pose_csv import read_pose_csv
 
 HEADER = "t,x,y,z,roll,pitch,yaw,q1"
 ROWS = ["0,0,0,0,0,0,0,9", "0.5,0.01,0,0,0,0,0.02,9", "1.0,0.02,0,0,0,0,0.04,9"]

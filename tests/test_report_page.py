@@ -10,8 +10,8 @@ import pytest
 from PIL import Image
 
 from hexjax.errors import InputError
+from hexjax.files.runs import write_json
 from hexjax.jobs import report_page
-from hexjax.runs import write_json
 from tests.animation_runs import PLAN_SUMMARY, SIMULATE_SUMMARY, write_plan_run, write_simulate_run
 
 BROWSERS = ("chromium", "chromium-browser", "google-chrome")

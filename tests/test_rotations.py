@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from hexjax.rotations import (
+from hexjax.mechanism.rotations import (
     angular_velocity,
     cross,
     dot,

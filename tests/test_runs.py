@@ -13,9 +13,9 @@ import time
 import numpy as np
 import pytest
 
-from hexjax import saved
 from hexjax.errors import InputError
-from hexjax.runs import LOCK, Terminated, read_manifest, resume_command, run_directory
+from hexjax.files import saved
+from hexjax.files.runs import LOCK, Terminated, read_manifest, resume_command, run_directory
 
 ARGV = ["hexjax", "plan", "--config", "c.yaml", "--out", "OUT"]
 
@@ -121,7 +121,7 @@ def test_a_failure_is_recorded_with_its_error(tmp_path):
 
 _SLEEPER = """
 import sys, time
-from hexjax.runs import run_directory
+from hexjax.files.runs import run_directory
 with run_directory("plan", sys.argv[1], None, argv=["hexjax", "plan"]):
     print("ready", flush=True)
     time.sleep(60)
@@ -201,7 +201,7 @@ def test_the_manifest_names_hexjaxs_own_release_and_tree(tmp_path):
     import shutil
 
     import hexjax
-    from hexjax.runs import environment
+    from hexjax.files.runs import environment
     from tests.helpers import ROOT
 
     recorded = environment()
@@ -214,7 +214,7 @@ def test_the_manifest_names_hexjaxs_own_release_and_tree(tmp_path):
     git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-C", str(other)]
     subprocess.run([*git, "init", "-q"], check=True)
     subprocess.run([*git, "commit", "-q", "--allow-empty", "-m", "other"], check=True)
-    script = "import hexjax, hexjax.runs as r; print(hexjax.__file__, r._git_commit())"
+    script = "import hexjax, hexjax.files.runs as r; print(hexjax.__file__, r._git_commit())"
     printed = subprocess.run(
         [sys.executable, "-c", script],
         cwd=other / "site",

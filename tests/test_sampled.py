@@ -1,5 +1,5 @@
-"""`hexjax.sampled` (sample axis last) against the per-pose autodiff functions, vmapped, and
-the pose margins of any sample axes against a NumPy/SciPy recomputation.
+"""`hexjax.mechanism.path_dynamics` (sample axis last) against the per-pose autodiff functions,
+vmapped, and the pose margins of any sample axes against a NumPy/SciPy recomputation.
 
 States are random, on both assembly branches, with a plate whose COM is off its origin and
 whose inertia is not diagonal, so that every term of the torque is exercised. The margins
@@ -14,9 +14,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from hexjax import dynamics, kinematics, sampled, workspace
-from hexjax.geometry import base_joints, crank_axes, crank_directions, platform_joints_local
-from hexjax.jobs import convert
+from hexjax.config import convert
+from hexjax.mechanism import dynamics, kinematics, path_dynamics, workspace
+from hexjax.mechanism.geometry import (
+    base_joints,
+    crank_axes,
+    crank_directions,
+    platform_joints_local,
+)
 
 N_STATES = 256
 # |x|, |y| ≤ 150 mm, |z| ≤ 60 mm, |angles| ≤ 14°: the workspace's edge and past it.
@@ -58,8 +63,10 @@ def test_crank_motion_matches_joint_motion_and_inverse_dynamics(model, branch):
         pose, pose_dot, pose_ddot
     )
     tau = jax.vmap(lambda *x: dynamics.inverse_dynamics(model, *x))(pose, pose_dot, pose_ddot)
-    batch = jax.jit(sampled.crank_motion)(model, pose.T, pose_dot.T, pose_ddot.T)
-    for name, expected in zip(sampled.CrankMotion._fields, (q, q_dot, q_ddot, tau), strict=True):
+    batch = jax.jit(path_dynamics.crank_motion)(model, pose.T, pose_dot.T, pose_ddot.T)
+    for name, expected in zip(
+        path_dynamics.CrankMotion._fields, (q, q_dot, q_ddot, tau), strict=True
+    ):
         expected, got = np.asarray(expected)[inside], np.asarray(getattr(batch, name)).T[inside]
         assert np.all(np.isfinite(got)), name
         scale = np.max(np.abs(expected))

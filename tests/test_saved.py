@@ -1,4 +1,4 @@
-"""Saved progress (`hexjax.saved`, `hexjax.jobs.sweep.run_chunks`): a checkpoint or chunk is
+"""Saved progress (`hexjax.files.saved`, `hexjax.jobs.sweep.run_chunks`): a checkpoint or chunk is
 used only if it is exactly what this run saved. By property: truncated at any byte, a byte
 flipped anywhere, an array dropped, the loader gives back the identical arrays or raises
 `SavedFileError`, never another error; a foreign or damaged chunk is computed again and said
@@ -14,10 +14,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_array_equal
 
-from hexjax import saved
 from hexjax.errors import InputError
+from hexjax.files import saved
+from hexjax.files.runs import read_manifest, run_directory
 from hexjax.jobs import sweep
-from hexjax.runs import read_manifest, run_directory
 
 ARRAYS = {
     ".swarm.x": np.arange(12.0).reshape(3, 4),

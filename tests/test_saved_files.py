@@ -17,10 +17,10 @@ from hypothesis import strategies as st
 
 from hexjax.config import load_case, load_config, parse_config
 from hexjax.errors import QUOTE_LIMIT, ConfigError, InputError, quoted
+from hexjax.files.pose_csv import read_pose_csv
+from hexjax.files.yaml_loader import MAX_BYTES, MAX_NODES, read_yaml
 from hexjax.jobs import animate, sweep_plan
 from hexjax.jobs import simulate as simulate_job
-from hexjax.reference import read_pose_csv
-from hexjax.yaml_files import MAX_BYTES, MAX_NODES, read_yaml
 from tests.helpers import DEFAULT_CONFIG
 
 THESIS_TEXT = DEFAULT_CONFIG.read_text()

@@ -1,4 +1,4 @@
-"""`hexjax.sharding`: padding, blocks over devices, and one computation over two processes."""
+"""`hexjax.runtime.sharding`: padding, blocks over devices, one computation over two processes."""
 
 import os
 import signal
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
 
-from hexjax import sharding
+from hexjax.runtime import sharding
 from tests.helpers import ROOT
 from tests.subprocesses import finish, start
 
@@ -22,7 +22,7 @@ from tests.subprocesses import finish, start
 TWO_PROCESSES = """
 import sys
 import jax, numpy as np
-from hexjax import sharding
+from hexjax.runtime import sharding
 jax.config.update("jax_num_cpu_devices", 1)
 sharding.join(sys.argv[1], 2, int(sys.argv[2]))
 grid = sharding.mesh()

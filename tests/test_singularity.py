@@ -4,10 +4,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import kinematics as K
-from hexjax.jobs import convert
-from hexjax.rotations import euler_zyx_to_matrix, matrix_to_euler_zyx, skew
-from hexjax.singularity import plucker_matrix, type1_measure, type2_measure
+from hexjax.config import convert
+from hexjax.mechanism import kinematics as K
+from hexjax.mechanism.rotations import euler_zyx_to_matrix, matrix_to_euler_zyx, skew
+from hexjax.mechanism.singularity import plucker_matrix, type1_measure, type2_measure
 
 from .helpers import default_config, default_geometry, random_feasible_poses
 

@@ -13,10 +13,11 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
-from hexjax import cli, closed_loop
+from hexjax import cli
+from hexjax.control import closed_loop
 from hexjax.errors import InputError
 from hexjax.jobs import sweep
-from hexjax.motion import Motion
+from hexjax.mechanism.motion import Motion
 from tests.helpers import ROOT, interrupted_sweep, printed
 
 SHORT_CASE = ROOT / "tests" / "golden" / "case-short.yaml"

@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
-from hexjax import cli, mopso
+from hexjax import cli
+from hexjax.moo import mopso
 from tests.helpers import DEFAULT_CONFIG, ROOT, interrupted_sweep, planner_config, printed
 from tests.subprocesses import default_emitter_flags, on_default_emitters
 

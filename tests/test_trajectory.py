@@ -14,9 +14,10 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_less
 from scipy.interpolate import BSpline as ScipyBSpline
 
-from hexjax import dynamics, kinematics, trajectory
-from hexjax.jobs import convert
+from hexjax.config import convert
 from hexjax.jobs.plan_problem import planning_problem
+from hexjax.mechanism import dynamics, kinematics
+from hexjax.planning import trajectory
 from tests.helpers import default_config, float64_values
 
 N_SAMPLES = 64

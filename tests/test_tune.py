@@ -12,9 +12,8 @@ import optax
 import pytest
 import yaml
 
-from hexjax import tune
-from hexjax.config import TunedName, with_overlay
-from hexjax.jobs import convert
+from hexjax.config import TunedName, convert, with_overlay
+from hexjax.control import tuning as tune
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import tune as job
 

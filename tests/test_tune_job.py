@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import yaml
 
-from hexjax import cli, tune
-from hexjax.config import with_overlay
+from hexjax import cli
+from hexjax.config import convert, with_overlay
+from hexjax.control import tuning
 from hexjax.errors import ConfigError, InputError
-from hexjax.jobs import convert
 from hexjax.jobs import tune as job
 from tests.helpers import DEFAULT_CONFIG, printed
 
@@ -33,9 +33,9 @@ def small(small_config):
 @pytest.mark.expensive  # minutes of compilation on 2 cores
 @pytest.mark.timeout(300)
 def test_a_few_steps_lower_the_loss(small_config, small):
-    opt = tune.optimizer(0.1, 4, 1.0)
-    step = tune.make_step(small.loss_of, opt, "forward")
-    state = tune.start(step, small.theta, opt, len(small.titles))
+    opt = tuning.optimizer(0.1, 4, 1.0)
+    step = tuning.make_step(small.loss_of, opt, "forward")
+    state = tuning.start(step, small.theta, opt, len(small.titles))
     initial = small.evaluate(small.theta)
     np.testing.assert_allclose(state.initial, initial, rtol=1e-12, err_msg="measured reference")
     first = None
@@ -159,11 +159,11 @@ def toy(config, monkeypatch):
     """`hexjax.jobs.tune.problem` gives a quadratic stand-in for the closed loop (it compiles
     at once); the toy `Tuning`."""
     base = convert.controller_params(config.control)
-    theta = tune.from_params(base, False)
+    theta = tuning.from_params(base, False)
 
     def loss_of(th, initial):
         value = jnp.sum((th - theta - 1.0) ** 2)
-        return value, (value[None], tune.unit_metrics(1, th.dtype))
+        return value, (value[None], tuning.unit_metrics(1, th.dtype))
 
     toy = job.Tuning(["toy"], None, base, theta, loss_of, None)
     monkeypatch.setattr(job, "problem", lambda config: toy)
@@ -195,6 +195,6 @@ def test_a_checkpoint_of_another_tuning_is_refused_before_any_step(
     job.run(cfg, tmp_path, steps=1)
     options = {"steps": change.get("steps", 1), "seed": change.get("seed", 0)}
     other = with_overlay(cfg, {"tune": {k: v for k, v in change.items() if k not in options}})
-    monkeypatch.setattr(tune, "make_step", lambda *a: pytest.fail("a step was made"))
+    monkeypatch.setattr(tuning, "make_step", lambda *a: pytest.fail("a step was made"))
     with pytest.raises(InputError, match=f"checkpoint.npz was saved by another run: .*{named}"):
         job.run(other, tmp_path, resume=True, **options)

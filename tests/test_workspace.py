@@ -6,8 +6,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hexjax import cli, workspace
-from hexjax.jobs import convert
+from hexjax import cli
+from hexjax.config import convert
+from hexjax.mechanism import workspace
 from tests.helpers import printed
 
 from .helpers import default_config

@@ -21,9 +21,9 @@ import jax
 
 from hexjax.cli import animate, bench, export, plan, simulate, sweep, tune, workspace
 from hexjax.cli.common import EXIT_BAD_INPUT, EXIT_SIGINT, console
-from hexjax.compilation_cache import cache_compilations
 from hexjax.errors import InputError
-from hexjax.runs import Terminated, read_manifest, resume_command
+from hexjax.files.runs import Terminated, read_manifest, resume_command
+from hexjax.runtime.compilation_cache import cache_compilations
 
 VERB_GROUPS = (workspace, export, plan, simulate, tune, bench, animate, sweep)  # help's order
 RESUMABLE = ("plan", "tune", "sweep-gains", "sweep-plan")  # and `simulate --all`
@@ -53,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         cache_compilations()
     args.command, args.out_dir = ["hexjax", *argv], None
     if args.verb == "animate" or getattr(args, "animate", False):
-        from hexjax.render_mujoco import choose_gl_backend
+        from hexjax.viz.render_mujoco import choose_gl_backend
 
         choose_gl_backend()  # before anything imports mujoco, which fixes its OpenGL then
     try:

@@ -33,7 +33,7 @@ def add_parsers(sub) -> None:
 
 
 def run(args) -> int:
-    from hexjax import platforms
+    from hexjax.runtime import platforms
 
     platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
     animate_run(args.run_dir, args.out, args.fps, args.speed, args.renderer)

@@ -7,11 +7,11 @@ from pathlib import Path
 import jax
 from rich.table import Table
 
-from hexjax.bench import format_si
 from hexjax.cli.common import console, run_directory
 from hexjax.cli.options import add_parser, count, run_options
 from hexjax.config import load_config
-from hexjax.runs import default_run_dir, write_json
+from hexjax.files.runs import default_run_dir, write_json
+from hexjax.runtime.measure import format_si
 
 
 def add_parsers(sub) -> None:
@@ -160,7 +160,7 @@ def _planner(args) -> dict:
 
 
 def run(args) -> int:
-    from hexjax import xla_cpu
+    from hexjax.runtime import xla_cpu
 
     # Before the first computation (importing MJX makes one): the CPU runtime as the
     # measured command sets it.

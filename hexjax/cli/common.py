@@ -8,8 +8,8 @@ from pathlib import Path
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from hexjax import runs
 from hexjax.errors import InputError
+from hexjax.files import runs
 
 EXIT_BAD_INPUT, EXIT_UNMET, EXIT_SIGINT = 2, 3, 130
 # Printed text is printed as it is: no rich markup (an error's "[x, y, z mm, …]" would vanish
@@ -20,7 +20,7 @@ console = Console(markup=False, emoji=False, width=_WIDTH)
 
 
 def run_directory(args, out, config, *, seed: int | None, resume: bool = False):
-    """`hexjax.runs.run_directory` for this command; its folder kept for the resume hint."""
+    """`hexjax.files.runs.run_directory` for this command; its folder kept for the resume hint."""
     if out is not None and not str(out).strip():  # Path("") is ".": the working directory
         raise InputError(f"run folder {str(out)!r}: an empty path; name a folder for the run")
     args.out_dir = Path(out) if out is not None else runs.default_run_dir(args.verb)

@@ -1,9 +1,9 @@
-"""`hexjax export-mjcf`: the MuJoCo model (MJCF) of a config (`hexjax.mjcf`)."""
+"""`hexjax export-mjcf`: the MuJoCo model (MJCF) of a config (`hexjax.mjx.mjcf`)."""
 
 from hexjax.cli.common import console, run_directory
 from hexjax.cli.options import add_verb
 from hexjax.config import load_config
-from hexjax.runs import write_json
+from hexjax.files.runs import write_json
 
 
 def add_parsers(sub) -> None:
@@ -11,8 +11,8 @@ def add_parsers(sub) -> None:
 
 
 def run(args) -> int:
-    from hexjax import mjcf
-    from hexjax.jobs import convert
+    from hexjax.config import convert
+    from hexjax.mjx import mjcf
 
     config = load_config(args.config)
     with run_directory(args, args.out, config, seed=args.seed) as out:

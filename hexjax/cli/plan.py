@@ -7,7 +7,7 @@ from hexjax.cli.common import EXIT_UNMET, console, progress_bar, run_directory
 from hexjax.cli.options import add_verb, planner_options, pose_mm_deg, resume_option
 from hexjax.config import load_config
 from hexjax.errors import InputError
-from hexjax.runs import read_manifest
+from hexjax.files.runs import read_manifest
 
 
 def add_parsers(sub) -> None:
@@ -28,10 +28,10 @@ def add_parsers(sub) -> None:
 
 
 def run(args) -> int:
-    from hexjax import platforms, xla_cpu
     from hexjax.jobs import plan, plan_problem
+    from hexjax.runtime import platforms, xla_cpu
 
-    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.runtime.xla_cpu
     xla_cpu.older_fusion_emitters()
     platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
 

@@ -50,11 +50,11 @@ def _summary_table(title: str, summary: dict) -> Table:
 
 
 def run(args) -> int:
-    from hexjax import platforms, xla_cpu
+    from hexjax.files.pose_csv import read_pose_csv
     from hexjax.jobs import simulate
-    from hexjax.reference import read_pose_csv
+    from hexjax.runtime import platforms, xla_cpu
 
-    xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
+    xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.runtime.xla_cpu
     platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
 
     if args.resume is not None and not args.all:

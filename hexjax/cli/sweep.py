@@ -1,5 +1,5 @@
 """`hexjax sweep gains` and `hexjax sweep plan`: batched sweeps, sharded over the devices (and
-processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.gains`, `hexjax.jobs.sweep_plan`)."""
+processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.sweep_gains`, `hexjax.jobs.sweep_plan`)."""
 
 import math
 from pathlib import Path
@@ -16,8 +16,8 @@ from hexjax.cli.options import (
 )
 from hexjax.config import load_config
 from hexjax.errors import InputError
-from hexjax.limits import check_count
-from hexjax.runs import read_manifest, write_json
+from hexjax.files.runs import read_manifest, write_json
+from hexjax.runtime.limits import check_count
 
 
 def add_parsers(sub) -> None:
@@ -86,8 +86,8 @@ def _sweep_verb(sweeps, name, run, help):
 
 
 def _join_processes(args) -> None:
-    """`hexjax.sharding.join` if the command names a coordinator; before any computation."""
-    from hexjax import sharding
+    """`hexjax.runtime.sharding.join` if the command names a coordinator; before any computation."""
+    from hexjax.runtime import sharding
 
     options = ("processes", "process_id", "coordinator_timeout")
     given = [name for name in options if getattr(args, name) is not None]
@@ -140,24 +140,24 @@ def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
 
 
 def run_gains(args) -> int:
-    from hexjax import platforms, xla_cpu
-    from hexjax.jobs import gains, sweep
     from hexjax.jobs import simulate as simulate_job
+    from hexjax.jobs import sweep, sweep_gains
+    from hexjax.runtime import platforms, xla_cpu
 
     _join_processes(args)
-    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.runtime.xla_cpu
     platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
     config = None
     if args.resume is None:
         if not args.param:
             raise InputError("sweep gains: give at least one --param NAME=LO:HI:N[:log]")
         config, _ = simulate_job.configure(args.config, case=args.case)
-        axes = gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
+        axes = sweep_gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
         cells = math.prod(len(a.axis.values) for a in axes)
         simulate_job.check_steps(config, runs=min(args.chunk, cells))  # before a run folder
-        gains.read_tuned(args.tuned)  # a bad --tuned file fails here, before the run
+        sweep_gains.read_tuned(args.tuned)  # a bad --tuned file fails here, before the run
     definition = {"params": args.param, "tuned": args.tuned, "seed": args.seed, "chunk": args.chunk}
-    out, summary = _sweep_run(args, config, definition, gains)
+    out, summary = _sweep_run(args, config, definition, sweep_gains)
     best = summary["best"]
     shown = ", ".join(f"{k} {v:.4g}" for k, v in best.items() if k != "diverged")
     console.print(f"{summary['cells']} cells, {summary['diverged']} diverged; best: {shown}")
@@ -166,11 +166,11 @@ def run_gains(args) -> int:
 
 
 def run_plan(args) -> int:
-    from hexjax import platforms, xla_cpu
     from hexjax.jobs import plan_problem, sweep, sweep_plan
+    from hexjax.runtime import platforms, xla_cpu
 
     _join_processes(args)
-    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.xla_cpu
+    xla_cpu.one_device_per_core()  # before the first computation: see hexjax.runtime.xla_cpu
     xla_cpu.older_fusion_emitters()
     platforms.start()
     config = definition = None

@@ -7,7 +7,7 @@ from hexjax.cli.common import console, progress_bar, run_directory
 from hexjax.cli.options import add_verb, check_seeds, count, resume_option
 from hexjax.config import load_config, with_overlay
 from hexjax.errors import InputError
-from hexjax.runs import read_manifest
+from hexjax.files.runs import read_manifest
 
 
 def add_parsers(sub) -> None:
@@ -17,10 +17,10 @@ def add_parsers(sub) -> None:
 
 
 def run(args) -> int:
-    from hexjax import platforms, xla_cpu
     from hexjax.jobs import tune
+    from hexjax.runtime import platforms, xla_cpu
 
-    xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.xla_cpu
+    xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.runtime.xla_cpu
     platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
 
     resume = args.resume is not None

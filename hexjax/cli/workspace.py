@@ -5,7 +5,7 @@ from rich.table import Table
 from hexjax.cli.common import console, progress_bar, run_directory, track
 from hexjax.cli.options import add_verb, count
 from hexjax.config import load_config
-from hexjax.limits import check_count
+from hexjax.runtime.limits import check_count
 
 MAX_SAMPLES = 10**9  # Monte-Carlo poses a box: 10⁴ chunks
 
@@ -20,7 +20,7 @@ def add_parsers(sub) -> None:
 
 def run(args) -> int:
     from hexjax.jobs import workspace as job
-    from hexjax.workspace import AXES, LIMIT_NAMES, SAMPLE_CHUNK, sampled_count
+    from hexjax.mechanism.workspace import AXES, LIMIT_NAMES, SAMPLE_CHUNK, sampled_count
 
     config = load_config(args.config)
     check_count(args.samples, MAX_SAMPLES, "--samples", "fewer poses, or several runs (--seed)")

@@ -2,7 +2,7 @@
 
 The run's `config.yaml` gives the hexapod (and its MJCF model), its `trajectory.csv` the plate's
 pose over time (and, for a simulation, the desired pose). The frames are the poses at the
-instants of `hexjax.animation.frame_times`, interpolated linearly between the CSV's samples
+instants of `hexjax.viz.animation.frame_times`, interpolated linearly between the CSV's samples
 (1 ms apart), drawn by MuJoCo where it has an OpenGL backend and by matplotlib otherwise, and
 written as a GIF or an MP4. An animation written into the run directory joins its
 `report.html`.
@@ -14,14 +14,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from hexjax import animation, mjcf
-from hexjax.config import load_config
-from hexjax.csv_files import read_table
+from hexjax.config import convert, load_config
 from hexjax.errors import InputError
-from hexjax.jobs import convert, report_page
-from hexjax.reference import pose_table
-from hexjax.render_mpl import MatplotlibRenderer
-from hexjax.render_mujoco import MujocoRenderer, choose_gl_backend
+from hexjax.files.csv_reader import read_table
+from hexjax.files.pose_csv import pose_table
+from hexjax.jobs import report_page
+from hexjax.mjx import mjcf
+from hexjax.viz import animation
+from hexjax.viz.render_mpl import MatplotlibRenderer
+from hexjax.viz.render_mujoco import MujocoRenderer, choose_gl_backend
 
 ANIMATION = "animation.gif"
 RENDERERS = ("auto", "mujoco", "matplotlib")
@@ -118,7 +119,7 @@ def run(
     Args:
       run_dir: a plan or simulate run directory (`config.yaml`, `trajectory.csv`).
       out: the ".gif" or ".mp4" to write; default `run_dir/animation.gif`.
-      fps: frames per second; default see `hexjax.animation.frame_times`.
+      fps: frames per second; default see `hexjax.viz.animation.frame_times`.
       speed: seconds of motion per second of playback (1: true speed).
       renderer: "auto" (MuJoCo where it renders offscreen, else matplotlib), "mujoco" or
         "matplotlib".

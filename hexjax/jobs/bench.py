@@ -1,10 +1,10 @@
 """The jobs behind `hexjax bench`: each measures one of hexjax's programs on this device.
 
 Every benchmark returns its summary (what `summary.json` holds): the sizes, and under
-``programs`` one entry per compiled program (`hexjax.bench.Measurement.summary`): compile
+``programs`` one entry per compiled program (`hexjax.runtime.measure.Measurement.summary`): compile
 seconds apart from run seconds (median and best of the timed runs), what one run does
 (``count`` of a ``unit``: poses, samples, closed-loop steps) and its rate, XLA's cost of one
-unit and the achieved FLOP/s and bytes/s. XLA counts a loop body once (`hexjax.bench`), so
+unit and the achieved FLOP/s and bytes/s. XLA counts a loop body once (`hexjax.runtime.measure`), so
 the cost of a unit is taken from a program without the loop:
 
 - ``kinematics``: IK, IK margins and the 6×6 Jacobian of a batch of poses, and the Newton FK
@@ -19,7 +19,7 @@ the cost of a unit is taken from a program without the loop:
 - ``sweep``: planning problems on a grid of targets as one batched MOPSO program (the whole
   run, vmapped over problems) against the same program on one of them, and one swarm
   evaluation of every problem at once (the cost of a candidate).
-- ``peaks``: the device's measured ceilings (`hexjax.bench.peaks`).
+- ``peaks``: the device's measured ceilings (`hexjax.runtime.measure.peaks`).
 - ``precision``: the planner's objectives and violations of random candidates and the tracking
   errors of two of the thesis's closed-loop cases, in this process's float type, compared
   with those of another run (float32 against float64: two processes).
@@ -33,15 +33,20 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import bench, closed_loop, kinematics, mjx_plant, mopso, trajectory
-from hexjax.config import Config, case_on, with_overlay
+from hexjax.config import Config, case_on, convert, with_overlay
+from hexjax.control import closed_loop
 from hexjax.errors import InputError, UnreachablePoseError
-from hexjax.jobs import convert, plan_problem
+from hexjax.files.runs import environment
+from hexjax.jobs import plan_problem
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import tune as tune_job
 from hexjax.jobs.plan_outputs import AXES
-from hexjax.runs import environment
-from hexjax.trajectory import OBJECTIVE_NAMES
+from hexjax.mechanism import kinematics
+from hexjax.mjx import plant as mjx_plant
+from hexjax.moo import mopso
+from hexjax.planning import trajectory
+from hexjax.planning.trajectory import OBJECTIVE_NAMES
+from hexjax.runtime import measure
 
 __all__ = ["kinematics_bench", "peaks", "plan", "precision", "simulate", "sweep", "tune"]
 
@@ -91,11 +96,11 @@ def kinematics_bench(
     def forward(q):
         return jax.vmap(lambda q: kinematics.forward_kinematics(geom, q)[0])(q)
 
-    ik, (q, _, _) = bench.measure(inverse, x, repeats=repeats, profile_dir=profile_dir)
+    ik, (q, _, _) = measure.measure(inverse, x, repeats=repeats, profile_dir=profile_dir)
     summary = _header("kinematics", _dtype(), poses=poses)
     summary["programs"] = {"IK, margins, Jacobian": ik.summary(poses, "pose")}
     if fk:
-        newton, pose = bench.measure(forward, q, repeats=repeats)
+        newton, pose = measure.measure(forward, q, repeats=repeats)
         summary["programs"]["FK (Newton)"] = newton.summary(poses, "pose")
         summary["fk_max_error"] = float(jnp.max(jnp.abs(pose - x)))
     return summary
@@ -147,11 +152,11 @@ def plan(
         key, (batch, problem.lower.size), minval=problem.lower, maxval=problem.upper
     )
     batched = jax.vmap(problem.evaluate, in_axes=(None, 0))  # the problem's data traced
-    evaluation, _ = bench.measure(batched, problem.data, candidates, repeats=max(repeats, 3))
+    evaluation, _ = measure.measure(batched, problem.data, candidates, repeats=max(repeats, 3))
     per_sample = evaluation.cost.per(batch * samples)
 
     run = _mopso_run(spec, particles, iterations)
-    whole, (evaluations, front, feasible) = bench.measure(
+    whole, (evaluations, front, feasible) = measure.measure(
         lambda key: run(problem, key), key, repeats=repeats, profile_dir=profile_dir
     )
     evaluations = int(evaluations)
@@ -211,9 +216,9 @@ def simulate(
         raise InputError(f"control.controller = {config.control.controller!r}: bench runs asmc")
     fn, params, desired = _rollouts(config, batch, plant_kind)
     steps = desired.t.shape[0]
-    one_step, _ = bench.measure(fn, params, jax.tree.map(lambda a: a[:1], desired), repeats=1)
+    one_step, _ = measure.measure(fn, params, jax.tree.map(lambda a: a[:1], desired), repeats=1)
     per_step = one_step.cost.per(batch)
-    rollouts, (rmse, diverged) = bench.measure(
+    rollouts, (rmse, diverged) = measure.measure(
         fn, params, desired, repeats=repeats, profile_dir=profile_dir
     )
     sizes = dict(batch=batch, steps=steps, time_step_s=config.simulation.time_step)
@@ -240,8 +245,8 @@ def tune(
     initial = tuning.evaluate(tuning.theta)
     loss = lambda theta: tuning.loss_of(theta, initial)[0]
     differentiate = jax.jacfwd if gradient == "forward" else jax.grad
-    forward, _ = bench.measure(loss, tuning.theta, repeats=repeats)
-    grad, _ = bench.measure(
+    forward, _ = measure.measure(loss, tuning.theta, repeats=repeats)
+    grad, _ = measure.measure(
         differentiate(loss), tuning.theta, repeats=repeats, profile_dir=profile_dir
     )
     scenarios = len(tuning.titles)
@@ -258,10 +263,10 @@ def tune(
 
 
 def peaks(copy_bytes: int, matmul_n: int, fma_n: int, fma_depth: int) -> dict:
-    """The device's measured ceilings (`hexjax.bench.peaks`)."""
+    """The device's measured ceilings (`hexjax.runtime.measure.peaks`)."""
     sizes = dict(copy_bytes=copy_bytes, matmul_n=matmul_n, fma_n=fma_n, fma_depth=fma_depth)
     return _header("peaks", "float64 and float32", **sizes) | {
-        "peaks": bench.peaks(copy_bytes, matmul_n, fma_n, fma_depth)
+        "peaks": measure.peaks(copy_bytes, matmul_n, fma_n, fma_depth)
     }
 
 
@@ -285,8 +290,8 @@ def precision(
     tracking RMSE per axis of `TRACKING_CASES` on the config, in this process's float type; the
     arrays go to ``out/precision.npz``. With ``reference`` (the folder of such a run in
     another float type, e.g. float64), their relative differences from it
-    (`hexjax.bench.relative_difference`; of a case, over its six axes' RMSE) and whether each
-    is within `TOLERANCE`.
+    (`hexjax.runtime.measure.relative_difference`; of a case, over its six axes' RMSE) and whether
+    each is within `TOLERANCE`.
 
     The two types run in two processes: JAX's float type is fixed per process here
     (``--dtype``), so that every constant of a program takes it.
@@ -334,8 +339,8 @@ def precision(
 
         return jax.vmap(one)(plants, scenarios)
 
-    planner, (f, cv) = bench.measure(objectives, jnp.asarray(decisions), repeats=repeats)
-    loop, (rmse, diverged) = bench.measure(tracking, plants, scenarios, repeats=repeats)
+    planner, (f, cv) = measure.measure(objectives, jnp.asarray(decisions), repeats=repeats)
+    loop, (rmse, diverged) = measure.measure(tracking, plants, scenarios, repeats=repeats)
     arrays = dict(decisions=decisions, f=np.asarray(f), cv=np.asarray(cv), rmse=np.asarray(rmse))
     np.savez(Path(out) / PRECISION_ARRAYS, **arrays)
     steps = desired.t.shape[0]
@@ -376,12 +381,12 @@ def _compare(arrays: dict, reference: Path) -> dict:
         )
     difference = {
         "plan": {
-            name: bench.relative_difference(arrays["f"][:, i], base["f"][:, i])
+            name: measure.relative_difference(arrays["f"][:, i], base["f"][:, i])
             for i, name in enumerate(OBJECTIVE_NAMES)
         }
-        | {"constraint_violation": bench.relative_difference(arrays["cv"], base["cv"])},
+        | {"constraint_violation": measure.relative_difference(arrays["cv"], base["cv"])},
         "tracking_rmse": {
-            name: bench.relative_difference(arrays["rmse"][i], base["rmse"][i])
+            name: measure.relative_difference(arrays["rmse"][i], base["rmse"][i])
             for i, name in enumerate(TRACKING_CASES)
         },
     }
@@ -451,13 +456,15 @@ def sweep(
     )
     # The problems' data traced: every target's problem is one program.
     one = jax.vmap(stacked.evaluate, in_axes=(None, 0))
-    evaluation, _ = bench.measure(jax.vmap(one), stacked.data, candidates, repeats=max(repeats, 3))
+    evaluation, _ = measure.measure(
+        jax.vmap(one), stacked.data, candidates, repeats=max(repeats, 3)
+    )
     per_candidate = evaluation.cost.per(problems * particles)
 
     runs = jax.vmap(_mopso_run(config.planner, particles, iterations))
     alone = jax.tree.map(lambda a: a[:1], (stacked, keys))
-    single, (evaluations_one, _, _) = bench.measure(runs, *alone, repeats=repeats)
-    batch, (evaluations, fronts, feasible) = bench.measure(
+    single, (evaluations_one, _, _) = measure.measure(runs, *alone, repeats=repeats)
+    batch, (evaluations, fronts, feasible) = measure.measure(
         runs, stacked, keys, repeats=repeats, profile_dir=profile_dir
     )
     total = int(jnp.sum(evaluations))

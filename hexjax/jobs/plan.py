@@ -11,7 +11,7 @@ hypervolume for ``polish_hypervolume_steps``, fills its gaps with ``polish_gap_f
 ``summary.json``, ``pareto.csv``, ``trajectory.csv``, the figures and ``report.html``) with:
 
 - ``checkpoint.npz``: the latest MOPSO state, with the fingerprint of the run (`fingerprint`:
-  its config and seed, `hexjax.saved`); `run` with ``resume=True`` continues from it and ends
+  its config and seed, `hexjax.files.saved`); `run` with ``resume=True`` continues from it and ends
   with exactly the front of an uninterrupted run, and refuses one another run saved.
 """
 
@@ -24,9 +24,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import mopso, saved, sharding
-from hexjax.config import Config
-from hexjax.jobs import convert, plan_outputs
+from hexjax.config import Config, convert
+from hexjax.files import saved
+from hexjax.jobs import plan_outputs
 from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished
 from hexjax.jobs.plan_polish import polish_front
 from hexjax.jobs.plan_problem import (
@@ -36,7 +36,9 @@ from hexjax.jobs.plan_problem import (
     planning_problem,
     programs,
 )
-from hexjax.trajectory import OBJECTIVE_NAMES
+from hexjax.moo import mopso
+from hexjax.planning.trajectory import OBJECTIVE_NAMES
+from hexjax.runtime import sharding
 
 CHECKPOINT = saved.CHECKPOINT
 
@@ -170,7 +172,7 @@ def conclude(planning: Planning, search: mopso.Result, spec) -> Conclusion:
 
 def fingerprint(config: Config, seed: int) -> dict:
     """What a plan's checkpoint comes from: the resolved config (its planner's sizes in it)
-    and the seed (`hexjax.saved.fingerprint`)."""
+    and the seed (`hexjax.files.saved.fingerprint`)."""
     return saved.fingerprint("plan", config, seed=seed)
 
 
@@ -198,7 +200,7 @@ def run(
 
     Raises:
       SavedFileError: with ``resume``, a checkpoint that is damaged or another run's
-        (`hexjax.saved.load`), before any computation.
+        (`hexjax.files.saved.load`), before any computation.
     """
     started = time.perf_counter()
     out = Path(out)

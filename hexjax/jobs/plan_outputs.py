@@ -13,12 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from hexjax import mopso, plots, trajectory
+from hexjax.files.runs import write_json
 from hexjax.jobs import report_page
 from hexjax.jobs.plan_pick import Pick, pick_index
 from hexjax.jobs.plan_problem import Planning
-from hexjax.runs import write_json
-from hexjax.trajectory import OBJECTIVE_NAMES
+from hexjax.moo import mopso
+from hexjax.planning import trajectory
+from hexjax.planning.trajectory import OBJECTIVE_NAMES
+from hexjax.viz import plots
 
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 DECISION_NAMES = tuple(

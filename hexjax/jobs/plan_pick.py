@@ -13,11 +13,12 @@ from typing import NamedTuple
 import jax
 import numpy as np
 
-from hexjax import mopso, trajectory
-from hexjax.indicators import least_and_range
 from hexjax.jobs.plan_problem import Planning, programs
-from hexjax.motion import Motion
-from hexjax.trajectory import Margins
+from hexjax.mechanism.motion import Motion
+from hexjax.moo import mopso
+from hexjax.moo.indicators import least_and_range
+from hexjax.planning import trajectory
+from hexjax.planning.trajectory import Margins
 
 
 class Pick(NamedTuple):
@@ -51,7 +52,7 @@ class Pick(NamedTuple):
 def pick_order(objectives: np.ndarray, weights) -> np.ndarray:
     """Rows from the "average best" member on: weighted sums of min-max normalised objectives,
     ascending (ties in row order); an objective constant up to round-off counts for nothing
-    (`hexjax.indicators.least_and_range`).
+    (`hexjax.moo.indicators.least_and_range`).
 
     Args:
       objectives: (k, m) objectives of the repository, k >= 1.

@@ -1,6 +1,6 @@
 """The gradient polish of a planning problem's front (SPEC §8.2), for `hexjax.jobs.plan`.
 
-`polish_front` runs `hexjax.polish` on the hexapod: each feasible member descends its own
+`polish_front` runs `hexjax.moo.polish` on the hexapod: each feasible member descends its own
 Chebyshev scalarisation at low fidelity, then (``polish_hypervolume_steps``) the members
 climb the front's hypervolume together, then (``polish_gap_fill``) the rays the front leaves
 uncovered are polished from their nearest members; every result is evaluated at full
@@ -16,11 +16,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import archive, mopso, polish, trajectory
-from hexjax.dynamics import Model
-from hexjax.indicators import hypervolume, least_and_range
 from hexjax.jobs.plan_problem import Planning, evaluate_rows, polish_batch, programs
-from hexjax.trajectory import Margins, MotionLimits
+from hexjax.mechanism.dynamics import Model
+from hexjax.moo import archive, mopso, polish
+from hexjax.moo.indicators import hypervolume, least_and_range
+from hexjax.planning import trajectory
+from hexjax.planning.trajectory import Margins, MotionLimits
 
 # Least margins the polish keeps at low fidelity: of speed, acceleration and torque, the
 # quadrature's instants saw up to 0.008, 0.047 and 0.025 more than 1000 samples
@@ -77,7 +78,7 @@ def _polish_members(
     descent, x, weights, lowest, spread, settings, count, *, n_nodes, steps, batch_size, n_devices
 ):
     """The first ``count`` rows of ``x (k, d)`` polished along their ``weights (k, m)``,
-    ``batch_size`` at a time on each of ``n_devices``; see `hexjax.polish`."""
+    ``batch_size`` at a time on each of ``n_devices``; see `hexjax.moo.polish`."""
     return polish.polish(
         descent.evaluation(n_nodes),
         *(x, weights, descent.lower, descent.upper, lowest, spread, settings, steps),
@@ -233,7 +234,7 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
     """The front after the gradient polish of its feasible members, and of its gaps.
 
     Each feasible member descends its Chebyshev scalarisation at low fidelity
-    (`hexjax.polish`, ``polish_steps`` steps), the result is evaluated at full fidelity and
+    (`hexjax.moo.polish`, ``polish_steps`` steps), the result is evaluated at full fidelity and
     replaces the member if it is feasible there and dominates or equals it; the members
     then re-enter by dominance (the dominated ones leave). Then the members climb the
     front's hypervolume together for ``polish_hypervolume_steps`` steps (`_climbed`). With

@@ -2,7 +2,7 @@
 
 `planning_problem` builds it from ``config.planner`` (the search's problem at the config's
 fidelity and the full-fidelity one, with the model, limits and end poses they take as data);
-`programs` calls its compiled programs through the `hexjax.program_cache`.
+`programs` calls its compiled programs through the `hexjax.runtime.program_cache`.
 """
 
 import functools
@@ -13,13 +13,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import mopso, program_cache, trajectory
-from hexjax.config import Config, with_overlay
-from hexjax.dynamics import Model
+from hexjax.config import Config, convert, with_overlay
 from hexjax.errors import UnreachablePoseError
-from hexjax.jobs import convert
-from hexjax.kinematics import check_reachable
-from hexjax.trajectory import MotionLimits
+from hexjax.mechanism.dynamics import Model
+from hexjax.mechanism.kinematics import check_reachable
+from hexjax.moo import mopso
+from hexjax.planning import trajectory
+from hexjax.planning.trajectory import MotionLimits
+from hexjax.runtime import program_cache
 
 
 class Planning(NamedTuple):
@@ -64,7 +65,7 @@ def planning_problem(config: Config) -> Planning:
     """The planning problem of ``config.planner`` (cached: one compilation per config).
 
     The swarm is dealt out over every device of JAX's default backend: on a CPU, one per
-    core after `hexjax.xla_cpu.one_device_per_core`, as `hexjax plan` calls it.
+    core after `hexjax.runtime.xla_cpu.one_device_per_core`, as `hexjax plan` calls it.
 
     Raises:
       UnreachablePoseError: a leg cannot reach the start or the target pose (named).
@@ -128,8 +129,8 @@ evaluate_rows = jax.jit(mopso.evaluate)
 
 def programs(planning: Planning) -> Callable:
     """``call(name, fn, *args) -> fn(*args)`` for ``planning``'s programs: through the
-    `hexjax.program_cache` where it serves (`hexjax.program_cache.default`), else directly
-    (``fn`` jitted)."""
+    `hexjax.runtime.program_cache` where it serves (`hexjax.runtime.program_cache.default`), else
+    directly (``fn`` jitted)."""
     cache = program_cache.default()
     if cache is None:
         return lambda name, fn, *args: fn(*args)

@@ -1,6 +1,6 @@
 """`report.html` of a plan or simulate run directory, from the files the run wrote there.
 
-The page (`hexjax.report_html`) holds the run's summary table, its animation (the first
+The page (`hexjax.viz.report_html`) holds the run's summary table, its animation (the first
 `*.gif` or `*.mp4` in the folder; `hexjax animate` writes `animation.gif`) and its figures;
 that of `simulate --all`, a table of its cases and links to their pages.
 Writing it reads `summary.json` and lists the folder: milliseconds, so every plan and
@@ -10,9 +10,9 @@ simulate run writes it, and `hexjax animate` writes it again with the animation.
 import json
 from pathlib import Path
 
-from hexjax import report_html
 from hexjax.errors import InputError
-from hexjax.report_html import Figure, Table
+from hexjax.viz import report_html
+from hexjax.viz.report_html import Figure, Table
 
 REPORT = "report.html"
 FIGURES = {

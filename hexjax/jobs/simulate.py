@@ -1,7 +1,7 @@
 """The simulate job: a config (a case on a base, overrides) in, a closed-loop run out.
 
 `configure` builds the `Config` of one run, `run_config` simulates it (one compiled
-`hexjax.closed_loop.closed_loop`, shared by every run of the same shapes), and `run_cases`
+`hexjax.control.closed_loop.closed_loop`, shared by every run of the same shapes), and `run_cases`
 runs the thesis's cases into one report (`hexjax.jobs.simulate_report`).
 """
 
@@ -16,10 +16,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import closed_loop, control, mjx_plant, plots, reference
-from hexjax.config import Config, ConfigError, load_case, load_config, with_overlay
+from hexjax.config import Config, ConfigError, convert, load_case, load_config, with_overlay
+from hexjax.control import closed_loop, controllers, reference
 from hexjax.errors import InputError
-from hexjax.jobs import convert, report_page
+from hexjax.files import pose_csv
+from hexjax.files.runs import write_json
+from hexjax.files.yaml_loader import read_yaml
+from hexjax.jobs import report_page
 from hexjax.jobs.simulate_report import (
     CASE_TABLES,
     RunResult,
@@ -28,10 +31,10 @@ from hexjax.jobs.simulate_report import (
     write_report,
     write_run,
 )
-from hexjax.limits import check_memory
-from hexjax.motion import Motion
-from hexjax.runs import write_json
-from hexjax.yaml_files import read_yaml
+from hexjax.mechanism.motion import Motion
+from hexjax.mjx import plant as mjx_plant
+from hexjax.runtime.limits import check_memory
+from hexjax.viz import plots
 
 __all__ = [
     "RunResult",
@@ -69,7 +72,7 @@ def rollout(
         plant = closed_loop.analytic_plant(plant_arg, unroll_stages)
     else:
         plant = mjx_plant.closed_loop_plant(plant_arg)
-    controller = control.make_controller(nominal, controller_kind, switching)
+    controller = controllers.make_controller(nominal, controller_kind, switching)
     return closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt)
 
 
@@ -92,7 +95,7 @@ MIN_STEPS = 2  # a run's figures (chattering: a difference of torques) need two 
 def check_steps(config: Config, end: float | None = None, runs: int = 1) -> int:
     """The control steps of a run of `end` s (default `simulation.duration`) at the config's
     time step, checked before anything is allocated: two or more, and ``runs`` runs side by
-    side (a gain grid's chunk) within the machine's memory (`hexjax.limits.check_memory`).
+    side (a gain grid's chunk) within the machine's memory (`hexjax.runtime.limits.check_memory`).
 
     Raises:
       ConfigError: a time step too long for the duration, or too short for the memory.
@@ -145,7 +148,7 @@ def build_reference(config: Config) -> Motion:
                 "output (DIR/trajectory.csv); or point simulation.reference (in the config or "
                 "the case) at a CSV with columns t, x, y, z, roll, pitch, yaw (SI)"
             )
-        sample_times, sample_poses = reference.read_pose_csv(path)
+        sample_times, sample_poses = pose_csv.read_pose_csv(path)
         end = max(sim.duration, float(sample_times[-1] - sample_times[0]))
         times = sample_times[0] + np.arange(check_steps(config, end)) * dt
         poses = reference.interpolate_poses(sample_times, sample_poses, times)

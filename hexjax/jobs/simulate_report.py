@@ -1,6 +1,6 @@
 """Reporting of closed-loop runs: metrics, `trajectory.csv`, figures, the cases' report.
 
-Everything here is numpy on a finished run (`hexjax.closed_loop.Rollout` with its desired
+Everything here is numpy on a finished run (`hexjax.control.closed_loop.Rollout` with its desired
 `Motion`); errors in mm and deg, as the thesis's tables give them.
 """
 
@@ -11,11 +11,12 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from hexjax import closed_loop, plots, reference
-from hexjax.closed_loop import Rollout
+from hexjax.control import closed_loop, reference
+from hexjax.control.closed_loop import Rollout
+from hexjax.files.runs import write_json
 from hexjax.jobs import report_page
-from hexjax.motion import Motion
-from hexjax.runs import write_json
+from hexjax.mechanism.motion import Motion
+from hexjax.viz import plots
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,7 +45,7 @@ AXIS_KEYS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
 
 def summarize(desired: Motion, rollout: Rollout, dt: float) -> dict:
     """Figures of a run over its healthy steps (those before divergence), as
-    `hexjax.closed_loop.figures` computes them.
+    `hexjax.control.closed_loop.figures` computes them.
 
     Returns:
       dict with `rmse` and `max_error` (each `{x_mm, …, yaw_deg}`, plate pose against the

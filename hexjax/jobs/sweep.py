@@ -3,7 +3,7 @@
 A sweep (`hexjax sweep gains`, `hexjax sweep plan`) is a list of items — grid cells, planning
 problems — computed chunk by chunk, each chunk one batched, sharded program. `run_chunks`
 saves every finished chunk as ``chunks/NNNNN.npz`` in the run directory (atomically, with the
-fingerprint of the sweep and of the chunk's place in it: `hexjax.saved`) and hands the rows
+fingerprint of the sweep and of the chunk's place in it: `hexjax.files.saved`) and hands the rows
 finished so far, in input order, to a callback (which rewrites the sweep's CSV, so rows appear
 as chunks finish); a resumed sweep loads the saved chunks instead of computing them, so it
 ends with the rows of an uninterrupted one. A chunk that is damaged or another sweep's is
@@ -21,10 +21,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from hexjax import saved
 from hexjax.errors import InputError, quoted
-from hexjax.limits import check_count
-from hexjax.runs import write_json
+from hexjax.files import saved
+from hexjax.files.runs import write_json
+from hexjax.runtime.limits import check_count
 
 __all__ = [
     "DEFINITION",
@@ -146,7 +146,7 @@ def run_chunks(
       n_items: items in all.
       chunk_size: items per chunk (the last one may hold fewer).
       compute: ``compute(indices (c,)) -> {name: (c, …) array}`` for the items of a chunk.
-      fingerprint: what produces the items (`hexjax.saved.fingerprint`: the sweep's command,
+      fingerprint: what produces the items (`hexjax.files.saved.fingerprint`: the sweep's command,
         config and definition); a saved chunk is used only if it has the same, and the same
         place in the same layout.
       on_rows: called after each chunk with every finished item's arrays, in item order.

@@ -13,7 +13,7 @@ error. The run directory holds:
   (``x_mm … yaw_deg``) or the varied values, ``seed``, the pick's ``time_s``, ``path_length``,
   ``mean_abs_torque_Nm`` (re-checked at 1 kHz), ``feasible``, the least margin of each
   constraint (``margin_reach`` …), ``pareto_size``, ``hypervolume`` (of the feasible front,
-  normalised to its own box, `hexjax.indicators.normalized_hypervolume`) and ``status``;
+  normalised to its own box, `hexjax.moo.indicators.normalized_hypervolume`) and ``status``;
 - ``fronts.npz``: every front, NaN-padded to the repository's capacity + 1 (``F``, ``X``, ``CV``,
   ``size``), with ``inputs`` and ``seeds``;
 - ``fronts.png`` (the fronts overlaid, coloured by problem) and, for a grid of targets,
@@ -27,14 +27,16 @@ from pathlib import Path
 
 import numpy as np
 
-from hexjax import plots, saved, trajectory
 from hexjax.config import Config, with_overlay
-from hexjax.csv_files import read_table
 from hexjax.errors import ConfigError, InputError, UnreachablePoseError, clipped, quoted
-from hexjax.indicators import normalized_hypervolume
+from hexjax.files import saved
+from hexjax.files.csv_reader import read_table
 from hexjax.jobs import plan, plan_problem, sweep
-from hexjax.limits import check_count
-from hexjax.trajectory import OBJECTIVE_NAMES, Margins
+from hexjax.moo.indicators import normalized_hypervolume
+from hexjax.planning import trajectory
+from hexjax.planning.trajectory import OBJECTIVE_NAMES, Margins
+from hexjax.runtime.limits import check_count
+from hexjax.viz import plots
 
 __all__ = ["TARGET_COLUMNS", "definition", "read_targets", "run"]
 
@@ -55,7 +57,7 @@ def read_targets(path: str | Path) -> list[list[float]]:
     """The targets of a CSV, one a row: columns ``x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg``.
 
     Raises:
-      InputError: the file is unreadable or empty (`hexjax.csv_files.read_table`), a column
+      InputError: the file is unreadable or empty (`hexjax.files.csv_reader.read_table`), a column
         is missing or unknown, or a value is not a finite number (row and column named).
     """
     columns, rows = read_table(path, "--targets")

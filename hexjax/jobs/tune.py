@@ -1,9 +1,9 @@
-"""The tune job: gradient tuning of the ASMC on the config's training cases (`hexjax.tune`).
+"""The tune job: gradient tuning of the ASMC on the config's training cases (`control.tuning`).
 
-`training_batch` turns the `tune.training` cases into one vmapped `hexjax.tune.Batch` (each
-case applied to the config, lasting `tune.duration`, on the analytic plant); `run` optimises,
+`training_batch` turns the `tune.training` cases into one vmapped `hexjax.control.tuning.Batch`
+(each case applied to the config, lasting `tune.duration`, on the analytic plant); `run` optimises,
 checkpoints every `tune.checkpoint_every` steps (`checkpoint.npz`: θ, the optimiser state,
-the loss history, with the fingerprint of the run's config and steps, `hexjax.saved`) and
+the loss history, with the fingerprint of the run's config and steps, `hexjax.files.saved`) and
 writes the run directory:
 
 - `tuned.yaml`: a `control:` section with the tuned values, for
@@ -26,13 +26,15 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
-from hexjax import control, plots, saved, tune
-from hexjax.config import Config, ControlSpec, case_on, with_overlay
-from hexjax.config_fields import UNITS
+from hexjax.config import Config, ControlSpec, case_on, convert, with_overlay
+from hexjax.config.fields import UNITS
+from hexjax.control import controllers
+from hexjax.control import tuning as tune
 from hexjax.errors import ConfigError
-from hexjax.jobs import convert
+from hexjax.files import saved
+from hexjax.files.runs import write_json
 from hexjax.jobs import simulate as simulate_job
-from hexjax.runs import write_json
+from hexjax.viz import plots
 
 __all__ = [
     "CHECKPOINT",
@@ -62,7 +64,7 @@ class Tuning(NamedTuple):
 
     titles: list[str]
     batch: tune.Batch
-    base: control.ASMCParams
+    base: controllers.ASMCParams
     theta: jax.Array
     loss_of: Callable
     evaluate: Callable
@@ -136,7 +138,7 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     spec, dt = config.tune, config.simulation.time_step
     batch, titles = training_batch(config, seed)
     base = convert.controller_params(config.control)
-    controller = control.make_controller(convert.model(config), "asmc", "tanh")
+    controller = controllers.make_controller(convert.model(config), "asmc", "tanh")
     weights = tune.Weights(
         jnp.asarray(spec.smooth_max),
         jnp.asarray(spec.chattering_weight),
@@ -153,7 +155,7 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     return Tuning(titles, batch, base, theta, loss_of, evaluate)
 
 
-def tuned_overlay(config: Config, params: control.ASMCParams) -> dict:
+def tuned_overlay(config: Config, params: controllers.ASMCParams) -> dict:
     """A `control:` overlay with the tuned values of `params`, YAML keys with their units."""
     values = {}
     for term, name in tune.TUNED:
@@ -215,7 +217,7 @@ def run(
 
     Raises:
       SavedFileError: with ``resume``, a checkpoint that is damaged or another run's
-        (`hexjax.saved.load`), before any computation.
+        (`hexjax.files.saved.load`), before any computation.
     """
     started, spec = time.perf_counter(), config.tune
     steps = spec.steps if steps is None else steps

@@ -12,10 +12,10 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax import plots, workspace
-from hexjax.config import Config
-from hexjax.jobs import convert
-from hexjax.runs import write_json
+from hexjax.config import Config, convert
+from hexjax.files.runs import write_json
+from hexjax.mechanism import workspace
+from hexjax.viz import plots
 
 __all__ = ["WorkspaceReport", "display", "run"]
 

@@ -1,0 +1,16 @@
+"""The control layer: desired motions, controllers, the closed loop and its tuning (SPEC §7, §8.3).
+
+Desired joint motion by inverse kinematics and autodiff (`reference`); sliding-mode, adaptive
+sliding-mode and adaptive PD controllers as `init`/`update` pairs (`controllers`); the closed
+loop as one `lax.scan` over a plant, the analytic one included (`closed_loop`); and the tuning
+loss over a vmapped batch of scenarios, its gradient and the optax step (`tuning`). Imports
+`hexjax.mechanism`, never a config or a file.
+"""
+
+from hexjax.control.closed_loop import Plant as Plant
+from hexjax.control.closed_loop import Rollout as Rollout
+from hexjax.control.closed_loop import Scenario as Scenario
+from hexjax.control.closed_loop import analytic_plant as analytic_plant
+from hexjax.control.closed_loop import closed_loop as closed_loop
+from hexjax.control.controllers import ASMCParams as ASMCParams
+from hexjax.control.controllers import make_controller as make_controller

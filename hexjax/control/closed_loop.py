@@ -1,0 +1,355 @@
+"""The closed loop: a controller on a plant along a desired motion, one `lax.scan` (SPEC §7).
+
+Each control step (1 ms, thesis: Simulink ode4): read the plant, pass the reading through the
+crank encoders (quantisation, noise), compute the controller's torque, saturate it at the
+servo's torque limit, and advance the plant by one step under it plus the disturbance
+`τ_d(t) = A sin(2π t / T)` on every servo (added to the actuator torque, as thesis Case 1).
+A `Plant` is three pure functions of its state: `analytic_plant` (RK4 on
+`hexjax.mechanism.dynamics`, `hexjax.mechanism.integrate`) here, the MuJoCo one in
+`hexjax.mjx.plant.closed_loop_plant`.
+
+Divergence: the scan carries a flag. A step whose crank error exceeds the bound, whose torque
+is not finite, or whose next state is not finite or leaves the reachable set, marks the run
+diverged at that time; from then on the plant and controller states are frozen (`jnp.where`),
+so a diverged run ends with the last healthy state, never with NaN, and reports the time.
+
+`closed_loop` is one pure function of one run: jit it, vmap it over parameter sets or keys,
+differentiate it in the controller's params.
+"""
+
+import functools
+import math
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from hexjax.control import controllers
+from hexjax.mechanism import integrate, kinematics
+from hexjax.mechanism.dynamics import Model
+from hexjax.mechanism.motion import Motion
+
+__all__ = [
+    "DISPLAY",
+    "Figures",
+    "Plant",
+    "PlantReading",
+    "Rollout",
+    "Scenario",
+    "Trace",
+    "analytic_plant",
+    "closed_loop",
+    "disturbance",
+    "encoders",
+    "figures",
+    "pose_errors",
+]
+
+DISPLAY = (1e3, 1e3, 1e3, 180 / math.pi, 180 / math.pi, 180 / math.pi)  # SI → mm, deg
+
+
+class PlantReading(NamedTuple):
+    """What the plant's sensors read at one instant.
+
+    Attributes:
+      pose: (6,) plate pose as a 6-DOF body sensor reads it, SI.
+      q: (6,) crank angles, rad.
+      q_dot: (6,) crank speeds, rad/s.
+      healthy: () bool, state finite and every leg within reach.
+    """
+
+    pose: jax.Array
+    q: jax.Array
+    q_dot: jax.Array
+    healthy: jax.Array
+
+
+class Plant(NamedTuple):
+    """A plant as pure functions of its state (an `integrate.State` or an `mjx.Data`).
+
+    Attributes:
+      init: (pose (6,), pose_dot (6,)) -> state.
+      step: (state, tau (6,) N·m, tau_dist (6,) N·m, dt s) -> state one step later.
+      read: state -> `PlantReading`.
+    """
+
+    init: Callable[[jax.Array, jax.Array], Any]
+    step: Callable[[Any, jax.Array, jax.Array, float], Any]
+    read: Callable[[Any], PlantReading]
+
+
+def analytic_plant(model: Model, unroll_stages: bool = True) -> Plant:
+    """The analytic model (`hexjax.mechanism.dynamics`) integrated by RK4; starts at the given state.
+
+    Args:
+      model: the plant's dynamic model.
+      unroll_stages: unroll the RK4 stages (`integrate.rk4_step`): faster to run, slower to
+        compile; a program that differentiates the loop rolls them.
+    """
+    geom = model.geometry
+
+    def read(state):
+        q, q_dot = jax.jvp(
+            lambda x: kinematics.inverse_kinematics(geom, x), (state.pose,), (state.pose_dot,)
+        )
+        healthy = jnp.all(jnp.isfinite(q_dot)) & jnp.all(kinematics.ik_margin(geom, state.pose) > 0)
+        return PlantReading(state.pose, q, q_dot, healthy)
+
+    return Plant(
+        init=integrate.State,
+        step=lambda state, tau, tau_dist, dt: integrate.step(
+            model, state, tau, dt, tau_dist, unroll_stages
+        ),
+        read=read,
+    )
+
+
+class Scenario(NamedTuple):
+    """Conditions of a run besides plant and controller; every field a () array leaf, SI.
+
+    Attributes:
+      torque_limit: servo saturation, N·m.
+      disturbance_amplitude: A of τ_d = A sin(2π t / T) on every servo, N·m.
+      disturbance_period: T, s.
+      encoder_resolution: angle quantisation step, rad; 0 for none.
+      encoder_noise: σ of Gaussian noise on the angles, rad.
+      speed_noise: σ of Gaussian noise on the speeds, rad/s.
+      divergence_error: crank error |q_e| beyond which the run counts as diverged, rad.
+      torque_lag: time constant of a first-order lag between the saturated command and the
+        torque the servo applies, s; 0 for none (unknown to the controller).
+      torque_bias: constant torque error added to every servo's applied torque, N·m.
+    """
+
+    torque_limit: jax.Array
+    disturbance_amplitude: jax.Array
+    disturbance_period: jax.Array
+    encoder_resolution: jax.Array
+    encoder_noise: jax.Array
+    speed_noise: jax.Array
+    divergence_error: jax.Array
+    torque_lag: jax.Array
+    torque_bias: jax.Array
+
+
+def disturbance(scenario: Scenario, t: jax.Array) -> jax.Array:
+    """(6,) τ_d(t) = A sin(2π t / T) on every servo, N·m."""
+    value = scenario.disturbance_amplitude * jnp.sin(2 * jnp.pi * t / scenario.disturbance_period)
+    return jnp.full(controllers.N_JOINTS, value)
+
+
+def encoders(
+    scenario: Scenario, reading: PlantReading, noise: jax.Array
+) -> controllers.Measurement:
+    """The controller's measurement: angles quantised, angles and speeds with noise.
+
+    Args:
+      scenario: sensor resolution and noise levels.
+      reading: the plant's state.
+      noise: (2, 6) standard normal draws, for the angles and the speeds.
+    """
+    resolution = scenario.encoder_resolution
+    step = jnp.where(resolution > 0, resolution, 1.0)
+    q = jnp.where(resolution > 0, step * jnp.round(reading.q / step), reading.q)
+    return controllers.Measurement(
+        q=q + scenario.encoder_noise * noise[0],
+        q_dot=reading.q_dot + scenario.speed_noise * noise[1],
+    )
+
+
+def servo_torque(scenario: Scenario, lagged: jax.Array, command: jax.Array, dt: float):
+    """The torque a servo applies over the next step, (6,) N·m, and its new lag state.
+
+    `y ← y + (1 − e^{−dt/T}) (u − y)` (the exact step of a first-order lag of time constant T
+    under a held command u; y = u where T = 0), then the bias added.
+
+    Args:
+      scenario: lag and bias.
+      lagged: (6,) y, the lag's state.
+      command: (6,) u, the saturated command.
+      dt: control step, s.
+    """
+    lag = scenario.torque_lag
+    gain = -jnp.expm1(-dt / jnp.where(lag > 0, lag, 1.0))
+    lagged = jnp.where(lag > 0, lagged + gain * (command - lagged), command)
+    return lagged + scenario.torque_bias, lagged
+
+
+class Trace(NamedTuple):
+    """One run sampled at the control steps t_k = k dt (leading axis N).
+
+    Attributes:
+      pose: (N, 6) plate pose read at t_k, SI.
+      q: (N, 6) crank angles, rad.
+      q_dot: (N, 6) crank speeds, rad/s.
+      tau: (N, 6) torque commanded over [t_k, t_k + dt), saturated at the limit, N·m (the
+        servo applies it through the scenario's lag and bias).
+      tau_command: (N, 6) the controller's torque before saturation, N·m.
+      kp: (N, 6) diagonal of K_p(t_k), N·m/rad (zeros without an adaptive term).
+      kd: (N, 6) diagonal of K_d(t_k), N·m·s/rad.
+    """
+
+    pose: jax.Array
+    q: jax.Array
+    q_dot: jax.Array
+    tau: jax.Array
+    tau_command: jax.Array
+    kp: jax.Array
+    kd: jax.Array
+
+
+class Rollout(NamedTuple):
+    """A closed-loop run.
+
+    Attributes:
+      trace: the `Trace`; after divergence it repeats the last healthy state.
+      diverged: () bool.
+      diverged_step: () int, the step k at which it diverged; N if it did not.
+    """
+
+    trace: Trace
+    diverged: jax.Array
+    diverged_step: jax.Array
+
+
+def closed_loop(
+    plant: Plant,
+    controller: controllers.Controller,
+    params: Any,
+    desired: Motion,
+    scenario: Scenario,
+    key: jax.Array,
+    dt: float,
+    checkpoint_chunk: int | None = None,
+) -> Rollout:
+    """Run a controller on a plant along a desired motion, as one `lax.scan`.
+
+    The plant starts at the desired pose and velocity of t = 0, its servos at zero torque.
+
+    Args:
+      plant: the plant.
+      controller: the controller.
+      params: its params pytree.
+      desired: the desired `Motion` at the N control steps (no torques needed).
+      scenario: disturbance, sensors, saturation, divergence bound.
+      key: PRNG key of the sensor noise.
+      dt: control step, s.
+      checkpoint_chunk: for reverse-mode gradients: the scan runs as chunks of this many
+        steps (it must divide N), each under `jax.checkpoint`, so that the backward pass
+        keeps one carry a chunk and recomputes the chunk's steps: memory O(N / chunk + chunk)
+        steps instead of O(N). None: one plain scan.
+
+    Returns:
+      the `Rollout`.
+    """
+    num_steps = desired.t.shape[0]
+    state = plant.init(desired.pose[0], desired.pose_dot[0])
+    servo = jnp.zeros(controllers.N_JOINTS, desired.q.dtype)
+    carry = (state, plant.read(state), controller.init(params), servo, jnp.asarray(False))
+    carry = (*carry, num_steps)
+
+    def body(carry, inputs):
+        state, reading, ctrl_state, servo, diverged, diverged_step = carry
+        target, k, noise = inputs
+        measurement = encoders(scenario, reading, noise)
+        command, ctrl_next = controller.update(params, ctrl_state, measurement, target, dt)
+        tau = jnp.clip(command, -scenario.torque_limit, scenario.torque_limit)
+        applied, servo_next = servo_torque(scenario, servo, tau, dt)
+        state_next = plant.step(state, applied, disturbance(scenario, k * dt), dt)
+        reading_next = plant.read(state_next)
+        error = jnp.max(jnp.abs(kinematics.wrap_angle(target.reference.q - reading.q)))
+        failed = (
+            (error > scenario.divergence_error)
+            | ~jnp.all(jnp.isfinite(tau))
+            | ~reading_next.healthy
+        )
+        stop = diverged | failed
+        keep = functools.partial(jax.tree.map, lambda new, old: jnp.where(stop, old, new))
+        diverged_step = jnp.where(failed & ~diverged, k, diverged_step)
+        kp, kd = controllers.gain_diagonals(ctrl_state)
+        out = Trace(reading.pose, reading.q, reading.q_dot, tau, command, kp, kd)
+        carry = (
+            keep(state_next, state),
+            keep(reading_next, reading),
+            keep(ctrl_next, ctrl_state),
+            keep(servo_next, servo),
+            stop,
+            diverged_step,
+        )
+        return carry, out
+
+    targets = controller.targets(desired)
+    noise = jax.random.normal(key, (num_steps, 2, controllers.N_JOINTS), dtype=desired.q.dtype)
+    inputs = (targets, jnp.arange(num_steps), noise)
+    (*_, diverged, diverged_step), trace = _scan(body, carry, inputs, checkpoint_chunk)
+    return Rollout(trace, diverged, diverged_step)
+
+
+def _scan(body, carry, inputs, chunk: int | None):
+    """`lax.scan(body, carry, inputs)`, or the same as an outer scan over chunks of `chunk`
+    steps whose inner scans are rematerialised in the backward pass (`jax.checkpoint`)."""
+    if chunk is None:
+        return jax.lax.scan(body, carry, inputs)
+    num_steps = jax.tree.leaves(inputs)[0].shape[0]
+    if num_steps % chunk:
+        raise ValueError(f"checkpoint_chunk = {chunk} must divide the {num_steps} steps")
+    split = lambda x: x.reshape(num_steps // chunk, chunk, *x.shape[1:])
+    chunk_body = jax.checkpoint(lambda c, xs: jax.lax.scan(body, c, xs))
+    carry, out = jax.lax.scan(chunk_body, carry, jax.tree.map(split, inputs))
+    return carry, jax.tree.map(lambda x: x.reshape(num_steps, *x.shape[2:]), out)
+
+
+class Figures(NamedTuple):
+    """Tracking figures of a run over its healthy steps (those before divergence).
+
+    Attributes:
+      rmse: (6,) RMSE of the plate pose against the desired pose, mm (x, y, z) and deg.
+      max_error: (6,) largest |error|, mm and deg.
+      chattering: () total variation of the commanded torque per second, summed over the
+        servos, N·m/s.
+      max_abs_torque: () largest |τ| commanded, N·m.
+      diverged: () bool.
+      healthy_steps: () int, the steps the figures cover (≥ 1).
+    """
+
+    rmse: jax.Array
+    max_error: jax.Array
+    chattering: jax.Array
+    max_abs_torque: jax.Array
+    diverged: jax.Array
+    healthy_steps: jax.Array
+
+
+def pose_errors(pose: jax.Array, desired_pose: jax.Array) -> jax.Array:
+    """(..., 6) `pose − desired_pose` in mm (x, y, z) and deg, angles wrapped to (−180°, 180°].
+
+    Args:
+      pose, desired_pose: (..., 6) poses, SI.
+    """
+    error = pose - desired_pose
+    error = jnp.concatenate([error[..., :3], kinematics.wrap_angle(error[..., 3:])], axis=-1)
+    return error * jnp.asarray(DISPLAY, error.dtype).reshape((1,) * (error.ndim - 1) + (6,))
+
+
+def figures(rollout: Rollout, desired: Motion, dt: float) -> Figures:
+    """The `Figures` of a rollout against its desired motion (any leading batch axes).
+
+    Angles' errors are wrapped to (−180°, 180°]; a diverged run is judged on the steps before
+    it diverged (so its figures are finite), a run that diverges at once on its first step.
+    """
+    n_steps = desired.t.shape[-1]
+    steps = jnp.maximum(rollout.diverged_step, 1)[..., None]
+    healthy = jnp.arange(n_steps) < steps  # (..., N)
+    error = jnp.abs(pose_errors(rollout.trace.pose, desired.pose))
+    error = jnp.where(healthy[..., None], error, 0.0)
+    tau = jnp.where(healthy[..., None], rollout.trace.tau, 0.0)
+    steps = steps[..., 0]
+    variation = jnp.where(healthy[..., 1:, None], jnp.abs(jnp.diff(tau, axis=-2)), 0.0)
+    return Figures(
+        rmse=jnp.sqrt(jnp.sum(error**2, axis=-2) / steps[..., None]),
+        max_error=jnp.max(error, axis=-2),
+        chattering=jnp.sum(variation, axis=(-2, -1)) / (steps * dt),
+        max_abs_torque=jnp.max(jnp.abs(tau), axis=(-2, -1)),
+        diverged=rollout.diverged,
+        healthy_steps=steps,
+    )

@@ -1,0 +1,15 @@
+"""The runtime layer: how and where the library's programs run, and how they are measured.
+
+Below every other layer (it imports only `hexjax.errors`): a batch axis laid out over the
+devices and processes (`sharding`, SPEC §8); the CPU runtime settings (`xla_cpu`) and the JAX
+platform asked for (`platforms`), both process-wide and set by the command line before the
+first computation; JAX's persistent compilation cache per machine type (`compilation_cache`)
+and compiled programs kept as executables (`program_cache`); timing of compiled programs and
+the device's measured peaks (`measure`); a count or an estimated memory checked against its
+limit (`limits`).
+"""
+
+from hexjax.runtime.compilation_cache import cache_compilations as cache_compilations
+from hexjax.runtime.limits import check_count as check_count
+from hexjax.runtime.limits import check_memory as check_memory
+from hexjax.runtime.program_cache import ProgramCache as ProgramCache
