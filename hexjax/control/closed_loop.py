@@ -80,7 +80,7 @@ class Plant(NamedTuple):
 
 
 def analytic_plant(model: Model, unroll_stages: bool = True) -> Plant:
-    """The analytic model (`hexjax.mechanism.dynamics`) integrated by RK4; starts at the given state.
+    """The analytic model (`hexjax.mechanism.dynamics`) integrated by RK4, from the given state.
 
     Args:
       model: the plant's dynamic model.
