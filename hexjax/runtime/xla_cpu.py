@@ -5,7 +5,7 @@ later they change nothing. Other backends ignore them.
 
 - Sequential kernels. XLA:CPU runs independent kernels of a program concurrently on its
   thread pool. For a long sequential loop of small kernels — the closed-loop `lax.scan` of
-  `hexjax.simulate`, ~200 kernels of 6×6 work a step — the hand-offs cost more than the
+  `hexjax simulate`, ~200 kernels of 6×6 work a step — the hand-offs cost more than the
   overlap gains: one 10 s closed-loop run 0.51 s → 0.35 s sequential on a 2-core CPU
   (`hexjax bench simulate`). `hexjax simulate` switches to them.
 - One device per core. One candidate's trajectory evaluation is a chain of small kernels
