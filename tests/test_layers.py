@@ -7,6 +7,8 @@ module's `import` statements (those inside functions too), so an arrow back up f
 """
 
 import ast
+import importlib
+import inspect
 from pathlib import Path
 
 import pytest
@@ -109,3 +111,14 @@ def test_an_arrow_up_is_caught(tmp_path):
         "moo imports hexjax.config (config)",
         "moo imports hexjax.mechanism.kinematics (mechanism)",
     ]
+
+
+@pytest.mark.parametrize("folder", sorted(set(ALLOWED) - {"base", "top"}))
+def test_no_reexport_hides_a_module(folder):
+    """A name an `__init__` re-exports never shadows a module of its package, so
+    `from hexjax.control import closed_loop` is the module whichever was imported first."""
+    package = importlib.import_module(f"hexjax.{folder}")
+    for path in sorted((PACKAGE / folder).glob("*.py")):
+        if path.stem != "__init__":
+            importlib.import_module(f"hexjax.{folder}.{path.stem}")
+            assert inspect.ismodule(getattr(package, path.stem)), f"hexjax.{folder}.{path.stem}"

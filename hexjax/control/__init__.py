@@ -11,6 +11,5 @@ from hexjax.control.closed_loop import Plant as Plant
 from hexjax.control.closed_loop import Rollout as Rollout
 from hexjax.control.closed_loop import Scenario as Scenario
 from hexjax.control.closed_loop import analytic_plant as analytic_plant
-from hexjax.control.closed_loop import closed_loop as closed_loop
 from hexjax.control.controllers import ASMCParams as ASMCParams
 from hexjax.control.controllers import make_controller as make_controller

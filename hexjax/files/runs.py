@@ -68,7 +68,7 @@ def _git_commit() -> str | None:
     environment's site-packages say, has none). Where there is none (a copy of the tree on
     another machine), the environment variable ``HEXJAX_GIT_COMMIT``, if set."""
     fallback = os.environ.get("HEXJAX_GIT_COMMIT") or None
-    package = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parents[1]  # the hexjax package, not its files/
     try:
         out = subprocess.run(
             ["git", "rev-parse", "--show-toplevel", "HEAD"],

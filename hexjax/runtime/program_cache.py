@@ -38,7 +38,7 @@ from hexjax.runtime import compilation_cache
 
 __all__ = ["ProgramCache", "default", "digest"]
 
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parents[1]  # the hexjax package, not its runtime/
 
 
 @functools.lru_cache(maxsize=1)
