@@ -166,7 +166,7 @@ def toy(config, monkeypatch):
         return value, (value[None], tuning.unit_metrics(1, th.dtype))
 
     toy = job.Tuning(["toy"], None, base, theta, loss_of, None)
-    monkeypatch.setattr(job, "problem", lambda config: toy)
+    monkeypatch.setattr(job, "problem", lambda config, seed=0: toy)
     return toy
 
 
