@@ -62,7 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         if args.debug:
             raise
-        console.print(str(err), style="red")
+        # One line, which the terminal wraps: a path in it can be copied whole.
+        console.print(str(err), style="red", soft_wrap=True)
         return EXIT_BAD_INPUT
     except (KeyboardInterrupt, Terminated) as err:
         how = "terminated" if isinstance(err, Terminated) else "interrupted"
