@@ -8,11 +8,12 @@ mid-row), a header that names a column twice, and a file that is not UTF-8 text.
 """
 
 import csv
+import math
 from pathlib import Path
 
-from hexjax.errors import InputError, clipped
+from hexjax.errors import InputError, clipped, quoted
 
-__all__ = ["Row", "read_table"]
+__all__ = ["Row", "finite_number", "read_table"]
 
 Row = tuple[int, dict[str, str]]  # a data row: its line number (1-based), column -> cell
 
@@ -58,3 +59,20 @@ def _row(path, what: str, header: list[str], line: int, cells: list[str]) -> Row
             f"{what} {path}, line {line}: {len(cells)} cells, the header {len(header)}; {why}"
         )
     return line, dict(zip(header, cells, strict=True))
+
+
+def finite_number(where: str, line: int, column: str, text: str) -> float:
+    """The finite number written in one cell, `text`.
+
+    Raises:
+      InputError: it is not one (``WHERE, line N, column C: 'x' is not a finite number``).
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise InputError(
+            f"{where}, line {line}, column {column}: {quoted(text)} is not a finite number"
+        )
+    return value

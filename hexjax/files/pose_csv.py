@@ -5,14 +5,13 @@ here (finite numbers, strictly increasing times) and named by file, line and col
 error. The result feeds `hexjax.control.reference.interpolate_poses`.
 """
 
-import math
 from pathlib import Path
 
 import numpy as np
 
 from hexjax.control.reference import POSE_COLUMNS, first_non_increasing
-from hexjax.errors import InputError, clipped, quoted
-from hexjax.files.csv_reader import Row, read_table
+from hexjax.errors import InputError, clipped
+from hexjax.files.csv_reader import Row, finite_number, read_table
 
 __all__ = ["pose_table", "read_pose_csv"]
 
@@ -49,7 +48,9 @@ def pose_table(
         )
     if len(rows) < 2:
         raise InputError(f"{path}: {len(rows)} data row(s); a pose reference needs two or more")
-    table = np.array([[_cell(path, line, c, row[c]) for c in wanted] for line, row in rows])
+    table = np.array(
+        [[finite_number(str(path), line, c, row[c]) for c in wanted] for line, row in rows]
+    )
     back = first_non_increasing(table[:, 0])
     if back is not None:
         raise InputError(
@@ -57,16 +58,3 @@ def pose_table(
             f"t = {table[back - 1, 0]:g} s of the row before; times must increase strictly"
         )
     return table[:, 0], table[:, 1:]
-
-
-def _cell(path: str | Path, line: int, column: str, text: str) -> float:
-    """The finite number in one cell of a pose CSV."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise InputError(
-            f"{path}, line {line}, column {column}: {quoted(text)} is not a finite number"
-        )
-    return value

@@ -21,16 +21,15 @@ error. The run directory holds:
 - ``sweep.json`` (the definition) and ``chunks/`` (`hexjax.jobs.sweep.run_chunks`).
 """
 
-import math
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from hexjax.config import Config, with_overlay
-from hexjax.errors import ConfigError, InputError, UnreachablePoseError, clipped, quoted
+from hexjax.errors import ConfigError, InputError, UnreachablePoseError, clipped
 from hexjax.files import saved
-from hexjax.files.csv_reader import read_table
+from hexjax.files.csv_reader import finite_number, read_table
 from hexjax.jobs import plan, plan_problem, sweep
 from hexjax.moo.indicators import normalized_hypervolume
 from hexjax.planning import trajectory
@@ -72,23 +71,8 @@ def read_targets(path: str | Path) -> list[list[float]]:
         )
     if not rows:
         raise InputError(f"--targets {path}: no targets (a header and one row a target)")
-    targets = []
-    for number, row in rows:
-        values = []
-        for column in TARGET_COLUMNS:
-            text = row[column].strip()
-            try:
-                value = float(text)
-            except ValueError:
-                value = math.nan
-            if not math.isfinite(value):
-                raise InputError(
-                    f"--targets {path}, line {number}, column {column}: {quoted(text)} is not a "
-                    "finite number"
-                )
-            values.append(value)
-        targets.append(values)
-    return targets
+    where = f"--targets {path}"
+    return [[finite_number(where, n, c, row[c].strip()) for c in TARGET_COLUMNS] for n, row in rows]
 
 
 def grid_targets(axes: list[sweep.Axis]) -> list[list[float]]:
