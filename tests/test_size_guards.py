@@ -39,6 +39,19 @@ def test_a_gain_grid_of_ten_billion_cells_is_refused_at_once(tmp_path, capsys):
     assert not out.exists(), "no run folder"
 
 
+@pytest.mark.parametrize(
+    "option, field", [("--iterations", "n_iterations"), ("--particles", "n_particles")]
+)
+def test_a_swarm_too_large_or_too_long_is_refused_before_the_run(tmp_path, capsys, option, field):
+    """3e9 iterations overflowed the swarm's int32 count and hung; 1e9 particles took the
+    machine's memory."""
+    out = tmp_path / "run"
+    assert cli.main(["plan", option, "3000000000", "--out", str(out)]) == 2
+    said = printed(capsys)
+    assert f"planner.{field} = 3000000000: must be >=" in said and "<= 1e+06" in said, said
+    assert not out.exists(), "refused before the run folder"
+
+
 def test_an_axis_of_ten_billion_values_is_refused_before_it_is_made(tmp_path, capsys):
     message = _refused(capsys, ["sweep", "gains", "--param", "kp_rate=0.01:1:10000000000"])
     assert "--param 'kp_rate=0.01:1:10000000000': N: 10,000,000,000, more than" in message

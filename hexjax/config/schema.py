@@ -230,9 +230,11 @@ class PlannerSpec(Section):
     )  # P_e
     interval: Interval = quantity("time", (0.05, 1.0))  # bounds of each knot interval Δt_j
     increment: Interval = (0.01, 1.0)  # bounds of each summation increment C_n (Eq. 3-13)
-    n_particles: int = Field(200, ge=2)  # nPop
-    n_repository: int = Field(100, ge=1)  # nRep
-    n_iterations: int = Field(200, ge=1)  # MaxIt
+    # Bounded so that a typo is refused before any work: a billion particles took the machine's
+    # memory; 2**31 iterations overflowed the swarm's int32 iteration count and hung.
+    n_particles: int = Field(200, ge=2, le=1_000_000)  # nPop
+    n_repository: int = Field(100, ge=1, le=10_000)  # nRep
+    n_iterations: int = Field(200, ge=1, le=1_000_000)  # MaxIt
     n_samples: int = Field(1000, ge=2)  # samples per trajectory at full fidelity
     # The swarm's evaluation (SPEC §8.1): "low", Gauss–Legendre quadrature on the knot spans
     # (the final repository re-evaluated at n_samples), or "full", n_samples throughout.
