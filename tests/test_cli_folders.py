@@ -19,7 +19,7 @@ from hexjax.files.runs import read_manifest, run_directory
 from hexjax.jobs import sweep, sweep_gains
 from hexjax.viz import animation
 from tests.animation_runs import write_plan_run
-from tests.helpers import printed
+from tests.helpers import DEFAULT_CONFIG, printed
 from tests.subprocesses import finish, start
 
 GRID = ["sweep", "gains", "--param", "kp_rate=0.05:0.2:2"]
@@ -79,6 +79,31 @@ def test_a_missing_tuned_file_is_refused_before_the_run_folder(tmp_path, gains_j
     assert f"cannot read tuned parameters {missing}" in said, said
     assert not out.exists(), "no run folder, so none left unfinishable"
     assert gains_job == []
+
+
+def test_a_tuned_file_of_bad_values_is_refused_before_the_run_folder(tmp_path, gains_job, capsys):
+    """It was read after the whole grid, its refusal not naming it."""
+    out, tuned = tmp_path / "run", tmp_path / "tuned.yaml"
+    tuned.write_text("control:\n  kp_rate: -1.0\n")
+    assert cli.main([*GRID, "--tuned", str(tuned), "--out", str(out)]) == 2
+    said = printed(capsys)
+    assert f"tuned parameters {tuned}: " in said and "control.kp_rate" in said, said
+    assert not out.exists() and gains_job == []
+
+
+def test_a_tuned_file_gives_the_config_with_its_values(config, tmp_path):
+    tuned = tmp_path / "tuned.yaml"
+    tuned.write_text("control:\n  kp_rate: 0.25\n")
+    assert sweep_gains.read_tuned(str(tuned), config).control.kp_rate == 0.25
+    assert sweep_gains.read_tuned(None, config) is None
+
+
+def test_a_tuning_without_training_cases_is_refused_by_name(tmp_path, capsys):
+    config = tmp_path / "c.yaml"
+    config.write_text(Path(DEFAULT_CONFIG).read_text() + "\ntune:\n  training: []\n")
+    assert cli.main(["tune", "--config", str(config), "--out", str(tmp_path / "run")]) == 2
+    assert "tune.training" in printed(capsys)
+    assert not (tmp_path / "run").exists()
 
 
 def test_the_gains_job_reads_its_tuned_file_before_any_cell(config, tmp_path, monkeypatch):

@@ -155,7 +155,7 @@ def run_gains(args) -> int:
         axes = sweep_gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
         cells = math.prod(len(a.axis.values) for a in axes)
         simulate_job.check_steps(config, runs=min(args.chunk, cells))  # before a run folder
-        sweep_gains.read_tuned(args.tuned)  # a bad --tuned file fails here, before the run
+        sweep_gains.read_tuned(args.tuned, config)  # a bad --tuned file fails here, before the run
     definition = {"params": args.param, "tuned": args.tuned, "seed": args.seed, "chunk": args.chunk}
     out, summary = _sweep_run(args, config, definition, sweep_gains)
     best = summary["best"]

@@ -322,12 +322,15 @@ class TuneSpec(Section):
     gradient: Literal["reverse", "forward"] = "reverse"  # autodiff mode (see hexjax.control.tuning)
     checkpoint_chunk: int = Field(100, ge=1)  # reverse mode: steps per rematerialised chunk
     checkpoint_every: int = Field(5, ge=1)  # optimiser steps between checkpoints
-    training: tuple[str, ...] = (
-        "tune/thesis",
-        "tune/thesis-disturbed",
-        "tune/thesis-encoders",
-        "tune/multisine-heavy",
-        "tune/multisine-friction",
+    training: tuple[str, ...] = Field(
+        (
+            "tune/thesis",
+            "tune/thesis-disturbed",
+            "tune/thesis-encoders",
+            "tune/multisine-heavy",
+            "tune/multisine-friction",
+        ),
+        min_length=1,  # the loss is a mean over them
     )
     held_out: tuple[str, ...] = (
         "tune/held-heavy",

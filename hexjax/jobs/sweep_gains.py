@@ -139,19 +139,23 @@ def _point(config: Config, gains: list[GainAxis]) -> list[float] | None:
     return point
 
 
-def read_tuned(path: str | None) -> dict | None:
-    """The overlay of a ``--tuned`` file (a ``tuned.yaml``: only a ``control:`` section), or
-    None without one.
+def read_tuned(path: str | None, config: Config) -> Config | None:
+    """`config` with the ``--tuned`` file's parameters (a ``tuned.yaml``: only a ``control:``
+    section), or None without one.
 
     Raises:
-      ConfigError: the file is missing, unreadable, or holds more than a ``control:`` section.
+      ConfigError: the file is missing, unreadable, holds more than a ``control:`` section, or
+        a value the config refuses (the file named).
     """
     if path is None:
         return None
     tuned = read_yaml(path, "tuned parameters")
     if not isinstance(tuned, dict) or set(tuned) - {"control"}:
         raise ConfigError(f"{path}: expected only a `control:` section")
-    return tuned
+    try:
+        return with_overlay(config, tuned)
+    except ConfigError as err:
+        raise ConfigError(f"tuned parameters {path}: {err}") from None
 
 
 def _rows(values: np.ndarray, figures: dict[str, np.ndarray]) -> list[list]:
@@ -188,7 +192,7 @@ def run(
     if config.simulation.plant.kind != "analytic":
         raise InputError("sweep gains: the grid runs on the analytic plant (simulation.plant)")
     gains = gain_axes(config, [sweep.parse_axis(t, "--param") for t in definition["params"]])
-    tuned = read_tuned(definition.get("tuned"))
+    tuned = read_tuned(definition.get("tuned"), config)
     values = sweep.grid_values([g.axis for g in gains])
     simulate_job.check_steps(config, runs=min(definition["chunk"], len(values)))
     factors = np.array([g.factor for g in gains])
@@ -227,7 +231,7 @@ def run(
     )
     marks = {"thesis": _point(config, gains)}
     if tuned is not None:
-        marks["tuned"] = _point(with_overlay(config, tuned), gains)
+        marks["tuned"] = _point(tuned, gains)
     marks = {label: point for label, point in marks.items() if point is not None}
     if len(gains) <= 2:
         plots.gain_maps(
