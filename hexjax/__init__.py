@@ -6,14 +6,24 @@ and adaptive sliding-mode control, as pure, batched, differentiable JAX function
 A config file becomes the library's pytrees at the edge:
 `hexjax.geometry_of(hexjax.load_config(path))` is its `Geometry`, `hexjax.model_of(config)` its
 dynamic `Model` (`hexjax.config.convert` has the others).
+
+The names below are imported when first used, so that importing the package (as the `hexjax`
+command does, `hexjax.__main__`) costs nothing until JAX is needed.
 """
 
+import importlib
+
 from hexjax._version import __version__
-from hexjax.config import Config, load_config
-from hexjax.config.convert import geometry as geometry_of
-from hexjax.config.convert import model as model_of
 from hexjax.errors import ConfigError, InputError, UnreachablePoseError
-from hexjax.mechanism.geometry import Geometry
+
+# A name of the package's API -> (its module, its name there); imported at first use.
+_LAZY = {
+    "Config": ("hexjax.config", "Config"),
+    "load_config": ("hexjax.config", "load_config"),
+    "geometry_of": ("hexjax.config.convert", "geometry"),
+    "model_of": ("hexjax.config.convert", "model"),
+    "Geometry": ("hexjax.mechanism.geometry", "Geometry"),
+}
 
 __all__ = [
     "__version__",
@@ -26,3 +36,16 @@ __all__ = [
     "load_config",
     "model_of",
 ]
+
+
+def __getattr__(name: str):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'hexjax' has no attribute {name!r}")
+    module, attribute = _LAZY[name]
+    value = getattr(importlib.import_module(module), attribute)
+    globals()[name] = value  # once
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
