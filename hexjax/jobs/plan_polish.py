@@ -275,7 +275,10 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
         cost += _polish_cost(climbers, climb_steps, CLIMB_EVALUATIONS)
     rays, gap_members = 0, 0
     if spec.polish_gap_fill:
-        X, F, CV, rays, gap_members = _fill_gaps(planning, spec, X, F, CV, lowest, spread, capacity)
+        # The gaps of the front as it is now, normalised by its own range: the polish moved
+        # members below the lowest values it started from, and below z* a member's ray is lost.
+        now = least_and_range(F[CV <= 0])
+        X, F, CV, rays, gap_members = _fill_gaps(planning, spec, X, F, CV, *now, capacity)
         cost += _polish_cost(rays, steps, GRADIENT_EVALUATIONS)
     summary.update(gap_rays=rays, gap_members=gap_members, evaluations_equivalent=cost)
     return front._replace(X=X, F=F, CV=CV), summary

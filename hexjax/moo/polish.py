@@ -91,7 +91,8 @@ def gap_rays(f_hat: np.ndarray, count: int, partitions: int = 20) -> tuple[np.nd
 
     A member's ray is the direction of ``f̂ − z*`` (as a point of the unit simplex); the
     candidates are the points of a simplex lattice (``partitions`` parts an edge) within the
-    members' range of directions, chosen greedily each farthest (Euclidean, on the simplex)
+    members' range of directions and off its faces (a direction with a zero coordinate has an
+    infinite Chebyshev weight), chosen greedily each farthest (Euclidean, on the simplex)
     from every member and every ray chosen before it.
 
     Args:
@@ -105,7 +106,8 @@ def gap_rays(f_hat: np.ndarray, count: int, partitions: int = 20) -> tuple[np.nd
     shifted = np.asarray(f_hat) + UTOPIA
     members = shifted / shifted.sum(axis=1, keepdims=True)
     lattice = _simplex_lattice(members.shape[1], partitions)
-    inside = np.all((lattice >= members.min(axis=0)) & (lattice <= members.max(axis=0)), axis=1)
+    in_range = (lattice >= members.min(axis=0)) & (lattice <= members.max(axis=0))
+    inside = np.all(in_range & (lattice > 0), axis=1)
     lattice = lattice[inside]
     to_members = np.linalg.norm(lattice[:, None] - members[None], axis=-1)
     uncovered = to_members.min(axis=1)
