@@ -188,6 +188,6 @@ def test_a_manifest_with_a_field_of_the_wrong_type_reads_as_none(tmp_path):
     for bad in [{"seed": "3"}, {"command": "hexjax plan"}, {"command": [1]}, {"verb": None}]:
         (tmp_path / "manifest.json").write_text(json.dumps(_MANIFEST | bad))
         assert read_manifest(tmp_path) is None, bad
-    with pytest.raises(InputError, match="no run to continue there"):
+    with pytest.raises(InputError, match="manifest.json is damaged .*pass --force"):
         with run_directory("plan", tmp_path, None, argv=["hexjax"], resume=True):
             pass

@@ -8,7 +8,7 @@ import jax
 from rich.table import Table
 
 from hexjax.cli.common import console, run_directory
-from hexjax.cli.options import add_parser, count, run_options
+from hexjax.cli.options import add_parser, config_file, count, run_options
 from hexjax.config import load_config
 from hexjax.files.runs import default_run_dir, write_json
 from hexjax.runtime.measure import format_si
@@ -173,7 +173,7 @@ def run(args) -> int:
 
     jax.config.update("jax_enable_x64", args.dtype == "float64")
     gpu = jax.default_backend() != "cpu"
-    config = load_config(args.config)
+    config = load_config(config_file(args))
     out = args.out if args.out is not None else default_run_dir(f"bench-{args.benchmark}")
     with run_directory(args, out, config, seed=args.seed) as out:
         profile = out / "profile" if args.profile else None

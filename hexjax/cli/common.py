@@ -35,6 +35,23 @@ def run_directory(args, out, config, *, seed: int | None, resume: bool = False):
     )
 
 
+def say_base_config(args, case: str | Path) -> None:
+    """With ``--config`` given beside a case that names another `base:`, say which is used
+    (``--config``'s: it replaces the case's base)."""
+    from hexjax.config import case_base
+    from hexjax.jobs.simulate import case_path
+
+    if args.config is None:
+        return
+    base = case_base(case_path(case))
+    if base is not None and Path(base).resolve() != Path(args.config).resolve():
+        console.print(
+            f"--config {args.config} in place of {base}, the base: of case {case}",
+            style="yellow",
+            soft_wrap=True,
+        )
+
+
 def progress_bar() -> Progress:
     """A rich progress bar with elapsed and remaining time."""
     return Progress(
@@ -48,6 +65,13 @@ def progress_bar() -> Progress:
 
 
 def track(bar: Progress, description: str):
-    """A `progress(done, total)` callback that drives a new task of the bar."""
-    task = bar.add_task(description, total=None)
-    return lambda done, total: bar.update(task, completed=done, total=total)
+    """A `progress(done, total)` callback that drives a task of the bar, added at its first
+    call: the bar never shows a task whose total is not yet known."""
+    tasks = []
+
+    def progress(done: int, total: int) -> None:
+        if not tasks:
+            tasks.append(bar.add_task(description, total=total))
+        bar.update(tasks[0], completed=done, total=total)
+
+    return progress

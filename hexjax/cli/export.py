@@ -1,7 +1,7 @@
 """`hexjax export-mjcf`: the MuJoCo model (MJCF) of a config (`hexjax.mjx.mjcf`)."""
 
 from hexjax.cli.common import console, run_directory
-from hexjax.cli.options import add_verb
+from hexjax.cli.options import add_verb, config_file
 from hexjax.config import load_config
 from hexjax.files.runs import write_json
 
@@ -14,7 +14,7 @@ def run(args) -> int:
     from hexjax.config import convert
     from hexjax.mjx import mjcf
 
-    config = load_config(args.config)
+    config = load_config(config_file(args))
     with run_directory(args, args.out, config, seed=args.seed) as out:
         path = mjcf.write(convert.model(config), config.servo.torque_limit, out)
         write_json(out / "summary.json", {"mjcf": path.name})

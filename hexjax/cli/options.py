@@ -3,10 +3,11 @@
 import argparse
 import math
 from collections.abc import Callable
+from pathlib import Path
 
+from hexjax.config import DEFAULT_CONFIG
 from hexjax.errors import InputError, quoted
 
-DEFAULT_CONFIG = "configs/thesis.yaml"
 RUN_DIR = "runs/<verb>-<time>"  # a verb's default run directory, as its help shows it
 
 
@@ -76,11 +77,20 @@ def add_verb(sub, name: str, run: Callable, help: str) -> argparse.ArgumentParse
 
 def run_options(p: argparse.ArgumentParser, default_out: str) -> None:
     """The options of every command that writes a run directory."""
-    p.add_argument("--config", default=DEFAULT_CONFIG, help="YAML config (default %(default)s)")
+    p.add_argument(
+        "--config",
+        default=None,
+        help=f"YAML config (default {DEFAULT_CONFIG}, or a --case's own base:)",
+    )
     p.add_argument("--out", default=None, help=f"run directory (default {default_out})")
     p.add_argument("--seed", type=seed, default=0, help="PRNG seed (default %(default)s)")
     p.add_argument("--force", action="store_true", help="write over a finished run in --out")
     debug_option(p)
+
+
+def config_file(args) -> str | Path:
+    """The config file a command runs on: ``--config``'s, or `DEFAULT_CONFIG`."""
+    return DEFAULT_CONFIG if args.config is None else args.config
 
 
 def debug_option(p: argparse.ArgumentParser) -> None:

@@ -4,10 +4,15 @@ from rich.table import Table
 
 from hexjax.cli.animate import animate_run
 from hexjax.cli.common import EXIT_UNMET, console, progress_bar, run_directory
-from hexjax.cli.options import add_verb, planner_options, pose_mm_deg, resume_option
+from hexjax.cli.options import (
+    add_verb,
+    config_file,
+    planner_options,
+    pose_mm_deg,
+    resume_option,
+)
 from hexjax.config import load_config
-from hexjax.errors import InputError
-from hexjax.files.runs import read_manifest
+from hexjax.files.runs import manifest_of_run
 
 
 def add_parsers(sub) -> None:
@@ -36,14 +41,12 @@ def run(args) -> int:
     platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
 
     if args.resume is not None:
-        out, manifest = args.resume, read_manifest(args.resume)
-        if manifest is None or manifest.get("verb") != "plan":
-            raise InputError(f"--resume {out}: no plan run to continue there")
-        config, seed = load_config(f"{out}/config.yaml"), manifest["seed"]
+        out, manifest = args.resume, manifest_of_run(args.resume, "plan")
+        config, seed = load_config(f"{out}/config.yaml"), manifest.get("seed") or 0
     else:
         out, seed = args.out, args.seed
         config = plan_problem.with_overrides(
-            load_config(args.config),
+            load_config(config_file(args)),
             target_mm_deg=args.target,
             n_particles=args.particles,
             n_iterations=args.iterations,

@@ -4,7 +4,7 @@
 from rich.table import Table
 
 from hexjax.cli.animate import animate_run
-from hexjax.cli.common import EXIT_UNMET, console, run_directory
+from hexjax.cli.common import EXIT_UNMET, console, run_directory, say_base_config
 from hexjax.cli.options import add_verb, case_option, resume_option
 from hexjax.errors import InputError
 
@@ -66,6 +66,7 @@ def run(args) -> int:
     if args.all:
         # What every case shares fails here, before the run; a case's own problem is reported.
         simulate.configure(args.config, controller_params=args.controller_params)
+        say_base_config(args, simulate.CASE_TABLES[0][1][0])  # every case is on one base
         if args.reference is not None:
             read_pose_csv(args.reference)
         resume = args.resume is not None
@@ -88,6 +89,8 @@ def run(args) -> int:
             console.print(f"{name} diverged at {at:.3f} s", style="yellow")
         console.print(f"wrote {out / 'report.md'}")
         return EXIT_UNMET if diverged else 0
+    if args.case is not None:
+        say_base_config(args, args.case)
     config, title = simulate.configure(
         args.config,
         case=args.case,

@@ -1,14 +1,14 @@
 """`hexjax sweep gains` and `hexjax sweep plan`: batched sweeps, sharded over the devices (and
 processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.sweep_gains`, `hexjax.jobs.sweep_plan`)."""
 
-import math
 from pathlib import Path
 
-from hexjax.cli.common import console, progress_bar, run_directory
+from hexjax.cli.common import console, progress_bar, run_directory, say_base_config, track
 from hexjax.cli.options import (
     add_verb,
     case_option,
     check_seeds,
+    config_file,
     count,
     planner_options,
     positive,
@@ -16,7 +16,7 @@ from hexjax.cli.options import (
 )
 from hexjax.config import load_config
 from hexjax.errors import InputError
-from hexjax.files.runs import read_manifest, write_json
+from hexjax.files.runs import manifest_of_run, write_json
 from hexjax.runtime.limits import check_count
 
 
@@ -106,17 +106,20 @@ def _join_processes(args) -> None:
     sharding.join(args.coordinator, args.processes, args.process_id, timeout)
 
 
-def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
-    """A sweep's run: a new one (``config`` and ``definition`` recorded) or a resumed one."""
+def _sweep_run(args, config, definition: dict, job, check=None) -> tuple[Path, dict]:
+    """A sweep's run: a new one (``config`` and ``definition`` recorded) or a resumed one;
+    ``check(config, definition)``, if given, before its run folder is made or written."""
     from hexjax.jobs import sweep
 
     args.verb = f"sweep-{args.sweep}"
     resume = args.resume is not None
     if resume:
-        manifest = read_manifest(args.resume)
-        if manifest is None or manifest.get("verb") != args.verb:
-            raise InputError(f"--resume {args.resume}: no {args.verb} run to continue there")
-        definition = sweep.read_definition(args.resume)
+        manifest_of_run(args.resume, args.verb)
+        agree = getattr(job, "definition_agrees", lambda definition: True)
+        definition = sweep.read_definition(args.resume, job.DEFINITION_FIELDS, agree)
+        config = load_config(Path(args.resume) / "config.yaml")
+    if check is not None:
+        check(config, definition)
     out = args.resume if resume else args.out
     recorded = None if resume else config
     with (
@@ -127,12 +130,11 @@ def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
             sweep.write_definition(out, definition)
         # The config as recorded: a resume, which reads it back, continues the same problems.
         config = load_config(out / "config.yaml")
-        task = bar.add_task(f"{args.verb}: chunks", total=None)
         summary = job.run(
             config,
             out,
             definition,
-            progress=lambda done, total: bar.update(task, completed=done, total=total),
+            progress=track(bar, f"{args.verb}: chunks"),
             notice=lambda message: console.print(message, style="yellow"),
         )
         write_json(out / "summary.json", summary)
@@ -141,7 +143,7 @@ def _sweep_run(args, config, definition: dict, job) -> tuple[Path, dict]:
 
 def run_gains(args) -> int:
     from hexjax.jobs import simulate as simulate_job
-    from hexjax.jobs import sweep, sweep_gains
+    from hexjax.jobs import sweep_gains
     from hexjax.runtime import platforms, xla_cpu
 
     _join_processes(args)
@@ -151,13 +153,11 @@ def run_gains(args) -> int:
     if args.resume is None:
         if not args.param:
             raise InputError("sweep gains: give at least one --param NAME=LO:HI:N[:log]")
+        if args.case is not None:
+            say_base_config(args, args.case)
         config, _ = simulate_job.configure(args.config, case=args.case)
-        axes = sweep_gains.gain_axes(config, [sweep.parse_axis(t, "--param") for t in args.param])
-        cells = math.prod(len(a.axis.values) for a in axes)
-        simulate_job.check_steps(config, runs=min(args.chunk, cells))  # before a run folder
-        sweep_gains.read_tuned(args.tuned, config)  # a bad --tuned file fails here, before the run
     definition = {"params": args.param, "tuned": args.tuned, "seed": args.seed, "chunk": args.chunk}
-    out, summary = _sweep_run(args, config, definition, sweep_gains)
+    out, summary = _sweep_run(args, config, definition, sweep_gains, sweep_gains.check)
     best = summary["best"]
     shown = ", ".join(f"{k} {v:.4g}" for k, v in best.items() if k != "diverged")
     console.print(f"{summary['cells']} cells, {summary['diverged']} diverged; best: {shown}")
@@ -176,7 +176,7 @@ def run_plan(args) -> int:
     config = definition = None
     if args.resume is None:
         config = plan_problem.with_overrides(
-            load_config(args.config),
+            load_config(config_file(args)),
             n_particles=args.particles,
             n_iterations=args.iterations,
             search_dtype=args.dtype,

@@ -4,10 +4,9 @@
 from rich.table import Table
 
 from hexjax.cli.common import console, progress_bar, run_directory
-from hexjax.cli.options import add_verb, check_seeds, count, resume_option
+from hexjax.cli.options import add_verb, check_seeds, config_file, count, resume_option
 from hexjax.config import load_config, with_overlay
-from hexjax.errors import InputError
-from hexjax.files.runs import read_manifest
+from hexjax.files.runs import manifest_of_run
 
 
 def add_parsers(sub) -> None:
@@ -25,15 +24,14 @@ def run(args) -> int:
 
     resume = args.resume is not None
     out = args.resume if resume else args.out
-    manifest = read_manifest(out) if resume else None
-    if resume and (manifest or {}).get("verb") != "tune":
-        raise InputError(f"--resume {out}: no tune run to continue there")
+    manifest = manifest_of_run(out, "tune") if resume else None
     seed = manifest.get("seed", 0) if resume else args.seed  # a resume keeps the run's noise
-    config = load_config(f"{out}/config.yaml" if resume else args.config)
+    config = load_config(f"{out}/config.yaml" if resume else config_file(args))
     if args.steps is not None:  # recorded in the run's config.yaml, which a resume reads
         config = with_overlay(config, {"tune": {"steps": args.steps}})
-    training, held_out = tune.cases(config)  # a case that cannot be read or run fails here
-    check_seeds(seed, max(len(training), len(held_out)), "the cases' sensor noises")
+    tune.check_sizes(config)  # a case that cannot be read or run fails here, before the run
+    spec = config.tune
+    check_seeds(seed, max(len(spec.training), len(spec.held_out)), "the cases' sensor noises")
     recorded = None if resume else config
     steps = config.tune.steps
     with (

@@ -3,7 +3,7 @@
 from rich.table import Table
 
 from hexjax.cli.common import console, progress_bar, run_directory, track
-from hexjax.cli.options import add_verb, count
+from hexjax.cli.options import add_verb, config_file, count
 from hexjax.config import load_config
 from hexjax.runtime.limits import check_count
 
@@ -22,7 +22,7 @@ def run(args) -> int:
     from hexjax.jobs import workspace as job
     from hexjax.mechanism.workspace import AXES, LIMIT_NAMES, SAMPLE_CHUNK, sampled_count
 
-    config = load_config(args.config)
+    config = load_config(config_file(args))
     check_count(args.samples, MAX_SAMPLES, "--samples", "fewer poses, or several runs (--seed)")
     sampled = sampled_count(args.samples)
     if sampled != args.samples:  # summary.json's n_samples says it too

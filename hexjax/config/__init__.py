@@ -9,6 +9,8 @@ travel: no library module imports this layer. `convert` is imported by name (it 
 library); the rest is re-exported here.
 """
 
+from hexjax.config.cases import DEFAULT_CONFIG as DEFAULT_CONFIG
+from hexjax.config.cases import case_base as case_base
 from hexjax.config.cases import case_on as case_on
 from hexjax.config.cases import load_case as load_case
 from hexjax.config.cases import merge as merge

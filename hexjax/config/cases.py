@@ -13,7 +13,9 @@ from hexjax.config.schema import Config, parse_config
 from hexjax.errors import ConfigError
 from hexjax.files.yaml_loader import read_yaml
 
-__all__ = ["case_on", "load_case", "merge", "with_overlay"]
+__all__ = ["DEFAULT_CONFIG", "case_base", "case_on", "load_case", "merge", "with_overlay"]
+
+DEFAULT_CONFIG = Path("configs/thesis.yaml")  # the config of a run that names none
 
 
 def merge(base: dict, overlay: dict) -> dict:
@@ -64,21 +66,36 @@ def _read_case(path: Path) -> tuple[dict, str | None, str]:
     return overlay, base, str(overlay.pop("title", path.stem))
 
 
+def case_base(path: str | Path) -> Path | None:
+    """The config a case file names as its `base:` (relative to the case file), or None.
+
+    Raises:
+      ConfigError: unreadable case file, or a `base:` that is not a path.
+    """
+    _, base, _ = _read_case(Path(path))
+    if base is None:
+        return None
+    if not isinstance(base, str) or not base.strip():
+        raise ConfigError(f"case {path}: base = {base!r}: expected the path of a config file")
+    return Path(path).parent / base
+
+
 def load_case(path: str | Path, base: str | Path | None = None) -> tuple[Config, str]:
     """A case: an overlay YAML deep-merged onto a base config, and the case's title.
 
     The case file names its base with `base:` (a path relative to the case file), may give a
     `title:` (default: the file's name) and holds any config sections to override
-    (`control`, `simulation`, `friction`, …); `base`, if given, replaces the file's own.
+    (`control`, `simulation`, `friction`, …); `base`, if given, replaces the file's own; a
+    case naming none, with none given, is on `DEFAULT_CONFIG`.
 
     Raises:
       ConfigError: unreadable file or invalid merged config.
     """
     path = Path(path)
-    overlay, base_path, title = _read_case(path)
-    if base is None and base_path is None:
-        raise ConfigError(f"case {path}: no `base:` config named, and none given")
-    base_data = read_yaml(Path(base) if base is not None else path.parent / base_path)
+    overlay, _, title = _read_case(path)
+    if base is None:
+        base = case_base(path) or DEFAULT_CONFIG
+    base_data = read_yaml(base)
     if not isinstance(base_data, dict):
         raise ConfigError(f"base config of case {path}: expected a mapping")
     return parse_config(merge(base_data, overlay)), title

@@ -153,6 +153,35 @@ def read_manifest(path: str | Path) -> dict[str, Any] | None:
     return manifest
 
 
+def _check_manifest_readable(path: str | Path, manifest: dict | None, force: bool) -> None:
+    """Refuse a folder whose manifest is there but damaged, unless `force`: its run cannot be
+    continued (its command, verb and seed are lost), only started over.
+
+    Raises:
+      InputError: naming the manifest and the one remedy, ``--force``.
+    """
+    file = Path(path) / MANIFEST
+    if manifest is None and not force and file.is_file():
+        raise InputError(
+            f"{file} is damaged (not a readable manifest): the run in {path} cannot be "
+            "continued; pass --force to discard it and start over, or give another --out"
+        )
+
+
+def manifest_of_run(path: str | Path, verb: str) -> dict[str, Any]:
+    """The manifest of the `verb` run that ``--resume PATH`` continues.
+
+    Raises:
+      InputError: the manifest is damaged (`_check_manifest_readable`), missing, or another
+        verb's.
+    """
+    manifest = read_manifest(path)
+    _check_manifest_readable(path, manifest, force=False)
+    if manifest is None or manifest.get("verb") != verb:
+        raise InputError(f"--resume {path}: no {verb} run to continue there")
+    return manifest
+
+
 def check_run_directory(path: str | Path, *, force: bool = False, resume: bool = False) -> None:
     """Refuse to write over a finished run, an unfinished run's saved progress, or a folder of
     other files, in `path` unless `force`; `resume` needs a run.
@@ -161,13 +190,15 @@ def check_run_directory(path: str | Path, *, force: bool = False, resume: bool =
       InputError: `path` holds a finished run (manifest status "ok") and neither `force` nor
         `resume` is given; `path` holds a checkpoint or chunks (`hexjax.files.saved.progress_in`)
         and neither is given; `path` is a folder of files but no run and `force` is not given;
-        `resume` and no run in `path`; both `force` and `resume`; `path` is a file.
+        `resume` and no run in `path`; both `force` and `resume`; `path` is a file; its
+        manifest is damaged and `force` is not given.
     """
     if force and resume:
         raise InputError("--force and --resume exclude each other: overwrite a run, or continue it")
     if Path(path).exists() and not Path(path).is_dir():
         raise InputError(f"{path} is a file, not a run folder: give a folder for the run")
     manifest = read_manifest(path)
+    _check_manifest_readable(path, manifest, force)
     if resume and manifest is None:
         raise InputError(f"--resume {path}: no run to continue there (no readable {MANIFEST})")
     if manifest is not None and manifest.get("status") == "ok" and not (force or resume):

@@ -16,7 +16,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax.config import Config, ConfigError, convert, load_case, load_config, with_overlay
+from hexjax.config import (
+    DEFAULT_CONFIG,
+    Config,
+    ConfigError,
+    convert,
+    load_case,
+    load_config,
+    with_overlay,
+)
 from hexjax.control import closed_loop, controllers, reference
 from hexjax.errors import InputError
 from hexjax.files import pose_csv
@@ -40,9 +48,11 @@ __all__ = [
     "RunResult",
     "build_reference",
     "case_path",
+    "check_reference",
     "check_steps",
     "configure",
     "rollout",
+    "reference_samples",
     "rollout_inputs",
     "run_cases",
     "run_config",
@@ -122,6 +132,42 @@ def check_steps(config: Config, end: float | None = None, runs: int = 1) -> int:
     return steps
 
 
+def reference_samples(config: Config) -> tuple[np.ndarray, np.ndarray] | None:
+    """The samples of a config's CSV reference, times (M,) s and poses (M, 6) SI
+    (`hexjax.files.pose_csv.read_pose_csv`); None for a named path (`NAMED_PATHS`).
+
+    Raises:
+      InputError: the CSV is missing (for case 4: it needs `hexjax plan` output) or malformed.
+    """
+    if config.simulation.reference in NAMED_PATHS:
+        return None
+    path = Path(config.simulation.reference)
+    if not path.exists():
+        raise InputError(
+            f"reference {path} does not exist: a planned path is `hexjax plan --out DIR` "
+            "output (DIR/trajectory.csv); or point simulation.reference (in the config or "
+            "a case file) at a CSV with columns t, x, y, z, roll, pitch, yaw (SI)"
+        )
+    return pose_csv.read_pose_csv(path)
+
+
+def _run_end(config: Config, samples: tuple[np.ndarray, np.ndarray] | None) -> float:
+    """A run's length, s: the config's duration, or its CSV reference's if that is longer."""
+    duration = config.simulation.duration
+    return duration if samples is None else max(duration, float(samples[0][-1] - samples[0][0]))
+
+
+def check_reference(config: Config, runs: int = 1) -> int:
+    """`check_steps` of a run over its whole reference (a CSV's length, if longer than the
+    duration), the CSV read and checked: everything `build_reference` can refuse but reach,
+    before any work.
+
+    Raises:
+      InputError: see `reference_samples` and `check_steps`.
+    """
+    return check_steps(config, _run_end(config, reference_samples(config)), runs)
+
+
 def build_reference(config: Config) -> Motion:
     """The desired motion of a run, checked for reach: the config's `simulation.reference`.
 
@@ -137,20 +183,14 @@ def build_reference(config: Config) -> Motion:
     """
     sim = config.simulation
     dt = sim.time_step
-    if sim.reference in NAMED_PATHS:
-        times = jnp.arange(check_steps(config)) * dt
+    samples = reference_samples(config)
+    steps = check_steps(config, _run_end(config, samples))
+    if samples is None:
+        times = jnp.arange(steps) * dt
         poses = reference.sample_path(functools.partial(NAMED_PATHS[sim.reference], sim=sim), times)
     else:
-        path = Path(sim.reference)
-        if not path.exists():
-            raise InputError(
-                f"reference {path} does not exist: a planned path is `hexjax plan --out DIR` "
-                "output (DIR/trajectory.csv); or point simulation.reference (in the config or "
-                "the case) at a CSV with columns t, x, y, z, roll, pitch, yaw (SI)"
-            )
-        sample_times, sample_poses = pose_csv.read_pose_csv(path)
-        end = max(sim.duration, float(sample_times[-1] - sample_times[0]))
-        times = sample_times[0] + np.arange(check_steps(config, end)) * dt
+        sample_times, sample_poses = samples
+        times = sample_times[0] + np.arange(steps) * dt
         poses = reference.interpolate_poses(sample_times, sample_poses, times)
     geom = convert.geometry(config)
     desired = reference.joint_reference(geom, jnp.asarray(times), *map(jnp.asarray, poses))
@@ -168,7 +208,7 @@ def case_path(case: str | Path) -> Path:
 
 
 def configure(
-    config: str | Path,
+    config: str | Path | None,
     *,
     case: str | Path | None = None,
     reference_csv: str | Path | None = None,
@@ -178,7 +218,8 @@ def configure(
     """The config of one run, and its title: a base config, a case on it, then overrides.
 
     Args:
-      config: base config YAML.
+      config: base config YAML, in place of the case's own `base:`; None: the case's base (or
+        `hexjax.config.DEFAULT_CONFIG` without a case, or for a case naming none).
       case: case name or file (see `hexjax.config.load_case`); none: the base config as it is.
       reference_csv: a pose CSV to track instead of the case's path.
       controller_params: YAML file of a `control:` section overriding the controller's
@@ -186,10 +227,18 @@ def configure(
       plant: "analytic" or "mjx", instead of the case's plant.
 
     Raises:
-      ConfigError: unreadable files or an invalid result.
+      ConfigError: unreadable files or an invalid result; too few or too many steps.
+      InputError: a CSV reference that is missing or malformed (`reference_samples`).
     """
+    cfg, title = _configured(config, case, reference_csv, controller_params, plant)
+    check_reference(cfg)  # before a run folder
+    return cfg, title
+
+
+def _configured(config, case, reference_csv, controller_params, plant) -> tuple[Config, str]:
+    """`configure`'s config and title, its reference not yet checked."""
     if case is None:
-        cfg, title = load_config(config), "ASMC, nominal analytic plant"
+        cfg, title = load_config(config or DEFAULT_CONFIG), "ASMC, nominal analytic plant"
     else:
         cfg, title = load_case(case_path(case), config)
     overlay: dict[str, Any] = {}
@@ -205,9 +254,7 @@ def configure(
         simulation["plant"] = {"kind": plant}
     if simulation:
         overlay["simulation"] = simulation
-    cfg = with_overlay(cfg, overlay)
-    check_steps(cfg)  # before a run folder: the reference checks again, with a CSV's length
-    return cfg, title
+    return with_overlay(cfg, overlay), title
 
 
 def rollout_inputs(config: Config, seed: int = 0) -> tuple[tuple, dict[str, Any]]:
@@ -307,9 +354,7 @@ def run_cases(
             if progress is not None:
                 progress(name)
             try:
-                cfg, title = configure(
-                    config, case=name, controller_params=controller_params, plant=plant
-                )
+                cfg, title = _configured(config, name, None, controller_params, plant)
                 if reference_csv is not None and cfg.simulation.reference not in NAMED_PATHS:
                     cfg = with_overlay(cfg, {"simulation": {"reference": str(reference_csv)}})
                 result = run_config(cfg, seed)

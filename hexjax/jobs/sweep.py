@@ -15,13 +15,13 @@ import csv
 import itertools
 import json
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from hexjax.errors import InputError, quoted
+from hexjax.errors import InputError, clipped, quoted
 from hexjax.files import saved
 from hexjax.files.runs import write_json
 from hexjax.runtime.limits import check_count
@@ -112,16 +112,69 @@ def write_definition(out: Path, definition: dict) -> None:
     write_json(out / DEFINITION, definition)
 
 
-def read_definition(out: Path) -> dict:
-    """The definition a sweep in ``out`` recorded.
+def read_definition(
+    out: Path,
+    fields: Mapping[str, Callable[[Any], bool]],
+    agree: Callable[[dict], bool] = lambda definition: True,
+) -> dict:
+    """The definition a sweep in ``out`` recorded, each of ``fields`` in it and passing its
+    check (``fields[name](value)``; `whole`, `whole_list`, `texts`, `number_rows` check
+    the usual kinds), and the fields agreeing with each other (``agree(definition)``).
 
     Raises:
-      InputError: there is none (not a sweep's run directory).
+      InputError: there is none (not a sweep's run directory), or it is damaged: not JSON, not
+        an object, or a field missing or malformed (named); the remedy, ``--force``, named.
     """
+    path = Path(out) / DEFINITION
+    if not path.is_file():
+        raise InputError(f"--resume {out}: no sweep to continue there (no {DEFINITION})")
     try:
-        return json.loads((Path(out) / DEFINITION).read_text())
-    except (OSError, ValueError):
-        raise InputError(f"--resume {out}: no sweep to continue there (no {DEFINITION})") from None
+        definition = json.loads(path.read_text())
+    except (OSError, ValueError) as err:  # UnicodeDecodeError is a ValueError
+        definition, why = None, f"not JSON ({clipped(str(err))})"
+    else:
+        why = "not a JSON object"
+    if isinstance(definition, dict):
+        bad = [name for name, check in fields.items() if not _passes(check, definition, name)]
+        why = f"{', '.join(bad)} missing or malformed" if bad else ""
+        if not why and not agree(definition):
+            why = f"its {', '.join(fields)} do not agree"
+    if why:
+        raise InputError(
+            f"{path} is damaged ({why}): the sweep in {out} cannot be continued; pass --force "
+            "(without --resume) to start it over"
+        )
+    return definition
+
+
+def _passes(check: Callable[[Any], bool], definition: dict, name: str) -> bool:
+    try:
+        return name in definition and bool(check(definition[name]))
+    except (TypeError, ValueError):
+        return False
+
+
+def whole(value: Any, least: int = 0) -> bool:
+    """Whether a JSON value is a whole number (not a boolean) of at least ``least``."""
+    return isinstance(value, int) and not isinstance(value, bool) and value >= least
+
+
+def whole_list(value: Any) -> bool:
+    """Whether a JSON value is a non-empty list of whole numbers >= 0."""
+    return isinstance(value, list) and bool(value) and all(map(whole, value))
+
+
+def texts(value: Any) -> bool:
+    """Whether a JSON value is a list of strings."""
+    return isinstance(value, list) and all(isinstance(v, str) for v in value)
+
+
+def number_rows(value: Any) -> bool:
+    """Whether a JSON value is a non-empty list of rows of finite numbers, all one length."""
+    if not isinstance(value, list) or not value:
+        return False
+    numbers = (isinstance(v, (int, float)) and math.isfinite(v) for row in value for v in row)
+    return len({len(row) for row in value if isinstance(row, list)}) == 1 and all(numbers)
 
 
 def _chunk_path(out: Path, index: int) -> Path:

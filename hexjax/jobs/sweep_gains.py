@@ -38,6 +38,13 @@ __all__ = ["COLUMNS", "GainAxis", "gain_axes", "read_tuned", "run", "with_values
 
 COLUMNS = ("worst_rmse_mm", "max_error_mm", "chattering", "max_abs_torque_Nm", "diverged")
 CSV = "gains.csv"
+# The fields of its `sweep.json` (`run`'s definition) and their checks (`sweep.read_definition`).
+DEFINITION_FIELDS = {
+    "params": lambda v: sweep.texts(v) and bool(v),
+    "tuned": lambda v: v is None or isinstance(v, str),
+    "seed": sweep.whole,
+    "chunk": lambda v: sweep.whole(v, least=1),
+}
 
 
 class GainAxis(NamedTuple):
@@ -164,6 +171,27 @@ def _rows(values: np.ndarray, figures: dict[str, np.ndarray]) -> list[list]:
     ]
 
 
+def check(config: Config, definition: dict) -> tuple[list[GainAxis], Config | None, np.ndarray]:
+    """What `run` refuses, checked before any cell is computed (and, from the command line,
+    before a run folder is made): the plant, the ``--param`` axes, the ``--tuned`` file, the
+    grid's size, the reference and the memory of a chunk of closed loops side by side.
+
+    Returns:
+      ``(gains, tuned, values)``: the swept parameters, the config with the ``--tuned`` file's
+      values (or None) and the grid's cells, (n_cells, n_params) in their typed units.
+
+    Raises:
+      InputError: see `run`.
+    """
+    if config.simulation.plant.kind != "analytic":
+        raise InputError("sweep gains: the grid runs on the analytic plant (simulation.plant)")
+    gains = gain_axes(config, [sweep.parse_axis(t, "--param") for t in definition["params"]])
+    tuned = read_tuned(definition.get("tuned"), config)
+    values = sweep.grid_values([g.axis for g in gains])
+    simulate_job.check_reference(config, runs=min(definition["chunk"], len(values)))
+    return gains, tuned, values
+
+
 def run(
     config: Config,
     out: Path,
@@ -186,15 +214,10 @@ def run(
       The summary (``summary.json``).
 
     Raises:
-      InputError: not the analytic plant, a bad ``--param`` or ``--tuned`` file: before any
-        cell is computed.
+      InputError: not the analytic plant, a bad ``--param`` or ``--tuned`` file, a missing
+        reference, too many steps for the memory (`check`): before any cell is computed.
     """
-    if config.simulation.plant.kind != "analytic":
-        raise InputError("sweep gains: the grid runs on the analytic plant (simulation.plant)")
-    gains = gain_axes(config, [sweep.parse_axis(t, "--param") for t in definition["params"]])
-    tuned = read_tuned(definition.get("tuned"), config)
-    values = sweep.grid_values([g.axis for g in gains])
-    simulate_job.check_steps(config, runs=min(definition["chunk"], len(values)))
+    gains, tuned, values = check(config, definition)
     factors = np.array([g.factor for g in gains])
     args, static = simulate_job.rollout_inputs(config, definition["seed"])
     paths = tuple(_params_fields(args[2])[g.field] for g in gains)

@@ -50,6 +50,22 @@ RESULT_COLUMNS = (
     "status",
 )
 CSV = "sweep.csv"
+KINDS = ("targets", "grid", "vary")
+# The fields of its `sweep.json` (`definition`) and their checks (`sweep.read_definition`).
+DEFINITION_FIELDS = {
+    "kind": lambda v: v in KINDS,
+    "names": lambda v: sweep.texts(v) and bool(v),
+    "inputs": sweep.number_rows,
+    "seeds": sweep.whole_list,
+    "seed": sweep.whole,
+}
+
+
+def definition_agrees(spec: dict) -> bool:
+    """Whether a definition's inputs have a value for each name, and a grid or a variation
+    its axes (`sweep.read_definition`'s ``agree``)."""
+    axes = spec["kind"] == "targets" or sweep.texts(spec.get("axes"))
+    return bool(axes) and len(spec["inputs"][0]) == len(spec["names"])
 
 
 def read_targets(path: str | Path) -> list[list[float]]:
@@ -141,7 +157,7 @@ def definition(
         }
     axes = [sweep.parse_axis(text, "--vary") for text in vary]
     names = [axis.name for axis in axes]
-    for axis in axes:
+    for text, axis in zip(vary, axes, strict=True):
         if "." not in axis.name:
             raise InputError(
                 f"--vary {axis.name}: a config key as section.key, e.g. inertia.platform_mass_kg"
@@ -151,17 +167,26 @@ def definition(
                 f"--vary {axis.name}: every problem of a sweep has the config's planner; vary "
                 "the target with --grid or --targets, the budget with --particles, --iterations"
             )
-        for end in (axis.values[0], axis.values[-1]):
-            with_overlay(config, _overlay([axis.name], [end]))
+        for value in axis.values:  # each value on its own; a combination's refusal is its row's
+            try:
+                with_overlay(config, _overlay([axis.name], [value]))
+            except ConfigError as err:
+                raise ConfigError(f"--vary {clipped(text)}: the value {value:g}: {err}") from None
     sweep.check_grid([*axes, sweep.Axis("--seeds", tuple(seeds))])
     cells = sweep.grid_values(axes).tolist()
     return {"kind": "vary", "names": names, "axes": list(vary), "inputs": cells, "seeds": seeds}
 
 
-def _configs(config: Config, spec: dict) -> list[Config]:
+def _config_of(config: Config, spec: dict, which: int) -> Config:
+    """The config of input ``which`` of ``spec``: its varied values or its target.
+
+    Raises:
+      ConfigError: a combination of varied values the config refuses (`definition` checked
+        each value alone).
+    """
     if spec["kind"] == "vary":
-        return [with_overlay(config, _overlay(spec["names"], cell)) for cell in spec["inputs"]]
-    return [plan_problem.with_overrides(config, target_mm_deg=t) for t in spec["inputs"]]
+        return with_overlay(config, _overlay(spec["names"], spec["inputs"][which]))
+    return plan_problem.with_overrides(config, target_mm_deg=spec["inputs"][which])
 
 
 def run(
@@ -181,8 +206,8 @@ def run(
     """
     planner = config.planner
     batch = plan_problem.batch_problems(planner)  # problems a chunk
-    configs, seeds = _configs(config, spec), spec["seeds"]
-    items = [(i, seed) for i in range(len(configs)) for seed in seeds]
+    n_inputs, seeds = len(spec["inputs"]), spec["seeds"]
+    items = [(i, seed) for i in range(n_inputs) for seed in seeds]
     capacity = planner.n_repository + 1  # the polish may keep the unpolished pick beside it
 
     def compute(indices):
@@ -202,10 +227,11 @@ def run(
         for row, index in enumerate(indices):
             which, seed = items[index]
             try:
-                solved.append((row, seed, plan_problem.planning_problem(configs[which])))
+                problem = plan_problem.planning_problem(_config_of(config, spec, which))
+                solved.append((row, seed, problem))
             except UnreachablePoseError as err:
                 rows["status"][row] = f"unreachable: {err}"
-            except ConfigError as err:  # a varied model whose rods cannot reach the home pose
+            except ConfigError as err:  # a varied model refused, or whose rods miss home
                 reason = str(err).removeprefix("invalid config:")
                 rows["status"][row] = "unreachable: " + " ".join(reason.split())
         if solved:
@@ -263,7 +289,7 @@ def run(
     plots.overlaid_fronts(rows["F"], labels, out / "fronts.png")
     if spec["kind"] == "grid":
         axes = [sweep.parse_axis(text, "--grid") for text in spec["axes"]]
-        fastest = _fastest_feasible(rows, len(configs), len(seeds))
+        fastest = _fastest_feasible(rows, n_inputs, len(seeds))
         plots.fastest_time_map(
             [a.values for a in axes], [a.name for a in axes], fastest, out / "fastest.png"
         )

@@ -30,7 +30,7 @@ from hexjax.config import Config, ControlSpec, case_on, convert, with_overlay
 from hexjax.config.fields import UNITS
 from hexjax.control import controllers
 from hexjax.control import tuning as tune
-from hexjax.errors import ConfigError
+from hexjax.errors import ConfigError, InputError
 from hexjax.files import saved
 from hexjax.files.runs import write_json
 from hexjax.jobs import simulate as simulate_job
@@ -40,6 +40,7 @@ __all__ = [
     "CHECKPOINT",
     "Tuning",
     "cases",
+    "check_sizes",
     "held_out_table",
     "run",
     "training_batch",
@@ -105,6 +106,49 @@ def cases(config: Config) -> tuple[list[tuple[Config, str]], list[tuple[Config, 
     return _training_cases(config), _cases(config, "held_out")
 
 
+def _training_case(case: Config, config: Config) -> Config:
+    """A training case as the tuning runs it: lasting `tune.duration`."""
+    return with_overlay(case, {"simulation": {"duration_s": config.tune.duration}})
+
+
+def check_sizes(config: Config) -> None:
+    """Every case's steps and memory (`hexjax.jobs.simulate.check_reference`), before any
+    work: the training cases side by side, each as long as the others (they are stacked),
+    the held-out ones each alone.
+
+    Raises:
+      ConfigError: see `cases`; a case of too few steps or too many for the memory, a
+        training case whose CSV reference outlasts `tune.duration_s` (named), or training
+        steps that the reverse gradient's `tune.checkpoint_chunk` does not divide.
+    """
+    training, held_out = cases(config)
+    spec = config.tune
+    for name, (case, _) in zip(spec.training, training, strict=True):
+        case = _training_case(case, config)
+        try:
+            steps = simulate_job.check_reference(case, runs=len(training))
+        except InputError as err:
+            raise ConfigError(f"tune.training: case {name!r}: {err}") from None
+        if steps != simulate_job.check_steps(case):
+            raise ConfigError(
+                f"tune.training: case {name!r}: its reference outlasts tune.duration_s = "
+                f"{config.tune.duration:g}; the training cases run side by side, equally long: "
+                "a longer tune.duration_s, or a shorter reference"
+            )
+        if spec.gradient == "reverse" and steps % spec.checkpoint_chunk:
+            raise ConfigError(
+                f"tune.checkpoint_chunk = {spec.checkpoint_chunk} does not divide the {steps} "
+                f"training steps (tune.duration_s = {spec.duration:g} at time_step_s = "
+                f"{config.simulation.time_step:g}); the reverse gradient rematerialises whole "
+                "chunks: a checkpoint_chunk that divides them, or another duration_s"
+            )
+    for name, (case, _) in zip(spec.held_out, held_out, strict=True):
+        try:
+            simulate_job.check_reference(case)
+        except InputError as err:
+            raise ConfigError(f"tune.held_out: case {name!r}: {err}") from None
+
+
 def training_batch(config: Config, seed: int = 0) -> tuple[tune.Batch, list[str]]:
     """The `tune.training` cases of a config as one `tune.Batch`, and their titles; case i's
     sensor noise drawn from seed ``seed + i``.
@@ -113,9 +157,9 @@ def training_batch(config: Config, seed: int = 0) -> tuple[tune.Batch, list[str]
       ConfigError: see `cases`.
       UnreachablePoseError: a case's path out of reach.
     """
-    spec, parts, titles = config.tune, [], []
+    parts, titles = [], []
     for index, (case, title) in enumerate(_training_cases(config)):
-        case = with_overlay(case, {"simulation": {"duration_s": spec.duration}})
+        case = _training_case(case, config)
         desired = simulate_job.build_reference(case)
         key = jax.random.PRNGKey(seed + index)
         parts.append((convert.plant_model(case), convert.scenario(case), desired, key))
