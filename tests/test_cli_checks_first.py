@@ -311,3 +311,35 @@ def test_a_csv_larger_than_the_limit_is_refused_before_it_is_read(tmp_path, monk
     monkeypatch.setattr(csv_reader, "MAX_BYTES", size - 1)
     with pytest.raises(csv_reader.InputError, match=f"bytes: {size:,}, more than the {size - 1:,}"):
         sweep_plan.read_targets(tmp_path / "big.csv")
+
+
+def test_resuming_another_commands_run_as_a_report_is_refused_by_name(tmp_path, capsys):
+    """`simulate --all --resume` of a sweep's folder said `--all would change it`, and with
+    the options matching would have written the report into the sweep's folder."""
+    out = tmp_path / "sweep"
+    _interrupted_gains(out, None, DEFINITION)
+    capsys.readouterr()
+    assert cli.main(["simulate", "--all", "--resume", str(out)]) == 2
+    said = printed(capsys)
+    assert f"--resume {out}: no simulate run to continue there" in said, said
+
+
+def test_an_unreachable_pose_of_huge_values_is_named_without_an_overflow():
+    """`np.round` of 1e308 mm overflowed: a raw RuntimeWarning before the message."""
+    from hexjax.mechanism.kinematics import UnreachablePoseError, check_reachable
+    from tests.helpers import default_geometry
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(UnreachablePoseError, match=r"= \[1e\+308, 0\.0, 0\.0"):
+            check_reachable(default_geometry(), np.array([1e305, 0, 0, 0, 0, 0]))
+
+
+def test_an_empty_base_config_is_named(tmp_path):
+    from hexjax.config import ConfigError, load_case
+
+    (tmp_path / "empty.yaml").write_text("")
+    case = tmp_path / "case.yaml"
+    case.write_text("base: empty.yaml\n")
+    with pytest.raises(ConfigError, match=f"base config {tmp_path}/empty.yaml of case {case}: "):
+        load_case(case)

@@ -87,6 +87,11 @@ def _check_resumed_options(parser, args, argv: list[str]) -> None:
     if manifest is None or not manifest.get("command"):
         return  # the verb says there is no run to continue
     verb = list(itertools.takewhile(lambda token: not token.startswith("-"), argv))
+    recorded_verb = itertools.takewhile(
+        lambda token: not token.startswith("-"), manifest["command"][1:]
+    )
+    if list(recorded_verb) != verb:
+        return  # another command's run: the verb says there is none of its own to continue
     try:
         with contextlib.redirect_stderr(io.StringIO()):  # argparse's usage, if it fails
             recorded = vars(parser.parse_args(list(map(str, manifest["command"][1:]))))

@@ -7,6 +7,7 @@ from hexjax.cli.animate import animate_run
 from hexjax.cli.common import EXIT_UNMET, console, run_directory, say_base_config
 from hexjax.cli.options import add_verb, case_option, resume_option
 from hexjax.errors import InputError
+from hexjax.files.runs import manifest_of_run
 
 
 def add_parsers(sub) -> None:
@@ -70,6 +71,8 @@ def run(args) -> int:
         if args.reference is not None:
             read_pose_csv(args.reference)
         resume = args.resume is not None
+        if resume:
+            manifest_of_run(args.resume, "simulate")  # a report of every case, not another run
         out = args.resume if resume else args.out
         with run_directory(args, out, None, seed=args.seed, resume=resume) as out:
             summaries, problems = simulate.run_cases(

@@ -97,7 +97,8 @@ def load_case(path: str | Path, base: str | Path | None = None) -> tuple[Config,
         base = case_base(path) or DEFAULT_CONFIG
     base_data = read_yaml(base)
     if not isinstance(base_data, dict):
-        raise ConfigError(f"base config of case {path}: expected a mapping")
+        got = "nothing" if base_data is None else type(base_data).__name__
+        raise ConfigError(f"base config {base} of case {path}: expected a mapping, got {got}")
     return parse_config(merge(base_data, overlay)), title
 
 

@@ -379,8 +379,10 @@ def check_reachable(geom: Geometry, pose) -> None:
     bad = np.flatnonzero(~(margin > 0))
     if bad.size:
         legs = ", ".join(f"leg {i + 1} (margin {margin[i]:+.4f})" for i in bad)
-        shown = np.round(np.concatenate([np.asarray(pose[:3]) * 1e3, np.degrees(pose[3:])]), 3)
+        with np.errstate(over="ignore"):  # a pose of 1e308 mm is shown as it is, or inf
+            shown = np.concatenate([np.asarray(pose[:3]) * 1e3, np.degrees(pose[3:])])
+        shown = [round(float(value), 3) for value in shown]  # Python's round: no overflow
         raise UnreachablePoseError(
-            f"pose [x, y, z mm, roll, pitch, yaw deg] = {shown.tolist()} is unreachable: "
+            f"pose [x, y, z mm, roll, pitch, yaw deg] = {shown} is unreachable: "
             f"{legs}; a leg reaches only where its margin 1 − |Δ/ρ| is > 0"
         )
