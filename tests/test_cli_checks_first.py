@@ -343,3 +343,10 @@ def test_an_empty_base_config_is_named(tmp_path):
     case.write_text("base: empty.yaml\n")
     with pytest.raises(ConfigError, match=f"base config {tmp_path}/empty.yaml of case {case}: "):
         load_case(case)
+
+
+def test_animating_a_folder_that_does_not_exist_names_it_as_the_run(tmp_path, capsys):
+    """It was refused as `--out …/animation.gif: there is no folder …`, an option not given."""
+    assert cli.main(["animate", str(tmp_path / "nope")]) == 2
+    said = printed(capsys)
+    assert f"{tmp_path / 'nope'}: no such folder; animate a plan or a simulate run" in said, said

@@ -130,6 +130,8 @@ def run(
         missing or not writable: before any frame is rendered), `fps`, `speed` or `renderer`.
     """
     run_dir = Path(run_dir)
+    if not run_dir.is_dir():  # else the default --out, inside it, is "a missing folder"
+        raise InputError(f"{run_dir}: no such folder; animate a plan or a simulate run folder")
     out = run_dir / ANIMATION if out is None else Path(out)
     suffix = animation.check_format(out)
     _check_writable(out)
