@@ -178,25 +178,23 @@ def test_a_plan_sweep_definition_whose_fields_disagree_is_named(tmp_path):
         sweep.read_definition(tmp_path, sweep_plan.DEFINITION_FIELDS, sweep_plan.definition_agrees)
 
 
-def test_a_tuning_case_of_too_few_steps_is_refused_before_the_run_folder(tmp_path, capsys):
-    """A training case's steps were checked inside the run, after its folder."""
+@pytest.mark.parametrize(
+    "duration, says",
+    [
+        (0.0001, "a run needs 2 or more"),  # checked inside the run, after its folder
+        # a ValueError traceback from the closed loop's scan, after the folder and a compile
+        (0.15, "tune.checkpoint_chunk = 100 does not divide the 150 training steps"),
+    ],
+)
+def test_a_tuning_of_steps_it_cannot_run_is_refused_before_the_run_folder(
+    duration, says, tmp_path, capsys
+):
     config = tmp_path / "c.yaml"
-    config.write_text(yaml.safe_dump(THESIS | {"tune": {"duration_s": 0.0001}}))
+    config.write_text(yaml.safe_dump(THESIS | {"tune": {"duration_s": duration}}))
     out = tmp_path / "tune"
     assert cli.main(["tune", "--config", str(config), "--out", str(out)]) == 2
     said = printed(capsys)
-    assert "tune.training: case " in said and "a run needs 2 or more" in said, said
-    assert not out.exists()
-
-
-def test_training_steps_the_checkpoint_chunk_does_not_divide_are_refused(tmp_path, capsys):
-    """A ValueError traceback from the closed loop's scan, after the folder and a compile."""
-    config = tmp_path / "c.yaml"
-    config.write_text(yaml.safe_dump(THESIS | {"tune": {"duration_s": 0.15}}))
-    out = tmp_path / "tune"
-    assert cli.main(["tune", "--config", str(config), "--out", str(out)]) == 2
-    said = printed(capsys)
-    assert "tune.checkpoint_chunk = 100 does not divide the 150 training steps" in said, said
+    assert "tune." in said and says in said, said
     assert not out.exists()
 
 
