@@ -34,6 +34,10 @@ THESIS = yaml.safe_load(DEFAULT_CONFIG.read_text())
 class _Reached(Exception):
     """Raised in place of a job: the command got to it."""
 
+    @classmethod
+    def throw(cls, *args, **kwargs):
+        raise cls
+
 
 @pytest.fixture
 def captured(monkeypatch):
@@ -348,3 +352,12 @@ def test_animating_a_folder_that_does_not_exist_names_it_as_the_run(tmp_path, ca
     assert cli.main(["animate", str(tmp_path / "nope")]) == 2
     said = printed(capsys)
     assert f"{tmp_path / 'nope'}: no such folder; animate a plan or a simulate run" in said, said
+
+
+def test_a_report_from_a_folder_without_the_cases_reaches_the_job(tmp_path, monkeypatch):
+    """Saying which base --config replaces must not make a missing case fatal: the report
+    names each case that did not run."""
+    monkeypatch.chdir(tmp_path)  # no configs/cases/ here
+    monkeypatch.setattr(simulate, "run_cases", lambda *a, **kw: _Reached.throw())
+    with pytest.raises(_Reached):
+        cli.main(["simulate", "--all", "--config", str(DEFAULT_CONFIG), "--out", "report"])

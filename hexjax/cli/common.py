@@ -41,9 +41,10 @@ def say_base_config(args, case: str | Path) -> None:
     from hexjax.config import case_base
     from hexjax.jobs.simulate import case_path
 
-    if args.config is None:
+    path = case_path(case)
+    if args.config is None or not path.is_file():  # a missing case: the job says so
         return
-    base = case_base(case_path(case))
+    base = case_base(path)
     if base is not None and Path(base).resolve() != Path(args.config).resolve():
         console.print(
             f"--config {args.config} in place of {base}, the base: of case {case}",
