@@ -361,3 +361,13 @@ def test_a_report_from_a_folder_without_the_cases_reaches_the_job(tmp_path, monk
     monkeypatch.setattr(simulate, "run_cases", lambda *a, **kw: _Reached.throw())
     with pytest.raises(_Reached):
         cli.main(["simulate", "--all", "--config", str(DEFAULT_CONFIG), "--out", "report"])
+
+
+def test_the_resume_advice_for_a_folder_with_a_space_copies_as_one_argument(tmp_path):
+    """`pass --resume /a/run 1 to continue it` split the folder in two when pasted."""
+    out = tmp_path / "run 1"
+    (out / "chunks").mkdir(parents=True)
+    saved.save(out / "chunks" / "00000.npz", {"x": np.zeros(2)}, saved.fingerprint("sweep gains"))
+    with pytest.raises(saved.InputError, match=f"pass --resume '{out}' to continue it"):
+        with run_directory("sweep-gains", out, None, argv=["hexjax"]):
+            pass

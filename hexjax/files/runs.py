@@ -210,8 +210,8 @@ def check_run_directory(path: str | Path, *, force: bool = False, resume: bool =
     if progress and not (force or resume):
         raise InputError(
             f"--out {path} holds the saved progress of an unfinished run "
-            f"({', '.join(progress)}): pass --resume {path} to continue it, or --force to "
-            "discard it and start anew"
+            f"({', '.join(progress)}): pass --resume {shlex.quote(str(path))} to continue it, "
+            "or --force to discard it and start anew"
         )
     others = [p for p in Path(path).iterdir() if p.name != LOCK] if Path(path).is_dir() else []
     if manifest is None and others and not force:
