@@ -19,14 +19,17 @@ MASS_FACTOR = 5.0  # case 2
 def test_cases_load_and_case4_needs_planner_output(tmp_path, monkeypatch):
     names = [name for _, names, _ in report.CASE_TABLES for name in names]
     assert len(names) == 8, "eight cases"
+    monkeypatch.chdir(tmp_path)  # no runs/plan/ here
     cases = {
-        name: simulate_job.configure(DEFAULT_CONFIG, case=CASES / f"{name}.yaml") for name in names
+        name: simulate_job.configure(DEFAULT_CONFIG, case=CASES / f"{name}.yaml")
+        for name in names
+        if not name.startswith("case4")
     }
     assert cases["case2-5mp"][0].simulation.plant.platform_mass_scale == MASS_FACTOR, "5 Mp"
     assert cases["case3-smc"][0].control.controller == "smc", "case 3 SMC"
-    monkeypatch.chdir(tmp_path)  # no runs/plan/ here
-    with pytest.raises(InputError, match="hexjax plan"):
-        simulate_job.build_reference(cases["case4"][0])
+    for name in ("case4", "case4-dist"):  # refused as configured: before any run folder
+        with pytest.raises(InputError, match="hexjax plan"):
+            simulate_job.configure(DEFAULT_CONFIG, case=CASES / f"{name}.yaml")
     with pytest.raises(ConfigError):
         simulate_job.configure(DEFAULT_CONFIG, controller_params=tmp_path / "missing.yaml")
 
