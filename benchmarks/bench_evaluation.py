@@ -4,7 +4,7 @@
         [--rounds 3]
 
 PATH is another checkout of hexjax (``git worktree add /tmp/base REV``). Both versions'
-`hexjax.planning.trajectory.evaluate` (objectives and constraint violation of one candidate) run on
+`hexjax.planning.candidate.evaluate` (objectives and constraint violation of one candidate) run on
 the same random candidates of the thesis case, each as one jitted `lax.map`, in alternating rounds
 in one process, so that a machine whose speed drifts affects both alike. Prints the compile
 time, the milliseconds per candidate of every round, and how far the two results differ.

@@ -5,7 +5,7 @@
 Random candidates of the thesis case (intervals drawn from ``--interval``, s: short ones come
 near the servo limits) are evaluated at ``--reference`` uniform samples and by each rule:
 Gauss–Legendre with k nodes a knot span (constraints at the nodes and the inner knots, as
-`hexjax.planning.trajectory.evaluate_quadrature`) and uniform samples. Prints, per rule, the largest
+`hexjax.planning.candidate.evaluate_quadrature`) and uniform samples. Prints, per rule, the largest
 relative error of path length and mean |τ|, the candidates whose feasibility differs, and per
 constraint the largest amount by which the rule's least margin exceeds the reference's.
 """

@@ -36,7 +36,7 @@ from scipy.interpolate import BSpline as ScipyBSpline
 jax.config.update("jax_enable_x64", True)
 
 from hexjax.config import convert, load_config  # noqa: E402
-from hexjax.jobs import plan, plan_polish, plan_problem  # noqa: E402
+from hexjax.jobs import plan_problem  # noqa: E402
 from hexjax.mechanism.geometry import (  # noqa: E402
     base_joints,
     crank_axes,
@@ -44,7 +44,9 @@ from hexjax.mechanism.geometry import (  # noqa: E402
     platform_angles,
 )
 from hexjax.moo import mopso, polish  # noqa: E402  (after x64 is on)
-from hexjax.planning import trajectory  # noqa: E402  (after x64 is on)
+from hexjax.planning import front_polish, stack, trajectory  # noqa: E402
+from hexjax.planning import search as planner_search  # noqa: E402
+from hexjax.planning.settings import polish_batch  # noqa: E402
 from hexjax.runtime import xla_cpu  # noqa: E402  (after x64 is on)
 
 FD_STEP = 1e-6
@@ -298,12 +300,13 @@ def compare_with_peers(planning, config, args):
     peers = {"NSGA-II": NSGA2, "MOPSO-CD": MOPSO_CD, "CMOPSO": CMOPSO}
     fronts = {name: [] for name in ("MOPSO", "MOPSO polished", *peers)}
     spec = config.planner
+    settings = convert.planner_settings(spec)
     budgets = []
     for seed in range(args.peer_seeds):
         result = peer_search(planning, spec, args, seed)
-        front = plan.exact_front(planning, result) if spec.fidelity == "low" else result
+        front = planner_search.exact_front(planning, result) if spec.fidelity == "low" else result
         fronts["MOPSO"].append(front.F[front.CV <= 0])
-        polished, cost = plan_polish.polish_front(planning, front, spec)
+        polished, cost = front_polish.polish_front(planning, front, settings)
         fronts["MOPSO polished"].append(polished.F[polished.CV <= 0])
         budgets.append(result.evaluations + int(cost["evaluations_equivalent"]))
         for name, algorithm in peers.items():
@@ -367,7 +370,7 @@ def normalised_hypervolumes(fronts: dict[str, list[np.ndarray]]) -> dict[str, li
 def compare_searches(config, args, field: str, values: tuple[str, str]):
     """Hypervolume of the front a search finds with ``planner.<field>`` at ``values[0]``
     against at ``values[1]``, at equal swarm size and iterations (``--peer-*``), seed by
-    seed, as `hexjax.jobs.plan.solve_batch` runs it; both fronts re-evaluated at full
+    seed, as `hexjax.planning.search.search` runs it; both fronts re-evaluated at full
     fidelity (``--samples``), only their feasible members counted."""
     budget = dict(n_particles=args.peer_particles, n_iterations=args.peer_iterations)
     specs = {v: config.planner.model_copy(update={field: v} | budget) for v in values}
@@ -378,8 +381,10 @@ def compare_searches(config, args, field: str, values: tuple[str, str]):
     fronts = {v: [] for v in values}
     for seed in range(args.peer_seeds):
         for v, planning in plannings.items():
-            (result,) = plan.solve_batch([planning], [seed], specs[v])
-            front = plan.exact_front(planning, result)
+            settings = convert.planner_settings(specs[v])
+            keys = jax.random.key(seed)[None]
+            (result,) = planner_search.search(stack([planning]), keys, settings)
+            front = planner_search.exact_front(planning, result)
             fronts[v].append(front.F[front.CV <= 0])
     hv = normalised_hypervolumes(fronts)
     first, second = values
@@ -395,14 +400,15 @@ def compare_searches(config, args, field: str, values: tuple[str, str]):
 
 def gradient_cost(planning, config, n_members=100, steps=20):
     """The polish's three costs in low-fidelity evaluations, per member
-    (`hexjax.jobs.plan_polish.GRADIENT_EVALUATIONS`, `CLIMB_EVALUATIONS` and `FULL_EVALUATIONS`):
+    (`hexjax.planning.front_polish.GRADIENT_EVALUATIONS`, `CLIMB_EVALUATIONS` and
+    `FULL_EVALUATIONS`):
     seconds of one polish gradient as the job takes them (`polish_batch` rows at a time on
     each of the search's devices), of one step of the hypervolume's climb (every row at once)
-    and of one full-fidelity evaluation as `hexjax.jobs.plan.exact_front` runs it, each over
+    and of one full-fidelity evaluation as `hexjax.planning.search.exact_front` runs it, each over
     one low-fidelity evaluation as the search runs it."""
     spec = config.planner
     problem = planning.problem
-    batch = plan_problem.polish_batch(spec)
+    batch = polish_batch(convert.planner_settings(spec))
     x = jax.random.uniform(
         jax.random.key(1),
         (n_members, problem.lower.size),
@@ -413,8 +419,8 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     f = np.asarray(search(x)[0])
     lowest, spread = f.min(axis=0), f.max(axis=0) - f.min(axis=0)
     weights = jax.vmap(polish.chebyshev_weights, (0, None, None))(f, lowest, spread)
-    settings = polish.Settings(spec.polish_learning_rate, **plan_polish.POLISH_SETTINGS)
-    descent = plan_polish._descent(planning)
+    settings = polish.Settings(spec.polish_learning_rate, **front_polish.POLISH_SETTINGS)
+    descent = front_polish._descent(planning)
 
     def repeated(fn):
         def work():
@@ -424,16 +430,16 @@ def gradient_cost(planning, config, n_members=100, steps=20):
         return work
 
     works = {
-        "polish": lambda: plan_polish._polish_members(
+        "polish": lambda: front_polish._polish_members(
             *(descent, x, weights, lowest, spread, settings, n_members),
             n_nodes=spec.quadrature_nodes,
             steps=steps,
             batch_size=batch,
             n_devices=problem.n_devices,
         ),
-        "climb": lambda: plan_polish._climb_members(
+        "climb": lambda: front_polish._climb_members(
             *(descent, x, lowest, spread, spec.polish_hypervolume_learning_rate),
-            *(plan_polish.POLISH_SETTINGS["penalty"], n_members),
+            *(front_polish.POLISH_SETTINGS["penalty"], n_members),
             n_nodes=spec.quadrature_nodes,
             steps=steps,
             n_devices=problem.n_devices,
@@ -521,7 +527,7 @@ def main():
         spec = spec.model_copy(
             update=dict(mopso=spec.mopso.model_copy(update=dict(archive=args.archive)))
         )
-    args.mopso = convert.mopso_params(spec.mopso)
+    args.mopso = spec.mopso.model_dump(exclude_none=True)  # the hyperparameters it sets
     config = config.model_copy(update=dict(planner=spec))
     planning = plan_problem.planning_problem(config)
     print(

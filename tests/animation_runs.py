@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from hexjax.control.reference import POSE_COLUMNS
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 from hexjax.jobs import plan_outputs
 from tests.helpers import default_config
 

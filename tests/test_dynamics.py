@@ -7,6 +7,7 @@ import pytest
 
 from hexjax.mechanism import dynamics as D
 from hexjax.mechanism import integrate
+from hexjax.mechanism.joint_space import joint_space
 from hexjax.mechanism.kinematics import ik_margin, inverse_kinematics, joint_motion
 from hexjax.mechanism.rotations import euler_zyx_to_matrix
 
@@ -191,7 +192,7 @@ def test_joint_space_form_matches_task_space(model, states):
     tau = batched_inverse(model, poses, vel, acc)
 
     def residual(pose, pose_dot, pose_ddot, torque):
-        terms = D.joint_space(model, pose, pose_dot)
+        terms = joint_space(model, pose, pose_dot)
         _, _, q_ddot = joint_motion(model.geometry, pose, pose_dot, pose_ddot)
         lhs = terms.mass_matrix @ q_ddot + terms.coriolis_forces + terms.gravity_forces
         return lhs - torque, terms.mass_matrix

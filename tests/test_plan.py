@@ -13,14 +13,17 @@ import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli
-from hexjax.config import load_config, with_overlay
+from hexjax.config import convert, load_config, with_overlay
 from hexjax.errors import InputError
 from hexjax.files.runs import run_directory
-from hexjax.jobs import plan, plan_polish
+from hexjax.jobs import plan
 from hexjax.jobs.plan_outputs import AXES, DECISION_NAMES, TRAJECTORY_COLUMNS
-from hexjax.jobs.plan_pick import Pick, check_capacity, choose, choose_polished, pick_index, recheck
-from hexjax.jobs.plan_problem import evaluate_rows, planning_problem, polish_batch
+from hexjax.jobs.plan_problem import planning_problem
 from hexjax.moo import mopso
+from hexjax.planning import front_polish, search, stack
+from hexjax.planning.pick import Pick, choose, choose_polished, pick_index, recheck
+from hexjax.planning.search import evaluate_rows
+from hexjax.planning.settings import check_capacity, polish_batch
 from hexjax.planning.trajectory import OBJECTIVE_NAMES
 from tests.helpers import planner_config, printed
 from tests.subprocesses import finish, manifest, signal_once_started, start
@@ -46,6 +49,7 @@ LONGER_PLANNER = TINY_PLANNER | dict(n_iterations=40)
 CSV_RTOL = 1e-8  # trajectory.csv holds 10 significant digits
 ARC_RTOL = 1e-5  # trapezoid of exact speeds against the polyline through 1 ms samples
 FLOAT32_RTOL = 1e-5  # a float32 search's objectives against their float64 evaluation
+KEYS = jax.random.key(0)[None]  # one problem's key, seed 0
 
 
 @pytest.fixture(scope="module")
@@ -137,7 +141,7 @@ def test_a_checkpoint_of_another_run_is_refused_on_resume_naming_what_differs(
     with pytest.raises(KeyboardInterrupt), run_directory("plan", out, config, seed=0, argv=argv):
         raise KeyboardInterrupt  # before its first checkpoint
     (out / plan.CHECKPOINT).write_bytes((whole_run / plan.CHECKPOINT).read_bytes())
-    monkeypatch.setattr(plan, "solve_batch", lambda *a, **k: pytest.fail("the search ran"))
+    monkeypatch.setattr(plan, "plan", lambda *a, **k: pytest.fail("the search ran"))
     capsys.readouterr()
     assert cli.main(["plan", "--resume", str(out)]) == 2
     said = printed(capsys)
@@ -246,7 +250,7 @@ def test_a_pick_that_fails_its_recheck_gives_way_to_the_next_best(tiny_config):
     decisions[0, -6:] = 0.01  # a 60 ms motion: far beyond the servo limits
     objectives = np.array([[0.06, 0.1, 1.0], [2.0, 0.2, 2.0], [3.0, 0.3, 3.0]])
     front = mopso.Result(decisions, objectives, np.zeros(3), {}, 3, None)
-    capacity = check_capacity(config.planner)
+    capacity = check_capacity(convert.planner_settings(config.planner))
     pick, rejected = choose(planning, front, (1, 1, 1), config.planner.check_step, capacity)
     assert rejected == [0], "the infeasible best member is rejected at the re-check"
     assert pick.index == 1 and pick.feasible, "the next best feasible member is taken"
@@ -272,7 +276,7 @@ def test_a_lone_plan_is_a_batch_of_batch_problems_lanes_one_by_default_on_a_cpu(
     for batch in (None, 3):
         spec = with_overlay(config, {"planner": {"batch_problems": batch}}).planner
         with pytest.raises(Stop):
-            plan.solve_batch([planning_problem(config)], [0], spec)
+            search.search(stack([planning_problem(config)]), KEYS, convert.planner_settings(spec))
     assert lanes == [(1, 1), (3, 1)]
 
 
@@ -280,11 +284,11 @@ def test_on_a_cpu_the_search_takes_4_full_fidelity_1_the_polish_25_unless_set(ti
     config = load_config(tiny_config)
     planning = planning_problem(config)
     assert (planning.problem.batch_size, planning.exact.batch_size) == (4, 1)
-    assert polish_batch(config.planner) == 25
+    assert polish_batch(convert.planner_settings(config.planner)) == 25
     chosen = with_overlay(config, {"planner": {"evaluation_batch": 2, "polish_batch": 7}})
     planning = planning_problem(chosen)
     assert (planning.problem.batch_size, planning.exact.batch_size) == (2, 2)
-    assert polish_batch(chosen.planner) == 7
+    assert polish_batch(convert.planner_settings(chosen.planner)) == 7
 
 
 @pytest.mark.expensive  # minutes to compile the polish's gradient; cheap: the two tests below
@@ -323,7 +327,7 @@ def test_a_climb_is_kept_only_where_feasible_and_only_if_it_raises_the_hypervolu
     y = X + 100.0
     better = F - np.array([[0.0, 0.0], [0.1, 0.1], [0.3, 0.0], [0.0, 0.0]])
     cv = np.array([0.0, 0.0, 0.5, 0.0])  # the third's result violates: it stays
-    X_k, F_k, CV_k, before, after = plan_polish._kept_if_higher(
+    X_k, F_k, CV_k, before, after = front_polish._kept_if_higher(
         (X, F, CV), (y, better, cv), lowest, spread, 4
     )
     assert after > before
@@ -332,7 +336,7 @@ def test_a_climb_is_kept_only_where_feasible_and_only_if_it_raises_the_hypervolu
     # A member moved onto another's point, dominated: out, and the volume shrinks: all kept.
     worse = F.copy()
     worse[1] = [0.6, 0.45]
-    X_k, F_k, _, before, after = plan_polish._kept_if_higher(
+    X_k, F_k, _, before, after = front_polish._kept_if_higher(
         (X, F, CV), (y, worse, np.zeros(4)), lowest, spread, 4
     )
     assert after == before and X_k is X and F_k is F
@@ -344,7 +348,7 @@ def _front(decisions, objectives):
 
 def test_the_polished_pick_is_never_worse_than_the_unpolished_one_at_the_recheck(tiny_config):
     config = load_config(tiny_config)
-    spec, planning = config.planner, planning_problem(config)
+    spec, planning = convert.planner_settings(config.planner), planning_problem(config)
     capacity = check_capacity(spec)
     lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
     fast, slow = np.random.default_rng(1).uniform(lower, upper, (2, lower.size))
@@ -374,16 +378,15 @@ def test_a_float32_search_computes_in_float32_and_returns_its_front_in_float64(t
         leaves = jax.tree.leaves(states)
         float_types.extend({str(a.dtype) for a in leaves if jnp.issubdtype(a.dtype, jnp.floating)})
 
-    (search,) = plan.solve_batch([planning], [0], config.planner, callback=on_chunk)
+    settings = convert.planner_settings(config.planner)
+    (front,) = search.search(stack([planning]), KEYS, settings, callback=on_chunk)
     assert set(float_types) == {"float32"}, "every float the search carries"
-    assert (search.X.dtype, search.F.dtype, search.CV.dtype) == (np.float64,) * 3
-    assert_array_equal(search.X, search.X.astype(np.float32), "decisions found in float32")
-    in_float64 = evaluate_rows(
-        planning.problem, jnp.asarray(search.X), np.ones(len(search.X), bool)
-    )
+    assert (front.X.dtype, front.F.dtype, front.CV.dtype) == (np.float64,) * 3
+    assert_array_equal(front.X, front.X.astype(np.float32), "decisions found in float32")
+    in_float64 = evaluate_rows(planning.problem, jnp.asarray(front.X), np.ones(len(front.X), bool))
     f64 = np.asarray(in_float64.f)
-    assert_allclose(search.F, f64, rtol=FLOAT32_RTOL, err_msg="float32 objectives")
-    assert not np.array_equal(search.F, f64), "evaluated in float32, not float64"
+    assert_allclose(front.F, f64, rtol=FLOAT32_RTOL, err_msg="float32 objectives")
+    assert not np.array_equal(front.F, f64), "evaluated in float32, not float64"
 
 
 def test_plan_dtype_float32_is_recorded_and_its_run_resumes_on_the_same_front(

@@ -3,7 +3,7 @@
 import numpy as np
 from matplotlib.path import Path
 
-from hexjax.viz import plots
+from hexjax.viz import plots, sweep_plots
 
 
 def test_dominated_staircase_is_the_union_of_the_quadrants():
@@ -22,10 +22,10 @@ def test_dominated_staircase_is_the_union_of_the_quadrants():
 
 def test_gain_maps_centres_log_cells_on_their_values(monkeypatch, tmp_path):
     figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    monkeypatch.setattr(sweep_plots, "save_figure", lambda fig, path: figures.append(fig) or path)
     u, v = np.geomspace(0.01, 10, 4), np.linspace(1, 3, 3)
     values = np.arange(12.0) + 1
-    plots.gain_maps(
+    sweep_plots.gain_maps(
         [u, v],
         ["a", "b"],
         [True, False],

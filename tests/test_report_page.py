@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from hexjax.errors import InputError
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 from hexjax.jobs import report_page
 from tests.animation_runs import PLAN_SUMMARY, SIMULATE_SUMMARY, write_plan_run, write_simulate_run
 

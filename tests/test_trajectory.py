@@ -17,7 +17,7 @@ from scipy.interpolate import BSpline as ScipyBSpline
 from hexjax.config import convert
 from hexjax.jobs.plan_problem import planning_problem
 from hexjax.mechanism import dynamics, kinematics
-from hexjax.planning import trajectory
+from hexjax.planning import candidate, trajectory
 from tests.helpers import default_config, float64_values
 
 N_SAMPLES = 64
@@ -170,7 +170,7 @@ def test_violation_is_the_sum_of_negative_margins():
     assert cv > 0, "a 0.1 s motion must violate the servo limits"
     assert_allclose(cv, expected, rtol=1e-14, err_msg="violation")
 
-    f, cv_direct = jax.jit(lambda d: trajectory.evaluate(model, limits, start, end, N_SAMPLES, d))(
+    f, cv_direct = jax.jit(lambda d: candidate.evaluate(model, limits, start, end, N_SAMPLES, d))(
         decision
     )
     assert_allclose(cv_direct, cv, rtol=1e-12, err_msg="evaluate's violation")
@@ -224,8 +224,8 @@ def _low_and_full(model, limits, start, end, decision, n_samples, n_nodes):
         jnp.stack([jnp.min(m) for m in trajectory.margins(model, limits, motion)])
         for motion in (low, full)
     ]
-    f_low, _ = trajectory.evaluate_quadrature(model, limits, start, end, n_nodes, decision)
-    f_full, _ = trajectory.evaluate(model, limits, start, end, n_samples, decision)
+    f_low, _ = candidate.evaluate_quadrature(model, limits, start, end, n_nodes, decision)
+    f_full, _ = candidate.evaluate(model, limits, start, end, n_samples, decision)
     return f_low, f_full, least[0], least[1]
 
 

@@ -10,7 +10,8 @@ from rich.table import Table
 from hexjax.cli.common import console, run_directory
 from hexjax.cli.options import add_parser, count, run_options
 from hexjax.config import load_config
-from hexjax.files.runs import default_run_dir, write_json
+from hexjax.files.json_file import write_json
+from hexjax.files.runs import default_run_dir
 from hexjax.runtime.measure import format_si
 
 
@@ -169,7 +170,7 @@ def run(args) -> int:
         xla_cpu.older_fusion_emitters()
     elif args.benchmark in ("simulate", "tune", "precision"):
         xla_cpu.prefer_sequential_kernels()
-    from hexjax.jobs import bench
+    from hexjax.jobs import bench, bench_precision
 
     jax.config.update("jax_enable_x64", args.dtype == "float64")
     gpu = jax.default_backend() != "cpu"
@@ -199,7 +200,7 @@ def run(args) -> int:
                 args.fma_depth,
             )
         elif args.benchmark == "precision":
-            summary = bench.precision(
+            summary = bench_precision.precision(
                 config,
                 args.candidates,
                 out,

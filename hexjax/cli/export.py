@@ -3,7 +3,7 @@
 from hexjax.cli.common import console, run_directory
 from hexjax.cli.options import add_verb
 from hexjax.config import load_config
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 
 
 def add_parsers(sub) -> None:

@@ -16,7 +16,8 @@ from hexjax.cli.options import (
 )
 from hexjax.config import load_config
 from hexjax.errors import InputError
-from hexjax.files.runs import read_manifest, write_json
+from hexjax.files.json_file import write_json
+from hexjax.files.runs import read_manifest
 from hexjax.runtime.limits import check_count
 
 

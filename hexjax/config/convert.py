@@ -14,14 +14,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config.fields import Section
-from hexjax.config.schema import Config, ControlSpec, MopsoSpec
-from hexjax.control import controllers
+from hexjax.config.schema import Config, ControlSpec, PlannerSpec
+from hexjax.control import controllers, tuning
 from hexjax.control.closed_loop import Scenario
 from hexjax.errors import ConfigError
 from hexjax.mechanism import kinematics
 from hexjax.mechanism.dynamics import Model
 from hexjax.mechanism.geometry import Geometry, level_home_height
 from hexjax.mechanism.workspace import PoseLimits
+from hexjax.moo.mopso import Params
+from hexjax.planning.settings import PlannerSettings
 from hexjax.planning.trajectory import MotionLimits
 
 __all__ = [
@@ -29,11 +31,12 @@ __all__ = [
     "controller_params",
     "geometry",
     "model",
-    "mopso_params",
     "motion_limits",
+    "planner_settings",
     "plant_model",
     "pose_limits",
     "scenario",
+    "tuning_weights",
 ]
 
 
@@ -198,7 +201,26 @@ def controller(config: Config) -> controllers.Controller:
     return controllers.make_controller(model(config), spec.controller, spec.switching)
 
 
-def mopso_params(spec: MopsoSpec) -> dict[str, Any]:
-    """The `mopso.run` keyword arguments of a `planner.mopso` section: the values it sets,
-    `mopso.Params`'s defaults for the rest."""
-    return spec.model_dump(exclude_none=True)
+def tuning_weights(config: Config) -> tuning.Weights:
+    """The tuning loss's `Weights` of `config.tune`: the soft maximum's temperature and the
+    weights and knee of its chattering and torque terms."""
+    spec = config.tune
+    return tuning.Weights(
+        smooth_max=jnp.asarray(spec.smooth_max),
+        chattering=jnp.asarray(spec.chattering_weight),
+        torque=jnp.asarray(spec.torque_weight),
+        chattering_margin=jnp.asarray(spec.chattering_margin),
+    )
+
+
+def planner_settings(spec: PlannerSpec) -> PlannerSettings:
+    """The `PlannerSettings` of a `planner` section: its values, and for MOPSO's
+    hyperparameters those its `mopso` section sets, `mopso.Params`'s defaults for the rest."""
+    fields = set(PlannerSettings._fields) - {"mopso", "weights", "interval", "increment"}
+    return PlannerSettings(
+        **{name: getattr(spec, name) for name in sorted(fields)},
+        weights=tuple(spec.weights),
+        interval=tuple(spec.interval),
+        increment=tuple(spec.increment),
+        mopso=Params(n_iterations=spec.n_iterations, **spec.mopso.model_dump(exclude_none=True)),
+    )

@@ -2,9 +2,10 @@
 
 Desired joint motion by inverse kinematics and autodiff (`reference`); sliding-mode, adaptive
 sliding-mode and adaptive PD controllers as `init`/`update` pairs (`controllers`); the closed
-loop as one `lax.scan` over a plant, the analytic one included (`closed_loop`); and the tuning
-loss over a vmapped batch of scenarios, its gradient and the optax step (`tuning`). Imports
-`hexjax.mechanism`, never a config or a file.
+loop as one `lax.scan` over a plant, the analytic one included (`closed_loop`); one run as a
+jitted program over its models, the plant chosen by a static argument (`rollout.rollout`);
+and the tuning loss over a vmapped batch of scenarios, its gradient and the optax step
+(`tuning`). Imports `hexjax.mechanism`, never a config or a file.
 """
 
 from hexjax.control.closed_loop import Plant as Plant
@@ -13,3 +14,4 @@ from hexjax.control.closed_loop import Scenario as Scenario
 from hexjax.control.closed_loop import analytic_plant as analytic_plant
 from hexjax.control.controllers import ASMCParams as ASMCParams
 from hexjax.control.controllers import make_controller as make_controller
+from hexjax.control.rollout import AnalyticPlant as AnalyticPlant

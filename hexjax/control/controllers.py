@@ -29,7 +29,8 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 
-from hexjax.mechanism.dynamics import JointSpaceDynamics, Model, joint_space
+from hexjax.mechanism.dynamics import Model
+from hexjax.mechanism.joint_space import JointSpaceDynamics, joint_space
 from hexjax.mechanism.motion import Motion
 
 __all__ = [
@@ -118,7 +119,7 @@ class Target(NamedTuple):
 
     Attributes:
       reference: the desired motion.
-      nominal: the controller's model along it, `dynamics.joint_space` at `(X_d, Ẋ_d)`;
+      nominal: the controller's model along it, `joint_space.joint_space` at `(X_d, Ẋ_d)`;
         None for a controller without a model.
     """
 

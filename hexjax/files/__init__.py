@@ -2,8 +2,9 @@
 
 The one YAML loader, alias expansion and size bounded, duplicate keys refused
 (`yaml_loader`); the one CSV reader (`csv_reader`) and the pose paths read with it
-(`pose_csv`); run directories, their manifest and lock (`runs`); checkpoints and chunks with
-the fingerprint of their run (`saved`). No library module imports this layer.
+(`pose_csv`); JSON of numpy values (`json_file`); run directories, their manifest and lock
+(`runs`); checkpoints and chunks with the fingerprint of their run (`saved`). No library
+module imports this layer.
 """
 
 from hexjax.files.csv_reader import read_table as read_table

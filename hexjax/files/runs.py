@@ -30,11 +30,10 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hexjax._version import __version__
 from hexjax.errors import InputError
 from hexjax.files import saved
+from hexjax.files.json_file import write_json
 
 MANIFEST = "manifest.json"
 LOCK = ".hexjax.lock"  # held by the process writing the folder, its pid inside
@@ -111,25 +110,6 @@ def environment() -> dict[str, Any]:
         "mujoco_version": _version("mujoco"),
         "device": _device(),
     }
-
-
-def to_jsonable(value: Any) -> Any:
-    """numpy/JAX scalars and arrays → Python numbers and lists, recursively."""
-    if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [to_jsonable(v) for v in value]
-    if hasattr(value, "shape") and hasattr(value, "dtype"):
-        array = np.asarray(value)
-        return array.item() if array.ndim == 0 else array.tolist()
-    return value
-
-
-def write_json(path: str | Path, value: Any) -> Path:
-    """Write value (numpy allowed inside) as indented JSON; returns the path."""
-    path = Path(path)
-    path.write_text(json.dumps(to_jsonable(value), indent=2, allow_nan=True) + "\n")
-    return path
 
 
 # The manifest's fields that are read back, and the types a readable manifest gives them.

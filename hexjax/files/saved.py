@@ -19,6 +19,7 @@ import numpy as np
 
 from hexjax._version import __version__
 from hexjax.errors import InputError
+from hexjax.files.json_file import to_jsonable
 
 __all__ = [
     "CHECKPOINT",
@@ -58,8 +59,6 @@ def fingerprint(command: str, config=None, **parts: Any) -> dict:
     Returns:
       ``{"command", "hexjax_version", "config", **parts}``.
     """
-    from hexjax.files.runs import to_jsonable
-
     record = {"command": command, "hexjax_version": __version__, **parts}
     if config is not None:
         record["config"] = config.model_dump()

@@ -20,35 +20,30 @@ the cost of a unit is taken from a program without the loop:
   run, vmapped over problems) against the same program on one of them, and one swarm
   evaluation of every problem at once (the cost of a candidate).
 - ``peaks``: the device's measured ceilings (`hexjax.runtime.measure.peaks`).
-- ``precision``: the planner's objectives and violations of random candidates and the tracking
-  errors of two of the thesis's closed-loop cases, in this process's float type, compared
-  with those of another run (float32 against float64: two processes).
+- ``precision``: float32 against float64 (`hexjax.jobs.bench_precision`).
 """
 
+import dataclasses
 import math
-from pathlib import Path
 from typing import Any
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax.config import Config, case_on, convert, with_overlay
+from hexjax.config import Config, convert, with_overlay
 from hexjax.control import closed_loop
 from hexjax.errors import InputError, UnreachablePoseError
 from hexjax.files.runs import environment
 from hexjax.jobs import plan_problem
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import tune as tune_job
-from hexjax.jobs.plan_outputs import AXES
 from hexjax.mechanism import kinematics
 from hexjax.mjx import plant as mjx_plant
 from hexjax.moo import mopso
-from hexjax.planning import trajectory
-from hexjax.planning.trajectory import OBJECTIVE_NAMES
 from hexjax.runtime import measure
 
-__all__ = ["kinematics_bench", "peaks", "plan", "precision", "simulate", "sweep", "tune"]
+__all__ = ["header", "kinematics_bench", "peaks", "plan", "simulate", "sweep", "tune"]
 
 # Poses of the kinematics benchmark: uniform within ± these (m, rad) about home.
 POSE_SPREAD = np.array([0.05, 0.05, 0.03, 0.1, 0.1, 0.1])
@@ -56,18 +51,16 @@ POSE_SPREAD = np.array([0.05, 0.05, 0.03, 0.1, 0.1, 0.1])
 SWITCHING_GAINS = (0.03, 3.0)
 
 
-def _header(name: str, dtype: str, **sizes) -> dict[str, Any]:
+def header(name: str, dtype: str | None = None, **sizes) -> dict[str, Any]:
+    """The head of a benchmark's summary: its name, float type (``dtype``, default this
+    process's), the environment and device count, and its ``sizes``."""
     return {
         "benchmark": name,
-        "dtype": dtype,
+        "dtype": dtype or ("float64" if jax.config.jax_enable_x64 else "float32"),
         **environment(),
         "devices": jax.device_count(),
         "sizes": sizes,
     }
-
-
-def _dtype() -> str:
-    return "float64" if jax.config.jax_enable_x64 else "float32"
 
 
 def kinematics_bench(
@@ -97,7 +90,7 @@ def kinematics_bench(
         return jax.vmap(lambda q: kinematics.forward_kinematics(geom, q)[0])(q)
 
     ik, (q, _, _) = measure.measure(inverse, x, repeats=repeats, profile_dir=profile_dir)
-    summary = _header("kinematics", _dtype(), poses=poses)
+    summary = header("kinematics", poses=poses)
     summary["programs"] = {"IK, margins, Jacobian": ik.summary(poses, "pose")}
     if fk:
         newton, pose = measure.measure(forward, q, repeats=repeats)
@@ -118,7 +111,7 @@ def _mopso_run(spec, particles: int, iterations: int):
     """``run(problem, key)``: one MOPSO run of the planner section ``spec``'s settings (initial
     swarm and every iteration in one scan) to its evaluation count, front size and the
     feasible share of its last swarm."""
-    params = mopso.Params(n_iterations=iterations, **convert.mopso_params(spec.mopso))
+    params = dataclasses.replace(convert.planner_settings(spec).mopso, n_iterations=iterations)
     sizes = mopso.Sizes(particles, spec.n_repository)
 
     def run(problem, key):
@@ -168,7 +161,7 @@ def plan(
         repository=spec.n_repository,
         fidelity=getattr(spec, "fidelity", "full"),  # planner.fidelity, where it exists
     )
-    return _header("plan", _dtype(), **sizes_) | {
+    return header("plan", **sizes_) | {
         "programs": {
             f"evaluation of {batch} candidates": evaluation.summary(batch * samples, "sample"),
             "MOPSO run": whole.summary(evaluations * samples, "sample", per_sample),
@@ -222,7 +215,7 @@ def simulate(
         fn, params, desired, repeats=repeats, profile_dir=profile_dir
     )
     sizes = dict(batch=batch, steps=steps, time_step_s=config.simulation.time_step)
-    return _header("simulate", _dtype(), plant=plant_kind, **sizes) | {
+    return header("simulate", plant=plant_kind, **sizes) | {
         "programs": {
             f"{batch} rollouts ({plant_kind})": rollouts.summary(batch * steps, "step", per_step),
             "one step of the batch": one_step.summary(batch, "step"),
@@ -253,7 +246,7 @@ def tune(
     steps = round(config.tune.duration / config.simulation.time_step)
     count = scenarios * steps
     sizes = dict(scenarios=scenarios, steps=steps, parameters=int(tuning.theta.size))
-    return _header("tune", _dtype(), gradient=gradient, **sizes) | {
+    return header("tune", gradient=gradient, **sizes) | {
         "programs": {
             "loss, forward": forward.summary(count, "step", None),
             f"gradient, {gradient} mode": grad.summary(count, "step", None),
@@ -265,142 +258,8 @@ def tune(
 def peaks(copy_bytes: int, matmul_n: int, fma_n: int, fma_depth: int) -> dict:
     """The device's measured ceilings (`hexjax.runtime.measure.peaks`)."""
     sizes = dict(copy_bytes=copy_bytes, matmul_n=matmul_n, fma_n=fma_n, fma_depth=fma_depth)
-    return _header("peaks", "float64 and float32", **sizes) | {
+    return header("peaks", "float64 and float32", **sizes) | {
         "peaks": measure.peaks(copy_bytes, matmul_n, fma_n, fma_depth)
-    }
-
-
-TOLERANCE = 1e-3  # float32 is offered where it agrees with float64 this closely (relative)
-PRECISION_ARRAYS = "precision.npz"
-# Closed loops of the precision benchmark: the thesis's case 1 without and with disturbance
-# (one vmapped program: cases that change only the plant and the scenario).
-TRACKING_CASES = ("case1", "case1-dist")
-
-
-def precision(
-    config: Config,
-    candidates: int,
-    out: Path,
-    *,
-    reference: Path | None = None,
-    seed: int = 0,
-    repeats: int = 3,
-) -> dict:
-    """The planner's objectives and violations of ``candidates`` random candidates, and the
-    tracking RMSE per axis of `TRACKING_CASES` on the config, in this process's float type; the
-    arrays go to ``out/precision.npz``. With ``reference`` (the folder of such a run in
-    another float type, e.g. float64), their relative differences from it
-    (`hexjax.runtime.measure.relative_difference`; of a case, over its six axes' RMSE) and whether
-    each is within `TOLERANCE`.
-
-    The two types run in two processes: JAX's float type is fixed per process here
-    (``--dtype``), so that every constant of a program takes it.
-
-    Raises:
-      InputError: ``reference`` holds no such arrays, or of other candidates.
-    """
-    spec, dt = config.planner, config.simulation.time_step
-    model, limits = convert.model(config), convert.motion_limits(config)
-    start, end = (jnp.asarray(p.array()) for p in (spec.start, spec.target))
-    lower, upper = trajectory.decision_bounds(spec.increment, spec.interval)
-    rng = np.random.default_rng(seed)
-    decisions = rng.uniform(np.asarray(lower), np.asarray(upper), (candidates, len(lower)))
-
-    def objectives(decisions):
-        one = lambda d: trajectory.evaluate(model, limits, start, end, spec.n_samples, d)
-        return jax.vmap(one)(decisions)
-
-    cases = [case_on(config, simulate_job.case_path(name))[0] for name in TRACKING_CASES]
-    for name, case in zip(TRACKING_CASES, cases, strict=True):
-        if (
-            case.control != config.control
-            or case.simulation.reference != config.simulation.reference
-        ):
-            raise InputError(f"case {name}: another controller or path than the config's")
-    stack = lambda trees: jax.tree.map(lambda *leaves: jnp.stack(leaves), *trees)
-    plants = stack([convert.plant_model(case) for case in cases])
-    scenarios = stack([convert.scenario(case) for case in cases])
-    controller, params = convert.controller(config), convert.controller_params(config.control)
-    desired = simulate_job.build_reference(config)
-
-    def tracking(plants, scenarios):
-        def one(plant, scenario):
-            rollout = closed_loop.closed_loop(
-                closed_loop.analytic_plant(plant),
-                controller,
-                params,
-                desired,
-                scenario,
-                jax.random.key(seed),
-                dt,
-            )
-            error = rollout.trace.pose - desired.pose
-            return jnp.sqrt(jnp.mean(error**2, axis=0)), rollout.diverged
-
-        return jax.vmap(one)(plants, scenarios)
-
-    planner, (f, cv) = measure.measure(objectives, jnp.asarray(decisions), repeats=repeats)
-    loop, (rmse, diverged) = measure.measure(tracking, plants, scenarios, repeats=repeats)
-    arrays = dict(decisions=decisions, f=np.asarray(f), cv=np.asarray(cv), rmse=np.asarray(rmse))
-    np.savez(Path(out) / PRECISION_ARRAYS, **arrays)
-    steps = desired.t.shape[0]
-    summary = _header("precision", _dtype(), candidates=candidates, samples=spec.n_samples) | {
-        "programs": {
-            f"objectives of {candidates} candidates": planner.summary(
-                candidates * spec.n_samples, "sample"
-            ),
-            f"{len(cases)} closed loops": loop.summary(len(cases) * steps, "step", None),
-        },
-        "diverged": dict(zip(TRACKING_CASES, np.asarray(diverged).tolist(), strict=True)),
-        "rmse": {
-            name: dict(zip(AXES, row, strict=True))
-            for name, row in zip(TRACKING_CASES, np.asarray(rmse).tolist(), strict=True)
-        },
-    }
-    if reference is not None:
-        summary |= _compare(arrays, Path(reference))
-    return summary
-
-
-def _compare(arrays: dict, reference: Path) -> dict:
-    """Relative differences of this run's arrays from those of the run in ``reference``."""
-    try:
-        with np.load(reference / PRECISION_ARRAYS) as saved:
-            base = {name: saved[name] for name in arrays}
-    except (OSError, KeyError) as err:
-        raise InputError(
-            f"--reference {reference}: no {PRECISION_ARRAYS} of `hexjax bench precision` "
-            f"there ({err})"
-        ) from None
-    if base["decisions"].shape != arrays["decisions"].shape or not np.allclose(
-        base["decisions"], arrays["decisions"], rtol=1e-6
-    ):
-        raise InputError(
-            f"--reference {reference}: other candidates; run both with the same "
-            "--candidates, --seed and --config"
-        )
-    difference = {
-        "plan": {
-            name: measure.relative_difference(arrays["f"][:, i], base["f"][:, i])
-            for i, name in enumerate(OBJECTIVE_NAMES)
-        }
-        | {"constraint_violation": measure.relative_difference(arrays["cv"], base["cv"])},
-        "tracking_rmse": {
-            name: measure.relative_difference(arrays["rmse"][i], base["rmse"][i])
-            for i, name in enumerate(TRACKING_CASES)
-        },
-    }
-    within = {
-        name: bool(value <= TOLERANCE)
-        for part in difference.values()
-        for name, value in part.items()
-    }
-    return {
-        "reference": str(reference),
-        "tolerance": TOLERANCE,
-        "relative_difference": difference,
-        "feasible_agreement": float(np.mean((arrays["cv"] <= 0) == (base["cv"] <= 0))),
-        "within_tolerance": within,
     }
 
 
@@ -479,7 +338,7 @@ def sweep(
         repository=spec.n_repository,
         span_mm=SWEEP_SPAN_MM,
     )
-    return _header("sweep", _dtype(), **sizes) | {
+    return header("sweep", **sizes) | {
         "programs": {
             f"evaluation of {problems} x {particles} candidates": evaluation.summary(
                 problems * particles, "candidate"

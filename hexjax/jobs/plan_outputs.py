@@ -13,12 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 from hexjax.jobs import report_page
-from hexjax.jobs.plan_pick import Pick, pick_index
-from hexjax.jobs.plan_problem import Planning
 from hexjax.moo import mopso
-from hexjax.planning import trajectory
+from hexjax.planning import Pick, Plan, PlannerSettings, Planning, trajectory
+from hexjax.planning.pick import pick_index
 from hexjax.planning.trajectory import OBJECTIVE_NAMES
 from hexjax.viz import plots
 
@@ -31,18 +30,10 @@ TRAJECTORY_COLUMNS = (
 )
 
 
-def summarize(
-    front: mopso.Result,
-    fidelity: dict,
-    polished: dict | None,
-    pick: Pick,
-    rejected: list[int],
-    seed: int,
-    wall_s: float,
-    spec,
-) -> dict:
+def summarize(result: Plan, seed: int, wall_s: float, settings: PlannerSettings) -> dict:
     """What ``summary.json`` holds: the pick, the front's size and feasibility, the
     fidelity and polish summaries, the budget, the seed and the search's history."""
+    front, pick, rejected, fidelity, polished = result
     return {
         "pick": {
             "objectives": dict(zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)),
@@ -53,7 +44,7 @@ def summarize(
             "min_margins": pick.min_margins,
             "index": pick.index,
             "rejected_at_check": rejected,
-            "weights": list(spec.weights),
+            "weights": list(settings.weights),
             "check_samples": int(pick.motion.t.shape[0]),
             "check_step_s": float(pick.motion.t[1] - pick.motion.t[0]),
             "decision": dict(zip(DECISION_NAMES, pick.decision.tolist(), strict=True)),
@@ -65,9 +56,9 @@ def summarize(
         "evaluations": front.evaluations,
         "wall_s": wall_s,
         "seed": seed,
-        "n_particles": spec.n_particles,
-        "n_iterations": spec.n_iterations,
-        "n_samples": spec.n_samples,
+        "n_particles": settings.n_particles,
+        "n_iterations": settings.n_iterations,
+        "n_samples": settings.n_samples,
         "history": front.history,
     }
 
@@ -76,7 +67,9 @@ def _write_csv(path: Path, columns, rows: np.ndarray) -> None:
     np.savetxt(path, rows, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
 
 
-def write_run(out: Path, planning: Planning, front, pick: Pick, summary: dict) -> None:
+def write_run(
+    out: Path, planning: Planning, front: mopso.Result, pick: Pick, summary: dict
+) -> None:
     """Writes the run's files (module docstring) into the run directory ``out``."""
     write_json(out / "summary.json", summary)
     _write_csv(out / "pareto.csv", OBJECTIVE_NAMES + DECISION_NAMES, np.hstack([front.F, front.X]))

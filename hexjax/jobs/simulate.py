@@ -1,7 +1,7 @@
 """The simulate job: a config (a case on a base, overrides) in, a closed-loop run out.
 
 `configure` builds the `Config` of one run, `run_config` simulates it (one compiled
-`hexjax.control.closed_loop.closed_loop`, shared by every run of the same shapes), and `run_cases`
+`hexjax.control.rollout`, shared by every run of the same shapes), and `run_cases`
 runs the thesis's cases into one report (`hexjax.jobs.simulate_report`).
 """
 
@@ -17,10 +17,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import Config, ConfigError, convert, load_case, load_config, with_overlay
-from hexjax.control import closed_loop, controllers, reference
+from hexjax.control import reference
+from hexjax.control.rollout import AnalyticPlant, rollout
 from hexjax.errors import InputError
 from hexjax.files import pose_csv
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 from hexjax.files.yaml_loader import read_yaml
 from hexjax.jobs import report_page
 from hexjax.jobs.simulate_report import (
@@ -42,38 +43,10 @@ __all__ = [
     "case_path",
     "check_steps",
     "configure",
-    "rollout",
     "rollout_inputs",
     "run_cases",
     "run_config",
 ]
-
-
-@functools.partial(
-    jax.jit, static_argnames=("plant_kind", "controller_kind", "switching", "dt", "unroll_stages")
-)
-def rollout(
-    plant_arg,
-    nominal,
-    params,
-    desired,
-    scenario,
-    key,
-    *,
-    plant_kind,
-    controller_kind,
-    switching,
-    dt,
-    unroll_stages=True,
-):
-    """`closed_loop` jitted with plant and nominal model as arguments, so runs share a compile;
-    `unroll_stages`: of the analytic plant's RK4 (`closed_loop.analytic_plant`)."""
-    if plant_kind == "analytic":
-        plant = closed_loop.analytic_plant(plant_arg, unroll_stages)
-    else:
-        plant = mjx_plant.closed_loop_plant(plant_arg)
-    controller = controllers.make_controller(nominal, controller_kind, switching)
-    return closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt)
 
 
 # The desired paths `simulation.reference` names, (t, the simulation section) -> poses; any
@@ -210,16 +183,20 @@ def configure(
     return cfg, title
 
 
-def rollout_inputs(config: Config, seed: int = 0) -> tuple[tuple, dict[str, Any]]:
-    """The arguments of `rollout` for a config: ``(plant, nominal model, controller params,
-    desired motion, scenario, key)`` and its static keywords."""
+def rollout_inputs(
+    config: Config, seed: int = 0, unroll_stages: bool = True
+) -> tuple[tuple, dict[str, Any]]:
+    """The arguments of `hexjax.control.rollout` for a config: ``(plant data, nominal model,
+    controller params, desired motion, scenario, key)`` and its static keywords (the
+    analytic plant's RK4 stages unrolled with ``unroll_stages``)."""
     sim = config.simulation
     plant_model = convert.plant_model(config)
     if sim.plant.kind == "mjx":
         torque_limit = config.servo.torque_limit
         plant_arg = mjx_plant.make_hexapod(plant_model, torque_limit, timestep=sim.time_step)
+        plant_of = mjx_plant.closed_loop_plant
     else:
-        plant_arg = plant_model
+        plant_arg, plant_of = plant_model, AnalyticPlant(unroll_stages)
     args = (
         plant_arg,
         convert.model(config),
@@ -229,7 +206,7 @@ def rollout_inputs(config: Config, seed: int = 0) -> tuple[tuple, dict[str, Any]
         jax.random.PRNGKey(seed),
     )
     static = dict(
-        plant_kind=sim.plant.kind,
+        plant_of=plant_of,
         controller_kind=config.control.controller,
         switching=config.control.switching,
         dt=sim.time_step,
@@ -245,8 +222,7 @@ def run_config(config: Config, seed: int = 0, unroll_stages: bool = False) -> Ru
     17.9 s against 26.0 s unrolled, and run in 1.0 s against 1.5 s).
     """
     sim = config.simulation
-    args, static = rollout_inputs(config, seed)
-    static["unroll_stages"] = unroll_stages
+    args, static = rollout_inputs(config, seed, unroll_stages)
     desired = args[3]
     start = time.perf_counter()
     compiled = rollout.lower(*args, **static).compile()

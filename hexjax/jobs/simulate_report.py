@@ -13,7 +13,7 @@ import numpy as np
 
 from hexjax.control import closed_loop, reference
 from hexjax.control.closed_loop import Rollout
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 from hexjax.jobs import report_page
 from hexjax.mechanism.motion import Motion
 from hexjax.viz import plots

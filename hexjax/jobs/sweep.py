@@ -23,7 +23,7 @@ import numpy as np
 
 from hexjax.errors import InputError, quoted
 from hexjax.files import saved
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 from hexjax.runtime.limits import check_count
 
 __all__ = [

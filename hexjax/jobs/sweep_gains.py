@@ -26,13 +26,14 @@ import numpy as np
 
 from hexjax.config import Config, ControlSpec, convert, with_overlay
 from hexjax.control import closed_loop
+from hexjax.control.rollout import rollout
 from hexjax.errors import ConfigError, InputError
 from hexjax.files import saved
 from hexjax.files.yaml_loader import read_yaml
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import sweep
 from hexjax.runtime import sharding
-from hexjax.viz import plots
+from hexjax.viz import sweep_plots
 
 __all__ = ["COLUMNS", "GainAxis", "gain_axes", "read_tuned", "run", "with_values"]
 
@@ -117,9 +118,7 @@ def _chunk_figures(values, args, *, paths, grid, static):
     def block(values, plant, nominal, params, desired, scenario, key):
         def cell(v):
             cell_params = with_values(params, paths, v)
-            run = simulate_job.rollout(
-                plant, nominal, cell_params, desired, scenario, key, **dict(static)
-            )
+            run = rollout(plant, nominal, cell_params, desired, scenario, key, **dict(static))
             return closed_loop.figures(run, desired, dict(static)["dt"])
 
         return jax.vmap(cell)(values)
@@ -234,7 +233,7 @@ def run(
         marks["tuned"] = _point(tuned, gains)
     marks = {label: point for label, point in marks.items() if point is not None}
     if len(gains) <= 2:
-        plots.gain_maps(
+        sweep_plots.gain_maps(
             [g.axis.values for g in gains],
             names,
             [g.axis.log for g in gains],

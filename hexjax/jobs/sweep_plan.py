@@ -4,7 +4,7 @@
 over one or two target coordinates (``--grid x_mm=-150:150:13``, the others at home), or a
 grid over config values (``--vary inertia.platform_mass_kg=2:6:5``, each value a new model, not
 a new program) — times ``--seeds`` seeds, ``planner.batch_problems`` problems a batched MOPSO
-program (`hexjax.jobs.plan.solve_batch`, the program a lone `hexjax plan` runs), each with its
+program (`hexjax.planning.plan_batch`, the program a lone `hexjax plan` runs), each with its
 own key, repository, pick and 1 kHz re-check, as `hexjax plan` with ``--seed`` of its row. A
 target that a leg cannot reach is a row marked unreachable (legs and margins named), not an
 error. The run directory holds:
@@ -24,18 +24,21 @@ error. The run directory holds:
 from collections.abc import Callable
 from pathlib import Path
 
+import jax
+import jax.numpy as jnp
 import numpy as np
 
-from hexjax.config import Config, with_overlay
+from hexjax.config import Config, convert, with_overlay
 from hexjax.errors import ConfigError, InputError, UnreachablePoseError, clipped
 from hexjax.files import saved
 from hexjax.files.csv_reader import finite_number, read_table
-from hexjax.jobs import plan, plan_problem, sweep
+from hexjax.jobs import plan_problem, sweep
 from hexjax.moo.indicators import normalized_hypervolume
-from hexjax.planning import trajectory
+from hexjax.planning import plan_batch, stack, trajectory
+from hexjax.planning.settings import batch_problems
 from hexjax.planning.trajectory import OBJECTIVE_NAMES, Margins
 from hexjax.runtime.limits import check_count
-from hexjax.viz import plots
+from hexjax.viz import sweep_plots
 
 __all__ = ["TARGET_COLUMNS", "definition", "read_targets", "run"]
 
@@ -179,8 +182,8 @@ def run(
     Returns:
       The summary (``summary.json``).
     """
-    planner = config.planner
-    batch = plan_problem.batch_problems(planner)  # problems a chunk
+    planner = convert.planner_settings(config.planner)
+    batch = batch_problems(planner)  # problems a chunk
     configs, seeds = _configs(config, spec), spec["seeds"]
     items = [(i, seed) for i in range(len(configs)) for seed in seeds]
     capacity = planner.n_repository + 1  # the polish may keep the unpolished pick beside it
@@ -209,9 +212,12 @@ def run(
                 reason = str(err).removeprefix("invalid config:")
                 rows["status"][row] = "unreachable: " + " ".join(reason.split())
         if solved:
-            fronts = plan.solve_batch([p for _, _, p in solved], [s for _, s, _ in solved], planner)
-            for (row, _, planning), front in zip(solved, fronts, strict=True):
-                front, pick, *_ = plan.conclude(planning, front, planner)
+            plannings = stack([p for _, _, p in solved])
+            keys = jnp.stack([jax.random.key_data(jax.random.key(s)) for _, s, _ in solved])
+            for (row, _, _), result in zip(
+                solved, plan_batch(plannings, planner, keys), strict=True
+            ):
+                front, pick = result.front, result.pick
                 size = front.F.shape[0]
                 rows["objectives"][row] = pick.objectives
                 rows["margins"][row] = list(pick.min_margins.values())
@@ -260,11 +266,11 @@ def run(
         seeds=np.array([s for _, s in items]),
     )
     labels = [f"{_label(spec, spec['inputs'][i])}, seed {seed}" for i, seed in items]
-    plots.overlaid_fronts(rows["F"], labels, out / "fronts.png")
+    sweep_plots.overlaid_fronts(rows["F"], labels, out / "fronts.png")
     if spec["kind"] == "grid":
         axes = [sweep.parse_axis(text, "--grid") for text in spec["axes"]]
         fastest = _fastest_feasible(rows, len(configs), len(seeds))
-        plots.fastest_time_map(
+        sweep_plots.fastest_time_map(
             [a.values for a in axes], [a.name for a in axes], fastest, out / "fastest.png"
         )
     status = rows["status"]

@@ -32,7 +32,7 @@ from hexjax.control import controllers
 from hexjax.control import tuning as tune
 from hexjax.errors import ConfigError
 from hexjax.files import saved
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 from hexjax.jobs import simulate as simulate_job
 from hexjax.viz import plots
 
@@ -139,12 +139,7 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     batch, titles = training_batch(config, seed)
     base = convert.controller_params(config.control)
     controller = controllers.make_controller(convert.model(config), "asmc", "tanh")
-    weights = tune.Weights(
-        jnp.asarray(spec.smooth_max),
-        jnp.asarray(spec.chattering_weight),
-        jnp.asarray(spec.torque_weight),
-        jnp.asarray(spec.chattering_margin),
-    )
+    weights = convert.tuning_weights(config)
     chunk = spec.checkpoint_chunk if spec.gradient == "reverse" else None
     theta = tune.from_params(base, spec.per_joint)
     evaluate = jax.jit(lambda th: tune.evaluate(th, base, batch, controller, weights, dt))

@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import Config, convert
-from hexjax.files.runs import write_json
+from hexjax.files.json_file import write_json
 from hexjax.mechanism import workspace
 from hexjax.viz import plots
 

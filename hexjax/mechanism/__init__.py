@@ -4,9 +4,10 @@ The joint layout as a pytree and ZYX Euler angles (`geometry`, `rotations`, SPEC
 closed-form inverse kinematics, Newton forward kinematics, Jacobians (`kinematics`, §2);
 type I and II singularity measures and the batched linear algebra they use (`singularity`,
 `linalg`, §2); feasibility margins, scans and volumes of the workspace (`workspace`, thesis
-Ch. 3.1); Lagrangian dynamics by autodiff and RK4 (`dynamics`, `integrate`, §3); a sampled
-motion (`motion`); and the crank motion, torques and margins of a whole sampled path at once
-(`path_dynamics`, §2, §3, §5). Imports only `hexjax.runtime` and `hexjax.errors`.
+Ch. 3.1); Lagrangian dynamics by autodiff, its joint-space form and RK4 (`dynamics`,
+`joint_space`, `integrate`, §3); a sampled motion (`motion`); and the crank motion, torques
+and margins of a whole sampled path at once (`path_dynamics`, §2, §3, §5). Imports only
+`hexjax.runtime` and `hexjax.errors`.
 """
 
 from hexjax.mechanism.dynamics import Model as Model

@@ -29,7 +29,8 @@ Eq. 4-39, Case 1) and as SPEC §3 writes `+ Jᵀ τ_d`. The joint-space form of 
 `M q̈ + C q̇ + G = τ − F − τ_d`, names the same disturbance with the opposite sign:
 its `τ_d` is `−tau_dist`.
 
-Every function acts on one state; callers `jax.vmap`.
+Every function acts on one state; callers `jax.vmap`. The joint-space form of the same
+terms, for the controllers, is `hexjax.mechanism.joint_space`.
 """
 
 import dataclasses
@@ -49,7 +50,6 @@ from hexjax.mechanism.linalg import spd_solve
 from hexjax.mechanism.rotations import angular_velocity, euler_zyx_to_matrix
 
 __all__ = [
-    "JointSpaceDynamics",
     "Model",
     "TaskSpaceDynamics",
     "bias_forces",
@@ -59,7 +59,6 @@ __all__ = [
     "friction_torque",
     "gravity_forces",
     "inverse_dynamics",
-    "joint_space",
     "kinetic_energy",
     "mass_matrix",
     "potential_energy",
@@ -415,38 +414,3 @@ def forward_dynamics(
         crank_torque = crank_torque + tau_dist
     wrench = terms.jacobian.T @ crank_torque - terms.velocity_forces - terms.gravity_forces
     return spd_solve(terms.mass_matrix, wrench)
-
-
-class JointSpaceDynamics(NamedTuple):
-    """Terms of `M(q) q̈ + C(q, q̇) q̇ + G(q) = τ − F(q̇) + τ_d` (thesis Eq. 4-1; sign of τ_d as
-    in the module docstring), in crank coordinates, SI.
-
-    Attributes:
-      mass_matrix: (6, 6) `M = J⁻ᵀ M_t J⁻¹`, kg·m².
-      coriolis_forces: (6,) `C q̇ = J⁻ᵀ (h_v − M_t J⁻¹ J̇ Ẋ)`, N·m, with `h_v` the velocity part of h.
-      gravity_forces: (6,) `G = J⁻ᵀ ∂V/∂X`, N·m.
-    """
-
-    mass_matrix: jax.Array
-    coriolis_forces: jax.Array
-    gravity_forces: jax.Array
-
-
-def joint_space(model: Model, pose: jax.Array, pose_dot: jax.Array) -> JointSpaceDynamics:
-    """The dynamics in crank coordinates at a state, for the controllers (SPEC §7).
-
-    Args:
-      model: dynamic model.
-      pose, pose_dot: (6,) pose and velocity, SI.
-
-    Returns:
-      `JointSpaceDynamics` (M, C q̇, G).
-    """
-    terms = task_space(model, pose, pose_dot)
-    jac_inv = jnp.linalg.inv(terms.jacobian)
-    return JointSpaceDynamics(
-        mass_matrix=jac_inv.T @ terms.mass_matrix @ jac_inv,
-        coriolis_forces=jac_inv.T
-        @ (terms.velocity_forces - terms.mass_matrix @ jac_inv @ terms.crank_drift),
-        gravity_forces=jac_inv.T @ terms.gravity_forces,
-    )

@@ -1,4 +1,8 @@
-"""Figures. Functions take arrays (SI) and a path, and write one PNG each; no models here."""
+"""Figures. Functions take arrays (SI) and a path, and write one PNG each; no models here.
+
+The sweeps' figures (gain maps, overlaid fronts, the fastest time over a grid) are
+`hexjax.viz.sweep_plots`'.
+"""
 
 from collections.abc import Sequence
 from pathlib import Path
@@ -8,8 +12,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.cm import ScalarMappable  # noqa: E402
-from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 from matplotlib.ticker import (  # noqa: E402
     LogFormatterSciNotation,
     MaxNLocator,
@@ -18,7 +20,7 @@ from matplotlib.ticker import (  # noqa: E402
 )
 
 
-def _save(fig, path: str | Path, *, tight: bool = True) -> Path:
+def save_figure(fig, path: str | Path, *, tight: bool = True) -> Path:
     """Writes ``fig`` to ``path``, cropped to what it draws when ``tight`` (which draws it
     twice: leave it to figures whose margins are fixed to fit)."""
     path = Path(path)
@@ -56,7 +58,7 @@ def workspace_slices(
                 ax.legend(loc="upper right", fontsize=8)
             ax.set(title=f"{title}: {name}", xlabel=f"{u_label} [mm]", ylabel=f"{v_label} [mm]")
             ax.set_aspect("equal")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 # --- Closed-loop runs (thesis Figs 5.21–5.46). -------------------------------------------------
@@ -80,7 +82,7 @@ def path_3d(desired: np.ndarray, actual: np.ndarray, path: str | Path, title: st
     ax.set(xlabel="x [mm]", ylabel="y [mm]", zlabel="z [mm]", title=title)
     _few_ticks_3d(ax)
     ax.legend()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def pose_tracking(
@@ -99,7 +101,7 @@ def pose_tracking(
     axes[0, 0].set_title(title)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def joint_tracking(
@@ -115,7 +117,7 @@ def joint_tracking(
     fig.suptitle(title)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def servo_response(
@@ -142,7 +144,7 @@ def servo_response(
         ax.set_ylabel(label)
     axes[0].legend(fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _plain_y(ax, rel: float = 1e-3) -> None:
@@ -168,7 +170,7 @@ def adaptive_gains(
     axes[0].legend(fontsize=8, ncol=3)
     for ax in axes:
         _plain_y(ax)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 _OBJECTIVE_AXES = (("time [s]", 1.0), ("path length [mm]", 1e3), ("mean |τ| [N·m]", 1.0))
@@ -273,7 +275,7 @@ def pareto_front(
         ax.set(xlabel=_OBJECTIVE_AXES[i][0], ylabel=_OBJECTIVE_AXES[j][0])
         ax.grid(alpha=0.3)
     fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=4)
-    return _save(fig, path, tight=False)
+    return save_figure(fig, path, tight=False)
 
 
 def task_space_path(
@@ -301,7 +303,7 @@ def task_space_path(
     ax.scatter(*ends[:, :3].T, c=["green", "red"], s=30)
     ax.set(xlabel="x [mm]", ylabel="y [mm]", zlabel="z [mm]", title="translation path")
     _few_ticks_3d(ax)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def joint_space_motion(
@@ -327,7 +329,7 @@ def joint_space_motion(
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=6, fontsize=8, loc="upper center")
     axes[-1].set(xlabel="t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def tuning_loss(history: np.ndarray, titles: Sequence[str], path: str | Path) -> Path:
@@ -355,144 +357,4 @@ def tuning_loss(history: np.ndarray, titles: Sequence[str], path: str | Path) ->
         ax.yaxis.set_minor_formatter(LogFormatterSciNotation(minor_thresholds=(2, 1)))
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    return _save(fig, path)
-
-
-# --- Sweeps. ------------------------------------------------------------------------------------
-
-
-_MARKS = (("*", "red"), ("D", "white"), ("^", "orange"))  # marked points of a grid
-
-
-def _grid_norm(values: np.ndarray):
-    """A log colour scale where the values are positive and span a decade or more."""
-    finite = values[np.isfinite(values)]
-    if finite.size and finite.min() > 0 and finite.max() >= 10 * finite.min():
-        return LogNorm(finite.min(), finite.max())
-    return None
-
-
-def _cell_edges(centres: Sequence[float], log: bool) -> np.ndarray:
-    """Edges of the cells centred on ``centres``, midway in the axis's own space: geometric
-    midpoints on a log axis, arithmetic on a linear one; the outer edges half a step out
-    (half a unit, or a factor e^0.5 on a log axis, for a single value)."""
-    c = np.log(centres) if log else np.asarray(centres, float)
-    half = np.diff(c) / 2 if len(c) > 1 else np.array([0.5])
-    edges = np.concatenate([[c[0] - half[0]], c[:-1] + half, [c[-1] + half[-1]]])
-    return np.exp(edges) if log else edges
-
-
-def gain_maps(
-    axes: Sequence[Sequence[float]],
-    names: Sequence[str],
-    logs: Sequence[bool],
-    panels: dict[str, np.ndarray],
-    diverged: np.ndarray,
-    marks: dict[str, Sequence[float]],
-    path: str | Path,
-) -> Path:
-    """Figures of a grid over one or two parameters: a heat map (or a curve) per panel.
-
-    Args:
-      axes: each parameter's values (one or two axes); the grid's cells run over them with
-        the first axis slowest.
-      names: the parameters' names, for the labels.
-      logs: whether each axis is spaced geometrically (a log scale).
-      panels: title -> (n_cells,) figure of each cell.
-      diverged: (n_cells,) bool, cells whose run diverged: crossed out.
-      marks: label -> the point (one value a parameter) to mark, e.g. the thesis's.
-      path: PNG to write.
-    """
-    shape = tuple(len(a) for a in axes)
-    fig, plots = plt.subplots(
-        1, len(panels), figsize=(6.5 * len(panels), 5), squeeze=False, layout="constrained"
-    )
-    diverged = np.asarray(diverged, bool).reshape(shape)
-    for ax, (title, values) in zip(plots[0], panels.items(), strict=True):
-        values = np.asarray(values, float).reshape(shape)
-        if len(axes) == 1:
-            ax.plot(axes[0], values, "C0.-")
-            if diverged.any():
-                ax.plot(np.asarray(axes[0])[diverged], values[diverged], "kx", label="diverged")
-            ax.set(ylabel=title, yscale="log" if _grid_norm(values) else "linear")
-            for i, (label, point) in enumerate(marks.items()):
-                ax.axvline(point[0], color=f"C{i + 1}", ls="--", label=label)
-        else:
-            u, v = np.asarray(axes[0]), np.asarray(axes[1])
-            edges = [_cell_edges(a, log) for a, log in zip((u, v), logs, strict=True)]
-            mesh = ax.pcolormesh(*edges, values.T, shading="flat", norm=_grid_norm(values))
-            fig.colorbar(mesh, ax=ax, label=title)
-            cu, cv = np.meshgrid(u, v, indexing="ij")
-            if diverged.any():
-                ax.plot(cu[diverged], cv[diverged], "kx", ms=5, label="diverged")
-            ax.set(ylabel=names[1], yscale="log" if logs[1] else "linear")
-            for (label, point), (marker, colour) in zip(marks.items(), _MARKS, strict=False):
-                ax.plot(*point, marker=marker, color=colour, mec="k", ms=14, ls="none", label=label)
-        ax.set(xlabel=names[0], xscale="log" if logs[0] else "linear", title=title)
-        ax.legend(fontsize=8)
-    return _save(fig, path)
-
-
-def overlaid_fronts(fronts: np.ndarray, labels: Sequence[str], path: str | Path) -> Path:
-    """Several 3-objective fronts overlaid: time against mean |τ|, and time against length.
-
-    Args:
-      fronts: (P, k, 3) time s, path length m, mean |τ| N·m; NaN rows are padding.
-      labels: (P,) a legend entry a front (for up to 12 fronts; past that, a colour bar over
-        the fronts' order names the first and the last).
-      path: PNG to write.
-    """
-    fronts = np.asarray(fronts, float)
-    colours = plt.get_cmap("viridis")(np.linspace(0, 1, max(len(fronts), 2)))
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5), layout="constrained")
-    for front, label, colour in zip(fronts, labels, colours, strict=False):
-        front = front[np.all(np.isfinite(front), axis=1)]
-        axes[0].scatter(front[:, 0], front[:, 2], s=8, color=colour, label=label)
-        axes[1].scatter(front[:, 0], front[:, 1] * 1e3, s=8, color=colour)
-    axes[0].set(xlabel="time [s]", ylabel="mean |τ| [N·m]", title=f"{len(fronts)} fronts")
-    axes[1].set(xlabel="time [s]", ylabel="path length [mm]")
-    if len(fronts) <= 12:
-        axes[0].legend(fontsize=7)
-    else:
-        order = ScalarMappable(Normalize(0, len(fronts) - 1), "viridis")
-        bar = fig.colorbar(order, ax=axes, location="bottom", shrink=0.6, aspect=40)
-        bar.set_ticks([0, len(fronts) - 1], labels=[labels[0], labels[-1]])
-        bar.set_label("front, in the order of sweep.csv")
-    for ax in axes:
-        ax.grid(alpha=0.3)
-    return _save(fig, path)
-
-
-def _unit_label(name: str) -> str:
-    """A column's name as an axis label: ``x_mm`` -> ``x [mm]``, ``roll_deg`` -> ``roll [deg]``."""
-    stem, _, unit = name.rpartition("_")
-    return f"{stem} [{unit}]" if stem else name
-
-
-def fastest_time_map(
-    axes: Sequence[Sequence[float]], names: Sequence[str], time: np.ndarray, path: str | Path
-) -> Path:
-    """The fastest feasible motion time over a grid of targets; NaN (none) shown grey.
-
-    Args:
-      axes: one or two coordinates' values (mm or deg), the first slowest in ``time``.
-      names: their names (``x_mm`` …), labelled ``x [mm]`` ….
-      time: (n_cells,) s, NaN where no feasible motion was found (or the target is out of
-        reach).
-      path: PNG to write.
-    """
-    shape = tuple(len(a) for a in axes)
-    time = np.ma.masked_invalid(np.asarray(time, float).reshape(shape))
-    fig, ax = plt.subplots(figsize=(7, 5.5), layout="constrained")
-    ax.set_facecolor("0.8")  # the masked cells: unreachable, or nothing feasible found
-    if len(axes) == 1:
-        ax.plot(axes[0], time, "C0o-")
-        ax.set(xlabel=_unit_label(names[0]), ylabel="fastest feasible time [s]")
-    else:
-        cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
-        mesh = ax.pcolormesh(axes[0], axes[1], time.T, shading="nearest", cmap=cmap)
-        fig.colorbar(mesh, ax=ax, label="fastest feasible time [s]")
-        ax.set(xlabel=_unit_label(names[0]), ylabel=_unit_label(names[1]))
-        ax.set_aspect("equal")
-    ax.set_title("Fastest feasible motion from home (grey: unreachable or none found)")
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -1,11 +1,11 @@
-"""The gradient polish of a planning problem's front (SPEC §8.2), for `hexjax.jobs.plan`.
+"""The gradient polish of a planning problem's front (SPEC §8.2), for `hexjax.planning.plan`.
 
 `polish_front` runs `hexjax.moo.polish` on the hexapod: each feasible member descends its own
 Chebyshev scalarisation at low fidelity, then (``polish_hypervolume_steps``) the members
 climb the front's hypervolume together, then (``polish_gap_fill``) the rays the front leaves
 uncovered are polished from their nearest members; every result is evaluated at full
 fidelity before it may replace or join a member. Each descent is one compiled program of the
-repository's capacity, called through `hexjax.jobs.plan_problem.programs`.
+repository's capacity, called through `hexjax.planning.search.programs`.
 """
 
 import functools
@@ -16,12 +16,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hexjax.jobs.plan_problem import Planning, evaluate_rows, polish_batch, programs
 from hexjax.mechanism.dynamics import Model
 from hexjax.moo import archive, mopso, polish
 from hexjax.moo.indicators import hypervolume, least_and_range
-from hexjax.planning import trajectory
+from hexjax.planning import candidate
+from hexjax.planning.search import Planning, evaluate_rows, programs
+from hexjax.planning.settings import PlannerSettings, polish_batch
 from hexjax.planning.trajectory import Margins, MotionLimits
+
+__all__ = ["POLISH_REQUIRED", "POLISH_SETTINGS", "polish_front"]
 
 # Least margins the polish keeps at low fidelity: of speed, acceleration and torque, the
 # quadrature's instants saw up to 0.008, 0.047 and 0.025 more than 1000 samples
@@ -33,7 +36,7 @@ POLISH_SETTINGS = dict(penalty=100.0, temperature=0.01)  # ρ on the violation, 
 # rounds; 2026-12-17's six gave 4.03 and 20.4): one gradient (as the job takes them,
 # `polish_batch` rows at a time on each device: 5.28–7.83, median 5.48), one step of the
 # hypervolume's climb (every row at once: 6.05–7.83, median 6.65) and one full-fidelity
-# evaluation of a result (as `hexjax.jobs.plan.exact_front` runs it: 21.0–33.7, median 27.4).
+# evaluation of a result (as `hexjax.planning.search.exact_front` runs it: 21.0–33.7, median 27.4).
 GRADIENT_EVALUATIONS = 5.5
 CLIMB_EVALUATIONS = 6.7
 FULL_EVALUATIONS = 27.4
@@ -57,9 +60,9 @@ class _Descent(NamedTuple):
     required: Margins  # least margins at low fidelity (`POLISH_REQUIRED`)
 
     def evaluation(self, n_nodes: int) -> Callable:
-        """``y (d,) -> (f (m,), cv ())`` at low fidelity (`trajectory.evaluate_quadrature`)."""
+        """``y (d,) -> (f (m,), cv ())`` at low fidelity (`candidate.evaluate_quadrature`)."""
         return functools.partial(
-            trajectory.evaluate_quadrature,
+            candidate.evaluate_quadrature,
             *(self.model, self.limits, self.start, self.end, n_nodes),
             required=self.required,
         )
@@ -114,18 +117,20 @@ def _padded(a: np.ndarray, rows: int) -> np.ndarray:
     return np.concatenate([a, np.repeat(a[-1:], rows - a.shape[0], axis=0)])
 
 
-def _polished(planning: Planning, spec, x, weights, lowest, spread, capacity: int):
+def _polished(
+    planning: Planning, settings: PlannerSettings, x, weights, lowest, spread, capacity: int
+):
     """``(y, f, cv)``: the rows of ``x (k, d)`` each polished along its ``weights (k, m)``
     (`_polish_members`, objectives normalised by ``lowest`` and ``spread``), at full fidelity.
 
     The rows go through the programs padded to ``capacity`` (the repository's), so that
     every polish of a planning problem runs the same two programs; both cost what the ``k``
     rows need, not ``capacity``. The polish deals them out over the devices the search
-    evaluates on, each descending ``polish_batch(spec)`` rows at a time.
+    evaluates on, each descending `polish_batch` rows at a time.
     """
     rows = x.shape[0]
-    settings = polish.Settings(spec.polish_learning_rate, **POLISH_SETTINGS)
-    steps, nodes, batch = spec.polish_steps, spec.quadrature_nodes, polish_batch(spec)
+    descent_settings = polish.Settings(settings.polish_learning_rate, **POLISH_SETTINGS)
+    steps, nodes, batch = settings.polish_steps, settings.quadrature_nodes, polish_batch(settings)
     devices = planning.problem.n_devices  # as the search evaluates
     call = programs(planning)
     y, _ = call(
@@ -138,7 +143,7 @@ def _polished(planning: Planning, spec, x, weights, lowest, spread, capacity: in
         _padded(weights, capacity),
         lowest,
         spread,
-        settings,
+        descent_settings,
         np.asarray(rows),
     )
     return _with_exact(call, planning, y, rows)
@@ -158,7 +163,9 @@ def _nondominated_rows(F: np.ndarray, CV: np.ndarray, capacity: int) -> np.ndarr
 _nondominated = jax.jit(archive.nondominated_mask)
 
 
-def _fill_gaps(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
+def _fill_gaps(
+    planning: Planning, settings: PlannerSettings, X, F, CV, lowest, spread, capacity: int
+):
     """``(X, F, CV, rays, kept)``: the front ``X, F, CV`` with the polish of as many of its
     gaps' rays (`polish.gap_rays`) as it has room for below ``capacity``, each from the
     member nearest it; ``kept`` of the ``rays`` results join it (feasible at full fidelity,
@@ -169,7 +176,7 @@ def _fill_gaps(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int
         return X, F, CV, 0, 0
     starts = X[members[nearest]]
     weights = np.asarray(polish.ray_weights(directions))
-    y, f_y, cv_y = _polished(planning, spec, starts, weights, lowest, spread, capacity)
+    y, f_y, cv_y = _polished(planning, settings, starts, weights, lowest, spread, capacity)
     new = (cv_y <= 0) & np.any(y != starts, axis=1)
     before = X.shape[0]
     keep = _nondominated_rows(np.vstack([F, f_y[new]]), np.concatenate([CV, cv_y[new]]), capacity)
@@ -178,7 +185,9 @@ def _fill_gaps(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int
     return X, F, CV, int(nearest.size), int(keep[before:].sum())
 
 
-def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
+def _climbed(
+    planning: Planning, settings: PlannerSettings, X, F, CV, lowest, spread, capacity: int
+):
     """``(X, F, CV, before, after)``: the front ``X, F, CV`` (feasible) after its members
     climbed its hypervolume together (`_climb_members`, ``polish_hypervolume_steps``), if
     that raised the hypervolume at full fidelity (objectives normalised by ``lowest`` and
@@ -190,7 +199,7 @@ def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
     """
     rows = X.shape[0]
     call = programs(planning)
-    nodes, steps = spec.quadrature_nodes, spec.polish_hypervolume_steps
+    nodes, steps = settings.quadrature_nodes, settings.polish_hypervolume_steps
     devices = planning.problem.n_devices
     y = call(
         f"climb {nodes} {steps} {devices}",
@@ -199,7 +208,7 @@ def _climbed(planning: Planning, spec, X, F, CV, lowest, spread, capacity: int):
         _padded(X, capacity),
         lowest,
         spread,
-        np.asarray(spec.polish_hypervolume_learning_rate),
+        np.asarray(settings.polish_hypervolume_learning_rate),
         np.asarray(POLISH_SETTINGS["penalty"]),
         np.asarray(rows),
     )
@@ -230,7 +239,9 @@ def _kept_if_higher(front, climbed, lowest, spread, capacity: int):
     return X_new, F_new, CV_new, before, after
 
 
-def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.Result, dict]:
+def polish_front(
+    planning: Planning, front: mopso.Result, settings: PlannerSettings
+) -> tuple[mopso.Result, dict]:
     """The front after the gradient polish of its feasible members, and of its gaps.
 
     Each feasible member descends its Chebyshev scalarisation at low fidelity
@@ -256,7 +267,7 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
     own = np.asarray(
         jax.vmap(polish.chebyshev_weights, (0, None, None))(front.F[rows], lowest, spread)
     )
-    y, f_y, cv_y = _polished(planning, spec, front.X[rows], own, lowest, spread, capacity)
+    y, f_y, cv_y = _polished(planning, settings, front.X[rows], own, lowest, spread, capacity)
     accepted = (cv_y <= 0) & np.all(f_y <= front.F[rows], axis=1)
     X, F, CV = front.X.copy(), front.F.copy(), front.CV.copy()
     X[rows[accepted]], F[rows[accepted]], CV[rows[accepted]] = (
@@ -266,16 +277,19 @@ def polish_front(planning: Planning, front: mopso.Result, spec) -> tuple[mopso.R
     )
     keep = _nondominated_rows(F, CV, capacity)
     X, F, CV = X[keep], F[keep], CV[keep]
-    steps, climb_steps, climbers = spec.polish_steps, spec.polish_hypervolume_steps, X.shape[0]
+    steps, climb_steps = settings.polish_steps, settings.polish_hypervolume_steps
+    climbers = X.shape[0]
     summary = {"members": int(rows.size), "accepted": int(accepted.sum()), "steps": steps}
     cost = _polish_cost(rows.size, steps, GRADIENT_EVALUATIONS)
     if climb_steps:
-        X, F, CV, before, after = _climbed(planning, spec, X, F, CV, lowest, spread, capacity)
+        X, F, CV, before, after = _climbed(planning, settings, X, F, CV, lowest, spread, capacity)
         summary["hypervolume"] = {"before": before, "after": after, "members": climbers}
         cost += _polish_cost(climbers, climb_steps, CLIMB_EVALUATIONS)
     rays, gap_members = 0, 0
-    if spec.polish_gap_fill:
-        X, F, CV, rays, gap_members = _fill_gaps(planning, spec, X, F, CV, lowest, spread, capacity)
+    if settings.polish_gap_fill:
+        X, F, CV, rays, gap_members = _fill_gaps(
+            planning, settings, X, F, CV, lowest, spread, capacity
+        )
         cost += _polish_cost(rays, steps, GRADIENT_EVALUATIONS)
     summary.update(gap_rays=rays, gap_members=gap_members, evaluations_equivalent=cost)
     return front._replace(X=X, F=F, CV=CV), summary

@@ -2,23 +2,25 @@
 re-sampled every ``check_step`` (1 ms) and re-checked against every constraint.
 
 `choose` takes the average best feasible member (equal weights on objectives normalised
-over them, or the config's weights) whose re-check holds, the next best if it fails;
+over them, or the settings' weights) whose re-check holds, the next best if it fails;
 `choose_polished` the pick of a polished front that is never worse than the unpolished pick.
 """
 
 import functools
-import math
 from typing import NamedTuple
 
 import jax
 import numpy as np
 
-from hexjax.jobs.plan_problem import Planning, programs
 from hexjax.mechanism.motion import Motion
 from hexjax.moo import mopso
 from hexjax.moo.indicators import least_and_range
 from hexjax.planning import trajectory
+from hexjax.planning.search import Planning, programs
+from hexjax.planning.settings import check_count
 from hexjax.planning.trajectory import Margins
+
+__all__ = ["Pick", "choose", "choose_polished", "pick_index", "pick_order", "recheck"]
 
 
 class Pick(NamedTuple):
@@ -70,15 +72,6 @@ def pick_index(objectives: np.ndarray, weights) -> int:
     return int(pick_order(objectives, weights)[0])
 
 
-def check_capacity(spec) -> int:
-    """Samples of the longest motion the bounds allow (six longest intervals), at check_step."""
-    return _check_count(trajectory.N_INTERVALS * spec.interval[1], spec.check_step)
-
-
-def _check_count(duration: float, step: float) -> int:
-    return math.ceil(round(duration / step, 9)) + 1
-
-
 @functools.partial(jax.jit, static_argnames="capacity")
 def _recheck(model, limits, start, end, decision, n_samples, capacity):
     spline = trajectory.decode(decision, start, end)
@@ -96,10 +89,11 @@ def recheck(
     """A decision's motion sampled at most ``step`` apart, its objectives and margins (numpy).
 
     The samples are ``ceil(t_6 / step) + 1`` instants evenly spread over ``[0, t_6]``,
-    computed in one program of ``capacity`` samples (`check_capacity`) for every duration.
+    computed in one program of ``capacity`` samples (`hexjax.planning.settings.check_capacity`)
+    for every duration.
     """
     duration = float(np.sum(decision[-trajectory.N_INTERVALS :]))
-    n_samples = _check_count(duration, step)
+    n_samples = check_count(duration, step)
     if n_samples > capacity:
         raise ValueError(f"a {duration:g} s motion needs {n_samples} > {capacity} samples")
     motion, objectives, margins = programs(planning)(

@@ -1,0 +1,138 @@
+"""The optimal path planner, search to pick (SPEC §5, §8.1, §8.2; thesis Chapter 5.1).
+
+`plan` runs the whole pipeline on one `Planning`: the MOPSO search (`search`, at low
+fidelity by default), the final repository re-evaluated at full fidelity (`exact_front`),
+its feasible members polished by gradient (`polish_front`) when ``settings.polish``, and
+the "average best" feasible member picked and re-checked every ``check_step``
+(`choose`, `choose_polished`). `plan_batch` does the same for a batch of problems stacked
+along a leading axis (`stack`), searched as one program; `conclude` is the pipeline after
+the search, for one problem.
+"""
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax.moo import mopso
+from hexjax.planning.front_polish import polish_front
+from hexjax.planning.pick import Pick, choose, choose_polished
+from hexjax.planning.search import Planning, exact_front, lane, search, stack
+from hexjax.planning.settings import PlannerSettings, check_capacity
+from hexjax.planning.trajectory import OBJECTIVE_NAMES
+
+__all__ = ["Plan", "conclude", "plan", "plan_batch"]
+
+
+class Plan(NamedTuple):
+    """A planning problem's front, its pick and how they came about.
+
+    Attributes:
+      front: the final repository at full fidelity (polished when ``settings.polish``) with
+        the search's history and final state; numpy but the state.
+      pick: the chosen member with its motion, objectives and margins re-checked every
+        ``check_step`` (`Pick`).
+      rejected: rows of ``front`` whose re-check failed before the pick, in order.
+      fidelity: the search's objectives and feasibility against the full-fidelity ones.
+      polished: the polish's counts and cost and the unpolished pick; None without polish.
+    """
+
+    front: mopso.Result
+    pick: Pick
+    rejected: list[int]
+    fidelity: dict
+    polished: dict | None
+
+
+def conclude(planning: Planning, searched: mopso.Result, settings: PlannerSettings) -> Plan:
+    """The `Plan` of a search's front ``searched`` (`search`) of one problem ``planning``:
+    the front at full fidelity (`exact_front`), polished (`polish_front`) when
+    ``settings.polish``, and its pick re-checked every ``settings.check_step``."""
+    low = settings.fidelity == "low"
+    front = exact_front(planning, searched) if low else searched
+    capacity = check_capacity(settings)
+    pick, rejected = choose(planning, front, settings.weights, settings.check_step, capacity)
+    fidelity, polished = _fidelity_summary(front, searched, settings), None
+    if settings.polish:
+        unpolished_f = front.F[pick.index]
+        front, polished = polish_front(planning, front, settings)
+        polished["unpolished_pick"] = dict(
+            zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)
+        )
+        pick, also_rejected, front = choose_polished(
+            planning, front, pick, unpolished_f, settings.weights, settings.check_step, capacity
+        )
+        polished["rejected_at_check"] = also_rejected
+    return Plan(front, pick, rejected, fidelity, polished)
+
+
+def plan(
+    planning: Planning,
+    settings: PlannerSettings,
+    key: jax.Array,
+    *,
+    state: mopso.State | None = None,
+    callback: Callable[[int, mopso.State], None] | None = None,
+) -> Plan:
+    """Plans the motion of one problem: search, full-fidelity check, polish, pick.
+
+    The search is the batch of `plan_batch` with this one problem, so its front equals, bit
+    for bit, the problem's among others.
+
+    Args:
+      planning: the problem (`make_planning`).
+      settings: the planner's settings.
+      key: a PRNG key, typed or raw (2,); ignored with ``state``.
+      state: the search's batch state, to resume (as ``callback`` gets it).
+      callback: called on the host as ``callback(iterations_done, state)`` after each
+        ``settings.checkpoint_every`` iterations (progress, checkpoints).
+
+    Returns:
+      The `Plan`.
+    """
+    keys = jnp.asarray(key)[None]
+    (searched,) = search(stack([planning]), keys, settings, states=state, callback=callback)
+    return conclude(planning, searched, settings)
+
+
+def plan_batch(
+    plannings: Planning,
+    settings: PlannerSettings,
+    keys: jax.Array,
+    *,
+    callback: Callable[[int, mopso.State], None] | None = None,
+) -> list[Plan]:
+    """Plans P problems stacked along a leading axis (`stack`), P ≤ `batch_problems`: one
+    search program for all, then each front checked, polished and picked (`conclude`).
+
+    Args:
+      plannings: the problems, stacked (every array with a leading axis P).
+      settings: the planner's settings.
+      keys: (P,) typed or (P, 2) raw PRNG keys, one a problem.
+      callback: as `plan`'s.
+
+    Returns:
+      The P `Plan`\\ s, in order; each equal to `plan` of its problem and key.
+    """
+    fronts = search(plannings, keys, settings, callback=callback)
+    return [conclude(lane(plannings, i), front, settings) for i, front in enumerate(fronts)]
+
+
+def _fidelity_summary(
+    front: mopso.Result, searched: mopso.Result, settings: PlannerSettings
+) -> dict:
+    """How the search's objectives and feasibility compare with the full-fidelity ones."""
+    summary = {"search": settings.fidelity, "search_dtype": settings.search_dtype}
+    if settings.fidelity == "low":
+        scale = np.where(front.F != 0, np.abs(front.F), 1.0)  # absolute where it is 0
+        error = np.abs(searched.F - front.F) / scale
+        summary |= {
+            "quadrature_nodes": settings.quadrature_nodes,
+            "largest_relative_error": dict(
+                zip(OBJECTIVE_NAMES, error.max(axis=0).tolist(), strict=True)
+            ),
+            "infeasible_at_full": np.flatnonzero((searched.CV <= 0) & (front.CV > 0)).tolist(),
+        }
+    return summary
