@@ -1,15 +1,22 @@
-"""Test-wide settings (float64, rank promotion an error, two CPU devices, XLA:CPU set to compile
-fast, the compilation cache) and shared fixtures."""
+"""Test-wide settings (array shapes checked, float64, rank promotion an error, two CPU
+devices, XLA:CPU set to compile fast, the compilation cache) and shared fixtures."""
 
 import os
 
 import jax
 import pytest
+from jaxtyping import install_import_hook
 
-from hexjax.runtime import xla_cpu
-from hexjax.runtime.compilation_cache import cache_compilations
-from hexjax.viz.render_mujoco import choose_gl_backend
-from tests.subprocesses import DEFAULT_EMITTERS
+# Array shapes checked at every call (beartype through jaxtyping's import hook, before any
+# hexjax module is imported): a function of `SHAPE_CHECKED` given, or returning, an array of
+# another shape or kind than its signature says fails the test that called it.
+SHAPE_CHECKED = ("hexjax.mechanism", "hexjax.planning", "hexjax.control")
+install_import_hook(SHAPE_CHECKED, "beartype.beartype")
+
+from hexjax.runtime import xla_cpu  # noqa: E402
+from hexjax.runtime.compilation_cache import cache_compilations  # noqa: E402
+from hexjax.viz.render_mujoco import choose_gl_backend  # noqa: E402
+from tests.subprocesses import DEFAULT_EMITTERS  # noqa: E402
 
 # MuJoCo renders offscreen (EGL or OSMesa, where found): chosen before anything imports mujoco.
 choose_gl_backend()

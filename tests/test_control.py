@@ -50,7 +50,7 @@ def test_lyapunov_solution_is_differentiable():
     assert error < GRADIENT_TOL, f"∂[P2 P3]/∂ω, autodiff against differences: {error:.2e}"
 
 
-def test_switching_functions():
+def test_switching_functions(model):
     s = jnp.array([-1.0, -0.01, 0.0, 0.005, 0.2, 3.0])
     phi = jnp.full(6, 0.05)
     np.testing.assert_array_equal(C.switch(s, phi, "sign"), np.sign(s), err_msg="sign")
@@ -59,7 +59,7 @@ def test_switching_functions():
     )
     np.testing.assert_allclose(C.switch(s, phi, "tanh"), np.tanh(s / 0.05), err_msg="tanh")
     with pytest.raises(ValueError, match="switching function"):
-        C.sliding_mode(None, "relay")
+        C.sliding_mode(model, "relay")
 
 
 def _reference_sample(config, t=1.3):

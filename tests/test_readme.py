@@ -33,6 +33,7 @@ def readme_example() -> str:
     return found.group(1)
 
 
+@pytest.mark.slow  # minutes: the planner's, the closed loop's and the tuning's programs compile
 def test_the_readme_example_runs_and_does_what_it_says(tmp_path, monkeypatch):
     code = readme_example()
     for large, small in SMALLER.items():

@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
 
 from hexjax.control import controllers
 from hexjax.mechanism import integrate, kinematics
@@ -132,14 +133,14 @@ class Scenario(NamedTuple):
     torque_bias: jax.Array
 
 
-def disturbance(scenario: Scenario, t: jax.Array) -> jax.Array:
+def disturbance(scenario: Scenario, t: Float[ArrayLike, ""]) -> Float[Array, "6"]:
     """(6,) τ_d(t) = A sin(2π t / T) on every servo, N·m."""
     value = scenario.disturbance_amplitude * jnp.sin(2 * jnp.pi * t / scenario.disturbance_period)
     return jnp.full(controllers.N_JOINTS, value)
 
 
 def encoders(
-    scenario: Scenario, reading: PlantReading, noise: jax.Array
+    scenario: Scenario, reading: PlantReading, noise: ArrayLike
 ) -> controllers.Measurement:
     """The controller's measurement: angles quantised, angles and speeds with noise.
 
@@ -157,7 +158,7 @@ def encoders(
     )
 
 
-def servo_torque(scenario: Scenario, lagged: jax.Array, command: jax.Array, dt: float):
+def servo_torque(scenario: Scenario, lagged: ArrayLike, command: ArrayLike, dt: float):
     """The torque a servo applies over the next step, (6,) N·m, and its new lag state.
 
     `y ← y + (1 − e^{−dt/T}) (u − y)` (the exact step of a first-order lag of time constant T
@@ -218,7 +219,7 @@ def closed_loop(
     params: Any,
     desired: Motion,
     scenario: Scenario,
-    key: jax.Array,
+    key: ArrayLike,
     dt: float,
     checkpoint_chunk: int | None = None,
 ) -> Rollout:
@@ -320,7 +321,9 @@ class Figures(NamedTuple):
     healthy_steps: jax.Array
 
 
-def pose_errors(pose: jax.Array, desired_pose: jax.Array) -> jax.Array:
+def pose_errors(
+    pose: Float[ArrayLike, "... 6"], desired_pose: Float[ArrayLike, "... 6"]
+) -> Float[Array, "... 6"]:
     """(..., 6) `pose − desired_pose` in mm (x, y, z) and deg, angles wrapped to (−180°, 180°].
 
     Args:

@@ -28,6 +28,7 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import ArrayLike
 
 from hexjax.mechanism.dynamics import Model
 from hexjax.mechanism.joint_space import JointSpaceDynamics, joint_space
@@ -155,7 +156,7 @@ _SWITCHES: dict[str, Callable[[jax.Array, jax.Array], jax.Array]] = {
 SWITCHING_FUNCTIONS = tuple(_SWITCHES)
 
 
-def switch(s: jax.Array, boundary_layer: jax.Array, kind: str) -> jax.Array:
+def switch(s: ArrayLike, boundary_layer: ArrayLike, kind: str) -> jax.Array:
     """Switching function of the sliding variable, elementwise, in [−1, 1].
 
     Args:
@@ -174,7 +175,7 @@ def joint_errors(measurement: Measurement, reference: Motion) -> tuple[jax.Array
     return reference.q - measurement.q, reference.q_dot - measurement.q_dot
 
 
-def error_dynamics_matrix(natural_frequency: jax.Array, damping_ratio: jax.Array) -> jax.Array:
+def error_dynamics_matrix(natural_frequency: ArrayLike, damping_ratio: ArrayLike) -> jax.Array:
     """(12, 12) `D = [[0, I], [−ω² I, −2ξω I]]` of `ż = D z`, `z = [q_e; q̇_e]` (Eq. 4-17).
 
     Args:
@@ -187,7 +188,7 @@ def error_dynamics_matrix(natural_frequency: jax.Array, damping_ratio: jax.Array
     return jnp.block([[zero, eye], [-stiffness, -damping]])
 
 
-def solve_lyapunov(a: jax.Array, q: jax.Array) -> jax.Array:
+def solve_lyapunov(a: ArrayLike, q: ArrayLike) -> jax.Array:
     """The symmetric P of `P A + Aᵀ P = −Q` (Eq. 4-28), A (n, n) Hurwitz, Q (n, n) symmetric.
 
     Solved as the linear system `(I ⊗ Aᵀ + Aᵀ ⊗ I) vec(P) = −vec(Q)` (row-major vec), so it is

@@ -21,6 +21,7 @@ from collections.abc import Callable
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array, ArrayLike, Float
 from scipy.interpolate import CubicSpline
 
 from hexjax.errors import InputError
@@ -53,7 +54,7 @@ MULTISINE_BAND = (0.1, 0.5)  # Hz
 MULTISINE_TONES = 3
 
 
-def multisine_path(t: jax.Array, seed: int = 0, scale: float = 1.0) -> jax.Array:
+def multisine_path(t: Float[ArrayLike, ""], seed: int = 0, scale: float = 1.0) -> Float[Array, "6"]:
     """(6,) pose of a six-axis multi-sine at time `t` () s, at home at t = 0.
 
     `X_j(t) = scale · A_j Σ_k w_jk (sin(2π f_jk t + φ_jk) − sin φ_jk) / 2`, with
@@ -72,7 +73,7 @@ def multisine_path(t: jax.Array, seed: int = 0, scale: float = 1.0) -> jax.Array
     return jnp.sum(jnp.asarray(weight, dtype) * waves, axis=1)
 
 
-def thesis_test_path(t: jax.Array, scale: float = 1.0) -> jax.Array:
+def thesis_test_path(t: Float[ArrayLike, ""], scale: float = 1.0) -> Float[Array, "6"]:
     """(6,) pose of the thesis test path (Chapter 5.2) at time `t` () s.
 
     `X(t) = scale · A sin δ(t)`, `δ = 4π t / 10 s`, A = [100, 100, 40] mm, angles 0 (`scale`
@@ -84,8 +85,8 @@ def thesis_test_path(t: jax.Array, scale: float = 1.0) -> jax.Array:
 
 
 def sample_path(
-    path: Callable[[jax.Array], jax.Array], times: jax.Array
-) -> tuple[jax.Array, jax.Array, jax.Array]:
+    path: Callable[[jax.Array], jax.Array], times: Float[ArrayLike, " N"]
+) -> tuple[Float[Array, "N 6"], Float[Array, "N 6"], Float[Array, "N 6"]]:
     """Pose, velocity and acceleration of a pose path `X(t)` at `times` (N,), by autodiff in t.
 
     Args:
@@ -105,8 +106,10 @@ def sample_path(
 
 
 def interpolate_poses(
-    sample_times: np.ndarray, poses: np.ndarray, times: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    sample_times: Float[ArrayLike, " M"],
+    poses: Float[ArrayLike, "M 6"],
+    times: Float[ArrayLike, " N"],
+) -> tuple[Float[np.ndarray, "N 6"], Float[np.ndarray, "N 6"], Float[np.ndarray, "N 6"]]:
     """Pose, velocity and acceleration of a sampled pose path, by cubic-spline interpolation.
 
     Times after the last sample hold the last pose at rest; times before the first are an error.
@@ -142,7 +145,11 @@ def interpolate_poses(
 
 
 def joint_reference(
-    geom: Geometry, times: jax.Array, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
+    geom: Geometry,
+    times: Float[ArrayLike, " N"],
+    pose: Float[ArrayLike, "N 6"],
+    pose_dot: Float[ArrayLike, "N 6"],
+    pose_ddot: Float[ArrayLike, "N 6"],
 ) -> Motion:
     """The desired `Motion` of a task-space motion: crank motion by IK and autodiff (SPEC §2).
 

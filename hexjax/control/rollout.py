@@ -13,6 +13,7 @@ from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import jax
+from jaxtyping import ArrayLike
 
 from hexjax.control import closed_loop, controllers
 from hexjax.control.closed_loop import Plant, Rollout, Scenario
@@ -46,7 +47,7 @@ def rollout(
     params: Any,
     desired: Motion,
     scenario: Scenario,
-    key: jax.Array,
+    key: ArrayLike,
     *,
     plant_of: PlantOf = ANALYTIC,
     controller_kind: str = "asmc",

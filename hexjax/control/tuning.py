@@ -39,6 +39,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 import optax
+from jaxtyping import ArrayLike
 
 from hexjax.control import closed_loop, controllers
 from hexjax.control.closed_loop import Rollout, Scenario
@@ -117,7 +118,7 @@ class Metrics(NamedTuple):
     excess: jax.Array
 
 
-def to_params(theta: jax.Array, base: ASMCParams) -> ASMCParams:
+def to_params(theta: ArrayLike, base: ASMCParams) -> ASMCParams:
     """The ASMC params of `base` with the `TUNED` ones set to exp θ (θ (7,) or (7, 6))."""
     values = jnp.broadcast_to(jnp.exp(theta).T, (controllers.N_JOINTS, len(TUNED))).T
     terms = {"sliding": base.sliding._asdict(), "adaptive": base.adaptive._asdict()}
@@ -136,7 +137,7 @@ def from_params(params: ASMCParams, per_joint: bool) -> jax.Array:
 
 
 def metrics(
-    rollout: Rollout, desired: Motion, dt: float, temperature: jax.Array, torque_limit: jax.Array
+    rollout: Rollout, desired: Motion, dt: float, temperature: ArrayLike, torque_limit: ArrayLike
 ) -> Metrics:
     """The `Metrics` of a rollout against its desired motion.
 
@@ -157,7 +158,7 @@ def metrics(
 
 
 def evaluate(
-    theta: jax.Array,
+    theta: ArrayLike,
     base: ASMCParams,
     batch: Batch,
     controller: controllers.Controller,
@@ -185,7 +186,7 @@ def evaluate(
 
 
 def loss(
-    theta: jax.Array,
+    theta: ArrayLike,
     base: ASMCParams,
     batch: Batch,
     initial: Metrics,
@@ -214,7 +215,7 @@ def loss(
     return jnp.mean(each), (each, now)
 
 
-def chattering_hinge(ratio: jax.Array, margin: jax.Array) -> jax.Array:
+def chattering_hinge(ratio: ArrayLike, margin: ArrayLike) -> jax.Array:
     """max(0, ratio − margin)²: zero at or below the margin, C¹ at it (any shape)."""
     return jnp.maximum(ratio - margin, 0.0) ** 2
 
@@ -266,7 +267,7 @@ def optimizer(
     return optax.apply_if_finite(chain, max_consecutive_errors=steps + 1)
 
 
-def init(theta: jax.Array, opt: optax.GradientTransformation, initial: Metrics) -> TuneState:
+def init(theta: ArrayLike, opt: optax.GradientTransformation, initial: Metrics) -> TuneState:
     """The `TuneState` before the first step, against the reference `initial`."""
     return TuneState(theta, opt.init(theta), jnp.asarray(0), initial)
 
@@ -278,7 +279,7 @@ def unit_metrics(scenarios: int, dtype: Any) -> Metrics:
 
 def start(
     step: Callable[[TuneState], tuple[TuneState, dict]],
-    theta: jax.Array,
+    theta: ArrayLike,
     opt: optax.GradientTransformation,
     scenarios: int,
 ) -> TuneState:

@@ -38,8 +38,9 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
 
-from hexjax.mechanism.geometry import Geometry, base_joints
+from hexjax.mechanism.geometry import Geometry, Scalar, base_joints
 from hexjax.mechanism.kinematics import (
     crank_tips,
     inverse_kinematics,
@@ -48,6 +49,7 @@ from hexjax.mechanism.kinematics import (
 )
 from hexjax.mechanism.linalg import spd_solve
 from hexjax.mechanism.rotations import angular_velocity, euler_zyx_to_matrix
+from hexjax.runtime.pytree import register_dataclass
 
 __all__ = [
     "Model",
@@ -67,7 +69,7 @@ __all__ = [
 ]
 
 
-@jax.tree_util.register_dataclass
+@register_dataclass
 @dataclasses.dataclass(frozen=True)
 class Model:
     """Geometry and inertial parameters of the hexapod; every field a pytree leaf.
@@ -89,18 +91,18 @@ class Model:
     """
 
     geometry: Geometry
-    platform_mass: jax.Array
-    platform_inertia: jax.Array
-    platform_com: jax.Array
-    crank_mass: jax.Array
-    crank_com: jax.Array
-    crank_inertia: jax.Array
-    rotor_inertia: jax.Array
-    rod_mass: jax.Array
-    gravity: jax.Array
-    viscous_friction: jax.Array
-    coulomb_friction: jax.Array
-    coulomb_speed: jax.Array
+    platform_mass: Scalar
+    platform_inertia: Float[ArrayLike, "3 3"]
+    platform_com: Float[ArrayLike, "3"]
+    crank_mass: Scalar
+    crank_com: Scalar
+    crank_inertia: Scalar
+    rotor_inertia: Scalar
+    rod_mass: Scalar
+    gravity: Scalar
+    viscous_friction: Scalar
+    coulomb_friction: Scalar
+    coulomb_speed: Scalar
 
     def replace(self, **changes) -> "Model":
         """A copy with some fields changed (e.g. a heavier plate for a mismatched plant)."""
@@ -120,7 +122,7 @@ class _BodyPoints(NamedTuple):
 
 # Jitted, as `kinematics.legs`: traced once for its every use under jvp and vmap below.
 @jax.jit
-def _body_points(model: Model, pose: jax.Array) -> _BodyPoints:
+def _body_points(model: Model, pose: ArrayLike) -> _BodyPoints:
     geom = model.geometry
     q = inverse_kinematics(geom, pose)
     tips = crank_tips(geom, q)
@@ -149,7 +151,7 @@ class _BodyMotion(NamedTuple):
     platform_joints: jax.Array  # (6, 3)
 
 
-def _body_velocities(model: Model, pose: jax.Array, pose_dot: jax.Array) -> _BodyMotion:
+def _body_velocities(model: Model, pose: ArrayLike, pose_dot: ArrayLike) -> _BodyMotion:
     """Body velocities by one forward-mode product through the IK; the plate's `ω` is
     `rotations.angular_velocity` (that of `Ṙ Rᵀ`) in the plate's frame, `Rᵀ ω`."""
     points, rates = jax.jvp(lambda x: _body_points(model, x), (pose,), (pose_dot,))
@@ -163,7 +165,9 @@ def _body_velocities(model: Model, pose: jax.Array, pose_dot: jax.Array) -> _Bod
     )
 
 
-def rod_momenta(model: Model, tip: jax.Array, joint: jax.Array) -> tuple[jax.Array, jax.Array]:
+def rod_momenta(
+    model: Model, tip: Float[ArrayLike, "..."], joint: Float[ArrayLike, "..."]
+) -> tuple[Float[Array, "..."], Float[Array, "..."]]:
     """Momenta of the rods conjugate to their ends' velocities (or rates, given accelerations).
 
     `m/6 (2 v_D + v_B, v_D + 2 v_B)`, the uniform thin rod's kinetic form
@@ -193,7 +197,9 @@ def _momenta(model: Model, vel: _BodyMotion) -> _BodyMotion:
     )
 
 
-def kinetic_energy(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
+def kinetic_energy(
+    model: Model, pose: Float[ArrayLike, "6"], pose_dot: Float[ArrayLike, "6"]
+) -> Float[Array, ""]:
     """Kinetic energy of plate, cranks (with rotors) and rods (SPEC §3).
 
     `T = ½ m_p |ṗ_c|² + ½ ω_Pᵀ I_p ω_P + Σ_i ½ (I_c + I_rotor) λ̇_i² + Σ_i m_r/6 (|v_D|² + v_D·v_B
@@ -211,7 +217,7 @@ def kinetic_energy(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Ar
     return 0.5 * sum(jnp.vdot(v, p) for v, p in zip(vel, _momenta(model, vel), strict=True))
 
 
-def potential_energy(model: Model, pose: jax.Array) -> jax.Array:
+def potential_energy(model: Model, pose: Float[ArrayLike, "6"]) -> Float[Array, ""]:
     """() gravitational potential energy V, J, zero with every body at base height.
 
     Args:
@@ -237,7 +243,7 @@ def _flat(motion: _BodyMotion) -> jax.Array:
     return jnp.concatenate([leaf.ravel() for leaf in motion])
 
 
-def end_masses(model: Model) -> tuple[jax.Array, jax.Array]:
+def end_masses(model: Model) -> tuple[Float[Array, ""], Float[Array, ""]]:
     """() masses, kg, whose weights at each crank tip and each platform joint are the legs'.
 
     Crank i's COM moves as `crank_com / crank_length` of its tip, so its weight acts at the
@@ -282,7 +288,9 @@ class TaskSpaceDynamics(NamedTuple):
     crank_drift: jax.Array
 
 
-def task_space(model: Model, pose: jax.Array, pose_dot: jax.Array) -> TaskSpaceDynamics:
+def task_space(
+    model: Model, pose: Float[ArrayLike, "6"], pose_dot: Float[ArrayLike, "6"]
+) -> TaskSpaceDynamics:
     """Every term of the task-space equation of motion at a state, in one pass.
 
     All terms come from the body-velocity Jacobian `V(X)` (velocities `v = V Ẋ` of every body,
@@ -326,7 +334,7 @@ def task_space(model: Model, pose: jax.Array, pose_dot: jax.Array) -> TaskSpaceD
     )
 
 
-def mass_matrix(model: Model, pose: jax.Array) -> jax.Array:
+def mass_matrix(model: Model, pose: Float[ArrayLike, "6"]) -> Float[Array, "6 6"]:
     """(6, 6) task-space mass matrix `M_t = ∂²T/∂Ẋ²` (SI), symmetric positive definite.
 
     Args:
@@ -336,12 +344,14 @@ def mass_matrix(model: Model, pose: jax.Array) -> jax.Array:
     return task_space(model, pose, jnp.zeros_like(pose)).mass_matrix
 
 
-def gravity_forces(model: Model, pose: jax.Array) -> jax.Array:
+def gravity_forces(model: Model, pose: Float[ArrayLike, "6"]) -> Float[Array, "6"]:
     """(6,) gravity term of `h`, `∂V/∂X`: N on [x, y, z], N·m on [γ, β, α]."""
     return task_space(model, pose, jnp.zeros_like(pose)).gravity_forces
 
 
-def bias_forces(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
+def bias_forces(
+    model: Model, pose: Float[ArrayLike, "6"], pose_dot: Float[ArrayLike, "6"]
+) -> Float[Array, "6"]:
     """(6,) `h(X, Ẋ)`: Coriolis, centrifugal and gravity terms of the task-space equation.
 
     `h = (∂²T/∂Ẋ∂X) Ẋ − ∂T/∂X + ∂V/∂X`; N on [x, y, z], N·m on [γ, β, α].
@@ -354,15 +364,18 @@ def bias_forces(model: Model, pose: jax.Array, pose_dot: jax.Array) -> jax.Array
     return terms.velocity_forces + terms.gravity_forces
 
 
-def friction_torque(model: Model, q_dot: jax.Array) -> jax.Array:
+def friction_torque(model: Model, q_dot: Float[ArrayLike, "6 ..."]) -> Float[Array, "6 ..."]:
     """(6,) servo friction `F(q̇) = b q̇ + F_c tanh(q̇ / v_c)`, N·m, for crank speeds (6,) rad/s."""
     coulomb = model.coulomb_friction * jnp.tanh(q_dot / model.coulomb_speed)
     return model.viscous_friction * q_dot + coulomb
 
 
 def inverse_dynamics(
-    model: Model, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
-) -> jax.Array:
+    model: Model,
+    pose: Float[ArrayLike, "6"],
+    pose_dot: Float[ArrayLike, "6"],
+    pose_ddot: Float[ArrayLike, "6"],
+) -> Float[Array, "6"]:
     """Crank torques that produce a task-space motion: `τ = J⁻ᵀ (M_t Ẍ + h) + F(q̇)`.
 
     Args:
@@ -375,7 +388,9 @@ def inverse_dynamics(
     return crank_torques(model, task_space(model, pose, pose_dot), pose_ddot)
 
 
-def crank_torques(model: Model, terms: TaskSpaceDynamics, pose_ddot: jax.Array) -> jax.Array:
+def crank_torques(
+    model: Model, terms: TaskSpaceDynamics, pose_ddot: Float[ArrayLike, "6"]
+) -> Float[Array, "6"]:
     """(6,) `τ = J⁻ᵀ (M_t Ẍ + h) + F(q̇)`, N·m, from the `task_space` terms at a state.
 
     For callers that need the terms themselves too (crank motion, as `trajectory` does).
@@ -391,11 +406,11 @@ def crank_torques(model: Model, terms: TaskSpaceDynamics, pose_ddot: jax.Array) 
 
 def forward_dynamics(
     model: Model,
-    pose: jax.Array,
-    pose_dot: jax.Array,
-    tau: jax.Array,
-    tau_dist: jax.Array | None = None,
-) -> jax.Array:
+    pose: Float[ArrayLike, "6"],
+    pose_dot: Float[ArrayLike, "6"],
+    tau: Float[ArrayLike, "6"],
+    tau_dist: Float[ArrayLike, "6"] | None = None,
+) -> Float[Array, "6"]:
     """Task-space acceleration under crank torques: `Ẍ = M_t⁻¹ (Jᵀ(τ − F(q̇) + τ_d) − h)`.
 
     Args:

@@ -12,6 +12,7 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import ArrayLike, Float
 
 from hexjax.mechanism.dynamics import Model, forward_dynamics
 
@@ -40,7 +41,7 @@ _RK4_WEIGHTS = np.array([1.0, 2.0, 2.0, 1.0]) / 6  # b_i
 
 def rk4_step(
     vector_field: Callable[[jax.Array, Any], Any],
-    t: jax.Array,
+    t: Float[ArrayLike, ""],
     y: Any,
     dt: float,
     unroll: bool = True,
@@ -80,7 +81,7 @@ def rk4_step(
 
 
 def state_derivative(
-    model: Model, state: State, tau: jax.Array, tau_dist: jax.Array | None = None
+    model: Model, state: State, tau: ArrayLike, tau_dist: ArrayLike | None = None
 ) -> State:
     """`d(X, Ẋ)/dt = (Ẋ, Ẍ)` under crank torques `tau` (6,) and disturbance `tau_dist` (6,), N·m."""
     pose_ddot = forward_dynamics(model, state.pose, state.pose_dot, tau, tau_dist)
@@ -90,9 +91,9 @@ def state_derivative(
 def step(
     model: Model,
     state: State,
-    tau: jax.Array,
+    tau: ArrayLike,
     dt: float,
-    tau_dist: jax.Array | None = None,
+    tau_dist: ArrayLike | None = None,
     unroll: bool = True,
 ) -> State:
     """The state one RK4 step later, torques held over the step.
@@ -115,7 +116,7 @@ def step(
 def rollout(
     model: Model,
     state: State,
-    torques: jax.Array | TorqueFn,
+    torques: ArrayLike | TorqueFn,
     dt: float,
     num_steps: int | None = None,
 ) -> State:

@@ -9,6 +9,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import ArrayLike, Float
 
 from hexjax.mechanism.dynamics import Model, task_space
 
@@ -30,7 +31,9 @@ class JointSpaceDynamics(NamedTuple):
     gravity_forces: jax.Array
 
 
-def joint_space(model: Model, pose: jax.Array, pose_dot: jax.Array) -> JointSpaceDynamics:
+def joint_space(
+    model: Model, pose: Float[ArrayLike, "6"], pose_dot: Float[ArrayLike, "6"]
+) -> JointSpaceDynamics:
     """The dynamics in crank coordinates at a state, for the controllers (SPEC §7).
 
     Args:

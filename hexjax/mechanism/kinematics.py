@@ -17,6 +17,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array, ArrayLike, Float
 
 from hexjax.errors import UnreachablePoseError
 from hexjax.mechanism.geometry import (
@@ -50,29 +51,29 @@ __all__ = [
 ]
 
 
-def wrap_angle(angle: jax.Array) -> jax.Array:
+def wrap_angle(angle: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
     """Angles wrapped to (−π, π], rad, any shape."""
     return jnp.arctan2(jnp.sin(angle), jnp.cos(angle))
 
 
-def pad_axes(x: jax.Array, count: int) -> jax.Array:
+def pad_axes(x: ArrayLike, count: int) -> ArrayLike:
     """x with `count` trailing axes of size 1, to broadcast against arrays with sample axes."""
     return x.reshape(x.shape + (1,) * count)
 
 
-def platform_position(geom: Geometry, pose: jax.Array) -> jax.Array:
+def platform_position(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Float[Array, "3 ..."]:
     """(3, ...) origin of the platform frame in the base frame, `[x, y, h0 + z]`, m, of poses
     (6, ...)."""
     return jnp.stack([pose[0], pose[1], (pose[2] + geom.home_height).astype(pose.dtype)])
 
 
-def _plate(geom: Geometry, pose: jax.Array) -> tuple[jax.Array, jax.Array]:
+def _plate(geom: Geometry, pose: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """Plate rotation R (3, 3, 1, ...) and arms `r_i = R b_i` (3, 6, ...), m, of poses (6, ...)."""
     rotation = euler_zyx_to_matrix(pose[3:])[:, :, None]
     return rotation, matvec(rotation, pad_axes(platform_joints_local(geom).T, pose.ndim - 1))
 
 
-def _crank_frame(geom: Geometry, cos_q: jax.Array, sin_q: jax.Array) -> tuple[jax.Array, ...]:
+def _crank_frame(geom: Geometry, cos_q: ArrayLike, sin_q: ArrayLike) -> tuple[jax.Array, ...]:
     """Unit crank arm `(D_i − A_i)/a` and arm normal `D_i'/a` (3, 6, ...) (the tip's direction
     of motion for a growing λ_i) of crank angles of cosines and sines (6, ...)."""
     beta = pad_axes(crank_directions(geom), cos_q.ndim - 1)
@@ -113,7 +114,7 @@ class Legs(NamedTuple):
 # dynamics, under jvp and vmap) traces each once per shape: the thesis's closed loop then
 # lowers in 5.2 s instead of 6.8 s, and its forward-mode tuning gradient in 23 s instead of 41 s.
 @jax.jit
-def legs(geom: Geometry, pose: jax.Array) -> Legs:
+def legs(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Legs:
     """The `Legs` at poses (6, ...) by the closed-form IK (SPEC §2, thesis Eq. 2-24…2-27).
 
     With `l_i = B_i − A_i`: `n_i cos λ_i + m_i sin λ_i = Δ_i`, `Δ_i = |l_i|² + a² − s²`,
@@ -145,29 +146,29 @@ def legs(geom: Geometry, pose: jax.Array) -> Legs:
     return Legs(rotation, arms, rods, angle, ratio, crank_arm, crank_normal)
 
 
-def _platform_joints(geom: Geometry, pose: jax.Array) -> jax.Array:
+def _platform_joints(geom: Geometry, pose: ArrayLike) -> jax.Array:
     """(3, 6, ...) platform joint centres B_i in the base frame, m, for poses (6, ...)."""
     return platform_position(geom, pose)[:, None] + _plate(geom, pose)[1]
 
 
-def _crank_tips(geom: Geometry, q: jax.Array) -> jax.Array:
+def _crank_tips(geom: Geometry, q: ArrayLike) -> jax.Array:
     """(3, 6, ...) crank-tip joint centres D_i in the base frame, m, for crank angles (6, ...)."""
     arm, _ = _crank_frame(geom, jnp.cos(q), jnp.sin(q))
     return _shafts(geom, q.ndim - 1) + geom.crank_length * arm
 
 
-def platform_joints(geom: Geometry, pose: jax.Array) -> jax.Array:
+def platform_joints(geom: Geometry, pose: Float[ArrayLike, "6"]) -> Float[Array, "6 3"]:
     """(6, 3) platform joint centres B_i in the base frame, m, for pose (6,)."""
     return _platform_joints(geom, pose).T
 
 
-def crank_tips(geom: Geometry, q: jax.Array) -> jax.Array:
+def crank_tips(geom: Geometry, q: Float[ArrayLike, "6"]) -> Float[Array, "6 3"]:
     """(6, 3) crank-tip joint centres D_i in the base frame, m, for crank angles q (6,) rad."""
     return _crank_tips(geom, q).T
 
 
 @jax.custom_jvp
-def inverse_kinematics(geom: Geometry, pose: jax.Array) -> jax.Array:
+def inverse_kinematics(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Float[Array, "6 ..."]:
     """Crank angles that place the platform at `pose`, in closed form (SPEC §2, `legs`).
 
     `λ_i = asin(Δ_i/ρ_i) − atan2(n_i, m_i)` on branch +1, `π − asin(Δ_i/ρ_i) − atan2(n_i, m_i)`
@@ -191,7 +192,7 @@ def inverse_kinematics(geom: Geometry, pose: jax.Array) -> jax.Array:
 
 
 @jax.jit
-def _loop_closure(geom: Geometry, pose: jax.Array, q: jax.Array) -> jax.Array:
+def _loop_closure(geom: Geometry, pose: ArrayLike, q: ArrayLike) -> jax.Array:
     """(6, ...) `φ_i = |B_i − D_i|² − l²`, m²: zero where crank angles q (6, ...) reach poses
     (6, ...)."""
     rods = _platform_joints(geom, pose) - _crank_tips(geom, q)
@@ -208,13 +209,15 @@ def _closure_jvp(primals, tangents):
     return q, -explicit / per_angle
 
 
-def ik_margin(geom: Geometry, pose: jax.Array) -> jax.Array:
+def ik_margin(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Float[Array, "6 ..."]:
     """(6,) reachability margin `1 − |Δ_i/ρ_i|` (thesis Eq. 2-27) of pose (6,) ((6, ...) of
     poses (6, ...)): > 0 iff leg i reaches."""
     return 1.0 - jnp.abs(legs(geom, pose).reach_ratio)
 
 
-def rod_in_joint_frames(geom: Geometry, legs: Legs) -> tuple[jax.Array, jax.Array]:
+def rod_in_joint_frames(
+    geom: Geometry, legs: Legs
+) -> tuple[Float[Array, "3 6 ..."], Float[Array, "3 6 ..."]]:
     """Unit rod directions (3, 6, ...), crank tip → plate, in each crank's frame and the plate's.
 
     A crank's frame has axes (arm, shaft axis, arm normal in the crank plane).
@@ -226,14 +229,14 @@ def rod_in_joint_frames(geom: Geometry, legs: Legs) -> tuple[jax.Array, jax.Arra
     return in_crank, in_plate
 
 
-def angle_between(u: jax.Array, v: jax.Array, axis: int = -1) -> jax.Array:
+def angle_between(u: ArrayLike, v: ArrayLike, axis: int = -1) -> jax.Array:
     """Angles, rad, between vectors u, v whose 3 components lie along ``axis``; differentiable
     at 0 (the angle's sine is floored at 1e-15)."""
     sine = jnp.sqrt(jnp.maximum(jnp.sum(jnp.cross(u, v, axis=axis) ** 2, axis=axis), 1e-30))
     return jnp.arctan2(sine, jnp.sum(u * v, axis=axis))
 
 
-def joint_cone_angles(geom: Geometry, pose: jax.Array) -> jax.Array:
+def joint_cone_angles(geom: Geometry, pose: Float[ArrayLike, "6"]) -> Float[Array, "6 2"]:
     """Deflection of each spherical joint from its housing axis, rad.
 
     Each joint's housing is mounted along the rod's direction at home (the usual practice,
@@ -253,19 +256,24 @@ def joint_cone_angles(geom: Geometry, pose: jax.Array) -> jax.Array:
     return jnp.stack([angle_between(u, v, axis=0) for u, v in zip(now, home, strict=True)], -1)
 
 
-def jacobian(geom: Geometry, pose: jax.Array) -> jax.Array:
+def jacobian(geom: Geometry, pose: Float[ArrayLike, "6"]) -> Float[Array, "6 6"]:
     """(6, 6) `J = ∂q/∂X` (rad per m / rad per rad), exact by forward-mode autodiff."""
     return jax.jacfwd(inverse_kinematics, argnums=1)(geom, pose)
 
 
-def jacobian_dot(geom: Geometry, pose: jax.Array, pose_dot: jax.Array) -> jax.Array:
+def jacobian_dot(
+    geom: Geometry, pose: Float[ArrayLike, "6"], pose_dot: Float[ArrayLike, "6"]
+) -> Float[Array, "6 6"]:
     """(6, 6) `dJ/dt` along a motion through `pose` (6,) with velocity `pose_dot` (6,)."""
     return jax.jvp(lambda x: jacobian(geom, x), (pose,), (pose_dot,))[1]
 
 
 def joint_motion(
-    geom: Geometry, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
-) -> tuple[jax.Array, jax.Array, jax.Array]:
+    geom: Geometry,
+    pose: Float[ArrayLike, "6"],
+    pose_dot: Float[ArrayLike, "6"],
+    pose_ddot: Float[ArrayLike, "6"],
+) -> tuple[Float[Array, "6"], Float[Array, "6"], Float[Array, "6"]]:
     """Crank angles, speeds and accelerations along a task-space motion.
 
     `q̇ = J Ẋ`, `q̈ = J Ẍ + J̇ Ẋ`, evaluated by nested forward-mode autodiff of the IK.
@@ -304,12 +312,12 @@ class FKInfo(NamedTuple):
 
 def forward_kinematics(
     geom: Geometry,
-    q: jax.Array,
-    guess: jax.Array | None = None,
+    q: Float[ArrayLike, "6"],
+    guess: Float[ArrayLike, "6"] | None = None,
     *,
     max_iterations: int = 30,
     tolerance: float | None = None,
-) -> tuple[jax.Array, FKInfo]:
+) -> tuple[Float[Array, "6"], FKInfo]:
     """Platform pose from crank angles, by Newton iteration on the closed-form IK.
 
     Newton steps `X ← X − J(X)⁻¹ (IK(X) − q)` from `guess` (home if None), halved up to six
@@ -366,7 +374,7 @@ def forward_kinematics(
     return pose, info
 
 
-def check_reachable(geom: Geometry, pose) -> None:
+def check_reachable(geom: Geometry, pose: Float[ArrayLike, "6"]) -> None:
     """Raise `UnreachablePoseError` naming each leg whose IK margin is ≤ 0 at `pose`.
 
     For input checking at the edges (CLI, files); never call inside traced code.

@@ -22,13 +22,14 @@ import itertools
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
 
 __all__ = ["JACOBI_SWEEPS", "inverse_condition", "singular_values", "solve", "spd_solve"]
 
 JACOBI_SWEEPS = 6
 
 
-def _rotation(wp: jax.Array, wq: jax.Array) -> tuple[jax.Array, jax.Array]:
+def _rotation(wp: ArrayLike, wq: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """Cosine and sine (1, ...) of the plane rotation that makes columns wp, wq (n, ...)
     orthogonal."""
     alpha, beta, gamma = (
@@ -43,7 +44,7 @@ def _rotation(wp: jax.Array, wq: jax.Array) -> tuple[jax.Array, jax.Array]:
     return cosine, cosine * t
 
 
-def _jacobi(a: jax.Array, with_vectors: bool) -> tuple[jax.Array, jax.Array | None]:
+def _jacobi(a: ArrayLike, with_vectors: bool) -> tuple[jax.Array, jax.Array | None]:
     """(W, V), each (n, n, ...): `A V = W` with W's columns orthogonal and V orthogonal.
 
     Args:
@@ -69,7 +70,7 @@ def _jacobi(a: jax.Array, with_vectors: bool) -> tuple[jax.Array, jax.Array | No
     return w, (v[0] if with_vectors else None)
 
 
-def _decompose(a: jax.Array, with_vectors: bool) -> tuple[jax.Array, ...]:
+def _decompose(a: ArrayLike, with_vectors: bool) -> tuple[jax.Array, ...]:
     """σ (n, ...) descending, and with vectors U, V (n, n, ...), of a (n, n, ...), batch last."""
     w, v = _jacobi(a, with_vectors)
     sigma = jnp.sqrt(jnp.sum(w * w, axis=0))
@@ -103,7 +104,7 @@ def _batch_last(decompose):
     return one
 
 
-def _extremes(a: jax.Array) -> tuple[jax.Array, jax.Array]:
+def _extremes(a: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """σ_min and σ_max (...) of a (n, n, ...), batch last, without sorting the others."""
     w, _ = _jacobi(a, with_vectors=False)
     sigma = jnp.sqrt(jnp.sum(w * w, axis=0))
@@ -116,7 +117,7 @@ _decomposition = _batch_last(lambda a: _decompose(a, with_vectors=True))
 
 
 @jax.custom_jvp
-def singular_values(a: jax.Array) -> jax.Array:
+def singular_values(a: Float[ArrayLike, "n n ..."]) -> Float[Array, "n ..."]:
     """(n, ...) singular values of square matrices a (n, n, ...), descending.
 
     Args:
@@ -133,7 +134,7 @@ def _singular_values_jvp(primals, tangents):
     return sigma, jnp.einsum("ij...,ik...,kj...->j...", u, a_dot, v)
 
 
-def solve(a: jax.Array, b: jax.Array) -> jax.Array:
+def solve(a: Float[ArrayLike, "n n ..."], b: Float[ArrayLike, "n ..."]) -> Float[Array, "n ..."]:
     """x (n, ...) with `a x = b`, for matrices a (n, n, ...) and vectors b (n, ...), batch last.
 
     By the Cholesky factor of the normal equations `aᵀa x = aᵀb` (`spd_solve`'s elimination):
@@ -150,7 +151,9 @@ def solve(a: jax.Array, b: jax.Array) -> jax.Array:
     return jnp.stack(_cholesky_solve(gram, rhs))
 
 
-def spd_solve(a: jax.Array, b: jax.Array) -> jax.Array:
+def spd_solve(
+    a: Float[ArrayLike, "n n ..."], b: Float[ArrayLike, "n ..."]
+) -> Float[Array, "n ..."]:
     """x (n, ...) with `a x = b`, for symmetric positive definite a (n, n, ...), batch last.
 
     Cholesky, unrolled over the static n into elementwise operations: a handful of fused
@@ -185,7 +188,7 @@ def _cholesky_solve(gram: list[list[jax.Array]], rhs: list[jax.Array]) -> list[j
 
 
 @jax.custom_jvp
-def inverse_condition(a: jax.Array) -> jax.Array:
+def inverse_condition(a: Float[ArrayLike, "n n ..."]) -> Float[Array, "..."]:
     """(...) `σ_min/σ_max` of square matrices a (n, n, ...): 1 for orthogonal, 0 for singular.
 
     Cheaper than `singular_values`, which sorts all n (a sort is ~15% of the planner's type II

@@ -1,8 +1,14 @@
-"""A motion of the platform sampled in time: what the planner produces and a controller tracks."""
+"""A motion of the platform sampled in time: what the planner produces and a controller tracks.
+
+A `Motion` is **sample-first**, (N, 6) a field, as a time series is read and written; the
+mechanism's batched leg terms are component-first, (6, N) (`hexjax.mechanism.kinematics`):
+the two meet where a motion's poses go through them transposed (`motion.pose.T`, in
+`hexjax.planning.trajectory`).
+"""
 
 from typing import NamedTuple
 
-import jax
+from jaxtyping import Array, Float
 
 __all__ = ["Motion"]
 
@@ -19,11 +25,11 @@ class Motion(NamedTuple):
         motion for a controller, `hexjax.control.reference`).
     """
 
-    t: jax.Array
-    pose: jax.Array
-    pose_dot: jax.Array
-    pose_ddot: jax.Array
-    q: jax.Array
-    q_dot: jax.Array
-    q_ddot: jax.Array
-    tau: jax.Array | None = None
+    t: Float[Array, "*n"]
+    pose: Float[Array, "*n 6"]
+    pose_dot: Float[Array, "*n 6"]
+    pose_ddot: Float[Array, "*n 6"]
+    q: Float[Array, "*n 6"]
+    q_dot: Float[Array, "*n 6"]
+    q_ddot: Float[Array, "*n 6"]
+    tau: Float[Array, "*n 6"] | None = None

@@ -33,6 +33,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import ArrayLike, Float
 
 from hexjax.mechanism.dynamics import Model, end_masses, friction_torque, rod_momenta
 from hexjax.mechanism.kinematics import legs, pad_axes
@@ -60,7 +61,10 @@ class CrankMotion(NamedTuple):
 
 
 def crank_motion(
-    model: Model, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
+    model: Model,
+    pose: Float[ArrayLike, "6 ..."],
+    pose_dot: Float[ArrayLike, "6 ..."],
+    pose_ddot: Float[ArrayLike, "6 ..."],
 ) -> CrankMotion:
     """Crank angles, speeds, accelerations and torques along sampled poses.
 

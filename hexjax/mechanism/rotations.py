@@ -9,9 +9,10 @@ trailing axes: angles (3,) give R (3, 3); angles (3, N) give R (3, 3, N).
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
 
 
-def _aligned(*arrays: tuple[jax.Array, int]) -> list[jax.Array]:
+def _aligned(*arrays: tuple[ArrayLike, int]) -> list[ArrayLike]:
     """Arrays of (array, number of leading component axes), with singleton axes inserted
     after their components so that all trailing parts have one rank: broadcasting the whole
     arrays then broadcasts their trailing parts as NumPy does, component by component."""
@@ -19,7 +20,7 @@ def _aligned(*arrays: tuple[jax.Array, int]) -> list[jax.Array]:
     return [a.reshape(a.shape[:n] + (1,) * (rank - a.ndim + n) + a.shape[n:]) for a, n in arrays]
 
 
-def dot(u: jax.Array, v: jax.Array) -> jax.Array:
+def dot(u: Float[ArrayLike, "3 ..."], v: Float[ArrayLike, "3 ..."]) -> Float[Array, "..."]:
     """(...) dot products of vectors u, v (3, ...), components along the first axis.
 
     A reduction rather than a sum of components: reverse mode transposes it to a broadcast,
@@ -31,7 +32,7 @@ def dot(u: jax.Array, v: jax.Array) -> jax.Array:
 
 
 @jax.custom_jvp
-def cross(u: jax.Array, v: jax.Array) -> jax.Array:
+def cross(u: Float[ArrayLike, "3 ..."], v: Float[ArrayLike, "3 ..."]) -> Float[Array, "3 ..."]:
     """(3, ...) cross products `u × v` of vectors (3, ...), components along the first axis.
 
     Its derivative is `[u]× dv − [v]× du` with the skew matrices built from the primal
@@ -43,7 +44,7 @@ def cross(u: jax.Array, v: jax.Array) -> jax.Array:
     )
 
 
-def _skew(w: jax.Array) -> jax.Array:
+def _skew(w: ArrayLike) -> jax.Array:
     """(3, 3, ...) matrices [w]× of vectors w (3, ...): `[w]× x = w × x`."""
     zero = jnp.zeros_like(w[0])
     return jnp.stack(
@@ -62,7 +63,7 @@ def _cross_jvp(primals, tangents):
     return cross(u, v), matvec(_skew(a), dv) - matvec(_skew(b), du)
 
 
-def matvec(m: jax.Array, v: jax.Array) -> jax.Array:
+def matvec(m: Float[ArrayLike, "3 3 ..."], v: Float[ArrayLike, "3 ..."]) -> Float[Array, "3 ..."]:
     """(3, ...) products `m v` of matrices m (3, 3, ...) and vectors v (3, ...).
 
     Elementwise over the trailing axes, which broadcast (a (3, 3, 1, N) rotation against
@@ -72,7 +73,7 @@ def matvec(m: jax.Array, v: jax.Array) -> jax.Array:
     return jnp.sum(m * v[None], axis=1)
 
 
-def euler_zyx_to_matrix(angles: jax.Array) -> jax.Array:
+def euler_zyx_to_matrix(angles: Float[ArrayLike, "3 ..."]) -> Float[Array, "3 3 ..."]:
     """Rotation matrices of ZYX Euler angles.
 
     Args:
@@ -93,7 +94,7 @@ def euler_zyx_to_matrix(angles: jax.Array) -> jax.Array:
     )
 
 
-def matrix_to_euler_zyx(rotation: jax.Array) -> jax.Array:
+def matrix_to_euler_zyx(rotation: Float[ArrayLike, "3 3 ..."]) -> Float[Array, "3 ..."]:
     """ZYX Euler angles of a rotation matrix (inverse of `euler_zyx_to_matrix` for |β| < π/2).
 
     Args:
@@ -108,12 +109,14 @@ def matrix_to_euler_zyx(rotation: jax.Array) -> jax.Array:
     return jnp.stack([roll, pitch, yaw])
 
 
-def skew(v: jax.Array) -> jax.Array:
+def skew(v: Float[ArrayLike, "3"]) -> Float[Array, "3 3"]:
     """(3, 3) cross-product matrix `S(v)` with `S(v) w = v × w`, for v (3,)."""
     return jnp.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]], dtype=v.dtype)
 
 
-def angular_velocity(angles: jax.Array, rates: jax.Array) -> jax.Array:
+def angular_velocity(
+    angles: Float[ArrayLike, "3 ..."], rates: Float[ArrayLike, "3 ..."]
+) -> Float[Array, "3 ..."]:
     """Angular velocity, in the base frame, of a body whose ZYX angles change at `rates`.
 
     The vector of `Ṙ Rᵀ` (SPEC §3) in closed form: `ω = α̇ ẑ + β̇ Rz ŷ + γ̇ Rz Ry x̂`

@@ -18,6 +18,7 @@ torque solve in `sampled.crank_motion`.
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
 
 from hexjax.mechanism.geometry import Geometry
 from hexjax.mechanism.kinematics import Legs, legs
@@ -30,7 +31,7 @@ def _rod_directions(legs: Legs) -> jax.Array:
     return legs.rods * jax.lax.rsqrt(dot(legs.rods, legs.rods))[None]
 
 
-def plucker_lines(legs: Legs, length: jax.Array) -> jax.Array:
+def plucker_lines(legs: Legs, length: Float[ArrayLike, ""]) -> Float[Array, "6 6 ..."]:
     """(6, 6, ...) `Âᵀ`: column i the homogenised Plücker line `[û_i, (r_i × û_i)/L]` of rod i.
 
     Component-first (line coordinate, leg, then the sample axes of `legs`); L in m.
@@ -39,20 +40,24 @@ def plucker_lines(legs: Legs, length: jax.Array) -> jax.Array:
     return jnp.concatenate([unit, cross(legs.arms, unit) / length])
 
 
-def type1_measure(geom: Geometry, pose: jax.Array) -> jax.Array:
+def type1_measure(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Float[Array, "..."]:
     """() serial-singularity measure `min_i |û_i · t̂_i|` at pose (6,) ((...) at poses (6, ...));
     0 at a singularity."""
     state = legs(geom, pose)
     return jnp.min(jnp.abs(dot(_rod_directions(state), state.crank_normal)), axis=0)
 
 
-def plucker_matrix(geom: Geometry, pose: jax.Array, length: jax.Array) -> jax.Array:
+def plucker_matrix(
+    geom: Geometry, pose: Float[ArrayLike, "6"], length: Float[ArrayLike, ""]
+) -> Float[Array, "6 6"]:
     """(6, 6) rows `[û_i, (R b_i × û_i)/L]`: `∂φ/∂X` in twist coordinates, homogenised by L (m),
     at pose (6,)."""
     return plucker_lines(legs(geom, pose), length).T
 
 
-def type2_measure(geom: Geometry, pose: jax.Array, length: jax.Array) -> jax.Array:
+def type2_measure(
+    geom: Geometry, pose: Float[ArrayLike, "6 ..."], length: Float[ArrayLike, ""]
+) -> Float[Array, "..."]:
     """() parallel-singularity measure `σ_min/σ_max` of `plucker_matrix`; 0 at a singularity.
 
     Args:

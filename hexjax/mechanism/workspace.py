@@ -12,6 +12,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from hexjax.mechanism.geometry import Geometry
 from hexjax.mechanism.kinematics import angle_between, legs, rod_in_joint_frames
@@ -56,7 +57,7 @@ class PoseMargins(NamedTuple):
 LIMIT_NAMES = PoseMargins._fields
 
 
-def _largest_angle(u: jax.Array, v: jax.Array) -> jax.Array:
+def _largest_angle(u: ArrayLike, v: ArrayLike) -> jax.Array:
     """(...) largest angle, rad, between vectors u and v (3, 6, ...) over the 6 legs.
 
     The angle of the pair with the least cosine only: one atan2 a pose, not six.
@@ -68,7 +69,9 @@ def _largest_angle(u: jax.Array, v: jax.Array) -> jax.Array:
     return angle_between(u, v, axis=0)
 
 
-def pose_margins(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> PoseMargins:
+def pose_margins(
+    geom: Geometry, limits: PoseLimits, pose: Float[ArrayLike, "6 ..."]
+) -> PoseMargins:
     """The `PoseMargins` of pose (6,), each field (); or of poses (6, ...), each field (...).
 
     Reach, servo angle, spherical-joint cones (`kinematics.joint_cone_angles`: housings along
@@ -95,7 +98,9 @@ def pose_margins(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> PoseMar
     )
 
 
-def is_feasible(geom: Geometry, limits: PoseLimits, pose: jax.Array) -> jax.Array:
+def is_feasible(
+    geom: Geometry, limits: PoseLimits, pose: Float[ArrayLike, "6 ..."]
+) -> Bool[Array, "..."]:
     """() bool: every margin of pose (6,) is > 0 (NaN counts as infeasible); (...) of poses
     (6, ...)."""
     return jnp.all(jnp.stack(pose_margins(geom, limits, pose)) > 0, axis=0)
@@ -154,11 +159,11 @@ def single_axis_bounds(
 def half_axis_extents(
     geom: Geometry,
     limits: PoseLimits,
-    max_translation: float,
-    max_rotation: float,
+    max_translation: Float[ArrayLike, ""],
+    max_rotation: Float[ArrayLike, ""],
     n_grid: int,
     n_bisect: int,
-) -> tuple[jax.Array, jax.Array]:
+) -> tuple[Float[Array, "12"], Int[Array, "12"]]:
     """Traceable core of `single_axis_bounds` (vmap it over geometries or limits).
 
     Returns:
@@ -197,14 +202,16 @@ def half_axis_extents(
 _half_axis_extents_jit = jax.jit(half_axis_extents, static_argnums=(4, 5))
 
 
-def sample_box(key: jax.Array, box: jax.Array, n: int) -> jax.Array:
+def sample_box(key: ArrayLike, box: Float[ArrayLike, "6 2"], n: int) -> Float[Array, "n 6"]:
     """(n, 6) poses uniform in box (6, 2) [lo, hi]."""
     u = jax.random.uniform(key, (n, 6), dtype=box.dtype)
     return box[None, :, 0] + u * (box[None, :, 1] - box[None, :, 0])
 
 
 @jax.jit
-def feasible_fraction(geom: Geometry, limits: PoseLimits, poses: jax.Array) -> jax.Array:
+def feasible_fraction(
+    geom: Geometry, limits: PoseLimits, poses: Float[ArrayLike, "n 6"]
+) -> Float[Array, ""]:
     """() fraction of poses (n, 6) that are feasible."""
     return jnp.mean(jax.vmap(lambda p: is_feasible(geom, limits, p))(poses))
 
@@ -298,7 +305,7 @@ def feasible_volume(
     geom: Geometry,
     limits: PoseLimits,
     box: np.ndarray,
-    key: jax.Array,
+    key: ArrayLike,
     n_samples: int = 1_000_000,
     chunk: int = SAMPLE_CHUNK,
     progress=None,

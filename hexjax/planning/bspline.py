@@ -19,14 +19,16 @@ rule: at any instants (`sample`), or at offsets laid out span by span (`sample_s
 """
 
 import dataclasses
-import functools
 from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
+
+from hexjax.runtime.pytree import register_dataclass
 
 
-def _span(knots: jax.Array, n_ctrl: int, degree: int, t: jax.Array) -> jax.Array:
+def _span(knots: ArrayLike, n_ctrl: int, degree: int, t: ArrayLike) -> jax.Array:
     """Index ``k`` with ``knots[k] <= t < knots[k + 1]``, clipped to ``[degree, n_ctrl - 1]``.
 
     The clip makes ``t == knots[-1]`` use the last non-empty span, so a clamped spline
@@ -36,13 +38,18 @@ def _span(knots: jax.Array, n_ctrl: int, degree: int, t: jax.Array) -> jax.Array
     return jnp.clip(k, degree, n_ctrl - 1)
 
 
-def _safe_ratio(numerator: jax.Array, denominator: jax.Array) -> jax.Array:
+def _safe_ratio(numerator: ArrayLike, denominator: ArrayLike) -> jax.Array:
     """``numerator / denominator``, and 0 where the denominator is 0, with finite gradients."""
     nonzero = denominator != 0
     return jnp.where(nonzero, numerator / jnp.where(nonzero, denominator, 1.0), 0.0)
 
 
-def evaluate(knots: jax.Array, ctrl: jax.Array, degree: int, t: jax.Array) -> jax.Array:
+def evaluate(
+    knots: Float[ArrayLike, " m"],
+    ctrl: Float[ArrayLike, "n d"],
+    degree: int,
+    t: Float[ArrayLike, ""],
+) -> Float[Array, " d"]:
     """Point of a B-spline at one parameter value (de Boor's algorithm).
 
     Args:
@@ -71,7 +78,7 @@ def evaluate(knots: jax.Array, ctrl: jax.Array, degree: int, t: jax.Array) -> ja
     return points[0]
 
 
-def derivative(knots: jax.Array, ctrl: jax.Array, degree: int) -> tuple[jax.Array, jax.Array]:
+def derivative(knots: ArrayLike, ctrl: ArrayLike, degree: int) -> tuple[jax.Array, jax.Array]:
     """Derivative of a B-spline as a B-spline of one degree less (thesis Eq. 3-16/3-17).
 
     ``Q_i = p (P_{i+1} - P_i) / (u_{i+p+1} - u_{i+1})`` on the knots without the first and
@@ -93,9 +100,7 @@ def derivative(knots: jax.Array, ctrl: jax.Array, degree: int) -> tuple[jax.Arra
     return knots[1:-1], _safe_ratio(ctrl_diff, spans[:, None])
 
 
-@functools.partial(
-    jax.tree_util.register_dataclass, data_fields=["knots", "ctrl"], meta_fields=["degree"]
-)
+@register_dataclass
 @dataclasses.dataclass(frozen=True)
 class BSpline:
     """A B-spline as a pytree; ``degree`` is static metadata.
@@ -106,11 +111,11 @@ class BSpline:
       degree: spline degree.
     """
 
-    knots: jax.Array
-    ctrl: jax.Array
-    degree: int
+    knots: Float[ArrayLike, " m"]
+    ctrl: Float[ArrayLike, "n d"]
+    degree: int = dataclasses.field(metadata=dict(static=True))
 
-    def value(self, t: jax.Array) -> jax.Array:
+    def value(self, t: ArrayLike) -> jax.Array:
         """(d,) point at the parameter value ``t`` () s; see `evaluate`."""
         return evaluate(self.knots, self.ctrl, self.degree, t)
 
@@ -120,7 +125,7 @@ class BSpline:
         return BSpline(knots, ctrl, self.degree - 1)
 
 
-def _basis(knots: jax.Array, n_ctrl: int, degree: int, t: jax.Array) -> list[jax.Array]:
+def _basis(knots: ArrayLike, n_ctrl: int, degree: int, t: ArrayLike) -> list[jax.Array]:
     """Every B-spline basis function of degree 0 … ``degree`` at the instants ``t``.
 
     The Cox–de Boor recursion on the whole knot vector at once: a one-hot span indicator (the
@@ -181,7 +186,7 @@ def span_polynomials(spline: BSpline) -> tuple[jax.Array, jax.Array]:
 
 
 def _horner(
-    coefficients: Sequence[jax.Array], h: jax.Array
+    coefficients: ArrayLike | Sequence[ArrayLike], h: ArrayLike
 ) -> tuple[jax.Array, jax.Array, jax.Array]:
     """Value, first and second derivative of ``Σ_j c_j h^j`` by Horner's rule.
 
@@ -196,7 +201,9 @@ def _horner(
     return value, first, second
 
 
-def sample(spline: BSpline, ts: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+def sample(
+    spline: BSpline, ts: Float[ArrayLike, " N"]
+) -> tuple[Float[Array, "N d"], Float[Array, "N d"], Float[Array, "N d"]]:
     """Value, first and second derivative of a spline of degree >= 2 at many times.
 
     Horner's rule on the `span_polynomials`: the basis is built once per span instead of once
@@ -226,7 +233,9 @@ def sample(spline: BSpline, ts: jax.Array) -> tuple[jax.Array, jax.Array, jax.Ar
     return value.T, first.T, second.T
 
 
-def sample_spans(spline: BSpline, offsets: jax.Array) -> tuple[jax.Array, jax.Array, jax.Array]:
+def sample_spans(
+    spline: BSpline, offsets: Float[ArrayLike, "k M"]
+) -> tuple[Float[Array, "k M d"], Float[Array, "k M d"], Float[Array, "k M d"]]:
     """Value, first and second derivative of a spline of degree >= 2 at offsets into each span.
 
     Where the caller knows each instant's span (quadrature nodes on the knot spans), Horner's

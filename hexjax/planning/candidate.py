@@ -12,6 +12,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
 
 from hexjax.mechanism.dynamics import Model
 from hexjax.moo.mopso import Problem
@@ -33,11 +34,11 @@ __all__ = ["PlanningData", "candidate_evaluator", "evaluate", "evaluate_quadratu
 def evaluate(
     model: Model,
     limits: MotionLimits,
-    start: jax.Array,
-    end: jax.Array,
+    start: Float[ArrayLike, "6"],
+    end: Float[ArrayLike, "6"],
     n_samples: int,
-    decision: jax.Array,
-) -> tuple[jax.Array, jax.Array]:
+    decision: Float[ArrayLike, "36"],
+) -> tuple[Float[Array, "3"], Float[Array, ""]]:
     """Objectives and constraint violation of one candidate.
 
     Args:
@@ -58,12 +59,12 @@ def evaluate(
 def evaluate_quadrature(
     model: Model,
     limits: MotionLimits,
-    start: jax.Array,
-    end: jax.Array,
+    start: Float[ArrayLike, "6"],
+    end: Float[ArrayLike, "6"],
     n_nodes: int,
-    decision: jax.Array,
+    decision: Float[ArrayLike, "36"],
     required: Margins | None = None,
-) -> tuple[jax.Array, jax.Array]:
+) -> tuple[Float[Array, "3"], Float[Array, ""]]:
     """Objectives and constraint violation of one candidate at low fidelity (SPEC §8.1).
 
     The integral objectives by Gauss–Legendre quadrature with ``n_nodes`` nodes on each knot
@@ -107,7 +108,7 @@ def candidate_evaluator(n_samples: int, quadrature_nodes: int | None = None):
     those counts, of any model or target, shares one compiled program.
     """
 
-    def evaluate_candidate(data: PlanningData, decision: jax.Array):
+    def evaluate_candidate(data: PlanningData, decision: ArrayLike):
         if quadrature_nodes is None:
             return evaluate(data.model, data.limits, data.start, data.end, n_samples, decision)
         return evaluate_quadrature(
@@ -120,11 +121,11 @@ def candidate_evaluator(n_samples: int, quadrature_nodes: int | None = None):
 def problem(
     model: Model,
     limits: MotionLimits,
-    start: jax.Array,
-    end: jax.Array,
+    start: Float[ArrayLike, "6"],
+    end: Float[ArrayLike, "6"],
     n_samples: int,
-    lower: jax.Array,
-    upper: jax.Array,
+    lower: Float[ArrayLike, "36"],
+    upper: Float[ArrayLike, "36"],
     batch_size: int | None = 1,
     n_devices: int = 1,
     quadrature_nodes: int | None = None,

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import ArrayLike
 
 from hexjax.mechanism.dynamics import Model
 from hexjax.moo import archive, mopso, polish
@@ -105,7 +106,7 @@ def _climb_members(
     )
 
 
-def _with_exact(call: Callable, planning: Planning, y: jax.Array, rows: int) -> tuple:
+def _with_exact(call: Callable, planning: Planning, y: ArrayLike, rows: int) -> tuple:
     """``(y, f, cv)`` of the first ``rows`` rows of ``y (capacity, d)``, their objectives and
     violations at full fidelity (the ``exact`` program, the other rows skipped)."""
     points = call("exact", evaluate_rows, planning.exact, y, np.arange(y.shape[0]) < rows)

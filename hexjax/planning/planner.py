@@ -12,9 +12,9 @@ the search, for one problem.
 from collections.abc import Callable
 from typing import NamedTuple
 
-import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import ArrayLike
 
 from hexjax.moo import mopso
 from hexjax.planning.front_polish import polish_front
@@ -71,7 +71,7 @@ def conclude(planning: Planning, searched: mopso.Result, settings: PlannerSettin
 def plan(
     planning: Planning,
     settings: PlannerSettings,
-    key: jax.Array,
+    key: ArrayLike,
     *,
     state: mopso.State | None = None,
     callback: Callable[[int, mopso.State], None] | None = None,
@@ -100,7 +100,7 @@ def plan(
 def plan_batch(
     plannings: Planning,
     settings: PlannerSettings,
-    keys: jax.Array,
+    keys: ArrayLike,
     *,
     callback: Callable[[int, mopso.State], None] | None = None,
 ) -> list[Plan]:

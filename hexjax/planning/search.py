@@ -9,12 +9,12 @@ go through the `hexjax.runtime.program_cache` (`programs`).
 """
 
 import dataclasses
-import functools
 from collections.abc import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import ArrayLike, Float
 
 from hexjax.errors import UnreachablePoseError
 from hexjax.mechanism.dynamics import Model
@@ -24,6 +24,7 @@ from hexjax.planning import candidate, trajectory
 from hexjax.planning.settings import PlannerSettings, batch_problems, evaluation_batch
 from hexjax.planning.trajectory import MotionLimits
 from hexjax.runtime import program_cache, sharding
+from hexjax.runtime.pytree import register_dataclass
 
 __all__ = [
     "Planning",
@@ -36,11 +37,7 @@ __all__ = [
 ]
 
 
-@functools.partial(
-    jax.tree_util.register_dataclass,
-    data_fields=["problem", "exact", "model", "limits", "start", "end"],
-    meta_fields=["key"],
-)
+@register_dataclass
 @dataclasses.dataclass(frozen=True)
 class Planning:
     """A planning problem: from ``start`` to ``end`` on ``model`` within ``limits``.
@@ -61,16 +58,16 @@ class Planning:
     exact: mopso.Problem
     model: Model
     limits: MotionLimits
-    start: jax.Array
-    end: jax.Array
-    key: str
+    start: Float[ArrayLike, "*p 6"]
+    end: Float[ArrayLike, "*p 6"]
+    key: str = dataclasses.field(metadata=dict(static=True))
 
 
 def make_planning(
     model: Model,
     limits: MotionLimits,
-    start: jax.Array,
-    end: jax.Array,
+    start: Float[ArrayLike, "6"],
+    end: Float[ArrayLike, "6"],
     settings: PlannerSettings,
     n_devices: int | None = None,
 ) -> Planning:
@@ -163,7 +160,7 @@ def exact_front(planning: Planning, front: mopso.Result) -> mopso.Result:
 
 def search(
     plannings: Planning,
-    keys: jax.Array,
+    keys: ArrayLike,
     settings: PlannerSettings,
     *,
     states: mopso.State | None = None,

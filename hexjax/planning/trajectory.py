@@ -22,6 +22,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+from jaxtyping import Array, ArrayLike, Float
 
 from hexjax.mechanism import path_dynamics
 from hexjax.mechanism.dynamics import Model
@@ -39,7 +40,9 @@ N_DECISION = N_DOF * N_INCREMENTS + N_INTERVALS  # 36
 OBJECTIVE_NAMES = ("time_s", "path_length", "mean_abs_torque_Nm")
 
 
-def decode(decision: jax.Array, start: jax.Array, end: jax.Array) -> BSpline:
+def decode(
+    decision: Float[ArrayLike, "36"], start: Float[ArrayLike, "6"], end: Float[ArrayLike, "6"]
+) -> BSpline:
     """The B-spline of a decision vector (thesis Eq. 3-9…3-13).
 
     Layout: ``decision[5 j : 5 j + 5]`` are the increments ``C_3 … C_7`` of pose
@@ -134,12 +137,14 @@ class Margins(NamedTuple):
     torque: jax.Array
 
 
-def sample_times(spline: BSpline, n_samples: int) -> jax.Array:
+def sample_times(spline: BSpline, n_samples: int) -> Float[Array, " N"]:
     """(N,) instants evenly spaced over ``[0, t_6]`` (normalised time ``k / (N − 1)``), s."""
     return jnp.linspace(0.0, 1.0, n_samples, dtype=spline.knots.dtype) * spline.knots[-1]
 
 
-def quadrature_rule(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Array]:
+def quadrature_rule(
+    spline: BSpline, n_nodes: int
+) -> tuple[Float[Array, "k nodes"], Float[Array, "k nodes"]]:
     """Gauss–Legendre nodes and weights on every knot span of ``[0, t_6]``.
 
     ``n_nodes`` nodes per span integrate a polynomial of degree ``2 n_nodes − 1`` on it
@@ -162,7 +167,9 @@ def quadrature_rule(spline: BSpline, n_nodes: int) -> tuple[jax.Array, jax.Array
     return half * (1.0 + nodes[None, :]), half * weights[None, :]
 
 
-def low_fidelity_motion(model: Model, spline: BSpline, n_nodes: int) -> tuple[Motion, jax.Array]:
+def low_fidelity_motion(
+    model: Model, spline: BSpline, n_nodes: int
+) -> tuple[Motion, Float[Array, " N"]]:
     """The motion at the instants of `evaluate_quadrature`, and their quadrature weights.
 
     The instants are the inner knots ``t_1 … t_5``, then the `quadrature_rule`'s nodes span
@@ -190,7 +197,7 @@ def low_fidelity_motion(model: Model, spline: BSpline, n_nodes: int) -> tuple[Mo
     return _motion(model, t, *pose), instants(weights)
 
 
-def span_ends(spline: BSpline) -> jax.Array:
+def span_ends(spline: BSpline) -> Float[Array, " k"]:
     """(n_spans + 1,) the distinct knots ``0, t_1, …, t_6``, s."""
     return spline.knots[spline.degree : spline.ctrl.shape[0] + 1]
 
@@ -209,7 +216,7 @@ def evaluate_motion(model: Model, spline: BSpline, n_samples: int) -> Motion:
     return motion_at(model, spline, sample_times(spline, n_samples))
 
 
-def motion_at(model: Model, spline: BSpline, t: jax.Array) -> Motion:
+def motion_at(model: Model, spline: BSpline, t: Float[ArrayLike, " N"]) -> Motion:
     """Pose, crank motion and torques of a trajectory at the instants ``t (N,)``, s.
 
     Args:
@@ -224,7 +231,7 @@ def motion_at(model: Model, spline: BSpline, t: jax.Array) -> Motion:
 
 
 def _motion(
-    model: Model, t: jax.Array, pose: jax.Array, pose_dot: jax.Array, pose_ddot: jax.Array
+    model: Model, t: ArrayLike, pose: ArrayLike, pose_dot: ArrayLike, pose_ddot: ArrayLike
 ) -> Motion:
     """The `Motion` of a pose curve sampled at ``t (N,)``: ``pose`` and its two time
     derivatives, each (N, 6), with the crank motion and torques
@@ -233,12 +240,12 @@ def _motion(
     return Motion(t, pose, pose_dot, pose_ddot, *(x.T for x in cranks))
 
 
-def _trapezoid(y: jax.Array, t: jax.Array) -> jax.Array:
+def _trapezoid(y: ArrayLike, t: ArrayLike) -> jax.Array:
     """() ∫ y dt by the trapezoid rule, for samples y (N,) at t (N,)."""
     return jnp.sum(0.5 * (y[1:] + y[:-1]) * jnp.diff(t))
 
 
-def _speed(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
+def _speed(motion: Motion, characteristic_length: ArrayLike) -> jax.Array:
     """(N,) ``sqrt(|ṗ|² + L² |θ̇|²)``, m/s: the pose curve's speed (see `path_length`)."""
     squared = motion.pose_dot**2
     return jnp.sqrt(
@@ -246,7 +253,7 @@ def _speed(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
     )
 
 
-def path_length(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
+def path_length(motion: Motion, characteristic_length: Float[ArrayLike, ""]) -> Float[Array, ""]:
     """() arc length of the pose curve, m, rotations weighted by a length L (SPEC §5).
 
     ``∫ sqrt(|ṗ|² + L² |θ̇|²) dt`` with ṗ the translation rate and θ̇ the Euler-angle rates,
@@ -256,8 +263,8 @@ def path_length(motion: Motion, characteristic_length: jax.Array) -> jax.Array:
 
 
 def objectives(
-    motion: Motion, characteristic_length: jax.Array, n_samples: jax.Array | None = None
-) -> jax.Array:
+    motion: Motion, characteristic_length: Float[ArrayLike, ""], n_samples: ArrayLike | None = None
+) -> Float[Array, "3"]:
     """(3,) the planner's objectives, all minimised (thesis Eq. 3-18…3-20, SPEC §5).
 
     ``[t_6 s, path length m (see `path_length`), mean |τ| N·m over samples and servos]``.
@@ -278,7 +285,7 @@ def objectives(
     return jnp.stack([motion.t[-1], path_length(motion, characteristic_length), torque])
 
 
-def padded_times(spline: BSpline, n_samples: jax.Array, capacity: int) -> jax.Array:
+def padded_times(spline: BSpline, n_samples: ArrayLike, capacity: int) -> Float[Array, " capacity"]:
     """(capacity,) ``n_samples`` instants evenly spaced over ``[0, t_6]``, then ``t_6`` repeated.
 
     One array shape for any count up to ``capacity``: the repeated last sample adds nothing
@@ -289,8 +296,11 @@ def padded_times(spline: BSpline, n_samples: jax.Array, capacity: int) -> jax.Ar
 
 
 def quadrature_objectives(
-    motion: Motion, weights: jax.Array, duration: jax.Array, characteristic_length: jax.Array
-) -> jax.Array:
+    motion: Motion,
+    weights: Float[ArrayLike, " N"],
+    duration: Float[ArrayLike, ""],
+    characteristic_length: Float[ArrayLike, ""],
+) -> Float[Array, "3"]:
     """(3,) the `objectives` as integrals by a quadrature rule over the motion's instants.
 
     ``[t_6, ∫ speed dt, (1 / t_6) ∫ mean_i |τ_i| dt]``: the time-continuous path length and
@@ -333,7 +343,7 @@ def margins(model: Model, limits: MotionLimits, motion: Motion) -> Margins:
     )
 
 
-def constraint_violation(margins: Margins, required: Margins | None = None) -> jax.Array:
+def constraint_violation(margins: Margins, required: Margins | None = None) -> Float[Array, ""]:
     """() total violation: ``Σ max(0, −margin)`` over every constraint and sample.
 
     ``required``: () least margin of each constraint (default 0), as ``Σ max(0, r − margin)``.
