@@ -17,7 +17,7 @@ from hexjax.moo import mopso
 from hexjax.moo.indicators import least_and_range
 from hexjax.planning import trajectory
 from hexjax.planning.search import Planning, programs
-from hexjax.planning.settings import check_count
+from hexjax.planning.settings import check_samples
 from hexjax.planning.trajectory import Margins
 
 __all__ = ["Pick", "choose", "choose_polished", "pick_index", "pick_order", "recheck"]
@@ -93,7 +93,7 @@ def recheck(
     for every duration.
     """
     duration = float(np.sum(decision[-trajectory.N_INTERVALS :]))
-    n_samples = check_count(duration, step)
+    n_samples = check_samples(duration, step)
     if n_samples > capacity:
         raise ValueError(f"a {duration:g} s motion needs {n_samples} > {capacity} samples")
     motion, objectives, margins = programs(planning)(

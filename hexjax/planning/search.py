@@ -30,6 +30,7 @@ __all__ = [
     "Planning",
     "evaluate_rows",
     "exact_front",
+    "lane",
     "make_planning",
     "programs",
     "search",

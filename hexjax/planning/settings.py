@@ -18,7 +18,7 @@ __all__ = [
     "PlannerSettings",
     "batch_problems",
     "check_capacity",
-    "check_count",
+    "check_samples",
     "evaluation_batch",
     "polish_batch",
 ]
@@ -81,11 +81,11 @@ def polish_batch(settings: PlannerSettings) -> int | None:
     return _chosen_or_default(settings.polish_batch, 25, None)
 
 
-def check_count(duration: float, step: float) -> int:
+def check_samples(duration: float, step: float) -> int:
     """Samples of a ``duration`` s motion re-checked at most ``step`` s apart, ends included."""
     return math.ceil(round(duration / step, 9)) + 1
 
 
 def check_capacity(settings: PlannerSettings) -> int:
     """Samples of the longest motion the bounds allow (six longest intervals), at check_step."""
-    return check_count(N_INTERVALS * settings.interval[1], settings.check_step)
+    return check_samples(N_INTERVALS * settings.interval[1], settings.check_step)
