@@ -6,7 +6,8 @@ platform asked for (`platforms`), both process-wide and set by the command line 
 first computation; JAX's persistent compilation cache per machine type (`compilation_cache`)
 and compiled programs kept as executables (`program_cache`); timing of compiled programs and
 the device's measured peaks (`measure`); a count or an estimated memory checked against its
-limit (`limits`).
+limit (`limits`); frozen dataclasses as pytrees rebuilt without their ``__init__``
+(`pytree`).
 """
 
 from hexjax.runtime.compilation_cache import cache_compilations as cache_compilations
