@@ -114,7 +114,7 @@ def plan_batch(
       callback: as `plan`'s.
 
     Returns:
-      The P `Plan`\\ s, in order; each equal to `plan` of its problem and key.
+      One `Plan` a problem, in order; each equal to `plan` of its problem and key.
     """
     fronts = search(plannings, keys, settings, callback=callback)
     return [conclude(lane(plannings, i), front, settings) for i, front in enumerate(fronts)]
