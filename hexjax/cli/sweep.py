@@ -16,7 +16,8 @@ from hexjax.cli.options import (
 )
 from hexjax.config import load_config
 from hexjax.errors import InputError
-from hexjax.files.runs import manifest_of_run, write_json
+from hexjax.files.json_file import write_json
+from hexjax.files.runs import manifest_of_run
 from hexjax.runtime.limits import check_count
 
 
