@@ -14,9 +14,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config.fields import Section
-from hexjax.config.schema import Config, ControlSpec, MopsoSpec
+from hexjax.config.schema import Config, ControlSpec, MopsoSpec, PlantDistributionSpec
 from hexjax.control import controllers
 from hexjax.control.closed_loop import Scenario
+from hexjax.control.plant_distribution import Mismatch
 from hexjax.errors import ConfigError
 from hexjax.mechanism import kinematics
 from hexjax.mechanism.dynamics import Model
@@ -28,6 +29,7 @@ __all__ = [
     "controller",
     "controller_params",
     "geometry",
+    "mismatch_ranges",
     "model",
     "mopso_params",
     "motion_limits",
@@ -165,6 +167,11 @@ def scenario(config: Config) -> Scenario:
         **_arrays(config.simulation, names),
         **_arrays(config.simulation.plant, servo),
     )
+
+
+def mismatch_ranges(spec: PlantDistributionSpec) -> Mismatch:
+    """The `Mismatch` ranges of a `tune.distribution` section, (2,) [low, high] a field, SI."""
+    return Mismatch(**{name: jnp.asarray(getattr(spec, name), float) for name in Mismatch._fields})
 
 
 def controller_params(spec: ControlSpec) -> Any:

@@ -299,6 +299,91 @@ TunedName = Literal[
 ]  # the fields of `hexjax.control.tuning.TUNED`
 
 
+class PlantDistributionSpec(Section):
+    """Plants drawn for tuning and held-out evaluation (`hexjax.control.plant_distribution`).
+
+    Each range is [low, high], drawn uniformly (encoder bits as whole numbers); the defaults
+    span what a hobby or lab hexapod does: the plate 0.8 to 2.5 times as heavy with up to
+    1.2 kg of payload, friction, lag and bias its servos may add, a disturbance of up to
+    0.4 N·m, 12- to 16-bit encoders with noise. Training scenario i follows the multi-sine of
+    seed `training_paths[i % len]`, held-out plant i that of `held_out_paths[i % len]`; the two
+    sets of paths must not meet, so no held-out plant runs a path the tuning saw.
+    """
+
+    training_scenarios: int = Field(32, ge=1, le=4096)  # drawn once, with the training cases
+    held_out_scenarios: int = Field(100, ge=0, le=4096)  # drawn from another key, plus corners
+    seed: int = Field(0, ge=0, le=2**31 - 1)  # of the draws (held out: seed + 1)
+    training_paths: tuple[int, ...] = Field((0, 2, 3, 4), min_length=1)  # multi-sine seeds
+    held_out_paths: tuple[int, ...] = Field((1, 5, 6, 7), min_length=1)
+    platform_mass_scale: Interval = (0.8, 2.5)
+    payload_mass: Interval = quantity("mass", (0.0, 1.2))
+    viscous_friction: Interval = quantity("damping", (0.0, 0.05))
+    coulomb_friction: Interval = quantity("torque", (0.0, 0.1))
+    torque_lag: Interval = quantity("time", (0.0, 0.005))
+    torque_bias: Interval = quantity("torque", (-0.02, 0.02))
+    disturbance_amplitude: Interval = quantity("torque", (0.0, 0.4))
+    disturbance_period: Interval = quantity("time", (0.3, 2.0))
+    encoder_bits: Interval = (12.0, 16.0)
+    encoder_noise: Interval = quantity("angle", (0.0, math.radians(0.02)))
+    speed_noise: Interval = quantity("angular_speed", (0.0, math.radians(1.0)))
+
+    RANGES: ClassVar[tuple[str, ...]] = (
+        "platform_mass_scale",
+        "payload_mass",
+        "viscous_friction",
+        "coulomb_friction",
+        "torque_lag",
+        "torque_bias",
+        "disturbance_amplitude",
+        "disturbance_period",
+        "encoder_bits",
+        "encoder_noise",
+        "speed_noise",
+    )
+    # Each range's bounds, SI: (lowest low, highest high), None for unbounded.
+    BOUNDS: ClassVar[dict[str, tuple[float | None, float | None]]] = {
+        "platform_mass_scale": (1e-3, 1e3),
+        "payload_mass": (0.0, None),
+        "viscous_friction": (0.0, None),
+        "coulomb_friction": (0.0, None),
+        "torque_lag": (0.0, 1.0),
+        "torque_bias": (None, None),
+        "disturbance_amplitude": (0.0, None),
+        "disturbance_period": (1e-3, None),
+        "encoder_bits": (4.0, 32.0),
+        "encoder_noise": (0.0, None),
+        "speed_noise": (0.0, None),
+    }
+
+    @model_validator(mode="after")
+    def _check(self) -> "PlantDistributionSpec":
+        for name in self.RANGES:
+            lo, hi = getattr(self, name)
+            least, most = self.BOUNDS[name]
+            unit = self.unit_of(name)
+            suffix, factor = next(iter(UNITS[unit].items())) if unit else ("", 1.0)
+            key = f"{name}_{suffix}" if suffix else name
+            shown = f"{key} = [{lo / factor:g}, {hi / factor:g}]"
+            if lo > hi:
+                raise ValueError(f"{shown}: low must not exceed high")
+            if (least is not None and lo < least) or (most is not None and hi > most):
+                allowed = " and ".join(
+                    f"{word} {bound / factor:g}"
+                    for word, bound in (("≥", least), ("≤", most))
+                    if bound is not None
+                )
+                raise ValueError(f"{shown}: each end must be {allowed}")
+            if name == "encoder_bits" and (lo != int(lo) or hi != int(hi)):
+                raise ValueError(f"{shown}: whole numbers of bits")
+        shared = sorted(set(self.training_paths) & set(self.held_out_paths))
+        if shared:
+            raise ValueError(
+                f"training_paths and held_out_paths share multi-sine seeds {shared}: "
+                "a held-out plant must run a path the tuning never saw"
+            )
+        return self
+
+
 class TuneSpec(Section):
     """Gradient tuning of the controller (`hexjax.control.tuning`, `hexjax tune`).
 
@@ -316,6 +401,10 @@ class TuneSpec(Section):
     # its knee: a training scenario's chattering relative to its initial one (hexjax.control.tuning)
     chattering_margin: float = Field(1.0, gt=0)
     torque_weight: float = Field(10.0, ge=0)  # on torque commanded beyond the servo limit
+    # the loss is the mean of this worst fraction of the training scenarios' shares (CVaR); 1: all
+    tail_fraction: float = Field(1.0, gt=0, le=1)
+    # plants drawn for training (beside the `training` cases) and for held-out evaluation
+    distribution: PlantDistributionSpec | None = None
     per_joint: bool = False  # one value per joint, or one shared by the six
     # parameters held at this config's values (hexjax.control.tuning.TUNED's names)
     fixed: tuple[TunedName, ...] = ()

@@ -4,7 +4,8 @@ The tuned parameters `θ` are the logarithms of the seven positive ASMC paramete
 `TUNED` — α1, α2, Λ, K, φ, K_p(0), K_d(0) — one value shared by the six joints ((7,) θ) or one
 a joint ((7, 6) θ); the rest of the controller's parameters (ω, ξ, Q) stay as given.
 
-The loss of θ is the mean, over a vmapped `Batch` of training scenarios, of
+The loss of θ is the mean (or the mean of the worst fraction, `loss`'s ``tail``), over a
+vmapped `Batch` of training scenarios, of
 
     worst / worst₀ + w_c · max(0, chattering / chattering₀ − m)² + w_τ · excess / τ_max²
 
@@ -61,6 +62,7 @@ __all__ = [
     "metrics",
     "optimizer",
     "start",
+    "tail_mean",
     "to_params",
     "unit_metrics",
 ]
@@ -193,6 +195,7 @@ def loss(
     weights: Weights,
     dt: float,
     checkpoint_chunk: int | None = None,
+    tail: int | None = None,
 ) -> tuple[jax.Array, tuple[jax.Array, Metrics]]:
     """() the loss of θ (module docstring), and its parts: (S,) each scenario's share and the
     scenarios' `Metrics` under θ.
@@ -206,12 +209,23 @@ def loss(
       weights: the loss settings.
       dt: control step, s.
       checkpoint_chunk: see `closed_loop.closed_loop` (reverse mode).
+      tail: the loss is the mean of the ``tail`` largest scenario shares (their conditional
+        value at risk, CVaR, at level tail / S), so the worst plants weigh and not the typical
+        ones; None: the mean of all S.
     """
     now = evaluate(theta, base, batch, controller, weights, dt, checkpoint_chunk)
     chattering = chattering_hinge(now.chattering / initial.chattering, weights.chattering_margin)
     torque = now.excess / batch.scenario.torque_limit**2
     each = now.worst / initial.worst + weights.chattering * chattering + weights.torque * torque
-    return jnp.mean(each), (each, now)
+    return tail_mean(each, tail), (each, now)
+
+
+def tail_mean(values: jax.Array, count: int | None) -> jax.Array:
+    """() mean of the ``count`` largest of values (S,) (all of them if None); differentiable,
+    its gradient that of the mean over those ``count``."""
+    if count is None or count >= values.shape[0]:
+        return jnp.mean(values)
+    return jnp.mean(jax.lax.top_k(values, count)[0])
 
 
 def chattering_hinge(ratio: jax.Array, margin: jax.Array) -> jax.Array:

@@ -16,6 +16,7 @@ writes the run directory:
   (`loss`) and `loss_history`, the total of `loss.png`.
 """
 
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -34,7 +35,8 @@ from hexjax.errors import ConfigError
 from hexjax.files import saved
 from hexjax.files.runs import write_json
 from hexjax.jobs import simulate as simulate_job
-from hexjax.viz import plots
+from hexjax.jobs import tune_plants
+from hexjax.viz import plots, robustness
 
 __all__ = [
     "CHECKPOINT",
@@ -107,7 +109,8 @@ def cases(config: Config) -> tuple[list[tuple[Config, str]], list[tuple[Config, 
 
 def training_batch(config: Config, seed: int = 0) -> tuple[tune.Batch, list[str]]:
     """The `tune.training` cases of a config as one `tune.Batch`, and their titles; case i's
-    sensor noise drawn from seed ``seed + i``.
+    sensor noise drawn from seed ``seed + i``. With `tune.distribution`, its drawn training
+    plants follow the C cases (`tune_plants.plant_batch`, plant j's noise from ``seed + C + j``).
 
     Raises:
       ConfigError: see `cases`.
@@ -120,8 +123,12 @@ def training_batch(config: Config, seed: int = 0) -> tuple[tune.Batch, list[str]
         key = jax.random.PRNGKey(seed + index)
         parts.append((convert.plant_model(case), convert.scenario(case), desired, key))
         titles.append(title)
-    stacked = jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts)
-    return tune.Batch(*stacked), titles
+    stacked = tune.Batch(*jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts))
+    if spec.distribution is not None:
+        drawn, _ = tune_plants.plant_batch(config, held_out=False, first_key=seed + len(parts))
+        stacked = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), stacked, drawn)
+        titles += [f"drawn plant {i}" for i in range(spec.distribution.training_scenarios)]
+    return stacked, titles
 
 
 def problem(config: Config, seed: int = 0) -> Tuning:
@@ -149,8 +156,10 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     theta = tune.from_params(base, spec.per_joint)
     evaluate = jax.jit(lambda th: tune.evaluate(th, base, batch, controller, weights, dt))
 
+    tail = math.ceil(spec.tail_fraction * len(titles))
+
     def loss_of(th, initial):
-        return tune.loss(th, base, batch, initial, controller, weights, dt, chunk)
+        return tune.loss(th, base, batch, initial, controller, weights, dt, chunk, tail)
 
     return Tuning(titles, batch, base, theta, loss_of, evaluate)
 
@@ -252,6 +261,11 @@ def run(
         _held_out(name, case, title, overlay, seed=seed + index)
         for index, (name, (case, title)) in enumerate(zip(spec.held_out, held_out, strict=True))
     ]
+    plants = None
+    if spec.distribution is not None and spec.distribution.held_out_scenarios > 0:
+        first_key = seed + len(tuning.titles)
+        plants, ratios = tune_plants.held_out_plants(config, tuned, first_key)
+        robustness.ratio_scatter(ratios, tune_plants.CHATTER_MARGIN, out / "held_out_plants.png")
     summary = {
         "steps": steps,
         "gradient": spec.gradient,
@@ -260,10 +274,14 @@ def run(
         "training": tuning.titles,
         "tuned": overlay["control"],
         "held_out": rows,
+        "held_out_plants": plants,
         "wall_s": time.perf_counter() - started,
     }
     write_json(out / "summary.json", summary)
-    (out / "report.md").write_text(held_out_table(rows))
+    report = held_out_table(rows)
+    if plants is not None:
+        report += "\n" + tune_plants.held_out_table(plants)
+    (out / "report.md").write_text(report)
     return summary
 
 

@@ -330,6 +330,9 @@ def joint_space_motion(
     return _save(fig, path)
 
 
+LEGEND_SCENARIOS = 10  # training scenarios `tuning_loss` names one by one; more are drawn grey
+
+
 def tuning_loss(history: np.ndarray, titles: Sequence[str], path: str | Path) -> Path:
     """The tuning loss over the optimiser steps: total and per training scenario.
 
@@ -341,8 +344,11 @@ def tuning_loss(history: np.ndarray, titles: Sequence[str], path: str | Path) ->
     history = np.asarray(history).reshape(-1, 1 + len(titles))
     steps = np.arange(1, history.shape[0] + 1)
     fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    many = len(titles) > LEGEND_SCENARIOS  # then one grey line each, one legend entry
     for column, title in enumerate(titles, start=1):
-        ax.plot(steps, history[:, column], lw=1, alpha=0.8, label=title)
+        label = title if not many else ("each scenario" if column == 1 else None)
+        style = dict(color="0.6", lw=0.6, alpha=0.6) if many else dict(lw=1, alpha=0.8)
+        ax.plot(steps, history[:, column], label=label, **style)
     ax.plot(steps, history[:, 0], "k", lw=2.5, label="total (mean)")
     ax.set(xlabel="step", ylabel="loss (1 = the thesis's parameters)", yscale="log")
     ax.set_title("Gradient tuning of the ASMC")

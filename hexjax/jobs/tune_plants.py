@@ -1,0 +1,154 @@
+"""Tuning over a distribution of plants: the drawn training scenarios and the held-out check.
+
+With a `tune.distribution` section, `hexjax tune` trains on `training_scenarios` plants drawn
+from its ranges (`hexjax.control.plant_distribution`) beside the `tune.training` cases, and
+judges the tuned parameters on `held_out_scenarios` plants drawn from another key plus the
+ranges' corners, on multi-sine paths the tuning never ran: before (the config's parameters)
+and after, as `hexjax simulate` would run them (the config's switching) for `tune.duration`.
+Per plant, the RMSE ratio is the worst-axis RMSE before over after (above 1: the tuned track
+better) and the chattering ratio after over before (at most 1 + `CHATTER_MARGIN`: the tuned
+chatter no more than that); the tuned parameters dominate on a plant where both hold.
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax.config import Config, convert, with_overlay
+from hexjax.control import closed_loop, controllers
+from hexjax.control import plant_distribution as distribution
+from hexjax.control import tuning as tune
+from hexjax.jobs import simulate as simulate_job
+from hexjax.mechanism.motion import Motion
+
+__all__ = ["CHATTER_MARGIN", "held_out_plants", "held_out_table", "plant_batch"]
+
+CHATTER_MARGIN = 0.05  # the chattering ratio a dominating tuning may reach, 1.05×
+
+
+def _paths(config: Config, seeds: tuple[int, ...]) -> Motion:
+    """The multi-sine paths of ``seeds``, `tune.duration` long, stacked (K, N, …)."""
+    motions = []
+    for seed in seeds:
+        overlay = {"reference": "multisine", "multisine_seed": seed}
+        case = with_overlay(config, {"simulation": overlay | {"duration_s": config.tune.duration}})
+        motions.append(simulate_job.build_reference(case))
+    return jax.tree.map(lambda *leaves: jnp.stack(leaves), *motions)
+
+
+def plant_batch(config: Config, held_out: bool, first_key: int) -> tuple[tune.Batch, np.ndarray]:
+    """The drawn plants of `tune.distribution` as a `tune.Batch`, and their `Mismatch` draws.
+
+    Training: `training_scenarios` draws of key `seed` on `training_paths`. Held out:
+    `held_out_scenarios` draws of key `seed + 1` and the ranges' corners, on `held_out_paths`.
+    Plant i's path is the seeds' i-th modulo their number, its sensor noise drawn from PRNG
+    key ``first_key + i``.
+
+    Args:
+      config: a config with a `tune.distribution` section.
+      held_out: which of the two sets.
+      first_key: the seed of plant 0's sensor noise.
+
+    Returns:
+      (the batch, (S, F) the draws' values, SI, in `Mismatch._fields` order).
+    """
+    spec = config.tune.distribution
+    ranges = convert.mismatch_ranges(spec)
+    key = jax.random.PRNGKey(spec.seed + int(held_out))
+    count = spec.held_out_scenarios if held_out else spec.training_scenarios
+    draws = distribution.sample(key, ranges, count)
+    if held_out:
+        draws = jax.tree.map(
+            lambda a, b: jnp.concatenate([a, b]), draws, distribution.corners(ranges)
+        )
+    total = draws.platform_mass_scale.shape[0]
+    plants, scenarios = distribution.plants(convert.model(config), convert.scenario(config), draws)
+    seeds = spec.held_out_paths if held_out else spec.training_paths
+    paths = _paths(config, seeds)
+    which = jnp.arange(total) % len(seeds)
+    desired = jax.tree.map(lambda leaf: leaf[which], paths)
+    keys = jax.vmap(jax.random.PRNGKey)(first_key + jnp.arange(total))
+    return tune.Batch(plants, scenarios, desired, keys), np.stack(draws, axis=1)
+
+
+def _judge(config: Config):
+    """``judge(params, batch)`` -> (S,) worst-axis RMSE (mm or deg), chattering (N·m/s) and
+    diverged of every plant of a batch under ASMC params; one program for every params."""
+    controller = convert.controller(config)
+    dt = config.simulation.time_step
+
+    def one(params, plant, scenario, desired, key):
+        rollout = closed_loop.closed_loop(
+            closed_loop.analytic_plant(plant), controller, params, desired, scenario, key, dt
+        )
+        figures = closed_loop.figures(rollout, desired, dt)
+        return jnp.max(figures.rmse), figures.chattering, figures.diverged
+
+    return jax.jit(lambda params, batch: jax.vmap(one, (None, 0, 0, 0, 0))(params, *batch))
+
+
+def held_out_plants(
+    config: Config, tuned: controllers.ASMCParams, first_key: int
+) -> tuple[dict, np.ndarray]:
+    """The config's parameters against the tuned ones on the held-out plants (module docstring).
+
+    Args:
+      config: a config with a `tune.distribution` section (its `control` is "before").
+      tuned: the tuned ASMC params.
+      first_key: the seed of the first held-out plant's sensor noise.
+
+    Returns:
+      (the summary: plants, the ratios' median, 10th percentile and worst, the fraction
+      dominated, diverged counts; (S, 2) the RMSE and chattering ratios of every plant).
+    """
+    batch, _ = plant_batch(config, held_out=True, first_key=first_key)
+    judge = _judge(config)
+    before = convert.controller_params(config.control)
+    rmse_before, chatter_before, diverged_before = judge(before, batch)
+    rmse_after, chatter_after, diverged_after = judge(tuned, batch)
+    rmse_ratio = np.asarray(rmse_before / rmse_after)
+    chatter_ratio = np.asarray(chatter_after / chatter_before)
+    dominates = (rmse_ratio > 1) & (chatter_ratio <= 1 + CHATTER_MARGIN)
+    summary = {
+        "plants": int(rmse_ratio.size),
+        "rmse_ratio": {
+            "median": float(np.median(rmse_ratio)),
+            "p10": float(np.percentile(rmse_ratio, 10)),
+            "worst": float(np.min(rmse_ratio)),
+        },
+        "chattering_ratio": {
+            "median": float(np.median(chatter_ratio)),
+            "p90": float(np.percentile(chatter_ratio, 90)),
+            "worst": float(np.max(chatter_ratio)),
+        },
+        "dominated_fraction": float(np.mean(dominates)),
+        "diverged_before": int(np.sum(diverged_before)),
+        "diverged_after": int(np.sum(diverged_after)),
+    }
+    return summary, np.stack([rmse_ratio, chatter_ratio], axis=1)
+
+
+def held_out_table(summary: dict) -> str:
+    """The held-out plants' section of `report.md`."""
+    rmse, chatter = summary["rmse_ratio"], summary["chattering_ratio"]
+    return "\n".join(
+        [
+            f"# Tuned against the config's parameters, on {summary['plants']} held-out plants",
+            "",
+            "Drawn from `tune.distribution` with another key, plus its corners, on multi-sine "
+            "paths the tuning never ran (`held_out_plants.png`).",
+            "",
+            "| ratio | median | 10th percentile | worst |",
+            "|---|---|---|---|",
+            f"| worst-axis RMSE, before / after | {rmse['median']:.3g}× | {rmse['p10']:.3g}× "
+            f"| {rmse['worst']:.3g}× |",
+            f"| chattering, after / before | {chatter['median']:.3g}× | "
+            f"{chatter['p90']:.3g}× (90th) | {chatter['worst']:.3g}× |",
+            "",
+            f"The tuned parameters dominate (track better, chatter at most "
+            f"{1 + CHATTER_MARGIN:g}× as much) on {100 * summary['dominated_fraction']:.0f} % of "
+            f"the plants; runs diverged: {summary['diverged_before']} before, "
+            f"{summary['diverged_after']} after.",
+            "",
+        ]
+    )
