@@ -161,7 +161,7 @@ def toy(config, monkeypatch):
     base = convert.controller_params(config.control)
     theta = tuning.from_params(base, False)
 
-    def loss_of(th, initial):
+    def loss_of(th, initial, multipliers=None):
         value = jnp.sum((th - theta - 1.0) ** 2)
         return value, (value[None], tuning.unit_metrics(1, th.dtype))
 

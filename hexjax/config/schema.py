@@ -401,6 +401,10 @@ class TuneSpec(Section):
     # its knee: a training scenario's chattering relative to its initial one (hexjax.control.tuning)
     chattering_margin: float = Field(1.0, gt=0)
     torque_weight: float = Field(10.0, ge=0)  # on torque commanded beyond the servo limit
+    # chattering as a constraint: each training scenario's at most this × its initial one, held
+    # by the augmented Lagrangian of penalty `constraint_penalty` (replacing the hinge); null: no
+    chattering_limit: float | None = Field(None, gt=0)
+    constraint_penalty: float = Field(10.0, gt=0)
     # the loss is the mean of this worst fraction of the training scenarios' shares (CVaR); 1: all
     tail_fraction: float = Field(1.0, gt=0, le=1)
     # plants drawn for training (beside the `training` cases) and for held-out evaluation

@@ -23,6 +23,13 @@ while the others lost tracking), so the default knee is 1. The loss starts at
 1 + w_c · max(0, 1 − m)² (+ the torque term). A run that diverges is frozen at its last
 healthy state by the closed loop, so its loss is large but finite.
 
+Chattering as a constraint instead (a `Constraint`): every scenario's chattering ratio
+`c_s = chattering / chattering₀ − limit ≤ 0`, held by the augmented Lagrangian (Powell–
+Hestenes–Rockafellar): the hinge gives way to `mean_s (max(0, λ_s + ρ c_s)² − λ_s²) / 2ρ`,
+and after each step every multiplier moves to `max(0, λ_s + ρ c_s)` at the step's θ, so a
+scenario that keeps chattering beyond its limit is pushed harder each step, one that keeps
+within it not at all; tracking is never bought with chatter on a training plant.
+
 Gradients: reverse mode (`jax.grad` through the scan in `jax.checkpoint`ed chunks, memory
 O(N / chunk + chunk) steps) or forward mode (`jax.jacfwd`, one tangent a parameter, memory of
 one rollout). On the default batch (five 3 s scenarios, 2-core CPU) the reverse gradient cost
@@ -50,10 +57,13 @@ from hexjax.mechanism.motion import Motion
 __all__ = [
     "TUNED",
     "Batch",
+    "Constraint",
     "Metrics",
     "TuneState",
     "Weights",
+    "augmented_lagrangian",
     "chattering_hinge",
+    "constraint_violation",
     "evaluate",
     "from_params",
     "init",
@@ -65,6 +75,7 @@ __all__ = [
     "tail_mean",
     "to_params",
     "unit_metrics",
+    "updated_multipliers",
 ]
 
 # ASMC parameters tuned: (term of `ASMCParams`, field).
@@ -102,6 +113,19 @@ class Weights(NamedTuple):
     chattering: jax.Array  # w_c
     torque: jax.Array  # w_τ
     chattering_margin: jax.Array  # m, the knee of the hinge on chattering / chattering₀
+
+
+class Constraint(NamedTuple):
+    """Chattering held as a constraint (module docstring); () arrays.
+
+    Attributes:
+      limit: the largest chattering / chattering₀ allowed a scenario (1.05: 5 % more than the
+        initial parameters').
+      penalty: ρ of the augmented Lagrangian.
+    """
+
+    limit: jax.Array
+    penalty: jax.Array
 
 
 class Metrics(NamedTuple):
@@ -196,6 +220,8 @@ def loss(
     dt: float,
     checkpoint_chunk: int | None = None,
     tail: int | None = None,
+    constraint: Constraint | None = None,
+    multipliers: jax.Array | None = None,
 ) -> tuple[jax.Array, tuple[jax.Array, Metrics]]:
     """() the loss of θ (module docstring), and its parts: (S,) each scenario's share and the
     scenarios' `Metrics` under θ.
@@ -212,12 +238,42 @@ def loss(
       tail: the loss is the mean of the ``tail`` largest scenario shares (their conditional
         value at risk, CVaR, at level tail / S), so the worst plants weigh and not the typical
         ones; None: the mean of all S.
+      constraint: hold chattering as a constraint, in place of the hinge; None: the hinge.
+      multipliers: (S,) the constraint's multipliers λ (zeros if None).
     """
     now = evaluate(theta, base, batch, controller, weights, dt, checkpoint_chunk)
-    chattering = chattering_hinge(now.chattering / initial.chattering, weights.chattering_margin)
     torque = now.excess / batch.scenario.torque_limit**2
-    each = now.worst / initial.worst + weights.chattering * chattering + weights.torque * torque
-    return tail_mean(each, tail), (each, now)
+    each = now.worst / initial.worst + weights.torque * torque
+    if constraint is None:
+        hinge = chattering_hinge(now.chattering / initial.chattering, weights.chattering_margin)
+        return tail_mean(each + weights.chattering * hinge, tail), (
+            each + weights.chattering * hinge,
+            now,
+        )
+    multipliers = jnp.zeros_like(each) if multipliers is None else multipliers
+    violation = constraint_violation(now, initial, constraint)
+    held = augmented_lagrangian(violation, multipliers, constraint.penalty)
+    return tail_mean(each, tail) + held, (each, now)
+
+
+def augmented_lagrangian(violation: jax.Array, multipliers: jax.Array, penalty: jax.Array):
+    """() `mean_s (max(0, λ_s + ρ c_s)² − λ_s²) / 2ρ`, the augmented Lagrangian's term of
+    constraints c_s ≤ 0 (S,) with multipliers λ_s (S,) and penalty ρ ()."""
+    shifted = jnp.maximum(multipliers + penalty * violation, 0.0)
+    return jnp.mean(shifted**2 - multipliers**2) / (2 * penalty)
+
+
+def constraint_violation(now: Metrics, initial: Metrics, constraint: Constraint) -> jax.Array:
+    """(S,) `c_s = chattering / chattering₀ − limit`: positive where scenario s breaks it."""
+    return now.chattering / initial.chattering - constraint.limit
+
+
+def updated_multipliers(
+    multipliers: jax.Array, now: Metrics, initial: Metrics, constraint: Constraint
+) -> jax.Array:
+    """(S,) the multipliers after a step, `max(0, λ + ρ c)` at the step's `Metrics`."""
+    violation = constraint_violation(now, initial, constraint)
+    return jnp.maximum(multipliers + constraint.penalty * violation, 0.0)
 
 
 def tail_mean(values: jax.Array, count: int | None) -> jax.Array:
@@ -242,12 +298,14 @@ class TuneState(NamedTuple):
       step: () int, steps taken.
       initial: the training scenarios' `Metrics` under the initial parameters, (S,) each: the
         loss's reference (`start` measures it).
+      multipliers: (S,) the chattering constraint's λ (zeros, and unused, without one).
     """
 
     theta: jax.Array
     opt_state: Any
     step: jax.Array
     initial: Metrics
+    multipliers: jax.Array
 
 
 def optimizer(
@@ -282,7 +340,7 @@ def optimizer(
 
 def init(theta: jax.Array, opt: optax.GradientTransformation, initial: Metrics) -> TuneState:
     """The `TuneState` before the first step, against the reference `initial`."""
-    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial)
+    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial, jnp.zeros_like(initial.worst))
 
 
 def unit_metrics(scenarios: int, dtype: Any) -> Metrics:
@@ -307,25 +365,28 @@ def start(
 
 
 def make_step(
-    loss_of: Callable[[jax.Array, Metrics], tuple[jax.Array, tuple[jax.Array, Metrics]]],
+    loss_of: Callable[..., tuple[jax.Array, tuple[jax.Array, Metrics]]],
     opt: optax.GradientTransformation,
     mode: str = "forward",
+    constraint: Constraint | None = None,
 ) -> Callable[[TuneState], tuple[TuneState, dict]]:
     """One jitted optimiser step: `step(state) -> (state, info)`.
 
     Args:
-      loss_of: (θ, reference `Metrics`) -> (loss, (per-scenario losses, `Metrics` under θ)),
-        e.g. `loss` with everything else bound.
+      loss_of: (θ, reference `Metrics`, multipliers (S,)) -> (loss, (per-scenario losses,
+        `Metrics` under θ)), e.g. `loss` with everything else bound.
       opt: the optimiser.
       mode: "forward" (`jax.jacfwd`) or "reverse" (`jax.grad`) differentiation.
+      constraint: the chattering constraint `loss_of` holds, whose multipliers each step
+        updates (`updated_multipliers`); None: they stay as they are.
 
     Returns:
       the step; `info` holds `loss` (), `losses` (S,) and `metrics` at the state's θ (before
       the update) and `grad_norm` ().
     """
 
-    def with_aux(theta, initial):
-        value, (losses, now) = loss_of(theta, initial)
+    def with_aux(theta, initial, multipliers):
+        value, (losses, now) = loss_of(theta, initial, multipliers)
         return value, (value, losses, now)
 
     if mode == "forward":
@@ -337,15 +398,18 @@ def make_step(
 
     @jax.jit
     def step(state: TuneState) -> tuple[TuneState, dict]:
-        grad, (value, losses, now) = value_and_grad(state.theta, state.initial)
+        grad, (value, losses, now) = value_and_grad(state.theta, state.initial, state.multipliers)
         updates, opt_state = opt.update(grad, state.opt_state, state.theta)
         theta = optax.apply_updates(state.theta, updates)
+        multipliers = state.multipliers
+        if constraint is not None:
+            multipliers = updated_multipliers(multipliers, now, state.initial, constraint)
         info = {
             "loss": value,
             "losses": losses,
             "metrics": now,
             "grad_norm": optax.tree.norm(grad),
         }
-        return TuneState(theta, opt_state, state.step + 1, state.initial), info
+        return TuneState(theta, opt_state, state.step + 1, state.initial, multipliers), info
 
     return step

@@ -42,6 +42,7 @@ __all__ = [
     "CHECKPOINT",
     "Tuning",
     "cases",
+    "constraint",
     "held_out_table",
     "run",
     "training_batch",
@@ -157,11 +158,22 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     evaluate = jax.jit(lambda th: tune.evaluate(th, base, batch, controller, weights, dt))
 
     tail = math.ceil(spec.tail_fraction * len(titles))
+    held = constraint(config)
 
-    def loss_of(th, initial):
-        return tune.loss(th, base, batch, initial, controller, weights, dt, chunk, tail)
+    def loss_of(th, initial, multipliers=None):
+        return tune.loss(
+            th, base, batch, initial, controller, weights, dt, chunk, tail, held, multipliers
+        )
 
     return Tuning(titles, batch, base, theta, loss_of, evaluate)
+
+
+def constraint(config: Config) -> tune.Constraint | None:
+    """The chattering constraint of `tune.chattering_limit` (None without one)."""
+    spec = config.tune
+    if spec.chattering_limit is None:
+        return None
+    return tune.Constraint(jnp.asarray(spec.chattering_limit), jnp.asarray(spec.constraint_penalty))
 
 
 def tuned_overlay(config: Config, params: controllers.ASMCParams) -> dict:
@@ -235,7 +247,7 @@ def run(
     _, held_out = cases(config)  # every case checked before the tuning
     tuning = problem(config, seed)
     opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
-    step = tune.make_step(tuning.loss_of, opt, spec.gradient)
+    step = tune.make_step(tuning.loss_of, opt, spec.gradient, constraint(config))
     if arrays is not None:
         unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
         state, history = _restored(arrays, tune.init(tuning.theta, opt, unit))
