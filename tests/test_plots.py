@@ -42,3 +42,18 @@ def test_gain_maps_centres_log_cells_on_their_values(monkeypatch, tmp_path):
     assert np.allclose((y[1:] + y[:-1]) / 2, v)
     assert np.allclose(y, [0.5, 1.5, 2.5, 3.5])
     assert np.array_equal(mesh.get_array().reshape(3, 4), values.reshape(4, 3).T)
+
+
+def test_ratio_scatter_splits_the_plants_by_domination(monkeypatch, tmp_path):
+    from hexjax.viz import robustness
+
+    figures = []
+    monkeypatch.setattr(robustness.plt, "close", figures.append)
+    ratios = np.array([[2.0, 0.9], [3.0, 1.06], [0.8, 0.5], [1.5, 1.05], [0.9, 2.0]])
+    path = robustness.ratio_scatter(ratios, 0.05, tmp_path / "r.png")
+    assert path.stat().st_size > 0
+    dominated, rest = figures[0].axes[0].collections[:2]
+    # (chattering, RMSE) of each: dominated where RMSE ratio > 1 and chattering ≤ 1.05
+    assert np.array_equal(dominated.get_offsets(), [[0.9, 2.0], [1.05, 1.5]])
+    assert np.array_equal(rest.get_offsets(), [[1.06, 3.0], [0.5, 0.8], [2.0, 0.9]])
+    assert "40 %" in figures[0].axes[0].get_title()

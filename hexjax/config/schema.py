@@ -310,7 +310,8 @@ class PlantDistributionSpec(Section):
     sets of paths must not meet, so no held-out plant runs a path the tuning saw.
     """
 
-    training_scenarios: int = Field(32, ge=1, le=4096)  # drawn once, with the training cases
+    # drawn once, beside the training cases (0: the held-out check alone)
+    training_scenarios: int = Field(32, ge=0, le=4096)
     held_out_scenarios: int = Field(100, ge=0, le=4096)  # drawn from another key, plus corners
     seed: int = Field(0, ge=0, le=2**31 - 1)  # of the draws (held out: seed + 1)
     training_paths: tuple[int, ...] = Field((0, 2, 3, 4), min_length=1)  # multi-sine seeds

@@ -125,7 +125,7 @@ def training_batch(config: Config, seed: int = 0) -> tuple[tune.Batch, list[str]
         parts.append((convert.plant_model(case), convert.scenario(case), desired, key))
         titles.append(title)
     stacked = tune.Batch(*jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts))
-    if spec.distribution is not None:
+    if spec.distribution is not None and spec.distribution.training_scenarios > 0:
         drawn, _ = tune_plants.plant_batch(config, held_out=False, first_key=seed + len(parts))
         stacked = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), stacked, drawn)
         titles += [f"drawn plant {i}" for i in range(spec.distribution.training_scenarios)]

@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["ratio_scatter"]
+__all__ = ["loss_against_rollouts", "ratio_scatter"]
 
 
 def ratio_scatter(ratios: np.ndarray, chatter_margin: float, path: str | Path) -> Path:
@@ -40,6 +40,28 @@ def ratio_scatter(ratios: np.ndarray, chatter_margin: float, path: str | Path) -
     )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def loss_against_rollouts(curves: dict[str, np.ndarray], scenarios: int, path: str | Path) -> Path:
+    """Each tuner's best loss so far against the closed-loop rollouts it has run.
+
+    Args:
+      curves: {tuner: (E,) best loss after each of its E loss evaluations}.
+      scenarios: S, the rollouts of one loss evaluation.
+      path: PNG to write.
+    """
+    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
+    for name, curve in curves.items():
+        curve = np.asarray(curve, dtype=float)
+        ax.step(scenarios * np.arange(1, curve.size + 1), curve, where="post", label=name)
+    ax.set(xlabel="closed-loop rollouts", ylabel="best loss so far", xscale="log", yscale="log")
+    ax.set_title("Tuning the ASMC: loss against rollouts, one loss and batch for all")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
     path = Path(path)
     fig.savefig(path, dpi=120)
     plt.close(fig)

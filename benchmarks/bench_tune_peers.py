@@ -1,0 +1,162 @@
+"""Gradient tuning against CMA-ES and Bayesian optimisation, on one loss, at a stated budget.
+
+All three tune the same seven log-parameters θ of the ASMC on the same loss and training batch
+(`hexjax.jobs.tune.problem` of the config, the hinge on chattering), from the config's
+parameters, in one process on one machine:
+
+- **gradient**: `hexjax tune`'s own step (adam through the closed loop, the config's
+  `tune.gradient` mode), `--steps` steps;
+- **CMA-ES** (the `cma` package, pymoo's dependency): population `--population`, each
+  generation's losses in one vmapped call, until `--budget` × the gradient's rollouts;
+- **TPE** (optuna's Bayesian optimiser, a tree-structured Parzen estimator; `pip install
+  optuna`): one trial a loss, to the same budget, θ searched in the config's value ± `--span`
+  (natural log units).
+
+A closed-loop rollout is one training scenario run once: a loss costs S of them, a gradient step
+S too (its wall time carries the derivative); every wall time includes that method's
+compilation. Prints a table — best loss reached, rollouts,
+wall seconds, and the rollouts each peer needed to reach the gradient's final loss (and the
+gradient to reach each peer's final loss) — and writes it with the loss curves to `--out`.
+
+    python benchmarks/bench_tune_peers.py [--config configs/thesis.yaml] [--steps 20]
+        [--budget 5] [--population 8] [--span 2] [--out runs/bench-tune-peers]
+"""
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import cma
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optuna
+from rich.console import Console
+from rich.table import Table
+
+jax.config.update("jax_enable_x64", True)
+
+from hexjax.config.schema import load_config  # noqa: E402
+from hexjax.control import tuning  # noqa: E402
+from hexjax.jobs import tune as tune_job  # noqa: E402
+from hexjax.viz import robustness  # noqa: E402
+
+
+def gradient(problem, steps: int, spec) -> tuple[list[float], float]:
+    """The loss after each of ``steps`` gradient steps (the start first), and the wall time."""
+    opt = tuning.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
+    step = tuning.make_step(problem.loss_of, opt, spec.gradient)
+    started = time.perf_counter()
+    state = tuning.start(step, problem.theta, opt, len(problem.titles))
+    losses = []
+    for _ in range(steps + 1):  # the last call measures the tuned θ, its update dropped
+        next_state, info = step(state)
+        losses.append(float(info["loss"]))
+        state = next_state
+    return losses, time.perf_counter() - started
+
+
+def cma_es(loss_batch, theta0: np.ndarray, evaluations: int, population: int, seed: int):
+    """Every evaluated loss in order, and the wall time; CMA-ES from θ0, σ0 = 0.5."""
+    options = {"popsize": population, "seed": seed + 1, "verbose": -9}
+    strategy = cma.CMAEvolutionStrategy(theta0, 0.5, options)
+    started, losses = time.perf_counter(), []
+    while len(losses) + population <= evaluations:
+        candidates = strategy.ask()
+        values = np.asarray(loss_batch(jnp.asarray(np.stack(candidates))))
+        values = np.where(np.isfinite(values), values, 1e6)
+        strategy.tell(candidates, values.tolist())
+        losses += values.tolist()
+    return losses, time.perf_counter() - started
+
+
+def tpe(loss_one, theta0: np.ndarray, evaluations: int, span: float, seed: int):
+    """Every evaluated loss in order, and the wall time; optuna's TPE, the start enqueued first."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    names = [name for _, name in tuning.TUNED]
+    study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed))
+    study.enqueue_trial(dict(zip(names, theta0.tolist(), strict=True)))
+
+    def objective(trial):
+        theta = [
+            trial.suggest_float(n, t - span, t + span) for n, t in zip(names, theta0, strict=True)
+        ]
+        value = float(loss_one(jnp.asarray(theta)))
+        return value if np.isfinite(value) else 1e6
+
+    started = time.perf_counter()
+    study.optimize(objective, n_trials=evaluations)
+    return [trial.value for trial in study.trials], time.perf_counter() - started
+
+
+def rollouts_to_reach(best_so_far: np.ndarray, target: float, per_evaluation: int) -> int | None:
+    """Rollouts until a best-so-far curve first reaches ``target`` (None: never)."""
+    reached = np.flatnonzero(best_so_far <= target)
+    return None if reached.size == 0 else int((reached[0] + 1) * per_evaluation)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--config", default="configs/thesis.yaml")
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--budget", type=float, default=5.0, help="× the gradient's rollouts")
+    parser.add_argument("--population", type=int, default=8)
+    parser.add_argument("--span", type=float, default=2.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="runs/bench-tune-peers")
+    args = parser.parse_args()
+    config = load_config(args.config)
+    if config.tune.per_joint or config.tune.chattering_limit is not None:
+        raise SystemExit(
+            "peers tune shared parameters on the hinge: no per_joint, no chattering_limit"
+        )
+    problem = tune_job.problem(config, args.seed)
+    scenarios = len(problem.titles)
+    initial = problem.evaluate(problem.theta)
+    one = lambda theta: problem.loss_of(theta, initial)[0]
+    loss_one, loss_batch = jax.jit(one), jax.jit(jax.vmap(one))
+    theta0 = np.asarray(problem.theta)
+    evaluations = int(args.budget * (args.steps + 1))
+    runs = {"gradient": gradient(problem, args.steps, config.tune)}
+    runs["CMA-ES"] = cma_es(loss_batch, theta0, evaluations, args.population, args.seed)
+    runs["TPE"] = tpe(loss_one, theta0, evaluations, args.span, args.seed)
+    curves = {name: np.minimum.accumulate(np.asarray(losses)) for name, (losses, _) in runs.items()}
+    rows = []
+    for name, (losses, wall) in runs.items():
+        best = float(curves[name][-1])
+        row = {
+            "method": name,
+            "best_loss": best,
+            "rollouts": len(losses) * scenarios,
+            "wall_s": wall,
+        }
+        row["gradient_rollouts_to_reach"] = rollouts_to_reach(curves["gradient"], best, scenarios)
+        row["rollouts_to_reach_gradient"] = rollouts_to_reach(
+            curves[name], float(curves["gradient"][-1]), scenarios
+        )
+        rows.append(row)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {"config": args.config, "scenarios": scenarios, "steps": args.steps, "rows": rows}
+    summary["curves"] = {name: curve.tolist() for name, curve in curves.items()}
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    robustness.loss_against_rollouts(curves, scenarios, out / "loss_against_rollouts.png")
+    table = Table(title=f"Tuning the ASMC, {scenarios} training scenarios, one loss")
+    for column in ("method", "best loss", "rollouts", "wall s", "gradient's rollouts to reach it"):
+        table.add_column(column, justify="left" if column == "method" else "right")
+    for row in rows:
+        reach = row["gradient_rollouts_to_reach"]
+        table.add_row(
+            row["method"],
+            f"{row['best_loss']:.4f}",
+            str(row["rollouts"]),
+            f"{row['wall_s']:.1f}",
+            "never" if reach is None else str(reach),
+        )
+    Console().print(table)
+    print(f"wrote {out}/summary.json, {out}/loss_against_rollouts.png")
+
+
+if __name__ == "__main__":
+    main()
