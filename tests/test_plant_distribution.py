@@ -164,3 +164,9 @@ def test_held_out_plants_judge_the_same_parameters_even(drawn_config):
     assert summary["dominated_fraction"] == 0.0  # no better tracking, so nowhere dominated
     report = tune_plants.held_out_table(summary)
     assert f"on {summary['plants']} held-out plants" in report and "1×" in report
+
+
+def test_the_noise_seeds_count_every_case_and_plant(config, drawn_config):
+    assert tune_job.noise_seeds(config) == max(len(config.tune.training), len(config.tune.held_out))
+    cases = len(drawn_config.tune.training)
+    assert tune_job.noise_seeds(drawn_config) == cases + 3 + 2 + 2 + 2 * FIELDS

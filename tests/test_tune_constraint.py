@@ -45,6 +45,7 @@ def test_the_step_finds_the_constrained_optimum_and_its_multiplier():
     assert 1.2 < float(state.theta[0]) < 3.0
     np.testing.assert_array_equal(state.multipliers, [0.0, 0.0])
 
+
 def test_multipliers_grow_where_violated_and_vanish_where_held():
     constraint = tuning.Constraint(jnp.asarray(1.05), jnp.asarray(10.0))
     initial = tuning.Metrics(jnp.ones(3), jnp.asarray([2.0, 2.0, 2.0]), jnp.zeros(3))

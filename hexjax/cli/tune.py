@@ -33,7 +33,7 @@ def run(args) -> int:
     if args.steps is not None:  # recorded in the run's config.yaml, which a resume reads
         config = with_overlay(config, {"tune": {"steps": args.steps}})
     training, held_out = tune.cases(config)  # a case that cannot be read or run fails here
-    check_seeds(seed, max(len(training), len(held_out)), "the cases' sensor noises")
+    check_seeds(seed, tune.noise_seeds(config), "the cases' and plants' sensor noises")
     recorded = None if resume else config
     steps = config.tune.steps
     with (
@@ -47,10 +47,20 @@ def run(args) -> int:
             bar.update(task, completed=done, description=description)
 
         summary = tune.run(config, out, steps=steps, resume=resume, seed=seed, progress=progress)
+    if summary["held_out"]:
+        console.print(_cases_table(summary["held_out"]))
+    if summary["held_out_plants"] is not None:
+        console.print(_plants_table(summary["held_out_plants"]))
+    console.print(f"wrote {out} (tuned parameters: {out / 'tuned.yaml'})")
+    return 0
+
+
+def _cases_table(rows: list[dict]) -> Table:
+    """The held-out cases' worst-axis RMSE and chattering, before and after."""
     table = Table(title="Held-out cases: worst-axis RMSE (mm, deg) and chattering (N·m/s)")
     for column in ["case", "RMSE before", "RMSE after", "chattering before", "after"]:
         table.add_column(column, justify="right")
-    for row in summary["held_out"]:
+    for row in rows:
         before, after = row["before"], row["after"]
         table.add_row(
             row["case"],
@@ -59,6 +69,18 @@ def run(args) -> int:
             f"{before['chattering']:.4g}",
             f"{after['chattering']:.4g}",
         )
-    console.print(table)
-    console.print(f"wrote {out} (tuned parameters: {out / 'tuned.yaml'})")
-    return 0
+    return table
+
+
+def _plants_table(plants: dict) -> Table:
+    """The held-out plants' ratios: median, 10th percentile (90th for chattering), worst."""
+    dominated = f"{100 * plants['dominated_fraction']:.0f} %"
+    table = Table(title=f"{plants['plants']} held-out plants: the tuned dominate on {dominated}")
+    for column in ["ratio", "median", "10th / 90th percentile", "worst"]:
+        table.add_column(column, justify="right")
+    rmse, chatter = plants["rmse_ratio"], plants["chattering_ratio"]
+    table.add_row("RMSE, before / after", *(f"{rmse[k]:.3g}" for k in ("median", "p10", "worst")))
+    table.add_row(
+        "chattering, after / before", *(f"{chatter[k]:.3g}" for k in ("median", "p90", "worst"))
+    )
+    return table

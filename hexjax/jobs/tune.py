@@ -31,6 +31,7 @@ from hexjax.config import Config, ControlSpec, case_on, convert, with_overlay
 from hexjax.config.fields import UNITS
 from hexjax.control import controllers
 from hexjax.control import tuning as tune
+from hexjax.control.plant_distribution import Mismatch
 from hexjax.errors import ConfigError
 from hexjax.files import saved
 from hexjax.files.runs import write_json
@@ -43,6 +44,7 @@ __all__ = [
     "Tuning",
     "cases",
     "constraint",
+    "noise_seeds",
     "held_out_table",
     "run",
     "training_batch",
@@ -168,6 +170,17 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     return Tuning(titles, batch, base, theta, loss_of, evaluate)
 
 
+def noise_seeds(config: Config) -> int:
+    """How many consecutive seeds from ``--seed`` a tuning's sensor noises take: one a
+    training case and drawn plant, and one a held-out case or held-out plant after those."""
+    spec, drawn = config.tune, config.tune.distribution
+    training = len(spec.training) + (drawn.training_scenarios if drawn else 0)
+    held_plants = 0
+    if drawn is not None and drawn.held_out_scenarios > 0:  # the draws and the corners
+        held_plants = drawn.held_out_scenarios + 2 + 2 * len(Mismatch._fields)
+    return max(training + held_plants, len(spec.held_out))
+
+
 def constraint(config: Config) -> tune.Constraint | None:
     """The chattering constraint of `tune.chattering_limit` (None without one)."""
     spec = config.tune
@@ -290,10 +303,10 @@ def run(
         "wall_s": time.perf_counter() - started,
     }
     write_json(out / "summary.json", summary)
-    report = held_out_table(rows)
+    sections = [held_out_table(rows)] if rows else []
     if plants is not None:
-        report += "\n" + tune_plants.held_out_table(plants)
-    (out / "report.md").write_text(report)
+        sections.append(tune_plants.held_out_table(plants))
+    (out / "report.md").write_text("\n".join(sections) or "No held-out cases or plants.\n")
     return summary
 
 
