@@ -16,6 +16,7 @@ writes the run directory:
   (`loss`) and `loss_history`, the total of `loss.png`.
 """
 
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -30,17 +31,21 @@ from hexjax.config import Config, ControlSpec, case_on, convert, with_overlay
 from hexjax.config.fields import UNITS
 from hexjax.control import controllers
 from hexjax.control import tuning as tune
+from hexjax.control.plant_distribution import Mismatch
 from hexjax.errors import ConfigError, InputError
 from hexjax.files import saved
 from hexjax.files.json_file import write_json
 from hexjax.jobs import simulate as simulate_job
-from hexjax.viz import plots
+from hexjax.jobs import tune_plants
+from hexjax.viz import plots, robustness
 
 __all__ = [
     "CHECKPOINT",
     "Tuning",
     "cases",
     "check_sizes",
+    "constraint",
+    "noise_seeds",
     "held_out_table",
     "run",
     "training_batch",
@@ -123,10 +128,11 @@ def check_sizes(config: Config) -> None:
     """
     training, held_out = cases(config)
     spec = config.tune
+    drawn = spec.distribution.training_scenarios if spec.distribution is not None else 0
     for name, (case, _) in zip(spec.training, training, strict=True):
         case = _training_case(case, config)
         try:
-            steps = simulate_job.check_reference(case, runs=len(training))
+            steps = simulate_job.check_reference(case, runs=len(training) + drawn)
         except InputError as err:
             raise ConfigError(f"tune.training: case {name!r}: {err}") from None
         if steps != simulate_job.check_steps(case):
@@ -151,21 +157,26 @@ def check_sizes(config: Config) -> None:
 
 def training_batch(config: Config, seed: int = 0) -> tuple[tune.Batch, list[str]]:
     """The `tune.training` cases of a config as one `tune.Batch`, and their titles; case i's
-    sensor noise drawn from seed ``seed + i``.
+    sensor noise drawn from seed ``seed + i``. With `tune.distribution`, its drawn training
+    plants follow the C cases (`tune_plants.plant_batch`, plant j's noise from ``seed + C + j``).
 
     Raises:
       ConfigError: see `cases`.
       UnreachablePoseError: a case's path out of reach.
     """
-    parts, titles = [], []
+    spec, parts, titles = config.tune, [], []
     for index, (case, title) in enumerate(_training_cases(config)):
         case = _training_case(case, config)
         desired = simulate_job.build_reference(case)
         key = jax.random.PRNGKey(seed + index)
         parts.append((convert.plant_model(case), convert.scenario(case), desired, key))
         titles.append(title)
-    stacked = jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts)
-    return tune.Batch(*stacked), titles
+    stacked = tune.Batch(*jax.tree.map(lambda *leaves: jnp.stack(leaves), *parts))
+    if spec.distribution is not None and spec.distribution.training_scenarios > 0:
+        drawn, _ = tune_plants.plant_batch(config, held_out=False, first_key=seed + len(parts))
+        stacked = jax.tree.map(lambda a, b: jnp.concatenate([a, b]), stacked, drawn)
+        titles += [f"drawn plant {i}" for i in range(spec.distribution.training_scenarios)]
+    return stacked, titles
 
 
 def problem(config: Config, seed: int = 0) -> Tuning:
@@ -188,10 +199,34 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     theta = tune.from_params(base, spec.per_joint)
     evaluate = jax.jit(lambda th: tune.evaluate(th, base, batch, controller, weights, dt))
 
-    def loss_of(th, initial):
-        return tune.loss(th, base, batch, initial, controller, weights, dt, chunk)
+    tail = math.ceil(spec.tail_fraction * len(titles))
+    held = constraint(config)
+
+    def loss_of(th, initial, multipliers=None):
+        return tune.loss(
+            th, base, batch, initial, controller, weights, dt, chunk, tail, held, multipliers
+        )
 
     return Tuning(titles, batch, base, theta, loss_of, evaluate)
+
+
+def noise_seeds(config: Config) -> int:
+    """How many consecutive seeds from ``--seed`` a tuning's sensor noises take: one a
+    training case and drawn plant, and one a held-out case or held-out plant after those."""
+    spec, drawn = config.tune, config.tune.distribution
+    training = len(spec.training) + (drawn.training_scenarios if drawn else 0)
+    held_plants = 0
+    if drawn is not None and drawn.held_out_scenarios > 0:  # the draws and the corners
+        held_plants = drawn.held_out_scenarios + 2 + 2 * len(Mismatch._fields)
+    return max(training + held_plants, len(spec.held_out))
+
+
+def constraint(config: Config) -> tune.Constraint | None:
+    """The chattering constraint of `tune.chattering_limit` (None without one)."""
+    spec = config.tune
+    if spec.chattering_limit is None:
+        return None
+    return tune.Constraint(jnp.asarray(spec.chattering_limit), jnp.asarray(spec.constraint_penalty))
 
 
 def tuned_overlay(config: Config, params: controllers.ASMCParams) -> dict:
@@ -265,7 +300,7 @@ def run(
     _, held_out = cases(config)  # every case checked before the tuning
     tuning = problem(config, seed)
     opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
-    step = tune.make_step(tuning.loss_of, opt, spec.gradient)
+    step = tune.make_step(tuning.loss_of, opt, spec.gradient, constraint(config))
     if arrays is not None:
         unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
         state, history = _restored(arrays, tune.init(tuning.theta, opt, unit))
@@ -291,6 +326,11 @@ def run(
         _held_out(name, case, title, overlay, seed=seed + index)
         for index, (name, (case, title)) in enumerate(zip(spec.held_out, held_out, strict=True))
     ]
+    plants = None
+    if spec.distribution is not None and spec.distribution.held_out_scenarios > 0:
+        first_key = seed + len(tuning.titles)
+        plants, ratios = tune_plants.held_out_plants(config, tuned, first_key)
+        robustness.ratio_scatter(ratios, tune_plants.CHATTER_MARGIN, out / "held_out_plants.png")
     summary = {
         "steps": steps,
         "gradient": spec.gradient,
@@ -299,10 +339,14 @@ def run(
         "training": tuning.titles,
         "tuned": overlay["control"],
         "held_out": rows,
+        "held_out_plants": plants,
         "wall_s": time.perf_counter() - started,
     }
     write_json(out / "summary.json", summary)
-    (out / "report.md").write_text(held_out_table(rows))
+    sections = [held_out_table(rows)] if rows else []
+    if plants is not None:
+        sections.append(tune_plants.held_out_table(plants))
+    (out / "report.md").write_text("\n".join(sections) or "No held-out cases or plants.\n")
     return summary
 
 
