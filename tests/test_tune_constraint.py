@@ -20,7 +20,8 @@ def test_the_step_finds_the_constrained_optimum_and_its_multiplier():
     constraint = tuning.Constraint(limit=jnp.asarray(1.0), penalty=jnp.asarray(2.0))
     reference = tuning.Metrics(*(jnp.asarray([1.0, 0.5]) for _ in range(3)))
 
-    def loss_of(theta, initial, multipliers):
+    def loss_of(theta, initial, multipliers=None):
+        multipliers = jnp.zeros(2) if multipliers is None else multipliers
         ratio = jnp.stack([theta[0], theta[0] / 2]) * initial.chattering  # (2,)
         now = tuning.Metrics((theta[0] - 3) ** 2 * jnp.ones(2), ratio, jnp.zeros(2))
         violation = tuning.constraint_violation(now, initial, constraint)
@@ -36,8 +37,8 @@ def test_the_step_finds_the_constrained_optimum_and_its_multiplier():
         state, _ = step(state)
     assert float(state.theta[0]) == pytest.approx(1.0, abs=1e-6)
     np.testing.assert_allclose(state.multipliers, [8.0, 0.0], atol=1e-5)
-    # Without the multiplier updates the term is a plain quadratic penalty: it stops between
-    # the two optima, breaking the constraint (the update is what holds it exactly).
+    # Without the multipliers (held at zero: the step passes none) the term is a plain
+    # quadratic penalty: it stops between the two optima, breaking the constraint.
     penalty_only = tuning.make_step(loss_of, opt, "reverse")
     state = tuning.init(jnp.asarray([0.0]), opt, reference)
     for _ in range(600):

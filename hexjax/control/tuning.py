@@ -374,8 +374,9 @@ def make_step(
     """One jitted optimiser step: `step(state) -> (state, info)`.
 
     Args:
-      loss_of: (θ, reference `Metrics`, multipliers (S,)) -> (loss, (per-scenario losses,
-        `Metrics` under θ)), e.g. `loss` with everything else bound.
+      loss_of: (θ, reference `Metrics`) -> (loss, (per-scenario losses, `Metrics` under θ)),
+        e.g. `loss` with everything else bound; with a ``constraint``, (θ, reference,
+        multipliers (S,)) -> the same.
       opt: the optimiser.
       mode: "forward" (`jax.jacfwd`) or "reverse" (`jax.grad`) differentiation.
       constraint: the chattering constraint `loss_of` holds, whose multipliers each step
@@ -387,7 +388,8 @@ def make_step(
     """
 
     def with_aux(theta, initial, multipliers):
-        value, (losses, now) = loss_of(theta, initial, multipliers)
+        held = () if constraint is None else (multipliers,)
+        value, (losses, now) = loss_of(theta, initial, *held)
         return value, (value, losses, now)
 
     if mode == "forward":
