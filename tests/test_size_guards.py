@@ -83,7 +83,7 @@ def test_a_seed_past_the_prngs_range_is_an_argument_error(verb, capsys):
 
 def test_a_tune_seed_past_the_range_of_its_cases_is_refused(tmp_path, capsys):
     message = _refused(capsys, ["tune", "--seed", str(2**63 - 2), "--out", str(tmp_path / "t")])
-    assert "the cases' sensor noises use the seeds" in message, message
+    assert "the cases' and plants' sensor noises use the seeds" in message, message
 
 
 @pytest.mark.parametrize(
