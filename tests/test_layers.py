@@ -16,7 +16,17 @@ import pytest
 from tests.helpers import ROOT
 
 PACKAGE = ROOT / "hexjax"
-LIBRARY = {"base", "runtime", "mechanism", "moo", "planning", "control", "viz", "mjx"}
+LIBRARY = {
+    "base",
+    "runtime",
+    "mechanism",
+    "moo",
+    "planning",
+    "control",
+    "identification",
+    "viz",
+    "mjx",
+}
 ALLOWED = {
     "base": {"base"},
     "runtime": {"base", "runtime"},
@@ -24,6 +34,7 @@ ALLOWED = {
     "moo": {"base", "runtime", "moo"},
     "planning": {"base", "runtime", "mechanism", "moo", "planning"},
     "control": {"base", "runtime", "mechanism", "control"},
+    "identification": {"base", "runtime", "mechanism", "control", "identification"},
     "viz": {"base", "runtime", "mechanism", "viz"},
     "mjx": {"base", "runtime", "mechanism", "control", "mjx"},
     "files": LIBRARY | {"files"},

@@ -1,0 +1,223 @@
+"""The plant's parameters from recordings: the multiple-shooting fit and what it can tell.
+
+`identify` fits the free `PlantParameters` and every window's initial state by
+Levenberg–Marquardt (`least_squares`) on the whitened residuals of `shooting`, then reads the
+uncertainty off the Gauss–Newton matrix at the solution: the window states eliminated (their
+Schur complement, so each parameter's error includes what the states could absorb), scaled by
+each coordinate's allowed span, scaled by the residual variance `σ̂² = |r|² / (m − n − 12 W)`.
+Directions whose singular value the data leave near zero, or whose σ passes
+`unidentified_spread` of the span, are the fit's unidentifiable directions, named by the
+parameters that make them up; a parameter along one is reported without a confident value.
+"""
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hexjax.identification import least_squares, parameters, shooting
+from hexjax.mechanism.dynamics import Model
+
+__all__ = ["Direction", "Identification", "Settings", "identify", "prediction_error"]
+
+
+class Settings(NamedTuple):
+    """How the fit runs.
+
+    Attributes:
+      window_steps: control steps of each shooting window.
+      windows: windows per recording (spread evenly over it).
+      iterations: most Levenberg–Marquardt linearisations.
+      noise: the residuals' divisors.
+      tolerance: stop when a step lowers the cost by less than this fraction.
+      unidentified_spread: a direction (or parameter) whose σ passes this fraction of its
+        bounds' span (in its coordinate, a logarithm's for a log one) is unidentifiable.
+    """
+
+    window_steps: int
+    windows: int
+    iterations: int
+    noise: shooting.Noise
+    tolerance: float = 1e-9
+    unidentified_spread: float = 0.1
+
+
+class Direction(NamedTuple):
+    """A direction of the scaled parameter space, with how well the data fix it.
+
+    Attributes:
+      singular_value: () of the scaled, state-eliminated Jacobian.
+      sigma: () the standard error along it, in spans of the bounds.
+      components: (name, weight) of its largest components, |weight| ≥ 0.2, largest first.
+    """
+
+    singular_value: float
+    sigma: float
+    components: tuple[tuple[str, float], ...]
+
+
+class Identification(NamedTuple):
+    """A finished fit.
+
+    Attributes:
+      params: the fitted `PlantParameters` (the fields not free as given).
+      names: (n,) a name per free coordinate (`parameters.coordinate_names`).
+      values: (n,) each coordinate's fitted value, SI (a log coordinate's value, not its log).
+      errors: (n,) its standard error, SI; inf where the data do not fix it.
+      identified: (n,) bool, whether its σ is within `unidentified_spread` of its span.
+      directions: the scaled space's directions, weakest first.
+      unidentified: the directions the data could not determine.
+      angle_rms: (6,) RMS of each joint's angle residual, rad.
+      residual_scale: () σ̂, the whitened residuals' RMS (≈ 1 if `noise` is the noise).
+      states: (W, 12) each window's fitted initial state.
+      solution: the `least_squares.Solution`.
+    """
+
+    params: parameters.PlantParameters
+    names: list[str]
+    values: np.ndarray
+    errors: np.ndarray
+    identified: np.ndarray
+    directions: tuple[Direction, ...]
+    unidentified: tuple[Direction, ...]
+    angle_rms: np.ndarray
+    residual_scale: float
+    states: np.ndarray
+    solution: least_squares.Solution
+
+
+def _problem(nominal, recordings, space, start, settings, dt):
+    """The windows, the residual function and the first guess of the window states."""
+    windows = tuple(
+        shooting.window_starts(r.q.shape[0], settings.window_steps, settings.windows)
+        for r in recordings
+    )
+    residuals = shooting.residual_function(
+        space, start, nominal, recordings, windows, settings.noise, dt
+    )
+    states = jnp.concatenate(
+        [
+            shooting.initial_states(nominal.geometry, r, w, start.encoder_offset, dt)
+            for r, w in zip(recordings, windows, strict=True)
+        ]
+    )
+    return residuals, states
+
+
+def identify(
+    nominal: Model,
+    recordings: tuple[shooting.Recording, ...],
+    space: parameters.Space,
+    start: parameters.PlantParameters,
+    settings: Settings,
+    dt: float,
+    on_iteration: Callable[[int, float], None] | None = None,
+) -> Identification:
+    """Fit the free parameters of `space` to recordings of the plant.
+
+    Args:
+      nominal: the nominal model the parameters modify.
+      recordings: the recordings (every one with a pose, or none: a pose is used only if all
+        have one); at least `settings.window_steps + 1` samples each.
+      space: the free fields and their bounds.
+      start: the first guess, and the values of the fields that are not free.
+      settings: windows, iterations, noise levels.
+      dt: the recordings' control step, s.
+      on_iteration: called with (iteration, cost) after each linearisation.
+    """
+    if not all(r.pose is not None for r in recordings):
+        recordings = tuple(r._replace(pose=None) for r in recordings)
+    residuals, states = _problem(nominal, recordings, space, start, settings, dt)
+    lower, upper = parameters.bounds(space, start)
+    z0 = parameters.to_coordinates(space, start)
+    solution = least_squares.levenberg_marquardt(
+        residuals, z0, states, lower, upper,
+        iterations=settings.iterations, tolerance=settings.tolerance, on_iteration=on_iteration,
+    )  # fmt: skip
+    lin = jax.jit(lambda z, s: least_squares.linearise(residuals, z, s))(solution.z, solution.s)
+    reduced, _, _ = least_squares.reduced_normal(lin)
+    r = np.asarray(lin.residuals)
+    dof = max(r.size - solution.z.size - solution.s.size, 1)
+    scale = float(np.sqrt(np.sum(r**2) / dof))
+    span = upper - lower
+    errors_z, directions = _uncertainty(np.asarray(reduced), span, scale)
+    names = parameters.coordinate_names(space, start)
+    directions = tuple(_named(d, names) for d in directions)
+    params = parameters.from_coordinates(space, jnp.asarray(solution.z), start)
+    log = np.array([parameters.FIELDS[n.split(".")[0]] == "log" for n in names], bool)
+    values = np.where(log, np.exp(solution.z), solution.z)
+    errors = np.where(log, values, 1.0) * errors_z
+    angles = r.reshape(r.shape[0], settings.window_steps + 1, -1)[..., :6]
+    angle_rms = np.sqrt(np.mean(angles**2, axis=(0, 1))) * float(settings.noise.angle)
+    return Identification(
+        params=params,
+        names=names,
+        values=values,
+        errors=errors,
+        identified=errors_z <= settings.unidentified_spread * span,
+        directions=directions,
+        unidentified=tuple(d for d in directions if d.sigma > settings.unidentified_spread),
+        angle_rms=angle_rms,
+        residual_scale=scale,
+        states=solution.s,
+        solution=solution,
+    )
+
+
+NULL = 1e-10  # an eigenvalue below this fraction of the largest counts as zero
+
+
+def _uncertainty(reduced: np.ndarray, span: np.ndarray, scale: float):
+    """Each coordinate's σ (inf along a null direction) and the scaled directions, weakest
+    first, as (singular value, σ in spans, eigenvector)."""
+    scaled = reduced * np.outer(span, span)
+    eigenvalues, vectors = np.linalg.eigh(scaled)
+    null = eigenvalues <= NULL * max(eigenvalues.max(initial=0.0), np.finfo(float).tiny)
+    inverse = np.where(null, 0.0, 1.0 / np.where(null, 1.0, eigenvalues))
+    covariance = scale**2 * (vectors * inverse) @ vectors.T
+    errors = np.sqrt(np.clip(np.diagonal(covariance), 0.0, None)) * span
+    along_null = np.any(np.abs(vectors[:, null]) > 1e-3, axis=1)
+    errors = np.where(along_null, np.inf, errors)
+    singular = np.sqrt(np.clip(eigenvalues, 0.0, None))
+    sigma = np.where(null, np.inf, scale / np.where(null, 1.0, singular))
+    return errors, list(zip(singular, sigma, vectors.T, strict=True))
+
+
+def _named(direction, names: list[str]) -> Direction:
+    singular, sigma, vector = direction
+    order = np.argsort(-np.abs(vector))
+    components = tuple((names[i], float(vector[i])) for i in order if abs(vector[i]) >= 0.2)
+    return Direction(float(singular), float(sigma), components)
+
+
+def prediction_error(
+    nominal: Model,
+    recording: shooting.Recording,
+    params: parameters.PlantParameters,
+    settings: Settings,
+    dt: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """How well `params` predict a recording: each window's initial state fitted, the
+    parameters held, the angle residuals' RMS.
+
+    Returns:
+      (6,) RMS of each joint's predicted minus measured angle, rad; and the predicted encoder
+      readings (W, L + 1, 6), rad, of windows whose first samples are `window_starts`'.
+    """
+    space = (parameters.Free("torque_bias", -np.inf, np.inf),)  # held: bounds at its value
+    z = parameters.to_coordinates(space, params)
+    residuals, states = _problem(
+        nominal, (recording._replace(pose=None),), space, params, settings, dt
+    )
+    fixed = np.asarray(z)
+    solution = least_squares.levenberg_marquardt(
+        residuals, z, states, fixed, fixed,
+        iterations=settings.iterations, tolerance=settings.tolerance,
+    )  # fmt: skip
+    r = np.asarray(residuals(jnp.asarray(solution.z), jnp.asarray(solution.s)))
+    angles = r.reshape(r.shape[0], settings.window_steps + 1, 6) * float(settings.noise.angle)
+    windows = shooting.window_starts(recording.q.shape[0], settings.window_steps, settings.windows)
+    measured = np.asarray(recording.q)[windows.starts[:, None] + np.arange(windows.steps + 1)]
+    return np.sqrt(np.mean(angles**2, axis=(0, 1))), measured + angles

@@ -1,0 +1,156 @@
+"""Levenberg–Marquardt for a least-squares problem of global and per-block parameters.
+
+The residuals come in blocks `r_w(z, s_w)` (w = 1 … W): each depends on the global parameters
+`z` (n,) and on its own block's local ones `s_w` (k,) only — as multiple shooting's windows
+depend on the plant's parameters and on their own initial state. The Jacobian is therefore
+`[A | blockdiag(B_w)]`; `linearise` gets it in one forward-mode pass of n + k tangents (the
+same shift δ (k,) of every block's `s_w` gives each block its own `B_w`), and the damped normal
+equations are solved by eliminating the blocks (the Schur complement, as bundle adjustment
+does):
+
+    (V − Σ_w W_w U_w⁻¹ W_wᵀ) δz = −(g_z − Σ_w W_w U_w⁻¹ g_w),   δs_w = −U_w⁻¹ (g_w + W_wᵀ δz),
+
+with `U_w = B_wᵀB_w`, `V = Σ A_wᵀA_w`, `W_w = A_wᵀB_w` (each plus Marquardt's λ·diag) and
+`g = Jᵀr`. `z` is boxed: a coordinate at a bound whose gradient points out is held for the
+step, and steps are clipped to the box. λ falls by 3 after a step that lowers the cost and
+rises by a growing factor (2, 4, 8, …) until one does (Madsen, Nielsen & Tingleff, *Methods for
+non-linear least squares problems*, 2004, §3.2).
+"""
+
+from collections.abc import Callable
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+__all__ = ["Linearisation", "Solution", "levenberg_marquardt", "linearise", "reduced_normal"]
+
+# (z (n,), s (W, k)) -> residuals (W, m): block w depends on z and s[w] only.
+BlockResiduals = Callable[[jax.Array, jax.Array], jax.Array]
+
+
+class Linearisation(NamedTuple):
+    """The residuals and their Jacobian at a point.
+
+    Attributes:
+      residuals: (W, m).
+      global_jacobian: (W, m, n) ∂r_w/∂z.
+      local_jacobian: (W, m, k) ∂r_w/∂s_w.
+    """
+
+    residuals: jax.Array
+    global_jacobian: jax.Array
+    local_jacobian: jax.Array
+
+
+def linearise(residuals: BlockResiduals, z: jax.Array, s: jax.Array) -> Linearisation:
+    """The residuals at (z, s) and their Jacobian, by one `jax.jacfwd` over (z, δ) with δ (k,)
+    added to every block's local parameters."""
+    shifted = lambda z, delta: residuals(z, s + delta[None])
+    zero = jnp.zeros(s.shape[-1], s.dtype)
+    r = residuals(z, s)
+    global_jacobian, local_jacobian = jax.jacfwd(shifted, argnums=(0, 1))(z, zero)
+    flat = lambda j: j.reshape(r.shape[0], -1, j.shape[-1])
+    return Linearisation(r.reshape(r.shape[0], -1), flat(global_jacobian), flat(local_jacobian))
+
+
+def reduced_normal(lin: Linearisation, damping: jax.Array = 0.0):
+    """The block-eliminated normal equations of `lin`, damped by `damping` × their diagonals.
+
+    Returns:
+      (reduced matrix (n, n), reduced gradient (n,), a function δz -> δs (W, k)).
+    """
+    a, b, r = lin.global_jacobian, lin.local_jacobian, lin.residuals
+    u = jnp.einsum("wmi,wmj->wij", b, b)
+    u = u + damping * jax.vmap(jnp.diag)(jnp.diagonal(u, axis1=1, axis2=2))
+    v = jnp.einsum("wmi,wmj->ij", a, a)
+    v = v + damping * jnp.diag(jnp.diagonal(v))
+    w = jnp.einsum("wmi,wmj->wij", a, b)
+    g_z, g_s = jnp.einsum("wmi,wm->i", a, r), jnp.einsum("wmi,wm->wi", b, r)
+    u_inv_wt = jnp.linalg.solve(u, jnp.swapaxes(w, 1, 2))  # (W, k, n)
+    u_inv_g = jnp.linalg.solve(u, g_s[..., None])[..., 0]  # (W, k)
+    reduced = v - jnp.einsum("wik,wkj->ij", w, u_inv_wt)
+    gradient = g_z - jnp.einsum("wik,wk->i", w, u_inv_g)
+    local_step = lambda dz: -(u_inv_g + jnp.einsum("wkn,n->wk", u_inv_wt, dz))
+    return reduced, gradient, local_step
+
+
+def _step(lin: Linearisation, damping, z, lower, upper):
+    """The damped step (δz, δs) from `lin`, coordinates at a bound pushed outward held."""
+    reduced, gradient, local_step = reduced_normal(lin, damping)
+    held = ((z <= lower) & (gradient > 0)) | ((z >= upper) & (gradient < 0))
+    eye = jnp.eye(z.shape[0], dtype=z.dtype)
+    reduced = jnp.where(held[:, None] | held[None, :], eye * jnp.max(jnp.diag(reduced)), reduced)
+    dz = -jnp.linalg.solve(reduced, jnp.where(held, 0.0, gradient))
+    dz = jnp.clip(z + dz, lower, upper) - z
+    return dz, local_step(dz)
+
+
+class Solution(NamedTuple):
+    """Where Levenberg–Marquardt stopped.
+
+    Attributes:
+      z: (n,) global parameters; s: (W, k) local ones.
+      cost: () ½|r|² there.
+      iterations: linearisations made.
+      costs: the cost after each accepted step, the first the starting one.
+    """
+
+    z: np.ndarray
+    s: np.ndarray
+    cost: float
+    iterations: int
+    costs: tuple[float, ...]
+
+
+def levenberg_marquardt(
+    residuals: BlockResiduals,
+    z: jax.Array,
+    s: jax.Array,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    *,
+    iterations: int = 30,
+    tolerance: float = 1e-9,
+    damping: float = 1e-3,
+    on_iteration: Callable[[int, float], None] | None = None,
+) -> Solution:
+    """Minimise ½|r(z, s)|² over z in [lower, upper] and free s.
+
+    Args:
+      residuals: the block residuals (traceable; jitted here).
+      z: (n,) start of the global parameters, inside the bounds.
+      s: (W, k) start of the local ones.
+      lower, upper: (n,) bounds of z.
+      iterations: most linearisations.
+      tolerance: stop when an accepted step lowers the cost by less than this fraction.
+      damping: Marquardt's λ to start with, relative to the normal equations' diagonal.
+      on_iteration: called with (iteration, cost) after each linearisation.
+    """
+    lower, upper = jnp.asarray(lower, z.dtype), jnp.asarray(upper, z.dtype)
+    cost_of = jax.jit(lambda z, s: 0.5 * jnp.sum(residuals(z, s) ** 2))
+    linear = jax.jit(lambda z, s: linearise(residuals, z, s))
+    step = jax.jit(_step)
+    z = jnp.clip(z, lower, upper)
+    cost, costs, factor, done = float(cost_of(z, s)), [], 2.0, 0
+    costs.append(cost)
+    for done in range(1, iterations + 1):
+        lin = linear(z, s)
+        if on_iteration is not None:
+            on_iteration(done, cost)
+        for _ in range(12):  # raise λ until a step lowers the cost
+            dz, ds = step(lin, damping, z, lower, upper)
+            new_cost = float(cost_of(z + dz, s + ds))
+            if np.isfinite(new_cost) and new_cost < cost:
+                break
+            damping, factor = damping * factor, factor * 2
+        else:
+            break
+        z, s, gain = z + dz, s + ds, (cost - new_cost) / cost
+        cost, factor = new_cost, 2.0
+        damping = max(damping / 3, 1e-12)
+        costs.append(cost)
+        if gain < tolerance:
+            break
+    return Solution(np.asarray(z), np.asarray(s), cost, done, tuple(costs))

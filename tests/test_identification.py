@@ -1,0 +1,232 @@
+"""Identification of the plant from a synthetic recording made by the analytic plant.
+
+The recording is the closed loop's (ASMC along a multi-sine) on a plant whose parameters the
+fit is not told: a heavier plate, servo friction, lag and bias, encoder zero offsets. The fit
+recovers them tightly from a noise-free recording and within its reported 3 σ from a
+quantised, noisy one; its Jacobian matches finite differences; a payload at the plate's COM,
+which only adds to the plate's mass, is reported unidentifiable, named with the mass. The fits
+share one compiled program (same space, windows and shapes).
+"""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hexjax.config import convert
+from hexjax.control import closed_loop, reference
+from hexjax.identification import fit, least_squares, parameters, shooting
+
+DT = 1e-3  # s
+DURATION = 0.4  # s of recording
+WINDOWS, WINDOW_STEPS = 5, 20
+ENCODER_RESOLUTION = 2 * np.pi / 2**13  # rad, 13 bits a turn
+ANGLE_NOISE = 1e-4  # rad
+POSE_NOISE = (2e-5, 1e-4)  # m, rad
+NOISE_FREE_TOL = 1e-4  # relative error of each identified value from a noise-free recording
+JACOBIAN_TOL = 1e-5  # relative to the Jacobian's largest entry
+FD_STEP = 1e-6
+
+TRUE = dict(
+    platform_mass_scale=1.3,
+    viscous_friction=0.05,
+    coulomb_friction=0.08,
+    torque_lag=0.004,
+    torque_bias=0.05,
+    encoder_offset=np.radians([0.10, -0.20, 0.15, 0.05, -0.10, 0.20]),
+)
+SPACE = (
+    parameters.Free("platform_mass_scale", 0.2, 5.0),
+    parameters.Free("payload_mass", 0.0, 5.0),
+    parameters.Free("viscous_friction", 0.0, 1.0, shared=True),
+    parameters.Free("coulomb_friction", 0.0, 1.0, shared=True),
+    parameters.Free("torque_lag", 1e-4, 0.1),
+    parameters.Free("torque_bias", -1.0, 1.0),
+    parameters.Free("encoder_offset", -0.02, 0.02),
+)
+
+
+@pytest.fixture(scope="module")
+def nominal(config):
+    return convert.model(config)
+
+
+@pytest.fixture(scope="module")
+def start(nominal):
+    return parameters.nominal_parameters(nominal, torque_lag=0.01)
+
+
+@pytest.fixture(scope="module")
+def truth(start):
+    return start.replace(
+        **{
+            name: jnp.broadcast_to(jnp.asarray(v), np.shape(getattr(start, name)))
+            for name, v in TRUE.items()
+        }
+    )
+
+
+@pytest.fixture(scope="module")
+def run(config, nominal, truth):
+    """The closed loop on the true plant: its trace (true angles and pose, commanded torques)."""
+    t = jnp.arange(round(DURATION / DT)) * DT
+    path = lambda tt: reference.multisine_path(tt, seed=3, scale=0.6)
+    desired = reference.joint_reference(nominal.geometry, t, *reference.sample_path(path, t))
+    plant = closed_loop.analytic_plant(parameters.plant_model(truth, nominal), unroll_stages=False)
+    scenario = convert.scenario(config)._replace(
+        torque_lag=truth.torque_lag, torque_bias=truth.torque_bias
+    )
+    params = convert.controller_params(config.control)
+    loop = jax.jit(lambda: closed_loop.closed_loop(
+        plant, convert.controller(config), params, desired, scenario, jax.random.PRNGKey(0), DT
+    ))  # fmt: skip
+    rollout = loop()
+    assert not bool(rollout.diverged)
+    return rollout.trace
+
+
+def recording(trace, truth, noisy: bool) -> shooting.Recording:
+    """The encoders' reading of the true angles (zero offsets, and if `noisy` 13-bit
+    quantisation and noise) and the pose (with noise if `noisy`)."""
+    q = trace.q + truth.encoder_offset[None]
+    pose = trace.pose
+    if noisy:
+        keys = jax.random.split(jax.random.PRNGKey(7), 2)
+        q = ENCODER_RESOLUTION * jnp.round(q / ENCODER_RESOLUTION)
+        q = q + ANGLE_NOISE * jax.random.normal(keys[0], q.shape)
+        scale = jnp.repeat(jnp.asarray(POSE_NOISE), 3)
+        pose = pose + scale[None] * jax.random.normal(keys[1], pose.shape)
+    return shooting.Recording(q=q, tau=trace.tau, pose=pose)
+
+
+def settings(noisy: bool) -> fit.Settings:
+    angle = np.hypot(ENCODER_RESOLUTION / np.sqrt(12), ANGLE_NOISE) if noisy else 1e-4
+    position, orientation = POSE_NOISE if noisy else (1e-5, 1e-4)
+    noise = shooting.Noise(*map(jnp.asarray, (angle, position, orientation)))
+    return fit.Settings(WINDOW_STEPS, WINDOWS, iterations=25, noise=noise)
+
+
+def true_values(truth, names):
+    values = {}
+    for free in SPACE:
+        value = np.ravel(getattr(truth, free.name))
+        for name in parameters.coordinate_names((free,), truth):
+            values[name] = value[int(name.split(".")[1]) - 1] if "." in name else value[0]
+    return np.array([values[name] for name in names])
+
+
+@pytest.fixture(scope="module")
+def noise_free(nominal, start, run, truth):
+    rec = recording(run, truth, noisy=False)
+    return fit.identify(nominal, (rec,), SPACE, start, settings(False), DT)
+
+
+def test_noise_free_recording_is_fitted_tightly(noise_free, truth, start, nominal):
+    out = noise_free
+    expected = true_values(truth, out.names)
+    ok = out.identified
+    assert ok.sum() >= len(out.names) - 2, f"identified: {dict(zip(out.names, ok, strict=True))}"
+    error = np.abs(out.values - expected) / np.maximum(np.abs(expected), 1e-3)
+    bad = {
+        n: (v, e)
+        for n, v, e, err, k in zip(out.names, out.values, expected, error, ok, strict=True)
+        if k and err > NOISE_FREE_TOL
+    }
+    assert not bad, f"(fitted, true) beyond {NOISE_FREE_TOL:g}: {bad}"
+    fitted_mass = parameters.plant_model(out.params, nominal).platform_mass
+    true_mass = parameters.plant_model(truth, nominal).platform_mass
+    np.testing.assert_allclose(
+        fitted_mass, true_mass, rtol=NOISE_FREE_TOL, err_msg="plate + payload mass"
+    )
+
+
+def test_a_payload_at_the_plate_com_is_reported_unidentifiable(noise_free):
+    """Scale × m_p + payload is all the data see: both get no confident value, and the
+    weakest direction is named by the two."""
+    out = noise_free
+    names = dict(zip(out.names, out.identified, strict=True))
+    assert not names["payload_mass"] and not names["platform_mass_scale"]
+    weakest = out.unidentified[0]
+    assert {name for name, _ in weakest.components[:2]} == {"payload_mass", "platform_mass_scale"}
+    assert np.isinf(out.errors[out.names.index("payload_mass")])
+
+
+def test_noisy_quantised_recording_lies_within_three_sigma(nominal, start, run, truth):
+    rec = recording(run, truth, noisy=True)
+    out = fit.identify(nominal, (rec,), SPACE, start, settings(True), DT)
+    expected = true_values(truth, out.names)
+    ok = out.identified
+    for must in ("torque_lag", "coulomb_friction", "encoder_offset.1"):
+        assert ok[out.names.index(must)], f"{must} not identified"
+    z = np.abs(out.values - expected) / out.errors
+    outside = {
+        n: (v, e, s)
+        for n, v, e, s, zz, k in zip(
+            out.names, out.values, expected, out.errors, z, ok, strict=True
+        )
+        if k and zz > 3
+    }
+    assert not outside, f"(fitted, true, σ) outside 3 σ: {outside}"
+    assert 0.5 < out.residual_scale < 2.0, "whitened residual RMS against the noise given"
+
+
+def test_jacobian_matches_finite_differences(nominal, start, run, truth):
+    rec = recording(run, truth, noisy=False)
+    residuals, states = fit._problem(nominal, (rec,), SPACE, start, settings(False), DT)
+    z = parameters.to_coordinates(SPACE, start) + 0.01
+    lin = jax.jit(lambda z, s: least_squares.linearise(residuals, z, s))(z, states)
+    f = jax.jit(residuals)
+    for i in range(z.size):
+        dz = jnp.zeros_like(z).at[i].set(FD_STEP)
+        fd = (f(z + dz, states) - f(z - dz, states)) / (2 * FD_STEP)
+        scale = np.max(np.abs(lin.global_jacobian[..., i])) + 1e-12
+        np.testing.assert_allclose(
+            lin.global_jacobian[..., i] / scale,
+            fd / scale,
+            atol=JACOBIAN_TOL,
+            err_msg=f"∂r/∂z[{i}]",
+        )
+    for j in range(shooting.STATE_SIZE):
+        ds = jnp.zeros(shooting.STATE_SIZE).at[j].set(FD_STEP)
+        fd = (f(z, states + ds[None]) - f(z, states - ds[None])) / (2 * FD_STEP)
+        scale = np.max(np.abs(lin.local_jacobian[..., j])) + 1e-12
+        np.testing.assert_allclose(
+            lin.local_jacobian[..., j] / scale, fd / scale, atol=JACOBIAN_TOL, err_msg=f"∂r/∂s[{j}]"
+        )
+
+
+def test_coordinates_round_trip_and_keep_the_inertia_physical(start, nominal):
+    z = parameters.to_coordinates(SPACE, start)
+    back = parameters.from_coordinates(SPACE, z, start)
+    for name in TRUE:
+        np.testing.assert_allclose(
+            getattr(back, name), getattr(start, name), rtol=1e-12, err_msg=name
+        )
+    space = (parameters.Free("platform_moments", 1e-6, 1.0),)
+    moments = parameters.from_coordinates(space, jnp.asarray([-3.0, 0.5, -9.0]), start)
+    inertia = np.linalg.eigvalsh(
+        np.asarray(parameters.plant_model(moments, nominal).platform_inertia)
+    )
+    assert np.all(inertia > 0), inertia
+    assert inertia[0] + inertia[1] >= inertia[2] * (1 - 1e-12), f"triangle inequality: {inertia}"
+
+
+def test_plant_model_is_the_simulated_plants_for_a_payload_at_the_com(start, nominal):
+    """A payload at the plate's COM adds its mass and no inertia (`convert.plant_model`)."""
+    params = start.replace(platform_mass_scale=jnp.asarray(1.5), payload_mass=jnp.asarray(0.8))
+    model = parameters.plant_model(params, nominal)
+    np.testing.assert_allclose(model.platform_mass, 1.5 * nominal.platform_mass + 0.8, rtol=1e-12)
+    # the thin plate's normal second moment, 0, is floored at 1e-6 kg·m² (`nominal_parameters`)
+    np.testing.assert_allclose(model.platform_inertia, nominal.platform_inertia, atol=2e-6)
+    offset = start.replace(
+        payload_mass=jnp.asarray(1.0), payload_position=jnp.asarray([0.1, 0.0, 0.0])
+    )
+    moved = parameters.plant_model(offset, nominal)
+    mass = nominal.platform_mass + 1.0
+    np.testing.assert_allclose(moved.platform_com, [1.0 * 0.1 / mass, 0, 0], rtol=1e-12)
+    # parallel axes: I_zz grows by the reduced mass × distance² (about the unscaled plate's)
+    model = parameters.plant_model(start, nominal)
+    reduced = float(nominal.platform_mass) * 1.0 / float(mass)
+    np.testing.assert_allclose(
+        moved.platform_inertia[2, 2], nominal.platform_inertia[2, 2] + reduced * 0.01, rtol=1e-12
+    )
