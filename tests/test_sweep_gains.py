@@ -91,7 +91,7 @@ def test_figures_cover_the_healthy_steps():
     n, dt, diverged_at = 50, 1e-3, 31
     pose, desired_pose, tau = (rng.normal(size=(n, 6)) * 0.01 for _ in range(3))
     trace = closed_loop.Trace(
-        jnp.asarray(pose), *(jnp.zeros((n, 6)),) * 2, jnp.asarray(tau), *(jnp.zeros((n, 6)),) * 3
+        jnp.asarray(pose), *(jnp.zeros((n, 6)),) * 2, jnp.asarray(tau), *(jnp.zeros((n, 6)),) * 4
     )
     rollout = closed_loop.Rollout(trace, jnp.asarray(True), jnp.asarray(diverged_at))
     desired = Motion(jnp.arange(n) * dt, jnp.asarray(desired_pose), *(None,) * 6)

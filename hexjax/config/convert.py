@@ -157,13 +157,16 @@ def motion_limits(config: Config) -> MotionLimits:
 
 def scenario(config: Config) -> Scenario:
     """The closed loop's `Scenario`: the servo's torque limit, the `simulation` section and
-    the servo lag and bias of its `plant`."""
+    the servo lag and bias and the encoders' offsets (6,) of its `plant`."""
     servo = ("torque_lag", "torque_bias")
-    names = [name for name in Scenario._fields if name not in ("torque_limit", *servo)]
+    plant = ("encoder_offset", *servo)
+    names = [name for name in Scenario._fields if name not in ("torque_limit", *plant)]
+    offset = jnp.asarray(config.simulation.plant.encoder_offset, dtype=float)
     return Scenario(
         torque_limit=jnp.asarray(config.servo.torque_limit, dtype=float),
         **_arrays(config.simulation, names),
         **_arrays(config.simulation.plant, servo),
+        encoder_offset=jnp.broadcast_to(offset, (controllers.N_JOINTS,)),
     )
 
 

@@ -175,6 +175,7 @@ def _joint_value_tag(value: Any) -> str | None:
 
 PositiveJoints = joint_value(gt=0)
 NonNegativeJoints = joint_value(ge=0)
+SignedJoints = joint_value()
 
 
 MAX_ERROR_LINES = 20  # a validation's errors that a message lists; the rest are counted

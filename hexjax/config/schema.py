@@ -23,6 +23,7 @@ from hexjax.config.fields import (
     Positive,
     PositiveJoints,
     Section,
+    SignedJoints,
     error_message,
     quantity,
 )
@@ -164,6 +165,8 @@ class PlantSpec(Section):
     coulomb_friction: float = quantity("torque", 0.0, ge=0)
     torque_lag: float = quantity("time", 0.0, ge=0, le=1.0)  # time constant; 0: none
     torque_bias: float = quantity("torque", 0.0)  # added to every servo's torque
+    # what each encoder reads at a true crank angle of zero: its zero's error, one or six values
+    encoder_offset: SignedJoints = quantity("angle", 0.0)
 
 
 class SimulationSpec(Section):

@@ -119,6 +119,8 @@ class Scenario(NamedTuple):
       torque_lag: time constant of a first-order lag between the saturated command and the
         torque the servo applies, s; 0 for none (unknown to the controller).
       torque_bias: constant torque error added to every servo's applied torque, N·m.
+      encoder_offset: (6,) what each encoder reads at a true angle of zero (its zero's error),
+        rad, before quantisation.
     """
 
     torque_limit: jax.Array
@@ -130,6 +132,7 @@ class Scenario(NamedTuple):
     divergence_error: jax.Array
     torque_lag: jax.Array
     torque_bias: jax.Array
+    encoder_offset: jax.Array
 
 
 def disturbance(scenario: Scenario, t: jax.Array) -> jax.Array:
@@ -141,7 +144,8 @@ def disturbance(scenario: Scenario, t: jax.Array) -> jax.Array:
 def encoders(
     scenario: Scenario, reading: PlantReading, noise: jax.Array
 ) -> controllers.Measurement:
-    """The controller's measurement: angles quantised, angles and speeds with noise.
+    """The controller's measurement: angles offset by the encoders' zeros and quantised,
+    angles and speeds with noise.
 
     Args:
       scenario: sensor resolution and noise levels.
@@ -150,7 +154,8 @@ def encoders(
     """
     resolution = scenario.encoder_resolution
     step = jnp.where(resolution > 0, resolution, 1.0)
-    q = jnp.where(resolution > 0, step * jnp.round(reading.q / step), reading.q)
+    q = reading.q + scenario.encoder_offset
+    q = jnp.where(resolution > 0, step * jnp.round(q / step), q)
     return controllers.Measurement(
         q=q + scenario.encoder_noise * noise[0],
         q_dot=reading.q_dot + scenario.speed_noise * noise[1],
@@ -187,6 +192,7 @@ class Trace(NamedTuple):
       tau_command: (N, 6) the controller's torque before saturation, N·m.
       kp: (N, 6) diagonal of K_p(t_k), N·m/rad (zeros without an adaptive term).
       kd: (N, 6) diagonal of K_d(t_k), N·m·s/rad.
+      q_measured: (N, 6) the encoders' reading of the angles that the controller got, rad.
     """
 
     pose: jax.Array
@@ -196,6 +202,7 @@ class Trace(NamedTuple):
     tau_command: jax.Array
     kp: jax.Array
     kd: jax.Array
+    q_measured: jax.Array
 
 
 class Rollout(NamedTuple):
@@ -267,7 +274,7 @@ def closed_loop(
         keep = functools.partial(jax.tree.map, lambda new, old: jnp.where(stop, old, new))
         diverged_step = jnp.where(failed & ~diverged, k, diverged_step)
         kp, kd = controllers.gain_diagonals(ctrl_state)
-        out = Trace(reading.pose, reading.q, reading.q_dot, tau, command, kp, kd)
+        out = Trace(reading.pose, reading.q, reading.q_dot, tau, command, kp, kd, measurement.q)
         carry = (
             keep(state_next, state),
             keep(reading_next, reading),

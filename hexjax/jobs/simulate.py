@@ -87,8 +87,8 @@ NAMED_PATHS = {
 
 
 # Bytes a closed-loop step keeps, float64: the desired `Motion` (t and six (6,) rows) once,
-# and each run's `closed_loop.Trace` (seven (6,) rows); XLA's temporaries come on top.
-DESIRED_STEP_BYTES, RUN_STEP_BYTES = 8 * (1 + 6 * 6), 8 * 7 * 6
+# and each run's `closed_loop.Trace` (eight (6,) rows); XLA's temporaries come on top.
+DESIRED_STEP_BYTES, RUN_STEP_BYTES = 8 * (1 + 6 * 6), 8 * 8 * 6
 MIN_STEPS = 2  # a run's figures (chattering: a difference of torques) need two steps
 
 

@@ -66,7 +66,9 @@ def summarize(desired: Motion, rollout: Rollout, dt: float) -> dict:
 
 def trajectory_table(desired: Motion, rollout: Rollout) -> tuple[list[str], np.ndarray]:
     """Columns and (N, 49) rows of `trajectory.csv` (SI): time, desired and plant pose,
-    desired and plant crank angles, torques, adaptive gain diagonals."""
+    desired and plant crank angles, torques, adaptive gain diagonals, and the encoders'
+    reading of the angles that fed the controller (`q_enc1…6`: a recording, for
+    `hexjax identify`)."""
     poses = list(reference.POSE_COLUMNS)
     header = (
         ["t"]
@@ -77,6 +79,7 @@ def trajectory_table(desired: Motion, rollout: Rollout) -> tuple[list[str], np.n
         + [f"tau{i}" for i in range(1, 7)]
         + [f"kp{i}" for i in range(1, 7)]
         + [f"kd{i}" for i in range(1, 7)]
+        + [f"q_enc{i}" for i in range(1, 7)]
     )
     trace = rollout.trace
     columns = [
@@ -88,6 +91,7 @@ def trajectory_table(desired: Motion, rollout: Rollout) -> tuple[list[str], np.n
         trace.tau,
         trace.kp,
         trace.kd,
+        trace.q_measured,
     ]
     return header, np.concatenate([np.asarray(c) for c in columns], axis=1)
 
