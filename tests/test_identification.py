@@ -172,10 +172,10 @@ def test_noisy_quantised_recording_lies_within_three_sigma(nominal, start, run, 
 
 def test_jacobian_matches_finite_differences(nominal, start, run, truth):
     rec = recording(run, truth, noisy=False)
-    residuals, states = fit._problem(nominal, (rec,), SPACE, start, settings(False), DT)
+    residuals, states, _, data = fit._problem(nominal, (rec,), SPACE, start, settings(False), DT)
     z = parameters.to_coordinates(SPACE, start) + 0.01
-    lin = jax.jit(lambda z, s: least_squares.linearise(residuals, z, s))(z, states)
-    f = jax.jit(residuals)
+    lin = jax.jit(lambda z, s: least_squares.linearise(residuals, z, s, data))(z, states)
+    f = jax.jit(lambda z, s: residuals(z, s, data))
     for i in range(z.size):
         dz = jnp.zeros_like(z).at[i].set(FD_STEP)
         fd = (f(z + dz, states) - f(z - dz, states)) / (2 * FD_STEP)

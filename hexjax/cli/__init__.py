@@ -6,9 +6,10 @@ diverged (its summary written); 130 interrupted by SIGINT, 143 by SIGTERM (the r
 says `status: interrupted`, and the command that resumes it is printed).
 
 A module a verb group declares its arguments (``add_parsers``) and calls its job in
-`hexjax.jobs`: `workspace`, `export` (``export-mjcf``), `plan`, `simulate`, `tune`, `bench`,
-`animate`, `sweep` (``gains``, ``plan``). `options` holds the argument types and the options
-the verbs share; `common` the console, the exit statuses, the run directory and progress bars.
+`hexjax.jobs`: `workspace`, `export` (``export-mjcf``), `plan`, `simulate`, `tune`, `identify`,
+`bench`, `animate`, `sweep` (``gains``, ``plan``). `options` holds the argument types and the
+options the verbs share; `common` the console, the exit statuses, the run directory and progress
+bars.
 """
 
 import argparse
@@ -19,13 +20,13 @@ import sys
 
 import jax
 
-from hexjax.cli import animate, bench, export, plan, simulate, sweep, tune, workspace
+from hexjax.cli import animate, bench, export, identify, plan, simulate, sweep, tune, workspace
 from hexjax.cli.common import EXIT_BAD_INPUT, EXIT_SIGINT, console
 from hexjax.errors import InputError
 from hexjax.files.runs import Terminated, read_manifest, resume_command
 from hexjax.runtime.compilation_cache import cache_compilations
 
-VERB_GROUPS = (workspace, export, plan, simulate, tune, bench, animate, sweep)  # help's order
+VERB_GROUPS = (workspace, export, plan, simulate, tune, identify, bench, animate, sweep)  # help
 RESUMABLE = ("plan", "tune", "sweep-gains", "sweep-plan")  # and `simulate --all`
 
 

@@ -351,6 +351,90 @@ class TuneSpec(Section):
         return self
 
 
+IdentifiedName = Literal[
+    "platform_mass_scale",
+    "platform_com",
+    "platform_moments",
+    "payload_mass",
+    "payload_position",
+    "crank_inertia_scale",
+    "rod_mass_scale",
+    "viscous_friction",
+    "coulomb_friction",
+    "torque_lag",
+    "torque_bias",
+    "encoder_offset",
+]  # the fields of `hexjax.identification.parameters.PlantParameters`
+
+
+class IdentifyBoundsSpec(Section):
+    """The box of each fitted quantity, [lo, hi] (`hexjax identify`)."""
+
+    platform_mass_scale: Interval = (0.2, 5.0)  # × the config's plate mass
+    platform_com: Interval = quantity("length", (-0.1, 0.1))  # each axis, platform frame
+    platform_moments: Interval = quantity("inertia", (1e-6, 1.0))  # Σ_ii, second moments
+    payload_mass: Interval = quantity("mass", (0.0, 10.0))
+    payload_position: Interval = quantity("length", (-0.3, 0.3))  # each axis, platform frame
+    crank_inertia_scale: Interval = (0.6, 5.0)  # × the crank's (and rotor's) inertia
+    rod_mass_scale: Interval = (0.25, 4.0)  # × the rod's mass
+    viscous_friction: Interval = quantity("damping", (0.0, 2.0))
+    coulomb_friction: Interval = quantity("torque", (0.0, 2.0))
+    torque_lag: Interval = quantity("time", (1e-4, 0.2))
+    torque_bias: Interval = quantity("torque", (-2.0, 2.0))
+    encoder_offset: Interval = quantity("angle", (-math.radians(2), math.radians(2)))
+
+    LOGARITHMIC: ClassVar[tuple[str, ...]] = (
+        "platform_mass_scale",
+        "platform_moments",
+        "crank_inertia_scale",
+        "rod_mass_scale",
+        "torque_lag",
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> "IdentifyBoundsSpec":
+        for name in type(self).model_fields:
+            lo, hi = getattr(self, name)
+            positive = name in self.LOGARITHMIC  # fitted as a logarithm
+            if not lo < hi or (positive and not lo > 0):
+                rule = "0 < lo < hi" if positive else "lo < hi"
+                unit = self.unit_of(name)
+                suffix, factor = next(iter(UNITS[unit].items())) if unit else ("", 1.0)
+                key = f"{name}_{suffix}" if suffix else name
+                raise ValueError(f"{key} = [{lo / factor:g}, {hi / factor:g}]: must be {rule}")
+        return self
+
+
+class IdentifySpec(Section):
+    """Identification of the plant from recordings (`hexjax identify`, `hexjax.identification`).
+
+    The fit replays each recording in `windows` windows of `window` s, each from its own
+    fitted initial state (multiple shooting), by Levenberg–Marquardt.
+    """
+
+    fit: tuple[IdentifiedName, ...] = (
+        "platform_mass_scale",
+        "viscous_friction",
+        "coulomb_friction",
+        "torque_lag",
+        "torque_bias",
+        "encoder_offset",
+    )
+    per_joint_friction: bool = False  # a friction per servo, or one shared by the six
+    bounds: IdentifyBoundsSpec = IdentifyBoundsSpec()
+    window: float = quantity("time", 0.05, gt=0)  # each shooting window's length
+    windows: int = Field(40, ge=1, le=10_000)  # windows per recording, spread evenly
+    iterations: int = Field(20, ge=1, le=1000)  # most Levenberg–Marquardt linearisations
+    use_pose: bool = True  # fit the recorded pose too, where every recording has one
+    # σ of the measurements, the residuals' divisors (the fit's σ̂ rescales the errors)
+    angle_noise: float = quantity("angle", 2.5e-4, gt=0)
+    position_noise: float = quantity("length", 1e-4, gt=0)
+    orientation_noise: float = quantity("angle", 2.5e-4, gt=0)
+    torque_lag_guess: float = quantity("time", 0.01, gt=0)  # the lag to start from
+    # a parameter whose σ passes this fraction of its bounds' span is reported unidentified
+    unidentified_spread: float = Field(0.1, gt=0, le=1)
+
+
 class Config(Section):
     """A whole hexjax configuration, validated and frozen; SI inside.
 
@@ -369,6 +453,7 @@ class Config(Section):
     simulation: SimulationSpec = SimulationSpec()
     planner: PlannerSpec = PlannerSpec()
     tune: TuneSpec = TuneSpec()
+    identify: IdentifySpec = IdentifySpec()
 
     @property
     def characteristic_length(self) -> float:

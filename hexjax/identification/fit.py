@@ -72,6 +72,8 @@ class Identification(NamedTuple):
       angle_rms: (6,) RMS of each joint's angle residual, rad.
       residual_scale: () σ̂, the whitened residuals' RMS (≈ 1 if `noise` is the noise).
       states: (W, 12) each window's fitted initial state.
+      windows: each recording's `shooting.Windows`, in the order of `states`.
+      predicted: (W, L + 1, 6) each window's predicted encoder reading, rad.
       solution: the `least_squares.Solution`.
     """
 
@@ -85,25 +87,36 @@ class Identification(NamedTuple):
     angle_rms: np.ndarray
     residual_scale: float
     states: np.ndarray
+    windows: tuple[shooting.Windows, ...]
+    predicted: np.ndarray
     solution: least_squares.Solution
+
+
+def _measured(recordings, windows) -> np.ndarray:
+    """(W, L + 1, 6) the measured angles of every window."""
+    return np.concatenate(
+        [
+            np.asarray(r.q)[w.starts[:, None] + np.arange(w.steps + 1)[None]]
+            for r, w in zip(recordings, windows, strict=True)
+        ]
+    )
 
 
 def _problem(nominal, recordings, space, start, settings, dt):
     """The windows, the residual function and the first guess of the window states."""
+    recordings = tuple(jax.tree.map(jnp.asarray, r) for r in recordings)
     windows = tuple(
         shooting.window_starts(r.q.shape[0], settings.window_steps, settings.windows)
         for r in recordings
     )
-    residuals = shooting.residual_function(
-        space, start, nominal, recordings, windows, settings.noise, dt
-    )
+    residuals = shooting.residual_function(space, start, nominal, windows, settings.noise, dt)
     states = jnp.concatenate(
         [
             shooting.initial_states(nominal.geometry, r, w, start.encoder_offset, dt)
             for r, w in zip(recordings, windows, strict=True)
         ]
     )
-    return residuals, states
+    return residuals, states, windows, recordings
 
 
 def identify(
@@ -129,14 +142,14 @@ def identify(
     """
     if not all(r.pose is not None for r in recordings):
         recordings = tuple(r._replace(pose=None) for r in recordings)
-    residuals, states = _problem(nominal, recordings, space, start, settings, dt)
+    residuals, states, windows, data = _problem(nominal, recordings, space, start, settings, dt)
     lower, upper = parameters.bounds(space, start)
     z0 = parameters.to_coordinates(space, start)
     solution = least_squares.levenberg_marquardt(
-        residuals, z0, states, lower, upper,
+        residuals, z0, states, lower, upper, data,
         iterations=settings.iterations, tolerance=settings.tolerance, on_iteration=on_iteration,
     )  # fmt: skip
-    lin = jax.jit(lambda z, s: least_squares.linearise(residuals, z, s))(solution.z, solution.s)
+    lin = solution.linearisation
     reduced, _, _ = least_squares.reduced_normal(lin)
     r = np.asarray(lin.residuals)
     dof = max(r.size - solution.z.size - solution.s.size, 1)
@@ -149,8 +162,9 @@ def identify(
     log = np.array([parameters.FIELDS[n.split(".")[0]] == "log" for n in names], bool)
     values = np.where(log, np.exp(solution.z), solution.z)
     errors = np.where(log, values, 1.0) * errors_z
-    angles = r.reshape(r.shape[0], settings.window_steps + 1, -1)[..., :6]
-    angle_rms = np.sqrt(np.mean(angles**2, axis=(0, 1))) * float(settings.noise.angle)
+    angles = r.reshape(r.shape[0], settings.window_steps + 1, -1)[..., :6] * float(
+        settings.noise.angle
+    )
     return Identification(
         params=params,
         names=names,
@@ -159,9 +173,11 @@ def identify(
         identified=errors_z <= settings.unidentified_spread * span,
         directions=directions,
         unidentified=tuple(d for d in directions if d.sigma > settings.unidentified_spread),
-        angle_rms=angle_rms,
+        angle_rms=np.sqrt(np.mean(angles**2, axis=(0, 1))),
         residual_scale=scale,
         states=solution.s,
+        windows=windows,
+        predicted=_measured(recordings, windows) + angles,
         solution=solution,
     )
 
@@ -208,16 +224,13 @@ def prediction_error(
     """
     space = (parameters.Free("torque_bias", -np.inf, np.inf),)  # held: bounds at its value
     z = parameters.to_coordinates(space, params)
-    residuals, states = _problem(
-        nominal, (recording._replace(pose=None),), space, params, settings, dt
-    )
+    recordings = (recording._replace(pose=None),)
+    residuals, states, windows, data = _problem(nominal, recordings, space, params, settings, dt)
     fixed = np.asarray(z)
     solution = least_squares.levenberg_marquardt(
-        residuals, z, states, fixed, fixed,
+        residuals, z, states, fixed, fixed, data,
         iterations=settings.iterations, tolerance=settings.tolerance,
     )  # fmt: skip
-    r = np.asarray(residuals(jnp.asarray(solution.z), jnp.asarray(solution.s)))
+    r = np.asarray(jax.jit(residuals)(solution.z, solution.s, data))
     angles = r.reshape(r.shape[0], settings.window_steps + 1, 6) * float(settings.noise.angle)
-    windows = shooting.window_starts(recording.q.shape[0], settings.window_steps, settings.windows)
-    measured = np.asarray(recording.q)[windows.starts[:, None] + np.arange(windows.steps + 1)]
-    return np.sqrt(np.mean(angles**2, axis=(0, 1))), measured + angles
+    return np.sqrt(np.mean(angles**2, axis=(0, 1))), _measured(recordings, windows) + angles

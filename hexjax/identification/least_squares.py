@@ -18,7 +18,7 @@ non-linear least squares problems*, 2004, §3.2).
 """
 
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -26,8 +26,9 @@ import numpy as np
 
 __all__ = ["Linearisation", "Solution", "levenberg_marquardt", "linearise", "reduced_normal"]
 
-# (z (n,), s (W, k)) -> residuals (W, m): block w depends on z and s[w] only.
-BlockResiduals = Callable[[jax.Array, jax.Array], jax.Array]
+# (z (n,), s (W, k), data) -> residuals (W, m): block w depends on z and s[w] only; `data` a
+# pytree of arrays (the measurements), an argument of the compiled programs, not a constant.
+BlockResiduals = Callable[[jax.Array, jax.Array, Any], jax.Array]
 
 
 class Linearisation(NamedTuple):
@@ -44,12 +45,12 @@ class Linearisation(NamedTuple):
     local_jacobian: jax.Array
 
 
-def linearise(residuals: BlockResiduals, z: jax.Array, s: jax.Array) -> Linearisation:
+def linearise(residuals: BlockResiduals, z: jax.Array, s: jax.Array, data: Any) -> Linearisation:
     """The residuals at (z, s) and their Jacobian, by one `jax.jacfwd` over (z, δ) with δ (k,)
     added to every block's local parameters."""
-    shifted = lambda z, delta: residuals(z, s + delta[None])
+    shifted = lambda z, delta: residuals(z, s + delta[None], data)
     zero = jnp.zeros(s.shape[-1], s.dtype)
-    r = residuals(z, s)
+    r = residuals(z, s, data)
     global_jacobian, local_jacobian = jax.jacfwd(shifted, argnums=(0, 1))(z, zero)
     flat = lambda j: j.reshape(r.shape[0], -1, j.shape[-1])
     return Linearisation(r.reshape(r.shape[0], -1), flat(global_jacobian), flat(local_jacobian))
@@ -95,6 +96,7 @@ class Solution(NamedTuple):
       cost: () ½|r|² there.
       iterations: linearisations made.
       costs: the cost after each accepted step, the first the starting one.
+      linearisation: the `Linearisation` at (z, s).
     """
 
     z: np.ndarray
@@ -102,6 +104,7 @@ class Solution(NamedTuple):
     cost: float
     iterations: int
     costs: tuple[float, ...]
+    linearisation: Linearisation
 
 
 def levenberg_marquardt(
@@ -110,38 +113,40 @@ def levenberg_marquardt(
     s: jax.Array,
     lower: np.ndarray,
     upper: np.ndarray,
+    data: Any,
     *,
     iterations: int = 30,
     tolerance: float = 1e-9,
     damping: float = 1e-3,
     on_iteration: Callable[[int, float], None] | None = None,
 ) -> Solution:
-    """Minimise ½|r(z, s)|² over z in [lower, upper] and free s.
+    """Minimise ½|r(z, s, data)|² over z in [lower, upper] and free s.
 
     Args:
       residuals: the block residuals (traceable; jitted here).
       z: (n,) start of the global parameters, inside the bounds.
       s: (W, k) start of the local ones.
       lower, upper: (n,) bounds of z.
+      data: the residuals' data argument.
       iterations: most linearisations.
       tolerance: stop when an accepted step lowers the cost by less than this fraction.
       damping: Marquardt's λ to start with, relative to the normal equations' diagonal.
       on_iteration: called with (iteration, cost) after each linearisation.
     """
     lower, upper = jnp.asarray(lower, z.dtype), jnp.asarray(upper, z.dtype)
-    cost_of = jax.jit(lambda z, s: 0.5 * jnp.sum(residuals(z, s) ** 2))
-    linear = jax.jit(lambda z, s: linearise(residuals, z, s))
+    cost_of = jax.jit(lambda z, s, data: 0.5 * jnp.sum(residuals(z, s, data) ** 2))
+    linear = jax.jit(lambda z, s, data: linearise(residuals, z, s, data))
     step = jax.jit(_step)
     z = jnp.clip(z, lower, upper)
-    cost, costs, factor, done = float(cost_of(z, s)), [], 2.0, 0
+    cost, costs, factor, done = float(cost_of(z, s, data)), [], 2.0, 0
     costs.append(cost)
     for done in range(1, iterations + 1):
-        lin = linear(z, s)
+        lin = linear(z, s, data)
         if on_iteration is not None:
             on_iteration(done, cost)
         for _ in range(12):  # raise λ until a step lowers the cost
             dz, ds = step(lin, damping, z, lower, upper)
-            new_cost = float(cost_of(z + dz, s + ds))
+            new_cost = float(cost_of(z + dz, s + ds, data))
             if np.isfinite(new_cost) and new_cost < cost:
                 break
             damping, factor = damping * factor, factor * 2
@@ -153,4 +158,5 @@ def levenberg_marquardt(
         costs.append(cost)
         if gain < tolerance:
             break
-    return Solution(np.asarray(z), np.asarray(s), cost, done, tuple(costs))
+    lin = linear(z, s, data)
+    return Solution(np.asarray(z), np.asarray(s), cost, done, tuple(costs), lin)

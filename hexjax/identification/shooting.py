@@ -134,25 +134,26 @@ def residual_function(
     space: parameters.Space,
     base: parameters.PlantParameters,
     nominal: Model,
-    recordings: tuple[Recording, ...],
     windows: tuple[Windows, ...],
     noise: Noise,
     dt: float,
 ):
-    """The fit's block residuals `(z (n,), s (W, 12)) -> (W, (L + 1) c)`.
+    """The fit's block residuals `(z (n,), s (W, 12), recordings) -> (W, (L + 1) c)`.
 
     Args:
       space: the free fields; z their coordinates (`parameters.to_coordinates`).
       base: the values of the fields that are not free.
       nominal: the nominal model the parameters modify.
-      recordings: every recording (all with a pose, or none).
       windows: each recording's windows, all of the same `steps`; s stacks their initial
         states `[X, Ẋ]` in this order.
       noise: the residuals' divisors.
       dt: the recordings' control step, s.
+
+    The recordings (a tuple of `Recording`s, all with a pose or none) come as an argument, so
+    that a compiled program takes them as data rather than holding them as constants.
     """
 
-    def residuals(z, s):
+    def residuals(z, s, recordings):
         params = parameters.from_coordinates(space, z, base)
         model = parameters.plant_model(params, nominal)
         blocks, first = [], 0

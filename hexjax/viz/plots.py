@@ -103,13 +103,19 @@ def pose_tracking(
 
 
 def joint_tracking(
-    t: np.ndarray, desired: np.ndarray, actual: np.ndarray, path: str | Path, title: str = ""
+    t: np.ndarray,
+    desired: np.ndarray,
+    actual: np.ndarray,
+    path: str | Path,
+    title: str = "",
+    labels: tuple[str, str] = ("desired", "plant"),
 ) -> Path:
-    """Crank angles of the six servos: desired (N, 6) rad against the plant's (N, 6) rad."""
+    """Crank angles of the six servos: desired (N, 6) rad against the plant's (N, 6) rad (or
+    any two such, as `labels` name them; NaN rows break the lines)."""
     fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True, layout="constrained")
     for i, ax in enumerate(axes.flat):
-        ax.plot(t, np.degrees(desired[:, i]), "k--", lw=1, label="desired")
-        ax.plot(t, np.degrees(actual[:, i]), "C0", lw=1, label="plant")
+        ax.plot(t, np.degrees(desired[:, i]), "k--", lw=1, label=labels[0])
+        ax.plot(t, np.degrees(actual[:, i]), "C0", lw=1, label=labels[1])
         ax.set(ylabel=f"q{i + 1} [deg]")
     axes[0, 0].legend(fontsize=8)
     fig.suptitle(title)

@@ -1,0 +1,74 @@
+"""`hexjax identify` end to end on a simulate run's own trajectory.csv, and its bad input.
+
+The run is tiny (two windows of 10 steps, two iterations, two parameters): it checks the run
+folder, not the fit's accuracy (`tests/test_identification.py` does).
+"""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from hexjax import cli
+from hexjax.config import load_config
+
+from .helpers import DEFAULT_CONFIG, printed
+
+GOLDEN_RUN = DEFAULT_CONFIG.parents[1] / "tests" / "golden" / "simulate_trajectory.csv"
+TINY = {
+    "fit": ["torque_lag", "torque_bias"],
+    "window_s": 0.01,
+    "windows": 2,
+    "iterations": 2,
+}
+
+
+@pytest.fixture(scope="module")
+def tiny_config(tmp_path_factory):
+    data = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    data["identify"] = TINY
+    path = tmp_path_factory.mktemp("identify") / "tiny.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_identify_writes_an_overlay_that_simulate_takes(tmp_path, tiny_config, capsys):
+    out = tmp_path / "run"
+    status = cli.main(
+        ["identify", str(GOLDEN_RUN), "--config", str(tiny_config), "--out", str(out)]
+    )
+    assert status == 0, printed(capsys)
+    summary = json.loads((out / "summary.json").read_text())
+    rows = {row["name"]: row for row in summary["estimates"]}
+    assert set(rows) == {"torque_lag", "torque_bias"}
+    identified = load_config(out / "identified.yaml")
+    plant = identified.simulation.plant
+    np.testing.assert_allclose(plant.torque_lag * 1e3, rows["torque_lag"]["estimate"], rtol=1e-9)
+    np.testing.assert_allclose(plant.torque_bias, rows["torque_bias"]["estimate"], rtol=1e-9)
+    assert "| torque_lag |" in (out / "report.md").read_text()
+    assert (out / "fit.png").stat().st_size > 0
+    assert json.loads((out / "manifest.json").read_text())["status"] == "ok"
+    assert "torque_lag" in printed(capsys)
+
+
+def test_a_recording_without_torques_is_refused_naming_the_column(tmp_path, capsys):
+    bad = tmp_path / "bad.csv"
+    lines = GOLDEN_RUN.read_text().splitlines()
+    header = lines[0].split(",")
+    keep = [i for i, name in enumerate(header) if name != "tau4"]
+    bad.write_text("\n".join(",".join(line.split(",")[i] for i in keep) for line in lines[:50]))
+    out = tmp_path / "run"
+    assert cli.main(["identify", str(bad), "--out", str(out)]) == 2
+    assert "missing column tau4" in printed(capsys)
+    assert not out.exists(), "no run folder for a refused recording"
+
+
+def test_a_bad_identify_section_is_refused_naming_the_field(tmp_path, capsys):
+    data = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    data["identify"] = {"bounds": {"torque_lag_s": [0.0, 0.1]}}
+    config = tmp_path / "bad.yaml"
+    config.write_text(yaml.safe_dump(data))
+    assert cli.main(["identify", str(GOLDEN_RUN), "--config", str(config)]) == 2
+    message = printed(capsys)
+    assert "torque_lag_s = [0, 0.1]" in message and "0 < lo < hi" in message, message
