@@ -224,9 +224,20 @@ def test_plant_model_is_the_simulated_plants_for_a_payload_at_the_com(start, nom
     moved = parameters.plant_model(offset, nominal)
     mass = nominal.platform_mass + 1.0
     np.testing.assert_allclose(moved.platform_com, [1.0 * 0.1 / mass, 0, 0], rtol=1e-12)
-    # parallel axes: I_zz grows by the reduced mass × distance² (about the unscaled plate's)
-    model = parameters.plant_model(start, nominal)
+    # parallel axes: I_zz grows by the reduced mass × distance² (the floor leaves I_zz alone)
     reduced = float(nominal.platform_mass) * 1.0 / float(mass)
     np.testing.assert_allclose(
         moved.platform_inertia[2, 2], nominal.platform_inertia[2, 2] + reduced * 0.01, rtol=1e-12
     )
+
+
+def test_correlation_time_of_white_and_of_correlated_residuals():
+    """≈ 1 for white residuals; ≈ (1 + φ) / (1 − φ) for an AR(1) sequence of coefficient φ."""
+    rng = np.random.default_rng(0)
+    white = rng.normal(size=(200, 400, 2))
+    assert abs(fit.correlation_time(white) - 1.0) < 0.1
+    phi, ar = 0.6, np.zeros_like(white)
+    for t in range(1, white.shape[1]):
+        ar[:, t] = phi * ar[:, t - 1] + white[:, t]
+    expected = (1 + phi) / (1 - phi)
+    np.testing.assert_allclose(fit.correlation_time(ar), expected, rtol=0.1)

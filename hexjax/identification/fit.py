@@ -4,7 +4,8 @@
 Levenberg–Marquardt (`least_squares`) on the whitened residuals of `shooting`, then reads the
 uncertainty off the Gauss–Newton matrix at the solution: the window states eliminated (their
 Schur complement, so each parameter's error includes what the states could absorb), scaled by
-each coordinate's allowed span, scaled by the residual variance `σ̂² = |r|² / (m − n − 12 W)`.
+each coordinate's allowed span, scaled by the residual variance `σ̂² = |r|² / (m − n − 12 W)`
+and by the residuals' correlation time (`correlation_time`).
 Directions whose singular value the data leave near zero, or whose σ passes
 `unidentified_spread` of the span, are the fit's unidentifiable directions, named by the
 parameters that make them up; a parameter along one is reported without a confident value.
@@ -20,7 +21,14 @@ import numpy as np
 from hexjax.identification import least_squares, parameters, shooting
 from hexjax.mechanism.dynamics import Model
 
-__all__ = ["Direction", "Identification", "Settings", "identify", "prediction_error"]
+__all__ = [
+    "Direction",
+    "Identification",
+    "Settings",
+    "correlation_time",
+    "identify",
+    "prediction_error",
+]
 
 
 class Settings(NamedTuple):
@@ -71,6 +79,8 @@ class Identification(NamedTuple):
       unidentified: the directions the data could not determine.
       angle_rms: (6,) RMS of each joint's angle residual, rad.
       residual_scale: () σ̂, the whitened residuals' RMS (≈ 1 if `noise` is the noise).
+      correlation_time: () the residuals' integrated autocorrelation time, samples, by which
+        the errors' variances are scaled (`correlation_time`).
       states: (W, 12) each window's fitted initial state.
       windows: each recording's `shooting.Windows`, in the order of `states`.
       predicted: (W, L + 1, 6) each window's predicted encoder reading, rad.
@@ -86,6 +96,7 @@ class Identification(NamedTuple):
     unidentified: tuple[Direction, ...]
     angle_rms: np.ndarray
     residual_scale: float
+    correlation_time: float
     states: np.ndarray
     windows: tuple[shooting.Windows, ...]
     predicted: np.ndarray
@@ -154,8 +165,9 @@ def identify(
     r = np.asarray(lin.residuals)
     dof = max(r.size - solution.z.size - solution.s.size, 1)
     scale = float(np.sqrt(np.sum(r**2) / dof))
+    correlation = correlation_time(r.reshape(r.shape[0], settings.window_steps + 1, -1))
     span = upper - lower
-    errors_z, directions = _uncertainty(np.asarray(reduced), span, scale)
+    errors_z, directions = _uncertainty(np.asarray(reduced), span, scale * np.sqrt(correlation))
     names = parameters.coordinate_names(space, start)
     directions = tuple(_named(d, names) for d in directions)
     params = parameters.from_coordinates(space, jnp.asarray(solution.z), start)
@@ -175,11 +187,31 @@ def identify(
         unidentified=tuple(d for d in directions if d.sigma > settings.unidentified_spread),
         angle_rms=np.sqrt(np.mean(angles**2, axis=(0, 1))),
         residual_scale=scale,
+        correlation_time=correlation,
         states=solution.s,
         windows=windows,
         predicted=_measured(recordings, windows) + angles,
         solution=solution,
     )
+
+
+def correlation_time(residuals: np.ndarray) -> float:
+    """() `1 + 2 Σ_k ρ_k`, the integrated autocorrelation time of residuals (W, T, c) along T,
+    pooled over windows and channels, the sum cut at its first non-positive ρ_k (and at T / 4).
+
+    Gauss–Newton's errors assume independent residuals; a quantised encoder on a slow motion
+    errs alike for many samples, so its residuals are correlated in time and the plain errors
+    are too small. Their variances are scaled by this factor (the effective sample size's
+    correction, as Newey–West's estimator truncated at the first non-positive lag).
+    """
+    power = np.sum(residuals**2)
+    factor = 1.0
+    for lag in range(1, max(residuals.shape[1] // 4, 1)):
+        rho = np.sum(residuals[:, lag:] * residuals[:, :-lag]) / power
+        if not rho > 0:
+            break
+        factor += 2 * rho
+    return float(factor)
 
 
 NULL = 1e-10  # an eigenvalue below this fraction of the largest counts as zero

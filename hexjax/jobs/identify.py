@@ -188,7 +188,8 @@ def _report(rows, out: fit.Identification, held_out: dict | None) -> str:
         )
     rms = np.degrees(out.angle_rms)
     lines += ["", f"Fit: angle residual RMS per joint {np.array2string(rms, precision=4)} deg, "]
-    lines[-1] += f"whitened residual scale σ̂ {out.residual_scale:.3f}."
+    lines[-1] += f"whitened residual scale σ̂ {out.residual_scale:.3f}, correlation time "
+    lines[-1] += f"{out.correlation_time:.3g} samples (σ scaled by its square root)."
     if held_out is not None:
         lines += [
             "",
@@ -242,8 +243,10 @@ def run(
         ],
         "angle_rms_deg": np.degrees(result.angle_rms).tolist(),
         "residual_scale": result.residual_scale,
+        "correlation_time": result.correlation_time,
         "iterations": result.solution.iterations,
         "cost": result.solution.cost,
+        "costs": list(result.solution.costs),
         "held_out": held,
         "windows": int(sum(w.starts.size for w in result.windows)),
         "window_steps": settings.window_steps,
