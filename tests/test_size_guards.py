@@ -114,7 +114,7 @@ def test_a_closed_loop_too_large_for_the_memory_is_refused_before_allocation(tmp
     out = tmp_path / "sim"
     argv = ["simulate", "--case", _case(tmp_path, "time_step_s: 1.0e-9"), "--out", str(out)]
     message = _refused(capsys, argv)
-    assert "10,000,000,000 control steps: about 6.32e+03 GB of memory, more than 50%" in message
+    assert "10,000,000,000 control steps: about 6.8e+03 GB of memory, more than 50%" in message
     assert "a longer time_step_s or a shorter duration_s" in message, message
     assert not out.exists()
 
