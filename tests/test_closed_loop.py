@@ -224,6 +224,15 @@ def test_encoders_quantise_and_add_noise(config):
         atol=1e-15,
         err_msg="quantised angles",
     )
+    offset = jnp.asarray(np.radians([0.1, -0.2, 0.15, 0.05, -0.1, 0.2]))
+    zeroed = scenario._replace(encoder_resolution=resolution, encoder_offset=offset)
+    np.testing.assert_allclose(
+        CL.encoders(zeroed, reading, noise).q,
+        resolution * np.round((np.asarray(reading.q) + np.asarray(offset)) / resolution),
+        rtol=0,
+        atol=1e-15,
+        err_msg="an encoder reads from its own zero, then quantises",
+    )
     sigma = 1e-3
     noisy = jax.vmap(
         lambda z: CL.encoders(scenario._replace(encoder_noise=sigma), reading, z).q - reading.q
