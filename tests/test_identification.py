@@ -241,16 +241,3 @@ def test_correlation_time_of_white_and_of_correlated_residuals():
         ar[:, t] = phi * ar[:, t - 1] + white[:, t]
     expected = (1 + phi) / (1 - phi)
     np.testing.assert_allclose(fit.correlation_time(ar), expected, rtol=0.1)
-
-
-def test_whitening_is_undone_for_the_prediction_errors():
-    """`shooting`'s AR(1) whitening of a window's residuals, inverted by the fit's report."""
-    rng = np.random.default_rng(1)
-    raw = rng.normal(size=(3, WINDOW_STEPS + 1, 6))
-    phi = 0.45
-    whitened = jax.vmap(lambda r: shooting._whitened(r, phi))(jnp.asarray(raw))
-    noise = shooting.Noise(*map(jnp.asarray, (1.0, 1.0, 1.0, phi)))
-    settings = fit.Settings(WINDOW_STEPS, 3, iterations=1, noise=noise)
-    back = fit._prediction_errors(np.asarray(whitened).reshape(3, -1), settings)
-    np.testing.assert_allclose(back, raw, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(whitened[:, 1:], raw[:, 1:] - phi * raw[:, :-1], rtol=1e-12)

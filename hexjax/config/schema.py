@@ -430,8 +430,6 @@ class IdentifySpec(Section):
     angle_noise: float = quantity("angle", 2.5e-4, gt=0)
     position_noise: float = quantity("length", 1e-4, gt=0)
     orientation_noise: float = quantity("angle", 2.5e-4, gt=0)
-    # φ of an AR(1) model of the errors of consecutive samples (0: white), whitened away
-    noise_correlation: float = Field(0.0, ge=0, lt=1)
     torque_lag_guess: float = quantity("time", 0.01, gt=0)  # the lag to start from
     # a parameter whose σ passes this fraction of its bounds' span is reported unidentified
     unidentified_spread: float = Field(0.1, gt=0, le=1)

@@ -174,7 +174,9 @@ def identify(
     log = np.array([parameters.FIELDS[n.split(".")[0]] == "log" for n in names], bool)
     values = np.where(log, np.exp(solution.z), solution.z)
     errors = np.where(log, values, 1.0) * errors_z
-    angles = _prediction_errors(r, settings)
+    angles = r.reshape(r.shape[0], settings.window_steps + 1, -1)[..., :6] * float(
+        settings.noise.angle
+    )
     return Identification(
         params=params,
         names=names,
@@ -191,18 +193,6 @@ def identify(
         predicted=_measured(recordings, windows) + angles,
         solution=solution,
     )
-
-
-def _prediction_errors(r: np.ndarray, settings: Settings) -> np.ndarray:
-    """(W, L + 1, 6) the angles' predicted minus measured, rad, from the whitened residuals
-    (W, (L + 1) c): `shooting.Noise`'s whitening undone, the division by σ too."""
-    whitened = r.reshape(r.shape[0], settings.window_steps + 1, -1)[..., :6]
-    phi = float(settings.noise.correlation)
-    raw = np.empty_like(whitened)
-    raw[:, 0] = whitened[:, 0] / np.sqrt(1 - phi**2)
-    for t in range(1, raw.shape[1]):
-        raw[:, t] = whitened[:, t] + phi * raw[:, t - 1]
-    return raw * float(settings.noise.angle)
 
 
 def correlation_time(residuals: np.ndarray) -> float:
@@ -274,5 +264,5 @@ def prediction_error(
         iterations=settings.iterations, tolerance=settings.tolerance,
     )  # fmt: skip
     r = np.asarray(jax.jit(residuals)(solution.z, solution.s, data))
-    angles = _prediction_errors(r, settings)
+    angles = r.reshape(r.shape[0], settings.window_steps + 1, 6) * float(settings.noise.angle)
     return np.sqrt(np.mean(angles**2, axis=(0, 1))), _measured(recordings, windows) + angles

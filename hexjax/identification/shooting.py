@@ -51,23 +51,17 @@ class Recording(NamedTuple):
 
 
 class Noise(NamedTuple):
-    """The measurements' noise model: standard deviations the residuals are divided by, and
-    the correlation of consecutive samples' errors, which the residuals are whitened of.
+    """Standard deviations the residuals are divided by.
 
     Attributes:
       angle: () of a measured crank angle, rad.
       position: () of a measured plate position, m.
       orientation: () of a measured plate angle, rad.
-      correlation: () φ of an AR(1) model of the errors along time, 0 ≤ φ < 1 (0: white);
-        each window's residuals r_t become `r_t − φ r_{t−1}` (the first `√(1 − φ²) r_0`).
-        A quantised encoder errs alike on consecutive samples, and in a closed loop the
-        torques answer those errors, so unwhitened residuals bias the fit (the servo lag most).
     """
 
     angle: jax.Array
     position: jax.Array
     orientation: jax.Array
-    correlation: jax.Array = 0.0
 
 
 class Windows(NamedTuple):
@@ -127,13 +121,7 @@ def _window_residuals(model, params, noise, dt, state, applied, q, pose):
             error[:, :3] / noise.position,
             kinematics.wrap_angle(error[:, 3:]) / noise.orientation,
         ]
-    return _whitened(jnp.concatenate(parts, axis=-1), noise.correlation)
-
-
-def _whitened(r: jax.Array, phi) -> jax.Array:
-    """(T, c) residuals along time less φ × their predecessors' (Prais–Winsten's first row)."""
-    first = jnp.sqrt(1 - phi**2) * r[:1]
-    return jnp.concatenate([first, r[1:] - phi * r[:-1]])
+    return jnp.concatenate(parts, axis=-1)
 
 
 def _slices(x: jax.Array, starts: np.ndarray, length: int) -> jax.Array:

@@ -58,10 +58,7 @@ def problem(config: Config, dt: float):
     inside = {f.name: jnp.clip(getattr(start, f.name), f.lower, f.upper) for f in space}
     start = start.replace(**inside)
     noise = shooting.Noise(
-        *map(
-            jnp.asarray,
-            (spec.angle_noise, spec.position_noise, spec.orientation_noise, spec.noise_correlation),
-        )
+        *map(jnp.asarray, (spec.angle_noise, spec.position_noise, spec.orientation_noise))
     )
     settings = fit.Settings(
         window_steps=max(1, round(spec.window / dt)),
