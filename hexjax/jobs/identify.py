@@ -23,8 +23,8 @@ import numpy as np
 
 from hexjax.config import Config, convert, with_overlay
 from hexjax.errors import InputError
-from hexjax.files.recording_csv import read_recording
 from hexjax.files.json_file import write_json
+from hexjax.files.recording_csv import read_recording
 from hexjax.identification import fit, parameters, shooting
 from hexjax.viz import plots
 
