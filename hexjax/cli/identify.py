@@ -3,7 +3,7 @@
 from rich.table import Table
 
 from hexjax.cli.common import console, progress_bar, run_directory
-from hexjax.cli.options import add_verb
+from hexjax.cli.options import add_verb, config_file
 from hexjax.config import load_config
 
 
@@ -31,7 +31,7 @@ def run(args) -> int:
     xla_cpu.prefer_sequential_kernels()  # before the first computation: see hexjax.runtime.xla_cpu
     platforms.start()  # a JAX_PLATFORMS that cannot start here: exit 2, before any work
 
-    config = load_config(args.config)
+    config = load_config(config_file(args))
     paths = [*args.recordings, *([args.held_out] if args.held_out else [])]
     recordings, dt = identify.read_recordings(paths)  # a bad file fails here, before the folder
     _, _, settings = identify.problem(config, dt)

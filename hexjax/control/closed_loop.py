@@ -163,22 +163,22 @@ def encoders(
     )
 
 
-def servo_torque(scenario: Scenario, lagged: ArrayLike, command: ArrayLike, dt: float):
+def servo_torque(lag: ArrayLike, bias: ArrayLike, lagged: ArrayLike, command: ArrayLike, dt: float):
     """The torque a servo applies over the next step, (6,) N·m, and its new lag state.
 
     `y ← y + (1 − e^{−dt/T}) (u − y)` (the exact step of a first-order lag of time constant T
     under a held command u; y = u where T = 0), then the bias added.
 
     Args:
-      scenario: lag and bias.
+      lag: () T, s (a `Scenario`'s torque_lag).
+      bias: () or (6,) torque added to every servo's, N·m (its torque_bias).
       lagged: (6,) y, the lag's state.
       command: (6,) u, the saturated command.
       dt: control step, s.
     """
-    lag = scenario.torque_lag
     gain = -jnp.expm1(-dt / jnp.where(lag > 0, lag, 1.0))
     lagged = jnp.where(lag > 0, lagged + gain * (command - lagged), command)
-    return lagged + scenario.torque_bias, lagged
+    return lagged + bias, lagged
 
 
 class Trace(NamedTuple):
@@ -262,7 +262,8 @@ def closed_loop(
         measurement = encoders(scenario, reading, noise)
         command, ctrl_next = controller.update(params, ctrl_state, measurement, target, dt)
         tau = jnp.clip(command, -scenario.torque_limit, scenario.torque_limit)
-        applied, servo_next = servo_torque(scenario, servo, tau, dt)
+        lag, bias = scenario.torque_lag, scenario.torque_bias
+        applied, servo_next = servo_torque(lag, bias, servo, tau, dt)
         state_next = plant.step(state, applied, disturbance(scenario, k * dt), dt)
         reading_next = plant.read(state_next)
         error = jnp.max(jnp.abs(kinematics.wrap_angle(target.reference.q - reading.q)))

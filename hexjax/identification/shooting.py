@@ -90,11 +90,10 @@ def window_starts(num_samples: int, steps: int, count: int) -> Windows:
 
 def applied_torques(params: parameters.PlantParameters, tau: jax.Array, dt: float) -> jax.Array:
     """(N, 6) the torque each servo applies over each step: the commands `tau` (N, 6) through
-    the lag of `params`, from rest, plus its bias (`closed_loop.servo_torque`, which reads
-    `torque_lag` and `torque_bias`)."""
+    the lag of `params`, from rest, plus its bias (`closed_loop.servo_torque`)."""
 
     def body(lagged, command):
-        applied, lagged = servo_torque(params, lagged, command, dt)
+        applied, lagged = servo_torque(params.torque_lag, params.torque_bias, lagged, command, dt)
         return lagged, applied
 
     return jax.lax.scan(body, jnp.zeros_like(tau[0]), tau)[1]

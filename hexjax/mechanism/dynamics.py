@@ -69,6 +69,10 @@ __all__ = [
 ]
 
 
+# A servo's parameter: one value for all six, or one a servo.
+ServoValue = Float[ArrayLike, ""] | Float[ArrayLike, "6"]
+
+
 @register_dataclass
 @dataclasses.dataclass(frozen=True)
 class Model:
@@ -85,8 +89,8 @@ class Model:
       rotor_inertia: () servo rotor inertia reflected to the output shaft, kg·m².
       rod_mass: () one rod, kg (uniform thin rod).
       gravity: () gravitational acceleration along −z of the base frame, m/s².
-      viscous_friction: () b, servo viscous friction, N·m·s/rad.
-      coulomb_friction: () F_c, servo Coulomb friction, N·m.
+      viscous_friction: () b, servo viscous friction, N·m·s/rad; or (6,), one a servo.
+      coulomb_friction: () F_c, servo Coulomb friction, N·m; or (6,), one a servo.
       coulomb_speed: () v_c, speed that smooths the Coulomb term, rad/s.
     """
 
@@ -100,8 +104,8 @@ class Model:
     rotor_inertia: Scalar
     rod_mass: Scalar
     gravity: Scalar
-    viscous_friction: Scalar
-    coulomb_friction: Scalar
+    viscous_friction: ServoValue
+    coulomb_friction: ServoValue
     coulomb_speed: Scalar
 
     def replace(self, **changes) -> "Model":
