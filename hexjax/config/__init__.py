@@ -15,6 +15,8 @@ from hexjax.config.cases import case_on as case_on
 from hexjax.config.cases import load_case as load_case
 from hexjax.config.cases import merge as merge
 from hexjax.config.cases import with_overlay as with_overlay
+from hexjax.config.fitting import TunedName as TunedName
+from hexjax.config.fitting import TuneSpec as TuneSpec
 from hexjax.config.schema import Config as Config
 from hexjax.config.schema import ControlSpec as ControlSpec
 from hexjax.config.schema import FrictionSpec as FrictionSpec
@@ -28,8 +30,6 @@ from hexjax.config.schema import PoseSpec as PoseSpec
 from hexjax.config.schema import ServoSpec as ServoSpec
 from hexjax.config.schema import SimulationSpec as SimulationSpec
 from hexjax.config.schema import SingularitySpec as SingularitySpec
-from hexjax.config.schema import TunedName as TunedName
-from hexjax.config.schema import TuneSpec as TuneSpec
 from hexjax.config.schema import WorkspaceSpec as WorkspaceSpec
 from hexjax.config.schema import load_config as load_config
 from hexjax.config.schema import parse_config as parse_config

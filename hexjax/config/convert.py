@@ -14,7 +14,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config.fields import Section
-from hexjax.config.schema import Config, ControlSpec, PlannerSpec, PlantDistributionSpec
+from hexjax.config.fitting import PlantDistributionSpec
+from hexjax.config.schema import Config, ControlSpec, PlannerSpec
 from hexjax.control import controllers, tuning
 from hexjax.control.closed_loop import Scenario
 from hexjax.control.plant_distribution import Mismatch

@@ -1,0 +1,250 @@
+"""The config sections of what hexjax fits to data: the controller's parameters (`tune`, with
+the distribution of plants it may train and be judged on) and the plant's (`identify`).
+
+Sections of `hexjax.config.schema.Config`, written and validated as the others are
+(`hexjax.config.fields`): SI inside, units in the keys.
+"""
+
+import math
+from typing import ClassVar, Literal, get_args
+
+from pydantic import Field, model_validator
+
+from hexjax.config.fields import UNITS, Interval, Section, quantity
+
+TunedName = Literal[
+    "kp_rate",
+    "kd_rate",
+    "surface_slope",
+    "switching_gain",
+    "boundary_layer",
+    "kp_initial",
+    "kd_initial",
+]  # the fields of `hexjax.control.tuning.TUNED`
+
+
+class PlantDistributionSpec(Section):
+    """Plants drawn for tuning and held-out evaluation (`hexjax.control.plant_distribution`).
+
+    Each range is [low, high], drawn uniformly (encoder bits as whole numbers); the defaults
+    span what a hobby or lab hexapod does: the plate 0.8 to 2.5 times as heavy with up to
+    1.2 kg of payload, friction, lag and bias its servos may add, a disturbance of up to
+    0.4 N·m, 12- to 16-bit encoders with noise. Training scenario i follows the multi-sine of
+    seed `training_paths[i % len]`, held-out plant i that of `held_out_paths[i % len]`; the two
+    sets of paths must not meet, so no held-out plant runs a path the tuning saw.
+    """
+
+    # drawn once, beside the training cases (0: the held-out check alone)
+    training_scenarios: int = Field(32, ge=0, le=4096)
+    held_out_scenarios: int = Field(100, ge=0, le=4096)  # drawn from another key, plus corners
+    seed: int = Field(0, ge=0, le=2**31 - 1)  # of the draws (held out: seed + 1)
+    training_paths: tuple[int, ...] = Field((0, 2, 3, 4), min_length=1)  # multi-sine seeds
+    held_out_paths: tuple[int, ...] = Field((1, 5, 6, 7), min_length=1)
+    platform_mass_scale: Interval = (0.8, 2.5)
+    payload_mass: Interval = quantity("mass", (0.0, 1.2))
+    viscous_friction: Interval = quantity("damping", (0.0, 0.05))
+    coulomb_friction: Interval = quantity("torque", (0.0, 0.1))
+    torque_lag: Interval = quantity("time", (0.0, 0.005))
+    torque_bias: Interval = quantity("torque", (-0.02, 0.02))
+    disturbance_amplitude: Interval = quantity("torque", (0.0, 0.4))
+    disturbance_period: Interval = quantity("time", (0.3, 2.0))
+    encoder_bits: Interval = (12.0, 16.0)
+    encoder_noise: Interval = quantity("angle", (0.0, math.radians(0.02)))
+    speed_noise: Interval = quantity("angular_speed", (0.0, math.radians(1.0)))
+
+    RANGES: ClassVar[tuple[str, ...]] = (
+        "platform_mass_scale",
+        "payload_mass",
+        "viscous_friction",
+        "coulomb_friction",
+        "torque_lag",
+        "torque_bias",
+        "disturbance_amplitude",
+        "disturbance_period",
+        "encoder_bits",
+        "encoder_noise",
+        "speed_noise",
+    )
+    # Each range's bounds, SI: (lowest low, highest high), None for unbounded.
+    BOUNDS: ClassVar[dict[str, tuple[float | None, float | None]]] = {
+        "platform_mass_scale": (1e-3, 1e3),
+        "payload_mass": (0.0, None),
+        "viscous_friction": (0.0, None),
+        "coulomb_friction": (0.0, None),
+        "torque_lag": (0.0, 1.0),
+        "torque_bias": (None, None),
+        "disturbance_amplitude": (0.0, None),
+        "disturbance_period": (1e-3, None),
+        "encoder_bits": (4.0, 32.0),
+        "encoder_noise": (0.0, None),
+        "speed_noise": (0.0, None),
+    }
+
+    @model_validator(mode="after")
+    def _check(self) -> "PlantDistributionSpec":
+        for name in self.RANGES:
+            lo, hi = getattr(self, name)
+            least, most = self.BOUNDS[name]
+            unit = self.unit_of(name)
+            suffix, factor = next(iter(UNITS[unit].items())) if unit else ("", 1.0)
+            key = f"{name}_{suffix}" if suffix else name
+            shown = f"{key} = [{lo / factor:g}, {hi / factor:g}]"
+            if lo > hi:
+                raise ValueError(f"{shown}: low must not exceed high")
+            if (least is not None and lo < least) or (most is not None and hi > most):
+                allowed = " and ".join(
+                    f"{word} {bound / factor:g}"
+                    for word, bound in (("≥", least), ("≤", most))
+                    if bound is not None
+                )
+                raise ValueError(f"{shown}: each end must be {allowed}")
+            if name == "encoder_bits" and (lo != int(lo) or hi != int(hi)):
+                raise ValueError(f"{shown}: whole numbers of bits")
+        shared = sorted(set(self.training_paths) & set(self.held_out_paths))
+        if shared:
+            raise ValueError(
+                f"training_paths and held_out_paths share multi-sine seeds {shared}: "
+                "a held-out plant must run a path the tuning never saw"
+            )
+        return self
+
+
+class TuneSpec(Section):
+    """Gradient tuning of the controller (`hexjax.control.tuning`, `hexjax tune`).
+
+    `training` and `held_out` name case overlays (as `hexjax simulate --case` takes them, a
+    file or a name in `configs/cases/`), each applied to this config; training runs last
+    `duration` on the analytic plant with tanh switching, held-out ones as their case says.
+    """
+
+    steps: int = Field(20, ge=1)  # optimiser steps
+    learning_rate: float = Field(0.1, gt=0)  # adam's, on the log-parameters; cosine decay
+    clip_norm: float = Field(1.0, gt=0)  # clip_by_global_norm of the gradient
+    duration: float = quantity("time", 2.0, gt=0)  # training horizon of every scenario
+    smooth_max: float = Field(0.02, gt=0)  # temperature of the worst-axis RMSE's soft max
+    chattering_weight: float = Field(10.0, ge=0)  # w_c of the hinge on chattering
+    # its knee: a training scenario's chattering relative to its initial one (hexjax.control.tuning)
+    chattering_margin: float = Field(1.0, gt=0)
+    torque_weight: float = Field(10.0, ge=0)  # on torque commanded beyond the servo limit
+    # chattering as a constraint: each training scenario's at most this × its initial one, held
+    # by the augmented Lagrangian of penalty `constraint_penalty` (replacing the hinge); null: no
+    chattering_limit: float | None = Field(None, gt=0)
+    constraint_penalty: float = Field(10.0, gt=0)
+    # the loss is the mean of this worst fraction of the training scenarios' shares (CVaR); 1: all
+    tail_fraction: float = Field(1.0, gt=0, le=1)
+    # plants drawn for training (beside the `training` cases) and for held-out evaluation
+    distribution: PlantDistributionSpec | None = None
+    per_joint: bool = False  # one value per joint, or one shared by the six
+    # parameters held at this config's values (hexjax.control.tuning.TUNED's names)
+    fixed: tuple[TunedName, ...] = ()
+    gradient: Literal["reverse", "forward"] = "reverse"  # autodiff mode (see hexjax.control.tuning)
+    checkpoint_chunk: int = Field(100, ge=1)  # reverse mode: steps per rematerialised chunk
+    checkpoint_every: int = Field(5, ge=1)  # optimiser steps between checkpoints
+    training: tuple[str, ...] = Field(
+        (
+            "tune/thesis",
+            "tune/thesis-disturbed",
+            "tune/thesis-encoders",
+            "tune/multisine-heavy",
+            "tune/multisine-friction",
+        ),
+        min_length=1,  # the loss is a mean over them
+    )
+    held_out: tuple[str, ...] = (
+        "tune/held-heavy",
+        "tune/held-disturbed",
+        "tune/held-encoders",
+        "tune/held-all",
+        "tune/held-sign",
+        "tune/held-mjx",
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> "TuneSpec":
+        if len(set(self.fixed)) == len(get_args(TunedName)):
+            raise ValueError(f"fixed = {list(self.fixed)}: every parameter held, none to tune")
+        return self
+
+
+IdentifiedName = Literal[
+    "platform_mass_scale",
+    "platform_com",
+    "platform_moments",
+    "payload_mass",
+    "payload_position",
+    "crank_inertia_scale",
+    "rod_mass_scale",
+    "viscous_friction",
+    "coulomb_friction",
+    "torque_lag",
+    "torque_bias",
+    "encoder_offset",
+]  # the fields of `hexjax.identification.parameters.PlantParameters`
+
+
+class IdentifyBoundsSpec(Section):
+    """The box of each fitted quantity, [lo, hi] (`hexjax identify`)."""
+
+    platform_mass_scale: Interval = (0.2, 5.0)  # × the config's plate mass
+    platform_com: Interval = quantity("length", (-0.1, 0.1))  # each axis, platform frame
+    platform_moments: Interval = quantity("inertia", (1e-6, 1.0))  # Σ_ii, second moments
+    payload_mass: Interval = quantity("mass", (0.0, 10.0))
+    payload_position: Interval = quantity("length", (-0.3, 0.3))  # each axis, platform frame
+    crank_inertia_scale: Interval = (0.6, 5.0)  # × the crank's (and rotor's) inertia
+    rod_mass_scale: Interval = (0.25, 4.0)  # × the rod's mass
+    viscous_friction: Interval = quantity("damping", (0.0, 2.0))
+    coulomb_friction: Interval = quantity("torque", (0.0, 2.0))
+    torque_lag: Interval = quantity("time", (1e-4, 0.2))
+    torque_bias: Interval = quantity("torque", (-2.0, 2.0))
+    encoder_offset: Interval = quantity("angle", (-math.radians(2), math.radians(2)))
+
+    LOGARITHMIC: ClassVar[tuple[str, ...]] = (
+        "platform_mass_scale",
+        "platform_moments",
+        "crank_inertia_scale",
+        "rod_mass_scale",
+        "torque_lag",
+    )
+
+    @model_validator(mode="after")
+    def _check(self) -> "IdentifyBoundsSpec":
+        for name in type(self).model_fields:
+            lo, hi = getattr(self, name)
+            positive = name in self.LOGARITHMIC  # fitted as a logarithm
+            if not lo < hi or (positive and not lo > 0):
+                rule = "0 < lo < hi" if positive else "lo < hi"
+                unit = self.unit_of(name)
+                suffix, factor = next(iter(UNITS[unit].items())) if unit else ("", 1.0)
+                key = f"{name}_{suffix}" if suffix else name
+                raise ValueError(f"{key} = [{lo / factor:g}, {hi / factor:g}]: must be {rule}")
+        return self
+
+
+class IdentifySpec(Section):
+    """Identification of the plant from recordings (`hexjax identify`, `hexjax.identification`).
+
+    The fit replays each recording in `windows` windows of `window` s, each from its own
+    fitted initial state (multiple shooting), by Levenberg–Marquardt.
+    """
+
+    fit: tuple[IdentifiedName, ...] = (
+        "platform_mass_scale",
+        "viscous_friction",
+        "coulomb_friction",
+        "torque_lag",
+        "torque_bias",
+        "encoder_offset",
+    )
+    per_joint_friction: bool = False  # a friction per servo, or one shared by the six
+    bounds: IdentifyBoundsSpec = IdentifyBoundsSpec()
+    window: float = quantity("time", 0.05, gt=0)  # each shooting window's length
+    windows: int = Field(40, ge=1, le=10_000)  # windows per recording, spread evenly
+    iterations: int = Field(20, ge=1, le=1000)  # most Levenberg–Marquardt linearisations
+    use_pose: bool = True  # fit the recorded pose too, where every recording has one
+    # σ of the measurements, the residuals' divisors (the fit's σ̂ rescales the errors)
+    angle_noise: float = quantity("angle", 2.5e-4, gt=0)
+    position_noise: float = quantity("length", 1e-4, gt=0)
+    orientation_noise: float = quantity("angle", 2.5e-4, gt=0)
+    torque_lag_guess: float = quantity("time", 0.01, gt=0)  # the lag to start from
+    # a parameter whose σ passes this fraction of its bounds' span is reported unidentified
+    unidentified_spread: float = Field(0.1, gt=0, le=1)
