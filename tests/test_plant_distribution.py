@@ -119,6 +119,11 @@ def test_the_tail_mean_is_the_mean_of_the_largest_and_its_gradient_theirs():
         ({"encoder_bits": [12.5, 16]}, "encoder_bits = [12.5, 16]: whole numbers of bits"),
         ({"torque_lag_s": [0, 2]}, "torque_lag_s = [0, 2]: each end must be ≥ 0 and ≤ 1"),
         ({"held_out_paths": [1, 2]}, "share multi-sine seeds [2]"),
+        (
+            {"payload_mass_kg": [0, 1e300]},
+            "payload_mass_kg = [0, 1e+300]: each end must be ≥ 0 and ≤ 1000",
+        ),
+        ({"training_scenarios": -1}, "tune.distribution.training_scenarios = -1: must be >= 0"),
     ],
 )
 def test_a_bad_distribution_is_refused_by_name(config, distribution_overlay, named):

@@ -275,12 +275,18 @@ def _model_at(root: type[Section], loc: list[str]) -> type[Section] | None:
         field = _field_by_alias(model, part)
         if field is None:
             return None
-        ann = model.model_fields[field].annotation
-        if isinstance(ann, type) and issubclass(ann, Section):
-            model = ann
-        else:
+        model = _section_of(model.model_fields[field].annotation)
+        if model is None:
             return None
     return model
+
+
+def _section_of(annotation: Any) -> type[Section] | None:
+    """The `Section` an annotation holds: itself, or a member of a union (`Spec | None`)."""
+    for candidate in (annotation, *typing.get_args(annotation)):
+        if isinstance(candidate, type) and issubclass(candidate, Section):
+            return candidate
+    return None
 
 
 def _field_by_alias(model: type[Section], part: str) -> str | None:

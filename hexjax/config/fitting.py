@@ -65,20 +65,19 @@ class PlantDistributionSpec(Section):
         "encoder_noise",
         "speed_noise",
     )
-    # Each range's bounds, SI: (lowest low, highest high), None for unbounded.
-    BOUNDS: ClassVar[dict[str, tuple[float | None, float | None]]] = {
+    BOUNDS: ClassVar[dict[str, tuple[float, float]]] = {
         "platform_mass_scale": (1e-3, 1e3),
-        "payload_mass": (0.0, None),
-        "viscous_friction": (0.0, None),
-        "coulomb_friction": (0.0, None),
+        "payload_mass": (0.0, 1e3),
+        "viscous_friction": (0.0, 1e3),
+        "coulomb_friction": (0.0, 1e3),
         "torque_lag": (0.0, 1.0),
-        "torque_bias": (None, None),
-        "disturbance_amplitude": (0.0, None),
-        "disturbance_period": (1e-3, None),
+        "torque_bias": (-1e3, 1e3),
+        "disturbance_amplitude": (0.0, 1e3),
+        "disturbance_period": (1e-3, 1e3),
         "encoder_bits": (4.0, 32.0),
-        "encoder_noise": (0.0, None),
-        "speed_noise": (0.0, None),
-    }
+        "encoder_noise": (0.0, math.pi),
+        "speed_noise": (0.0, 1e3),
+    }  # each range's bounds, SI: (lowest low, highest high)
 
     @model_validator(mode="after")
     def _check(self) -> "PlantDistributionSpec":
@@ -91,12 +90,8 @@ class PlantDistributionSpec(Section):
             shown = f"{key} = [{lo / factor:g}, {hi / factor:g}]"
             if lo > hi:
                 raise ValueError(f"{shown}: low must not exceed high")
-            if (least is not None and lo < least) or (most is not None and hi > most):
-                allowed = " and ".join(
-                    f"{word} {bound / factor:g}"
-                    for word, bound in (("≥", least), ("≤", most))
-                    if bound is not None
-                )
+            if lo < least or hi > most:
+                allowed = f"≥ {least / factor:g} and ≤ {most / factor:g}"
                 raise ValueError(f"{shown}: each end must be {allowed}")
             if name == "encoder_bits" and (lo != int(lo) or hi != int(hi)):
                 raise ValueError(f"{shown}: whole numbers of bits")
