@@ -7,10 +7,9 @@ import numpy as np
 import optax
 import pytest
 
-from hexjax.config import with_overlay
+from hexjax.config import convert, with_overlay
 from hexjax.control import tuning
 from hexjax.errors import ConfigError
-from hexjax.jobs import tune as tune_job
 
 
 def test_the_step_finds_the_constrained_optimum_and_its_multiplier():
@@ -62,9 +61,9 @@ def test_multipliers_grow_where_violated_and_vanish_where_held():
 
 
 def test_the_config_builds_the_constraint_and_refuses_a_bad_limit(config):
-    assert tune_job.constraint(config) is None
+    assert convert.tuning_constraint(config) is None
     cfg = with_overlay(config, {"tune": {"chattering_limit": 1.05, "constraint_penalty": 4}})
-    held = tune_job.constraint(cfg)
+    held = convert.tuning_constraint(cfg)
     assert (float(held.limit), float(held.penalty)) == (1.05, 4.0)
     with pytest.raises(ConfigError, match="chattering_limit"):
         with_overlay(config, {"tune": {"chattering_limit": 0}})

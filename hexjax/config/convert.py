@@ -39,6 +39,7 @@ __all__ = [
     "plant_model",
     "pose_limits",
     "scenario",
+    "tuning_constraint",
     "tuning_weights",
 ]
 
@@ -222,6 +223,16 @@ def tuning_weights(config: Config) -> tuning.Weights:
         torque=jnp.asarray(spec.torque_weight),
         chattering_margin=jnp.asarray(spec.chattering_margin),
     )
+
+
+def tuning_constraint(config: Config) -> tuning.Constraint | None:
+    """The chattering constraint of `tune.chattering_limit` and `constraint_penalty`; None
+    without a limit (the loss then prices chattering by its hinge)."""
+    spec = config.tune
+    if spec.chattering_limit is None:
+        return None
+    limit, penalty = jnp.asarray(spec.chattering_limit), jnp.asarray(spec.constraint_penalty)
+    return tuning.Constraint(limit, penalty)
 
 
 def planner_settings(spec: PlannerSpec) -> PlannerSettings:

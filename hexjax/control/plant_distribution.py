@@ -19,7 +19,7 @@ import jax.numpy as jnp
 from hexjax.control.closed_loop import Scenario
 from hexjax.mechanism.dynamics import Model
 
-__all__ = ["Mismatch", "corners", "plants", "sample"]
+__all__ = ["N_CORNERS", "Mismatch", "corners", "plants", "sample"]
 
 
 class Mismatch(NamedTuple):
@@ -53,6 +53,9 @@ class Mismatch(NamedTuple):
     speed_noise: jax.Array
 
 
+N_CORNERS = 2 + 2 * len(Mismatch._fields)  # the draws `corners` gives
+
+
 def sample(key: jax.Array, ranges: Mismatch, count: int) -> Mismatch:
     """``count`` draws, each field uniform in its [low, high] range (encoder bits whole).
 
@@ -79,7 +82,7 @@ def sample(key: jax.Array, ranges: Mismatch, count: int) -> Mismatch:
 def corners(ranges: Mismatch) -> Mismatch:
     """The extremes of the ranges: every field at its low end, every field at its high end,
     then each field alone at its low and at its high end with the others at their midpoints;
-    2 + 2F draws (F fields), (2 + 2F,) a field."""
+    `N_CORNERS` = 2 + 2F draws (F fields), (2 + 2F,) a field."""
     fields = Mismatch._fields
     low, high = (jnp.stack([getattr(ranges, f)[i] for f in fields]) for i in (0, 1))
     middle = 0.5 * (low + high)

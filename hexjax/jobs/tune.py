@@ -31,7 +31,7 @@ from hexjax.config import Config, ControlSpec, case_on, convert, with_overlay
 from hexjax.config.fields import UNITS
 from hexjax.control import controllers
 from hexjax.control import tuning as tune
-from hexjax.control.plant_distribution import Mismatch
+from hexjax.control.plant_distribution import N_CORNERS
 from hexjax.errors import ConfigError, InputError
 from hexjax.files import saved
 from hexjax.files.json_file import write_json
@@ -44,9 +44,8 @@ __all__ = [
     "Tuning",
     "cases",
     "check_sizes",
-    "constraint",
-    "noise_seeds",
     "held_out_table",
+    "noise_seeds",
     "run",
     "training_batch",
     "tuned_overlay",
@@ -200,7 +199,7 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     evaluate = jax.jit(lambda th: tune.evaluate(th, base, batch, controller, weights, dt))
 
     tail = math.ceil(spec.tail_fraction * len(titles))
-    held = constraint(config)
+    held = convert.tuning_constraint(config)
 
     def loss_of(th, initial, multipliers=None):
         return tune.loss(
@@ -217,16 +216,8 @@ def noise_seeds(config: Config) -> int:
     training = len(spec.training) + (drawn.training_scenarios if drawn else 0)
     held_plants = 0
     if drawn is not None and drawn.held_out_scenarios > 0:  # the draws and the corners
-        held_plants = drawn.held_out_scenarios + 2 + 2 * len(Mismatch._fields)
+        held_plants = drawn.held_out_scenarios + N_CORNERS
     return max(training + held_plants, len(spec.held_out))
-
-
-def constraint(config: Config) -> tune.Constraint | None:
-    """The chattering constraint of `tune.chattering_limit` (None without one)."""
-    spec = config.tune
-    if spec.chattering_limit is None:
-        return None
-    return tune.Constraint(jnp.asarray(spec.chattering_limit), jnp.asarray(spec.constraint_penalty))
 
 
 def tuned_overlay(config: Config, params: controllers.ASMCParams) -> dict:
@@ -300,7 +291,7 @@ def run(
     _, held_out = cases(config)  # every case checked before the tuning
     tuning = problem(config, seed)
     opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
-    step = tune.make_step(tuning.loss_of, opt, spec.gradient, constraint(config))
+    step = tune.make_step(tuning.loss_of, opt, spec.gradient, convert.tuning_constraint(config))
     if arrays is not None:
         unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
         state, history = _restored(arrays, tune.init(tuning.theta, opt, unit))
