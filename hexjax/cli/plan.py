@@ -85,6 +85,14 @@ def run(args) -> int:
     table.add_row("feasible at 1 kHz", str(summary["pick"]["feasible"]))
     for name, value in summary["pick"]["min_margins"].items():
         table.add_row(f"least margin: {name}", f"{value:+.3f}")
+    bounds = summary["decision_bounds"]
+    interval_lo = bounds["interval_s"][0]
+    table.add_row(
+        f"on the box: members with a Δt at {interval_lo:g} s",
+        f"{bounds['members']['interval']['lower']} of {summary['pareto_size']}",
+    )
+    pick_at_lower = bounds["pick"]["interval"]["lower"]
+    table.add_row(f"on the box: the pick's Δt at {interval_lo:g} s", str(len(pick_at_lower)))
     if polished := summary.get("polish"):
         table.add_row(
             "polish: members improved", f"{polished['accepted']} of {polished['members']}"
@@ -109,6 +117,12 @@ def run(args) -> int:
             style="yellow",
         )
         return EXIT_UNMET
+    if pick_at_lower:
+        console.print(
+            f"the pick's {', '.join(pick_at_lower)} sit at planner.interval_s's lower bound "
+            f"({interval_lo:g} s): its time may be the decision box's, not the servo limits'",
+            style="yellow",
+        )
     if rejected := summary["pick"]["rejected_at_check"]:
         console.print(f"members {rejected} failed the 1 kHz re-check: the next best was taken")
     return 0

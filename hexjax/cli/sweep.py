@@ -162,6 +162,9 @@ def run_gains(args) -> int:
     best = summary["best"]
     shown = ", ".join(f"{k} {v:.4g}" for k, v in best.items() if k != "diverged")
     console.print(f"{summary['cells']} cells, {summary['diverged']} diverged; best: {shown}")
+    if flat := summary["flat"]:
+        values = ", ".join(f"{name} {value:.6g}" for name, value in flat.items())
+        console.print(f"flat over the grid (constant up to round-off): {values}", style="yellow")
     console.print(f"wrote {out}")
     return 0
 
@@ -194,5 +197,15 @@ def run_plan(args) -> int:
         f"problems: {summary['problems']}, feasible picks: {summary['feasible']}, "
         f"unreachable: {summary['unreachable']}"
     )
+    bounds = summary["decision_bounds"]
+    if bounds["fastest_at_interval_lower"]:
+        lower = bounds["interval_s"][0]
+        console.print(
+            f"the fastest feasible motion has a knot interval at planner.interval_s's lower "
+            f"bound ({lower:g} s) in {bounds['fastest_at_interval_lower']} of "
+            f"{summary['problems']} problems, every one in {bounds['fastest_at_box_floor']}: "
+            "there its time may be the decision box's, not the servo limits'",
+            style="yellow",
+        )
     console.print(f"wrote {out}")
     return 0

@@ -1,7 +1,8 @@
 """The outputs of a `hexjax plan` run: ``summary.json``, the CSV files, the figures, the page.
 
 - ``summary.json``: the pick's objectives, feasibility and least margins, the front size,
-  evaluations, wall seconds (`summarize`);
+  the members, the pick and the fastest feasible member on a bound of the decision box
+  (`bounds_summary`), evaluations, wall seconds (`summarize`);
 - ``pareto.csv``: the final repository, objectives then decision variables;
 - ``trajectory.csv``: the pick at 1 kHz, ``t, x … yaw, q1…q6, qd1…qd6, qdd1…qdd6,
   tau1…tau6`` in SI units;
@@ -17,6 +18,7 @@ from hexjax.files.json_file import write_json
 from hexjax.jobs import report_page
 from hexjax.moo import mopso
 from hexjax.planning import Pick, Plan, PlannerSettings, Planning, trajectory
+from hexjax.planning.bounds import BOUND_RTOL, GROUPS, bound_contacts, fastest_feasible
 from hexjax.planning.pick import pick_index
 from hexjax.planning.trajectory import OBJECTIVE_NAMES
 from hexjax.viz import plots
@@ -51,6 +53,7 @@ def summarize(result: Plan, seed: int, wall_s: float, settings: PlannerSettings)
         },
         "pareto_size": int(front.F.shape[0]),
         "pareto_feasible": int(np.sum(front.CV <= 0)),
+        "decision_bounds": bounds_summary(front, pick, settings),
         "fidelity": fidelity,
         **({} if polished is None else {"polish": polished}),
         "evaluations": front.evaluations,
@@ -60,6 +63,33 @@ def summarize(result: Plan, seed: int, wall_s: float, settings: PlannerSettings)
         "n_iterations": settings.n_iterations,
         "n_samples": settings.n_samples,
         "history": front.history,
+    }
+
+
+def bounds_summary(front: mopso.Result, pick: Pick, settings: PlannerSettings) -> dict:
+    """Where the front sits on the decision box (`hexjax.planning.bounds`): the box, the
+    members with a variable of each group at each bound, and the decision variables at a
+    bound of the pick and of the fastest feasible member (None without one)."""
+    lower, upper = trajectory.decision_bounds(settings.increment, settings.interval)
+    contacts = bound_contacts(front.X, lower, upper)
+
+    def named(decision):  # {group: {side: names of its variables at that bound}}
+        at, names = bound_contacts(decision, lower, upper), np.array(DECISION_NAMES)
+        return {
+            group: {side: names[columns][m[columns]].tolist() for side, m in at._asdict().items()}
+            for group, columns in GROUPS.items()
+        }
+
+    fastest = int(fastest_feasible(front.F, front.CV))
+    return {
+        "interval_s": list(settings.interval),
+        "increment": list(settings.increment),
+        "rtol": BOUND_RTOL,
+        "members": contacts.members(),
+        "pick": named(pick.decision),
+        "fastest_feasible": None
+        if fastest < 0
+        else {"time_s": float(front.F[fastest, 0]), **named(front.X[fastest])},
     }
 
 

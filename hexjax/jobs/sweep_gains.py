@@ -11,7 +11,9 @@ chunk's cells laid out over the devices (`hexjax.runtime.sharding`). It writes t
   diverged run's figures cover its steps before divergence (`hexjax.control.closed_loop.figures`);
 - ``gains.png``: heat maps of RMSE and chattering over the first two parameters (a line plot
   for one), diverged cells hatched, the config's point ("thesis") and the ``--tuned`` one
-  marked;
+  marked; a figure constant up to round-off over the grid (on the nominal path the gains
+  may not matter) is drawn in one colour and titled "flat", and ``summary.json``'s ``flat``
+  names it with its value;
 - ``sweep.json`` (the definition) and ``chunks/`` (`hexjax.jobs.sweep.run_chunks`).
 """
 
@@ -32,12 +34,17 @@ from hexjax.files import saved
 from hexjax.files.yaml_loader import read_yaml
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import sweep
+from hexjax.moo.indicators import flat_value
 from hexjax.runtime import sharding
 from hexjax.viz import sweep_plots
 
 __all__ = ["COLUMNS", "GainAxis", "gain_axes", "read_tuned", "run", "with_values"]
 
 COLUMNS = ("worst_rmse_mm", "max_error_mm", "chattering", "max_abs_torque_Nm", "diverged")
+MAPPED = {
+    "worst_rmse_mm": "worst RMSE x, y, z [mm]",
+    "chattering": "chattering [N·m/s]",
+}  # gains.png
 CSV = "gains.csv"
 # The fields of its `sweep.json` (`run`'s definition) and their checks (`sweep.read_definition`).
 DEFINITION_FIELDS = {
@@ -164,6 +171,14 @@ def read_tuned(path: str | None, config: Config) -> Config | None:
         raise ConfigError(f"tuned parameters {path}: {err}") from None
 
 
+def flat_figures(figures: dict[str, np.ndarray]) -> dict[str, float]:
+    """The figures (of `COLUMNS`, but ``diverged``) constant up to round-off over the grid,
+    each with its value (`hexjax.moo.indicators.flat_value`): the grid varies them only in
+    their last digits, not as structure."""
+    values = {name: flat_value(figures[name]) for name in COLUMNS[:-1]}
+    return {name: value for name, value in values.items() if value is not None}
+
+
 def _rows(values: np.ndarray, figures: dict[str, np.ndarray]) -> list[list]:
     return [
         [*cell, *(figures[name][i] for name in COLUMNS)] for i, cell in enumerate(values.tolist())
@@ -255,18 +270,17 @@ def run(
     if tuned is not None:
         marks["tuned"] = _point(tuned, gains)
     marks = {label: point for label, point in marks.items() if point is not None}
+    flat = flat_figures(figures)
     if len(gains) <= 2:
         sweep_plots.gain_maps(
             [g.axis.values for g in gains],
             names,
             [g.axis.log for g in gains],
-            {
-                "worst RMSE x, y, z [mm]": figures["worst_rmse_mm"],
-                "chattering [N·m/s]": figures["chattering"],
-            },
+            {title: figures[name] for name, title in MAPPED.items()},
             figures["diverged"],
             marks,
             out / "gains.png",
+            flat={MAPPED[name]: value for name, value in flat.items() if name in MAPPED},
         )
     best = int(np.argmin(np.where(figures["diverged"], np.inf, figures["worst_rmse_mm"])))
     return {
@@ -274,6 +288,7 @@ def run(
         "diverged": int(np.sum(figures["diverged"])),
         "best": dict(zip([*names, *COLUMNS], _rows(values, figures)[best], strict=True)),
         "marks": marks,
+        "flat": flat,
         "devices": grid.size,
         "chunk": chunk,
     }

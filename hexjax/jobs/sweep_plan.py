@@ -17,7 +17,9 @@ error. The run directory holds:
 - ``fronts.npz``: every front, NaN-padded to the repository's capacity + 1 (``F``, ``X``, ``CV``,
   ``size``), with ``inputs`` and ``seeds``;
 - ``fronts.png`` (the fronts overlaid, coloured by problem) and, for a grid of targets,
-  ``fastest.png``: the fastest feasible motion time of each target (unreachable ones grey);
+  ``fastest.png``: the fastest feasible motion time of each target (unreachable ones grey),
+  the targets whose fastest motion has a knot interval at its lower bound marked: there the
+  time is the decision box's (``planner.interval_s``), not the servo limits';
 - ``sweep.json`` (the definition) and ``chunks/`` (`hexjax.jobs.sweep.run_chunks`).
 """
 
@@ -33,8 +35,9 @@ from hexjax.errors import ConfigError, InputError, UnreachablePoseError, clipped
 from hexjax.files import saved
 from hexjax.files.csv_reader import finite_number, read_table
 from hexjax.jobs import plan_problem, sweep
-from hexjax.moo.indicators import normalized_hypervolume
+from hexjax.moo.indicators import flat_value, normalized_hypervolume
 from hexjax.planning import plan_batch, stack, trajectory
+from hexjax.planning.bounds import BOUND_RTOL, bound_contacts, fastest_feasible
 from hexjax.planning.settings import batch_problems
 from hexjax.planning.trajectory import OBJECTIVE_NAMES, Margins
 from hexjax.runtime.limits import check_count
@@ -293,17 +296,35 @@ def run(
     )
     labels = [f"{_label(spec, spec['inputs'][i])}, seed {seed}" for i, seed in items]
     sweep_plots.overlaid_fronts(rows["F"], labels, out / "fronts.png")
+    lower, upper = trajectory.decision_bounds(planner.increment, planner.interval)
+    at_lower = bound_contacts(rows["X"], lower, upper).intervals_at_lower  # (problems, capacity)
     if spec["kind"] == "grid":
         axes = [sweep.parse_axis(text, "--grid") for text in spec["axes"]]
-        fastest = _fastest_feasible(rows, n_inputs, len(seeds))
+        fastest, fastest_at_lower = _fastest_feasible(rows, at_lower, n_inputs)
         sweep_plots.fastest_time_map(
-            [a.values for a in axes], [a.name for a in axes], fastest, out / "fastest.png"
+            [a.values for a in axes],
+            [a.name for a in axes],
+            fastest,
+            out / "fastest.png",
+            at_lower=fastest_at_lower > 0,
+            at_floor=fastest_at_lower == trajectory.N_INTERVALS,
+            interval_lower=planner.interval[0],
+            flat=flat_value(fastest),
         )
+    _, each_at_lower = _fastest_feasible(rows, at_lower, len(items))
     status = rows["status"]
     return {
         "problems": len(items),
         "unreachable": int(np.sum(np.char.startswith(status, "unreachable"))),
         "feasible": int(np.sum(rows["feasible"])),
+        "decision_bounds": {
+            "interval_s": list(planner.interval),
+            "rtol": BOUND_RTOL,
+            # problems whose fastest feasible member has a Δt at the lower bound, and all six
+            "fastest_at_interval_lower": int(np.sum(each_at_lower > 0)),
+            "fastest_at_box_floor": int(np.sum(each_at_lower == trajectory.N_INTERVALS)),
+            "with_members_at_interval_lower": int(np.sum(np.any(at_lower > 0, axis=1))),
+        },
         "batch_problems": batch,
         "n_particles": planner.n_particles,
         "n_iterations": planner.n_iterations,
@@ -320,8 +341,26 @@ def _label(spec: dict, values) -> str:
     return ", ".join(shown) or "home"
 
 
-def _fastest_feasible(rows: dict, n_inputs: int, n_seeds: int) -> np.ndarray:
-    """(n_inputs,) least motion time of a feasible front member over the seeds; NaN if none."""
-    time = np.where(rows["CV"] <= 0, rows["F"][..., 0], np.inf).min(axis=1)
-    time = time.reshape(n_inputs, n_seeds).min(axis=1)
-    return np.where(np.isfinite(time), time, np.nan)
+def _fastest_feasible(
+    rows: dict, at_lower: np.ndarray, n_inputs: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The fastest feasible front member of each input over its seeds' fronts.
+
+    Args:
+      rows: the sweep's rows, inputs × seeds in input order (``F``, ``CV``).
+      at_lower: (problems, capacity) each member's knot intervals at their lower bound.
+      n_inputs: inputs (targets, grid cells or varied values); the problems' count for each
+        problem alone.
+
+    Returns:
+      ``(time, at_lower)``, each (n_inputs,): the least motion time, s (NaN where no member is
+      feasible), and that member's knot intervals at their lower bound (0 where none).
+    """
+    pooled = [a.reshape(n_inputs, -1, *a.shape[2:]) for a in (rows["F"], rows["CV"], at_lower)]
+    best = fastest_feasible(pooled[0], pooled[1])[:, None]
+    time, fastest_at_lower = (
+        np.take_along_axis(a, np.maximum(best, 0), axis=1)[:, 0]
+        for a in (pooled[0][..., 0], pooled[2])
+    )
+    found = best[:, 0] >= 0
+    return np.where(found, time, np.nan), np.where(found, fastest_at_lower, 0)

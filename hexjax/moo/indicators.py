@@ -4,7 +4,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["dominated_volume", "hypervolume", "least_and_range", "normalized_hypervolume"]
+__all__ = [
+    "dominated_volume",
+    "flat_value",
+    "hypervolume",
+    "is_constant",
+    "least_and_range",
+    "normalized_hypervolume",
+]
 
 # An objective whose values on a front differ by at most this share of their magnitude is
 # constant but for round-off: scaling it to [0, 1] would weigh its noise like a trade-off.
@@ -54,14 +61,27 @@ def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
     return float(dominated_volume(jnp.asarray(points), jnp.asarray(reference)))
 
 
+def is_constant(values: np.ndarray, axis: int | None = None) -> np.ndarray:
+    """Whether ``values`` are constant up to round-off along ``axis`` (None: all of them):
+    their range at most `CONSTANT_RTOL` of their largest magnitude. Non-empty; NaN-free."""
+    lowest, highest = np.min(values, axis=axis), np.max(values, axis=axis)
+    magnitude = np.maximum(np.abs(lowest), np.abs(highest))
+    return highest - lowest <= CONSTANT_RTOL * magnitude
+
+
+def flat_value(values: np.ndarray) -> float | None:
+    """The one value of ``values`` constant up to round-off (`is_constant`) over their finite
+    entries, their median; None where they vary or none is finite."""
+    finite = np.asarray(values, float)[np.isfinite(values)]
+    return float(np.median(finite)) if finite.size and is_constant(finite) else None
+
+
 def least_and_range(front: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(lowest, spread)``, each (m,): each objective's least value on a front (k, m), k ≥ 1,
-    and its range; 1 for an objective constant up to round-off (`CONSTANT_RTOL`), so that
+    and its range; 1 for an objective constant up to round-off (`is_constant`), so that
     ``(front - lowest) / spread`` keeps it at 0 rather than scaling its noise to [0, 1]."""
     lowest, highest = front.min(axis=0), front.max(axis=0)
-    magnitude = np.maximum(np.abs(lowest), np.abs(highest))
-    varies = highest - lowest > CONSTANT_RTOL * magnitude
-    return lowest, np.where(varies, highest - lowest, 1.0)
+    return lowest, np.where(is_constant(front, axis=0), 1.0, highest - lowest)
 
 
 def normalized_hypervolume(front: np.ndarray, margin: float = 0.1) -> float:

@@ -1,12 +1,18 @@
 """The sweeps' figures: gain maps of a controller grid, overlaid Pareto fronts, the fastest
-motion time over a grid of targets. Arrays (SI) and a path in, one PNG out, as `plots`."""
+motion time over a grid of targets. Arrays (SI) and a path in, one PNG out, as `plots`.
 
-from collections.abc import Sequence
+A map's colour bar states the range it spans and that range's share of the largest value,
+so that a colour scale stretched over a 1 % spread says so; a quantity the caller found flat
+(constant up to round-off, `hexjax.moo.indicators.flat_value`) is drawn at its one value, in
+one colour, titled with it, never as structure.
+"""
+
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.cm import ScalarMappable
-from matplotlib.colors import LogNorm, Normalize
+from matplotlib.colors import ListedColormap, LogNorm, Normalize
 
 from hexjax.viz.plots import plt, save_figure  # pyplot, as plots sets it up (Agg)
 
@@ -34,6 +40,38 @@ def _cell_edges(centres: Sequence[float], log: bool) -> np.ndarray:
     return np.exp(edges) if log else edges
 
 
+def _drawn(values: np.ndarray, flat: float | None) -> np.ndarray:
+    """What to draw of ``values``: those of a ``flat`` quantity at its one value (NaN kept)."""
+    return values if flat is None else np.where(np.isfinite(values), flat, np.nan)
+
+
+def _title(title: str, flat: float | None) -> str:
+    """``title``, and the value of a ``flat`` quantity (None: it varies)."""
+    return title if flat is None else f"{title}\nflat: {flat:.6g} (constant up to round-off)"
+
+
+def _range_label(label: str, values: np.ndarray) -> str:
+    """A colour bar's ``label`` with the finite values' range and its share of the largest."""
+    finite = values[np.isfinite(values)]
+    if not finite.size:
+        return label
+    lo, hi = finite.min(), finite.max()
+    magnitude = max(abs(lo), abs(hi))
+    share = f", a spread of {100 * (hi - lo) / magnitude:.3g} % of the largest" if magnitude else ""
+    return f"{label}\n{lo:.4g} to {hi:.4g}{share}"
+
+
+def _heat_map(fig, ax, edges, values: np.ndarray, label: str, flat: bool, **style) -> None:
+    """``values (n_u, n_v)`` over the cells between ``edges`` (two arrays) with a colour bar
+    that states their range (`_range_label`); a ``flat`` quantity in one colour and without
+    a colour bar. NaN cells are left out."""
+    if flat:
+        ax.pcolormesh(*edges, values.T, shading="flat", cmap=ListedColormap(["C0"]))
+        return
+    mesh = ax.pcolormesh(*edges, values.T, shading="flat", **style)
+    fig.colorbar(mesh, ax=ax, label=_range_label(label, values))
+
+
 def gain_maps(
     axes: Sequence[Sequence[float]],
     names: Sequence[str],
@@ -42,6 +80,7 @@ def gain_maps(
     diverged: np.ndarray,
     marks: dict[str, Sequence[float]],
     path: str | Path,
+    flat: Mapping[str, float] | None = None,
 ) -> Path:
     """Figures of a grid over one or two parameters: a heat map (or a curve) per panel.
 
@@ -54,6 +93,9 @@ def gain_maps(
       diverged: (n_cells,) bool, cells whose run diverged: crossed out.
       marks: label -> the point (one value a parameter) to mark, e.g. the thesis's.
       path: PNG to write.
+      flat: title -> value of the panels constant up to round-off over the grid: drawn at
+        that value in one colour (a level line for one parameter), titled with it; None:
+        none.
     """
     shape = tuple(len(a) for a in axes)
     fig, plots = plt.subplots(
@@ -61,7 +103,8 @@ def gain_maps(
     )
     diverged = np.asarray(diverged, bool).reshape(shape)
     for ax, (title, values) in zip(plots[0], panels.items(), strict=True):
-        values = np.asarray(values, float).reshape(shape)
+        value = (flat or {}).get(title)
+        values = _drawn(np.asarray(values, float).reshape(shape), value)
         if len(axes) == 1:
             ax.plot(axes[0], values, "C0.-")
             if diverged.any():
@@ -72,15 +115,14 @@ def gain_maps(
         else:
             u, v = np.asarray(axes[0]), np.asarray(axes[1])
             edges = [_cell_edges(a, log) for a, log in zip((u, v), logs, strict=True)]
-            mesh = ax.pcolormesh(*edges, values.T, shading="flat", norm=_grid_norm(values))
-            fig.colorbar(mesh, ax=ax, label=title)
+            _heat_map(fig, ax, edges, values, title, value is not None, norm=_grid_norm(values))
             cu, cv = np.meshgrid(u, v, indexing="ij")
             if diverged.any():
                 ax.plot(cu[diverged], cv[diverged], "kx", ms=5, label="diverged")
             ax.set(ylabel=names[1], yscale="log" if logs[1] else "linear")
             for (label, point), (marker, colour) in zip(marks.items(), _MARKS, strict=False):
                 ax.plot(*point, marker=marker, color=colour, mec="k", ms=14, ls="none", label=label)
-        ax.set(xlabel=names[0], xscale="log" if logs[0] else "linear", title=title)
+        ax.set(xlabel=names[0], xscale="log" if logs[0] else "linear", title=_title(title, value))
         ax.legend(fontsize=8)
     return save_figure(fig, path)
 
@@ -122,9 +164,19 @@ def _unit_label(name: str) -> str:
 
 
 def fastest_time_map(
-    axes: Sequence[Sequence[float]], names: Sequence[str], time: np.ndarray, path: str | Path
+    axes: Sequence[Sequence[float]],
+    names: Sequence[str],
+    time: np.ndarray,
+    path: str | Path,
+    *,
+    at_lower: np.ndarray,
+    at_floor: np.ndarray,
+    interval_lower: float,
+    flat: float | None = None,
 ) -> Path:
-    """The fastest feasible motion time over a grid of targets; NaN (none) shown grey.
+    """The fastest feasible motion time over a grid of targets; NaN (none) shown grey, the
+    cells whose fastest motion sits on the decision box's lower bound of a knot interval
+    marked.
 
     Args:
       axes: one or two coordinates' values (mm or deg), the first slowest in ``time``.
@@ -132,19 +184,39 @@ def fastest_time_map(
       time: (n_cells,) s, NaN where no feasible motion was found (or the target is out of
         reach).
       path: PNG to write.
+      at_lower: (n_cells,) bool, the fastest motion has a knot interval at ``interval_lower``:
+        its time may be the box's, not the limits' (a white marker).
+      at_floor: (n_cells,) bool, every interval at it: its time is the least the box allows
+        (a black marker).
+      interval_lower: s, the knot intervals' lower bound, for the legend.
+      flat: the times' one value where they are constant up to round-off (None: they vary):
+        drawn in one colour, the value in the title.
     """
     shape = tuple(len(a) for a in axes)
-    time = np.ma.masked_invalid(np.asarray(time, float).reshape(shape))
+    time = _drawn(np.asarray(time, float).reshape(shape), flat)
+    every = np.asarray(at_floor, bool).reshape(shape)
+    some = np.asarray(at_lower, bool).reshape(shape) & ~every
+    label = "fastest feasible time [s]"
     fig, ax = plt.subplots(figsize=(7, 5.5), layout="constrained")
-    ax.set_facecolor("0.8")  # the masked cells: unreachable, or nothing feasible found
+    ax.set_facecolor("0.8")  # the NaN cells: unreachable, or nothing feasible found
     if len(axes) == 1:
-        ax.plot(axes[0], time, "C0o-")
-        ax.set(xlabel=_unit_label(names[0]), ylabel="fastest feasible time [s]")
+        centres = (np.asarray(axes[0], float), time)
+        ax.plot(*centres, "C0o-")
+        ax.set(xlabel=_unit_label(names[0]), ylabel=label)
     else:
         cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
-        mesh = ax.pcolormesh(axes[0], axes[1], time.T, shading="nearest", cmap=cmap)
-        fig.colorbar(mesh, ax=ax, label="fastest feasible time [s]")
+        edges = [_cell_edges(a, False) for a in axes]
+        _heat_map(fig, ax, edges, time, label, flat is not None, cmap=cmap)
+        centres = np.meshgrid(*(np.asarray(a, float) for a in axes), indexing="ij")
         ax.set(xlabel=_unit_label(names[0]), ylabel=_unit_label(names[1]))
         ax.set_aspect("equal")
-    ax.set_title("Fastest feasible motion from home (grey: unreachable or none found)")
+    at = f"at its lower bound, {interval_lower:g} s"
+    for cells, fill, text in ((some, "w", f"a Δt {at}"), (every, "k", f"every Δt {at}")):
+        if cells.any():
+            x, y = (c[cells] for c in centres)
+            ax.plot(x, y, "v", mfc=fill, mec="k", ms=8, ls="none", label=text)
+    if some.any() or every.any():
+        ax.legend(fontsize=8, title="fastest motion on the decision box", title_fontsize=8)
+    title = "Fastest feasible motion from home (grey: unreachable or none found)"
+    ax.set_title(_title(title, flat))
     return save_figure(fig, path)
