@@ -1,4 +1,5 @@
-"""The hypervolume of a front against pymoo's, and its gradient against finite differences."""
+"""The hypervolume of a front against pymoo's, and its gradient against finite differences;
+the round-off rule of a constant objective or a flat metric."""
 
 import jax
 import jax.numpy as jnp
@@ -9,7 +10,9 @@ from pymoo.indicators.hv import HV
 
 from hexjax.moo.indicators import (
     dominated_volume,
+    flat_value,
     hypervolume,
+    is_constant,
     least_and_range,
     normalized_hypervolume,
 )
@@ -64,3 +67,15 @@ def test_an_objective_constant_up_to_round_off_has_range_one():
     lowest, spread = least_and_range(front)
     assert_allclose(lowest, [0.5, 0.0, 1.7, 5.0])
     assert_allclose(spread, [0.5, 1.0, 1.0, 1e-6], rtol=1e-9)  # a real 2e-7 trade-off is kept
+
+
+def test_a_metric_flat_to_round_off_has_its_one_value_and_one_that_varies_none():
+    # The RMSE of a gain grid on the nominal path: 3.4e-4 mm, varying by 1e-15 (ulps).
+    rmse = 3.4e-4 + np.random.default_rng(0).uniform(-1e-15, 1e-15, 12)
+    assert flat_value(rmse) == pytest.approx(3.4e-4, rel=1e-10)
+    assert flat_value(np.append(rmse, np.nan)) is not None, "NaN cells are left out"
+    assert flat_value(rmse * (1 + 1e-6 * np.arange(12))) is None, "a 1e-5 spread is structure"
+    assert flat_value(np.array([0.3, 0.3029])) is None, "1 % is no round-off"
+    assert flat_value(np.full(3, np.nan)) is None, "no finite value"
+    assert flat_value(np.zeros(4)) == 0.0
+    assert is_constant(np.array([[1.0, 2.0], [1.0 + 1e-12, 3.0]]), axis=0).tolist() == [True, False]

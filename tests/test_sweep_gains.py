@@ -1,5 +1,6 @@
-"""`hexjax sweep gains`: grid arguments, the figures of a run, a grid cell against `hexjax
-simulate --controller-params`, and a resumed grid ending with the rows of an uninterrupted one."""
+"""`hexjax sweep gains`: grid arguments, the figures of a run, those flat to round-off, a grid
+cell against `hexjax simulate --controller-params`, and a resumed grid ending with the rows of
+an uninterrupted one."""
 
 import csv
 import json
@@ -16,7 +17,7 @@ from numpy.testing import assert_allclose, assert_array_equal
 from hexjax import cli
 from hexjax.control import closed_loop
 from hexjax.errors import InputError
-from hexjax.jobs import sweep
+from hexjax.jobs import sweep, sweep_gains
 from hexjax.mechanism.motion import Motion
 from tests.helpers import ROOT, interrupted_sweep, printed
 
@@ -106,6 +107,20 @@ def test_figures_cover_the_healthy_steps():
     assert_allclose(got.chattering, chattering, rtol=1e-12, err_msg="chattering")
     assert_allclose(got.max_abs_torque, np.max(np.abs(healthy_tau)), rtol=1e-12)
     assert bool(got.diverged) and int(got.healthy_steps) == diverged_at
+
+
+def test_a_figure_flat_to_round_off_over_the_grid_is_named_with_its_value():
+    rng = np.random.default_rng(0)
+    figures = {
+        "worst_rmse_mm": 3.4e-4 * (1 + rng.uniform(-3e-12, 3e-12, 9)),  # round-off
+        "max_error_mm": np.linspace(1.0, 1.01, 9),  # 1 %: structure
+        "chattering": np.append(np.full(8, 4.6), np.nan),  # a cell without a figure
+        "max_abs_torque_Nm": np.full(9, 2.0),
+        "diverged": np.zeros(9, bool),
+    }
+    flat = sweep_gains.flat_figures(figures)
+    assert list(flat) == ["worst_rmse_mm", "chattering", "max_abs_torque_Nm"]
+    assert_allclose(list(flat.values()), [3.4e-4, 4.6, 2.0], rtol=1e-10)
 
 
 def read_rows(path):

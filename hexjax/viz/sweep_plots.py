@@ -61,15 +61,17 @@ def _range_label(label: str, values: np.ndarray) -> str:
     return f"{label}\n{lo:.4g} to {hi:.4g}{share}"
 
 
-def _heat_map(fig, ax, edges, values: np.ndarray, label: str, flat: bool, **style) -> None:
+def _heat_map(
+    fig, ax, edges, values: np.ndarray, label: str, flat: bool, spanned=None, **style
+) -> None:
     """``values (n_u, n_v)`` over the cells between ``edges`` (two arrays) with a colour bar
-    that states their range (`_range_label`); a ``flat`` quantity in one colour and without
-    a colour bar. NaN cells are left out."""
+    that states the range of the values it spans, ``spanned`` (default all: `_range_label`);
+    a ``flat`` quantity in one colour and without a colour bar. NaN cells are left out."""
     if flat:
         ax.pcolormesh(*edges, values.T, shading="flat", cmap=ListedColormap(["C0"]))
         return
     mesh = ax.pcolormesh(*edges, values.T, shading="flat", **style)
-    fig.colorbar(mesh, ax=ax, label=_range_label(label, values))
+    fig.colorbar(mesh, ax=ax, label=_range_label(label, values if spanned is None else spanned))
 
 
 def gain_maps(
@@ -187,7 +189,7 @@ def fastest_time_map(
       at_lower: (n_cells,) bool, the fastest motion has a knot interval at ``interval_lower``:
         its time may be the box's, not the limits' (a white marker).
       at_floor: (n_cells,) bool, every interval at it: its time is the least the box allows
-        (a black marker).
+        (a black marker), left off the colour scale's range.
       interval_lower: s, the knot intervals' lower bound, for the legend.
       flat: the times' one value where they are constant up to round-off (None: they vary):
         drawn in one colour, the value in the title.
@@ -206,12 +208,17 @@ def fastest_time_map(
     else:
         cmap = plt.get_cmap("viridis").with_extremes(bad="0.8")
         edges = [_cell_edges(a, False) for a in axes]
-        _heat_map(fig, ax, edges, time, label, flat is not None, cmap=cmap)
+        # The box's least time says nothing of the mechanism: the scale spans the others.
+        spanned = time[~every & np.isfinite(time)]
+        norm = Normalize(spanned.min(), spanned.max()) if spanned.size else None
+        _heat_map(fig, ax, edges, time, label, flat is not None, spanned, cmap=cmap, norm=norm)
         centres = np.meshgrid(*(np.asarray(a, float) for a in axes), indexing="ij")
         ax.set(xlabel=_unit_label(names[0]), ylabel=_unit_label(names[1]))
         ax.set_aspect("equal")
     at = f"at its lower bound, {interval_lower:g} s"
-    for cells, fill, text in ((some, "w", f"a Δt {at}"), (every, "k", f"every Δt {at}")):
+    scaled = len(axes) == 2 and flat is None  # a colour scale, which leaves the floor off
+    floor = f"every Δt {at}" + (" (off the colour scale)" if scaled else "")
+    for cells, fill, text in ((some, "w", f"a Δt {at}"), (every, "k", floor)):
         if cells.any():
             x, y = (c[cells] for c in centres)
             ax.plot(x, y, "v", mfc=fill, mec="k", ms=8, ls="none", label=text)
