@@ -68,7 +68,11 @@ workspace:
 planner:
   # Thesis Chapter 5.1: from home to [-50, 50, -20 mm, -4, -6, -5 deg].
   target: {x_mm: -50, y_mm: 50, z_mm: -20, roll_deg: -4, pitch_deg: -6, yaw_deg: -5}
-  interval_s: [0.05, 1.0]  # bounds of each knot interval
+  # Bounds of each knot interval. The lower one lets the servo's limits set the fastest motion:
+  # at 0.05 s every interval of the fastest member sat on it (6 x 0.05 = 0.3 s) over a grid of
+  # targets; at 0.01 s its torque margin reaches ~0 first (docs/BENCHMARKS.md), and a span
+  # still holds 10 samples of the 1 kHz re-check.
+  interval_s: [0.01, 1.0]
   increment: [0.01, 1.0]  # bounds of each summation increment
   n_particles: 200
   n_repository: 100

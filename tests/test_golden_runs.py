@@ -32,6 +32,7 @@ TINY_PLANNER = dict(
     checkpoint_every=2,
     fidelity="full",
     polish=False,
+    interval_s=[0.05, 1.0],  # the box it was recorded in (the default's lower bound is 0.01 s)
 )
 # Seconds and other figures of the machine, not of the computation.
 UNRECORDED = {"wall_s", "compile_s", "run_s"}

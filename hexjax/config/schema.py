@@ -232,7 +232,9 @@ class PlannerSpec(Section):
     target: PoseSpec = PoseSpec(
         x_mm=-50, y_mm=50, z_mm=-20, roll_deg=-4, pitch_deg=-6, yaw_deg=-5
     )  # P_e
-    interval: Interval = quantity("time", (0.05, 1.0))  # bounds of each knot interval Δt_j
+    # Bounds of each knot interval Δt_j; the lower one low enough that the servo's speed,
+    # acceleration and torque limits, not 6 × it, set the fastest motion (configs/thesis.yaml).
+    interval: Interval = quantity("time", (0.01, 1.0))
     increment: Interval = (0.01, 1.0)  # bounds of each summation increment C_n (Eq. 3-13)
     # Bounded so that a typo is refused before any work: a billion particles took the machine's
     # memory; 2**31 iterations overflowed the swarm's int32 iteration count and hung.

@@ -49,7 +49,7 @@ class PlannerSettings(NamedTuple):
     weights: tuple[float, float, float] = (1.0, 1.0, 1.0)  # the pick's weights on (t, L, τ)
     checkpoint_every: int = 10  # iterations a device call (and between callbacks)
     batch_problems: int | None = None  # problems a batched search holds (`batch_problems`)
-    interval: tuple[float, float] = (0.05, 1.0)  # s, bounds of each knot interval Δt_j
+    interval: tuple[float, float] = (0.01, 1.0)  # s, bounds of each knot interval Δt_j
     increment: tuple[float, float] = (0.01, 1.0)  # bounds of each increment C_n (Eq. 3-13)
     # MOPSO's hyperparameters (Coello 2004, thesis Table 5-3); their ``n_iterations`` is
     # ignored: the search runs this tuple's.
