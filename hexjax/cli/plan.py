@@ -93,6 +93,11 @@ def run(args) -> int:
     )
     pick_at_lower = bounds["pick"]["interval"]["lower"]
     table.add_row(f"on the box: the pick's Δt at {interval_lo:g} s", str(len(pick_at_lower)))
+    if fastest := bounds["fastest_feasible"]:
+        table.add_row(
+            f"on the box: the fastest's Δt at {interval_lo:g} s",
+            f"{len(fastest['interval']['lower'])} ({fastest['time_s']:.4g} s)",
+        )
     if polished := summary.get("polish"):
         table.add_row(
             "polish: members improved", f"{polished['accepted']} of {polished['members']}"
@@ -119,7 +124,8 @@ def run(args) -> int:
         return EXIT_UNMET
     if pick_at_lower:
         console.print(
-            f"the pick's {', '.join(pick_at_lower)} sit at planner.interval_s's lower bound "
+            f"the pick's {', '.join(pick_at_lower)} {'sits' if len(pick_at_lower) == 1 else 'sit'}"
+            f" at planner.interval_s's lower bound "
             f"({interval_lo:g} s): its time may be the decision box's, not the servo limits'",
             style="yellow",
         )
