@@ -41,10 +41,8 @@ from hexjax.viz import sweep_plots
 __all__ = ["COLUMNS", "GainAxis", "gain_axes", "read_tuned", "run", "with_values"]
 
 COLUMNS = ("worst_rmse_mm", "max_error_mm", "chattering", "max_abs_torque_Nm", "diverged")
-MAPPED = {
-    "worst_rmse_mm": "worst RMSE x, y, z [mm]",
-    "chattering": "chattering [N·m/s]",
-}  # gains.png
+# The columns gains.png maps, and their panels' titles.
+MAPPED = {"worst_rmse_mm": "worst RMSE x, y, z [mm]", "chattering": "chattering [N·m/s]"}
 CSV = "gains.csv"
 # The fields of its `sweep.json` (`run`'s definition) and their checks (`sweep.read_definition`).
 DEFINITION_FIELDS = {

@@ -18,8 +18,9 @@ error. The run directory holds:
   ``size``), with ``inputs`` and ``seeds``;
 - ``fronts.png`` (the fronts overlaid, coloured by problem) and, for a grid of targets,
   ``fastest.png``: the fastest feasible motion time of each target (unreachable ones grey),
-  the targets whose fastest motion has a knot interval at its lower bound marked: there the
-  time is the decision box's (``planner.interval_s``), not the servo limits';
+  the targets whose fastest motion has knot intervals at their lower bound marked (there its
+  time may be the decision box's, ``planner.interval_s``, not the servo limits'; with all
+  six, it is), as ``summary.json``'s ``decision_bounds`` counts them;
 - ``sweep.json`` (the definition) and ``chunks/`` (`hexjax.jobs.sweep.run_chunks`).
 """
 

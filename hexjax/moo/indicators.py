@@ -1,4 +1,5 @@
-"""Quality indicators of a Pareto front: its hypervolume, exact and differentiable (JAX)."""
+"""Quality indicators of a Pareto front: its hypervolume, exact and differentiable (JAX); and
+the round-off rule by which an objective on a front, or a figure over a grid, is constant."""
 
 import jax
 import jax.numpy as jnp
@@ -14,7 +15,8 @@ __all__ = [
 ]
 
 # An objective whose values on a front differ by at most this share of their magnitude is
-# constant but for round-off: scaling it to [0, 1] would weigh its noise like a trade-off.
+# constant but for round-off: scaling it to [0, 1] would weigh its noise like a trade-off (and
+# a colour scale over a grid of such values would draw the noise as structure).
 CONSTANT_RTOL = 1e-9
 
 

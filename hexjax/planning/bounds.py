@@ -2,8 +2,8 @@
 
 The box (`hexjax.planning.trajectory.decision_bounds`: each increment ``C_n`` and each knot
 interval ``Δt_j`` between two bounds) is the planner's choice, not the mechanism's. A member
-whose intervals sit at their lower bound might move faster in a wider box: its motion time is
-then set by the box, not by the servo's speed, acceleration and torque limits. The swarm and
+whose intervals sit at their lower bound might move faster in a wider box: its motion time may
+then be the box's, not the servo's speed, acceleration and torque limits'. The swarm and
 the polish clip to the box exactly, so "at a bound" is within a small share of the box's
 width (`BOUND_RTOL`), which also holds a float32 search's rounding of the bounds.
 """
