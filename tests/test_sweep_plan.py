@@ -97,6 +97,8 @@ def test_unreachable_targets_are_rows_not_a_crash(tiny_config, tmp_path):
     for row in rows:
         assert row["status"].startswith("unreachable") and "leg 1 (margin" in row["status"]
         assert row["feasible"] == "false" and row["time_s"] == ""
+    bounds = json.loads((out / "summary.json").read_text())["decision_bounds"]
+    assert bounds["with_members_at_interval_lower"] == 0, "a padded front is on no bound"
 
 
 def test_a_varied_model_that_cannot_reach_home_is_a_row_not_a_crash(tiny_config, tmp_path):
