@@ -63,6 +63,23 @@ def test_plan_report_holds_the_pick_and_the_figures_there(tmp_path):
     assert "No animation yet" in (run / "report.html").read_text()
 
 
+def test_plan_report_says_which_knot_intervals_sit_on_their_lower_bound(tmp_path):
+    run = write_plan_run(tmp_path / "plan")
+    lower = {"lower": ["dt2_s", "dt5_s"], "upper": []}
+    bounds = {
+        "interval_s": [0.01, 1.0],
+        "members": {"interval": {"lower": 5, "upper": 0}},
+        "pick": {"interval": {"lower": ["dt6_s"], "upper": []}},
+        "fastest_feasible": {"time_s": 0.2896, "interval": lower},
+    }
+    write_json(run / "summary.json", PLAN_SUMMARY | {"decision_bounds": bounds})
+    page = _Page(report_page.write(run).read_text())
+    pairs = dict(zip(page.cells[::2], page.cells[1::2], strict=True))
+    assert pairs["knot intervals at their lower bound, 0.01 s"] == (
+        "the pick's 1, the fastest member's 2 (0.2896 s), on 5 members"
+    )
+
+
 def test_simulate_report_holds_the_errors(tmp_path):
     run = write_simulate_run(tmp_path / "sim")
     (run / "motion.mp4").write_bytes(b"")

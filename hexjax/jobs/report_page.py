@@ -67,6 +67,7 @@ def _plan_tables(summary: dict) -> list[Table]:
             "Pareto front",
             f"{summary['pareto_size']} members, {summary['pareto_feasible']} feasible",
         ),
+        *_box_rows(summary),
         ("pick weights (time, length, torque)", ", ".join(f"{w:g}" for w in pick["weights"])),
         ("swarm × iterations", f"{summary['n_particles']} × {summary['n_iterations']}"),
         ("evaluations", str(summary["evaluations"])),
@@ -74,6 +75,21 @@ def _plan_tables(summary: dict) -> list[Table]:
         ("seed", str(summary["seed"])),
     ]
     return [Table("The pick", ("quantity", "value"), rows)]
+
+
+def _box_rows(summary: dict) -> list[tuple[str, str]]:
+    """The knot intervals on their lower bound (`hexjax.jobs.plan_outputs.bounds_summary`) of
+    the pick, the fastest feasible member and the front; none for a run older than that."""
+    if (bounds := summary.get("decision_bounds")) is None:
+        return []
+    fastest = bounds["fastest_feasible"]
+    shown = [f"the pick's {len(bounds['pick']['interval']['lower'])}"]
+    if fastest is not None:
+        at = len(fastest["interval"]["lower"])
+        shown.append(f"the fastest member's {at} ({fastest['time_s']:.4g} s)")
+    shown.append(f"on {bounds['members']['interval']['lower']} members")
+    label = f"knot intervals at their lower bound, {bounds['interval_s'][0]:g} s"
+    return [(label, ", ".join(shown))]
 
 
 def _simulate_tables(summary: dict) -> list[Table]:
