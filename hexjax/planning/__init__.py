@@ -5,9 +5,9 @@ its motion, objectives and constraint margins (`trajectory`); one candidate's ev
 full fidelity (uniform samples) or low (Gauss–Legendre quadrature on the knot spans) and the
 MOPSO problem it makes (`candidate`). The planner after them: its typed `PlannerSettings`
 (`settings`), a `Planning` problem and its batched MOPSO search (`search`), the front's
-gradient polish (`front_polish`), the pick re-checked at 1 kHz (`pick`), and the pipeline as
-one call, `plan` and `plan_batch` (`planner`). Imports `hexjax.mechanism` and `hexjax.moo`,
-never a config.
+gradient polish (`front_polish`), the pick re-checked at 1 kHz (`pick`), where a front sits
+on the decision box (`bounds`), and the pipeline as one call, `plan` and `plan_batch`
+(`planner`). Imports `hexjax.mechanism` and `hexjax.moo`, never a config.
 """
 
 from hexjax.planning.bspline import BSpline as BSpline
