@@ -87,7 +87,7 @@ def test_fastest_map_marks_the_cells_on_the_decision_box_and_states_its_spread(
     # The box's least time (0.3 s) is off the scale: it spans the two others.
     assert "0.3029 to 0.3059" in bar.get_ylabel() and "0.981 %" in bar.get_ylabel(), "the spread"
     assert (ax.collections[0].norm.vmin, ax.collections[0].norm.vmax) == (0.3029, 0.3059)
-    assert [t.get_text() for t in ax.get_legend().get_texts()] == [
+    assert [t.get_text() for t in figures[0].legends[0].get_texts()] == [
         "a Δt at its lower bound, 0.05 s",
         "every Δt at its lower bound, 0.05 s (off the colour scale)",
     ]
@@ -139,4 +139,4 @@ def test_a_flat_quantity_is_drawn_in_one_colour_titled_with_its_value(monkeypatc
         flat=0.3,
     )
     ax = figures[1].axes[0]
-    assert "flat: 0.3" in ax.get_title() and ax.get_legend() is None, "nothing on the box"
+    assert "flat: 0.3" in ax.get_title() and not figures[1].legends, "nothing on the box"

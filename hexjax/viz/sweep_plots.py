@@ -223,7 +223,8 @@ def fastest_time_map(
             x, y = (c[cells] for c in centres)
             ax.plot(x, y, "v", mfc=fill, mec="k", ms=8, ls="none", label=text)
     if some.any() or every.any():
-        ax.legend(fontsize=8, title="fastest motion on the decision box", title_fontsize=8)
+        title = "fastest motion on the decision box"  # below the map, hiding no cell
+        fig.legend(loc="outside lower center", ncols=2, fontsize=8, title=title, title_fontsize=8)
     title = "Fastest feasible motion from home (grey: unreachable or none found)"
     ax.set_title(_title(title, flat))
     return save_figure(fig, path)
