@@ -3,6 +3,7 @@ what they depend on and what they were built for, rebuilt when unreadable."""
 
 import contextlib
 import os
+import threading
 from typing import NamedTuple
 
 import jax
@@ -153,3 +154,31 @@ def test_the_default_cache_is_one_object_beside_the_compilation_cache():
     cache = program_cache.default()  # conftest turns the compilation cache on
     assert cache is program_cache.default(), "its loaded programs are kept for the next call"
     assert cache.directory.parent.as_posix() == jax.config.jax_compilation_cache_dir
+
+
+def test_a_process_starting_with_a_program_loads_those_that_followed_it(tmp_path, monkeypatch):
+    """The programs called after a process's first are noted under it, and a later cache
+    that starts with the same program loads them ahead of their calls (`READ_AHEAD`)."""
+    x, scale = jnp.arange(3.0), {"by": jnp.asarray(3.0)}
+    first = program_cache.ProgramCache(tmp_path)
+    want = [first(key, pair, x, scale) for key in ("a", "b", "c")]
+    loaded = []
+    load = program_cache.ProgramCache._load
+
+    def recorded(self, name):
+        loaded.append(threading.current_thread().name)
+        return load(self, name)
+
+    def no_tracing(*args, **kwargs):
+        raise AssertionError("compiled again")
+
+    monkeypatch.setattr(program_cache.ProgramCache, "_load", recorded)
+    monkeypatch.setattr(program_cache.ProgramCache, "_compile", no_tracing)
+    later = program_cache.ProgramCache(tmp_path)
+    got = [later(key, pair, x, scale) for key in ("a", "b", "c")]
+    assert len(loaded) == 3, "each program loaded once"
+    ahead = [name for name in loaded if name.startswith("hexjax-load")]
+    assert len(ahead) == 2, "the first where it is called, the two after it ahead of time"
+    for got_pair, want_pair in zip(got, want, strict=True):
+        assert_array_equal(got_pair.scaled, want_pair.scaled)
+    assert_array_equal(got[2].scaled, np.arange(3.0) * 3.0, "the result")

@@ -18,6 +18,13 @@ float64 on or off) and a digest of hexjax's source. A name not kept is traced an
 the executable is keyed by a digest of the lowered program, so a new name whose program did
 not change (an edit elsewhere in hexjax) loads the kept executable instead of compiling.
 Entries are written atomically; a missing or unreadable one is made again.
+
+Loading an executable is most of a warm job's fixed cost on a GPU (0.2–1.1 s each, growing
+with its size; a lone `hexjax plan` loads five, 2.4 s on an H100), and loads run side by side
+(the five in 1.15 s from five threads). So a cache notes, under the first program a process
+calls, the names of the programs it called after it (`READ_AHEAD` at most, ``<name>.next``),
+and a later process that starts with the same program loads those in background threads while
+it runs the first.
 """
 
 import contextlib
@@ -27,6 +34,7 @@ import os
 import pickle
 import re
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +47,7 @@ from hexjax.runtime import compilation_cache
 __all__ = ["ProgramCache", "default", "digest"]
 
 _PACKAGE = Path(__file__).resolve().parents[1]  # the hexjax package, not its runtime/
+READ_AHEAD = 16  # programs noted after a process's first, to load ahead of their calls
 
 
 @functools.lru_cache(maxsize=1)
@@ -109,6 +118,8 @@ class ProgramCache:
     def __init__(self, directory: str | Path):
         self.directory = Path(directory)
         self._programs: dict[str, Callable] = {}
+        self._called: list[str] = []  # the names called, in the order of their first call
+        self._loading: dict[str, Future] = {}  # loads ahead of their call (`_read_ahead`)
 
     def __call__(self, key: str, fn: Callable, *args):
         """``fn(*args)``, by the program compiled under ``key`` for these arguments' shapes.
@@ -126,10 +137,34 @@ class ProgramCache:
         name = digest(key, _structure(treedef), repr(avals), _build(), _source_digest())
         program = self._programs.get(name)
         if program is None:
-            program = self._programs[name] = self._load(name) or self._compile(
-                name, fn, treedef, leaves
-            )
+            if not self._called:
+                self._read_ahead(name)
+            loading = self._loading.pop(name, None)
+            loaded = self._load(name) if loading is None else loading.result()
+            program = self._programs[name] = loaded or self._compile(name, fn, treedef, leaves)
+            self._note_call(name)
         return program(*leaves)
+
+    def _read_ahead(self, first: str) -> None:
+        """Starts loading, in background threads, the programs noted under ``first``: those
+        that the last process to start with it called next."""
+        try:
+            names = pickle.loads((self.directory / f"{first}.next").read_bytes())
+        except _UNREADABLE:
+            return
+        names = [name for name in dict.fromkeys(names) if name != first]
+        if names:
+            pool = ThreadPoolExecutor(len(names), thread_name_prefix="hexjax-load")
+            self._loading = {name: pool.submit(self._load, name) for name in names}
+            pool.shutdown(wait=False)  # its threads end with their loads
+
+    def _note_call(self, name: str) -> None:
+        """Notes the first call of program ``name``: under the first program's name, the
+        `READ_AHEAD` called after it, for the next process that starts with it."""
+        self._called.append(name)
+        first, *after = self._called
+        if 0 < len(after) <= READ_AHEAD:
+            _write(self.directory / f"{first}.next", after)
 
     def _load(self, name: str) -> Callable | None:
         """The program named ``name``, from its entry and its executable; None if either is
