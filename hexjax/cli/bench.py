@@ -102,7 +102,9 @@ def _table(summary: dict) -> Table:
         title=f"hexjax bench {summary['benchmark']}: {summary['device']}, {summary['dtype']}, "
         f"jax {summary['jax_version']}"
     )
-    columns = ["program", "compile s", "run s", "rate", "FLOP/unit", "B/unit", "FLOP/s", "B/s"]
+    columns = [
+        "program", "compile s", "run s", "rate", "FLOP/unit", "B/unit", "kernels", "FLOP/s", "B/s"
+    ]  # fmt: skip
     for column in columns:
         table.add_column(column, justify="left" if column == "program" else "right")
     for name, p in summary.get("programs", {}).items():
@@ -116,10 +118,19 @@ def _table(summary: dict) -> Table:
             format_si(p.get("per_s"), f"{unit}/s") if unit else "–",
             format_si(per.get("flops"), "F") if per else "–",
             format_si(per.get("bytes_accessed"), "B") if per else "–",
+            _kernels(p.get("kernels")),
             format_si(achieved.get("flop_per_s"), "F/s") if achieved else "–",
             format_si(achieved.get("bytes_per_s"), "B/s") if achieved else "–",
         )
     return table
+
+
+def _kernels(kernels: dict | None) -> str:
+    """The kernels column: a trip of the main loop's ("/trip"), else the program's."""
+    if not kernels:
+        return "–"
+    trip = kernels["a_loop_trip"]
+    return f"{trip}/trip" if trip is not None else str(kernels["in_all"])
 
 
 def _notes(summary: dict) -> list[str]:

@@ -15,6 +15,9 @@ device-to-device copy (bytes read plus bytes written per second), a large matrix
 of elementwise multiply-adds (the vector units' FLOP/s, no matrix units). Achieved rates of a
 program are its `Cost` over its run time against those.
 
+`Measurement.kernels` is how many kernels one run launches and one trip of its main loop
+(`hexjax.runtime.hlo_kernels`, from the optimised HLO: the same count on a CPU and a GPU).
+
 Nothing here knows of hexapods or configs.
 """
 
@@ -27,6 +30,8 @@ from typing import Any, NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
+
+from hexjax.runtime import hlo_kernels
 
 __all__ = [
     "Cost",
@@ -72,6 +77,7 @@ class Measurement(NamedTuple):
       runs_s: seconds of each timed run, to `block_until_ready`.
       cost: XLA's `Cost` of one run.
       memory_bytes: arguments + outputs + temporaries of the compiled program, if XLA says.
+      kernels: the kernels of one run and of one trip of its main loop (`hlo_kernels.count`).
     """
 
     compile_s: float
@@ -79,6 +85,7 @@ class Measurement(NamedTuple):
     runs_s: tuple[float, ...]
     cost: Cost
     memory_bytes: int | None
+    kernels: hlo_kernels.Kernels
 
     @property
     def best_s(self) -> float:
@@ -106,6 +113,7 @@ class Measurement(NamedTuple):
             "runs_s": list(self.runs_s),
             "xla_cost": self.cost._asdict(),
             "memory_bytes": self.memory_bytes,
+            "kernels": self.kernels._asdict(),
         }
         if count is None:
             return out | {"achieved": self.cost.rates(self.median_s)}
@@ -170,8 +178,9 @@ def measure(
     if profile_dir is not None:
         with jax.profiler.trace(str(profile_dir)):
             jax.block_until_ready(compiled(*args))
+    kernels = hlo_kernels.count(compiled.as_text())
     measurement = Measurement(
-        compile_s, first_s, tuple(runs), cost_of(compiled), _memory_bytes(compiled)
+        compile_s, first_s, tuple(runs), cost_of(compiled), _memory_bytes(compiled), kernels
     )
     return measurement, out
 
