@@ -393,3 +393,16 @@ def test_a_resume_refuses_an_option_that_would_change_the_run(tmp_path, no_jobs,
     for same in ([*target, "--resume", str(run)], ["--resume", str(run)]):  # the hint's, bare
         with pytest.raises(_ReachedJob):
             cli.main(["plan", *same])
+
+
+@pytest.mark.parametrize("users", [None, "true"])
+def test_device_memory_is_taken_on_demand_unless_the_user_chose(users, no_jobs, monkeypatch):
+    """JAX's allocator takes 75 % of a GPU at its first transfer (0.8 s on an H100) unless
+    told otherwise; the command line tells it, before any job, and keeps a user's choice."""
+    if users is None:
+        monkeypatch.delenv("XLA_PYTHON_CLIENT_PREALLOCATE", raising=False)
+    else:
+        monkeypatch.setenv("XLA_PYTHON_CLIENT_PREALLOCATE", users)
+    with pytest.raises(_ReachedJob):
+        cli.main(["workspace", "--samples", "100"])
+    assert os.environ["XLA_PYTHON_CLIENT_PREALLOCATE"] == (users or "false")

@@ -24,6 +24,7 @@ from hexjax.cli import animate, bench, export, identify, plan, simulate, sweep, 
 from hexjax.cli.common import EXIT_BAD_INPUT, EXIT_SIGINT, console
 from hexjax.errors import InputError
 from hexjax.files.runs import Terminated, read_manifest, resume_command
+from hexjax.runtime import platforms
 from hexjax.runtime.compilation_cache import cache_compilations
 
 VERB_GROUPS = (workspace, export, plan, simulate, tune, identify, bench, animate, sweep)  # help
@@ -52,6 +53,7 @@ def main(argv: list[str] | None = None) -> int:
         return int(exit_.code or 0)
     if args.verb != "bench":  # a benchmark measures compilation: no cache
         cache_compilations()
+    platforms.memory_on_demand()  # before the first transfer to a device
     args.command, args.out_dir = ["hexjax", *argv], None
     if args.verb == "animate" or getattr(args, "animate", False):
         from hexjax.viz.render_mujoco import choose_gl_backend

@@ -2,12 +2,12 @@
 
 Below every other layer (it imports only `hexjax.errors`): a batch axis laid out over the
 devices and processes (`sharding`, SPEC §8); the CPU runtime settings (`xla_cpu`) and the JAX
-platform asked for (`platforms`), both process-wide and set by the command line before the
-first computation; JAX's persistent compilation cache per machine type (`compilation_cache`)
-and compiled programs kept as executables (`program_cache`); timing of compiled programs and
-the device's measured peaks (`measure`); a count or an estimated memory checked against its
-limit (`limits`); frozen dataclasses as pytrees rebuilt without their ``__init__``
-(`pytree`).
+platform asked for, its memory taken on demand (`platforms`), both process-wide and set by the
+command line before the first computation; JAX's persistent compilation cache per machine type
+(`compilation_cache`) and compiled programs kept as executables (`program_cache`); timing of
+compiled programs, the kernels they launch (`hlo_kernels`) and the device's measured peaks
+(`measure`); a count or an estimated memory checked against its limit (`limits`); frozen
+dataclasses as pytrees rebuilt without their ``__init__`` (`pytree`).
 """
 
 from hexjax.runtime.compilation_cache import cache_compilations as cache_compilations
