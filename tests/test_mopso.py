@@ -75,9 +75,14 @@ BENCHMARKS = {
     ),
 }
 # The thesis's grid archive on every problem; the crowding archive on one problem of each kind
-# (two objectives, three, constrained): each case compiles a MOPSO of its own.
-CASES = [(name, "grid") for name in BENCHMARKS] + [
-    (name, "crowding") for name in ("zdt1", "dtlz2", "srn")
+# (two objectives, three, constrained). Each case compiles a MOPSO of its own, 10-20 s on 2
+# cores: the default run takes one problem of each kind with either archive (srn's crowding
+# run is also the constrained-feasibility test's), the other fronts run with -m expensive.
+_RUN_WITH_EXPENSIVE = {("zdt2", "grid"), ("zdt3", "grid"), ("zdt1", "crowding")}
+CASES = [
+    pytest.param(*case, marks=pytest.mark.expensive) if case in _RUN_WITH_EXPENSIVE else case
+    for case in [(name, "grid") for name in BENCHMARKS]
+    + [(name, "crowding") for name in ("zdt1", "dtlz2", "srn")]
 ]
 
 
