@@ -74,6 +74,11 @@ def test_a_draw_is_the_plant_and_scenario_a_config_of_it_builds(config):
         encoder_bits=13.0,
         encoder_noise=math.radians(0.01),
         speed_noise=math.radians(0.5),
+        change_at=0.0,  # a steady plant, as every config's (`plant_change.steady`)
+        payload_mass_after=0.4,
+        viscous_friction_rise=0.0,
+        coulomb_friction_rise=0.0,
+        friction_ramp=0.0,
     )
     overlay = {
         "simulation": {
@@ -94,13 +99,44 @@ def test_a_draw_is_the_plant_and_scenario_a_config_of_it_builds(config):
     }
     case = with_overlay(config, overlay)
     draws = jax.tree.map(lambda x: jnp.asarray([x, x], float), draw)  # a batch of two
-    plants, scenarios = distribution.plants(convert.model(config), convert.scenario(config), draws)
+    nominal, base = convert.model(config), convert.scenario(config)
+    plants, scenarios = distribution.plants(nominal, base, draws, duration=2.0)
     for got, want in zip(
-        jax.tree.leaves(plants), jax.tree.leaves(convert.plant_model(case)), strict=True
+        jax.tree.leaves((plants, scenarios)),
+        jax.tree.leaves((convert.plant_model(case), convert.scenario(case))),
+        strict=True,
     ):
         np.testing.assert_allclose(got, jnp.broadcast_to(want, got.shape), rtol=1e-12)
-    for got, want in zip(scenarios, convert.scenario(case), strict=True):
-        np.testing.assert_allclose(got, jnp.broadcast_to(want, got.shape), rtol=1e-12)
+
+
+def test_a_changing_draw_steps_its_payload_and_raises_its_friction_at_its_time(config):
+    draw = Mismatch(*np.linspace(0.2, 1.0, FIELDS))._replace(
+        change_at=0.25, payload_mass=0.3, payload_mass_after=1.1, friction_ramp=0.2
+    )
+    _, scenario = distribution.plants(convert.model(config), convert.scenario(config), draw, 2.0)
+    change = scenario.plant_change
+    assert float(change.time) == pytest.approx(0.5, rel=1e-15), "a quarter of a 2 s run"
+    assert float(change.friction_ramp) == 0.2
+    np.testing.assert_allclose(
+        change.shift,
+        [1.1 - 0.3, draw.viscous_friction_rise, draw.coulomb_friction_rise],
+        rtol=1e-15,
+        err_msg="picked up 0.8 kg, the friction's rises",
+    )
+
+
+def test_a_share_of_the_draws_changes_and_the_others_keep_their_plant(ranges):
+    draws = distribution.sample(jax.random.key(5), ranges, 4000, changing=0.3)
+    moved = np.asarray(draws.payload_mass_after) != np.asarray(draws.payload_mass)
+    rises = [np.asarray(draws.viscous_friction_rise), np.asarray(draws.coulomb_friction_rise)]
+    changing = moved & (rises[0] > 0) & (rises[1] > 0)
+    steady = ~moved & (rises[0] == 0) & (rises[1] == 0)
+    np.testing.assert_array_equal(changing | steady, True, err_msg="a draw changes wholly or not")
+    assert abs(changing.mean() - 0.3) < 0.03, f"{changing.mean():.3f} of the draws change"
+    for never_or_always in (0.0, 1.0):
+        again = distribution.sample(jax.random.key(5), ranges, 500, changing=never_or_always)
+        rise = np.asarray(again.coulomb_friction_rise)
+        assert np.all((rise > 0) == bool(never_or_always)), never_or_always
 
 
 def test_the_tail_mean_is_the_mean_of_the_largest_and_its_gradient_theirs():
@@ -124,6 +160,12 @@ def test_the_tail_mean_is_the_mean_of_the_largest_and_its_gradient_theirs():
             "payload_mass_kg = [0, 1e+300]: each end must be ≥ 0 and ≤ 1000",
         ),
         ({"training_scenarios": -1}, "tune.distribution.training_scenarios = -1: must be >= 0"),
+        ({"change_at": [0.2, 1.5]}, "change_at = [0.2, 1.5]: each end must be ≥ 0 and ≤ 1"),
+        ({"friction_ramp_s": [0.3, 0.1]}, "friction_ramp_s = [0.3, 0.1]: low must not exceed"),
+        (
+            {"changing_fraction": 1.5},
+            "tune.distribution.changing_fraction = 1.5: must be >= 0 and <= 1",
+        ),
     ],
 )
 def test_a_bad_distribution_is_refused_by_name(config, distribution_overlay, named):

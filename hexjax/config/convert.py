@@ -16,7 +16,7 @@ import numpy as np
 from hexjax.config.fields import Section
 from hexjax.config.fitting import PlantDistributionSpec
 from hexjax.config.schema import Config, ControlSpec, PlannerSpec
-from hexjax.control import controllers, tuning
+from hexjax.control import controllers, plant_change, tuning
 from hexjax.control.closed_loop import Scenario
 from hexjax.control.plant_distribution import Mismatch
 from hexjax.errors import ConfigError
@@ -164,9 +164,10 @@ def motion_limits(config: Config) -> MotionLimits:
 
 def scenario(config: Config) -> Scenario:
     """The closed loop's `Scenario`: the servo's torque limit, the `simulation` section and
-    the servo lag and bias and the encoders' offsets (6,) of its `plant`."""
+    the servo lag and bias and the encoders' offsets (6,) of its `plant`, which never changes
+    during the run."""
     servo = ("torque_lag", "torque_bias")
-    plant = ("encoder_offset", *servo)
+    plant = ("encoder_offset", "plant_change", *servo)
     names = [name for name in Scenario._fields if name not in ("torque_limit", *plant)]
     offset = jnp.asarray(config.simulation.plant.encoder_offset, dtype=float)
     return Scenario(
@@ -174,6 +175,7 @@ def scenario(config: Config) -> Scenario:
         **_arrays(config.simulation, names),
         **_arrays(config.simulation.plant, servo),
         encoder_offset=jnp.broadcast_to(offset, (controllers.N_JOINTS,)),
+        plant_change=plant_change.steady(),
     )
 
 

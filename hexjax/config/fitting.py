@@ -29,9 +29,13 @@ class PlantDistributionSpec(Section):
     Each range is [low, high], drawn uniformly (encoder bits as whole numbers); the defaults
     span what a hobby or lab hexapod does: the plate 0.8 to 2.5 times as heavy with up to
     1.2 kg of payload, friction, lag and bias its servos may add, a disturbance of up to
-    0.4 N·m, 12- to 16-bit encoders with noise. Training scenario i follows the multi-sine of
-    seed `training_paths[i % len]`, held-out plant i that of `held_out_paths[i % len]`; the two
-    sets of paths must not meet, so no held-out plant runs a path the tuning saw.
+    0.4 N·m, 12- to 16-bit encoders with noise; and half of the plants change during the run
+    (`changing_fraction`), between a quarter and three quarters of it (`change_at`): the
+    payload becomes another (up to 1.2 kg: one picked up or put down), the friction rises by
+    up to as much again as the ranges above, over up to 0.5 s. Training scenario i follows the
+    multi-sine of seed `training_paths[i % len]`, held-out plant i that of
+    `held_out_paths[i % len]`; the two sets of paths must not meet, so no held-out plant runs a
+    path the tuning saw.
     """
 
     # drawn once, beside the training cases (0: the held-out check alone)
@@ -51,6 +55,13 @@ class PlantDistributionSpec(Section):
     encoder_bits: Interval = (12.0, 16.0)
     encoder_noise: Interval = quantity("angle", (0.0, math.radians(0.02)))
     speed_noise: Interval = quantity("angular_speed", (0.0, math.radians(1.0)))
+    # the plants that change during the run (hexjax.control.plant_change); the others steady
+    changing_fraction: float = Field(0.5, ge=0, le=1)
+    change_at: Interval = (0.25, 0.75)  # when, a fraction of the run
+    payload_mass_after: Interval = quantity("mass", (0.0, 1.2))  # the payload from then on
+    viscous_friction_rise: Interval = quantity("damping", (0.0, 0.05))
+    coulomb_friction_rise: Interval = quantity("torque", (0.0, 0.1))
+    friction_ramp: Interval = quantity("time", (0.0, 0.5))  # the rise's length; 0 a step
 
     RANGES: ClassVar[tuple[str, ...]] = (
         "platform_mass_scale",
@@ -64,6 +75,11 @@ class PlantDistributionSpec(Section):
         "encoder_bits",
         "encoder_noise",
         "speed_noise",
+        "change_at",
+        "payload_mass_after",
+        "viscous_friction_rise",
+        "coulomb_friction_rise",
+        "friction_ramp",
     )
     BOUNDS: ClassVar[dict[str, tuple[float, float]]] = {
         "platform_mass_scale": (1e-3, 1e3),
@@ -77,6 +93,11 @@ class PlantDistributionSpec(Section):
         "encoder_bits": (4.0, 32.0),
         "encoder_noise": (0.0, math.pi),
         "speed_noise": (0.0, 1e3),
+        "change_at": (0.0, 1.0),
+        "payload_mass_after": (0.0, 1e3),
+        "viscous_friction_rise": (0.0, 1e3),
+        "coulomb_friction_rise": (0.0, 1e3),
+        "friction_ramp": (0.0, 1e3),
     }  # each range's bounds, SI: (lowest low, highest high)
 
     @model_validator(mode="after")

@@ -3,10 +3,12 @@
 Each control step (1 ms, thesis: Simulink ode4): read the plant, pass the reading through the
 crank encoders (quantisation, noise), compute the controller's torque, saturate it at the
 servo's torque limit, and advance the plant by one step under it plus the disturbance
-`τ_d(t) = A sin(2π t / T)` on every servo (added to the actuator torque, as thesis Case 1).
-A `Plant` is three pure functions of its state: `analytic_plant` (RK4 on
-`hexjax.mechanism.dynamics`, `hexjax.mechanism.integrate`) here, the MuJoCo one in
-`hexjax.mjx.plant.closed_loop_plant`.
+`τ_d(t) = A sin(2π t / T)` on every servo (added to the actuator torque, as thesis Case 1),
+the plant as the scenario's `plant_change` has shifted it by then (`hexjax.control.plant_change`:
+a payload picked up or put down, friction rising; `jnp.where` on the time, so changing and
+steady scenarios share one program). A `Plant` is three pure functions of its state:
+`analytic_plant` (RK4 on `hexjax.mechanism.dynamics`, `hexjax.mechanism.integrate`) here, the
+MuJoCo one in `hexjax.mjx.plant.closed_loop_plant`.
 
 Divergence: the scan carries a flag. A step whose crank error exceeds the bound, whose torque
 is not finite, or whose next state is not finite or leaves the reachable set, marks the run
@@ -26,7 +28,8 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
-from hexjax.control import controllers
+from hexjax.control import controllers, plant_change
+from hexjax.control.plant_change import PlantChange
 from hexjax.mechanism import integrate, kinematics
 from hexjax.mechanism.dynamics import Model
 from hexjax.mechanism.motion import Motion
@@ -71,12 +74,13 @@ class Plant(NamedTuple):
 
     Attributes:
       init: (pose (6,), pose_dot (6,)) -> state.
-      step: (state, tau (6,) N·m, tau_dist (6,) N·m, dt s) -> state one step later.
+      step: (state, tau (6,) N·m, tau_dist (6,) N·m, dt s, shift) -> state one step later,
+        the plant shifted from its model by ``shift`` (a `plant_change.PlantShift`) over it.
       read: state -> `PlantReading`.
     """
 
     init: Callable[[jax.Array, jax.Array], Any]
-    step: Callable[[Any, jax.Array, jax.Array, float], Any]
+    step: Callable[[Any, jax.Array, jax.Array, float, plant_change.PlantShift], Any]
     read: Callable[[Any], PlantReading]
 
 
@@ -99,15 +103,16 @@ def analytic_plant(model: Model, unroll_stages: bool = True) -> Plant:
 
     return Plant(
         init=integrate.State,
-        step=lambda state, tau, tau_dist, dt: integrate.step(
-            model, state, tau, dt, tau_dist, unroll_stages
+        step=lambda state, tau, tau_dist, dt, shift: integrate.step(
+            plant_change.shifted(model, shift), state, tau, dt, tau_dist, unroll_stages
         ),
         read=read,
     )
 
 
 class Scenario(NamedTuple):
-    """Conditions of a run besides plant and controller; every field a () array leaf, SI.
+    """Conditions of a run besides plant and controller; every field a () array leaf (but
+    `encoder_offset` and `plant_change`), SI.
 
     Attributes:
       torque_limit: servo saturation, N·m.
@@ -122,6 +127,7 @@ class Scenario(NamedTuple):
       torque_bias: constant torque error added to every servo's applied torque, N·m.
       encoder_offset: (6,) what each encoder reads at a true angle of zero (its zero's error),
         rad, before quantisation.
+      plant_change: how the plant changes during the run (`plant_change.steady()`: never).
     """
 
     torque_limit: jax.Array
@@ -134,6 +140,7 @@ class Scenario(NamedTuple):
     torque_lag: jax.Array
     torque_bias: jax.Array
     encoder_offset: jax.Array
+    plant_change: PlantChange
 
 
 def disturbance(scenario: Scenario, t: Float[ArrayLike, ""]) -> Float[Array, "6"]:
@@ -264,7 +271,8 @@ def closed_loop(
         tau = jnp.clip(command, -scenario.torque_limit, scenario.torque_limit)
         lag, bias = scenario.torque_lag, scenario.torque_bias
         applied, servo_next = servo_torque(lag, bias, servo, tau, dt)
-        state_next = plant.step(state, applied, disturbance(scenario, k * dt), dt)
+        shift = plant_change.shift_at(scenario.plant_change, k * dt)
+        state_next = plant.step(state, applied, disturbance(scenario, k * dt), dt, shift)
         reading_next = plant.read(state_next)
         error = jnp.max(jnp.abs(kinematics.wrap_angle(target.reference.q - reading.q)))
         failed = (

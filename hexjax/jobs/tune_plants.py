@@ -56,13 +56,14 @@ def plant_batch(config: Config, held_out: bool, first_key: int) -> tuple[tune.Ba
     ranges = convert.mismatch_ranges(spec)
     key = jax.random.PRNGKey(spec.seed + int(held_out))
     count = spec.held_out_scenarios if held_out else spec.training_scenarios
-    draws = distribution.sample(key, ranges, count)
+    draws = distribution.sample(key, ranges, count, spec.changing_fraction)
     if held_out:
         draws = jax.tree.map(
             lambda a, b: jnp.concatenate([a, b]), draws, distribution.corners(ranges)
         )
     total = draws.platform_mass_scale.shape[0]
-    plants, scenarios = distribution.plants(convert.model(config), convert.scenario(config), draws)
+    nominal, base = convert.model(config), convert.scenario(config)
+    plants, scenarios = distribution.plants(nominal, base, draws, config.tune.duration)
     seeds = spec.held_out_paths if held_out else spec.training_paths
     paths = _paths(config, seeds)
     which = jnp.arange(total) % len(seeds)

@@ -296,7 +296,10 @@ def closed_loop_plant(hexapod: MjxHexapod) -> Plant:
     velocity, every loop closed.
 
     The step is MuJoCo's (`hexapod.model.opt.timestep`, its integrator): it must equal the
-    control step. The disturbance enters as generalized force on the crank hinges.
+    control step. The disturbance enters as generalized force on the crank hinges. The plant
+    runs its model as built, whatever a scenario's `plant_change` (its shift is dropped): the
+    payload and friction that change during a run are the analytic plant's
+    (`hexjax.control.plant_change`), which the tuning trains on.
     """
     dofs = np.array(hexapod.crank_dof)
 
@@ -306,8 +309,8 @@ def closed_loop_plant(hexapod: MjxHexapod) -> Plant:
         with jax.numpy_rank_promotion("allow"):  # MJX relies on it
             return mjx.forward(hexapod.model, data)
 
-    def step_disturbed(data, tau, tau_dist, dt):
-        del dt  # the model's own time step
+    def step_disturbed(data, tau, tau_dist, dt, shift):
+        del dt, shift  # the model's own time step; its own masses and friction
         applied = data.qfrc_applied.at[dofs].set(tau_dist)
         return step(hexapod, data.replace(qfrc_applied=applied), tau)
 

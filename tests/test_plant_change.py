@@ -1,0 +1,148 @@
+"""A plant that changes during the run (`hexjax.control.plant_change`): the shift in effect
+over time, the closed loop on a changing plant against the steady plants before and after the
+change, and the adaptive rates' gradient on it against central differences."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hexjax.config import convert, with_overlay
+from hexjax.control import closed_loop as CL
+from hexjax.control import controllers as C
+from hexjax.control import tuning as tune
+from hexjax.control.plant_change import PlantChange, PlantShift, shift_at
+
+from .helpers import thesis_path
+
+DT = 1e-3  # s
+CHANGE_TIME = 0.04  # s, t_c: step 40 of the runs below
+DURATION = 0.1  # s
+# picked up at t_c: a 1.2 kg payload, and the friction of a servo that heats (the distribution's
+# highest values)
+SHIFT = PlantShift(*map(jnp.asarray, (1.2, 0.05, 0.1)))
+AFTER = {"payload_mass_kg": 1.2, "viscous_friction_N_m_s_rad": 0.05, "coulomb_friction_N_m": 0.1}
+MOVED_MM = 1e-4  # the least that the changed plant's pose must part from the steady one's, mm
+FD_STEP = 1e-4  # in log-parameters
+FD_TOL = 1e-5  # forward derivative against central differences, relative
+
+
+def test_the_shift_steps_at_the_change_and_the_friction_ramps_after_it():
+    ramp = 0.2
+    change = PlantChange(jnp.asarray(0.5), jnp.asarray(ramp), SHIFT)
+    step = change._replace(friction_ramp=jnp.asarray(0.0))
+    for t in (0.0, 0.3, 0.499, 0.5, 0.55, 0.6, 0.7, 0.9, 2.0):
+        got, stepped = shift_at(change, t), shift_at(step, t)
+        on = float(t >= 0.5)
+        risen = on * min(max((t - 0.5) / ramp, 0.0), 1.0)  # the ramp, written out
+        for name, full in SHIFT._asdict().items():
+            ramped = on if name == "payload_mass" else risen  # the payload steps at t_c
+            assert float(getattr(got, name)) == pytest.approx(ramped * float(full), abs=1e-15), (
+                f"{name} at t = {t} s"
+            )
+            assert float(getattr(stepped, name)) == on * float(full), f"{name}, a step, at {t} s"
+
+
+@pytest.fixture(scope="module")
+def runs(config, model):
+    """The closed loop along 0.1 s of the thesis path on four plants, one compiled program:
+    steady, changing at t_c, changing at 0 (the plant after the change from the start), and
+    the steady plant with the changed values that a config builds."""
+    desired = thesis_path(config, 1.0, duration=DURATION)
+    scenario = convert.scenario(config)
+    params = convert.controller_params(config.control)
+    controller = C.make_controller(model, "asmc", config.control.switching)
+    after = convert.plant_model(with_overlay(config, {"simulation": {"plant": AFTER}}))
+    changes = [
+        scenario.plant_change,
+        PlantChange(jnp.asarray(CHANGE_TIME), jnp.asarray(0.0), SHIFT),
+        PlantChange(jnp.asarray(0.0), jnp.asarray(0.0), SHIFT),
+        scenario.plant_change,
+    ]
+    scenarios = jax.tree.map(
+        lambda *leaves: jnp.stack(leaves), *[scenario._replace(plant_change=c) for c in changes]
+    )
+    plants = jax.tree.map(lambda *leaves: jnp.stack(leaves), model, model, model, after)
+
+    def one(plant, scenario):
+        rollout = CL.closed_loop(
+            CL.analytic_plant(plant, unroll_stages=False),
+            controller,
+            params,
+            desired,
+            scenario,
+            jax.random.key(0),
+            DT,
+        )
+        return rollout.trace
+
+    return jax.tree.map(np.asarray, jax.jit(jax.vmap(one))(plants, scenarios))
+
+
+def test_the_plant_is_the_steady_one_before_the_change_and_the_changed_one_after(runs):
+    steady, changing, from_start, after = (
+        jax.tree.map(lambda x, i=i: x[i], runs) for i in range(4)
+    )
+    k_c = round(CHANGE_TIME / DT)  # trace row k: the plant read before step k (k dt ≥ t_c: shifted)
+    np.testing.assert_array_equal(
+        changing.pose[: k_c + 1], steady.pose[: k_c + 1], err_msg="before t_c, the steady plant"
+    )
+    np.testing.assert_array_equal(changing.tau[: k_c + 1], steady.tau[: k_c + 1])
+    moved = np.max(np.abs(CL.pose_errors(changing.pose[k_c + 1 :], steady.pose[k_c + 1 :])))
+    assert moved > MOVED_MM, f"after t_c the changed plant moves otherwise: {moved:.3g} mm"
+    assert np.max(np.abs(changing.kp[-1] - steady.kp[-1])) > 0, "the gains adapt otherwise"
+    # a change at t = 0 is the plant with the changed payload and friction all along
+    np.testing.assert_allclose(from_start.pose, after.pose, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(from_start.tau, after.tau, rtol=0, atol=1e-9)
+    moved = np.max(np.abs(CL.pose_errors(after.pose, steady.pose)))
+    assert moved > MOVED_MM, f"the changed plant differs from the steady one: {moved:.3g} mm"
+
+
+RATES = [i for i, (_, name) in enumerate(tune.TUNED) if name in ("kp_rate", "kd_rate")]
+
+
+@pytest.fixture(scope="module")
+def rate_derivatives(config, model):
+    """θ ↦ (each scenario's loss share (2,), (2, 2) their derivatives along α1 and α2 by forward
+    mode) on a steady and a changing plant along 0.1 s of the thesis path: one program."""
+    desired = thesis_path(config, 1.0, duration=DURATION)
+    scenario = convert.scenario(config)
+    change = PlantChange(jnp.asarray(CHANGE_TIME), jnp.asarray(0.02), SHIFT)
+    scenarios = [scenario, scenario._replace(plant_change=change)]
+    batch = tune.Batch(
+        *jax.tree.map(
+            lambda *leaves: jnp.stack(leaves),
+            *[(model, s, desired, jax.random.key(0)) for s in scenarios],
+        )
+    )
+    base = convert.controller_params(config.control)
+    controller = C.make_controller(model, "asmc", "tanh")
+    weights = convert.tuning_weights(config)
+    unit = tune.unit_metrics(2, float)
+
+    def shares(theta):
+        return tune.loss(theta, base, batch, unit, controller, weights, DT)[1][0]
+
+    tangents = jnp.eye(len(tune.TUNED))[jnp.asarray(RATES)]
+    push = lambda theta: jax.vmap(lambda t: jax.jvp(shares, (theta,), (t,)), out_axes=(None, 0))(
+        tangents
+    )
+    return jax.jit(push), tune.from_params(base, per_joint=False)
+
+
+def test_the_rates_have_a_gradient_on_a_changing_plant(rate_derivatives):
+    push, theta = rate_derivatives
+    _, forward = push(theta)  # (rates, scenarios)
+    forward = np.asarray(forward)
+    for row, index in enumerate(RATES):
+        step = FD_STEP * jnp.eye(len(tune.TUNED))[index]
+        numeric = (np.asarray(push(theta + step)[0]) - np.asarray(push(theta - step)[0])) / (
+            2 * FD_STEP
+        )
+        name = tune.TUNED[index][1]
+        np.testing.assert_allclose(
+            forward[row], numeric, rtol=FD_TOL, atol=0, err_msg=f"∂loss/∂log {name}"
+        )
+    steady, changing = np.abs(forward).T
+    assert np.all(changing > 0), f"∂loss/∂log(α1, α2) on the changing plant: {changing}"
+    print(steady, changing)
