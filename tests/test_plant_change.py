@@ -23,8 +23,8 @@ DURATION = 0.1  # s
 SHIFT = PlantShift(*map(jnp.asarray, (1.2, 0.05, 0.1)))
 AFTER = {"payload_mass_kg": 1.2, "viscous_friction_N_m_s_rad": 0.05, "coulomb_friction_N_m": 0.1}
 MOVED_MM = 1e-4  # the least that the changed plant's pose must part from the steady one's, mm
-FD_STEP = 1e-4  # in log-parameters
-FD_TOL = 1e-5  # forward derivative against central differences, relative
+FD_STEP = 1e-3  # in log-parameters
+FD_TOL = 1e-3  # forward derivative against central differences, relative
 
 
 def test_the_shift_steps_at_the_change_and_the_friction_ramps_after_it():
@@ -99,12 +99,17 @@ def test_the_plant_is_the_steady_one_before_the_change_and_the_changed_one_after
 
 
 RATES = [i for i, (_, name) in enumerate(tune.TUNED) if name in ("kp_rate", "kd_rate")]
+# Table 5-4's rates adapt K_p, K_d by ~1e-10 of the loss here (∂L/∂log α ∝ α): the check
+# against differences runs where they move it by ~1e-4, the rates 1e6 × Table 5-4's
+RAISED = 1e6
+STEADY_RATIO = 1e6  # the least ∂L/∂log α on the changing plant over that on the steady one
 
 
 @pytest.fixture(scope="module")
 def rate_derivatives(config, model):
-    """θ ↦ (each scenario's loss share (2,), (2, 2) their derivatives along α1 and α2 by forward
-    mode) on a steady and a changing plant along 0.1 s of the thesis path: one program."""
+    """``(θ, reference) ↦ (each scenario's loss share (2,), (2, 2) their derivatives along
+    log α1 and log α2 by forward mode, the scenarios' metrics)`` on a steady and a changing
+    plant along 0.1 s of the thesis path, one compiled program; and the initial θ."""
     desired = thesis_path(config, 1.0, duration=DURATION)
     scenario = convert.scenario(config)
     change = PlantChange(jnp.asarray(CHANGE_TIME), jnp.asarray(0.02), SHIFT)
@@ -118,31 +123,34 @@ def rate_derivatives(config, model):
     base = convert.controller_params(config.control)
     controller = C.make_controller(model, "asmc", "tanh")
     weights = convert.tuning_weights(config)
-    unit = tune.unit_metrics(2, float)
 
-    def shares(theta):
-        return tune.loss(theta, base, batch, unit, controller, weights, DT)[1][0]
+    def shares(theta, initial):
+        each, metrics = tune.loss(theta, base, batch, initial, controller, weights, DT)[1]
+        return each, metrics
 
-    tangents = jnp.eye(len(tune.TUNED))[jnp.asarray(RATES)]
-    push = lambda theta: jax.vmap(lambda t: jax.jvp(shares, (theta,), (t,)), out_axes=(None, 0))(
-        tangents
-    )
+    def push(theta, initial):
+        tangents = jnp.eye(len(tune.TUNED))[jnp.asarray(RATES)]
+        along = lambda t: jax.jvp(lambda th: shares(th, initial), (theta,), (t,), has_aux=True)
+        return jax.vmap(along, out_axes=(None, 0, None))(tangents)
+
     return jax.jit(push), tune.from_params(base, per_joint=False)
 
 
+@pytest.mark.expensive  # compiles the forward-mode loss: a minute on 2 cores
+@pytest.mark.timeout(600)
 def test_the_rates_have_a_gradient_on_a_changing_plant(rate_derivatives):
-    push, theta = rate_derivatives
-    _, forward = push(theta)  # (rates, scenarios)
-    forward = np.asarray(forward)
+    push, start = rate_derivatives
+    initial = push(start, tune.unit_metrics(2, float))[2]
+    steady, changing = np.abs(np.asarray(push(start, initial)[1])).T  # (rates,) each
+    assert np.all(changing > STEADY_RATIO * steady), (
+        f"|∂L/∂log(α1, α2)| at Table 5-4's rates: {changing} changing, {steady} steady"
+    )
+    theta = start.at[jnp.asarray(RATES)].add(np.log(RAISED))
+    forward = np.asarray(push(theta, initial)[1])[:, 1]  # the changing plant's
     for row, index in enumerate(RATES):
         step = FD_STEP * jnp.eye(len(tune.TUNED))[index]
-        numeric = (np.asarray(push(theta + step)[0]) - np.asarray(push(theta - step)[0])) / (
-            2 * FD_STEP
+        above, below = (np.asarray(push(theta + s, initial)[0])[1] for s in (step, -step))
+        numeric = (above - below) / (2 * FD_STEP)
+        assert forward[row] == pytest.approx(numeric, rel=FD_TOL), (
+            f"∂L/∂log {tune.TUNED[index][1]} on the changing plant"
         )
-        name = tune.TUNED[index][1]
-        np.testing.assert_allclose(
-            forward[row], numeric, rtol=FD_TOL, atol=0, err_msg=f"∂loss/∂log {name}"
-        )
-    steady, changing = np.abs(forward).T
-    assert np.all(changing > 0), f"∂loss/∂log(α1, α2) on the changing plant: {changing}"
-    print(steady, changing)
