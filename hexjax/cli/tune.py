@@ -41,7 +41,7 @@ def run(args) -> int:
 
         def progress(done, total, loss, grad_norm):
             description = f"tuning: loss {loss:.4f}, |grad| {grad_norm:.3g}"
-            bar.update(task, completed=done, description=description)
+            bar.update(task, completed=done, total=total, description=description)
 
         summary = tune.run(config, out, steps=steps, resume=resume, seed=seed, progress=progress)
     if summary["held_out"]:

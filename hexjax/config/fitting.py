@@ -150,6 +150,9 @@ class TuneSpec(Section):
     tail_fraction: float = Field(1.0, gt=0, le=1)
     # plants drawn for training (beside the `training` cases) and for held-out evaluation
     distribution: PlantDistributionSpec | None = None
+    # an ablation: tune again with α1, α2 (kp_rate, kd_rate) held at this config's values, on
+    # the same batch, and judge both on the held-out plants that change (report.md)
+    rates_ablation: bool = False
     per_joint: bool = False  # one value per joint, or one shared by the six
     # parameters held at this config's values (hexjax.control.tuning.TUNED's names)
     fixed: tuple[TunedName, ...] = ()
@@ -179,6 +182,20 @@ class TuneSpec(Section):
     def _check(self) -> "TuneSpec":
         if len(set(self.fixed)) == len(get_args(TunedName)):
             raise ValueError(f"fixed = {list(self.fixed)}: every parameter held, none to tune")
+        if self.rates_ablation:
+            drawn = self.distribution
+            if drawn is None or drawn.held_out_scenarios == 0:
+                raise ValueError(
+                    "rates_ablation = true: it is judged on the held-out plants that change, "
+                    "and needs a tune.distribution with held_out_scenarios ≥ 1"
+                )
+            if {"kp_rate", "kd_rate"} <= set(self.fixed):
+                raise ValueError("rates_ablation = true: kp_rate and kd_rate are already fixed")
+            if len(set(self.fixed) | {"kp_rate", "kd_rate"}) == len(get_args(TunedName)):
+                raise ValueError(
+                    f"rates_ablation = true with fixed = {list(self.fixed)}: nothing is left "
+                    "to tune once the rates are held too"
+                )
         return self
 
 

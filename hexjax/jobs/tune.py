@@ -13,7 +13,10 @@ writes the run directory:
 - `report.md` and `summary.json`: before / after on the held-out cases (`tune.held_out`, each
   as its case file says: its path, plant, switching), worst-axis RMSE, max error,
   chattering, max |τ|, diverged; `summary.json` also the loss at the tuned parameters
-  (`loss`) and `loss_history`, the total of `loss.png`.
+  (`loss`) and `loss_history`, the total of `loss.png`; with `tune.distribution`, the
+  held-out plants (`hexjax.jobs.tune_plants`), and with `tune.rates_ablation` a second tuning
+  of the same batch with α1, α2 held at the config's values, both judged on the held-out plants
+  that change during the run.
 """
 
 import math
@@ -275,7 +278,8 @@ def run(
       steps: optimiser steps (default `tune.steps`).
       resume: continue from `out/checkpoint.npz` (from the start if there is none).
       seed: of the sensor noise: training case i's and held-out case i's is ``seed + i``.
-      progress: called as `progress(step, steps, loss, grad_norm)` after each step.
+      progress: called as `progress(done, total, loss, grad_norm)` after each step: ``total``
+        the steps of every tuning (twice ``steps`` with `tune.rates_ablation`).
 
     Returns:
       the summary (what `summary.json` holds).
@@ -297,18 +301,16 @@ def run(
         state, history = _restored(arrays, tune.init(tuning.theta, opt, unit))
     else:
         state, history = tune.start(step, tuning.theta, opt, len(tuning.titles)), []
-    while int(state.step) < steps:
-        state, info = step(state)
-        history.append(_losses(info))
+    total = 2 * steps if spec.rates_ablation else steps  # the steps `progress` counts
+
+    def after_step(state, history, info):
         done = int(state.step)
         if done % spec.checkpoint_every == 0 or done == steps:
             saved.save(out / CHECKPOINT, _checkpoint(state, history), mark)
         if progress is not None:
-            progress(done, steps, float(info["loss"]), float(info["grad_norm"]))
-    # A step's info holds the loss at the θ it starts from; that of the tuned θ is one more
-    # call of the step, its update dropped (so no other program compiles).
-    _, info = step(state)
-    losses = np.asarray([*history, _losses(info)])
+            progress(done, total, float(info["loss"]), float(info["grad_norm"]))
+
+    state, losses = _optimise(step, state, history, steps, after_step)
     tuned = tune.to_params(state.theta, tuning.base)
     overlay = tuned_overlay(config, tuned)
     (out / "tuned.yaml").write_text(yaml.safe_dump(overlay, sort_keys=False))
@@ -317,11 +319,21 @@ def run(
         _held_out(name, case, title, overlay, seed=seed + index)
         for index, (name, (case, title)) in enumerate(zip(spec.held_out, held_out, strict=True))
     ]
+    ablation = _rates_held(config, tuning, steps, progress) if spec.rates_ablation else None
     plants = None
     if spec.distribution is not None and spec.distribution.held_out_scenarios > 0:
         first_key = seed + len(tuning.titles)
-        plants, ratios = tune_plants.held_out_plants(config, tuned, first_key)
+        held = None if ablation is None else ablation[0]
+        plants, ratios = tune_plants.held_out_plants(config, tuned, first_key, held)
         robustness.ratio_scatter(ratios, tune_plants.CHATTER_MARGIN, out / "held_out_plants.png")
+    sections = [held_out_table(rows)] if rows else []
+    if plants is not None:
+        sections.append(tune_plants.held_out_table(plants))
+    if ablation is not None:
+        rates = {"rates tuned": (tuned, float(losses[-1, 0])), "rates held": ablation}
+        for name, (params, loss) in rates.items():
+            plants["rates_ablation"][name] |= _rates(params) | {"loss": loss}
+        sections.append(tune_plants.rates_ablation_table(plants["rates_ablation"]))
     summary = {
         "steps": steps,
         "gradient": spec.gradient,
@@ -334,11 +346,49 @@ def run(
         "wall_s": time.perf_counter() - started,
     }
     write_json(out / "summary.json", summary)
-    sections = [held_out_table(rows)] if rows else []
-    if plants is not None:
-        sections.append(tune_plants.held_out_table(plants))
     (out / "report.md").write_text("\n".join(sections) or "No held-out cases or plants.\n")
     return summary
+
+
+def _optimise(
+    step: Callable, state: tune.TuneState, history: list, steps: int, after_step: Callable
+) -> tuple[tune.TuneState, np.ndarray]:
+    """`step` from ``state`` until ``steps`` are taken, `after_step(state, history, info)`
+    after each: the final state, and the loss history (`_losses` rows) with the loss at its θ
+    last. A step's info holds the loss at the θ it starts from; that of the final θ is one
+    more call of the step, its update dropped (so no other program compiles)."""
+    while int(state.step) < steps:
+        state, info = step(state)
+        history.append(_losses(info))
+        after_step(state, history, info)
+    _, info = step(state)
+    return state, np.asarray([*history, _losses(info)])
+
+
+def _rates_held(
+    config: Config, tuning: Tuning, steps: int, progress: Callable | None
+) -> tuple[controllers.ASMCParams, float]:
+    """`tune.rates_ablation`: the same tuning with α1 and α2 held at the config's values too
+    (from the start, not checkpointed): its params and its loss at them."""
+    spec = config.tune
+    fixed = tuple(dict.fromkeys((*spec.fixed, "kp_rate", "kd_rate")))
+    opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, fixed)
+    step = tune.make_step(tuning.loss_of, opt, spec.gradient, convert.tuning_constraint(config))
+
+    def after_step(state, history, info):
+        if progress is not None:
+            loss, grad_norm = float(info["loss"]), float(info["grad_norm"])
+            progress(steps + int(state.step), 2 * steps, loss, grad_norm)
+
+    start = tune.start(step, tuning.theta, opt, len(tuning.titles))
+    state, losses = _optimise(step, start, [], steps, after_step)
+    return tune.to_params(state.theta, tuning.base), float(losses[-1, 0])
+
+
+def _rates(params: controllers.ASMCParams) -> dict[str, float]:
+    """α1 and α2 of ASMC params (their mean over the joints), as the config's `kp_rate` and
+    `kd_rate`."""
+    return {name: float(np.mean(getattr(params.adaptive, name))) for name in ("kp_rate", "kd_rate")}
 
 
 _REPORTED = ("worst_rmse", "worst_max_error", "chattering", "max_abs_torque_Nm", "diverged")

@@ -21,7 +21,13 @@ from hexjax.control import tuning as tune
 from hexjax.jobs import simulate as simulate_job
 from hexjax.mechanism.motion import Motion
 
-__all__ = ["CHATTER_MARGIN", "held_out_plants", "held_out_table", "plant_batch"]
+__all__ = [
+    "CHATTER_MARGIN",
+    "held_out_plants",
+    "held_out_table",
+    "plant_batch",
+    "rates_ablation_table",
+]
 
 CHATTER_MARGIN = 0.05  # the chattering ratio a dominating tuning may reach, 1.05×
 
@@ -88,25 +94,11 @@ def _judge(config: Config):
     return jax.jit(lambda params, batch: jax.vmap(one, (None, 0, 0, 0, 0))(params, *batch))
 
 
-def held_out_plants(
-    config: Config, tuned: controllers.ASMCParams, first_key: int
-) -> tuple[dict, np.ndarray]:
-    """The config's parameters against the tuned ones on the held-out plants (module docstring).
-
-    Args:
-      config: a config with a `tune.distribution` section (its `control` is "before").
-      tuned: the tuned ASMC params.
-      first_key: the seed of the first held-out plant's sensor noise.
-
-    Returns:
-      (the summary: plants, the ratios' median, 10th percentile and worst, the fraction
-      dominated, diverged counts; (S, 2) the RMSE and chattering ratios of every plant).
-    """
-    batch, _ = plant_batch(config, held_out=True, first_key=first_key)
-    judge = _judge(config)
-    before = convert.controller_params(config.control)
-    rmse_before, chatter_before, diverged_before = judge(before, batch)
-    rmse_after, chatter_after, diverged_after = judge(tuned, batch)
+def _ratios(before: tuple, after: tuple) -> tuple[dict, np.ndarray]:
+    """The summary of `held_out_plants` of two judgements (`_judge`'s) of the same plants, and
+    (S, 2) every plant's RMSE and chattering ratios."""
+    rmse_before, chatter_before, diverged_before = before
+    rmse_after, chatter_after, diverged_after = after
     rmse_ratio = np.asarray(rmse_before / rmse_after)
     chatter_ratio = np.asarray(chatter_after / chatter_before)
     dominates = (rmse_ratio > 1) & (chatter_ratio <= 1 + CHATTER_MARGIN)
@@ -127,6 +119,43 @@ def held_out_plants(
         "diverged_after": int(np.sum(diverged_after)),
     }
     return summary, np.stack([rmse_ratio, chatter_ratio], axis=1)
+
+
+def held_out_plants(
+    config: Config,
+    tuned: controllers.ASMCParams,
+    first_key: int,
+    rates_held: controllers.ASMCParams | None = None,
+) -> tuple[dict, np.ndarray]:
+    """The config's parameters against the tuned ones on the held-out plants (module docstring).
+
+    Args:
+      config: a config with a `tune.distribution` section (its `control` is "before").
+      tuned: the tuned ASMC params.
+      first_key: the seed of the first held-out plant's sensor noise.
+      rates_held: the params of a tuning with α1, α2 held (`tune.rates_ablation`); None: none.
+
+    Returns:
+      (the summary: plants, the ratios' median, 10th percentile and worst, the fraction
+      dominated, diverged counts; with ``rates_held``, under ``rates_ablation`` the same of the
+      two tunings on the plants that change during the run; (S, 2) the RMSE and chattering
+      ratios of every plant).
+    """
+    batch, _ = plant_batch(config, held_out=True, first_key=first_key)
+    judge = _judge(config)
+    before = judge(convert.controller_params(config.control), batch)
+    after = judge(tuned, batch)
+    summary, ratios = _ratios(before, after)
+    if rates_held is not None:
+        shift = np.stack(batch.scenario.plant_change.shift)  # (3, S)
+        changing = np.any(shift != 0, axis=0)
+        on_changing = lambda judged: tuple(np.asarray(x)[changing] for x in judged)
+        held = judge(rates_held, batch)
+        summary["rates_ablation"] = {
+            "rates tuned": _ratios(on_changing(before), on_changing(after))[0],
+            "rates held": _ratios(on_changing(before), on_changing(held))[0],
+        }
+    return summary, ratios
 
 
 def held_out_table(summary: dict) -> str:
@@ -153,3 +182,30 @@ def held_out_table(summary: dict) -> str:
             "",
         ]
     )
+
+
+def rates_ablation_table(ablation: dict) -> str:
+    """`report.md`'s section of `tune.rates_ablation`: the tuning with α1, α2 tuned and with
+    them held, on the held-out plants that change during the run (each row a `held_out_plants`
+    summary of those plants, with its ``kp_rate``, ``kd_rate`` and training ``loss``)."""
+    lines = [
+        f"# What tuning the adaptive rates buys: {ablation['rates tuned']['plants']} held-out "
+        "plants that change during the run",
+        "",
+        "The same training batch tuned twice, α1 and α2 tuned with the others and held at the "
+        "config's values; ratios against the config's parameters on the held-out plants whose "
+        "payload or friction changes mid-path (`tune.rates_ablation`).",
+        "",
+        "| tuning | α1, α2 | training loss | RMSE before / after: median, worst | "
+        "chattering after / before: median, worst | dominated |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, row in ablation.items():
+        rmse, chatter = row["rmse_ratio"], row["chattering_ratio"]
+        lines.append(
+            f"| {name} | {row['kp_rate']:.4g}, {row['kd_rate']:.4g} | {row['loss']:.4g} | "
+            f"{rmse['median']:.4g}×, {rmse['worst']:.4g}× | "
+            f"{chatter['median']:.4g}×, {chatter['worst']:.4g}× | "
+            f"{100 * row['dominated_fraction']:.0f} % |"
+        )
+    return "\n".join(lines) + "\n"
