@@ -18,6 +18,7 @@ from hexjax.jobs import tune as tune_job
 from hexjax.jobs import tune_plants
 
 FIELDS = len(Mismatch._fields)
+TUNED_NAMES = [name for _, name in tuning.TUNED]
 
 
 @pytest.fixture(scope="module")
@@ -205,12 +206,44 @@ def test_training_takes_the_cases_then_the_drawn_plants(drawn_config):
 @pytest.mark.expensive  # compiles two batched closed loops
 def test_held_out_plants_judge_the_same_parameters_even(drawn_config):
     same = convert.controller_params(drawn_config.control)
-    summary, ratios = tune_plants.held_out_plants(drawn_config, same, first_key=7)
+    summary, ratios = tune_plants.held_out_plants(drawn_config, same, first_key=7, rates_held=same)
     assert summary["plants"] == 2 + 2 + 2 * FIELDS == ratios.shape[0]
     np.testing.assert_allclose(ratios, 1.0, rtol=1e-12)
     assert summary["dominated_fraction"] == 0.0  # no better tracking, so nowhere dominated
     report = tune_plants.held_out_table(summary)
     assert f"on {summary['plants']} held-out plants" in report and "1×" in report
+    batch, _ = tune_plants.plant_batch(drawn_config, held_out=True, first_key=7)
+    shift = batch.scenario.plant_change.shift
+    changing = int(np.sum(np.any([np.asarray(x) != 0 for x in shift], axis=0)))
+    ablation = summary["rates_ablation"]
+    for row in ablation.values():
+        assert 0 < row["plants"] == changing < summary["plants"], "the plants that change"
+        assert row["rmse_ratio"]["worst"] == pytest.approx(1.0, rel=1e-12)
+        row |= {"kp_rate": 0.1, "kd_rate": 0.01, "loss": 1.0}
+    table = tune_plants.rates_ablation_table(ablation)
+    assert f"{changing} held-out plants that change" in table
+    assert "| rates tuned | 0.1, 0.01 |" in table and "| rates held | 0.1, 0.01 |" in table
+
+
+@pytest.mark.parametrize(
+    ("tune_overlay", "named"),
+    [
+        ({}, "rates_ablation = true: it is judged on the held-out plants that change"),
+        ({"distribution": {"held_out_scenarios": 0}}, "needs a tune.distribution"),
+        ({"distribution": {}, "fixed": ["kd_rate", "kp_rate"]}, "kd_rate are already fixed"),
+        (
+            {
+                "distribution": {},
+                "fixed": [n for n in TUNED_NAMES if n not in ("kp_rate", "kd_rate")],
+            },
+            "nothing is left to tune once the rates are held too",
+        ),
+    ],
+)
+def test_a_rates_ablation_without_its_plants_or_rates_is_refused(config, tune_overlay, named):
+    with pytest.raises(ConfigError) as raised:
+        with_overlay(config, {"tune": {"rates_ablation": True} | tune_overlay})
+    assert named in str(raised.value), str(raised.value)
 
 
 def test_the_noise_seeds_count_every_case_and_plant(config, drawn_config):
