@@ -12,6 +12,7 @@ from hexjax.control import closed_loop as CL
 from hexjax.control import controllers as C
 from hexjax.control import tuning as tune
 from hexjax.control.plant_change import PlantChange, PlantShift, shift_at
+from hexjax.control.rollout import AnalyticPlant, rollout
 
 from .helpers import thesis_path
 
@@ -45,13 +46,13 @@ def test_the_shift_steps_at_the_change_and_the_friction_ramps_after_it():
 
 @pytest.fixture(scope="module")
 def runs(config, model):
-    """The closed loop along 0.1 s of the thesis path on four plants, one compiled program:
+    """The traces of the closed loop along 0.1 s of the thesis path on four plants, one
+    compiled program (`rollout`, the program `hexjax simulate` runs):
     steady, changing at t_c, changing at 0 (the plant after the change from the start), and
     the steady plant with the changed values that a config builds."""
     desired = thesis_path(config, 1.0, duration=DURATION)
     scenario = convert.scenario(config)
     params = convert.controller_params(config.control)
-    controller = C.make_controller(model, "asmc", config.control.switching)
     after = convert.plant_model(with_overlay(config, {"simulation": {"plant": AFTER}}))
     changes = [
         scenario.plant_change,
@@ -59,30 +60,21 @@ def runs(config, model):
         PlantChange(jnp.asarray(0.0), jnp.asarray(0.0), SHIFT),
         scenario.plant_change,
     ]
-    scenarios = jax.tree.map(
-        lambda *leaves: jnp.stack(leaves), *[scenario._replace(plant_change=c) for c in changes]
-    )
-    plants = jax.tree.map(lambda *leaves: jnp.stack(leaves), model, model, model, after)
-
-    def one(plant, scenario):
-        rollout = CL.closed_loop(
-            CL.analytic_plant(plant, unroll_stages=False),
-            controller,
-            params,
-            desired,
-            scenario,
-            jax.random.key(0),
-            DT,
-        )
-        return rollout.trace
-
-    return jax.tree.map(np.asarray, jax.jit(jax.vmap(one))(plants, scenarios))
+    static = dict(plant_of=AnalyticPlant(False), switching=config.control.switching, dt=DT)
+    key = jax.random.PRNGKey(0)
+    return [
+        jax.tree.map(
+            np.asarray,
+            rollout(
+                plant, model, params, desired, scenario._replace(plant_change=c), key, **static
+            ),
+        ).trace
+        for plant, c in zip((model, model, model, after), changes, strict=True)
+    ]
 
 
 def test_the_plant_is_the_steady_one_before_the_change_and_the_changed_one_after(runs):
-    steady, changing, from_start, after = (
-        jax.tree.map(lambda x, i=i: x[i], runs) for i in range(4)
-    )
+    steady, changing, from_start, after = runs
     k_c = round(CHANGE_TIME / DT)  # trace row k: the plant read before step k (k dt ≥ t_c: shifted)
     np.testing.assert_array_equal(
         changing.pose[: k_c + 1], steady.pose[: k_c + 1], err_msg="before t_c, the steady plant"
