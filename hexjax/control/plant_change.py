@@ -49,9 +49,9 @@ class PlantChange(NamedTuple):
     shift: PlantShift
 
 
-def steady(dtype=float) -> PlantChange:
+def steady() -> PlantChange:
     """The `PlantChange` of a plant that never changes: a zero shift at t = 0."""
-    zero = jnp.zeros((), dtype)
+    zero = jnp.zeros(())
     return PlantChange(zero, zero, PlantShift(zero, zero, zero))
 
 
