@@ -48,6 +48,8 @@ def run(args) -> int:
         console.print(_cases_table(summary["held_out"]))
     if summary["held_out_plants"] is not None:
         console.print(_plants_table(summary["held_out_plants"]))
+        if "rates_ablation" in summary["held_out_plants"]:
+            console.print(_ablation_table(summary["held_out_plants"]["rates_ablation"]))
     console.print(f"wrote {out} (tuned parameters: {out / 'tuned.yaml'})")
     return 0
 
@@ -80,4 +82,28 @@ def _plants_table(plants: dict) -> Table:
     table.add_row(
         "chattering, after / before", *(f"{chatter[k]:.3g}" for k in ("median", "p90", "worst"))
     )
+    return table
+
+
+def _ablation_table(ablation: dict) -> Table:
+    """`tune.rates_ablation`: the rates tuned and held, on the held-out plants that change."""
+    plants = ablation["rates tuned"]["plants"]
+    table = Table(title=f"Adaptive rates tuned or held: {plants} held-out plants that change")
+    for column in [
+        "tuning",
+        "α1, α2",
+        "loss",
+        "RMSE ratio: median, worst",
+        "chattering ratio: median, worst",
+    ]:
+        table.add_column(column, justify="right")
+    for name, row in ablation.items():
+        rmse, chatter = row["rmse_ratio"], row["chattering_ratio"]
+        table.add_row(
+            name,
+            f"{row['kp_rate']:.4g}, {row['kd_rate']:.4g}",
+            f"{row['loss']:.4g}",
+            f"{rmse['median']:.4g}, {rmse['worst']:.4g}",
+            f"{chatter['median']:.4g}, {chatter['worst']:.4g}",
+        )
     return table
