@@ -2,7 +2,8 @@
 
 Desired joint motion by inverse kinematics and autodiff (`reference`); sliding-mode, adaptive
 sliding-mode and adaptive PD controllers as `init`/`update` pairs (`controllers`); the closed
-loop as one `lax.scan` over a plant, the analytic one included (`closed_loop`); one run as a
+loop as one `lax.scan` over a plant, the analytic one included (`closed_loop`), which may change
+during the run (`plant_change`: a payload picked up or put down, friction rising); one run as a
 jitted program over its models, the plant chosen by a static argument (`rollout.rollout`);
 and the tuning loss over a vmapped batch of scenarios, its gradient and the optax step
 (`tuning`). Imports `hexjax.mechanism`, never a config or a file.
@@ -14,4 +15,6 @@ from hexjax.control.closed_loop import Scenario as Scenario
 from hexjax.control.closed_loop import analytic_plant as analytic_plant
 from hexjax.control.controllers import ASMCParams as ASMCParams
 from hexjax.control.controllers import make_controller as make_controller
+from hexjax.control.plant_change import PlantChange as PlantChange
+from hexjax.control.plant_change import PlantShift as PlantShift
 from hexjax.control.rollout import AnalyticPlant as AnalyticPlant
