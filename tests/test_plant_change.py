@@ -11,7 +11,7 @@ from hexjax.config import convert, with_overlay
 from hexjax.control import closed_loop as CL
 from hexjax.control import controllers as C
 from hexjax.control import tuning as tune
-from hexjax.control.plant_change import PlantChange, PlantShift, shift_at
+from hexjax.control.plant_change import PlantChange, PlantShift, shift_at, shifted
 from hexjax.control.rollout import AnalyticPlant, rollout
 
 from .helpers import thesis_path
@@ -42,6 +42,22 @@ def test_the_shift_steps_at_the_change_and_the_friction_ramps_after_it():
                 f"{name} at t = {t} s"
             )
             assert float(getattr(stepped, name)) == on * float(full), f"{name}, a step, at {t} s"
+
+
+def test_the_plant_model_is_the_nominal_before_the_change_and_the_changed_after(config, model):
+    change = PlantChange(jnp.asarray(CHANGE_TIME), jnp.asarray(0.0), SHIFT)
+    after = convert.plant_model(with_overlay(config, {"simulation": {"plant": AFTER}}))
+    for t, expected in (
+        (0.0, model),
+        (CHANGE_TIME - DT, model),
+        (CHANGE_TIME, after),
+        (1.0, after),
+    ):
+        plant = shifted(model, shift_at(change, t))
+        for name in ("platform_mass", "viscous_friction", "coulomb_friction"):
+            assert float(getattr(plant, name)) == pytest.approx(
+                float(getattr(expected, name)), rel=1e-15
+            ), f"{name} at t = {t} s"
 
 
 @pytest.fixture(scope="module")
