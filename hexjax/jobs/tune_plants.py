@@ -7,7 +7,9 @@ ranges' corners, on multi-sine paths the tuning never ran: before (the config's 
 and after, as `hexjax simulate` would run them (the config's switching) for `tune.duration`.
 Per plant, the RMSE ratio is the worst-axis RMSE before over after (above 1: the tuned track
 better) and the chattering ratio after over before (at most 1 + `CHATTER_MARGIN`: the tuned
-chatter no more than that); the tuned parameters dominate on a plant where both hold.
+chatter no more than that); the tuned parameters dominate on a plant where both hold. With
+`tune.rates_ablation`, a second tuning with α1, α2 held is judged beside the first on the
+held-out plants whose plant changes during the run (`rates_ablation_table`).
 """
 
 import jax
