@@ -60,13 +60,13 @@ class Settings(NamedTuple):
 
 
 def chebyshev_weights(f: jax.Array, lowest: jax.Array, spread: jax.Array) -> jax.Array:
-    """(m,) weights that point the Chebyshev scalarisation at the objectives ``f (m,)``.
+    """(..., m) weights that point the Chebyshev scalarisation at the objectives ``f (..., m)``.
 
-    ``w ∝ 1 / (f̂ − z*)`` with ``f̂ = (f − lowest) / spread`` and ``z* = −UTOPIA``, normalised
-    to sum 1.
+    ``w ∝ 1 / (f̂ − z*)`` with ``f̂ = (f − lowest) / spread`` (``lowest``, ``spread`` (m,)) and
+    ``z* = −UTOPIA``, normalised to sum 1 over the objectives.
     """
     inverse = 1.0 / ((f - lowest) / spread + UTOPIA)
-    return inverse / jnp.sum(inverse)
+    return inverse / jnp.sum(inverse, axis=-1, keepdims=True)
 
 
 def ray_weights(directions: jax.Array) -> jax.Array:

@@ -1,31 +1,34 @@
-"""The gradient polish of a planning problem's front (SPEC §8.2), for `hexjax.planning.plan`.
+"""The gradient polish of planning problems' fronts (SPEC §8.2), for `hexjax.planning.plan`.
 
-`polish_front` runs `hexjax.moo.polish` on the hexapod: each feasible member descends its own
+`polish_fronts` runs `hexjax.moo.polish` on the hexapod: each feasible member descends its own
 Chebyshev scalarisation at low fidelity, then (``polish_hypervolume_steps``) the members
 climb the front's hypervolume together, then (``polish_gap_fill``) the rays the front leaves
 uncovered are polished from their nearest members; every result is evaluated at full
-fidelity before it may replace or join a member. Each descent is one compiled program of the
-repository's capacity, called through `hexjax.planning.search.programs`.
+fidelity before it may replace or join a member. It polishes a batch of problems at once:
+each stage is one compiled program over the batch's lanes
+(`hexjax.planning.search.padded_lanes`), vmapped, of the repository's capacity a lane,
+called through `hexjax.planning.search.programs`; which members go in and which stay is
+each problem's own, on the host.
 """
 
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import ArrayLike
 
 from hexjax.mechanism.dynamics import Model
 from hexjax.moo import archive, mopso, polish
 from hexjax.moo.indicators import hypervolume, least_and_range
 from hexjax.planning import candidate
-from hexjax.planning.search import Planning, evaluate_rows, programs
+from hexjax.planning.search import Planning, exact_rows, lanes_of, programs
 from hexjax.planning.settings import PlannerSettings, polish_batch
 from hexjax.planning.trajectory import Margins, MotionLimits
+from hexjax.runtime import sharding
 
-__all__ = ["POLISH_REQUIRED", "POLISH_SETTINGS", "polish_front"]
+__all__ = ["POLISH_REQUIRED", "POLISH_SETTINGS", "polish_fronts"]
 
 # Least margins the polish keeps at low fidelity: of speed, acceleration and torque, the
 # quadrature's instants saw up to 0.008, 0.047 and 0.025 more than 1000 samples
@@ -50,7 +53,8 @@ def _polish_cost(members: int, steps: int, per_step: float) -> float:
 
 
 class _Descent(NamedTuple):
-    """What the polish's descents evaluate a candidate with, a pytree of arrays."""
+    """What the polish's descents evaluate a candidate with, a pytree of arrays (with a
+    leading axis L, one lane a problem, where `_descent` builds it)."""
 
     model: Model
     limits: MotionLimits
@@ -69,48 +73,51 @@ class _Descent(NamedTuple):
         )
 
 
-def _descent(planning: Planning) -> _Descent:
-    """The planning problem's `_Descent`."""
-    bounds = (planning.problem.lower, planning.problem.upper)
-    return _Descent(
-        planning.model, planning.limits, planning.start, planning.end, *bounds, POLISH_REQUIRED
-    )
+def _descent(lanes: Planning) -> _Descent:
+    """The `_Descent` of every lane of ``lanes``."""
+    n_lanes = lanes.start.shape[0]
+    bounds = (lanes.problem.lower, lanes.problem.upper)
+    required = jax.tree.map(lambda least: np.full(n_lanes, least), POLISH_REQUIRED)
+    return _Descent(lanes.model, lanes.limits, lanes.start, lanes.end, *bounds, required)
 
 
 @functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "batch_size", "n_devices"))
-def _polish_members(
+def _polish_lanes(
     descent, x, weights, lowest, spread, settings, count, *, n_nodes, steps, batch_size, n_devices
 ):
-    """The first ``count`` rows of ``x (k, d)`` polished along their ``weights (k, m)``,
-    ``batch_size`` at a time on each of ``n_devices``; see `hexjax.moo.polish`."""
-    return polish.polish(
-        descent.evaluation(n_nodes),
-        *(x, weights, descent.lower, descent.upper, lowest, spread, settings, steps),
-        count=count,
-        batch_size=batch_size,
-        n_devices=n_devices,
-    )
+    """The first ``count (L,)`` rows of each lane's ``x (L, k, d)`` polished along their
+    ``weights (L, k, m)``, ``batch_size`` at a time on each of ``n_devices``; see
+    `hexjax.moo.polish`."""
+
+    def one(descent, x, weights, lowest, spread, count):
+        return polish.polish(
+            descent.evaluation(n_nodes),
+            *(x, weights, descent.lower, descent.upper, lowest, spread, settings, steps),
+            count=count,
+            batch_size=batch_size,
+            n_devices=n_devices,
+        )
+
+    return jax.vmap(one)(descent, x, weights, lowest, spread, count)
 
 
 @functools.partial(jax.jit, static_argnames=("n_nodes", "steps", "n_devices"))
-def _climb_members(
+def _climb_lanes(
     descent, x, lowest, spread, learning_rate, penalty, count, *, n_nodes, steps, n_devices
 ):
-    """The first ``count`` rows of ``x (k, d)`` moved together up their hypervolume (objectives
-    normalised by ``lowest`` and ``spread``) on ``n_devices``; see `polish.ascend_hypervolume`."""
-    return polish.ascend_hypervolume(
-        descent.evaluation(n_nodes),
-        *(x, descent.lower, descent.upper, lowest, spread, learning_rate, penalty, steps),
-        count=count,
-        n_devices=n_devices,
-    )
+    """The first ``count (L,)`` rows of each lane's ``x (L, k, d)`` moved together up their
+    hypervolume (objectives normalised by ``lowest`` and ``spread``, (L, m)) on
+    ``n_devices``; see `polish.ascend_hypervolume`."""
 
+    def one(descent, x, lowest, spread, count):
+        return polish.ascend_hypervolume(
+            descent.evaluation(n_nodes),
+            *(x, descent.lower, descent.upper, lowest, spread, learning_rate, penalty, steps),
+            count=count,
+            n_devices=n_devices,
+        )
 
-def _with_exact(call: Callable, planning: Planning, y: ArrayLike, rows: int) -> tuple:
-    """``(y, f, cv)`` of the first ``rows`` rows of ``y (capacity, d)``, their objectives and
-    violations at full fidelity (the ``exact`` program, the other rows skipped)."""
-    points = call("exact", evaluate_rows, planning.exact, y, np.arange(y.shape[0]) < rows)
-    return tuple(np.asarray(a)[:rows] for a in (y, points.f, points.cv))
+    return jax.vmap(one)(descent, x, lowest, spread, count)
 
 
 def _padded(a: np.ndarray, rows: int) -> np.ndarray:
@@ -118,132 +125,209 @@ def _padded(a: np.ndarray, rows: int) -> np.ndarray:
     return np.concatenate([a, np.repeat(a[-1:], rows - a.shape[0], axis=0)])
 
 
-def _polished(
-    planning: Planning, settings: PlannerSettings, x, weights, lowest, spread, capacity: int
-):
-    """``(y, f, cv)``: the rows of ``x (k, d)`` each polished along its ``weights (k, m)``
-    (`_polish_members`, objectives normalised by ``lowest`` and ``spread``), at full fidelity.
+def _rows_in_lanes(rows: Mapping[int, np.ndarray], n_lanes: int, capacity: int):
+    """``(x (L, capacity, …), count (L,))``: each problem's rows padded to ``capacity`` at its
+    lane (`lanes_of`), and how many are its own (0 in the other lanes)."""
+    x = lanes_of({i: _padded(a, capacity) for i, a in rows.items()}, n_lanes)
+    count = np.array([len(rows[i]) if i in rows else 0 for i in range(n_lanes)])
+    return x, count
 
-    The rows go through the programs padded to ``capacity`` (the repository's), so that
-    every polish of a planning problem runs the same two programs; both cost what the ``k``
-    rows need, not ``capacity``. The polish deals them out over the devices the search
-    evaluates on, each descending `polish_batch` rows at a time.
+
+def _norms_in_lanes(norms: Mapping[int, tuple], n_lanes: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(lowest (L, m), spread (L, m))`` of each problem's normalisation, at its lane."""
+    return tuple(lanes_of({i: n[part] for i, n in norms.items()}, n_lanes) for part in (0, 1))
+
+
+def _with_exact(lanes: Planning, y, count: np.ndarray, problems) -> dict[int, tuple]:
+    """Problem -> ``(y, f, cv)``: the first ``count`` rows of its lane of ``y (L, capacity,
+    d)``, with their objectives and violations at full fidelity (`exact_rows`, the other
+    rows skipped), for each of ``problems``."""
+    y = sharding.fetch(y)
+    active = np.arange(y.shape[1])[None] < count[:, None]
+    points = sharding.fetch(exact_rows(lanes, y, active))
+    return {
+        i: (y[i, : count[i]], points.f[i, : count[i]], points.cv[i, : count[i]]) for i in problems
+    }
+
+
+def _polished(
+    lanes: Planning,
+    settings: PlannerSettings,
+    starts: Mapping[int, np.ndarray],
+    weights: Mapping[int, np.ndarray],
+    norms: Mapping[int, tuple],
+    capacity: int,
+) -> dict[int, tuple]:
+    """Problem -> ``(y, f, cv)``: the rows of its ``starts (k, d)`` each polished along its
+    ``weights (k, m)`` (`_polish_lanes`, objectives normalised by its ``norms``: lowest and
+    spread), at full fidelity.
+
+    The problems' rows go through the programs together, each lane padded to ``capacity``
+    (the repository's), so that every polish runs the same two programs; both cost what the
+    rows need, not L × ``capacity``. The polish deals each lane's rows out over the devices
+    the search evaluates on, each descending `polish_batch` rows at a time.
     """
-    rows = x.shape[0]
+    n_lanes = lanes.start.shape[0]
+    x, count = _rows_in_lanes(starts, n_lanes, capacity)
+    w, _ = _rows_in_lanes(weights, n_lanes, capacity)
     descent_settings = polish.Settings(settings.polish_learning_rate, **POLISH_SETTINGS)
     steps, nodes, batch = settings.polish_steps, settings.quadrature_nodes, polish_batch(settings)
-    devices = planning.problem.n_devices  # as the search evaluates
-    call = programs(planning)
-    y, _ = call(
-        f"polish {nodes} {steps} {batch} {devices}",
+    devices = lanes.problem.n_devices  # as the search evaluates
+    y, _ = programs(lanes)(
+        f"polish lanes {nodes} {steps} {batch} {devices}",
         functools.partial(
-            _polish_members, n_nodes=nodes, steps=steps, batch_size=batch, n_devices=devices
+            _polish_lanes, n_nodes=nodes, steps=steps, batch_size=batch, n_devices=devices
         ),
-        _descent(planning),
-        _padded(x, capacity),
-        _padded(weights, capacity),
-        lowest,
-        spread,
+        _descent(lanes),
+        x,
+        w,
+        *_norms_in_lanes(norms, n_lanes),
         descent_settings,
-        np.asarray(rows),
+        count,
     )
-    return _with_exact(call, planning, y, rows)
+    return _with_exact(lanes, y, count, starts)
 
 
-def _nondominated_rows(F: np.ndarray, CV: np.ndarray, capacity: int) -> np.ndarray:
-    """(k,) bool: the rows of ``F (k, m)``, ``CV (k,)`` (k <= 2 ``capacity``) that no other
-    dominates, by one program of 2 ``capacity`` rows (the padding infeasible)."""
-    pad = 2 * capacity - F.shape[0]
-    mask = _nondominated(
-        jnp.asarray(np.pad(F, ((0, pad), (0, 0)), mode="edge")),
-        jnp.asarray(np.pad(CV, (0, pad), constant_values=np.inf)),
-    )
-    return np.asarray(mask)[: F.shape[0]]
+_nondominated_lanes = jax.jit(jax.vmap(archive.nondominated_mask))
 
 
-_nondominated = jax.jit(archive.nondominated_mask)
+def _nondominated_rows(fronts: Mapping[int, tuple], n_lanes: int, capacity: int) -> dict:
+    """Problem -> (k,) bool: the rows of its ``(F (k, m), CV (k,))`` (k <= 2 ``capacity``)
+    that no other dominates, by one program of 2 ``capacity`` rows a lane (the padding
+    infeasible)."""
+
+    def padded(F, CV):
+        pad = 2 * capacity - F.shape[0]
+        return np.pad(F, ((0, pad), (0, 0)), mode="edge"), np.pad(
+            CV, (0, pad), constant_values=np.inf
+        )
+
+    rows = {i: padded(*front) for i, front in fronts.items()}
+    F, CV = (lanes_of({i: r[part] for i, r in rows.items()}, n_lanes) for part in (0, 1))
+    mask = np.asarray(_nondominated_lanes(jnp.asarray(F), jnp.asarray(CV)))
+    return {i: mask[i, : fronts[i][0].shape[0]] for i in fronts}
 
 
 def _fill_gaps(
-    planning: Planning, settings: PlannerSettings, X, F, CV, lowest, spread, capacity: int
-):
-    """``(X, F, CV, rays, kept)``: the front ``X, F, CV`` with the polish of as many of its
-    gaps' rays (`polish.gap_rays`) as it has room for below ``capacity``, each from the
-    member nearest it; ``kept`` of the ``rays`` results join it (feasible at full fidelity,
-    moved, and undominated), and the members they dominate leave."""
-    members = np.flatnonzero(CV <= 0)
-    nearest, directions = polish.gap_rays((F[members] - lowest) / spread, capacity - X.shape[0])
-    if not nearest.size:
-        return X, F, CV, 0, 0
-    starts = X[members[nearest]]
-    weights = np.asarray(polish.ray_weights(directions))
-    y, f_y, cv_y = _polished(planning, settings, starts, weights, lowest, spread, capacity)
-    new = (cv_y <= 0) & np.any(y != starts, axis=1)
-    before = X.shape[0]
-    keep = _nondominated_rows(np.vstack([F, f_y[new]]), np.concatenate([CV, cv_y[new]]), capacity)
-    X, F = np.vstack([X, y[new]])[keep], np.vstack([F, f_y[new]])[keep]
-    CV = np.concatenate([CV, cv_y[new]])[keep]
-    return X, F, CV, int(nearest.size), int(keep[before:].sum())
+    lanes: Planning,
+    settings: PlannerSettings,
+    fronts: Mapping[int, tuple],
+    capacity: int,
+) -> dict[int, tuple]:
+    """Problem -> ``(X, F, CV, rays, kept)``: its front ``(X, F, CV)`` with the polish of as
+    many of its gaps' rays (`polish.gap_rays`) as it has room for below ``capacity``, each
+    from the member nearest it; ``kept`` of the ``rays`` results join it (feasible at full
+    fidelity, moved, and undominated), and the members they dominate leave.
+
+    A front's gaps are those of the front as it is, normalised by its own range (the polish
+    moved members below the lowest values it started from, and below z* a member's ray is
+    lost); the rays of every problem are polished together (`_polished`).
+    """
+    filled = {i: (*front, 0, 0) for i, front in fronts.items()}
+    starts, weights, norms = {}, {}, {}
+    for i, (X, F, CV) in fronts.items():
+        members = np.flatnonzero(CV <= 0)
+        lowest, spread = least_and_range(F[members])
+        nearest, directions = polish.gap_rays((F[members] - lowest) / spread, capacity - len(X))
+        if nearest.size:
+            starts[i], norms[i] = X[members[nearest]], (lowest, spread)
+            weights[i] = np.asarray(polish.ray_weights(_padded(directions, capacity)))[
+                : nearest.size
+            ]
+    if not starts:
+        return filled
+    polished = _polished(lanes, settings, starts, weights, norms, capacity)
+    joined = {}
+    for i, (y, f_y, cv_y) in polished.items():
+        X, F, CV = fronts[i]
+        new = (cv_y <= 0) & np.any(y != starts[i], axis=1)
+        joined[i] = (
+            np.vstack([X, y[new]]),
+            np.vstack([F, f_y[new]]),
+            np.concatenate([CV, cv_y[new]]),
+        )
+    keep = _nondominated_rows(
+        {i: (F, CV) for i, (_, F, CV) in joined.items()}, lanes.start.shape[0], capacity
+    )
+    for i, (X, F, CV) in joined.items():
+        before = fronts[i][0].shape[0]
+        filled[i] = (
+            X[keep[i]],
+            F[keep[i]],
+            CV[keep[i]],
+            len(starts[i]),
+            int(keep[i][before:].sum()),
+        )
+    return filled
 
 
 def _climbed(
-    planning: Planning, settings: PlannerSettings, X, F, CV, lowest, spread, capacity: int
-):
-    """``(X, F, CV, before, after)``: the front ``X, F, CV`` (feasible) after its members
-    climbed its hypervolume together (`_climb_members`, ``polish_hypervolume_steps``), if
-    that raised the hypervolume at full fidelity (objectives normalised by ``lowest`` and
-    ``spread``, reference `polish.REFERENCE`), ``before`` and ``after`` it.
+    lanes: Planning,
+    settings: PlannerSettings,
+    fronts: Mapping[int, tuple],
+    norms: Mapping[int, tuple],
+    capacity: int,
+) -> dict[int, tuple]:
+    """Problem -> ``(X, F, CV, before, after)``: its front ``(X, F, CV)`` (feasible) after its
+    members climbed its hypervolume together (`_climb_lanes`, ``polish_hypervolume_steps``), if
+    that raised the hypervolume at full fidelity (objectives normalised by its ``norms``,
+    reference `polish.REFERENCE`), ``before`` and ``after`` it.
 
     A member's result replaces it if it is feasible at full fidelity; the members then
-    re-enter by dominance (`_kept_if_higher`). Like `_polished`, the rows go through programs
-    of ``capacity``.
+    re-enter by dominance (`_kept_if_higher`). Like `_polished`, every problem's rows go
+    through the programs together, a lane of ``capacity`` rows each.
     """
-    rows = X.shape[0]
-    call = programs(planning)
+    n_lanes = lanes.start.shape[0]
+    x, count = _rows_in_lanes({i: front[0] for i, front in fronts.items()}, n_lanes, capacity)
     nodes, steps = settings.quadrature_nodes, settings.polish_hypervolume_steps
-    devices = planning.problem.n_devices
-    y = call(
-        f"climb {nodes} {steps} {devices}",
-        functools.partial(_climb_members, n_nodes=nodes, steps=steps, n_devices=devices),
-        _descent(planning),
-        _padded(X, capacity),
-        lowest,
-        spread,
+    devices = lanes.problem.n_devices
+    y = programs(lanes)(
+        f"climb lanes {nodes} {steps} {devices}",
+        functools.partial(_climb_lanes, n_nodes=nodes, steps=steps, n_devices=devices),
+        _descent(lanes),
+        x,
+        *_norms_in_lanes(norms, n_lanes),
         np.asarray(settings.polish_hypervolume_learning_rate),
         np.asarray(POLISH_SETTINGS["penalty"]),
-        np.asarray(rows),
+        count,
     )
-    climbed = _with_exact(call, planning, y, rows)
-    return _kept_if_higher((X, F, CV), climbed, lowest, spread, capacity)
+    climbed = _with_exact(lanes, y, count, fronts)
+    return _kept_if_higher(fronts, climbed, norms, n_lanes, capacity)
 
 
-def _kept_if_higher(front, climbed, lowest, spread, capacity: int):
-    """``(X, F, CV, before, after)``: the ``front`` ``(X, F, CV)`` with each member replaced by
-    its row of ``climbed`` ``(y, f_y, cv_y)`` where that is feasible, the dominated members
-    then out, if that raises the feasible members' hypervolume (objectives normalised by
-    ``lowest`` and ``spread``, reference `polish.REFERENCE`); else ``front`` itself, ``after``
-    equal to ``before``."""
-    X, F, CV = front
-    feasible = climbed[2] <= 0
-    X_new, F_new, CV_new = (a.copy() for a in front)
-    for old, new in zip((X_new, F_new, CV_new), climbed, strict=True):
-        old[feasible] = new[feasible]
-    keep = _nondominated_rows(F_new, CV_new, capacity)
-    X_new, F_new, CV_new = X_new[keep], F_new[keep], CV_new[keep]
-    reference = np.full(F.shape[1], polish.REFERENCE)
-    before, after = (
-        hypervolume((f[cv <= 0] - lowest) / spread, reference)
-        for f, cv in ((F, CV), (F_new, CV_new))
-    )
-    if after < before:
-        return X, F, CV, before, before
-    return X_new, F_new, CV_new, before, after
+def _kept_if_higher(fronts, climbed, norms, n_lanes: int, capacity: int) -> dict[int, tuple]:
+    """Problem -> ``(X, F, CV, before, after)``: its front ``(X, F, CV)`` with each member
+    replaced by its row of ``climbed`` ``(y, f_y, cv_y)`` where that is feasible, the
+    dominated members then out (`_nondominated_rows`, every problem at once), if that raises
+    the feasible members' hypervolume (objectives normalised by its ``norms``: lowest and
+    spread; reference `polish.REFERENCE`); else its front itself, ``after`` equal to
+    ``before``."""
+    replaced = {}
+    for i, front in fronts.items():
+        feasible = climbed[i][2] <= 0
+        replaced[i] = tuple(a.copy() for a in front)
+        for old, new in zip(replaced[i], climbed[i], strict=True):
+            old[feasible] = new[feasible]
+    keep = _nondominated_rows({i: (F, CV) for i, (_, F, CV) in replaced.items()}, n_lanes, capacity)
+    kept = {}
+    for i, (X, F, CV) in fronts.items():
+        X_new, F_new, CV_new = (a[keep[i]] for a in replaced[i])
+        lowest, spread = norms[i]
+        reference = np.full(F.shape[1], polish.REFERENCE)
+        before, after = (
+            hypervolume((f[cv <= 0] - lowest) / spread, reference)
+            for f, cv in ((F, CV), (F_new, CV_new))
+        )
+        higher = after >= before
+        kept[i] = (X_new, F_new, CV_new, before, after) if higher else (X, F, CV, before, before)
+    return kept
 
 
-def polish_front(
-    planning: Planning, front: mopso.Result, settings: PlannerSettings
-) -> tuple[mopso.Result, dict]:
-    """The front after the gradient polish of its feasible members, and of its gaps.
+def polish_fronts(
+    lanes: Planning, fronts: Sequence[mopso.Result], settings: PlannerSettings
+) -> tuple[list[mopso.Result], list[dict]]:
+    """The fronts of P problems after the gradient polish of their feasible members, and of
+    their gaps.
 
     Each feasible member descends its Chebyshev scalarisation at low fidelity
     (`hexjax.moo.polish`, ``polish_steps`` steps), the result is evaluated at full fidelity and
@@ -253,45 +337,64 @@ def polish_front(
     ``polish_gap_fill``, as many rays as the repository has room for after that
     (`polish.gap_rays`) are polished from their nearest members as the members were; each
     result feasible at full fidelity joins the front unless a member dominates it (and
-    dominated members leave).
+    dominated members leave). Each stage runs every problem that takes part in it in one
+    program over the lanes; a problem's result is the one it gets alone.
+
+    Args:
+      lanes: the problems as lanes (`hexjax.planning.search.padded_lanes`), problem i at lane i.
+      fronts: the P problems' fronts at full fidelity.
+      settings: the planner's (the polish's steps, rates, batch and the gap fill).
 
     Returns:
-      ``(front, summary)``: the polished front (the same arrays' layout as ``front``, at
-      most the repository's capacity of rows) and the polish's counts and cost.
+      ``(fronts, summaries)``, one a problem: the polished front (the same arrays' layout as
+      its front, at most the repository's capacity of rows) and the polish's counts and cost.
     """
-    feasible = front.CV <= 0
-    if not feasible.any():
-        return front, {"members": 0, "accepted": 0, "evaluations_equivalent": 0.0}
-    capacity = front.state.repository.valid.shape[0]
-    rows = np.flatnonzero(feasible)
-    lowest, spread = least_and_range(front.F[rows])
-    own = np.asarray(
-        jax.vmap(polish.chebyshev_weights, (0, None, None))(front.F[rows], lowest, spread)
-    )
-    y, f_y, cv_y = _polished(planning, settings, front.X[rows], own, lowest, spread, capacity)
-    accepted = (cv_y <= 0) & np.all(f_y <= front.F[rows], axis=1)
-    X, F, CV = front.X.copy(), front.F.copy(), front.CV.copy()
-    X[rows[accepted]], F[rows[accepted]], CV[rows[accepted]] = (
-        y[accepted],
-        f_y[accepted],
-        cv_y[accepted],
-    )
-    keep = _nondominated_rows(F, CV, capacity)
-    X, F, CV = X[keep], F[keep], CV[keep]
+    summaries = [{"members": 0, "accepted": 0, "evaluations_equivalent": 0.0} for _ in fronts]
+    members = {i: np.flatnonzero(front.CV <= 0) for i, front in enumerate(fronts)}
+    members = {i: rows for i, rows in members.items() if rows.size}
+    if not members:
+        return list(fronts), summaries
+    n_lanes, capacity = lanes.start.shape[0], fronts[0].state.repository.valid.shape[0]
+    norms = {i: least_and_range(fronts[i].F[rows]) for i, rows in members.items()}
+    own = {
+        i: np.asarray(polish.chebyshev_weights(_padded(fronts[i].F[rows], capacity), *norms[i]))
+        for i, rows in members.items()
+    }
+    starts = {i: fronts[i].X[rows] for i, rows in members.items()}
+    own = {i: w[: len(members[i])] for i, w in own.items()}
+    polished = _polished(lanes, settings, starts, own, norms, capacity)
+    current = {}
+    for i, rows in members.items():
+        y, f_y, cv_y = polished[i]
+        front = fronts[i]
+        accepted = (cv_y <= 0) & np.all(f_y <= front.F[rows], axis=1)
+        X, F, CV = front.X.copy(), front.F.copy(), front.CV.copy()
+        X[rows[accepted]], F[rows[accepted]], CV[rows[accepted]] = (
+            y[accepted],
+            f_y[accepted],
+            cv_y[accepted],
+        )
+        current[i] = (X, F, CV)
+        summaries[i] = {"members": int(rows.size), "accepted": int(accepted.sum())}
+    keep = _nondominated_rows({i: (F, CV) for i, (_, F, CV) in current.items()}, n_lanes, capacity)
+    current = {i: tuple(a[keep[i]] for a in front) for i, front in current.items()}
     steps, climb_steps = settings.polish_steps, settings.polish_hypervolume_steps
-    climbers = X.shape[0]
-    summary = {"members": int(rows.size), "accepted": int(accepted.sum()), "steps": steps}
-    cost = _polish_cost(rows.size, steps, GRADIENT_EVALUATIONS)
+    for i, rows in members.items():
+        summaries[i]["steps"] = steps
+        summaries[i]["cost"] = _polish_cost(rows.size, steps, GRADIENT_EVALUATIONS)
     if climb_steps:
-        X, F, CV, before, after = _climbed(planning, settings, X, F, CV, lowest, spread, capacity)
-        summary["hypervolume"] = {"before": before, "after": after, "members": climbers}
-        cost += _polish_cost(climbers, climb_steps, CLIMB_EVALUATIONS)
-    rays, gap_members = 0, 0
+        climbers = {i: len(front[0]) for i, front in current.items()}
+        climbed = _climbed(lanes, settings, current, norms, capacity)
+        for i, (X, F, CV, before, after) in climbed.items():
+            current[i] = (X, F, CV)
+            summaries[i]["hypervolume"] = {"before": before, "after": after, "members": climbers[i]}
+            summaries[i]["cost"] += _polish_cost(climbers[i], climb_steps, CLIMB_EVALUATIONS)
+    filled = {i: (*front, 0, 0) for i, front in current.items()}
     if settings.polish_gap_fill:
-        # The gaps of the front as it is now, normalised by its own range: the polish moved
-        # members below the lowest values it started from, and below z* a member's ray is lost.
-        now = least_and_range(F[CV <= 0])
-        X, F, CV, rays, gap_members = _fill_gaps(planning, settings, X, F, CV, *now, capacity)
-        cost += _polish_cost(rays, steps, GRADIENT_EVALUATIONS)
-    summary.update(gap_rays=rays, gap_members=gap_members, evaluations_equivalent=cost)
-    return front._replace(X=X, F=F, CV=CV), summary
+        filled = _fill_gaps(lanes, settings, current, capacity)
+    results = list(fronts)
+    for i, (X, F, CV, rays, gap_members) in filled.items():
+        cost = summaries[i].pop("cost") + _polish_cost(rays, steps, GRADIENT_EVALUATIONS)
+        summaries[i].update(gap_rays=rays, gap_members=gap_members, evaluations_equivalent=cost)
+        results[i] = fronts[i]._replace(X=X, F=F, CV=CV)
+    return results, summaries

@@ -1,15 +1,15 @@
 """The optimal path planner, search to pick (SPEC §5, §8.1, §8.2; thesis Chapter 5.1).
 
 `plan` runs the whole pipeline on one `Planning`: the MOPSO search (`search`, at low
-fidelity by default), the final repository re-evaluated at full fidelity (`exact_front`),
-its feasible members polished by gradient (`polish_front`) when ``settings.polish``, and
+fidelity by default), the final repository re-evaluated at full fidelity (`exact_fronts`),
+its feasible members polished by gradient (`polish_fronts`) when ``settings.polish``, and
 the "average best" feasible member picked and re-checked every ``check_step``
 (`choose`, `choose_polished`). `plan_batch` does the same for a batch of problems stacked
-along a leading axis (`stack`), searched as one program; `conclude` is the pipeline after
-the search, for one problem.
+along a leading axis (`stack`), each stage one program for the whole batch; `conclude` is
+the pipeline after the search, and a lone plan is the batch of one.
 """
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -17,9 +17,9 @@ import numpy as np
 from jaxtyping import ArrayLike
 
 from hexjax.moo import mopso
-from hexjax.planning.front_polish import polish_front
+from hexjax.planning.front_polish import polish_fronts
 from hexjax.planning.pick import Pick, choose, choose_polished
-from hexjax.planning.search import Planning, exact_front, lane, search, stack
+from hexjax.planning.search import Planning, exact_fronts, padded_lanes, search, stack
 from hexjax.planning.settings import PlannerSettings, check_capacity
 from hexjax.planning.trajectory import OBJECTIVE_NAMES
 
@@ -46,26 +46,38 @@ class Plan(NamedTuple):
     polished: dict | None
 
 
-def conclude(planning: Planning, searched: mopso.Result, settings: PlannerSettings) -> Plan:
-    """The `Plan` of a search's front ``searched`` (`search`) of one problem ``planning``:
-    the front at full fidelity (`exact_front`), polished (`polish_front`) when
-    ``settings.polish``, and its pick re-checked every ``settings.check_step``."""
-    low = settings.fidelity == "low"
-    front = exact_front(planning, searched) if low else searched
+def conclude(
+    plannings: Planning, searched: Sequence[mopso.Result], settings: PlannerSettings
+) -> list[Plan]:
+    """The `Plan` of each search front ``searched`` (`search`) of P problems ``plannings``
+    (stacked, P ≤ `batch_problems`): the fronts at full fidelity (`exact_fronts`), polished
+    (`polish_fronts`) when ``settings.polish``, and their picks re-checked every
+    ``settings.check_step`` (`choose`, `choose_polished`).
+
+    Every stage runs the P problems as one program over `batch_problems` lanes
+    (`padded_lanes`), the program a lone plan runs; only which members go on, and the pick's
+    next candidates, are each problem's own, on the host.
+    """
+    lanes = padded_lanes(plannings, settings)
+    fronts = exact_fronts(lanes, searched) if settings.fidelity == "low" else list(searched)
     capacity = check_capacity(settings)
-    pick, rejected = choose(planning, front, settings.weights, settings.check_step, capacity)
-    fidelity, polished = _fidelity_summary(front, searched, settings), None
+    chosen = choose(lanes, fronts, settings.weights, settings.check_step, capacity)
+    picks, rejected = (list(column) for column in zip(*chosen, strict=True))
+    fidelities = [_fidelity_summary(*pair, settings) for pair in zip(fronts, searched, strict=True)]
+    polished = [None] * len(fronts)
     if settings.polish:
-        unpolished_f = front.F[pick.index]
-        front, polished = polish_front(planning, front, settings)
-        polished["unpolished_pick"] = dict(
-            zip(OBJECTIVE_NAMES, pick.objectives.tolist(), strict=True)
+        unpolished_f = [front.F[pick.index] for front, pick in zip(fronts, picks, strict=True)]
+        fronts, polished = polish_fronts(lanes, fronts, settings)
+        chosen = choose_polished(
+            lanes, fronts, picks, unpolished_f, settings.weights, settings.check_step, capacity
         )
-        pick, also_rejected, front = choose_polished(
-            planning, front, pick, unpolished_f, settings.weights, settings.check_step, capacity
-        )
-        polished["rejected_at_check"] = also_rejected
-    return Plan(front, pick, rejected, fidelity, polished)
+        for summary, unpolished, (_, also_rejected, _) in zip(polished, picks, chosen, strict=True):
+            summary["unpolished_pick"] = dict(
+                zip(OBJECTIVE_NAMES, unpolished.objectives.tolist(), strict=True)
+            )
+            summary["rejected_at_check"] = also_rejected
+        picks, _, fronts = (list(column) for column in zip(*chosen, strict=True))
+    return [Plan(*plan) for plan in zip(fronts, picks, rejected, fidelities, polished, strict=True)]
 
 
 def plan(
@@ -92,9 +104,10 @@ def plan(
     Returns:
       The `Plan`.
     """
-    keys = jnp.asarray(key)[None]
-    (searched,) = search(stack([planning]), keys, settings, states=state, callback=callback)
-    return conclude(planning, searched, settings)
+    keys, plannings = jnp.asarray(key)[None], stack([planning])
+    searched = search(plannings, keys, settings, states=state, callback=callback)
+    (result,) = conclude(plannings, searched, settings)
+    return result
 
 
 def plan_batch(
@@ -105,7 +118,8 @@ def plan_batch(
     callback: Callable[[int, mopso.State], None] | None = None,
 ) -> list[Plan]:
     """Plans P problems stacked along a leading axis (`stack`), P ≤ `batch_problems`: one
-    search program for all, then each front checked, polished and picked (`conclude`).
+    search program for all, then their fronts checked, polished and picked together
+    (`conclude`).
 
     Args:
       plannings: the problems, stacked (every array with a leading axis P).
@@ -116,8 +130,7 @@ def plan_batch(
     Returns:
       One `Plan` a problem, in order; each equal to `plan` of its problem and key.
     """
-    fronts = search(plannings, keys, settings, callback=callback)
-    return [conclude(lane(plannings, i), front, settings) for i, front in enumerate(fronts)]
+    return conclude(plannings, search(plannings, keys, settings, callback=callback), settings)
 
 
 def _fidelity_summary(

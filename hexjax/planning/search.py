@@ -4,12 +4,15 @@
 at the search's fidelity and at full fidelity, with the data they take. A `Planning` is a
 pytree (its program key static), so several stack along a leading axis (`stack`) and search
 together: `search` runs such a batch as one program (`hexjax.moo.mopso.run_batch`), the
-program a lone plan runs; `exact_front` re-evaluates a front at full fidelity. Their programs
-go through the `hexjax.runtime.program_cache` (`programs`).
+program a lone plan runs. What follows the search runs on the same batch as lanes: the
+problems padded to `batch_problems` (`padded_lanes`), each stage one program over every lane
+(`exact_rows`; `exact_fronts` re-evaluates the fronts at full fidelity), fed per-problem host
+arrays by `lanes_of`. Their programs go through the `hexjax.runtime.program_cache`
+(`programs`).
 """
 
 import dataclasses
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -28,10 +31,12 @@ from hexjax.runtime.pytree import register_dataclass
 
 __all__ = [
     "Planning",
-    "evaluate_rows",
-    "exact_front",
-    "lane",
+    "evaluate_lanes",
+    "exact_fronts",
+    "exact_rows",
+    "lanes_of",
     "make_planning",
+    "padded_lanes",
     "programs",
     "search",
     "stack",
@@ -124,16 +129,6 @@ def stack(plannings: Sequence[Planning]) -> Planning:
     return jax.tree.map(lambda *a: jnp.stack(a), *plannings)
 
 
-def lane(plannings: Planning, index: int) -> Planning:
-    """Problem ``index`` of a stacked `Planning`."""
-    return jax.tree.map(lambda a: a[index], plannings)
-
-
-# The planning problem's evaluation of a fixed-size block of rows (`mopso.evaluate`), jitted
-# once for every program that runs it.
-evaluate_rows = jax.jit(mopso.evaluate)
-
-
 def programs(planning: Planning) -> Callable:
     """``call(name, fn, *args) -> fn(*args)`` for ``planning``'s programs: through the
     `hexjax.runtime.program_cache` where it serves (`hexjax.runtime.program_cache.default`),
@@ -144,19 +139,58 @@ def programs(planning: Planning) -> Callable:
     return lambda name, fn, *args: cache(program_cache.digest(planning.key, name), fn, *args)
 
 
-def exact_front(planning: Planning, front: mopso.Result) -> mopso.Result:
-    """The final repository with its objectives and violations at full fidelity.
+def padded_lanes(plannings: Planning, settings: PlannerSettings) -> Planning:
+    """The P stacked problems as `batch_problems` lanes, the missing ones copies of the last
+    (placeholders: their rows are inactive, their results dropped), so that every stage after
+    the search runs one program whatever P, as the search does.
 
-    The whole fixed-size repository goes through one program (its empty rows skipped), so
-    that every front size reuses it. A member the search found feasible may not be at full
-    fidelity: its violation says so.
+    Raises:
+      ValueError: P is not between 1 and `batch_problems`.
     """
-    repository = front.state.repository
-    points = programs(planning)(
-        "exact", evaluate_rows, planning.exact, repository.members.x, repository.valid
-    )
-    valid = np.asarray(repository.valid)
-    return front._replace(F=np.asarray(points.f)[valid], CV=np.asarray(points.cv)[valid])
+    count, size = plannings.start.shape[0], batch_problems(settings)
+    if not 1 <= count <= size:
+        raise ValueError(f"{count} problems: between 1 and batch_problems {size}")
+    return sharding.pad(plannings, size)
+
+
+def lanes_of(by_problem: Mapping[int, ArrayLike], n_lanes: int) -> np.ndarray:
+    """(n_lanes, …) the arrays of some problems at their lanes (problem i at lane i, all of one
+    shape), every other lane a copy of the first given: real inputs whose results are dropped.
+    """
+    filler = next(iter(by_problem.values()))
+    return np.stack([by_problem.get(i, filler) for i in range(n_lanes)])
+
+
+# The planning problems' evaluation of a fixed-size block of rows a lane (`mopso.evaluate`
+# vmapped: the active rows of every lane gathered and dealt out over the devices together).
+evaluate_lanes = jax.jit(jax.vmap(mopso.evaluate))
+
+
+def exact_rows(lanes: Planning, x: np.ndarray, active: np.ndarray) -> mopso.Points:
+    """The rows ``x (L, k, d)`` of the L ``lanes`` at full fidelity: ``f (L, k, m)`` and
+    ``cv (L, k)``, the rows where ``active (L, k)`` holds evaluated (the others +inf), by one
+    program whose cost follows the active rows, not L × k."""
+    return programs(lanes)("exact lanes", evaluate_lanes, lanes.exact, x, active)
+
+
+def exact_fronts(lanes: Planning, fronts: Sequence[mopso.Result]) -> list[mopso.Result]:
+    """The final repositories of P problems' searches (P ≤ L, problem i at lane i of
+    ``lanes``) with their objectives and violations at full fidelity.
+
+    The fixed-size repositories go through one program (`exact_rows`; empty rows and
+    placeholder lanes skipped), so that every front size and batch reuses it. A member the
+    search found feasible may not be at full fidelity: its violation says so.
+    """
+    n_lanes = lanes.start.shape[0]
+    repositories = [sharding.fetch(front.state.repository) for front in fronts]
+    x = lanes_of(dict(enumerate(r.members.x for r in repositories)), n_lanes)
+    valid = np.zeros(x.shape[:2], bool)
+    valid[: len(fronts)] = [r.valid for r in repositories]
+    points = sharding.fetch(exact_rows(lanes, x, valid))
+    return [
+        front._replace(F=points.f[i][valid[i]], CV=points.cv[i][valid[i]])
+        for i, front in enumerate(fronts)
+    ]
 
 
 def search(
@@ -185,12 +219,10 @@ def search(
       ``settings.search_dtype`` float32 the search runs on float32 problems and states (its
       programs compute in their data's float type), and its fronts are cast.
     """
-    count, size = plannings.start.shape[0], batch_problems(settings)
-    if not 1 <= count <= size:
-        raise ValueError(f"{count} problems: between 1 and batch_problems {size}")
+    problems = padded_lanes(plannings, settings).problem
+    count, size = plannings.start.shape[0], problems.lower.shape[0]
     if jnp.issubdtype(keys.dtype, jax.dtypes.prng_key):
         keys = jax.random.key_data(keys)
-    problems = sharding.pad(plannings.problem, size)
     if settings.search_dtype == "float32":  # the search computes in its data's float type
         problems, states = _floats_as(np.float32, (problems, states))
     hyper = dataclasses.asdict(settings.mopso)
