@@ -25,6 +25,7 @@
 """
 
 import argparse
+import functools
 import time
 
 import jax
@@ -304,9 +305,11 @@ def compare_with_peers(planning, config, args):
     budgets = []
     for seed in range(args.peer_seeds):
         result = peer_search(planning, spec, args, seed)
-        front = planner_search.exact_front(planning, result) if spec.fidelity == "low" else result
+        lanes = stack([planning])
+        low = spec.fidelity == "low"
+        (front,) = planner_search.exact_fronts(lanes, [result]) if low else (result,)
         fronts["MOPSO"].append(front.F[front.CV <= 0])
-        polished, cost = front_polish.polish_front(planning, front, settings)
+        (polished,), (cost,) = front_polish.polish_fronts(lanes, [front], settings)
         fronts["MOPSO polished"].append(polished.F[polished.CV <= 0])
         budgets.append(result.evaluations + int(cost["evaluations_equivalent"]))
         for name, algorithm in peers.items():
@@ -384,7 +387,7 @@ def compare_searches(config, args, field: str, values: tuple[str, str]):
             settings = convert.planner_settings(specs[v])
             keys = jax.random.key(seed)[None]
             (result,) = planner_search.search(stack([planning]), keys, settings)
-            front = planner_search.exact_front(planning, result)
+            (front,) = planner_search.exact_fronts(stack([planning]), [result])
             fronts[v].append(front.F[front.CV <= 0])
     hv = normalised_hypervolumes(fronts)
     first, second = values
@@ -404,7 +407,7 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     `FULL_EVALUATIONS`):
     seconds of one polish gradient as the job takes them (`polish_batch` rows at a time on
     each of the search's devices), of one step of the hypervolume's climb (every row at once)
-    and of one full-fidelity evaluation as `hexjax.planning.search.exact_front` runs it, each over
+    and of one full-fidelity evaluation as `hexjax.planning.search.exact_fronts` runs it, each over
     one low-fidelity evaluation as the search runs it."""
     spec = config.planner
     problem = planning.problem
@@ -420,7 +423,8 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     lowest, spread = f.min(axis=0), f.max(axis=0) - f.min(axis=0)
     weights = jax.vmap(polish.chebyshev_weights, (0, None, None))(f, lowest, spread)
     settings = polish.Settings(spec.polish_learning_rate, **front_polish.POLISH_SETTINGS)
-    descent = front_polish._descent(planning)
+    descent = front_polish._descent(stack([planning]))  # one lane, as a lone plan on a CPU
+    lane = functools.partial(jax.tree.map, lambda a: jnp.asarray(a)[None])
 
     def repeated(fn):
         def work():
@@ -430,16 +434,16 @@ def gradient_cost(planning, config, n_members=100, steps=20):
         return work
 
     works = {
-        "polish": lambda: front_polish._polish_members(
-            *(descent, x, weights, lowest, spread, settings, n_members),
+        "polish": lambda: front_polish._polish_lanes(
+            *(descent, *lane((x, weights, lowest, spread)), settings, lane(n_members)),
             n_nodes=spec.quadrature_nodes,
             steps=steps,
             batch_size=batch,
             n_devices=problem.n_devices,
         ),
-        "climb": lambda: front_polish._climb_members(
-            *(descent, x, lowest, spread, spec.polish_hypervolume_learning_rate),
-            *(front_polish.POLISH_SETTINGS["penalty"], n_members),
+        "climb": lambda: front_polish._climb_lanes(
+            *(descent, *lane((x, lowest, spread)), spec.polish_hypervolume_learning_rate),
+            *(front_polish.POLISH_SETTINGS["penalty"], lane(n_members)),
             n_nodes=spec.quadrature_nodes,
             steps=steps,
             n_devices=problem.n_devices,
@@ -463,7 +467,7 @@ def gradient_cost(planning, config, n_members=100, steps=20):
     print(
         f"polish of {n_members} members x {steps} steps ({batch or 'all'} at a time on each of "
         f"{problem.n_devices} devices), their climb of the hypervolume ({steps} steps, all "
-        f"together) and {steps} full-fidelity evaluations of them as exact_front runs them, "
+        f"together) and {steps} full-fidelity evaluations of them as exact_fronts runs them, "
         f"against {steps} low-fidelity evaluations of them as the search runs them: one "
         f"gradient = {np.round(gradient, 2).tolist()} evaluations by round, one step of the "
         f"climb = {np.round(climb, 2).tolist()}, a full-fidelity evaluation = "

@@ -22,7 +22,6 @@ from hexjax.jobs.plan_problem import planning_problem
 from hexjax.moo import mopso
 from hexjax.planning import front_polish, search, stack
 from hexjax.planning.pick import Pick, choose, choose_polished, pick_index, recheck
-from hexjax.planning.search import evaluate_rows
 from hexjax.planning.settings import check_capacity, polish_batch
 from hexjax.planning.trajectory import OBJECTIVE_NAMES
 from tests.helpers import planner_config, printed
@@ -250,11 +249,18 @@ def test_a_pick_that_fails_its_recheck_gives_way_to_the_next_best(tiny_config):
     decisions[0, -6:] = 0.01  # a 60 ms motion: far beyond the servo limits
     objectives = np.array([[0.06, 0.1, 1.0], [2.0, 0.2, 2.0], [3.0, 0.3, 3.0]])
     front = mopso.Result(decisions, objectives, np.zeros(3), {}, 3, None)
+    # Beside it in the batch, the same front less its first member: its best passes at once.
+    rest = mopso.Result(decisions[1:], objectives[1:], np.zeros(2), {}, 2, None)
     capacity = check_capacity(convert.planner_settings(config.planner))
-    pick, rejected = choose(planning, front, (1, 1, 1), config.planner.check_step, capacity)
+    lanes = stack([planning, planning])
+    (pick, rejected), (other, none) = choose(
+        lanes, [front, rest], (1, 1, 1), config.planner.check_step, capacity
+    )
     assert rejected == [0], "the infeasible best member is rejected at the re-check"
     assert pick.index == 1 and pick.feasible, "the next best feasible member is taken"
     assert_array_equal(pick.decision, decisions[1])
+    assert none == [] and other.index == 0, "the other problem's best passed in the first round"
+    assert_array_equal(other.objectives, pick.objectives), "the same member, re-checked alike"
 
 
 def test_a_lone_plan_is_a_batch_of_batch_problems_lanes_one_by_default_on_a_cpu(
@@ -327,18 +333,22 @@ def test_a_climb_is_kept_only_where_feasible_and_only_if_it_raises_the_hypervolu
     y = X + 100.0
     better = F - np.array([[0.0, 0.0], [0.1, 0.1], [0.3, 0.0], [0.0, 0.0]])
     cv = np.array([0.0, 0.0, 0.5, 0.0])  # the third's result violates: it stays
-    X_k, F_k, CV_k, before, after = front_polish._kept_if_higher(
-        (X, F, CV), (y, better, cv), lowest, spread, 4
-    )
-    assert after > before
-    assert_array_equal(F_k, [better[0], better[1], F[2], better[3]])
-    assert_array_equal(X_k, [y[0], y[1], X[2], y[3]])
     # A member moved onto another's point, dominated: out, and the volume shrinks: all kept.
     worse = F.copy()
     worse[1] = [0.6, 0.45]
-    X_k, F_k, _, before, after = front_polish._kept_if_higher(
-        (X, F, CV), (y, worse, np.zeros(4)), lowest, spread, 4
+    # The two as two problems of one batch: each kept or not on its own.
+    kept = front_polish._kept_if_higher(
+        {0: (X, F, CV), 1: (X, F, CV)},
+        {0: (y, better, cv), 1: (y, worse, np.zeros(4))},
+        {0: (lowest, spread), 1: (lowest, spread)},
+        2,
+        4,
     )
+    X_k, F_k, CV_k, before, after = kept[0]
+    assert after > before
+    assert_array_equal(F_k, [better[0], better[1], F[2], better[3]])
+    assert_array_equal(X_k, [y[0], y[1], X[2], y[3]])
+    X_k, F_k, _, before, after = kept[1]
     assert after == before and X_k is X and F_k is F
 
 
@@ -353,20 +363,23 @@ def test_the_polished_pick_is_never_worse_than_the_unpolished_one_at_the_recheck
     lower, upper = (np.asarray(b) for b in (planning.problem.lower, planning.problem.upper))
     fast, slow = np.random.default_rng(1).uniform(lower, upper, (2, lower.size))
     fast[-6:], slow[-6:] = 0.1, 0.9  # 0.6 s and 5.4 s motions
-    unpolished = Pick(0, fast, *recheck(planning, fast, spec.check_step, capacity))
+    lanes = stack([planning, planning])
+    unpolished = Pick(0, fast, *recheck(lanes, {1: fast}, spec.check_step, capacity)[1])
     assert unpolished.feasible
     f_fast = unpolished.objectives
     claimed = f_fast - 1.0  # the slow member claims to dominate: its re-check says otherwise
-    front = _front(np.stack([slow, fast]), np.stack([claimed, f_fast]))
-    args = (unpolished, f_fast, spec.weights, spec.check_step, capacity)
-    pick, rejected, _ = choose_polished(planning, front, *args)
+    fronts = [
+        _front(np.stack([slow, fast]), np.stack([claimed, f_fast])),
+        _front(slow[None], claimed[None]),
+    ]
+    args = ([unpolished] * 2, [f_fast] * 2, spec.weights, spec.check_step, capacity)
+    (pick, rejected, _), (kept_pick, kept_rejected, kept) = choose_polished(lanes, fronts, *args)
     assert rejected == [0], "the slow member fails the comparison at the re-check"
     assert pick.index == 1 and np.all(pick.objectives <= unpolished.objectives)
 
-    pick, rejected, kept = choose_polished(planning, _front(slow[None], claimed[None]), *args)
-    assert rejected == [0] and pick.index == 1, "the unpolished pick stays, appended"
-    assert_array_equal(kept.X[pick.index], fast)
-    assert_array_equal(pick.objectives, unpolished.objectives)
+    assert kept_rejected == [0] and kept_pick.index == 1, "the unpolished pick stays, appended"
+    assert_array_equal(kept.X[kept_pick.index], fast)
+    assert_array_equal(kept_pick.objectives, unpolished.objectives)
 
 
 def test_a_float32_search_computes_in_float32_and_returns_its_front_in_float64(tiny_config):
@@ -383,7 +396,8 @@ def test_a_float32_search_computes_in_float32_and_returns_its_front_in_float64(t
     assert set(float_types) == {"float32"}, "every float the search carries"
     assert (front.X.dtype, front.F.dtype, front.CV.dtype) == (np.float64,) * 3
     assert_array_equal(front.X, front.X.astype(np.float32), "decisions found in float32")
-    in_float64 = evaluate_rows(planning.problem, jnp.asarray(front.X), np.ones(len(front.X), bool))
+    rows = np.ones(len(front.X), bool)
+    in_float64 = jax.jit(mopso.evaluate)(planning.problem, jnp.asarray(front.X), rows)
     f64 = np.asarray(in_float64.f)
     assert_allclose(front.F, f64, rtol=FLOAT32_RTOL, err_msg="float32 objectives")
     assert not np.array_equal(front.F, f64), "evaluated in float32, not float64"

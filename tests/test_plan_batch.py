@@ -12,16 +12,18 @@ from hexjax.jobs.plan_problem import planning_problem, with_overrides
 from hexjax.planning import plan, plan_batch, stack
 from tests.helpers import planner_config
 
-# Tiny sizes: the polish's gradient program is the cost (its compilation), not its steps.
+# Tiny sizes: a lane for each problem, few polish steps and rows a batch, a 100 Hz re-check.
 TINY_PLANNER = dict(
     n_particles=8,
     n_repository=8,
     n_iterations=4,
     n_samples=32,
     checkpoint_every=2,
-    batch_problems=4,
+    batch_problems=3,
     polish=True,
     polish_steps=2,
+    polish_batch=2,
+    check_step_s=0.01,
 )
 TARGETS = ([-50, 50, -20, -4, -6, -5], [30, 0, 10, 0, 0, 2], [0, -40, 15, 3, 0, 0])
 SEEDS = (0, 1, 2)
@@ -54,7 +56,10 @@ def _assert_same_plan(batched, alone, problem):
         assert batched.polished[name] == alone.polished[name], f"{where}: polish {name}"
 
 
-@pytest.mark.parametrize("climb_steps", [0, 2])
+@pytest.mark.parametrize(
+    "climb_steps",
+    [0, pytest.param(2, marks=pytest.mark.expensive)],  # the climb: its compilation
+)
 def test_a_batch_plans_each_problem_as_a_lone_plan(tiny_config, climb_steps):
     config = with_overlay(tiny_config, {"planner": {"polish_hypervolume_steps": climb_steps}})
     settings = convert.planner_settings(config.planner)

@@ -1,10 +1,20 @@
-"""Quality indicators of a Pareto front: its hypervolume, exact and differentiable (JAX)."""
+"""Quality indicators of a Pareto front: its hypervolume, exact and differentiable (JAX), of
+one front or of many by one program (`hypervolumes`)."""
+
+from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["dominated_volume", "hypervolume", "least_and_range", "normalized_hypervolume"]
+__all__ = [
+    "dominated_volume",
+    "hypervolume",
+    "hypervolumes",
+    "least_and_range",
+    "normalized_hypervolume",
+    "normalized_hypervolumes",
+]
 
 # An objective whose values on a front differ by at most this share of their magnitude is
 # constant but for round-off: scaling it to [0, 1] would weigh its noise like a trade-off.
@@ -44,14 +54,26 @@ def dominated_volume(points: jax.Array, reference: jax.Array) -> jax.Array:
     return jnp.sum(heights * areas)
 
 
+_dominated_volumes = jax.jit(jax.vmap(dominated_volume, (0, None)))
+
+
+def hypervolumes(fronts: Sequence[np.ndarray], reference: np.ndarray, rows: int) -> np.ndarray:
+    """(n,) `dominated_volume` of each of n finished fronts ``(k_i, m)``, k_i ≤ ``rows``, as
+    floats, by one program: every front padded to ``rows`` points at the reference (where a
+    point adds nothing), so that one compilation serves every front size."""
+    reference = np.asarray(reference, float)
+    if reference.shape[0] not in (2, 3):
+        raise ValueError(f"hypervolume of {reference.shape[0]} objectives: 2 or 3")
+    padded = np.tile(reference, (len(fronts), rows, 1))
+    for lane, points in zip(padded, fronts, strict=True):
+        lane[: len(points)] = points
+    return np.asarray(_dominated_volumes(jnp.asarray(padded), jnp.asarray(reference)))
+
+
 def hypervolume(points: np.ndarray, reference: np.ndarray) -> float:
-    """`dominated_volume` of a finished front ``points (k, m)``, as a float."""
-    points, reference = np.asarray(points, float), np.asarray(reference, float)
-    if points.shape[1] not in (2, 3):
-        raise ValueError(f"hypervolume of {points.shape[1]} objectives: 2 or 3")
-    if points.shape[0] == 0:
-        return 0.0
-    return float(dominated_volume(jnp.asarray(points), jnp.asarray(reference)))
+    """`dominated_volume` of a finished front ``points (k, m)``, as a float (`hypervolumes`)."""
+    points = np.asarray(points, float)
+    return float(hypervolumes([points], reference, max(points.shape[0], 1))[0])
 
 
 def least_and_range(front: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -64,14 +86,28 @@ def least_and_range(front: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lowest, np.where(varies, highest - lowest, 1.0)
 
 
-def normalized_hypervolume(front: np.ndarray, margin: float = 0.1) -> float:
-    """Hypervolume of a front scaled to its own ideal–nadir box, reference ``1 + margin``.
+def normalized_hypervolumes(
+    fronts: Sequence[np.ndarray], rows: int, margin: float = 0.1
+) -> np.ndarray:
+    """(n,) hypervolume of each front ``(k_i, m)``, k_i ≤ ``rows``, scaled to its own
+    ideal–nadir box, reference ``1 + margin``, by one program (`hypervolumes`).
 
     Comparable across problems of different units and scales: 0 for an empty front, at most
     ``(1 + margin)^m``. A degenerate objective (one value) is scaled by 1 (`least_and_range`).
     """
+
+    def scaled(front):
+        if not len(front):
+            return front
+        lowest, spread = least_and_range(front)
+        return (front - lowest) / spread
+
+    fronts = [np.asarray(front, float) for front in fronts]
+    reference = np.full(fronts[0].shape[1], 1.0 + margin)
+    return hypervolumes([scaled(front) for front in fronts], reference, rows)
+
+
+def normalized_hypervolume(front: np.ndarray, margin: float = 0.1) -> float:
+    """`normalized_hypervolumes` of one front, as a float."""
     front = np.asarray(front, float)
-    if front.shape[0] == 0:
-        return 0.0
-    lowest, spread = least_and_range(front)
-    return hypervolume((front - lowest) / spread, np.full(front.shape[1], 1.0 + margin))
+    return float(normalized_hypervolumes([front], max(front.shape[0], 1), margin)[0])

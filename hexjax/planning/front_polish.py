@@ -40,7 +40,7 @@ POLISH_SETTINGS = dict(penalty=100.0, temperature=0.01)  # ρ on the violation, 
 # rounds; 2026-12-17's six gave 4.03 and 20.4): one gradient (as the job takes them,
 # `polish_batch` rows at a time on each device: 5.28–7.83, median 5.48), one step of the
 # hypervolume's climb (every row at once: 6.05–7.83, median 6.65) and one full-fidelity
-# evaluation of a result (as `hexjax.planning.search.exact_front` runs it: 21.0–33.7, median 27.4).
+# evaluation of a result (as `hexjax.planning.search.exact_fronts` runs it: 21.0–33.7, median 27.4).
 GRADIENT_EVALUATIONS = 5.5
 CLIMB_EVALUATIONS = 6.7
 FULL_EVALUATIONS = 27.4
