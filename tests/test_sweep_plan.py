@@ -97,6 +97,10 @@ def test_unreachable_targets_are_rows_not_a_crash(tiny_config, tmp_path):
     for row in rows:
         assert row["status"].startswith("unreachable") and "leg 1 (margin" in row["status"]
         assert row["feasible"] == "false" and row["time_s"] == ""
+    seconds = json.loads((out / "summary.json").read_text())["seconds"]
+    assert set(seconds) == {"search", "check", "polish", "pick", "files", "wall"}
+    assert seconds["search"] == seconds["check"] == seconds["pick"] == 0.0, "nothing planned"
+    assert 0 < seconds["files"] <= seconds["wall"]
 
 
 def test_a_varied_model_that_cannot_reach_home_is_a_row_not_a_crash(tiny_config, tmp_path):
@@ -181,6 +185,10 @@ def test_sweep_rows_equal_lone_plans(sweep_run, tiny_config, tmp_path):
         assert row["feasible"] == str(pick["feasible"]).lower()
     with np.load(sweep_run / "fronts.npz") as fronts:
         assert fronts["F"].shape[0] == len(rows) and fronts["size"][2] == 0
+    seconds = json.loads((sweep_run / "summary.json").read_text())["seconds"]
+    stages = [seconds.pop(name) for name in ("search", "check", "polish", "pick", "files")]
+    assert all(spent > 0 for spent in stages), f"every stage took time: {stages}"
+    assert sum(stages) <= seconds["wall"], "the stages within the run"
 
 
 @pytest.mark.expensive  # a fresh process compiles the planner anew

@@ -3,6 +3,8 @@ processes), resumable (`hexjax.jobs.sweep`, `hexjax.jobs.sweep_gains`, `hexjax.j
 
 from pathlib import Path
 
+from rich.table import Table
+
 from hexjax.cli.common import console, progress_bar, run_directory, say_base_config, track
 from hexjax.cli.options import (
     add_verb,
@@ -190,9 +192,13 @@ def run_plan(args) -> int:
         )
         definition["seed"] = args.seed
     out, summary = _sweep_run(args, config, definition, sweep_plan)
-    console.print(
-        f"problems: {summary['problems']}, feasible picks: {summary['feasible']}, "
-        f"unreachable: {summary['unreachable']}"
-    )
+    table = Table(title=f"Planning sweep: {summary['problems']} problems")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_row("feasible picks", str(summary["feasible"]))
+    table.add_row("unreachable", str(summary["unreachable"]))
+    for stage, spent in summary["seconds"].items():
+        table.add_row(f"{stage} [s]", f"{spent:.1f}")
+    console.print(table)
     console.print(f"wrote {out}")
     return 0

@@ -13,14 +13,22 @@ error. The run directory holds:
   (``x_mm … yaw_deg``) or the varied values, ``seed``, the pick's ``time_s``, ``path_length``,
   ``mean_abs_torque_Nm`` (re-checked at 1 kHz), ``feasible``, the least margin of each
   constraint (``margin_reach`` …), ``pareto_size``, ``hypervolume`` (of the feasible front,
-  normalised to its own box, `hexjax.moo.indicators.normalized_hypervolume`) and ``status``;
+  normalised to its own box, `hexjax.moo.indicators.normalized_hypervolumes`) and ``status``;
 - ``fronts.npz``: every front, NaN-padded to the repository's capacity + 1 (``F``, ``X``, ``CV``,
   ``size``), with ``inputs`` and ``seeds``;
 - ``fronts.png`` (the fronts overlaid, coloured by problem) and, for a grid of targets,
-  ``fastest.png``: the fastest feasible motion time of each target (unreachable ones grey);
-- ``sweep.json`` (the definition) and ``chunks/`` (`hexjax.jobs.sweep.run_chunks`).
+  ``fastest.png``: the fastest feasible motion time of each target (unreachable ones grey),
+  drawn once, at the end;
+- ``sweep.json`` (the definition) and ``chunks/`` (`hexjax.jobs.sweep.run_chunks`: one file a
+  chunk, ``sweep.csv`` rewritten once a chunk).
+
+A chunk's problems go through every stage together (`hexjax.planning.plan_batch`), and its
+rows are gathered at once (the hypervolumes by one program). The summary says where the run's
+time went: seconds of the search, the check at full fidelity, the polish, the pick and its
+re-check, the files, and the whole run (``seconds``).
 """
 
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -33,8 +41,8 @@ from hexjax.errors import ConfigError, InputError, UnreachablePoseError, clipped
 from hexjax.files import saved
 from hexjax.files.csv_reader import finite_number, read_table
 from hexjax.jobs import plan_problem, sweep
-from hexjax.moo.indicators import normalized_hypervolume
-from hexjax.planning import plan_batch, stack, trajectory
+from hexjax.moo.indicators import normalized_hypervolumes
+from hexjax.planning import STAGES, plan_batch, stack, trajectory
 from hexjax.planning.settings import batch_problems
 from hexjax.planning.trajectory import OBJECTIVE_NAMES, Margins
 from hexjax.runtime.limits import check_count
@@ -53,6 +61,7 @@ RESULT_COLUMNS = (
     "status",
 )
 CSV = "sweep.csv"
+TIMED = (*STAGES, "files")  # where a run's time goes (summary ``seconds``), besides the rest
 KINDS = ("targets", "grid", "vary")
 # The fields of its `sweep.json` (`definition`) and their checks (`sweep.read_definition`).
 DEFINITION_FIELDS = {
@@ -207,6 +216,13 @@ def run(
     Returns:
       The summary (``summary.json``).
     """
+    started = time.perf_counter()
+    seconds = dict.fromkeys(TIMED, 0.0)
+    computing = 0.0  # s in ``compute``, the rest of `sweep.run_chunks` being its files
+
+    def on_stage(stage: str, spent: float) -> None:
+        seconds[stage] += spent
+
     planner = convert.planner_settings(config.planner)
     batch = batch_problems(planner)  # problems a chunk
     n_inputs, seeds = len(spec["inputs"]), spec["seeds"]
@@ -214,6 +230,13 @@ def run(
     capacity = planner.n_repository + 1  # the polish may keep the unpolished pick beside it
 
     def compute(indices):
+        nonlocal computing
+        began = time.perf_counter()
+        rows = chunk_rows(indices)
+        computing += time.perf_counter() - began
+        return rows
+
+    def chunk_rows(indices):
         n = len(indices)
         rows = {
             "objectives": np.full((n, len(OBJECTIVE_NAMES)), np.nan),
@@ -240,16 +263,17 @@ def run(
         if solved:
             plannings = stack([p for _, _, p in solved])
             keys = jnp.stack([jax.random.key_data(jax.random.key(s)) for _, s, _ in solved])
-            for (row, _, _), result in zip(
-                solved, plan_batch(plannings, planner, keys), strict=True
-            ):
+            plans = plan_batch(plannings, planner, keys, on_stage=on_stage)
+            feasible = [result.front.F[result.front.CV <= 0] for result in plans]
+            volumes = normalized_hypervolumes(feasible, capacity)
+            for (row, _, _), result, volume in zip(solved, plans, volumes, strict=True):
                 front, pick = result.front, result.pick
                 size = front.F.shape[0]
                 rows["objectives"][row] = pick.objectives
                 rows["margins"][row] = list(pick.min_margins.values())
                 rows["feasible"][row] = pick.feasible
                 rows["pareto_size"][row] = size
-                rows["hypervolume"][row] = normalized_hypervolume(front.F[front.CV <= 0])
+                rows["hypervolume"][row] = volume
                 rows["F"][row, :size], rows["CV"][row, :size] = front.F, front.CV
                 rows["X"][row, :size] = front.X
         rows["status"] = rows["status"].astype(str)
@@ -278,9 +302,12 @@ def run(
         sweep.write_csv(out / CSV, [*spec["names"], *RESULT_COLUMNS], table)
 
     mark = saved.fingerprint("sweep plan", config, definition=spec)
+    began = time.perf_counter()
     rows = sweep.run_chunks(
         out, len(items), batch, compute, mark, on_rows=write, progress=progress, notice=notice
     )
+    seconds["files"] = time.perf_counter() - began - computing
+    began = time.perf_counter()
     inputs = np.array([spec["inputs"][i] for i, _ in items], float)
     np.savez(
         out / "fronts.npz",
@@ -299,6 +326,7 @@ def run(
         sweep_plots.fastest_time_map(
             [a.values for a in axes], [a.name for a in axes], fastest, out / "fastest.png"
         )
+    seconds["files"] += time.perf_counter() - began
     status = rows["status"]
     return {
         "problems": len(items),
@@ -307,6 +335,7 @@ def run(
         "batch_problems": batch,
         "n_particles": planner.n_particles,
         "n_iterations": planner.n_iterations,
+        "seconds": seconds | {"wall": time.perf_counter() - started},
     }
 
 

@@ -14,6 +14,7 @@ from hexjax.planning.bspline import BSpline as BSpline
 from hexjax.planning.candidate import PlanningData as PlanningData
 from hexjax.planning.candidate import problem as problem
 from hexjax.planning.pick import Pick as Pick
+from hexjax.planning.planner import STAGES as STAGES
 from hexjax.planning.planner import Plan as Plan
 from hexjax.planning.planner import conclude as conclude
 from hexjax.planning.planner import plan as plan

@@ -21,7 +21,7 @@ import numpy as np
 
 from hexjax.mechanism.dynamics import Model
 from hexjax.moo import archive, mopso, polish
-from hexjax.moo.indicators import hypervolume, least_and_range
+from hexjax.moo.indicators import hypervolumes, least_and_range
 from hexjax.planning import candidate
 from hexjax.planning.search import Planning, exact_rows, lanes_of, programs
 from hexjax.planning.settings import PlannerSettings, polish_batch
@@ -309,17 +309,17 @@ def _kept_if_higher(fronts, climbed, norms, n_lanes: int, capacity: int) -> dict
         for old, new in zip(replaced[i], climbed[i], strict=True):
             old[feasible] = new[feasible]
     keep = _nondominated_rows({i: (F, CV) for i, (_, F, CV) in replaced.items()}, n_lanes, capacity)
+    replaced = {i: tuple(a[keep[i]] for a in front) for i, front in replaced.items()}
+    feasible = [
+        (f[cv <= 0] - norms[i][0]) / norms[i][1]
+        for i in fronts
+        for _, f, cv in (fronts[i], replaced[i])
+    ]
+    reference = np.full(feasible[0].shape[1], polish.REFERENCE)
+    volumes = hypervolumes(feasible, reference, capacity).reshape(-1, 2).tolist()
     kept = {}
-    for i, (X, F, CV) in fronts.items():
-        X_new, F_new, CV_new = (a[keep[i]] for a in replaced[i])
-        lowest, spread = norms[i]
-        reference = np.full(F.shape[1], polish.REFERENCE)
-        before, after = (
-            hypervolume((f[cv <= 0] - lowest) / spread, reference)
-            for f, cv in ((F, CV), (F_new, CV_new))
-        )
-        higher = after >= before
-        kept[i] = (X_new, F_new, CV_new, before, after) if higher else (X, F, CV, before, before)
+    for (i, front), (before, after) in zip(fronts.items(), volumes, strict=True):
+        kept[i] = (*replaced[i], before, after) if after >= before else (*front, before, before)
     return kept
 
 

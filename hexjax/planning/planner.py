@@ -9,7 +9,9 @@ along a leading axis (`stack`), each stage one program for the whole batch; `con
 the pipeline after the search, and a lone plan is the batch of one.
 """
 
-from collections.abc import Callable, Sequence
+import contextlib
+import time
+from collections.abc import Callable, Iterator, Sequence
 from typing import NamedTuple
 
 import jax.numpy as jnp
@@ -23,7 +25,14 @@ from hexjax.planning.search import Planning, exact_fronts, padded_lanes, search,
 from hexjax.planning.settings import PlannerSettings, check_capacity
 from hexjax.planning.trajectory import OBJECTIVE_NAMES
 
-__all__ = ["Plan", "conclude", "plan", "plan_batch"]
+__all__ = ["STAGES", "Plan", "conclude", "plan", "plan_batch"]
+
+# The pipeline's stages, as an ``on_stage`` callback names them: the MOPSO search, the
+# full-fidelity check of its fronts, the polish, the pick and its re-check (before and after
+# the polish).
+STAGES = ("search", "check", "polish", "pick")
+
+StageCallback = Callable[[str, float], None]
 
 
 class Plan(NamedTuple):
@@ -47,7 +56,11 @@ class Plan(NamedTuple):
 
 
 def conclude(
-    plannings: Planning, searched: Sequence[mopso.Result], settings: PlannerSettings
+    plannings: Planning,
+    searched: Sequence[mopso.Result],
+    settings: PlannerSettings,
+    *,
+    on_stage: StageCallback | None = None,
 ) -> list[Plan]:
     """The `Plan` of each search front ``searched`` (`search`) of P problems ``plannings``
     (stacked, P ≤ `batch_problems`): the fronts at full fidelity (`exact_fronts`), polished
@@ -56,21 +69,26 @@ def conclude(
 
     Every stage runs the P problems as one program over `batch_problems` lanes
     (`padded_lanes`), the program a lone plan runs; only which members go on, and the pick's
-    next candidates, are each problem's own, on the host.
+    next candidates, are each problem's own, on the host. ``on_stage``, if given, is called
+    as ``on_stage(stage, seconds)`` after each stage (`STAGES`), its device work done.
     """
     lanes = padded_lanes(plannings, settings)
-    fronts = exact_fronts(lanes, searched) if settings.fidelity == "low" else list(searched)
     capacity = check_capacity(settings)
-    chosen = choose(lanes, fronts, settings.weights, settings.check_step, capacity)
+    with _timed(on_stage, "check"):
+        fronts = exact_fronts(lanes, searched) if settings.fidelity == "low" else list(searched)
+    with _timed(on_stage, "pick"):
+        chosen = choose(lanes, fronts, settings.weights, settings.check_step, capacity)
     picks, rejected = (list(column) for column in zip(*chosen, strict=True))
     fidelities = [_fidelity_summary(*pair, settings) for pair in zip(fronts, searched, strict=True)]
     polished = [None] * len(fronts)
     if settings.polish:
         unpolished_f = [front.F[pick.index] for front, pick in zip(fronts, picks, strict=True)]
-        fronts, polished = polish_fronts(lanes, fronts, settings)
-        chosen = choose_polished(
-            lanes, fronts, picks, unpolished_f, settings.weights, settings.check_step, capacity
-        )
+        with _timed(on_stage, "polish"):
+            fronts, polished = polish_fronts(lanes, fronts, settings)
+        with _timed(on_stage, "pick"):
+            chosen = choose_polished(
+                lanes, fronts, picks, unpolished_f, settings.weights, settings.check_step, capacity
+            )
         for summary, unpolished, (_, also_rejected, _) in zip(polished, picks, chosen, strict=True):
             summary["unpolished_pick"] = dict(
                 zip(OBJECTIVE_NAMES, unpolished.objectives.tolist(), strict=True)
@@ -80,6 +98,15 @@ def conclude(
     return [Plan(*plan) for plan in zip(fronts, picks, rejected, fidelities, polished, strict=True)]
 
 
+@contextlib.contextmanager
+def _timed(on_stage: StageCallback | None, stage: str) -> Iterator[None]:
+    """Reports the block's wall seconds as ``on_stage(stage, seconds)``, where given."""
+    started = time.perf_counter()
+    yield
+    if on_stage is not None:
+        on_stage(stage, time.perf_counter() - started)
+
+
 def plan(
     planning: Planning,
     settings: PlannerSettings,
@@ -87,11 +114,11 @@ def plan(
     *,
     state: mopso.State | None = None,
     callback: Callable[[int, mopso.State], None] | None = None,
+    on_stage: StageCallback | None = None,
 ) -> Plan:
     """Plans the motion of one problem: search, full-fidelity check, polish, pick.
 
-    The search is the batch of `plan_batch` with this one problem, so its front equals, bit
-    for bit, the problem's among others.
+    `plan_batch` with this one problem, so that its plan equals the problem's among others.
 
     Args:
       planning: the problem (`make_planning`).
@@ -100,13 +127,16 @@ def plan(
       state: the search's batch state, to resume (as ``callback`` gets it).
       callback: called on the host as ``callback(iterations_done, state)`` after each
         ``settings.checkpoint_every`` iterations (progress, checkpoints).
+      on_stage: called on the host as ``on_stage(stage, seconds)`` after each stage
+        (`STAGES`), its device work done.
 
     Returns:
       The `Plan`.
     """
-    keys, plannings = jnp.asarray(key)[None], stack([planning])
-    searched = search(plannings, keys, settings, states=state, callback=callback)
-    (result,) = conclude(plannings, searched, settings)
+    keys = jnp.asarray(key)[None]
+    (result,) = plan_batch(
+        stack([planning]), settings, keys, states=state, callback=callback, on_stage=on_stage
+    )
     return result
 
 
@@ -115,7 +145,9 @@ def plan_batch(
     settings: PlannerSettings,
     keys: ArrayLike,
     *,
+    states: mopso.State | None = None,
     callback: Callable[[int, mopso.State], None] | None = None,
+    on_stage: StageCallback | None = None,
 ) -> list[Plan]:
     """Plans P problems stacked along a leading axis (`stack`), P ≤ `batch_problems`: one
     search program for all, then their fronts checked, polished and picked together
@@ -124,13 +156,16 @@ def plan_batch(
     Args:
       plannings: the problems, stacked (every array with a leading axis P).
       settings: the planner's settings.
-      keys: (P,) typed or (P, 2) raw PRNG keys, one a problem.
-      callback: as `plan`'s.
+      keys: (P,) typed or (P, 2) raw PRNG keys, one a problem; ignored with ``states``.
+      states: the search's batch states, to resume (as ``callback`` gets them).
+      callback, on_stage: as `plan`'s.
 
     Returns:
       One `Plan` a problem, in order; each equal to `plan` of its problem and key.
     """
-    return conclude(plannings, search(plannings, keys, settings, callback=callback), settings)
+    with _timed(on_stage, "search"):
+        searched = search(plannings, keys, settings, states=states, callback=callback)
+    return conclude(plannings, searched, settings, on_stage=on_stage)
 
 
 def _fidelity_summary(
