@@ -62,6 +62,10 @@ def thesis_path(config, scale, duration=10.0):
     return simulate_job.build_reference(cfg)
 
 
+# The planner's tiny budget of the fast tests: swarm, repository, iterations, samples, chunk.
+TINY_BUDGET = dict(n_particles=8, n_repository=8, n_iterations=4, n_samples=32, checkpoint_every=2)
+
+
 def planner_config(path: Path, **planner) -> Path:
     """The default config with these `planner` values, written to `path`."""
     data = yaml.safe_load(DEFAULT_CONFIG.read_text())

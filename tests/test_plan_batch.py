@@ -10,20 +10,11 @@ from numpy.testing import assert_allclose, assert_array_equal
 from hexjax.config import convert, load_config, with_overlay
 from hexjax.jobs.plan_problem import planning_problem, with_overrides
 from hexjax.planning import plan, plan_batch, stack
-from tests.helpers import planner_config
+from tests.helpers import TINY_BUDGET, planner_config
 
 # Tiny sizes: a lane for each problem, few polish steps and rows a batch, a 100 Hz re-check.
-TINY_PLANNER = dict(
-    n_particles=8,
-    n_repository=8,
-    n_iterations=4,
-    n_samples=32,
-    checkpoint_every=2,
-    batch_problems=3,
-    polish=True,
-    polish_steps=2,
-    polish_batch=2,
-    check_step_s=0.01,
+TINY_PLANNER = TINY_BUDGET | dict(
+    batch_problems=3, polish=True, polish_steps=2, polish_batch=2, check_step_s=0.01
 )
 TARGETS = ([-50, 50, -20, -4, -6, -5], [30, 0, 10, 0, 0, 2], [0, -40, 15, 3, 0, 0])
 SEEDS = (0, 1, 2)

@@ -18,17 +18,17 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli
 from hexjax.moo import mopso
-from tests.helpers import DEFAULT_CONFIG, ROOT, interrupted_sweep, planner_config, printed
+from tests.helpers import (
+    DEFAULT_CONFIG,
+    ROOT,
+    TINY_BUDGET,
+    interrupted_sweep,
+    planner_config,
+    printed,
+)
 from tests.subprocesses import default_emitter_flags, on_default_emitters
 
-TINY_PLANNER = dict(
-    n_particles=8,
-    n_repository=8,
-    n_iterations=4,
-    n_samples=32,
-    checkpoint_every=2,
-    batch_problems=4,
-)
+TINY_PLANNER = TINY_BUDGET | dict(batch_problems=4)
 HEADER = "x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg"
 TARGETS = [[-50, 50, -20, -4, -6, -5], [0, 0, 5000, 0, 0, 0], [30, 0, 10, 0, 0, 2]]
 PICK_RTOL = 1e-9
