@@ -62,8 +62,9 @@ class Settings(NamedTuple):
 def chebyshev_weights(f: jax.Array, lowest: jax.Array, spread: jax.Array) -> jax.Array:
     """(..., m) weights that point the Chebyshev scalarisation at the objectives ``f (..., m)``.
 
-    ``w ∝ 1 / (f̂ − z*)`` with ``f̂ = (f − lowest) / spread`` (``lowest``, ``spread`` (m,)) and
-    ``z* = −UTOPIA``, normalised to sum 1 over the objectives.
+    ``w ∝ 1 / (f̂ − z*)`` with ``f̂ = (f − lowest) / spread`` (``lowest``, ``spread`` (m,), or
+    (..., m) broadcasting against ``f``) and ``z* = −UTOPIA``, normalised to sum 1 over the
+    objectives.
     """
     inverse = 1.0 / ((f - lowest) / spread + UTOPIA)
     return inverse / jnp.sum(inverse, axis=-1, keepdims=True)

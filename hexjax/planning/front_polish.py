@@ -154,22 +154,23 @@ def _polished(
     lanes: Planning,
     settings: PlannerSettings,
     starts: Mapping[int, np.ndarray],
-    weights: Mapping[int, np.ndarray],
+    weights: np.ndarray,
     norms: Mapping[int, tuple],
     capacity: int,
 ) -> dict[int, tuple]:
     """Problem -> ``(y, f, cv)``: the rows of its ``starts (k, d)`` each polished along its
-    ``weights (k, m)`` (`_polish_lanes`, objectives normalised by its ``norms``: lowest and
-    spread), at full fidelity.
+    row of its lane of ``weights (L, capacity, m)`` (`_polish_lanes`, objectives normalised
+    by its ``norms``: lowest and spread), at full fidelity.
 
     The problems' rows go through the programs together, each lane padded to ``capacity``
-    (the repository's), so that every polish runs the same two programs; both cost what the
-    rows need, not L × ``capacity``. The polish deals each lane's rows out over the devices
-    the search evaluates on, each descending `polish_batch` rows at a time.
+    (the repository's), so that every polish runs the same two programs. The polish deals
+    each lane's rows out over the devices the search evaluates on, each descending
+    `polish_batch` rows at a time up to the batch holding the last row of the lane with the
+    most (vmapped, every lane computes as many: placeholder lanes too); the evaluation at
+    full fidelity costs what the rows need, not L × ``capacity``.
     """
     n_lanes = lanes.start.shape[0]
     x, count = _rows_in_lanes(starts, n_lanes, capacity)
-    w, _ = _rows_in_lanes(weights, n_lanes, capacity)
     descent_settings = polish.Settings(settings.polish_learning_rate, **POLISH_SETTINGS)
     steps, nodes, batch = settings.polish_steps, settings.quadrature_nodes, polish_batch(settings)
     devices = lanes.problem.n_devices  # as the search evaluates
@@ -180,7 +181,7 @@ def _polished(
         ),
         _descent(lanes),
         x,
-        w,
+        weights,
         *_norms_in_lanes(norms, n_lanes),
         descent_settings,
         count,
@@ -195,15 +196,12 @@ def _nondominated_rows(fronts: Mapping[int, tuple], n_lanes: int, capacity: int)
     """Problem -> (k,) bool: the rows of its ``(F (k, m), CV (k,))`` (k <= 2 ``capacity``)
     that no other dominates, by one program of 2 ``capacity`` rows a lane (the padding
     infeasible)."""
-
-    def padded(F, CV):
-        pad = 2 * capacity - F.shape[0]
-        return np.pad(F, ((0, pad), (0, 0)), mode="edge"), np.pad(
-            CV, (0, pad), constant_values=np.inf
-        )
-
-    rows = {i: padded(*front) for i, front in fronts.items()}
-    F, CV = (lanes_of({i: r[part] for i, r in rows.items()}, n_lanes) for part in (0, 1))
+    rows = 2 * capacity
+    padded = {
+        i: (_padded(F, rows), np.pad(CV, (0, rows - len(CV)), constant_values=np.inf))
+        for i, (F, CV) in fronts.items()
+    }
+    F, CV = (lanes_of({i: p[part] for i, p in padded.items()}, n_lanes) for part in (0, 1))
     mask = np.asarray(_nondominated_lanes(jnp.asarray(F), jnp.asarray(CV)))
     return {i: mask[i, : fronts[i][0].shape[0]] for i in fronts}
 
@@ -223,19 +221,18 @@ def _fill_gaps(
     moved members below the lowest values it started from, and below z* a member's ray is
     lost); the rays of every problem are polished together (`_polished`).
     """
+    n_lanes = lanes.start.shape[0]
     filled = {i: (*front, 0, 0) for i, front in fronts.items()}
-    starts, weights, norms = {}, {}, {}
+    starts, directions, norms = {}, {}, {}
     for i, (X, F, CV) in fronts.items():
         members = np.flatnonzero(CV <= 0)
         lowest, spread = least_and_range(F[members])
-        nearest, directions = polish.gap_rays((F[members] - lowest) / spread, capacity - len(X))
+        nearest, rays = polish.gap_rays((F[members] - lowest) / spread, capacity - len(X))
         if nearest.size:
-            starts[i], norms[i] = X[members[nearest]], (lowest, spread)
-            weights[i] = np.asarray(polish.ray_weights(_padded(directions, capacity)))[
-                : nearest.size
-            ]
+            starts[i], directions[i], norms[i] = X[members[nearest]], rays, (lowest, spread)
     if not starts:
         return filled
+    weights = np.asarray(polish.ray_weights(_rows_in_lanes(directions, n_lanes, capacity)[0]))
     polished = _polished(lanes, settings, starts, weights, norms, capacity)
     joined = {}
     for i, (y, f_y, cv_y) in polished.items():
@@ -246,9 +243,7 @@ def _fill_gaps(
             np.vstack([F, f_y[new]]),
             np.concatenate([CV, cv_y[new]]),
         )
-    keep = _nondominated_rows(
-        {i: (F, CV) for i, (_, F, CV) in joined.items()}, lanes.start.shape[0], capacity
-    )
+    keep = _nondominated_rows({i: (F, CV) for i, (_, F, CV) in joined.items()}, n_lanes, capacity)
     for i, (X, F, CV) in joined.items():
         before = fronts[i][0].shape[0]
         filled[i] = (
@@ -356,14 +351,15 @@ def polish_fronts(
         return list(fronts), summaries
     n_lanes, capacity = lanes.start.shape[0], fronts[0].state.repository.valid.shape[0]
     norms = {i: least_and_range(fronts[i].F[rows]) for i, rows in members.items()}
-    own = {
-        i: np.asarray(polish.chebyshev_weights(_padded(fronts[i].F[rows], capacity), *norms[i]))
-        for i, rows in members.items()
-    }
+    objectives, _ = _rows_in_lanes(
+        {i: fronts[i].F[rows] for i, rows in members.items()}, n_lanes, capacity
+    )
+    lowest, spread = (a[:, None] for a in _norms_in_lanes(norms, n_lanes))
+    own = np.asarray(polish.chebyshev_weights(objectives, lowest, spread))
     starts = {i: fronts[i].X[rows] for i, rows in members.items()}
-    own = {i: w[: len(members[i])] for i, w in own.items()}
     polished = _polished(lanes, settings, starts, own, norms, capacity)
-    current = {}
+    steps, climb_steps = settings.polish_steps, settings.polish_hypervolume_steps
+    current, costs = {}, {}
     for i, rows in members.items():
         y, f_y, cv_y = polished[i]
         front = fronts[i]
@@ -375,26 +371,23 @@ def polish_fronts(
             cv_y[accepted],
         )
         current[i] = (X, F, CV)
-        summaries[i] = {"members": int(rows.size), "accepted": int(accepted.sum())}
+        summaries[i] = {"members": int(rows.size), "accepted": int(accepted.sum()), "steps": steps}
+        costs[i] = _polish_cost(rows.size, steps, GRADIENT_EVALUATIONS)
     keep = _nondominated_rows({i: (F, CV) for i, (_, F, CV) in current.items()}, n_lanes, capacity)
     current = {i: tuple(a[keep[i]] for a in front) for i, front in current.items()}
-    steps, climb_steps = settings.polish_steps, settings.polish_hypervolume_steps
-    for i, rows in members.items():
-        summaries[i]["steps"] = steps
-        summaries[i]["cost"] = _polish_cost(rows.size, steps, GRADIENT_EVALUATIONS)
     if climb_steps:
         climbers = {i: len(front[0]) for i, front in current.items()}
         climbed = _climbed(lanes, settings, current, norms, capacity)
         for i, (X, F, CV, before, after) in climbed.items():
             current[i] = (X, F, CV)
             summaries[i]["hypervolume"] = {"before": before, "after": after, "members": climbers[i]}
-            summaries[i]["cost"] += _polish_cost(climbers[i], climb_steps, CLIMB_EVALUATIONS)
+            costs[i] += _polish_cost(climbers[i], climb_steps, CLIMB_EVALUATIONS)
     filled = {i: (*front, 0, 0) for i, front in current.items()}
     if settings.polish_gap_fill:
         filled = _fill_gaps(lanes, settings, current, capacity)
     results = list(fronts)
     for i, (X, F, CV, rays, gap_members) in filled.items():
-        cost = summaries[i].pop("cost") + _polish_cost(rays, steps, GRADIENT_EVALUATIONS)
+        cost = costs[i] + _polish_cost(rays, steps, GRADIENT_EVALUATIONS)
         summaries[i].update(gap_rays=rays, gap_members=gap_members, evaluations_equivalent=cost)
         results[i] = fronts[i]._replace(X=X, F=F, CV=CV)
     return results, summaries
