@@ -275,8 +275,9 @@ class PlannerSpec(Section):
     checkpoint_every: int = Field(10, ge=1)  # iterations between MOPSO checkpoints
     # Problems in one batched MOPSO program: a sweep runs its problems this many at a time,
     # and a lone plan runs as such a batch too (the rest placeholders, never evaluated), so
-    # that it equals its row of a sweep by construction. null: 1 on a CPU, where each
-    # placeholder lane costs as much swarm bookkeeping as a live problem; 8 on a GPU, whose
+    # that it equals its row of a sweep by construction; the check, polish and pick after the
+    # search run on the same lanes. null: 1 on a CPU, where each placeholder lane costs as
+    # much swarm bookkeeping (and polish, and re-check) as a live problem; 8 on a GPU, whose
     # lanes run side by side but whose evaluation batch spans every lane's swarm, live or not.
     batch_problems: int | None = Field(None, ge=1)
     mopso: MopsoSpec = MopsoSpec()
