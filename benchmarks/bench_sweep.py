@@ -8,12 +8,15 @@
 run them. A first, untimed sweep fills the compilation cache (the MOPSO program and the 1 kHz
 re-checks of the same picks), so both sides run warm; every command is a fresh process, as
 from a shell, and the two sides run in the same session (interleaved figures only: other
-work on the machine moves both). ``gains``: one `hexjax sweep gains` over a size × size grid
-of α1 × α2 on the thesis's 10 s path, wall time of the call (compilation included).
+work on the machine moves both), and the sweep's ``summary.json`` says where its own time
+went (search, check, polish, pick, files). ``gains``: one `hexjax sweep gains` over a
+size × size grid of α1 × α2 on the thesis's 10 s path, wall time of the call (compilation
+included).
 """
 
 import argparse
 import itertools
+import json
 import subprocess
 import sys
 import tempfile
@@ -46,6 +49,8 @@ def bench_plan(args, scratch: Path) -> None:
     print(f"sweep plan, 16 targets at {args.particles} x {args.iterations}:")
     print(f"  first sweep (filling the cache) {warm:.1f} s")
     print(f"  sweep {sweep:.1f} s; 16 lone plans {lone:.1f} s; ratio {sweep / lone:.2f}")
+    seconds = json.loads((scratch / "sweep" / "summary.json").read_text()).get("seconds", {})
+    print("  the sweep's own seconds: " + ", ".join(f"{k} {v:.1f}" for k, v in seconds.items()))
 
 
 def bench_gains(args, scratch: Path) -> None:
