@@ -77,6 +77,8 @@ def pick_index(objectives: np.ndarray, weights) -> int:
 
 
 def _recheck_one(model, limits, start, end, decision, n_samples, capacity):
+    """A decision's motion at ``n_samples`` instants (padded to ``capacity``), its objectives
+    and margins."""
     spline = trajectory.decode(decision, start, end)
     motion = trajectory.motion_at(
         model, spline, trajectory.padded_times(spline, n_samples, capacity)
