@@ -18,17 +18,17 @@ from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli
 from hexjax.moo import mopso
-from tests.helpers import DEFAULT_CONFIG, ROOT, interrupted_sweep, planner_config, printed
+from tests.helpers import (
+    DEFAULT_CONFIG,
+    ROOT,
+    TINY_BUDGET,
+    interrupted_sweep,
+    planner_config,
+    printed,
+)
 from tests.subprocesses import default_emitter_flags, on_default_emitters
 
-TINY_PLANNER = dict(
-    n_particles=8,
-    n_repository=8,
-    n_iterations=4,
-    n_samples=32,
-    checkpoint_every=2,
-    batch_problems=4,
-)
+TINY_PLANNER = TINY_BUDGET | dict(batch_problems=4)
 HEADER = "x_mm,y_mm,z_mm,roll_deg,pitch_deg,yaw_deg"
 TARGETS = [[-50, 50, -20, -4, -6, -5], [0, 0, 5000, 0, 0, 0], [30, 0, 10, 0, 0, 2]]
 PICK_RTOL = 1e-9
@@ -99,6 +99,10 @@ def test_unreachable_targets_are_rows_not_a_crash(tiny_config, tmp_path):
         assert row["feasible"] == "false" and row["time_s"] == ""
     bounds = json.loads((out / "summary.json").read_text())["decision_bounds"]
     assert bounds["with_members_at_interval_lower"] == 0, "a padded front is on no bound"
+    seconds = json.loads((out / "summary.json").read_text())["seconds"]
+    assert set(seconds) == {"search", "check", "polish", "pick", "files", "wall"}
+    assert seconds["search"] == seconds["check"] == seconds["pick"] == 0.0, "nothing planned"
+    assert 0 < seconds["files"] <= seconds["wall"]
 
 
 def test_a_varied_model_that_cannot_reach_home_is_a_row_not_a_crash(tiny_config, tmp_path):
@@ -183,6 +187,10 @@ def test_sweep_rows_equal_lone_plans(sweep_run, tiny_config, tmp_path):
         assert row["feasible"] == str(pick["feasible"]).lower()
     with np.load(sweep_run / "fronts.npz") as fronts:
         assert fronts["F"].shape[0] == len(rows) and fronts["size"][2] == 0
+    seconds = json.loads((sweep_run / "summary.json").read_text())["seconds"]
+    stages = [seconds.pop(name) for name in ("search", "check", "polish", "pick", "files")]
+    assert all(spent > 0 for spent in stages), f"every stage took time: {stages}"
+    assert sum(stages) <= seconds["wall"], "the stages within the run"
 
 
 @pytest.mark.expensive  # a fresh process compiles the planner anew
