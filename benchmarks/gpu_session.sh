@@ -9,7 +9,8 @@
 # GROUPs, in this order by default (what the issue's targets need first): core (peaks, the
 # thesis-size plan at the default low fidelity with the whole swarm in one batch, 4096
 # rollouts), sweep (the 64-problem sweep), jobs (`hexjax plan` cold then warm, `hexjax sweep
-# plan` of 64 targets and `sweep gains` of 32 x 32, as a user runs them), more (the plan at
+# plan` of 64 targets and `sweep gains` of 32 x 32, as a user runs them), versus (the 64-target
+# sweep and a lone plan, each cold then warm, in turn: issue 33's ratio), more (the plan at
 # full fidelity, and one candidate at a time as on a CPU, one tuning step, float32 against
 # float64, kinematics), scaling (200 -> 20 000 particles, 250 -> 4000 samples), mjx (256
 # rollouts on the MJX plant), variants (the 4096 rollouts as one CUDA graph), profiles (two
@@ -102,6 +103,17 @@ job() {
   echo "--- $name: exit $rc, process wall $wall s, at $(($(date +%s) - START)) s" \
     | tee -a "$RUNS/status.txt"
 }
+versus() { # issue 33's target: the 64-target sweep against a lone plan, both warm, in turn
+  python3 -c "from hexjax.config import load_config, with_overlay as w
+w(load_config('configs/thesis.yaml'), {'planner': {'batch_problems': 64}}).dump(
+    '/tmp/thesis-batch64.yaml')" || exit 1
+  local grid=(--grid x_mm=-100:100:8 --grid y_mm=-100:100:8)
+  job plan-cold 150 plan
+  job sweep-plan-64-cold 240 sweep plan --config /tmp/thesis-batch64.yaml "${grid[@]}"
+  job plan-warm 90 plan
+  job sweep-plan-64-warm 120 sweep plan --config /tmp/thesis-batch64.yaml "${grid[@]}"
+  job plan-warm-again 90 plan
+}
 jobs() { # the commands themselves: a first (cold) and a second (warm) plan, the 64-target sweep
   python3 -c "from hexjax.config import load_config, with_overlay as w
 w(load_config('configs/thesis.yaml'), {'planner': {'batch_problems': 64}}).dump(
@@ -156,9 +168,9 @@ profiles() { # each in a run of its own: a trace of 10^4 scan steps is large and
 for group in "${@:-core sweep jobs more scaling mjx variants profiles}"; do
   for g in $group; do
     case $g in
-      core | sweep | jobs | more | scaling | mjx | variants | profiles) $g ;;
+      core | sweep | jobs | versus | more | scaling | mjx | variants | profiles) $g ;;
       peaks) bench peaks 60 peaks ;;
-      *) echo "unknown group $g: core, sweep, jobs, more, scaling, mjx, variants, profiles, peaks" && exit 2 ;;
+      *) echo "unknown group $g: core, sweep, jobs, versus, more, scaling, mjx, variants, profiles, peaks" && exit 2 ;;
     esac
   done
 done
