@@ -215,6 +215,23 @@ class IdentifyBoundsSpec(Section):
         return self
 
 
+class ExcitationSpec(Section):
+    """The excitation motion `hexjax identify --design-excitation` designs
+    (`hexjax.identification.excitation`): a quintic B-spline of `control_points` inner
+    points a pose coordinate over `duration`, at rest at `planner.start` at both ends, within
+    the planner's limits with `margin` of the servo's speed, acceleration and torque kept
+    free, searched by MOPSO (`particles`, `iterations`) within ± `amplitude` of the workspace
+    box's half-widths, for the most information of the fit this section sets up.
+    """
+
+    duration: float = quantity("time", 20.0, gt=0, le=600)  # as long as the recording
+    control_points: int = Field(24, ge=1, le=200)  # inner control points a pose coordinate
+    amplitude: float = Field(0.5, gt=0, le=1)  # of the box's half-widths, from the rest pose
+    margin: float = Field(0.1, ge=0, lt=1)  # of the servo's speed, acceleration, torque
+    particles: int = Field(16, ge=1, le=4096)  # MOPSO's swarm
+    iterations: int = Field(10, ge=0, le=10_000)  # MOPSO's iterations (0: the first swarm)
+
+
 class IdentifySpec(Section):
     """Identification of the plant from recordings (`hexjax identify`, `hexjax.identification`).
 
@@ -243,3 +260,4 @@ class IdentifySpec(Section):
     torque_lag_guess: float = quantity("time", 0.01, gt=0)  # the lag to start from
     # a parameter whose σ passes this fraction of its bounds' span is reported unidentified
     unidentified_spread: float = Field(0.1, gt=0, le=1)
+    excitation: ExcitationSpec = ExcitationSpec()  # `hexjax identify --design-excitation`

@@ -28,6 +28,7 @@ __all__ = [
     "correlation_time",
     "identify",
     "prediction_error",
+    "uncertainty",
 ]
 
 
@@ -167,13 +168,12 @@ def identify(
     scale = float(np.sqrt(np.sum(r**2) / dof))
     correlation = correlation_time(r.reshape(r.shape[0], settings.window_steps + 1, -1))
     span = upper - lower
-    errors_z, directions = _uncertainty(np.asarray(reduced), span, scale * np.sqrt(correlation))
     names = parameters.coordinate_names(space, start)
-    directions = tuple(_named(d, names) for d in directions)
+    errors_z, directions = uncertainty(
+        np.asarray(reduced), span, scale * np.sqrt(correlation), names
+    )
     params = parameters.from_coordinates(space, jnp.asarray(solution.z), start)
-    log = np.array([parameters.FIELDS[n.split(".")[0]] == "log" for n in names], bool)
-    values = np.where(log, np.exp(solution.z), solution.z)
-    errors = np.where(log, values, 1.0) * errors_z
+    values, errors = parameters.in_units(names, solution.z, errors_z)
     angles = r.reshape(r.shape[0], settings.window_steps + 1, -1)[..., :6] * float(
         settings.noise.angle
     )
@@ -215,6 +215,26 @@ def correlation_time(residuals: np.ndarray) -> float:
 
 
 NULL = 1e-10  # an eigenvalue below this fraction of the largest counts as zero
+
+
+def uncertainty(
+    reduced: np.ndarray, span: np.ndarray, scale: float, names: list[str]
+) -> tuple[np.ndarray, tuple[Direction, ...]]:
+    """What a Gauss–Newton matrix says of the coordinates it is of.
+
+    Args:
+      reduced: (n, n) the Gauss–Newton matrix of the whitened residuals in the coordinates,
+        the windows' states eliminated (`least_squares.reduced_normal`).
+      span: (n,) each coordinate's bounds' span, by which the directions are scaled.
+      scale: () σ̂, the whitened residuals' scale (1 where they are the noise's).
+      names: (n,) the coordinates' names.
+
+    Returns:
+      each coordinate's σ (n,), in its coordinate (inf along a null direction), and the
+      scaled directions, weakest first.
+    """
+    errors, directions = _uncertainty(reduced, span, scale)
+    return errors, tuple(_named(d, names) for d in directions)
 
 
 def _uncertainty(reduced: np.ndarray, span: np.ndarray, scale: float):

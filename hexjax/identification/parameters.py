@@ -31,6 +31,7 @@ __all__ = [
     "bounds",
     "coordinate_names",
     "from_coordinates",
+    "in_units",
     "nominal_parameters",
     "plant_model",
     "second_moments",
@@ -246,3 +247,12 @@ def coordinate_names(space: Space, base: PlantParameters) -> list[str]:
         else:
             names += [f"{free.name}.{i + 1}" for i in range(size)]
     return names
+
+
+def in_units(names: list[str], z: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(n,) each coordinate's value and standard error in its field's units, SI, from the
+    coordinates ``z`` (n,) and their errors (n,): a log coordinate's value, not its log, and
+    its error to first order (value × the log's error)."""
+    log = np.array([FIELDS[name.split(".")[0]] == "log" for name in names], bool)
+    values = np.where(log, np.exp(z), z)
+    return values, np.where(log, values, 1.0) * errors

@@ -30,6 +30,7 @@ from hexjax.viz import plots
 
 __all__ = [
     "check_lengths",
+    "display_unit",
     "estimates_table",
     "identified_overlay",
     "problem",
@@ -136,7 +137,7 @@ def identified_overlay(config: Config, params: parameters.PlantParameters) -> di
     }
 
 
-def _display(name: str) -> tuple[str, float]:
+def display_unit(name: str) -> tuple[str, float]:
     """The unit a coordinate is reported in and its factor from SI."""
     field = name.split(".")[0]
     units = {
@@ -159,7 +160,7 @@ def estimates_table(out: fit.Identification) -> list[dict]:
     for name, value, error, ok in zip(
         out.names, out.values, out.errors, out.identified, strict=True
     ):
-        unit, factor = _display(name)
+        unit, factor = display_unit(name)
         rows.append(
             {
                 "name": name,

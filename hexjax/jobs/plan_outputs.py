@@ -15,6 +15,7 @@ import numpy as np
 
 from hexjax.files.json_file import write_json
 from hexjax.jobs import report_page
+from hexjax.mechanism.motion import Motion
 from hexjax.moo import mopso
 from hexjax.planning import Pick, Plan, PlannerSettings, Planning, trajectory
 from hexjax.planning.pick import pick_index
@@ -67,6 +68,15 @@ def _write_csv(path: Path, columns, rows: np.ndarray) -> None:
     np.savetxt(path, rows, delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
 
 
+def write_trajectory(path: Path, motion: Motion) -> None:
+    """A motion as ``trajectory.csv`` (`TRAJECTORY_COLUMNS`, SI): what `hexjax simulate`
+    tracks as its reference and `hexjax animate` shows."""
+    m = motion
+    _write_csv(
+        path, TRAJECTORY_COLUMNS, np.column_stack([m.t, m.pose, m.q, m.q_dot, m.q_ddot, m.tau])
+    )
+
+
 def write_run(
     out: Path, planning: Planning, front: mopso.Result, pick: Pick, summary: dict
 ) -> None:
@@ -74,8 +84,7 @@ def write_run(
     write_json(out / "summary.json", summary)
     _write_csv(out / "pareto.csv", OBJECTIVE_NAMES + DECISION_NAMES, np.hstack([front.F, front.X]))
     m = pick.motion
-    rows = np.column_stack([m.t, m.pose, m.q, m.q_dot, m.q_ddot, m.tau])
-    _write_csv(out / "trajectory.csv", TRAJECTORY_COLUMNS, rows)
+    write_trajectory(out / "trajectory.csv", m)
     limits = planning.limits
     plots.pareto_front(
         front.F,

@@ -43,7 +43,7 @@ class Pick(NamedTuple):
     @property
     def min_margins(self) -> dict[str, float]:
         """Least margin of each constraint over the samples (> 0: it holds throughout)."""
-        return {name: float(np.min(m)) for name, m in self.margins._asdict().items()}
+        return trajectory.least_margins(self.margins)
 
     @property
     def feasible(self) -> bool:

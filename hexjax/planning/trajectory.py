@@ -71,11 +71,16 @@ def decode(
     inner = start[None, :] + fraction.T * (end - start)[None, :]
     pinned = (N_REPEATED, N_DOF)
     ctrl = jnp.concatenate([jnp.broadcast_to(start, pinned), inner, jnp.broadcast_to(end, pinned)])
-    times = jnp.cumsum(decision[N_DOF * N_INCREMENTS :])
-    knots = jnp.concatenate(
-        [jnp.zeros(DEGREE + 1, times.dtype), times[:-1], jnp.broadcast_to(times[-1], (DEGREE + 1,))]
-    )
-    return BSpline(knots, ctrl, DEGREE)
+    return BSpline(clamped_knots(jnp.cumsum(decision[N_DOF * N_INCREMENTS :])), ctrl, DEGREE)
+
+
+def clamped_knots(times: Float[ArrayLike, " k"]) -> Float[Array, " m"]:
+    """The clamped quintic knot vector ``{0 ×6, t_1 … t_{k−1}, t_k ×6}`` of the span ends
+    ``times (k,)`` = ``t_1 … t_k``, s (increasing, t_k the motion's end): k knot spans,
+    k + 5 control points."""
+    times = jnp.asarray(times)
+    end = jnp.broadcast_to(times[-1], (DEGREE + 1,))
+    return jnp.concatenate([jnp.zeros(DEGREE + 1, times.dtype), times[:-1], end])
 
 
 def decision_bounds(
@@ -194,7 +199,7 @@ def low_fidelity_motion(
 
     t = instants(span_ends(spline)[:-1, None] + offsets)
     pose = (instants(x) for x in sample_spans(spline, offsets))
-    return _motion(model, t, *pose), instants(weights)
+    return sampled_motion(model, t, *pose), instants(weights)
 
 
 def span_ends(spline: BSpline) -> Float[Array, " k"]:
@@ -227,10 +232,10 @@ def motion_at(model: Model, spline: BSpline, t: Float[ArrayLike, " N"]) -> Motio
     Returns:
       The `Motion`.
     """
-    return _motion(model, t, *sample(spline, t))
+    return sampled_motion(model, t, *sample(spline, t))
 
 
-def _motion(
+def sampled_motion(
     model: Model, t: ArrayLike, pose: ArrayLike, pose_dot: ArrayLike, pose_ddot: ArrayLike
 ) -> Motion:
     """The `Motion` of a pose curve sampled at ``t (N,)``: ``pose`` and its two time
@@ -341,6 +346,11 @@ def margins(model: Model, limits: MotionLimits, motion: Motion) -> Margins:
         acceleration=usage(motion.q_ddot, limits.acceleration),
         torque=usage(motion.tau, limits.torque),
     )
+
+
+def least_margins(margins: Margins) -> dict[str, float]:
+    """Each constraint's least margin over the samples (> 0: it holds throughout), by name."""
+    return {name: float(np.min(m)) for name, m in margins._asdict().items()}
 
 
 def constraint_violation(margins: Margins, required: Margins | None = None) -> Float[Array, ""]:
