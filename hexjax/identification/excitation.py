@@ -160,7 +160,8 @@ def spline(excitation: Excitation, decision: Float[ArrayLike, " d"]) -> BSpline:
     """The motion's B-spline: the rest pose, the K inner control points of `decision`
     ((K · 6,), point-major: ``decision[6 k + j]`` is coordinate j of point k, a fraction of
     its half-width from the rest pose), the rest pose; on K + 1 equal spans of the duration."""
-    inner = excitation.rest + decision.reshape(-1, N_DOF) * _half_widths(excitation.limits)
+    offsets = decision.reshape(-1, N_DOF) * _half_widths(excitation.limits)[None]
+    inner = excitation.rest[None] + offsets
     rest = jnp.broadcast_to(excitation.rest, (N_REPEATED, N_DOF))
     ctrl = jnp.concatenate([rest, inner, rest])
     spans = ctrl.shape[0] - DEGREE
