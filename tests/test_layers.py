@@ -1,9 +1,10 @@
 """The folder tree is the architecture: every import of a hexjax module points down a layer.
 
 Bottom-up: `errors`/`_version` · `runtime` · `mechanism`, `moo` · `planning`, `control`, `viz`
-· `mjx` · `files` · `config` · `jobs` · `cli`; the package's `__init__` and `__main__` on
-top. A layer imports only the layers listed for it below (its own included), read from every
-module's `import` statements (those inside functions too), so an arrow back up fails here.
+· `identification`, `mjx` · `files` · `config` · `jobs` · `cli`; the package's `__init__` and
+`__main__` on top. A layer imports only the layers listed for it below (its own included), read
+from every module's `import` statements (those inside functions too), so an arrow back up fails
+here.
 """
 
 import ast
@@ -34,15 +35,7 @@ ALLOWED = {
     "moo": {"base", "runtime", "moo"},
     "planning": {"base", "runtime", "mechanism", "moo", "planning"},
     "control": {"base", "runtime", "mechanism", "control"},
-    "identification": {
-        "base",
-        "runtime",
-        "mechanism",
-        "moo",
-        "planning",
-        "control",
-        "identification",
-    },
+    "identification": LIBRARY - {"viz", "mjx"},  # over planning (its spline) and control
     "viz": {"base", "runtime", "mechanism", "viz"},
     "mjx": {"base", "runtime", "mechanism", "control", "mjx"},
     "files": LIBRARY | {"files"},
