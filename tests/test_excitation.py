@@ -5,9 +5,11 @@ The spline rests at its rest pose at both ends and stays in the workspace box fo
 decision in its bounds; the information's Schur-eliminated Gauss–Newton matrix equals the
 parameter block's inverse of the whole normal matrix (states and parameters together,
 assembled densely by `jax.jacfwd`); a tiny design writes a motion within the limits, whose
-information is at least its first swarm's best.
+information is at least its first swarm's best. The last two compile the information's
+programs (minutes on the 2 cores): `-m expensive`.
 """
 
+import functools
 import json
 
 import jax
@@ -84,6 +86,7 @@ def test_the_spline_rests_at_its_ends_and_stays_in_the_box(config):
         assert np.all(pose >= box[:, 0] - REST_TOL) and np.all(pose <= box[:, 1] + REST_TOL)
 
 
+@pytest.mark.expensive  # compiles the shooting Jacobian twice: 160 s on the loaded 2 cores
 def test_the_information_is_the_dense_normal_matrix_eliminated(tiny):
     """F = (JᵀJ)⁻¹'s parameter block, inverted: the windows' states eliminated, as the fit
     reports its errors; and log det(S F S + I) as numpy's."""
@@ -91,7 +94,7 @@ def test_the_information_is_the_dense_normal_matrix_eliminated(tiny):
     info, motion = design.info, design.excitation
     decision = jnp.asarray(np.random.default_rng(1).uniform(design.lower, design.upper))
     moving = excitation.motion(motion, decision, design.dt, design.n_samples)
-    matrix = np.asarray(jax.jit(excitation.gauss_newton, static_argnums=0)(info, moving))
+    matrix = np.asarray(jax.jit(functools.partial(excitation.gauss_newton, info))(moving))
     starts = info.windows.starts
     states = jnp.concatenate([moving.pose[starts], moving.pose_dot[starts]], axis=1)
     recording = (Recording(q=moving.q, tau=moving.tau),)
@@ -109,6 +112,8 @@ def test_the_information_is_the_dense_normal_matrix_eliminated(tiny):
     )
 
 
+@pytest.mark.expensive  # compiles the swarm's evaluation of the information: minutes
+@pytest.mark.timeout(1800)
 def test_design_excitation_writes_a_motion_within_the_limits(tmp_path, tiny, capsys):
     out = tmp_path / "run"
     status = cli.main(["identify", "--design-excitation", "--config", tiny, "--out", str(out)])
