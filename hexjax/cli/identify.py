@@ -1,4 +1,5 @@
-"""`hexjax identify`: the plant's parameters fitted to recordings (`hexjax.jobs.identify`)."""
+"""`hexjax identify`: the plant's parameters fitted to recordings (`hexjax.jobs.identify`); with
+`--design-excitation`, a motion to record for the fit instead (`hexjax.jobs.excitation`)."""
 
 from rich.table import Table
 
