@@ -72,13 +72,15 @@ def test_the_spline_rests_at_its_ends_and_stays_in_the_box(config):
     assert lower.shape == (24,), "four inner points of six coordinates"
     rng = np.random.default_rng(0)
     t = jnp.linspace(0.0, 2.0, 2001)
+    spline_of = jax.jit(lambda decision: excitation.spline(motion, decision))
+    sample_at = jax.jit(lambda spline: sample(spline, t))
     half = 0.5 * (box[:, 1] - box[:, 0])
     for corner in (lower, upper, rng.uniform(lower, upper)):
-        spline = excitation.spline(motion, jnp.asarray(corner))
+        spline = spline_of(jnp.asarray(corner))
         inner = np.asarray(spline.ctrl[3:-3])
         assert inner.shape == (4, 6)
         assert np.all(np.abs(inner - rest) <= 0.9 * half + 1e-12), "within ± 0.9 half-widths"
-        pose, velocity, acceleration = map(np.asarray, sample(spline, t))
+        pose, velocity, acceleration = map(np.asarray, sample_at(spline))
         ends = (("pose", pose, rest), ("velocity", velocity, 0), ("acceleration", acceleration, 0))
         for name, x, value in ends:
             np.testing.assert_allclose(x[0], value, atol=REST_TOL, err_msg=f"{name} at the start")
