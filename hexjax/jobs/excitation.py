@@ -74,8 +74,8 @@ def design_problem(config: Config) -> Design:
         nominal, space, start, settings, dt, n_samples, config.identify.use_pose
     )
     limits, rest = convert.motion_limits(config), jnp.asarray(config.planner.start.array())
-    servo = spec.margin
-    required = Margins(0.0, 0.0, 0.0, 0.0, 0.0, servo, servo, servo)
+    servo = dict.fromkeys(("speed", "acceleration", "torque"), spec.margin)
+    required = Margins(*[0.0] * len(Margins._fields))._replace(**servo)
     duration = jnp.asarray((n_samples - 1) * dt)
     motion = excitation.Excitation(nominal, limits, rest, required, duration)
     bounds = excitation.decision_bounds(limits, rest, spec.control_points, spec.amplitude)
