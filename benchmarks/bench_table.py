@@ -33,7 +33,8 @@ def main() -> None:
     peaks = next((s["peaks"] for s in summaries.values() if "peaks" in s), None)
     vector = peaks["fma_chain_float64"]["flop_per_s"] if peaks else None
     copy = peaks["copy"]["bytes_per_s"] if peaks else None
-    device = next(iter(summaries.values()))["device"] if summaries else "no runs"
+    # A command's own summary.json (a `job` of gpu_session.sh) names no device: not a bench run.
+    device = next((s["device"] for s in summaries.values() if "device" in s), "no bench runs")
     table = Table(title=f"hexjax bench: {device}")
     for column in ["run", "program", "compile s", "run s", "rate", "FLOP/s", "of f64 FMA", "B/s"]:
         table.add_column(column, justify="left" if column in ("run", "program") else "right")
