@@ -54,7 +54,7 @@ def frontier_figure(rows: list[dict], path: Path) -> None:
             fmt="o",
             capsize=3,
         )
-        label = "no limit" if row["limit"] is None else f"limit {row['limit']:g}"
+        label = "no limit (the hinge)" if row["limit"] is None else f"limit {row['limit']:g}"
         ax.annotate(
             f"{label}: {100 * row['held_out']['dominated_fraction']:.0f} % dominated",
             (x, y),
@@ -64,6 +64,19 @@ def frontier_figure(rows: list[dict], path: Path) -> None:
         )
     ax.axvline(1 + CHATTER_MARGIN, color="grey", lw=0.8, ls="--")
     ax.axhline(1.0, color="grey", lw=0.8, ls="--")
+    left, right = ax.get_xlim()
+    bottom, top = ax.get_ylim()
+    ax.fill_between(
+        [min(left, 1 + CHATTER_MARGIN), 1 + CHATTER_MARGIN],
+        1.0,
+        top,
+        color="tab:green",
+        alpha=0.12,
+        label="a plant here: the tuning dominates the config's parameters",
+    )
+    ax.set_xlim(min(left, 0.9), right)
+    ax.set_ylim(bottom, top)
+    ax.legend(loc="lower right", fontsize=8)
     ax.set_xlabel("chattering after / before, median (bar to the 90th percentile)")
     ax.set_ylabel("worst-axis RMSE before / after, median (bar to the 10th percentile)")
     ax.set_title(f"Held-out plants ({rows[0]['held_out']['plants']}): the tuning's trade-off")
