@@ -15,7 +15,7 @@
 # float64, kinematics), scaling (200 -> 20 000 particles, 250 -> 4000 samples), mjx (256
 # rollouts on the MJX plant), variants (the 4096 rollouts as one CUDA graph), profiles (two
 # runs under the profiler, each with kernels.txt: benchmarks/trace_kernels.py's account of the
-# device's time). All of them need more than one call's 10 minutes: run `core sweep`, then `peaks jobs more`, then `peaks scaling mjx
+# device's time), loops (the 4096 rollouts as lanes and vmapped, in turn). All of them need more than one call's 10 minutes: run `core sweep`, then `peaks jobs more`, then `peaks scaling mjx
 # variants profiles` (peaks again in each call, for the fractions of peak).
 #
 # Writes under $OUT (at most 8 files come back): bench-runs.tar.gz (every run folder:
@@ -143,7 +143,13 @@ scaling() {
   bench plan-samples-4000 90 plan --iterations 20 --samples 4000 --evaluation-batch 200 "${FULL[@]}"
 }
 mjx() {
-  bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1
+  bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1 --loop vmap
+}
+# The 4096 rollouts as lanes (the default) and as the vmapped reference, in turn: issue 32's
+# before and after on one card.
+loops() {
+  bench simulate-4096-lanes 150 simulate --batch 4096 --repeats 2 --loop lanes
+  bench simulate-4096-vmap 150 simulate --batch 4096 --repeats 2 --loop vmap
 }
 # The 4096 rollouts again with XLA recording the whole scan, its while loop included, as one
 # CUDA graph (command buffers with conditional nodes), against `core`'s simulate-4096: whether
@@ -168,9 +174,9 @@ profiles() { # each in a run of its own: a trace of 10^4 scan steps is large and
 for group in "${@:-core sweep jobs more scaling mjx variants profiles}"; do
   for g in $group; do
     case $g in
-      core | sweep | jobs | versus | more | scaling | mjx | variants | profiles) $g ;;
+      core | sweep | jobs | versus | more | scaling | mjx | variants | profiles | loops) $g ;;
       peaks) bench peaks 60 peaks ;;
-      *) echo "unknown group $g: core, sweep, jobs, versus, more, scaling, mjx, variants, profiles, peaks" && exit 2 ;;
+      *) echo "unknown group $g: core, sweep, jobs, versus, more, scaling, mjx, variants, profiles, loops, peaks" && exit 2 ;;
     esac
   done
 done

@@ -56,6 +56,14 @@ def add_parsers(sub) -> None:
         "--batch", type=count, default=None, help="rollouts (default 4096 on a GPU, 16 on a CPU)"
     )
     sim.add_argument("--plant", choices=["analytic", "mjx"], default="analytic")
+    sim.add_argument(
+        "--loop",
+        choices=["lanes", "vmap"],
+        default="lanes",
+        help="the batch as the trailing axis on the closed-form plant (lanes, the default of the "
+        "analytic plant) or a vmapped run on the autodiff plant (vmap, its reference; the MJX "
+        "plant's only)",
+    )
     benchmark(
         "tune", "One tuning step of the config's training batch: loss, gradient."
     ).add_argument(
@@ -200,7 +208,7 @@ def run(args) -> int:
             )
         elif args.benchmark == "simulate":
             batch = args.batch or (4096 if gpu else 16)
-            summary = bench.simulate(config, batch, args.plant, **common)
+            summary = bench.simulate(config, batch, args.plant, args.loop, **common)
         elif args.benchmark == "tune":
             summary = bench.tune(config, gradient=args.gradient, **common)
         elif args.benchmark == "peaks":

@@ -30,8 +30,8 @@ from jaxtyping import Array, ArrayLike, Float
 
 from hexjax.control import controllers, plant_change
 from hexjax.control.plant_change import PlantChange
-from hexjax.mechanism import integrate, kinematics
-from hexjax.mechanism.dynamics import Model
+from hexjax.mechanism import integrate, kinematics, state_dynamics
+from hexjax.mechanism.dynamics import Model, forward_dynamics
 from hexjax.mechanism.motion import Motion
 
 __all__ = [
@@ -48,6 +48,7 @@ __all__ = [
     "encoders",
     "figures",
     "pose_errors",
+    "run",
 ]
 
 DISPLAY = (1e3, 1e3, 1e3, 180 / math.pi, 180 / math.pi, 180 / math.pi)  # SI → mm, deg
@@ -84,27 +85,32 @@ class Plant(NamedTuple):
     read: Callable[[Any], PlantReading]
 
 
-def analytic_plant(model: Model, unroll_stages: bool = True) -> Plant:
+def analytic_plant(model: Model, unroll_stages: bool = True, closed_form: bool = False) -> Plant:
     """The analytic model (`hexjax.mechanism.dynamics`) integrated by RK4, from the given state.
 
     Args:
       model: the plant's dynamic model.
       unroll_stages: unroll the RK4 stages (`integrate.rk4_step`): faster to run, slower to
         compile; a program that differentiates the loop rolls them.
+      closed_form: the pose acceleration by `state_dynamics.pose_acceleration` (written out,
+        component-first: a batch's states may trail as lanes) instead of the autodiff
+        `dynamics.forward_dynamics` (one state), its reference.
     """
     geom = model.geometry
+    acceleration = state_dynamics.pose_acceleration if closed_form else forward_dynamics
 
     def read(state):
         q, q_dot = jax.jvp(
             lambda x: kinematics.inverse_kinematics(geom, x), (state.pose,), (state.pose_dot,)
         )
-        healthy = jnp.all(jnp.isfinite(q_dot)) & jnp.all(kinematics.ik_margin(geom, state.pose) > 0)
+        reaches = kinematics.ik_margin(geom, state.pose) > 0
+        healthy = jnp.all(jnp.isfinite(q_dot) & reaches, axis=0)
         return PlantReading(state.pose, q, q_dot, healthy)
 
     return Plant(
         init=integrate.State,
         step=lambda state, tau, tau_dist, dt, shift: integrate.step(
-            plant_change.shifted(model, shift), state, tau, dt, tau_dist, unroll_stages
+            plant_change.shifted(model, shift), state, tau, dt, tau_dist, unroll_stages, acceleration
         ),
         read=read,
     )
@@ -144,9 +150,10 @@ class Scenario(NamedTuple):
 
 
 def disturbance(scenario: Scenario, t: Float[ArrayLike, ""]) -> Float[Array, "6"]:
-    """(6,) τ_d(t) = A sin(2π t / T) on every servo, N·m."""
+    """(6,) τ_d(t) = A sin(2π t / T) on every servo, N·m ((6, ...) of a scenario's fields
+    (...))."""
     value = scenario.disturbance_amplitude * jnp.sin(2 * jnp.pi * t / scenario.disturbance_period)
-    return jnp.full(controllers.N_JOINTS, value)
+    return jnp.broadcast_to(value, (controllers.N_JOINTS, *jnp.shape(value)))
 
 
 def encoders(
@@ -257,11 +264,56 @@ def closed_loop(
     Returns:
       the `Rollout`.
     """
-    num_steps = desired.t.shape[0]
-    state = plant.init(desired.pose[0], desired.pose_dot[0])
-    servo = jnp.zeros(controllers.N_JOINTS, desired.q.dtype)
-    carry = (state, plant.read(state), controller.init(params), servo, jnp.asarray(False))
-    carry = (*carry, num_steps)
+    noise = jax.random.normal(key, (desired.t.shape[0], 2, controllers.N_JOINTS), desired.q.dtype)
+    start = integrate.State(desired.pose[0], desired.pose_dot[0])
+    return run(
+        plant,
+        controller,
+        params,
+        controller.init(params),
+        controller.targets(desired),
+        start,
+        scenario,
+        noise,
+        dt,
+        checkpoint_chunk,
+    )
+
+
+def run(
+    plant: Plant,
+    controller: controllers.Controller,
+    params: Any,
+    controller_state: Any,
+    targets: controllers.Target,
+    start: integrate.State,
+    scenario: Scenario,
+    noise: ArrayLike,
+    dt: float,
+    checkpoint_chunk: int | None = None,
+) -> Rollout:
+    """The scan of `closed_loop`, from the controller's first state and its targets.
+
+    Written component-first: every array of one run — a pose (6,), a gain matrix (6, 6), a
+    scenario's () fields — may carry the same trailing axes, which every operation treats
+    elementwise; `hexjax.control.batched_loop` runs a batch of runs so, as one trailing
+    (lane) axis. The `Rollout`'s trace then has the steps first and the lanes last.
+
+    Args:
+      plant, controller, params: as `closed_loop`'s.
+      controller_state: ``controller.init(params)``.
+      targets: ``controller.targets(desired)``, the N steps leading.
+      start: the plant's state at t = 0, at rest in its servos.
+      scenario: as `closed_loop`'s.
+      noise: (N, 2, 6, ...) standard normal draws of the encoders' angle and speed noise.
+      dt, checkpoint_chunk: as `closed_loop`'s.
+    """
+    num_steps = noise.shape[0]
+    state = plant.init(start.pose, start.pose_dot)
+    reading = plant.read(state)
+    servo = jnp.zeros_like(reading.q)
+    never = jnp.full(jnp.shape(reading.healthy), num_steps)
+    carry = (state, reading, controller_state, servo, jnp.zeros_like(reading.healthy), never)
 
     def body(carry, inputs):
         state, reading, ctrl_state, servo, diverged, diverged_step = carry
@@ -274,16 +326,16 @@ def closed_loop(
         shift = plant_change.shift_at(scenario.plant_change, k * dt)
         state_next = plant.step(state, applied, disturbance(scenario, k * dt), dt, shift)
         reading_next = plant.read(state_next)
-        error = jnp.max(jnp.abs(kinematics.wrap_angle(target.reference.q - reading.q)))
+        error = jnp.max(jnp.abs(kinematics.wrap_angle(target.reference.q - reading.q)), axis=0)
         failed = (
             (error > scenario.divergence_error)
-            | ~jnp.all(jnp.isfinite(tau))
+            | ~jnp.all(jnp.isfinite(tau), axis=0)
             | ~reading_next.healthy
         )
         stop = diverged | failed
         keep = functools.partial(jax.tree.map, lambda new, old: jnp.where(stop, old, new))
         diverged_step = jnp.where(failed & ~diverged, k, diverged_step)
-        kp, kd = controllers.gain_diagonals(ctrl_state)
+        kp, kd = controllers.gain_diagonals(ctrl_state, tau)
         out = Trace(reading.pose, reading.q, reading.q_dot, tau, command, kp, kd, measurement.q)
         carry = (
             keep(state_next, state),
@@ -295,8 +347,6 @@ def closed_loop(
         )
         return carry, out
 
-    targets = controller.targets(desired)
-    noise = jax.random.normal(key, (num_steps, 2, controllers.N_JOINTS), dtype=desired.q.dtype)
     inputs = (targets, jnp.arange(num_steps), noise)
     (*_, diverged, diverged_step), trace = _scan(body, carry, inputs, checkpoint_chunk)
     return Rollout(trace, diverged, diverged_step)

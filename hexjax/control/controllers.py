@@ -21,6 +21,11 @@ computes once, over the whole desired motion, what `update` needs of it at each 
 nominal model along the path), so that a closed loop evaluates no model inside its loop.
 The adaptive gains are integrated by the forward Euler rule at the control rate: the torque
 at step k uses K(t_k).
+
+`update` is written component-first: a measurement's fields are (6, ...), a gain matrix
+(6, 6, ...), params (6, ...) or (...), any trailing axes elementwise — one run has none, and
+`hexjax.control.batched_loop` runs a batch as one trailing (lane) axis, where every product
+below is a few elementwise multiply-adds over the lanes rather than a batched matrix product.
 """
 
 from collections.abc import Callable
@@ -211,6 +216,11 @@ def _adaptive_init(params: AdaptivePDParams) -> AdaptivePDState:
     )
 
 
+def _matvec(matrix: ArrayLike, vector: ArrayLike) -> jax.Array:
+    """(n, ...) products of matrices (n, m, ...) and vectors (m, ...), any trailing axes."""
+    return jnp.sum(matrix * vector[None], axis=1)
+
+
 def _adaptive_update(
     params: AdaptivePDParams,
     state: AdaptivePDState,
@@ -219,10 +229,11 @@ def _adaptive_update(
     dt: float,
 ) -> tuple[jax.Array, AdaptivePDState]:
     q_e, q_e_dot = joint_errors(measurement, target.reference)
-    tau = state.kp @ q_e + state.kd @ q_e_dot
-    weighted = state.error_weights @ jnp.concatenate([q_e, q_e_dot])  # P2 q_e + P3 q̇_e
-    kp_rate = params.kp_rate[:, None] * jnp.outer(weighted, q_e)  # Eq. 4-37
-    kd_rate = params.kd_rate[:, None] * jnp.outer(weighted, q_e_dot)
+    tau = _matvec(state.kp, q_e) + _matvec(state.kd, q_e_dot)
+    weights = state.error_weights
+    weighted = _matvec(weights[:, :N_JOINTS], q_e) + _matvec(weights[:, N_JOINTS:], q_e_dot)
+    kp_rate = params.kp_rate[:, None] * weighted[:, None] * q_e[None]  # Eq. 4-37
+    kd_rate = params.kd_rate[:, None] * weighted[:, None] * q_e_dot[None]
     return tau, state._replace(kp=state.kp + dt * kp_rate, kd=state.kd + dt * kd_rate)
 
 
@@ -239,7 +250,7 @@ def _sliding_torque(
     surface = q_e_dot + params.surface_slope * q_e
     model = target.nominal
     tau_eq = (
-        model.mass_matrix @ (target.reference.q_ddot + params.surface_slope * q_e_dot)
+        _matvec(model.mass_matrix, target.reference.q_ddot + params.surface_slope * q_e_dot)
         + model.coriolis_forces
         + model.gravity_forces
     )
@@ -302,9 +313,11 @@ def make_controller(nominal: Model, kind: str, switching: str = "sign") -> Contr
     raise ValueError(f"controller {kind!r}: one of asmc, smc, adaptive_pd")
 
 
-def gain_diagonals(state: Any) -> tuple[jax.Array, jax.Array]:
-    """Diagonals (6,) of K_p and K_d in a controller state; zeros for a controller without them."""
+def gain_diagonals(state: Any, like: ArrayLike) -> tuple[jax.Array, jax.Array]:
+    """Diagonals (6, ...) of K_p and K_d (6, 6, ...) in a controller state; zeros of the
+    shape and type of ``like`` (6, ...) for a controller without them."""
     if isinstance(state, AdaptivePDState):
-        return jnp.diagonal(state.kp), jnp.diagonal(state.kd)
-    zeros = jnp.zeros(N_JOINTS)
+        diagonal = lambda gains: jnp.moveaxis(jnp.diagonal(gains, axis1=0, axis2=1), -1, 0)
+        return diagonal(state.kp), diagonal(state.kd)
+    zeros = jnp.zeros_like(like)
     return zeros, zeros

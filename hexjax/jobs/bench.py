@@ -12,8 +12,10 @@ the cost of a unit is taken from a program without the loop:
 - ``plan``: one batch of the planner's candidate evaluation (the cost of a trajectory sample:
   its cost over ``batch × n_samples``), and the whole MOPSO run (initial swarm and every
   iteration as one program), whose FLOPs are its samples times that cost.
-- ``simulate``: a vmapped batch of closed-loop rollouts over switching gains (10 s at 1 kHz
-  on the config), the cost of a closed-loop step from the same batch over one step.
+- ``simulate``: a batch of closed-loop rollouts over switching gains (10 s at 1 kHz on the
+  config), the batch as lanes on the closed-form plant (`hexjax.control.batched_loop`) or
+  vmapped on the autodiff plant, its reference; the cost of a closed-loop step from the same
+  batch over one step.
 - ``tune``: one tuning step of the config's training batch: the loss forward and its
   gradient (the config's mode).
 - ``sweep``: planning problems on a grid of targets as one batched MOPSO program (the whole
@@ -32,7 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import Config, convert, with_overlay
-from hexjax.control import closed_loop
+from hexjax.control import batched_loop, closed_loop
 from hexjax.errors import InputError, UnreachablePoseError
 from hexjax.files.runs import environment
 from hexjax.jobs import plan_problem
@@ -173,14 +175,17 @@ def plan(
     }
 
 
-def _rollouts(config: Config, batch: int, plant_kind: str):
-    """``(fn, params, desired)``: ``fn(params, desired)`` runs the vmapped closed loops of a
-    batch of controller params (switching gains spread over `SWITCHING_GAINS`) and returns
-    each rollout's RMSE per axis (B, 6) and whether it diverged (B,)."""
+def _rollouts(config: Config, batch: int, plant_kind: str, loop: str):
+    """``(fn, params, desired)``: ``fn(params, desired)`` runs the closed loops of a batch of
+    controller params (switching gains spread over `SWITCHING_GAINS`) and returns each
+    rollout's RMSE per axis (B, 6) and whether it diverged (B,): as lanes
+    (`batched_loop.closed_loops`) or a vmapped run (``loop``)."""
     dt = config.simulation.time_step
     desired = simulate_job.build_reference(config)
     plant_model = convert.plant_model(config)
     if plant_kind == "mjx":
+        if loop != "vmap":
+            raise InputError("--plant mjx: the MJX plant runs as a vmapped run (--loop vmap)")
         hexapod = mjx_plant.make_hexapod(plant_model, config.servo.torque_limit, timestep=dt)
         plant = mjx_plant.closed_loop_plant(hexapod)
     else:
@@ -193,21 +198,35 @@ def _rollouts(config: Config, batch: int, plant_kind: str):
     sliding = params.sliding._replace(switching_gain=jnp.broadcast_to(gains[:, None], (batch, 6)))
     params = params._replace(sliding=sliding)
 
-    def one(params, desired):
-        rollout = closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt)
+    def rmse(rollout, desired):
         error = rollout.trace.pose - desired.pose
-        return jnp.sqrt(jnp.mean(error**2, axis=0)), rollout.diverged
+        return jnp.sqrt(jnp.mean(error**2, axis=-2)), rollout.diverged
 
-    return jax.vmap(one, (0, None)), params, desired
+    def one(params, desired):
+        return rmse(closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt), desired)
+
+    def lanes(params, desired):
+        rollouts = batched_loop.closed_loops(
+            plant_model, controller, params, desired, scenario, key, dt
+        )
+        return rmse(rollouts, desired)
+
+    return (lanes if loop == "lanes" else jax.vmap(one, (0, None))), params, desired
 
 
 def simulate(
-    config: Config, batch: int, plant_kind: str = "analytic", *, repeats: int = 3, profile_dir=None
+    config: Config,
+    batch: int,
+    plant_kind: str = "analytic",
+    loop: str = "lanes",
+    *,
+    repeats: int = 3,
+    profile_dir=None,
 ) -> dict:
-    """``batch`` vmapped closed-loop rollouts of the config (module docstring)."""
+    """``batch`` closed-loop rollouts of the config (module docstring), as ``loop`` runs them."""
     if config.control.controller != "asmc":
         raise InputError(f"control.controller = {config.control.controller!r}: bench runs asmc")
-    fn, params, desired = _rollouts(config, batch, plant_kind)
+    fn, params, desired = _rollouts(config, batch, plant_kind, loop)
     steps = desired.t.shape[0]
     one_step, _ = measure.measure(fn, params, jax.tree.map(lambda a: a[:1], desired), repeats=1)
     per_step = one_step.cost.per(batch)
@@ -215,9 +234,11 @@ def simulate(
         fn, params, desired, repeats=repeats, profile_dir=profile_dir
     )
     sizes = dict(batch=batch, steps=steps, time_step_s=config.simulation.time_step)
-    return header("simulate", plant=plant_kind, **sizes) | {
+    return header("simulate", plant=plant_kind, loop=loop, **sizes) | {
         "programs": {
-            f"{batch} rollouts ({plant_kind})": rollouts.summary(batch * steps, "step", per_step),
+            f"{batch} rollouts ({plant_kind}, {loop})": rollouts.summary(
+                batch * steps, "step", per_step
+            ),
             "one step of the batch": one_step.summary(batch, "step"),
         },
         "rollouts_per_s": batch / rollouts.median_s,

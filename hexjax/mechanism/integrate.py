@@ -16,7 +16,7 @@ from jaxtyping import ArrayLike, Float
 
 from hexjax.mechanism.dynamics import Model, forward_dynamics
 
-__all__ = ["State", "TorqueFn", "rk4_step", "rollout", "state_derivative", "step"]
+__all__ = ["Acceleration", "State", "TorqueFn", "rk4_step", "rollout", "state_derivative", "step"]
 
 
 class State(NamedTuple):
@@ -80,11 +80,21 @@ def rk4_step(
     return y_next
 
 
+# A forward dynamics: (model, pose, pose_dot, tau, tau_dist) -> pose_ddot, as
+# `dynamics.forward_dynamics` (one state) or `state_dynamics.pose_acceleration` (states last).
+Acceleration = Callable[..., jax.Array]
+
+
 def state_derivative(
-    model: Model, state: State, tau: ArrayLike, tau_dist: ArrayLike | None = None
+    model: Model,
+    state: State,
+    tau: ArrayLike,
+    tau_dist: ArrayLike | None = None,
+    acceleration: Acceleration = forward_dynamics,
 ) -> State:
-    """`d(X, Ẋ)/dt = (Ẋ, Ẍ)` under crank torques `tau` (6,) and disturbance `tau_dist` (6,), N·m."""
-    pose_ddot = forward_dynamics(model, state.pose, state.pose_dot, tau, tau_dist)
+    """`d(X, Ẋ)/dt = (Ẋ, Ẍ)` under crank torques `tau` (6,) and disturbance `tau_dist` (6,), N·m,
+    Ẍ by ``acceleration``."""
+    pose_ddot = acceleration(model, state.pose, state.pose_dot, tau, tau_dist)
     return State(state.pose_dot, pose_ddot)
 
 
@@ -95,6 +105,7 @@ def step(
     dt: float,
     tau_dist: ArrayLike | None = None,
     unroll: bool = True,
+    acceleration: Acceleration = forward_dynamics,
 ) -> State:
     """The state one RK4 step later, torques held over the step.
 
@@ -105,11 +116,12 @@ def step(
       dt: step, s.
       tau_dist: (6,) disturbance torques at the cranks, N·m (sign: `hexjax.mechanism.dynamics`).
       unroll: unroll the RK4 stages (see `rk4_step`).
+      acceleration: the forward dynamics (`Acceleration`).
 
     Returns:
       the `State` at t + dt.
     """
-    field = lambda _, y: state_derivative(model, y, tau, tau_dist)
+    field = lambda _, y: state_derivative(model, y, tau, tau_dist, acceleration)
     return rk4_step(field, 0.0, state, dt, unroll)
 
 

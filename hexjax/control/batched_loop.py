@@ -1,0 +1,128 @@
+"""A batch of closed loops as one scan whose every array has the batch as its last axis.
+
+`jax.vmap(closed_loop.closed_loop)` batches a run by putting the batch first: each 6×6
+product of the controller becomes a batched matrix product, each state a (B, 6) array whose
+components sit across the fast axis, and XLA cuts a step into ~100 kernels that hand their
+intermediates to each other through memory. `closed_loops` runs the same batch with the
+batch as the **trailing (lane) axis** of every array — a pose (6, B), a gain matrix
+(6, 6, B), a scenario's field (B,) — through the same scan (`closed_loop.run`, written
+component-first) on the closed-form plant (`state_dynamics.pose_acceleration`), so that every
+operation of a step is elementwise over the lanes and XLA can fuse a step into a few loops
+over them. The vmapped per-run loop on the autodiff plant is its reference
+(`tests/test_batched_loop.py`).
+
+The arguments are those of a `jax.vmap` of `closed_loop.closed_loop`: each either batched
+(a leading axis of B) or shared, as ``in_axes`` says; the `Rollout` comes back batch-first,
+as vmap's would.
+"""
+
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jaxtyping import ArrayLike
+
+from hexjax.control import controllers
+from hexjax.control.closed_loop import Rollout, Scenario, analytic_plant, run
+from hexjax.mechanism import integrate
+from hexjax.mechanism.dynamics import Model
+from hexjax.mechanism.motion import Motion
+
+__all__ = ["InAxes", "closed_loops"]
+
+
+class InAxes(NamedTuple):
+    """Which arguments of `closed_loops` carry the batch as their leading axis (0) and which
+    are shared by every run (None), as `jax.vmap`'s ``in_axes``."""
+
+    plant: int | None = None
+    params: int | None = 0
+    desired: int | None = None
+    scenario: int | None = None
+    key: int | None = None
+
+
+def _to_lanes(tree: Any, axis: int | None) -> Any:
+    """A tree of runs (leading axis B if ``axis`` is 0, one run shared if None) with the
+    batch as every leaf's last axis: B lanes, or 1 to broadcast."""
+    if axis is None:
+        return jax.tree.map(lambda x: jnp.asarray(x)[..., None], tree)
+    if axis != 0:
+        raise ValueError(f"in_axes: 0 or None, not {axis}")
+    return jax.tree.map(lambda x: jnp.moveaxis(jnp.asarray(x), 0, -1), tree)
+
+
+def _filled(tree: Any, lanes: int) -> Any:
+    """A lanes-last tree with every leaf broadcast to all ``lanes``."""
+    return jax.tree.map(lambda x: jnp.broadcast_to(x, (*x.shape[:-1], lanes)), tree)
+
+
+def _of_runs(tree: Any, axis: int | None, fn, *args) -> Any:
+    """``fn(*args)`` of every run: vmapped over the batch if ``axis`` is 0."""
+    return jax.vmap(fn)(*args) if axis == 0 else fn(*args)
+
+
+def _batch_size(trees, in_axes: InAxes) -> int:
+    sizes = {
+        jax.tree.leaves(tree)[0].shape[0]
+        for tree, axis in zip(trees, in_axes, strict=True)
+        if axis == 0 and jax.tree.leaves(tree)
+    }
+    if len(sizes) != 1:
+        raise ValueError(f"closed_loops: the batched arguments' leading sizes {sorted(sizes)}")
+    return sizes.pop()
+
+
+def closed_loops(
+    plant: Model,
+    controller: controllers.Controller,
+    params: Any,
+    desired: Motion,
+    scenario: Scenario,
+    key: ArrayLike,
+    dt: float,
+    in_axes: InAxes = InAxes(),
+    *,
+    unroll_stages: bool = True,
+    checkpoint_chunk: int | None = None,
+) -> Rollout:
+    """The `closed_loop.closed_loop`s of a batch on the analytic plant, the batch as lanes.
+
+    Args:
+      plant: the plant's `Model`; batched, its geometry stays shared (one mechanism).
+      controller: the controller (its functions are component-first).
+      params, desired, scenario, key: as `closed_loop.closed_loop`'s, each batched or shared
+        as ``in_axes`` says.
+      dt: control step, s.
+      in_axes: the `InAxes`; at least one argument batched.
+      unroll_stages, checkpoint_chunk: as `closed_loop.analytic_plant`'s and `closed_loop`'s.
+
+    Returns:
+      The `Rollout` of every run, batch-first: the trace (B, N, 6) a field.
+    """
+    geometry, plant = plant.geometry, plant.replace(geometry=None)
+    if any(jnp.ndim(x) for x in jax.tree.leaves(geometry)):
+        raise ValueError("closed_loops: a batch of plants shares one geometry")
+    lanes = _batch_size((plant, params, desired, scenario, key), in_axes)
+    num_steps = desired.t.shape[-1]
+    noise = _of_runs(
+        key,
+        in_axes.key,
+        lambda k: jax.random.normal(k, (num_steps, 2, controllers.N_JOINTS), desired.q.dtype),
+        key,
+    )
+    start = _of_runs(desired, in_axes.desired, lambda d: integrate.State(d.pose[0], d.pose_dot[0]), desired)
+    plant = _to_lanes(plant, in_axes.plant).replace(geometry=geometry)
+    rollout = run(
+        analytic_plant(plant, unroll_stages, closed_form=True),
+        controller,
+        _to_lanes(params, in_axes.params),
+        _filled(_to_lanes(_of_runs(params, in_axes.params, controller.init, params), in_axes.params), lanes),
+        _to_lanes(_of_runs(desired, in_axes.desired, controller.targets, desired), in_axes.desired),
+        _filled(_to_lanes(start, in_axes.desired), lanes),
+        _to_lanes(scenario, in_axes.scenario),
+        _to_lanes(noise, in_axes.key),
+        dt,
+        checkpoint_chunk,
+    )
+    return jax.tree.map(lambda x: jnp.moveaxis(x, -1, 0), rollout)
