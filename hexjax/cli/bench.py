@@ -58,11 +58,11 @@ def add_parsers(sub) -> None:
     sim.add_argument("--plant", choices=["analytic", "mjx"], default="analytic")
     sim.add_argument(
         "--loop",
-        choices=["lanes", "vmap"],
+        choices=["kernel", "lanes", "vmap"],
         default="lanes",
-        help="the batch as the trailing axis on the closed-form plant (lanes, the default of the "
-        "analytic plant) or a vmapped run on the autodiff plant (vmap, its reference; the MJX "
-        "plant's only)",
+        help="the batch as the trailing axis on the closed-form plant, the whole scan as one "
+        "Pallas kernel (kernel) or as XLA ops (lanes, the default of the analytic plant); or a "
+        "vmapped run on the autodiff plant (vmap, their reference; the MJX plant's only)",
     )
     benchmark(
         "tune", "One tuning step of the config's training batch: loss, gradient."

@@ -23,8 +23,16 @@ import jax.numpy as jnp
 from jaxtyping import ArrayLike
 
 from hexjax.control import controllers
-from hexjax.control.closed_loop import Rollout, Scenario, analytic_plant, run
+from hexjax.control.closed_loop import (
+    Rollout,
+    Scenario,
+    analytic_plant,
+    initial_carry,
+    loop_step,
+    run,
+)
 from hexjax.mechanism import integrate
+from hexjax.runtime import lane_scan
 from hexjax.mechanism.dynamics import Model
 from hexjax.mechanism.motion import Motion
 
@@ -85,6 +93,7 @@ def closed_loops(
     *,
     unroll_stages: bool = True,
     checkpoint_chunk: int | None = None,
+    kernel: bool = False,
 ) -> Rollout:
     """The `closed_loop.closed_loop`s of a batch on the analytic plant, the batch as lanes.
 
@@ -96,6 +105,9 @@ def closed_loops(
       dt: control step, s.
       in_axes: the `InAxes`; at least one argument batched.
       unroll_stages, checkpoint_chunk: as `closed_loop.analytic_plant`'s and `closed_loop`'s.
+      kernel: the whole scan as one Pallas kernel (`hexjax.runtime.lane_scan`: on a GPU, each
+        block of lanes keeps its state in registers for every step; in Pallas's interpreter
+        on a CPU); not differentiable.
 
     Returns:
       The `Rollout` of every run, batch-first: the trace (B, N, 6) a field.
@@ -113,16 +125,36 @@ def closed_loops(
     )
     start = _of_runs(desired, in_axes.desired, lambda d: integrate.State(d.pose[0], d.pose_dot[0]), desired)
     plant = _to_lanes(plant, in_axes.plant).replace(geometry=geometry)
-    rollout = run(
-        analytic_plant(plant, unroll_stages, closed_form=True),
-        controller,
-        _to_lanes(params, in_axes.params),
-        _filled(_to_lanes(_of_runs(params, in_axes.params, controller.init, params), in_axes.params), lanes),
-        _to_lanes(_of_runs(desired, in_axes.desired, controller.targets, desired), in_axes.desired),
-        _filled(_to_lanes(start, in_axes.desired), lanes),
-        _to_lanes(scenario, in_axes.scenario),
-        _to_lanes(noise, in_axes.key),
-        dt,
-        checkpoint_chunk,
-    )
+    params_lanes = _to_lanes(params, in_axes.params)
+    controller_state = _to_lanes(_of_runs(params, in_axes.params, controller.init, params), in_axes.params)
+    targets = _to_lanes(_of_runs(desired, in_axes.desired, controller.targets, desired), in_axes.desired)
+    start = _filled(_to_lanes(start, in_axes.desired), lanes)
+    scenario = _to_lanes(scenario, in_axes.scenario)
+    noise = _to_lanes(noise, in_axes.key)
+    if kernel:
+        def step(consts, carry, inputs):
+            plant, params, scenario = consts
+            body = loop_step(analytic_plant(plant, closed_form=True), controller, params, scenario, dt)
+            return body(carry, inputs)
+
+        carry = initial_carry(
+            analytic_plant(plant, closed_form=True), _filled(controller_state, lanes), start, num_steps
+        )
+        carry = _filled(carry, lanes)
+        inputs = (targets, jnp.arange(num_steps), noise)
+        carry, trace = lane_scan.scan(step, (plant, params_lanes, scenario), carry, inputs, lanes=lanes)
+        rollout = Rollout(trace, carry.diverged, carry.diverged_step)
+    else:
+        rollout = run(
+            analytic_plant(plant, unroll_stages, closed_form=True),
+            controller,
+            params_lanes,
+            _filled(controller_state, lanes),
+            targets,
+            start,
+            scenario,
+            noise,
+            dt,
+            checkpoint_chunk,
+        )
     return jax.tree.map(lambda x: jnp.moveaxis(x, -1, 0), rollout)

@@ -37,6 +37,7 @@ from hexjax.mechanism.motion import Motion
 __all__ = [
     "DISPLAY",
     "Figures",
+    "LoopCarry",
     "Plant",
     "PlantReading",
     "Rollout",
@@ -47,6 +48,8 @@ __all__ = [
     "disturbance",
     "encoders",
     "figures",
+    "initial_carry",
+    "loop_step",
     "pose_errors",
     "run",
 ]
@@ -280,42 +283,55 @@ def closed_loop(
     )
 
 
-def run(
+class LoopCarry(NamedTuple):
+    """What the closed loop's scan carries from one control step to the next.
+
+    Attributes:
+      state: the plant's state.
+      reading: its `PlantReading`.
+      controller: the controller's state.
+      servo: (6,) the servos' lag state, N·m.
+      diverged: () bool, the run has diverged.
+      diverged_step: () int, the step it diverged at; N if it has not.
+    """
+
+    state: Any
+    reading: PlantReading
+    controller: Any
+    servo: jax.Array
+    diverged: jax.Array
+    diverged_step: jax.Array
+
+
+def initial_carry(
+    plant: Plant, controller_state: Any, start: integrate.State, num_steps: int
+) -> LoopCarry:
+    """The `LoopCarry` at t = 0: the plant at ``start``, its servos at zero torque."""
+    state = plant.init(start.pose, start.pose_dot)
+    reading = plant.read(state)
+    never = jnp.full(jnp.shape(reading.healthy), num_steps)
+    healthy = jnp.zeros_like(reading.healthy)
+    return LoopCarry(state, reading, controller_state, jnp.zeros_like(reading.q), healthy, never)
+
+
+def loop_step(
     plant: Plant,
     controller: controllers.Controller,
     params: Any,
-    controller_state: Any,
-    targets: controllers.Target,
-    start: integrate.State,
     scenario: Scenario,
-    noise: ArrayLike,
     dt: float,
-    checkpoint_chunk: int | None = None,
-) -> Rollout:
-    """The scan of `closed_loop`, from the controller's first state and its targets.
+) -> Callable[[LoopCarry, tuple], tuple[LoopCarry, Trace]]:
+    """The closed loop's control step as a scan body: ``(carry, (target, k, noise)) ->
+    (carry, trace row)``, with one step's `controllers.Target`, its index k and its (2, 6)
+    encoder noise draws.
 
     Written component-first: every array of one run — a pose (6,), a gain matrix (6, 6), a
     scenario's () fields — may carry the same trailing axes, which every operation treats
     elementwise; `hexjax.control.batched_loop` runs a batch of runs so, as one trailing
-    (lane) axis. The `Rollout`'s trace then has the steps first and the lanes last.
-
-    Args:
-      plant, controller, params: as `closed_loop`'s.
-      controller_state: ``controller.init(params)``.
-      targets: ``controller.targets(desired)``, the N steps leading.
-      start: the plant's state at t = 0, at rest in its servos.
-      scenario: as `closed_loop`'s.
-      noise: (N, 2, 6, ...) standard normal draws of the encoders' angle and speed noise.
-      dt, checkpoint_chunk: as `closed_loop`'s.
+    (lane) axis.
     """
-    num_steps = noise.shape[0]
-    state = plant.init(start.pose, start.pose_dot)
-    reading = plant.read(state)
-    servo = jnp.zeros_like(reading.q)
-    never = jnp.full(jnp.shape(reading.healthy), num_steps)
-    carry = (state, reading, controller_state, servo, jnp.zeros_like(reading.healthy), never)
 
-    def body(carry, inputs):
+    def body(carry: LoopCarry, inputs) -> tuple[LoopCarry, Trace]:
         state, reading, ctrl_state, servo, diverged, diverged_step = carry
         target, k, noise = inputs
         measurement = encoders(scenario, reading, noise)
@@ -334,22 +350,53 @@ def run(
         )
         stop = diverged | failed
         keep = functools.partial(jax.tree.map, lambda new, old: jnp.where(stop, old, new))
-        diverged_step = jnp.where(failed & ~diverged, k, diverged_step)
         kp, kd = controllers.gain_diagonals(ctrl_state, tau)
         out = Trace(reading.pose, reading.q, reading.q_dot, tau, command, kp, kd, measurement.q)
-        carry = (
+        carry = LoopCarry(
             keep(state_next, state),
             keep(reading_next, reading),
             keep(ctrl_next, ctrl_state),
             keep(servo_next, servo),
             stop,
-            diverged_step,
+            jnp.where(failed & ~diverged, k, diverged_step),
         )
         return carry, out
 
+    return body
+
+
+def run(
+    plant: Plant,
+    controller: controllers.Controller,
+    params: Any,
+    controller_state: Any,
+    targets: controllers.Target,
+    start: integrate.State,
+    scenario: Scenario,
+    noise: ArrayLike,
+    dt: float,
+    checkpoint_chunk: int | None = None,
+) -> Rollout:
+    """The scan of `closed_loop`, from the controller's first state and its targets.
+
+    Component-first as `loop_step`: with the batch as every array's trailing axis, the
+    `Rollout`'s trace has the steps first and the lanes last.
+
+    Args:
+      plant, controller, params: as `closed_loop`'s.
+      controller_state: ``controller.init(params)``.
+      targets: ``controller.targets(desired)``, the N steps leading.
+      start: the plant's state at t = 0, at rest in its servos.
+      scenario: as `closed_loop`'s.
+      noise: (N, 2, 6, ...) standard normal draws of the encoders' angle and speed noise.
+      dt, checkpoint_chunk: as `closed_loop`'s.
+    """
+    num_steps = noise.shape[0]
+    carry = initial_carry(plant, controller_state, start, num_steps)
+    body = loop_step(plant, controller, params, scenario, dt)
     inputs = (targets, jnp.arange(num_steps), noise)
-    (*_, diverged, diverged_step), trace = _scan(body, carry, inputs, checkpoint_chunk)
-    return Rollout(trace, diverged, diverged_step)
+    carry, trace = _scan(body, carry, inputs, checkpoint_chunk)
+    return Rollout(trace, carry.diverged, carry.diverged_step)
 
 
 def _scan(body, carry, inputs, chunk: int | None):

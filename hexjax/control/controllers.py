@@ -317,7 +317,7 @@ def gain_diagonals(state: Any, like: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """Diagonals (6, ...) of K_p and K_d (6, 6, ...) in a controller state; zeros of the
     shape and type of ``like`` (6, ...) for a controller without them."""
     if isinstance(state, AdaptivePDState):
-        diagonal = lambda gains: jnp.moveaxis(jnp.diagonal(gains, axis1=0, axis2=1), -1, 0)
+        diagonal = lambda gains: jnp.stack([gains[i, i] for i in range(N_JOINTS)])
         return diagonal(state.kp), diagonal(state.kd)
     zeros = jnp.zeros_like(like)
     return zeros, zeros

@@ -207,11 +207,11 @@ def _rollouts(config: Config, batch: int, plant_kind: str, loop: str):
 
     def lanes(params, desired):
         rollouts = batched_loop.closed_loops(
-            plant_model, controller, params, desired, scenario, key, dt
+            plant_model, controller, params, desired, scenario, key, dt, kernel=loop == "kernel"
         )
         return rmse(rollouts, desired)
 
-    return (lanes if loop == "lanes" else jax.vmap(one, (0, None))), params, desired
+    return (jax.vmap(one, (0, None)) if loop == "vmap" else lanes), params, desired
 
 
 def simulate(

@@ -1,0 +1,481 @@
+"""`lax.scan` of a lanes-last step as one GPU kernel: the whole loop in registers.
+
+A step written component-first with the batch as every array's last axis (the lanes) does
+the same scalar arithmetic for every lane. XLA cuts such a step into tens of kernels that
+hand their intermediates to each other through memory; `scan` instead runs the whole loop
+— every step — in one Pallas kernel, each program of its grid owning a block of lanes whose
+state stays in registers from the first step to the last. Memory then sees only what a
+step reads (its per-lane and shared inputs) and writes (its outputs).
+
+Triton's tensors hold a power of 2 of elements, so the kernel cannot hold a (3, 6, lanes)
+array: the step is first **unrolled over its component axes** (`lanes_jaxpr`): its jaxpr is
+interpreted with every array as a NumPy object array over its components (every axis but
+the last) whose elements are (lanes,) vectors — or scalars where the array has no lane axis
+(a constant, a shared input) — so that every primitive becomes a few elementwise ones
+(a reduction over components a chain of adds, a concatenation a regrouping of elements).
+
+Conventions, as `hexjax.control.batched_loop` keeps them: every array of the step that
+varies over the lanes has them as its **last** axis, of the full lane count; a shared array
+has no lane axis (or a trailing 1). Nothing here knows of hexapods.
+"""
+
+import functools
+import math
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax import lax
+from jax.experimental import pallas as pl
+from jax.extend import core as jex_core
+
+__all__ = ["DEFAULT_BLOCK", "lanes_jaxpr", "scan"]
+
+DEFAULT_BLOCK = 128  # lanes a program of the kernel owns
+
+
+def _rint(x):
+    """Round half to even (`lax.round` to nearest even), from `floor`: exact for every x."""
+    low = jnp.floor(x)
+    frac = x - low
+    odd = jnp.floor(low / 2) * 2 != low
+    up = (frac > 0.5) | ((frac == 0.5) & odd)
+    return jnp.where(up, low + 1, low)
+
+
+# Primitives applied element by element (their params do not involve shapes).
+_ELEMENTWISE = {
+    p.name
+    for p in (
+        lax.add_p, lax.sub_p, lax.mul_p, lax.div_p, lax.neg_p, lax.max_p, lax.min_p,
+        lax.abs_p, lax.sign_p, lax.floor_p, lax.ceil_p, lax.sqrt_p, lax.rsqrt_p, lax.exp_p,
+        lax.expm1_p, lax.log_p, lax.log1p_p, lax.sin_p, lax.cos_p, lax.tan_p, lax.tanh_p,
+        lax.atan2_p, lax.asin_p, lax.acos_p, lax.atan_p, lax.pow_p, lax.integer_pow_p,
+        lax.eq_p, lax.ne_p, lax.lt_p, lax.le_p, lax.gt_p, lax.ge_p, lax.and_p, lax.or_p,
+        lax.not_p, lax.xor_p, lax.select_n_p, lax.clamp_p, lax.is_finite_p,
+        lax.convert_element_type_p, lax.stop_gradient_p if hasattr(lax, "stop_gradient_p") else lax.neg_p,
+        lax.nextafter_p, lax.rem_p, jax._src.ad_util.add_jaxvals_p,
+    )
+}
+_REDUCTIONS = {
+    lax.reduce_sum_p.name: jnp.add,
+    lax.reduce_max_p.name: jnp.maximum,
+    lax.reduce_min_p.name: jnp.minimum,
+    lax.reduce_and_p.name: jnp.logical_and,
+    lax.reduce_or_p.name: jnp.logical_or,
+}
+
+
+class _Unroller:
+    """Interprets a jaxpr on component arrays: NumPy object arrays over every axis but the
+    lanes (the last axis where it has ``lanes`` elements), of (block,) vectors or scalars."""
+
+    def __init__(self, lanes: int):
+        self.lanes = lanes
+
+    def has_lanes(self, aval) -> bool:
+        shape = aval.shape
+        if self.lanes in shape[:-1]:
+            raise NotImplementedError(f"lane_scan: an array {shape} with its lanes not last")
+        return bool(shape) and shape[-1] == self.lanes
+
+    def components(self, aval) -> tuple[int, ...]:
+        return aval.shape[:-1] if self.has_lanes(aval) else aval.shape
+
+    def constant(self, value, aval) -> np.ndarray:
+        """A value without lanes (a literal, a closed-over constant) as component scalars."""
+        value = np.asarray(value)
+        if self.has_lanes(aval):
+            raise NotImplementedError("lane_scan: a constant that varies over the lanes")
+        out = np.empty(value.shape, object)
+        for index in np.ndindex(value.shape):
+            out[index] = value[index]
+        return out
+
+    def run(self, jaxpr, consts, args) -> list[np.ndarray]:
+        env = {}
+
+        def read(var):
+            if isinstance(var, jex_core.Literal):
+                return self.constant(var.val, var.aval)
+            return env[var]
+
+        for var, value in zip(jaxpr.constvars, consts, strict=True):
+            env[var] = value
+        for var, value in zip(jaxpr.invars, args, strict=True):
+            env[var] = value
+        for eqn in jaxpr.eqns:
+            outs = self.equation(eqn, [read(v) for v in eqn.invars])
+            for var, value in zip(eqn.outvars, outs, strict=True):
+                if value.shape != self.components(var.aval):
+                    raise AssertionError(f"{eqn}: {value.shape}")
+                env[var] = value
+        return [read(v) for v in jaxpr.outvars]
+
+    def closed(self, closed_jaxpr, args) -> list[np.ndarray]:
+        consts = [
+            self.constant(c, jax.core.get_aval(c)) for c in closed_jaxpr.consts
+        ]
+        return self.run(closed_jaxpr.jaxpr, consts, args)
+
+    def equation(self, eqn, args) -> list[np.ndarray]:
+        name, params = eqn.primitive.name, eqn.params
+        if name in _ELEMENTWISE:
+            return [self.elementwise(eqn, args)]
+        if name in _REDUCTIONS:
+            (x,) = args
+            axes = tuple(params["axes"])
+            if self.has_lanes(eqn.invars[0].aval) and len(eqn.invars[0].aval.shape) - 1 in axes:
+                raise NotImplementedError("lane_scan: a reduction over the lanes")
+            combine = _REDUCTIONS[name]
+            kept = [d for d in range(x.ndim) if d not in axes]
+            moved = np.transpose(x, kept + list(axes))
+            flat = moved.reshape(*moved.shape[: len(kept)], -1)
+            out = np.empty(flat.shape[:-1], object)
+            for index in np.ndindex(out.shape):
+                out[index] = functools.reduce(combine, flat[index])
+            return [out]
+        handler = getattr(self, "_" + name.replace("-", "_"), None)
+        if handler is None:
+            raise NotImplementedError(f"lane_scan: primitive {name}")
+        return handler(eqn, args, **params)
+
+    def elementwise(self, eqn, args) -> np.ndarray:
+        out_aval = eqn.outvars[0].aval
+        shape = self.components(out_aval)
+        if self.has_lanes(out_aval):  # a shared operand's trailing 1 broadcasts over the lanes
+            args = [
+                a.reshape(a.shape[:-1])
+                if len(v.aval.shape) == len(out_aval.shape) and not self.has_lanes(v.aval)
+                else a
+                for a, v in zip(args, eqn.invars, strict=True)
+            ]
+        args = [np.broadcast_to(a, shape) if a.shape != shape else a for a in args]
+        out = np.empty(shape, object)
+        prim = eqn.primitive
+        for index in np.ndindex(shape):
+            values = [a[index] for a in args]
+            out[index] = _bind(prim, values, eqn.params)
+        return out
+
+    # Structural primitives: regroup component elements, no arithmetic.
+    def _broadcast_in_dim(self, eqn, args, shape, broadcast_dimensions, sharding=None):
+        (x,) = args
+        in_lanes = self.has_lanes(eqn.invars[0].aval)
+        out_aval = eqn.outvars[0].aval
+        out_shape = self.components(out_aval)
+        dims = broadcast_dimensions[:-1] if in_lanes else broadcast_dimensions
+        out = np.empty(out_shape, object)
+        for index in np.ndindex(out_shape):
+            source = tuple(0 if x.shape[d] == 1 else index[o] for d, o in enumerate(dims))
+            out[index] = x[source]
+        return [out]
+
+    def _reshape(self, eqn, args, new_sizes, dimensions=None, sharding=None):
+        (x,) = args
+        return [x.reshape(self.components(eqn.outvars[0].aval))]
+
+    def _squeeze(self, eqn, args, dimensions):
+        (x,) = args
+        return [x.reshape(self.components(eqn.outvars[0].aval))]
+
+    def _expand_dims(self, eqn, args, dimensions):
+        (x,) = args
+        return [x.reshape(self.components(eqn.outvars[0].aval))]
+
+    def _transpose(self, eqn, args, permutation):
+        (x,) = args
+        if self.has_lanes(eqn.invars[0].aval):
+            if permutation[-1] != len(permutation) - 1:
+                raise NotImplementedError(f"lane_scan: a transpose that moves the lanes: {eqn} {eqn.source_info.traceback}")
+            permutation = permutation[:-1]
+        return [np.transpose(x, permutation)]
+
+    def _slice(self, eqn, args, start_indices, limit_indices, strides):
+        (x,) = args
+        rank = x.ndim
+        strides = strides or (1,) * len(start_indices)
+        index = tuple(
+            slice(s, e, st) for s, e, st in zip(start_indices[:rank], limit_indices[:rank], strides[:rank])
+        )
+        if self.has_lanes(eqn.invars[0].aval) and (
+            start_indices[-1] != 0 or limit_indices[-1] != self.lanes or strides[-1] != 1
+        ):
+            raise NotImplementedError("lane_scan: a slice of the lanes")
+        return [x[index]]
+
+    def _concatenate(self, eqn, args, dimension):
+        shape = self.components(eqn.outvars[0].aval)
+        if dimension >= len(shape):
+            raise NotImplementedError("lane_scan: a concatenation along the lanes")
+        parts = []
+        for a, var in zip(args, eqn.invars, strict=True):
+            part_shape = list(shape)
+            part_shape[dimension] = self.components(var.aval)[dimension]
+            parts.append(np.broadcast_to(a, part_shape))
+        return [np.concatenate(parts, axis=dimension)]
+
+    def _iota(self, eqn, args, dtype, shape, dimension, sharding=None):
+        value = np.broadcast_to(
+            np.arange(shape[dimension], dtype=dtype).reshape(
+                [-1 if d == dimension else 1 for d in range(len(shape))]
+            ),
+            shape,
+        )
+        return [self.constant(value, eqn.outvars[0].aval)]
+
+    def _copy(self, eqn, args, **params):
+        return list(args)
+
+    _copy_p = _copy
+
+    def _pjit(self, eqn, args, jaxpr, **params):
+        return self.closed(jaxpr, args)
+
+    _closed_call = _pjit
+
+    def _jit(self, eqn, args, jaxpr, **params):
+        return self.closed(jaxpr, args)
+
+    def _custom_jvp_call(self, eqn, args, call_jaxpr, **params):
+        return self.closed(call_jaxpr, args)
+
+    def _custom_vjp_call(self, eqn, args, call_jaxpr=None, fun_jaxpr=None, **params):
+        return self.closed(call_jaxpr or fun_jaxpr, args)
+
+    def _scan(self, eqn, args, jaxpr, length, reverse, num_consts, num_carry, **params):
+        consts, carry, xs = args[:num_consts], args[num_consts : num_consts + num_carry], args[num_consts + num_carry :]
+        steps = range(length - 1, -1, -1) if reverse else range(length)
+        ys = []
+        for k in steps:
+            outs = self.closed(jaxpr, [*consts, *carry, *(x[k] for x in xs)])
+            carry, y = outs[:num_carry], outs[num_carry:]
+            ys.append(y)
+        if reverse:
+            ys.reverse()
+        stacked = [np.stack([y[i] for y in ys]) for i in range(len(eqn.outvars) - num_carry)]
+        return [*carry, *stacked]
+
+
+def _bind(prim, values, params):
+    """``prim`` on one component's values: (block,) vectors and scalars, broadcast."""
+    arrays = [jnp.asarray(v) for v in values]
+    shape = jnp.broadcast_shapes(*(a.shape for a in arrays))
+    arrays = [jnp.broadcast_to(a, shape) if a.shape != shape else a for a in arrays]
+    if prim is lax.round_p:
+        return _rint(arrays[0])
+    return prim.bind(*arrays, **params)
+
+
+_ELEMENTWISE.add(lax.round_p.name)
+
+
+def lanes_jaxpr(
+    fn: Callable, lanes: int, *avals: Any
+) -> Callable[..., Any]:
+    """``fn`` of pytrees with ``lanes`` lanes as a function of flat lists of component rows.
+
+    Args:
+      fn: a function of pytrees of arrays, lanes last (module docstring).
+      lanes: the lane count of the arrays it is traced at.
+      avals: its arguments' shapes and dtypes (`jax.ShapeDtypeStruct` pytrees).
+
+    Returns:
+      ``rows_fn(*flat_args)``: each argument leaf as a NumPy object array over its
+      components, of (block,) vectors or scalars; returns the output leaves so, and the
+      output's tree structure as its ``out_tree`` attribute.
+    """
+    closed, out_shape = jax.make_jaxpr(fn, return_shape=True)(*avals)
+    unroller = _Unroller(lanes)
+
+    def rows_fn(*leaves):
+        return unroller.closed(closed, list(leaves))
+
+    rows_fn.out_tree = jax.tree.structure(out_shape)
+    rows_fn.out_avals = [v.aval for v in closed.jaxpr.outvars]
+    rows_fn.in_avals = [v.aval for v in closed.jaxpr.invars]
+    rows_fn.unroller = unroller
+    return rows_fn
+
+
+def _pad_lanes(tree: Any, lanes: int, padded: int, axis_is_lane) -> Any:
+    """Leaves with ``lanes`` lanes padded to ``padded`` by repeating the first lane."""
+
+    def pad(x):
+        if not axis_is_lane(x) or padded == lanes:
+            return x
+        extra = jnp.broadcast_to(x[..., :1], (*x.shape[:-1], padded - lanes))
+        return jnp.concatenate([x, extra], axis=-1)
+
+    return jax.tree.map(pad, tree)
+
+
+def scan(
+    fn: Callable,
+    consts: Any,
+    init: Any,
+    xs: Any,
+    *,
+    lanes: int,
+    block: int = DEFAULT_BLOCK,
+    interpret: bool | None = None,
+) -> tuple[Any, Any]:
+    """``lax.scan(lambda c, x: fn(consts, c, x), init, xs)`` as one Pallas kernel.
+
+    Args:
+      fn: ``fn(consts, carry, x) -> (carry, y)``, lanes last in every array that varies over
+        them; it must take every such array as an argument (no closure over one).
+      consts: its per-run constants, a pytree; leaves (..., lanes) or without lanes.
+      init: the initial carry; every leaf (..., lanes).
+      xs: the inputs, the steps leading; leaves (N, ..., lanes) or shared (N, ...).
+      lanes: the lane count.
+      block: lanes a program owns (a power of 2); the lanes are padded to a multiple of it.
+      interpret: run the kernel in Pallas's interpreter (default: on a CPU).
+
+    Returns:
+      ``(carry, ys)`` as `lax.scan`'s: the final carry, and the outputs stacked (N, ...).
+    """
+    if interpret is None:
+        interpret = jax.default_backend() == "cpu"
+    num_steps = jax.tree.leaves(xs)[0].shape[0]
+    padded = block * math.ceil(lanes / block)
+    is_lane = lambda x: jnp.ndim(x) > 0 and jnp.shape(x)[-1] == lanes
+    consts, init, xs = (_pad_lanes(t, lanes, padded, is_lane) for t in (consts, init, xs))
+    with_lanes = lambda x: jnp.ndim(x) > 0 and jnp.shape(x)[-1] == padded
+    # The step at one block of lanes: every lane array (..., block).
+    block_aval = lambda x, drop=0: jax.ShapeDtypeStruct(
+        (*jnp.shape(x)[drop:-1], block) if with_lanes(x) else jnp.shape(x)[drop:], jnp.result_type(x)
+    )
+    avals = (
+        jax.tree.map(block_aval, consts),
+        jax.tree.map(block_aval, init),
+        jax.tree.map(lambda x: block_aval(x, 1), xs),
+    )
+    rows_fn = lanes_jaxpr(fn, block, *avals)
+    const_leaves, init_leaves, x_leaves = (jax.tree.leaves(t) for t in (consts, init, xs))
+    carry_tree = jax.tree.structure(init)
+    y_tree = jax.tree.structure(jax.eval_shape(fn, *avals)[1])
+    out_avals = rows_fn.out_avals
+    carry_avals, y_avals = out_avals[: len(init_leaves)], out_avals[len(init_leaves) :]
+
+    # Packed operands: rows of float64 (lanes last), so the kernel has a few refs.
+    dtype = jnp.result_type(*init_leaves)
+    def rows(leaf, lead=0):
+        """(lead..., rows, padded) of a lane leaf, (lead..., rows, 1) of a shared one."""
+        lead_shape = leaf.shape[:lead]
+        if with_lanes(leaf):
+            return leaf.reshape(*lead_shape, -1, padded).astype(dtype)
+        return leaf.reshape(*lead_shape, -1, 1).astype(dtype)
+
+    lane_consts = [rows(c) if with_lanes(c) else None for c in const_leaves]
+    packed_consts = jnp.concatenate(
+        [jnp.broadcast_to(rows(c), (*rows(c).shape[:-1], padded)) for c in const_leaves], axis=0
+    ) if const_leaves else jnp.zeros((1, padded), dtype)
+    del lane_consts
+    packed_init = jnp.concatenate([jnp.broadcast_to(rows(c), (*rows(c).shape[:-1], padded)) for c in init_leaves], axis=0)
+    lane_xs = [x for x in x_leaves if with_lanes(x)]
+    shared_xs = [x for x in x_leaves if not with_lanes(x)]
+    packed_lane_xs = (
+        jnp.concatenate([rows(x, 1) for x in lane_xs], axis=1)
+        if lane_xs else jnp.zeros((num_steps, 1, padded), dtype)
+    )
+    packed_shared_xs = (
+        jnp.concatenate([rows(x, 1)[..., 0] for x in shared_xs], axis=1)
+        if shared_xs else jnp.zeros((num_steps, 1), dtype)
+    )
+    sizes = lambda leaves, drop=0: [math.prod(block_aval(x, drop).shape[: None if not with_lanes(x) else -1]) for x in leaves]
+    const_sizes, init_sizes = sizes(const_leaves), sizes(init_leaves)
+    y_sizes = [math.prod(a.shape[:-1]) if a.shape and a.shape[-1] == block else math.prod(a.shape) for a in y_avals]
+    y_rows = sum(y_sizes)
+
+    def split(values, sizes, avals_):
+        out, start = [], 0
+        for size, aval in zip(sizes, avals_, strict=True):
+            comps = aval.shape[:-1] if aval.shape and aval.shape[-1] == block else aval.shape
+            part = np.empty(comps, object)
+            for i, index in enumerate(np.ndindex(comps)):
+                part[index] = values[start + i].astype(aval.dtype) if aval.dtype != dtype else values[start + i]
+            out.append(part)
+            start += size
+        return out
+
+    in_avals = rows_fn.in_avals
+    n_const, n_init = len(const_leaves), len(init_leaves)
+    const_avals, init_avals, x_avals = (
+        in_avals[:n_const], in_avals[n_const : n_const + n_init], in_avals[n_const + n_init :]
+    )
+    x_is_lane = [with_lanes(x) for x in x_leaves]
+
+    def kernel(consts_ref, init_ref, lane_xs_ref, shared_xs_ref, ys_ref, carry_ref):
+        const_values = split([consts_ref[r] for r in range(sum(const_sizes))], const_sizes, const_avals)
+        carry0 = [consts for consts in [init_ref[r] for r in range(sum(init_sizes))]]
+
+        def body(k, carry):
+            carry_parts = split(list(carry), init_sizes, init_avals)
+            lane_row, shared_row, x_parts = 0, 0, []
+            for is_lane_x, aval in zip(x_is_lane, x_avals, strict=True):
+                comps = aval.shape[:-1] if is_lane_x else aval.shape
+                size = math.prod(comps)
+                if is_lane_x:
+                    values = [lane_xs_ref[k, lane_row + i] for i in range(size)]
+                    lane_row += size
+                else:
+                    values = [shared_xs_ref[k, shared_row + i] for i in range(size)]
+                    shared_row += size
+                part = np.empty(comps, object)
+                for i, index in enumerate(np.ndindex(comps)):
+                    part[index] = values[i].astype(aval.dtype) if aval.dtype != dtype else values[i]
+                x_parts.append(part)
+            outs = rows_fn(*const_values, *carry_parts, *x_parts)
+            new_carry, ys = outs[: len(init_leaves)], outs[len(init_leaves) :]
+            row = 0
+            for y in ys:
+                for index in np.ndindex(y.shape):
+                    ys_ref[k, row] = jnp.broadcast_to(jnp.asarray(y[index], dtype), (block,))
+                    row += 1
+            flat = []
+            for c in new_carry:
+                flat += [jnp.broadcast_to(jnp.asarray(c[index], dtype), (block,)) for index in np.ndindex(c.shape)]
+            return tuple(flat)
+
+        final = lax.fori_loop(0, num_steps, body, tuple(carry0))
+        for r, value in enumerate(final):
+            carry_ref[r] = value
+
+    n_lane_rows = packed_lane_xs.shape[1]
+    grid = (padded // block,)
+    ys_packed, carry_packed = pl.pallas_call(
+        kernel,
+        out_shape=(
+            jax.ShapeDtypeStruct((num_steps, y_rows, padded), dtype),
+            jax.ShapeDtypeStruct(packed_init.shape, dtype),
+        ),
+        grid=grid,
+        in_specs=[
+            pl.BlockSpec((packed_consts.shape[0], block), lambda i: (0, i)),
+            pl.BlockSpec((packed_init.shape[0], block), lambda i: (0, i)),
+            pl.BlockSpec((num_steps, n_lane_rows, block), lambda i: (0, 0, i)),
+            pl.BlockSpec(packed_shared_xs.shape, lambda i: (0, 0)),
+        ],
+        out_specs=[
+            pl.BlockSpec((num_steps, y_rows, block), lambda i: (0, 0, i)),
+            pl.BlockSpec((packed_init.shape[0], block), lambda i: (0, i)),
+        ],
+        interpret=interpret,
+    )(packed_consts, packed_init, packed_lane_xs, packed_shared_xs)
+
+    def unpack(packed, leaves_avals, sizes, lead):
+        out, start = [], 0
+        for aval, size in zip(leaves_avals, sizes, strict=True):
+            part = packed[..., start : start + size, :lanes]
+            comps = aval.shape[:-1] if aval.shape and aval.shape[-1] == block else aval.shape
+            value = part.reshape(*lead, *comps, lanes).astype(aval.dtype)
+            out.append(value)
+            start += size
+        return out
+
+    carry = unpack(carry_packed, carry_avals, init_sizes, ())
+    ys = unpack(ys_packed, y_avals, y_sizes, (num_steps,))
+    return jax.tree.unflatten(carry_tree, carry), jax.tree.unflatten(y_tree, ys)
