@@ -116,7 +116,8 @@ class _Unroller:
 
     def closed(self, closed_jaxpr, args) -> list[np.ndarray]:
         consts = [
-            self.constant(c, jax.core.get_aval(c)) for c in closed_jaxpr.consts
+            self.constant(c, jax.ShapeDtypeStruct(np.shape(c), jnp.result_type(c)))
+            for c in closed_jaxpr.consts
         ]
         return self.run(closed_jaxpr.jaxpr, consts, args)
 
