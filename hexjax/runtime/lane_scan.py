@@ -114,12 +114,15 @@ class _Unroller:
                 env[var] = value
         return [read(v) for v in jaxpr.outvars]
 
-    def closed(self, closed_jaxpr, args) -> list[np.ndarray]:
+    def closed(self, jaxpr, args) -> list[np.ndarray]:
+        """A `ClosedJaxpr` (or a `Jaxpr` without constants) of component arrays."""
+        if not hasattr(jaxpr, "consts"):
+            return self.run(jaxpr, [], args)
         consts = [
             self.constant(c, jax.ShapeDtypeStruct(np.shape(c), jnp.result_type(c)))
-            for c in closed_jaxpr.consts
+            for c in jaxpr.consts
         ]
-        return self.run(closed_jaxpr.jaxpr, consts, args)
+        return self.run(jaxpr.jaxpr, consts, args)
 
     def equation(self, eqn, args) -> list[np.ndarray]:
         name, params = eqn.primitive.name, eqn.params
@@ -246,7 +249,11 @@ class _Unroller:
     def _custom_vjp_call(self, eqn, args, call_jaxpr=None, fun_jaxpr=None, **params):
         return self.closed(call_jaxpr or fun_jaxpr, args)
 
-    def _scan(self, eqn, args, jaxpr, length, reverse, num_consts, num_carry, **params):
+    def _scan(self, eqn, args, jaxpr, length, reverse, **params):
+        if "num_consts" in params:
+            num_consts, num_carry = params["num_consts"], params["num_carry"]
+        else:  # JAX ≥ 0.10: the operands' grouping as (consts, carry, xs)
+            num_consts, num_carry = len(params["ft_in"][0]), len(params["ft_in"][1])
         consts, carry, xs = args[:num_consts], args[num_consts : num_consts + num_carry], args[num_consts + num_carry :]
         steps = range(length - 1, -1, -1) if reverse else range(length)
         ys = []
