@@ -112,6 +112,18 @@ def closed_loops(
     Returns:
       The `Rollout` of every run, batch-first: the trace (B, N, 6) a field.
     """
+    # A run's () and (6,) fields meet (B,) and (6, B) ones: NumPy's trailing alignment.
+    with jax.numpy_rank_promotion("allow"):
+        return _closed_loops(
+            plant, controller, params, desired, scenario, key, dt, in_axes,
+            unroll_stages, checkpoint_chunk, kernel,
+        )
+
+
+def _closed_loops(
+    plant, controller, params, desired, scenario, key, dt, in_axes, unroll_stages,
+    checkpoint_chunk, kernel,
+) -> Rollout:
     geometry, plant = plant.geometry, plant.replace(geometry=None)
     if any(jnp.ndim(x) for x in jax.tree.leaves(geometry)):
         raise ValueError("closed_loops: a batch of plants shares one geometry")

@@ -253,7 +253,8 @@ class _Unroller:
         if "num_consts" in params:
             num_consts, num_carry = params["num_consts"], params["num_carry"]
         else:  # JAX ≥ 0.10: the operands' grouping as (consts, carry, xs)
-            num_consts, num_carry = len(params["ft_in"][0]), len(params["ft_in"][1])
+            count = lambda group: len(jax.tree.leaves(group, is_leaf=lambda x: x is None))
+            num_consts, num_carry = count(params["ft_in"][0]), count(params["ft_in"][1])
         consts, carry, xs = args[:num_consts], args[num_consts : num_consts + num_carry], args[num_consts + num_carry :]
         steps = range(length - 1, -1, -1) if reverse else range(length)
         ys = []
