@@ -250,11 +250,15 @@ class _Unroller:
         return self.closed(call_jaxpr or fun_jaxpr, args)
 
     def _scan(self, eqn, args, jaxpr, length, reverse, **params):
-        if "num_consts" in params:
-            num_consts, num_carry = params["num_consts"], params["num_carry"]
-        else:  # JAX ≥ 0.10: the operands' grouping as (consts, carry, xs)
-            count = lambda group: len(jax.tree.leaves(group, is_leaf=lambda x: x is None))
-            num_consts, num_carry = count(params["ft_in"][0]), count(params["ft_in"][1])
+        # The operands' grouping (consts, carry, xs) read from the shapes, which every JAX
+        # version keeps: a carry has its body's shape, an input or output one more axis.
+        body = jaxpr.jaxpr if hasattr(jaxpr, "jaxpr") else jaxpr
+        same = lambda outer, inner: outer.aval.shape == inner.aval.shape
+        num_carry = sum(map(same, eqn.outvars, body.outvars))
+        num_xs = 0
+        while num_xs < len(eqn.invars) and not same(eqn.invars[-1 - num_xs], body.invars[-1 - num_xs]):
+            num_xs += 1
+        num_consts = len(eqn.invars) - num_carry - num_xs
         consts, carry, xs = args[:num_consts], args[num_consts : num_consts + num_carry], args[num_consts + num_carry :]
         steps = range(length - 1, -1, -1) if reverse else range(length)
         ys = []
