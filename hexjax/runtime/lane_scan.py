@@ -221,6 +221,18 @@ class _Unroller:
             parts.append(np.broadcast_to(a, part_shape))
         return [np.concatenate(parts, axis=dimension)]
 
+    def _unstack(self, eqn, args, axis, **params):
+        (x,) = args
+        if axis >= x.ndim:
+            raise NotImplementedError("lane_scan: an unstack along the lanes")
+        return [_objects(np.take(x, i, axis=axis)) for i in range(x.shape[axis])]
+
+    def _split(self, eqn, args, sizes, axis, **params):
+        (x,) = args
+        if axis >= x.ndim:
+            raise NotImplementedError("lane_scan: a split along the lanes")
+        return np.split(x, np.cumsum(sizes)[:-1], axis=axis)
+
     def _iota(self, eqn, args, dtype, shape, dimension, sharding=None):
         value = np.broadcast_to(
             np.arange(shape[dimension], dtype=dtype).reshape(
@@ -270,6 +282,15 @@ class _Unroller:
             ys.reverse()
         stacked = [np.stack([y[i] for y in ys]) for i in range(len(eqn.outvars) - num_carry)]
         return [*carry, *stacked]
+
+
+def _objects(value) -> np.ndarray:
+    """``value`` (a component array, or one element of one) as a component array."""
+    if isinstance(value, np.ndarray) and value.dtype == object:
+        return value
+    out = np.empty((), object)
+    out[()] = value
+    return out
 
 
 def _bind(prim, values, params):
