@@ -221,6 +221,14 @@ class _Unroller:
             parts.append(np.broadcast_to(a, part_shape))
         return [np.concatenate(parts, axis=dimension)]
 
+    def _stack(self, eqn, args, axis, **params):
+        if axis >= len(self.components(eqn.outvars[0].aval)):
+            raise NotImplementedError("lane_scan: a stack along the lanes")
+        return [np.stack(args, axis=axis)]
+
+    def handles(self, name: str) -> bool:
+        return name in _ELEMENTWISE or name in _REDUCTIONS or hasattr(self, "_" + name.replace("-", "_"))
+
     def _unstack(self, eqn, args, axis, **params):
         (x,) = args
         if axis >= x.ndim:
@@ -284,6 +292,18 @@ class _Unroller:
         return [*carry, *stacked]
 
 
+def _primitives(jaxpr) -> set[str]:
+    """The names of the primitives of a jaxpr and of the jaxprs in its equations' params."""
+    names = set()
+    for eqn in jaxpr.eqns:
+        names.add(eqn.primitive.name)
+        for param in eqn.params.values():
+            inner = getattr(param, "jaxpr", param)
+            if hasattr(inner, "eqns"):
+                names |= _primitives(inner)
+    return names
+
+
 def _objects(value) -> np.ndarray:
     """``value`` (a component array, or one element of one) as a component array."""
     if isinstance(value, np.ndarray) and value.dtype == object:
@@ -323,6 +343,9 @@ def lanes_jaxpr(
     """
     closed, out_shape = jax.make_jaxpr(fn, return_shape=True)(*avals)
     unroller = _Unroller(lanes)
+    missing = {name for name in _primitives(closed.jaxpr) if not unroller.handles(name)}
+    if missing:
+        raise NotImplementedError(f"lane_scan: primitives {sorted(missing)}")
 
     def rows_fn(*leaves):
         return unroller.closed(closed, list(leaves))
