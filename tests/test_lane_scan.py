@@ -14,8 +14,8 @@ LANES, STEPS = 40, 7  # 40 lanes: two blocks of 32, the second padded
 def _step(consts, carry, x):
     """A step with what the closed loop's has: products over component axes, a shared input
     with a trailing 1, slices and a concatenation, rounding, selects, reductions over
-    components, an inner unrolled scan, boolean and integer carries."""
-    matrix, offset = consts
+    components, inner scans (unrolled, and rolled as a loop), boolean and integer carries."""
+    matrix, offset, threshold = consts
     v, flag, step = carry
     noise, shared, k = x
     w = jnp.sum(matrix * v[None], axis=1) + offset + 0.1 * noise * shared
@@ -27,14 +27,19 @@ def _step(consts, carry, x):
         return c * a + jnp.tanh(c), c
 
     w, _ = jax.lax.scan(inner, w, jnp.array([0.5, 0.25, 1.0]), unroll=True)
-    failed = flag | (jnp.max(jnp.abs(w), axis=0) > 1.5)
+    w, _ = jax.lax.scan(lambda c, a: (inner(c, a)[0], None), w, jnp.array([0.3, -0.2]))
+    failed = flag | (jnp.max(jnp.abs(w), axis=0) > threshold)
     step = jnp.where(failed & ~flag, k, step)
     return (jnp.arctan2(w, 1 + v**2), failed, step), (w, jnp.swapaxes(matrix, 0, 1)[0] * w[:1])
 
 
 def _inputs(seed):
     rng = np.random.default_rng(seed)
-    consts = (jnp.asarray(rng.normal(size=(3, 3, LANES))), jnp.asarray(rng.normal(size=(3, 1))))
+    consts = (
+        jnp.asarray(rng.normal(size=(3, 3, LANES))),
+        jnp.asarray(rng.normal(size=(3, 1))),
+        jnp.linspace(0.3, 1.0, LANES),
+    )
     init = (jnp.asarray(rng.normal(size=(3, LANES))), jnp.zeros(LANES, bool), jnp.full(LANES, STEPS))
     xs = (
         jnp.asarray(rng.normal(size=(STEPS, 3, LANES))),
@@ -54,7 +59,8 @@ def test_scan_equals_lax_scan(seed):
     for expected, value in zip(jax.tree.leaves(want), jax.tree.leaves(got), strict=True):
         assert value.shape == expected.shape and value.dtype == expected.dtype
         np.testing.assert_allclose(np.asarray(value), np.asarray(expected), rtol=1e-13, atol=1e-13)
-    assert np.any(np.asarray(got[0][1])), "some lanes fail, so the flag and step paths run"
+    failed = np.asarray(got[0][1])
+    assert np.any(failed) and not np.all(failed), "the flag and step paths run, not everywhere"
 
 
 def test_a_lane_array_out_of_place_is_refused():

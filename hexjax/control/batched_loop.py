@@ -146,7 +146,9 @@ def _closed_loops(
     if kernel:
         def step(consts, carry, inputs):
             plant, params, scenario = consts
-            body = loop_step(analytic_plant(plant, closed_form=True), controller, params, scenario, dt)
+            # RK4's stages rolled: one stage's code in the kernel, a loop of four.
+            plant = analytic_plant(plant, unroll_stages=False, closed_form=True)
+            body = loop_step(plant, controller, params, scenario, dt)
             return body(carry, inputs)
 
         carry = initial_carry(

@@ -221,6 +221,28 @@ class _Unroller:
             parts.append(np.broadcast_to(a, part_shape))
         return [np.concatenate(parts, axis=dimension)]
 
+    def _rolled(self, jaxpr, length, reverse, consts, carry, carry_avals, xs):
+        """A scan without outputs as a `lax.fori_loop` over its steps: its body once in the
+        kernel, not ``length`` times (Triton compiles a smaller kernel)."""
+        shapes = [c.shape for c in carry]
+        element = [((self.lanes,) if self.has_lanes(a) else (), a.dtype) for a in carry_avals]
+
+        def flat(parts):  # the loop's carry: every element of a lane array (lanes,)
+            return tuple(
+                jnp.broadcast_to(jnp.asarray(e, dtype), shape)
+                for part, (shape, dtype) in zip(parts, element, strict=True)
+                for e in part.ravel()
+            )
+
+        steps = [_by_step(x) for x in xs]
+
+        def body(i, values):
+            k = length - 1 - i if reverse else i
+            x_k = [_at(x, k) for x in steps]
+            return flat(self.closed(jaxpr, [*consts, *_regroup(values, shapes), *x_k]))
+
+        return _regroup(lax.fori_loop(0, length, body, flat(carry)), shapes)
+
     def _stack(self, eqn, args, axis, **params):
         if axis >= len(self.components(eqn.outvars[0].aval)):
             raise NotImplementedError("lane_scan: a stack along the lanes")
@@ -280,6 +302,10 @@ class _Unroller:
             num_xs += 1
         num_consts = len(eqn.invars) - num_carry - num_xs
         consts, carry, xs = args[:num_consts], args[num_consts : num_consts + num_carry], args[num_consts + num_carry :]
+        unroll = params.get("unroll", 1)
+        if unroll is not True and unroll < length and len(eqn.outvars) == num_carry:
+            carry_avals = [v.aval for v in body.invars[num_consts : num_consts + num_carry]]
+            return self._rolled(jaxpr, length, reverse, consts, carry, carry_avals, xs)
         steps = range(length - 1, -1, -1) if reverse else range(length)
         ys = []
         for k in steps:
@@ -302,6 +328,35 @@ def _primitives(jaxpr) -> set[str]:
             if hasattr(inner, "eqns"):
                 names |= _primitives(inner)
     return names
+
+
+def _by_step(x: np.ndarray) -> np.ndarray:
+    """A component array (length, ...) as one over (...) of stacked (length, [block]) arrays."""
+    out = np.empty(x.shape[1:], object)
+    for index in np.ndindex(out.shape):
+        out[index] = jnp.stack([jnp.asarray(v) for v in x[(slice(None), *index)]])
+    return out
+
+
+def _at(x: np.ndarray, k) -> np.ndarray:
+    """The elements of a `_by_step` array at step ``k`` (traced)."""
+    out = np.empty(x.shape, object)
+    for index in np.ndindex(x.shape):
+        out[index] = x[index][k]
+    return out
+
+
+def _regroup(values, shapes) -> list[np.ndarray]:
+    """Flat elements as component arrays of the given shapes."""
+    out, start = [], 0
+    for shape in shapes:
+        size = math.prod(shape)
+        part = np.empty(size, object)
+        for i in range(size):
+            part[i] = values[start + i]
+        out.append(part.reshape(shape))
+        start += size
+    return out
 
 
 def _objects(value) -> np.ndarray:
