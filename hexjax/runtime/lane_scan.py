@@ -29,11 +29,15 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 from jax.experimental import pallas as pl
+from jax.experimental.pallas import triton as pl_triton
 from jax.extend import core as jex_core
 
 __all__ = ["DEFAULT_BLOCK", "lanes_jaxpr", "scan"]
 
-DEFAULT_BLOCK = 128  # lanes a program of the kernel owns
+# Lanes a program of the kernel owns: one warp's 32 threads, a lane each, so that a batch of
+# a few thousand lanes spreads over every streaming multiprocessor of the card.
+DEFAULT_BLOCK = 32
+WARP = 32
 
 
 def _rint(x):
@@ -431,7 +435,7 @@ def scan(
     xs: Any,
     *,
     lanes: int,
-    block: int = DEFAULT_BLOCK,
+    block: int | None = None,
     interpret: bool | None = None,
 ) -> tuple[Any, Any]:
     """``lax.scan(lambda c, x: fn(consts, c, x), init, xs)`` as one Pallas kernel.
@@ -443,7 +447,8 @@ def scan(
       init: the initial carry; every leaf (..., lanes).
       xs: the inputs, the steps leading; leaves (N, ..., lanes) or shared (N, ...).
       lanes: the lane count.
-      block: lanes a program owns (a power of 2); the lanes are padded to a multiple of it.
+      block: lanes a program owns (a power of 2; default `DEFAULT_BLOCK`); the lanes are
+        padded to a multiple of it.
       interpret: run the kernel in Pallas's interpreter (default: on a CPU).
 
     Returns:
@@ -451,6 +456,7 @@ def scan(
     """
     if interpret is None:
         interpret = jax.default_backend() == "cpu"
+    block = block or DEFAULT_BLOCK
     num_steps = jax.tree.leaves(xs)[0].shape[0]
     padded = block * math.ceil(lanes / block)
     is_lane = lambda x: jnp.ndim(x) > 0 and jnp.shape(x)[-1] == lanes
@@ -576,6 +582,9 @@ def scan(
             pl.BlockSpec((packed_init.shape[0], block), lambda i: (0, i)),
         ],
         interpret=interpret,
+        compiler_params=None if interpret else pl_triton.CompilerParams(
+            num_warps=max(1, block // WARP), num_stages=1
+        ),
     )(packed_consts, packed_init, packed_lane_xs, packed_shared_xs)
 
     def unpack(packed, leaves_avals, sizes, lead):
