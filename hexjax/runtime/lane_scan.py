@@ -238,11 +238,10 @@ class _Unroller:
                 for e in part.ravel()
             )
 
-        steps = [_by_step(x) for x in xs]
 
         def body(i, values):
             k = length - 1 - i if reverse else i
-            x_k = [_at(x, k) for x in steps]
+            x_k = [_at(x, k) for x in xs]
             return flat(self.closed(jaxpr, [*consts, *_regroup(values, shapes), *x_k]))
 
         return _regroup(lax.fori_loop(0, length, body, flat(carry)), shapes)
@@ -334,19 +333,16 @@ def _primitives(jaxpr) -> set[str]:
     return names
 
 
-def _by_step(x: np.ndarray) -> np.ndarray:
-    """A component array (length, ...) as one over (...) of stacked (length, [block]) arrays."""
+def _at(x: np.ndarray, k) -> np.ndarray:
+    """A component array (length, ...) at a traced step k, (...): a chain of selects over the
+    steps (a kernel's tensors cannot be stacked and gathered from)."""
     out = np.empty(x.shape[1:], object)
     for index in np.ndindex(out.shape):
-        out[index] = jnp.stack([jnp.asarray(v) for v in x[(slice(None), *index)]])
-    return out
-
-
-def _at(x: np.ndarray, k) -> np.ndarray:
-    """The elements of a `_by_step` array at step ``k`` (traced)."""
-    out = np.empty(x.shape, object)
-    for index in np.ndindex(x.shape):
-        out[index] = x[index][k]
+        steps = x[(slice(None), *index)]
+        value = jnp.asarray(steps[0])
+        for i in range(1, len(steps)):
+            value = jnp.where(k == i, steps[i], value)
+        out[index] = value
     return out
 
 
