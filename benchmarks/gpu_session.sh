@@ -145,10 +145,9 @@ scaling() {
 mjx() {
   bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1 --loop vmap
 }
-# The 4096 rollouts as one kernel, as lanes (the default) and as the vmapped reference, in turn: issue 32's
+# The 4096 rollouts as lanes (the default) and as the vmapped reference, in turn: issue 32's
 # before and after on one card.
 loops() {
-  bench simulate-4096-kernel 300 simulate --batch 4096 --repeats 2 --loop kernel
   bench simulate-4096-lanes 150 simulate --batch 4096 --repeats 2 --loop lanes
   bench simulate-4096-vmap 150 simulate --batch 4096 --repeats 2 --loop vmap
 }

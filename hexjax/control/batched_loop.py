@@ -16,6 +16,7 @@ The arguments are those of a `jax.vmap` of `closed_loop.closed_loop`: each eithe
 as vmap's would.
 """
 
+import dataclasses
 from typing import Any, NamedTuple
 
 import jax
@@ -36,7 +37,7 @@ from hexjax.runtime import lane_scan
 from hexjax.mechanism.dynamics import Model
 from hexjax.mechanism.motion import Motion
 
-__all__ = ["InAxes", "closed_loops"]
+__all__ = ["InAxes", "closed_loops", "inertial"]
 
 
 class InAxes(NamedTuple):
@@ -68,6 +69,24 @@ def _filled(tree: Any, lanes: int) -> Any:
 def _of_runs(tree: Any, axis: int | None, fn, *args) -> Any:
     """``fn(*args)`` of every run: vmapped over the batch if ``axis`` is 0."""
     return jax.vmap(fn)(*args) if axis == 0 else fn(*args)
+
+
+def inertial(model: Model) -> dict[str, Any]:
+    """A `Model`'s fields but its geometry, by name: what a batch of plants may vary."""
+    return {
+        field.name: getattr(model, field.name)
+        for field in dataclasses.fields(model)
+        if field.name != "geometry"
+    }
+
+
+def _per_servo(value: ArrayLike, batched: bool) -> jax.Array:
+    """A servo parameter of one value for all six or one a servo as one a servo, (6,) or
+    (B, 6): as lanes, a batch's own value is then never read as a servo's."""
+    value = jnp.asarray(value)
+    if value.ndim == int(batched):
+        value = jnp.broadcast_to(value[..., None], (*value.shape, controllers.N_JOINTS))
+    return value
 
 
 def _batch_size(trees, in_axes: InAxes) -> int:
@@ -124,10 +143,9 @@ def _closed_loops(
     plant, controller, params, desired, scenario, key, dt, in_axes, unroll_stages,
     checkpoint_chunk, kernel,
 ) -> Rollout:
-    geometry, plant = plant.geometry, plant.replace(geometry=None)
-    if any(jnp.ndim(x) for x in jax.tree.leaves(geometry)):
+    if any(jnp.ndim(x) for x in jax.tree.leaves(plant.geometry)):
         raise ValueError("closed_loops: a batch of plants shares one geometry")
-    lanes = _batch_size((plant, params, desired, scenario, key), in_axes)
+    lanes = _batch_size((inertial(plant), params, desired, scenario, key), in_axes)
     num_steps = desired.t.shape[-1]
     noise = _of_runs(
         key,
@@ -136,7 +154,12 @@ def _closed_loops(
         key,
     )
     start = _of_runs(desired, in_axes.desired, lambda d: integrate.State(d.pose[0], d.pose_dot[0]), desired)
-    plant = _to_lanes(plant, in_axes.plant).replace(geometry=geometry)
+    batched = in_axes.plant == 0
+    plant = plant.replace(
+        viscous_friction=_per_servo(plant.viscous_friction, batched),
+        coulomb_friction=_per_servo(plant.coulomb_friction, batched),
+    )
+    plant = plant.replace(**_to_lanes(inertial(plant), in_axes.plant))
     params_lanes = _to_lanes(params, in_axes.params)
     controller_state = _to_lanes(_of_runs(params, in_axes.params, controller.init, params), in_axes.params)
     targets = _to_lanes(_of_runs(desired, in_axes.desired, controller.targets, desired), in_axes.desired)

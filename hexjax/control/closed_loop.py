@@ -152,7 +152,7 @@ class Scenario(NamedTuple):
     plant_change: PlantChange
 
 
-def disturbance(scenario: Scenario, t: Float[ArrayLike, ""]) -> Float[Array, "6"]:
+def disturbance(scenario: Scenario, t: Float[ArrayLike, ""]) -> Float[Array, "6 ..."]:
     """(6,) τ_d(t) = A sin(2π t / T) on every servo, N·m ((6, ...) of a scenario's fields
     (...))."""
     value = scenario.disturbance_amplitude * jnp.sin(2 * jnp.pi * t / scenario.disturbance_period)

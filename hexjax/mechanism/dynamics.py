@@ -71,6 +71,9 @@ __all__ = [
 
 # A servo's parameter: one value for all six, or one a servo.
 ServoValue = Float[ArrayLike, ""] | Float[ArrayLike, "6"]
+# A field of a batch of plants with the batch as its trailing (lane) axes
+# (`hexjax.control.batched_loop`): the field's own shape, then the lanes.
+Lanes = Float[ArrayLike, "..."]
 
 
 @register_dataclass
@@ -92,21 +95,25 @@ class Model:
       viscous_friction: () b, servo viscous friction, N·m·s/rad; or (6,), one a servo.
       coulomb_friction: () F_c, servo Coulomb friction, N·m; or (6,), one a servo.
       coulomb_speed: () v_c, speed that smooths the Coulomb term, rad/s.
+
+    A batch of plants may hold each field (but the geometry) with the batch as its trailing
+    axes, the field's own shape first (`hexjax.control.batched_loop`: a (6,) friction as
+    (6, B)), for the functions written states-last.
     """
 
     geometry: Geometry
-    platform_mass: Scalar
-    platform_inertia: Float[ArrayLike, "3 3"]
-    platform_com: Float[ArrayLike, "3"]
-    crank_mass: Scalar
-    crank_com: Scalar
-    crank_inertia: Scalar
-    rotor_inertia: Scalar
-    rod_mass: Scalar
-    gravity: Scalar
-    viscous_friction: ServoValue
-    coulomb_friction: ServoValue
-    coulomb_speed: Scalar
+    platform_mass: Scalar | Lanes
+    platform_inertia: Float[ArrayLike, "3 3"] | Lanes
+    platform_com: Float[ArrayLike, "3"] | Lanes
+    crank_mass: Scalar | Lanes
+    crank_com: Scalar | Lanes
+    crank_inertia: Scalar | Lanes
+    rotor_inertia: Scalar | Lanes
+    rod_mass: Scalar | Lanes
+    gravity: Scalar | Lanes
+    viscous_friction: ServoValue | Lanes
+    coulomb_friction: ServoValue | Lanes
+    coulomb_speed: Scalar | Lanes
 
     def replace(self, **changes) -> "Model":
         """A copy with some fields changed (e.g. a heavier plate for a mismatched plant)."""
@@ -247,8 +254,9 @@ def _flat(motion: _BodyMotion) -> jax.Array:
     return jnp.concatenate([leaf.ravel() for leaf in motion])
 
 
-def end_masses(model: Model) -> tuple[Float[Array, ""], Float[Array, ""]]:
-    """() masses, kg, whose weights at each crank tip and each platform joint are the legs'.
+def end_masses(model: Model) -> tuple[Float[Array, "..."], Float[Array, "..."]]:
+    """() masses, kg ((...) of a batch of plants), whose weights at each crank tip and each
+    platform joint are the legs'.
 
     Crank i's COM moves as `crank_com / crank_length` of its tip, so its weight acts at the
     tip as that fraction of the crank's mass; each rod's weight is shared equally by its two
@@ -369,9 +377,17 @@ def bias_forces(
 
 
 def friction_torque(model: Model, q_dot: Float[ArrayLike, "6 ..."]) -> Float[Array, "6 ..."]:
-    """(6,) servo friction `F(q̇) = b q̇ + F_c tanh(q̇ / v_c)`, N·m, for crank speeds (6,) rad/s."""
-    coulomb = model.coulomb_friction * jnp.tanh(q_dot / model.coulomb_speed)
-    return model.viscous_friction * q_dot + coulomb
+    """(6, ...) servo friction `F(q̇) = b q̇ + F_c tanh(q̇ / v_c)`, N·m, for crank speeds
+    (6, ...) rad/s; a per-servo (6,) b or F_c is servo i's at row i, whatever the trailing
+    axes."""
+    q_dot = jnp.asarray(q_dot)
+
+    def per_servo(value):
+        value = jnp.asarray(value)
+        return value.reshape(value.shape + (1,) * (q_dot.ndim - value.ndim)) if value.ndim else value
+
+    coulomb = per_servo(model.coulomb_friction) * jnp.tanh(q_dot / model.coulomb_speed)
+    return per_servo(model.viscous_friction) * q_dot + coulomb
 
 
 def inverse_dynamics(
