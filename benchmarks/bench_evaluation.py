@@ -22,7 +22,7 @@ jax.config.update("jax_enable_x64", True)
 
 from hexjax.config import load_config  # noqa: E402
 from hexjax.jobs import plan_problem  # noqa: E402
-from hexjax.planning import trajectory  # noqa: E402  (after x64 is on)
+from hexjax.planning import candidate  # noqa: E402  (after x64 is on)
 
 
 @contextlib.contextmanager
@@ -53,13 +53,13 @@ def main():
 
     planning = plan_problem.planning_problem(load_config(args.config))
     with _package_from(args.baseline):
-        import hexjax.planning.trajectory as baseline
+        import hexjax.planning.candidate as baseline
 
     key = jax.random.PRNGKey(0)
     problem = planning.problem
     shape = (args.candidates, problem.lower.size)
     candidates = jax.random.uniform(key, shape, minval=problem.lower, maxval=problem.upper)
-    versions = {"baseline": baseline, "this checkout": trajectory}
+    versions = {"baseline": baseline, "this checkout": candidate}
     runs, results = {}, {}
     for name, module in versions.items():
 
