@@ -18,8 +18,6 @@ matrices whose batch axes come last: every step is elementwise over the batch (a
 `jnp.linalg.solve` runs LAPACK once per matrix).
 """
 
-import itertools
-
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
@@ -29,44 +27,78 @@ __all__ = ["JACOBI_SWEEPS", "inverse_condition", "singular_values", "solve", "sp
 JACOBI_SWEEPS = 6
 
 
+def _column_dot(x: ArrayLike, y: ArrayLike) -> jax.Array:
+    """(...) ``Σ_i x[i] y[i]`` of columns x, y (n, ...), unrolled over the static n.
+
+    Elementwise over the batch, so that it fuses with its producers and consumers: a
+    reduction over the short leading axis is a kernel of its own, whose result goes through
+    memory.
+    """
+    total = x[0] * y[0]
+    for i in range(1, x.shape[0]):
+        total = total + x[i] * y[i]
+    return total
+
+
 def _rotation(wp: ArrayLike, wq: ArrayLike) -> tuple[jax.Array, jax.Array]:
     """Cosine and sine (1, ...) of the plane rotation that makes columns wp, wq (n, ...)
-    orthogonal."""
-    alpha, beta, gamma = (
-        jnp.sum(x * y, 0, keepdims=True) for x, y in ((wp, wp), (wq, wq), (wp, wq))
-    )
+    orthogonal.
+
+    ``t = tan θ = 2γ sign(d) / (|d| + sqrt(d² + 4γ²))`` with ``d = |wq|² − |wp|²`` and
+    ``γ = wp·wq``, the smaller of the two angles (0 where the columns are orthogonal already).
+    """
+    alpha, beta, gamma = (_column_dot(x, y)[None] for x, y in ((wp, wp), (wq, wq), (wp, wq)))
+    d = beta - alpha
+    sign = jnp.where(d >= 0, 1, -1).astype(d.dtype)
     settled = gamma == 0
-    zeta = (beta - alpha) / jnp.where(settled, 1.0, 2 * gamma)
-    sign = jnp.where(zeta >= 0, 1, -1).astype(zeta.dtype)
-    t = sign / (jnp.abs(zeta) + jnp.sqrt(1 + zeta**2))
-    t = jnp.where(settled, 0.0, t)
-    cosine = 1 / jnp.sqrt(1 + t**2)
+    t = 2 * gamma * sign / jnp.where(settled, 1.0, jnp.abs(d) + jnp.sqrt(d**2 + 4 * gamma**2))
+    cosine = jax.lax.rsqrt(1 + t**2)
     return cosine, cosine * t
+
+
+def round_robin(n: int) -> list[list[tuple[int, int]]]:
+    """The rounds of one Jacobi sweep over n columns: every pair once, disjoint within a round.
+
+    The circle method: column 0 stays, the others turn one place a round; n − 1 rounds of
+    n/2 pairs for even n, n rounds of (n − 1)/2 pairs (one column idle) for odd n.
+    """
+    seats = list(range(n)) + ([None] if n % 2 else [])  # None: the idle seat of odd n
+    rounds = []
+    for _ in range(len(seats) - 1):
+        pairs = [(seats[k], seats[-1 - k]) for k in range(len(seats) // 2)]
+        rounds.append([pair for pair in pairs if None not in pair])
+        seats = [seats[0], seats[-1], *seats[1:-1]]
+    return [pairs for pairs in rounds if pairs]
 
 
 def _jacobi(a: ArrayLike, with_vectors: bool) -> tuple[jax.Array, jax.Array | None]:
     """(W, V), each (n, n, ...): `A V = W` with W's columns orthogonal and V orthogonal.
+
+    Each sweep rotates every pair of columns once, in the disjoint pairs of `round_robin`'s
+    rounds: a round's rotations are independent, so they act together on the (n, n/2, ...)
+    stacks of their columns, a few fused kernels a round instead of a few a pair.
 
     Args:
       a: (n, n, ...) matrices, any batch axes last.
       with_vectors: accumulate V; None in its place if False.
     """
     n = a.shape[0]
-    pairs = list(itertools.combinations(range(n), 2))
     eye = jnp.broadcast_to(jnp.eye(n, dtype=a.dtype).reshape(n, n, *[1] * (a.ndim - 2)), a.shape)
     matrices = (a, eye) if with_vectors else (a,)
 
-    def sweep(_, columns):
-        columns = [list(c) for c in columns]
-        for p, q in pairs:
-            cosine, sine = _rotation(columns[0][p], columns[0][q])
-            for c in columns:
-                c[p], c[q] = cosine * c[p] - sine * c[q], sine * c[p] + cosine * c[q]
-        return tuple(tuple(c) for c in columns)
+    def sweep(_, matrices):
+        columns = [[m[:, j] for j in range(n)] for m in matrices]
+        for pairs in round_robin(n):
+            p, q = ([pair[k] for pair in pairs] for k in (0, 1))
+            stacks = [[jnp.stack([c[j] for j in js], axis=1) for js in (p, q)] for c in columns]
+            cosine, sine = _rotation(*stacks[0])  # (1, n/2, ...)
+            for c, (cp, cq) in zip(columns, stacks, strict=True):
+                cp, cq = cosine * cp - sine * cq, sine * cp + cosine * cq
+                for k, (i, j) in enumerate(pairs):
+                    c[i], c[j] = cp[:, k], cq[:, k]
+        return tuple(jnp.stack(c, axis=1) for c in columns)
 
-    start = tuple(tuple(m[:, j] for j in range(n)) for m in matrices)
-    columns = jax.lax.fori_loop(0, JACOBI_SWEEPS, sweep, start)
-    w, *v = (jnp.stack(c, axis=1) for c in columns)
+    w, *v = jax.lax.fori_loop(0, JACOBI_SWEEPS, sweep, matrices)
     return w, (v[0] if with_vectors else None)
 
 
