@@ -14,8 +14,9 @@ decision variables of the planner). Gradients with respect to knots are exact wh
 A point is evaluated by de Boor's algorithm (`evaluate`); derivatives are exact B-splines
 of one degree less on the derived control points (thesis Eq. 3-16/3-17). Many points are
 sampled from each knot span's polynomial (`span_polynomials`, from the Cox–de Boor basis at
-the span starts, all spans and degrees in one dense recursion without gathers), by Horner's
-rule: at any instants (`sample`), or at offsets laid out span by span (`sample_spans`).
+the span starts, all spans and degrees in one dense recursion without gathers): at any
+instants (`sample`, a sum over the power basis), or at offsets laid out span by span
+(`sample_spans`, Horner's rule).
 """
 
 import dataclasses
@@ -201,13 +202,32 @@ def _horner(
     return value, first, second
 
 
+def _power_basis(h: ArrayLike, degree: int) -> jax.Array:
+    """(3, p + 1, ...) ``h^j`` and its first two derivatives ``j h^(j−1)``, ``j (j−1) h^(j−2)``,
+    j = 0 … p, at offsets h (...), s^(j−k): ``Σ_j c_j basis[k, j]`` is the k-th derivative of
+    ``Σ_j c_j h^j``."""
+    powers = [jnp.ones_like(h)]
+    for _ in range(degree):
+        powers.append(powers[-1] * h)
+    zero = jnp.zeros_like(h)
+    rows = (
+        powers,
+        [zero] + [j * powers[j - 1] for j in range(1, degree + 1)],
+        [zero, zero] + [j * (j - 1) * powers[j - 2] for j in range(2, degree + 1)],
+    )
+    return jnp.stack([jnp.stack(row) for row in rows])
+
+
 def sample(
     spline: BSpline, ts: Float[ArrayLike, " N"]
 ) -> tuple[Float[Array, "N d"], Float[Array, "N d"], Float[Array, "N d"]]:
     """Value, first and second derivative of a spline of degree >= 2 at many times.
 
-    Horner's rule on the `span_polynomials`: the basis is built once per span instead of once
-    per sample, and each sample costs a few multiply-adds.
+    The `span_polynomials` of each sample's span, summed over the power basis of its offset
+    (`_power_basis`): the basis is built once per span instead of once per sample, and each
+    sample costs a few multiply-adds. A sum over the coefficients (one reduction, whose
+    (3, d, N) result goes to memory once) rather than Horner's chain, which XLA recomputed in
+    every consumer of the pose from the selected (p + 1, d, N) coefficients.
 
     Args:
       spline: spline of degree >= 2 with (n, d) control points.
@@ -229,7 +249,7 @@ def sample(
     for k in range(1, starts.size):
         c = jnp.where((span >= k)[None, None], coefficients[k, ..., None], c)  # (p + 1, d, N)
         start = jnp.where(span >= k, starts[k], start)
-    value, first, second = _horner(c, (ts - start)[None])
+    value, first, second = jnp.sum(_power_basis(ts - start, degree)[:, :, None] * c[None], axis=1)
     return value.T, first.T, second.T
 
 
