@@ -130,7 +130,10 @@ def _batch_last(decompose):
         if not is_batched:
             outputs = decompose(a)
             return outputs, tuple(False for _ in outputs)
-        outputs = tuple(jnp.moveaxis(x, -1, 0) for x in decompose(jnp.moveaxis(a, 0, -1)))
+        if a.ndim > 3:  # matrices with batch axes of their own, elementwise over them already
+            outputs = jax.vmap(decompose)(a)
+        else:
+            outputs = tuple(jnp.moveaxis(x, -1, 0) for x in decompose(jnp.moveaxis(a, 0, -1)))
         return outputs, tuple(True for _ in outputs)
 
     return one
