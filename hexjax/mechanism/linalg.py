@@ -117,7 +117,12 @@ def _decompose(a: ArrayLike, with_vectors: bool) -> tuple[jax.Array, ...]:
 
 def _batch_last(decompose):
     """`decompose` (a (n, n, ...) -> arrays with the batch axes last) as a function of one
-    matrix whose `jax.vmap` moves the batch axis last, where each rotation is elementwise."""
+    matrix whose `jax.vmap` moves the batch axis last, where each rotation is elementwise.
+
+    Matrices that have batch axes of their own, (n, n, N) vmapped to (B, n, n, N), are
+    vmapped as they lie: the rotations are elementwise over (B, N) already, and moving B
+    behind N would transpose them through memory.
+    """
 
     @jax.custom_batching.custom_vmap
     def one(a):
