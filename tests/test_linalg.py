@@ -34,6 +34,17 @@ def test_singular_values_match_lapack_batched_and_single():
     assert np.all(np.diff(batched, axis=1) <= 0), "descending"
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 5])
+def test_singular_values_of_other_sizes_match_lapack(n):
+    """Odd sizes leave a column idle in each round of a sweep; every pair still meets once."""
+    rng = np.random.default_rng(20 + n)
+    a = rng.normal(size=(100, n, n)) * np.logspace(0, -4, n)[None, :, None]
+    expected = np.linalg.svd(a, compute_uv=False)
+    got = np.asarray(jax.jit(jax.vmap(singular_values))(jnp.asarray(a)))
+    error = np.max(np.abs(got - expected) / expected[:, :1])
+    assert error < VALUE_TOL, f"σ of {n}x{n} against LAPACK, relative to σ_max: {error:.1e}"
+
+
 def _matrix_and_direction(seed: int) -> tuple[jax.Array, jax.Array]:
     rng = np.random.default_rng(seed)
     return tuple(jnp.asarray(rng.normal(size=(6, 6))) for _ in range(2))
@@ -56,8 +67,11 @@ def test_inverse_condition_matches_lapack_and_finite_differences():
     expected = sigma[:, -1] / sigma[:, 0]
     vmapped = jax.jit(jax.vmap(inverse_condition))(jnp.asarray(a))
     batch_last = jax.jit(inverse_condition)(jnp.asarray(np.moveaxis(a, 0, -1)))
-    for got in (vmapped, batch_last):
-        np.testing.assert_allclose(got, expected, rtol=0, atol=VALUE_TOL)
+    # Batch-last stacks under vmap, as the planner's (candidate, 6, 6, sample) Plücker matrices.
+    stacks = np.moveaxis(a.reshape(3, 100, 6, 6), 1, -1)
+    vmapped_stacks = jax.jit(jax.vmap(inverse_condition))(jnp.asarray(stacks)).reshape(-1)
+    for name, got in (("vmapped", vmapped), ("batch last", batch_last), ("both", vmapped_stacks)):
+        np.testing.assert_allclose(got, expected, rtol=0, atol=VALUE_TOL, err_msg=name)
     m, direction = _matrix_and_direction(3)
     numeric = _central_difference(inverse_condition, m, direction)
     _, tangent = jax.jvp(inverse_condition, (m,), (direction,))

@@ -56,7 +56,7 @@ def _rotation(wp: ArrayLike, wq: ArrayLike) -> tuple[jax.Array, jax.Array]:
     return cosine, cosine * t
 
 
-def round_robin(n: int) -> list[list[tuple[int, int]]]:
+def _round_robin(n: int) -> list[list[tuple[int, int]]]:
     """The rounds of one Jacobi sweep over n columns: every pair once, disjoint within a round.
 
     The circle method: column 0 stays, the others turn one place a round; n − 1 rounds of
@@ -74,7 +74,7 @@ def round_robin(n: int) -> list[list[tuple[int, int]]]:
 def _jacobi(a: ArrayLike, with_vectors: bool) -> tuple[jax.Array, jax.Array | None]:
     """(W, V), each (n, n, ...): `A V = W` with W's columns orthogonal and V orthogonal.
 
-    Each sweep rotates every pair of columns once, in the disjoint pairs of `round_robin`'s
+    Each sweep rotates every pair of columns once, in the disjoint pairs of `_round_robin`'s
     rounds: a round's rotations are independent, so they act together on the (n, n/2, ...)
     stacks of their columns, a few fused kernels a round instead of a few a pair.
 
@@ -88,7 +88,7 @@ def _jacobi(a: ArrayLike, with_vectors: bool) -> tuple[jax.Array, jax.Array | No
 
     def sweep(_, matrices):
         columns = [[m[:, j] for j in range(n)] for m in matrices]
-        for pairs in round_robin(n):
+        for pairs in _round_robin(n):
             p, q = ([pair[k] for pair in pairs] for k in (0, 1))
             stacks = [[jnp.stack([c[j] for j in js], axis=1) for js in (p, q)] for c in columns]
             cosine, sine = _rotation(*stacks[0])  # (1, n/2, ...)
