@@ -91,7 +91,7 @@ def _jacobi(a: ArrayLike, with_vectors: bool) -> tuple[jax.Array, jax.Array | No
         for pairs in _round_robin(n):
             p, q = ([pair[k] for pair in pairs] for k in (0, 1))
             stacks = [[jnp.stack([c[j] for j in js], axis=1) for js in (p, q)] for c in columns]
-            cosine, sine = _rotation(*stacks[0])  # (1, n/2, ...)
+            cosine, sine = _rotation(*stacks[0])  # (1, pairs, ...)
             for c, (cp, cq) in zip(columns, stacks, strict=True):
                 cp, cq = cosine * cp - sine * cq, sine * cp + cosine * cq
                 for k, (i, j) in enumerate(pairs):
