@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hexjax.config import convert, with_overlay
+from hexjax.config import with_overlay
 from hexjax.control import batched_loop, closed_loop, controllers
 from hexjax.control.plant_change import PlantChange, PlantShift
 from hexjax.jobs import simulate as simulate_job
@@ -36,8 +36,14 @@ def _spread(plant, params, scenario, key):
     spread = jnp.linspace(0.0, 1.0, BATCH)
     plants = plant.replace(**_batched(batched_loop.inertial(plant)))
     plants = plants.replace(platform_mass=plant.platform_mass * (0.9 + 0.3 * spread))
-    params = jax.tree.map(lambda x: x * (1 + 0.2 * spread.reshape(-1, *[1] * (x.ndim - 1))), _batched(params))
-    change = PlantChange(jnp.full(BATCH, DURATION / 2), jnp.zeros(BATCH), PlantShift(0.5 * spread, 0.02 * spread, jnp.zeros(BATCH)))
+    params = jax.tree.map(
+        lambda x: x * (1 + 0.2 * spread.reshape(-1, *[1] * (x.ndim - 1))), _batched(params)
+    )
+    change = PlantChange(
+        jnp.full(BATCH, DURATION / 2),
+        jnp.zeros(BATCH),
+        PlantShift(0.5 * spread, 0.02 * spread, jnp.zeros(BATCH)),
+    )
     scenarios = _batched(scenario)._replace(
         encoder_noise=2e-4 * spread, torque_lag=0.01 * spread, plant_change=change
     )
@@ -58,7 +64,10 @@ def _reference(plant, controller, params, desired, scenario, key, dt, in_axes):
 
 def _compare(want, got):
     for name in closed_loop.Trace._fields:
-        expected, value = np.asarray(getattr(want.trace, name)), np.asarray(getattr(got.trace, name))
+        expected, value = (
+            np.asarray(getattr(want.trace, name)),
+            np.asarray(getattr(got.trace, name)),
+        )
         assert value.shape == expected.shape, name
         scale = max(np.max(np.abs(expected)), 1e-300)
         rtol = RTOL.get(name, TORQUE_RTOL)
@@ -85,7 +94,9 @@ def test_params_batched_the_rest_shared(config):
     plant, controller, params, desired, scenario, key, dt = _problem(config, "asmc")
     gains = jnp.geomspace(0.03, 3.0, BATCH)
     params = _batched(params)
-    params = params._replace(sliding=params.sliding._replace(switching_gain=jnp.broadcast_to(gains[:, None], (BATCH, 6))))
+    params = params._replace(
+        sliding=params.sliding._replace(switching_gain=jnp.broadcast_to(gains[:, None], (BATCH, 6)))
+    )
     in_axes = batched_loop.InAxes()
     want = _reference(plant, controller, params, desired, scenario, key, dt, in_axes)
     got = jax.jit(

@@ -40,7 +40,11 @@ def _inputs(seed):
         jnp.asarray(rng.normal(size=(3, 1))),
         jnp.linspace(0.3, 1.0, LANES),
     )
-    init = (jnp.asarray(rng.normal(size=(3, LANES))), jnp.zeros(LANES, bool), jnp.full(LANES, STEPS))
+    init = (
+        jnp.asarray(rng.normal(size=(3, LANES))),
+        jnp.zeros(LANES, bool),
+        jnp.full(LANES, STEPS),
+    )
     xs = (
         jnp.asarray(rng.normal(size=(STEPS, 3, LANES))),
         jnp.asarray(rng.normal(size=(STEPS, 3, 1))),

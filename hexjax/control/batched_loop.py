@@ -33,11 +33,11 @@ from hexjax.control.closed_loop import (
     run,
 )
 from hexjax.mechanism import integrate
-from hexjax.runtime import lane_scan
 from hexjax.mechanism.dynamics import Model
 from hexjax.mechanism.motion import Motion
+from hexjax.runtime import lane_scan
 
-__all__ = ["InAxes", "closed_loops", "inertial"]
+__all__ = ["PARAMS_BATCHED", "InAxes", "closed_loops", "inertial"]
 
 
 class InAxes(NamedTuple):
@@ -49,6 +49,9 @@ class InAxes(NamedTuple):
     desired: int | None = None
     scenario: int | None = None
     key: int | None = None
+
+
+PARAMS_BATCHED = InAxes()  # a batch of controller params, the rest shared
 
 
 def _to_lanes(tree: Any, axis: int | None) -> Any:
@@ -108,7 +111,7 @@ def closed_loops(
     scenario: Scenario,
     key: ArrayLike,
     dt: float,
-    in_axes: InAxes = InAxes(),
+    in_axes: InAxes = PARAMS_BATCHED,
     *,
     unroll_stages: bool = True,
     checkpoint_chunk: int | None = None,
@@ -134,14 +137,32 @@ def closed_loops(
     # A run's () and (6,) fields meet (B,) and (6, B) ones: NumPy's trailing alignment.
     with jax.numpy_rank_promotion("allow"):
         return _closed_loops(
-            plant, controller, params, desired, scenario, key, dt, in_axes,
-            unroll_stages, checkpoint_chunk, kernel,
+            plant,
+            controller,
+            params,
+            desired,
+            scenario,
+            key,
+            dt,
+            in_axes,
+            unroll_stages,
+            checkpoint_chunk,
+            kernel,
         )
 
 
 def _closed_loops(
-    plant, controller, params, desired, scenario, key, dt, in_axes, unroll_stages,
-    checkpoint_chunk, kernel,
+    plant,
+    controller,
+    params,
+    desired,
+    scenario,
+    key,
+    dt,
+    in_axes,
+    unroll_stages,
+    checkpoint_chunk,
+    kernel,
 ) -> Rollout:
     if any(jnp.ndim(x) for x in jax.tree.leaves(plant.geometry)):
         raise ValueError("closed_loops: a batch of plants shares one geometry")
@@ -153,7 +174,9 @@ def _closed_loops(
         lambda k: jax.random.normal(k, (num_steps, 2, controllers.N_JOINTS), desired.q.dtype),
         key,
     )
-    start = _of_runs(desired, in_axes.desired, lambda d: integrate.State(d.pose[0], d.pose_dot[0]), desired)
+    start = _of_runs(
+        desired, in_axes.desired, lambda d: integrate.State(d.pose[0], d.pose_dot[0]), desired
+    )
     batched = in_axes.plant == 0
     plant = plant.replace(
         viscous_friction=_per_servo(plant.viscous_friction, batched),
@@ -161,12 +184,17 @@ def _closed_loops(
     )
     plant = plant.replace(**_to_lanes(inertial(plant), in_axes.plant))
     params_lanes = _to_lanes(params, in_axes.params)
-    controller_state = _to_lanes(_of_runs(params, in_axes.params, controller.init, params), in_axes.params)
-    targets = _to_lanes(_of_runs(desired, in_axes.desired, controller.targets, desired), in_axes.desired)
+    controller_state = _to_lanes(
+        _of_runs(params, in_axes.params, controller.init, params), in_axes.params
+    )
+    targets = _to_lanes(
+        _of_runs(desired, in_axes.desired, controller.targets, desired), in_axes.desired
+    )
     start = _filled(_to_lanes(start, in_axes.desired), lanes)
     scenario = _to_lanes(scenario, in_axes.scenario)
     noise = _to_lanes(noise, in_axes.key)
     if kernel:
+
         def step(consts, carry, inputs):
             plant, params, scenario = consts
             # RK4's stages rolled: one stage's code in the kernel, a loop of four.
@@ -175,11 +203,16 @@ def _closed_loops(
             return body(carry, inputs)
 
         carry = initial_carry(
-            analytic_plant(plant, closed_form=True), _filled(controller_state, lanes), start, num_steps
+            analytic_plant(plant, closed_form=True),
+            _filled(controller_state, lanes),
+            start,
+            num_steps,
         )
         carry = _filled(carry, lanes)
         inputs = (targets, jnp.arange(num_steps), noise)
-        carry, trace = lane_scan.scan(step, (plant, params_lanes, scenario), carry, inputs, lanes=lanes)
+        carry, trace = lane_scan.scan(
+            step, (plant, params_lanes, scenario), carry, inputs, lanes=lanes
+        )
         rollout = Rollout(trace, carry.diverged, carry.diverged_step)
     else:
         rollout = run(

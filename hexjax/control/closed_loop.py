@@ -113,7 +113,13 @@ def analytic_plant(model: Model, unroll_stages: bool = True, closed_form: bool =
     return Plant(
         init=integrate.State,
         step=lambda state, tau, tau_dist, dt, shift: integrate.step(
-            plant_change.shifted(model, shift), state, tau, dt, tau_dist, unroll_stages, acceleration
+            plant_change.shifted(model, shift),
+            state,
+            tau,
+            dt,
+            tau_dist,
+            unroll_stages,
+            acceleration,
         ),
         read=read,
     )

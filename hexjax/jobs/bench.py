@@ -203,7 +203,9 @@ def _rollouts(config: Config, batch: int, plant_kind: str, loop: str):
         return jnp.sqrt(jnp.mean(error**2, axis=-2)), rollout.diverged
 
     def one(params, desired):
-        return rmse(closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt), desired)
+        return rmse(
+            closed_loop.closed_loop(plant, controller, params, desired, scenario, key, dt), desired
+        )
 
     def lanes(params, desired):
         rollouts = batched_loop.closed_loops(

@@ -1,9 +1,10 @@
-"""The gain-grid sweep: a grid of controller parameters, one vmapped, sharded batch of runs.
+"""The gain-grid sweep: a grid of controller parameters, one sharded batch of runs.
 
 `hexjax sweep gains --param kp_rate=0.01:1:32:log --param kd_rate=0.001:0.1:32:log` runs the
 closed loop of a config (or of a case on it) once per grid cell, the cell's values set in the
 controller's params — traced data, so the whole grid shares one compiled program — and the
-chunk's cells laid out over the devices (`hexjax.runtime.sharding`). It writes the run directory:
+chunk's cells laid out over the devices (`hexjax.runtime.sharding`), each device's cells as
+the lanes of one batch (`hexjax.control.batched_loop`). It writes the run directory:
 
 - ``gains.csv``: one row a cell (the first parameter slowest), one column per ``--param`` as
   typed (values in the unit its name carries), then ``worst_rmse_mm`` and ``max_error_mm``
@@ -27,8 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import Config, ControlSpec, convert, with_overlay
-from hexjax.control import closed_loop
-from hexjax.control.rollout import rollout
+from hexjax.control import batched_loop, closed_loop, controllers
 from hexjax.errors import ConfigError, InputError
 from hexjax.files import saved
 from hexjax.files.yaml_loader import read_yaml
@@ -127,13 +127,15 @@ def _chunk_figures(values, args, *, paths, grid, static):
     """`closed_loop.Figures` of every cell ``values (C, n)`` (SI), C a multiple of the devices."""
     plant, nominal, params, desired, scenario, key = args
 
-    def block(values, plant, nominal, params, desired, scenario, key):
-        def cell(v):
-            cell_params = with_values(params, paths, v)
-            run = rollout(plant, nominal, cell_params, desired, scenario, key, **dict(static))
-            return closed_loop.figures(run, desired, dict(static)["dt"])
+    static = dict(static)
+    dt = static["dt"]
 
-        return jax.vmap(cell)(values)
+    def block(values, plant, nominal, params, desired, scenario, key):
+        cells = jax.vmap(lambda v: with_values(params, paths, v))(values)
+        kind, switching = static["controller_kind"], static["switching"]
+        controller = controllers.make_controller(nominal, kind, switching)
+        runs = batched_loop.closed_loops(plant, controller, cells, desired, scenario, key, dt)
+        return closed_loop.figures(runs, desired, dt)
 
     mapped = sharding.map_blocks(block, grid, n_batched=1)
     return mapped(values, plant, nominal, params, desired, scenario, key)

@@ -384,7 +384,9 @@ def friction_torque(model: Model, q_dot: Float[ArrayLike, "6 ..."]) -> Float[Arr
 
     def per_servo(value):
         value = jnp.asarray(value)
-        return value.reshape(value.shape + (1,) * (q_dot.ndim - value.ndim)) if value.ndim else value
+        return (
+            value.reshape(value.shape + (1,) * (q_dot.ndim - value.ndim)) if value.ndim else value
+        )
 
     coulomb = per_servo(model.coulomb_friction) * jnp.tanh(q_dot / model.coulomb_speed)
     return per_servo(model.viscous_friction) * q_dot + coulomb

@@ -168,8 +168,7 @@ def terms(
     forces = _momenta(model, inertia, drift)
     forces = forces._replace(
         plate_com=forces.plate_com + model.platform_mass * up,
-        plate_omega=forces.plate_omega
-        + cross(vel.plate_omega, matvec(inertia, vel.plate_omega)),
+        plate_omega=forces.plate_omega + cross(vel.plate_omega, matvec(inertia, vel.plate_omega)),
         tips=forces.tips + tip_mass * up[:, None],
         joints=forces.joints + joint_mass * up[:, None],
     )

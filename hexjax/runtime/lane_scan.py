@@ -32,7 +32,7 @@ from jax.experimental import pallas as pl
 from jax.experimental.pallas import triton as pl_triton
 from jax.extend import core as jex_core
 
-__all__ = ["DEFAULT_BLOCK", "lanes_jaxpr", "scan"]
+__all__ = ["DEFAULT_BLOCK", "UnrolledStep", "lanes_jaxpr", "scan"]
 
 # Lanes a program of the kernel owns: one warp's 32 threads, a lane each, so that a batch of
 # a few thousand lanes spreads over every streaming multiprocessor of the card.
@@ -53,14 +53,51 @@ def _rint(x):
 _ELEMENTWISE = {
     p.name
     for p in (
-        lax.add_p, lax.sub_p, lax.mul_p, lax.div_p, lax.neg_p, lax.max_p, lax.min_p,
-        lax.abs_p, lax.sign_p, lax.floor_p, lax.ceil_p, lax.sqrt_p, lax.rsqrt_p, lax.exp_p,
-        lax.expm1_p, lax.log_p, lax.log1p_p, lax.sin_p, lax.cos_p, lax.tan_p, lax.tanh_p,
-        lax.atan2_p, lax.asin_p, lax.acos_p, lax.atan_p, lax.pow_p, lax.integer_pow_p,
-        lax.eq_p, lax.ne_p, lax.lt_p, lax.le_p, lax.gt_p, lax.ge_p, lax.and_p, lax.or_p,
-        lax.not_p, lax.xor_p, lax.select_n_p, lax.clamp_p, lax.is_finite_p,
-        lax.convert_element_type_p, lax.stop_gradient_p if hasattr(lax, "stop_gradient_p") else lax.neg_p,
-        lax.nextafter_p, lax.rem_p, jax._src.ad_util.add_jaxvals_p,
+        lax.add_p,
+        lax.sub_p,
+        lax.mul_p,
+        lax.div_p,
+        lax.neg_p,
+        lax.max_p,
+        lax.min_p,
+        lax.abs_p,
+        lax.sign_p,
+        lax.floor_p,
+        lax.ceil_p,
+        lax.sqrt_p,
+        lax.rsqrt_p,
+        lax.exp_p,
+        lax.expm1_p,
+        lax.log_p,
+        lax.log1p_p,
+        lax.sin_p,
+        lax.cos_p,
+        lax.tan_p,
+        lax.tanh_p,
+        lax.atan2_p,
+        lax.asin_p,
+        lax.acos_p,
+        lax.atan_p,
+        lax.pow_p,
+        lax.integer_pow_p,
+        lax.eq_p,
+        lax.ne_p,
+        lax.lt_p,
+        lax.le_p,
+        lax.gt_p,
+        lax.ge_p,
+        lax.and_p,
+        lax.or_p,
+        lax.not_p,
+        lax.xor_p,
+        lax.select_n_p,
+        lax.clamp_p,
+        lax.is_finite_p,
+        lax.convert_element_type_p,
+        lax.nextafter_p,
+        lax.rem_p,
+        lax.round_p,
+        jax._src.ad_util.add_jaxvals_p,  # a sum of tangents, from a jvp in the step
     )
 }
 _REDUCTIONS = {
@@ -113,8 +150,8 @@ class _Unroller:
         for eqn in jaxpr.eqns:
             outs = self.equation(eqn, [read(v) for v in eqn.invars])
             for var, value in zip(eqn.outvars, outs, strict=True):
-                if value.shape != self.components(var.aval):
-                    raise AssertionError(f"{eqn}: {value.shape}")
+                if value.shape != self.components(var.aval):  # a handler's own error
+                    raise AssertionError(f"lane_scan: {eqn} gave components {value.shape}")
                 env[var] = value
         return [read(v) for v in jaxpr.outvars]
 
@@ -197,7 +234,7 @@ class _Unroller:
         (x,) = args
         if self.has_lanes(eqn.invars[0].aval):
             if permutation[-1] != len(permutation) - 1:
-                raise NotImplementedError(f"lane_scan: a transpose that moves the lanes: {eqn} {eqn.source_info.traceback}")
+                raise NotImplementedError(f"lane_scan: a transpose that moves the lanes: {eqn}")
             permutation = permutation[:-1]
         return [np.transpose(x, permutation)]
 
@@ -206,7 +243,10 @@ class _Unroller:
         rank = x.ndim
         strides = strides or (1,) * len(start_indices)
         index = tuple(
-            slice(s, e, st) for s, e, st in zip(start_indices[:rank], limit_indices[:rank], strides[:rank])
+            slice(s, e, st)
+            for s, e, st in zip(
+                start_indices[:rank], limit_indices[:rank], strides[:rank], strict=True
+            )
         )
         if self.has_lanes(eqn.invars[0].aval) and (
             start_indices[-1] != 0 or limit_indices[-1] != self.lanes or strides[-1] != 1
@@ -238,7 +278,6 @@ class _Unroller:
                 for e in part.ravel()
             )
 
-
         def body(i, values):
             k = length - 1 - i if reverse else i
             x_k = [_at(x, k) for x in xs]
@@ -252,7 +291,11 @@ class _Unroller:
         return [np.stack(args, axis=axis)]
 
     def handles(self, name: str) -> bool:
-        return name in _ELEMENTWISE or name in _REDUCTIONS or hasattr(self, "_" + name.replace("-", "_"))
+        return (
+            name in _ELEMENTWISE
+            or name in _REDUCTIONS
+            or hasattr(self, "_" + name.replace("-", "_"))
+        )
 
     def _unstack(self, eqn, args, axis, **params):
         (x,) = args
@@ -301,10 +344,16 @@ class _Unroller:
         same = lambda outer, inner: outer.aval.shape == inner.aval.shape
         num_carry = sum(map(same, eqn.outvars, body.outvars))
         num_xs = 0
-        while num_xs < len(eqn.invars) and not same(eqn.invars[-1 - num_xs], body.invars[-1 - num_xs]):
+        while num_xs < len(eqn.invars) and not same(
+            eqn.invars[-1 - num_xs], body.invars[-1 - num_xs]
+        ):
             num_xs += 1
         num_consts = len(eqn.invars) - num_carry - num_xs
-        consts, carry, xs = args[:num_consts], args[num_consts : num_consts + num_carry], args[num_consts + num_carry :]
+        consts, carry, xs = (
+            args[:num_consts],
+            args[num_consts : num_consts + num_carry],
+            args[num_consts + num_carry :],
+        )
         unroll = params.get("unroll", 1)
         if unroll is not True and unroll < length and len(eqn.outvars) == num_carry:
             carry_avals = [v.aval for v in body.invars[num_consts : num_consts + num_carry]]
@@ -378,50 +427,74 @@ def _bind(prim, values, params):
     return prim.bind(*arrays, **params)
 
 
-_ELEMENTWISE.add(lax.round_p.name)
+class UnrolledStep:
+    """A function of lanes-last pytrees as one of component arrays (`lanes_jaxpr`).
 
-
-def lanes_jaxpr(
-    fn: Callable, lanes: int, *avals: Any
-) -> Callable[..., Any]:
-    """``fn`` of pytrees with ``lanes`` lanes as a function of flat lists of component rows.
-
-    Args:
-      fn: a function of pytrees of arrays, lanes last (module docstring).
-      lanes: the lane count of the arrays it is traced at.
-      avals: its arguments' shapes and dtypes (`jax.ShapeDtypeStruct` pytrees).
-
-    Returns:
-      ``rows_fn(*flat_args)``: each argument leaf as a NumPy object array over its
-      components, of (block,) vectors or scalars; returns the output leaves so, and the
-      output's tree structure as its ``out_tree`` attribute.
+    Attributes:
+      in_avals, out_avals: the shapes and types of its flat arguments and results, as traced.
+      out_tree: its result's tree structure.
     """
-    closed, out_shape = jax.make_jaxpr(fn, return_shape=True)(*avals)
-    unroller = _Unroller(lanes)
-    missing = {name for name in _primitives(closed.jaxpr) if not unroller.handles(name)}
-    if missing:
-        raise NotImplementedError(f"lane_scan: primitives {sorted(missing)}")
 
-    def rows_fn(*leaves):
-        return unroller.closed(closed, list(leaves))
+    def __init__(self, fn: Callable, lanes: int, *avals: Any):
+        closed, out_shape = jax.make_jaxpr(fn, return_shape=True)(*avals)
+        self._jaxpr = closed
+        self._unroller = _Unroller(lanes)
+        missing = {name for name in _primitives(closed.jaxpr) if not self._unroller.handles(name)}
+        if missing:
+            raise NotImplementedError(f"lane_scan: primitives {sorted(missing)}")
+        self.in_avals = [v.aval for v in closed.jaxpr.invars]
+        self.out_avals = [v.aval for v in closed.jaxpr.outvars]
+        self.out_tree = jax.tree.structure(out_shape)
 
-    rows_fn.out_tree = jax.tree.structure(out_shape)
-    rows_fn.out_avals = [v.aval for v in closed.jaxpr.outvars]
-    rows_fn.in_avals = [v.aval for v in closed.jaxpr.invars]
-    rows_fn.unroller = unroller
-    return rows_fn
+    def __call__(self, *leaves: np.ndarray) -> list[np.ndarray]:
+        """The result leaves, each a NumPy object array over its components of (block,)
+        vectors or scalars, of argument leaves so."""
+        return self._unroller.closed(self._jaxpr, list(leaves))
 
 
-def _pad_lanes(tree: Any, lanes: int, padded: int, axis_is_lane) -> Any:
-    """Leaves with ``lanes`` lanes padded to ``padded`` by repeating the first lane."""
+def lanes_jaxpr(fn: Callable, lanes: int, *avals: Any) -> UnrolledStep:
+    """``fn`` of pytrees with ``lanes`` lanes (traced at ``avals``, `jax.ShapeDtypeStruct`
+    pytrees) as an `UnrolledStep`: a function of its flat arguments as component arrays."""
+    return UnrolledStep(fn, lanes, *avals)
+
+
+def _pad_lanes(tree: Any, lanes: int, padded: int) -> Any:
+    """Leaves with ``lanes`` lanes (last) padded to ``padded`` by repeating their first lane."""
 
     def pad(x):
-        if not axis_is_lane(x) or padded == lanes:
+        if jnp.ndim(x) == 0 or jnp.shape(x)[-1] != lanes or padded == lanes:
             return x
         extra = jnp.broadcast_to(x[..., :1], (*x.shape[:-1], padded - lanes))
         return jnp.concatenate([x, extra], axis=-1)
 
     return jax.tree.map(pad, tree)
+
+
+def _components(aval, block: int) -> tuple[int, ...]:
+    """The component shape of an array of a block's step: all but its lanes."""
+    return aval.shape[:-1] if aval.shape and aval.shape[-1] == block else aval.shape
+
+
+def _from_rows(rows: list, avals: list, block: int) -> list[np.ndarray]:
+    """Component arrays of the given avals from their rows in order, each cast to its type."""
+    out, start = [], 0
+    for aval in avals:
+        shape = _components(aval, block)
+        part = np.empty(shape, object)
+        for i, index in enumerate(np.ndindex(shape)):
+            part[index] = rows[start + i].astype(aval.dtype)
+        out.append(part)
+        start += part.size
+    return out
+
+
+def _to_rows(parts: list[np.ndarray], dtype, block: int) -> list[jax.Array]:
+    """The (block,) rows of component arrays, in order, as ``dtype``."""
+    return [
+        jnp.broadcast_to(jnp.asarray(part[index], dtype), (block,))
+        for part in parts
+        for index in np.ndindex(part.shape)
+    ]
 
 
 def scan(
@@ -448,129 +521,90 @@ def scan(
       interpret: run the kernel in Pallas's interpreter (default: on a CPU).
 
     Returns:
-      ``(carry, ys)`` as `lax.scan`'s: the final carry, and the outputs stacked (N, ...).
+      ``(carry, ys)`` as `lax.scan`'s: the final carry, and the outputs stacked (N, ...),
+      every output leaf with the lanes last.
     """
     if interpret is None:
         interpret = jax.default_backend() == "cpu"
     block = block or DEFAULT_BLOCK
     num_steps = jax.tree.leaves(xs)[0].shape[0]
     padded = block * math.ceil(lanes / block)
-    is_lane = lambda x: jnp.ndim(x) > 0 and jnp.shape(x)[-1] == lanes
-    consts, init, xs = (_pad_lanes(t, lanes, padded, is_lane) for t in (consts, init, xs))
-    with_lanes = lambda x: jnp.ndim(x) > 0 and jnp.shape(x)[-1] == padded
-    # The step at one block of lanes: every lane array (..., block).
-    block_aval = lambda x, drop=0: jax.ShapeDtypeStruct(
-        (*jnp.shape(x)[drop:-1], block) if with_lanes(x) else jnp.shape(x)[drop:], jnp.result_type(x)
-    )
+    consts, init, xs = (_pad_lanes(tree, lanes, padded) for tree in (consts, init, xs))
+    has_lanes = lambda x: jnp.ndim(x) > 0 and jnp.shape(x)[-1] == padded
+
+    def block_aval(x, steps_first=False):  # x as the step sees it: its lanes a block's
+        shape = jnp.shape(x)[1:] if steps_first else jnp.shape(x)
+        shape = (*shape[:-1], block) if has_lanes(x) else shape
+        return jax.ShapeDtypeStruct(shape, jnp.result_type(x))
+
     avals = (
         jax.tree.map(block_aval, consts),
         jax.tree.map(block_aval, init),
-        jax.tree.map(lambda x: block_aval(x, 1), xs),
+        jax.tree.map(lambda x: block_aval(x, steps_first=True), xs),
     )
-    rows_fn = lanes_jaxpr(fn, block, *avals)
-    const_leaves, init_leaves, x_leaves = (jax.tree.leaves(t) for t in (consts, init, xs))
-    carry_tree = jax.tree.structure(init)
-    y_tree = jax.tree.structure(jax.eval_shape(fn, *avals)[1])
-    out_avals = rows_fn.out_avals
-    carry_avals, y_avals = out_avals[: len(init_leaves)], out_avals[len(init_leaves) :]
-
-    # Packed operands: rows of float64 (lanes last), so the kernel has a few refs.
+    step = lanes_jaxpr(fn, block, *avals)
+    const_leaves, init_leaves, x_leaves = (jax.tree.leaves(tree) for tree in (consts, init, xs))
+    n_const, n_carry = len(const_leaves), len(init_leaves)
+    const_avals = step.in_avals[:n_const]
+    carry_avals = step.in_avals[n_const : n_const + n_carry]
+    x_avals = step.in_avals[n_const + n_carry :]
+    y_avals = step.out_avals[n_carry:]
     dtype = jnp.result_type(*init_leaves)
-    def rows(leaf, lead=0):
-        """(lead..., rows, padded) of a lane leaf, (lead..., rows, 1) of a shared one."""
-        lead_shape = leaf.shape[:lead]
-        if with_lanes(leaf):
-            return leaf.reshape(*lead_shape, -1, padded).astype(dtype)
-        return leaf.reshape(*lead_shape, -1, 1).astype(dtype)
 
-    lane_consts = [rows(c) if with_lanes(c) else None for c in const_leaves]
-    packed_consts = jnp.concatenate(
-        [jnp.broadcast_to(rows(c), (*rows(c).shape[:-1], padded)) for c in const_leaves], axis=0
-    ) if const_leaves else jnp.zeros((1, padded), dtype)
-    del lane_consts
-    packed_init = jnp.concatenate([jnp.broadcast_to(rows(c), (*rows(c).shape[:-1], padded)) for c in init_leaves], axis=0)
-    lane_xs = [x for x in x_leaves if with_lanes(x)]
-    shared_xs = [x for x in x_leaves if not with_lanes(x)]
-    packed_lane_xs = (
-        jnp.concatenate([rows(x, 1) for x in lane_xs], axis=1)
-        if lane_xs else jnp.zeros((num_steps, 1, padded), dtype)
-    )
-    packed_shared_xs = (
-        jnp.concatenate([rows(x, 1)[..., 0] for x in shared_xs], axis=1)
-        if shared_xs else jnp.zeros((num_steps, 1), dtype)
-    )
-    sizes = lambda leaves, drop=0: [math.prod(block_aval(x, drop).shape[: None if not with_lanes(x) else -1]) for x in leaves]
-    const_sizes, init_sizes = sizes(const_leaves), sizes(init_leaves)
-    y_sizes = [math.prod(a.shape[:-1]) if a.shape and a.shape[-1] == block else math.prod(a.shape) for a in y_avals]
-    y_rows = sum(y_sizes)
+    # The operands as rows of one float type: every lane (padded,), a shared step input ().
+    def lane_rows(x, steps_first=False):
+        lead = x.shape[:1] if steps_first else ()
+        rows = x.reshape(*lead, -1, padded if has_lanes(x) else 1).astype(dtype)
+        return jnp.broadcast_to(rows, (*rows.shape[:-1], padded))
 
-    def split(values, sizes, avals_):
-        out, start = [], 0
-        for size, aval in zip(sizes, avals_, strict=True):
-            comps = aval.shape[:-1] if aval.shape and aval.shape[-1] == block else aval.shape
-            part = np.empty(comps, object)
-            for i, index in enumerate(np.ndindex(comps)):
-                part[index] = values[start + i].astype(aval.dtype) if aval.dtype != dtype else values[start + i]
-            out.append(part)
-            start += size
-        return out
+    def stacked(rows, axis, empty_shape):
+        return jnp.concatenate(rows, axis=axis) if rows else jnp.zeros(empty_shape, dtype)
 
-    in_avals = rows_fn.in_avals
-    n_const, n_init = len(const_leaves), len(init_leaves)
-    const_avals, init_avals, x_avals = (
-        in_avals[:n_const], in_avals[n_const : n_const + n_init], in_avals[n_const + n_init :]
-    )
-    x_is_lane = [with_lanes(x) for x in x_leaves]
+    packed_consts = stacked([lane_rows(c) for c in const_leaves], 0, (1, padded))
+    packed_init = stacked([lane_rows(c) for c in init_leaves], 0, (1, padded))
+    lane_xs = [x for x in x_leaves if has_lanes(x)]
+    shared_xs = [x.reshape(num_steps, -1).astype(dtype) for x in x_leaves if not has_lanes(x)]
+    packed_lane_xs = stacked([lane_rows(x, True) for x in lane_xs], 1, (num_steps, 1, padded))
+    packed_shared_xs = stacked(shared_xs, 1, (num_steps, 1))
+    y_rows = sum(math.prod(_components(a, block)) for a in y_avals)
 
     def kernel(consts_ref, init_ref, lane_xs_ref, shared_xs_ref, ys_ref, carry_ref):
-        const_values = split([consts_ref[r] for r in range(sum(const_sizes))], const_sizes, const_avals)
-        carry0 = [consts for consts in [init_ref[r] for r in range(sum(init_sizes))]]
+        const_rows = [consts_ref[r] for r in range(packed_consts.shape[0])]
+        const_values = _from_rows(const_rows, const_avals, block)
 
         def body(k, carry):
-            carry_parts = split(list(carry), init_sizes, init_avals)
-            lane_row, shared_row, x_parts = 0, 0, []
-            for is_lane_x, aval in zip(x_is_lane, x_avals, strict=True):
-                comps = aval.shape[:-1] if is_lane_x else aval.shape
-                size = math.prod(comps)
-                if is_lane_x:
-                    values = [lane_xs_ref[k, lane_row + i] for i in range(size)]
+            lane_row, shared_row, x_values = 0, 0, []
+            for x, aval in zip(x_leaves, x_avals, strict=True):
+                size = math.prod(_components(aval, block))
+                if has_lanes(x):
+                    rows = [lane_xs_ref[k, lane_row + i] for i in range(size)]
                     lane_row += size
                 else:
-                    values = [shared_xs_ref[k, shared_row + i] for i in range(size)]
+                    rows = [shared_xs_ref[k, shared_row + i] for i in range(size)]
                     shared_row += size
-                part = np.empty(comps, object)
-                for i, index in enumerate(np.ndindex(comps)):
-                    part[index] = values[i].astype(aval.dtype) if aval.dtype != dtype else values[i]
-                x_parts.append(part)
-            outs = rows_fn(*const_values, *carry_parts, *x_parts)
-            new_carry, ys = outs[: len(init_leaves)], outs[len(init_leaves) :]
-            row = 0
-            for y in ys:
-                for index in np.ndindex(y.shape):
-                    ys_ref[k, row] = jnp.broadcast_to(jnp.asarray(y[index], dtype), (block,))
-                    row += 1
-            flat = []
-            for c in new_carry:
-                flat += [jnp.broadcast_to(jnp.asarray(c[index], dtype), (block,)) for index in np.ndindex(c.shape)]
-            return tuple(flat)
+                x_values += _from_rows(rows, [aval], block)
+            carry_values = _from_rows(list(carry), carry_avals, block)
+            outs = step(*const_values, *carry_values, *x_values)
+            for row, value in enumerate(_to_rows(outs[n_carry:], dtype, block)):
+                ys_ref[k, row] = value
+            return tuple(_to_rows(outs[:n_carry], dtype, block))
 
-        final = lax.fori_loop(0, num_steps, body, tuple(carry0))
-        for r, value in enumerate(final):
-            carry_ref[r] = value
+        first = tuple(init_ref[r] for r in range(packed_init.shape[0]))
+        for row, value in enumerate(lax.fori_loop(0, num_steps, body, first)):
+            carry_ref[row] = value
 
-    n_lane_rows = packed_lane_xs.shape[1]
-    grid = (padded // block,)
+    params = pl_triton.CompilerParams(num_warps=max(1, block // WARP), num_stages=1)
     ys_packed, carry_packed = pl.pallas_call(
         kernel,
         out_shape=(
             jax.ShapeDtypeStruct((num_steps, y_rows, padded), dtype),
             jax.ShapeDtypeStruct(packed_init.shape, dtype),
         ),
-        grid=grid,
+        grid=(padded // block,),
         in_specs=[
             pl.BlockSpec((packed_consts.shape[0], block), lambda i: (0, i)),
             pl.BlockSpec((packed_init.shape[0], block), lambda i: (0, i)),
-            pl.BlockSpec((num_steps, n_lane_rows, block), lambda i: (0, 0, i)),
+            pl.BlockSpec((num_steps, packed_lane_xs.shape[1], block), lambda i: (0, 0, i)),
             pl.BlockSpec(packed_shared_xs.shape, lambda i: (0, 0)),
         ],
         out_specs=[
@@ -578,21 +612,20 @@ def scan(
             pl.BlockSpec((packed_init.shape[0], block), lambda i: (0, i)),
         ],
         interpret=interpret,
-        compiler_params=None if interpret else pl_triton.CompilerParams(
-            num_warps=max(1, block // WARP), num_stages=1
-        ),
+        compiler_params=None if interpret else params,
     )(packed_consts, packed_init, packed_lane_xs, packed_shared_xs)
 
-    def unpack(packed, leaves_avals, sizes, lead):
+    def unpack(packed, leaf_avals, lead):  # rows back to leaves, the padding dropped
         out, start = [], 0
-        for aval, size in zip(leaves_avals, sizes, strict=True):
-            part = packed[..., start : start + size, :lanes]
-            comps = aval.shape[:-1] if aval.shape and aval.shape[-1] == block else aval.shape
-            value = part.reshape(*lead, *comps, lanes).astype(aval.dtype)
-            out.append(value)
-            start += size
+        for aval in leaf_avals:
+            shape = _components(aval, block)
+            part = packed[..., start : start + math.prod(shape), :lanes]
+            out.append(part.reshape(*lead, *shape, lanes).astype(aval.dtype))
+            start += math.prod(shape)
         return out
 
-    carry = unpack(carry_packed, carry_avals, init_sizes, ())
-    ys = unpack(ys_packed, y_avals, y_sizes, (num_steps,))
-    return jax.tree.unflatten(carry_tree, carry), jax.tree.unflatten(y_tree, ys)
+    carry = unpack(carry_packed, step.out_avals[:n_carry], ())
+    ys = unpack(ys_packed, y_avals, (num_steps,))
+    return jax.tree.unflatten(step.out_tree.children()[0], carry), jax.tree.unflatten(
+        step.out_tree.children()[1], ys
+    )
