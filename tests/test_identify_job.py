@@ -11,7 +11,8 @@ import pytest
 import yaml
 
 from hexjax import cli
-from hexjax.config import load_config
+from hexjax.config import case_on, convert, load_config, with_overlay
+from hexjax.jobs import identify as identify_job
 
 from .helpers import DEFAULT_CONFIG, printed
 
@@ -72,3 +73,30 @@ def test_a_bad_identify_section_is_refused_naming_the_field(tmp_path, capsys):
     assert cli.main(["identify", str(GOLDEN_RUN), "--config", str(config)]) == 2
     message = printed(capsys)
     assert "torque_lag_s = [0, 0.1]" in message and "0 < lo < hi" in message, message
+
+
+def test_an_exact_fits_overlay_simulates_the_recorded_plant():
+    """`identified_overlay` of a config's own plant (`simulated_parameters`) makes both the
+    model and the plant that plant (its mismatch folded into the model), with the same servo
+    lag and bias and encoder offsets."""
+    base = load_config(DEFAULT_CONFIG)
+    case, _ = case_on(base, DEFAULT_CONFIG.parent / "cases" / "identify" / "train.yaml")
+    overlay = identify_job.identified_overlay(base, identify_job.simulated_parameters(case))
+    exact = with_overlay(base, overlay)
+    recorded = convert.plant_model(case)
+    for what, model in (("model", convert.model(exact)), ("plant", convert.plant_model(exact))):
+        for name in ("platform_mass", "platform_com", "viscous_friction", "coulomb_friction"):
+            np.testing.assert_allclose(
+                getattr(model, name), getattr(recorded, name), rtol=1e-12, err_msg=f"{what} {name}"
+            )
+        # the flat plate's normal second moment, 0, floored at 1e-6 kg·m² (`nominal_parameters`)
+        np.testing.assert_allclose(
+            model.platform_inertia, recorded.platform_inertia, atol=2e-6, err_msg=f"{what} inertia"
+        )
+    for name in ("torque_lag", "torque_bias", "encoder_offset"):
+        np.testing.assert_allclose(
+            getattr(convert.scenario(exact), name),
+            getattr(convert.scenario(case), name),
+            rtol=1e-12,
+            err_msg=name,
+        )

@@ -7,7 +7,8 @@ the recordings (`hexjax.files.recording_csv`), fits, and writes the run director
   plate: mass, COM, the inertia's diagonal; crank and rod inertias; the friction, one value
   for the six servos, the mean of per-joint ones) and the servo's lag and bias and the
   encoders' offsets as its `simulation.plant` (no other mismatch), for `--config` of
-  `simulate`, `plan` and `tune`;
+  `simulate`, `plan` and `tune` (`simulated_parameters` gives a config's own plant in the
+  fit's terms: the overlay an exact fit would write);
 - `report.md` and `summary.json`: the estimates ± σ, which are identified, the weakest
   directions named by parameter, the fit's angle RMS and, with a held-out recording, its
   prediction error under the fitted and under the nominal model;
@@ -36,6 +37,7 @@ __all__ = [
     "problem",
     "read_recordings",
     "run",
+    "simulated_parameters",
 ]
 
 STEP_TOLERANCE = 1e-6  # relative: recordings of one fit share their control step
@@ -135,6 +137,28 @@ def identified_overlay(config: Config, params: parameters.PlantParameters) -> di
             }
         },
     }
+
+
+def simulated_parameters(config: Config) -> parameters.PlantParameters:
+    """The plant a config simulates, as `PlantParameters` on its model: what an exact fit of
+    its recordings finds (`simulation.plant`'s plate mass scale, a payload at the plate's COM,
+    the model's friction plus the plant's, the servo's lag and bias, the encoders' offsets).
+
+    `identified_overlay(config, simulated_parameters(config))` is then the overlay an exact
+    identification writes: the config's plant as its model (the plant's mismatch folded in).
+    """
+    spec = config.simulation.plant
+    start = parameters.nominal_parameters(convert.model(config), spec.torque_lag)
+    as_array = lambda value: jnp.asarray(value, start.torque_lag.dtype)
+    offset = jnp.broadcast_to(as_array(spec.encoder_offset), start.encoder_offset.shape)
+    return start.replace(
+        platform_mass_scale=as_array(spec.platform_mass_scale),
+        payload_mass=as_array(spec.payload_mass),
+        viscous_friction=start.viscous_friction + spec.viscous_friction,
+        coulomb_friction=start.coulomb_friction + spec.coulomb_friction,
+        torque_bias=as_array(spec.torque_bias),
+        encoder_offset=offset,
+    )
 
 
 def display_unit(name: str) -> tuple[str, float]:
