@@ -19,7 +19,7 @@ Every stage as a user runs it (`hexjax.cli.main`, in-process, a run folder a sta
    and chattering, and the ratio (identified-tuned RMSE) / (true-tuned RMSE), means over paths.
 
     PYTHONPATH=. python benchmarks/tune_on_identified.py [--config configs/thesis.yaml]
-        [--case configs/cases/identify/train.yaml] [--steps 20] [--tune-duration 1]
+        [--case configs/cases/identify/train.yaml] [--steps 40] [--tune-duration 2]
         [--training-paths 0,1] [--held-out-paths thesis,5,6] [--deploy-duration 5]
         [--out runs/tune-on-identified]
 
@@ -156,21 +156,26 @@ def cli_stage(argv: list[str], out: Path) -> float:
 
 
 def deployment_figure(table: dict[str, dict[str, dict]], path: Path) -> None:
-    """Worst-axis RMSE and chattering on each held-out path, a bar a parameter set."""
+    """Worst-axis RMSE and chattering on each held-out path, a bar a parameter set (a run that
+    diverged marked: its figures are over the steps before)."""
     names, paths = list(table), list(next(iter(table.values())))
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), layout="constrained")
     width = 0.8 / len(names)
     for ax, key, label in (
         (axes[0], "worst_rmse", "worst-axis RMSE (mm or deg)"),
         (axes[1], "chattering", "chattering (N·m/s)"),
     ):
         for i, name in enumerate(names):
-            values = [table[name][p][key] for p in paths]
-            ax.bar(np.arange(len(paths)) + i * width, values, width, label=name)
+            rows = [table[name][p] for p in paths]
+            x = np.arange(len(paths)) + i * width
+            ax.bar(x, [row[key] for row in rows], width, label=name, color=f"C{i}")
+            for xx, row in zip(x, rows, strict=True):
+                if row["diverged"]:
+                    ax.annotate("diverged", (xx, row[key]), ha="center", va="bottom", fontsize=7)
         ax.set_xticks(np.arange(len(paths)) + 0.4 - width / 2, [f"path {p}" for p in paths])
         ax.set_ylabel(label)
     axes[0].set_yscale("log")
-    axes[0].legend(fontsize=8)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="outside lower center", ncols=len(names))
     fig.suptitle("Deployed on the true plant, along held-out paths")
     save_figure(fig, path)
 
@@ -236,8 +241,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", type=Path, default=Path("configs/thesis.yaml"))
     parser.add_argument("--case", type=Path, default=Path("configs/cases/identify/train.yaml"))
-    parser.add_argument("--steps", type=int, default=20, help="tune steps")
-    parser.add_argument("--tune-duration", type=float, default=1.0, help="s")
+    parser.add_argument("--steps", type=int, default=40, help="tune steps")
+    parser.add_argument("--tune-duration", type=float, default=2.0, help="s")
     parser.add_argument("--training-paths", type=_paths, default=_paths("0,1"))
     parser.add_argument("--held-out-paths", type=_paths, default=_paths("thesis,5,6"))
     parser.add_argument("--deploy-duration", type=float, default=5.0, help="s")
