@@ -52,7 +52,6 @@ from hexjax.jobs import simulate as simulate_job  # noqa: E402
 from hexjax.jobs.simulate_report import summarize  # noqa: E402
 from hexjax.viz.plots import save_figure  # noqa: E402
 
-TUNINGS = ("nominal", "identified", "true")  # the configs `hexjax tune` runs on
 TARGET = 1.2  # issue 36: identified-tuned RMSE ≤ 1.2 × true-tuned, on the true plant
 
 
@@ -186,13 +185,14 @@ def path_name(case: Config) -> str:
     return str(sim.multisine_seed) if sim.reference == "multisine" else sim.reference
 
 
-def tune_overlay(args, training: list[str]) -> dict:
-    """The reduced `tune:` section every tuning shares: forward mode on the training cases
-    alone (no drawn plants, no held-out cases: the deployment judges)."""
+def tune_overlay(steps: int, duration: float, training: list[str]) -> dict:
+    """The reduced `tune:` section every tuning shares: `steps` forward-mode steps of
+    `duration` s on the training cases alone (no drawn plants, no held-out cases: the
+    deployment judges)."""
     return {
         "tune": {
-            "steps": args.steps,
-            "duration_s": args.tune_duration,
+            "steps": steps,
+            "duration_s": duration,
             "gradient": "forward",
             "training": training,
             "held_out": [],
@@ -237,6 +237,25 @@ def means(table: dict[str, dict[str, dict]]) -> dict[str, dict[str, float]]:
     }
 
 
+def record_and_identify(config: Path, case: Path, out: Path, seed: int) -> dict[str, float]:
+    """`hexjax simulate --case` into `out/record/`, then `hexjax identify` of its recording into
+    `out/identify/`: each stage's wall seconds."""
+    record = ["simulate", "--case", str(case), "--config", str(config), "--seed", str(seed)]
+    wall = {"record": cli_stage(record, out / "record")}
+    recording = str(out / "record" / "trajectory.csv")
+    wall["identify"] = cli_stage(["identify", recording, "--config", str(config)], out / "identify")
+    return wall
+
+
+def rmse_ratios(table: dict[str, dict[str, dict]]) -> tuple[float, dict[str, float]]:
+    """Identified-tuned over true-tuned worst-axis RMSE: of the means over the paths, and a
+    path each."""
+    identified, true = table["tuned on identified"], table["tuned on true"]
+    mean = lambda rows: np.mean([row["worst_rmse"] for row in rows.values()])
+    per_path = {p: identified[p]["worst_rmse"] / true[p]["worst_rmse"] for p in identified}
+    return float(mean(identified) / mean(true)), per_path
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--config", type=Path, default=Path("configs/thesis.yaml"))
@@ -254,41 +273,31 @@ def main() -> None:
     if set(args.held_out_paths) & {*args.training_paths, path_name(case)}:
         parser.error("--held-out-paths must differ from --training-paths and the case's path")
     args.out.mkdir(parents=True, exist_ok=True)
-    seed = ["--seed", str(args.seed)]
-    record = ["simulate", "--case", str(args.case), "--config", str(args.config), *seed]
-    wall = {"record": cli_stage(record, args.out / "record")}
-    recording = str(args.out / "record" / "trajectory.csv")
-    identify = ["identify", recording, "--config", str(args.config)]
-    wall["identify"] = cli_stage(identify, args.out / "identify")
+    wall = record_and_identify(args.config, args.case, args.out, args.seed)
     configs = {
         "nominal": base,
         "identified": load_config(args.out / "identify" / "identified.yaml"),
         "true": exact_config(base, case),
     }
     training = write_training_cases(case, args.training_paths, args.out / "cases")
-    tuned, tune_wall = tune_each(configs, tune_overlay(args, training), args.out, args.seed)
-    wall |= tune_wall
+    overlay = tune_overlay(args.steps, args.tune_duration, training)
+    tuned, tune_wall = tune_each(configs, overlay, args.out, args.seed)
     controllers = {"thesis parameters": base}
-    controllers |= {f"tuned on {n}": with_overlay(configs[n], tuned[n]) for n in TUNINGS}
+    controllers |= {f"tuned on {n}": with_overlay(c, tuned[n]) for n, c in configs.items()}
     started = time.perf_counter()
     table = deployment_table(
         controllers, case, args.held_out_paths, args.deploy_duration, args.seed
     )
-    wall["deploy"] = time.perf_counter() - started
-    mean = means(table)
-    ratio = mean["tuned on identified"]["worst_rmse"] / mean["tuned on true"]["worst_rmse"]
-    per_path = {
-        path: table["tuned on identified"][path]["worst_rmse"]
-        / table["tuned on true"][path]["worst_rmse"]
-        for path in args.held_out_paths
-    }
+    wall |= tune_wall | {"deploy": time.perf_counter() - started}
+    mean, (ratio, per_path) = means(table), rmse_ratios(table)
     settings = ("steps", "tune_duration", "training_paths", "held_out_paths", "deploy_duration")
+    fit = fitted_against_truth(configs["identified"], case)
     result = {
         "config": str(args.config),
         "case": str(args.case),
         "recorded_path": path_name(case),
         "settings": {key: getattr(args, key) for key in (*settings, "seed")},
-        "fit": fitted_against_truth(configs["identified"], case),
+        "fit": fit,
         "tuned": {name: overlay["control"] for name, overlay in tuned.items()},
         "deployed": table,
         "mean_over_paths": mean,
@@ -300,7 +309,6 @@ def main() -> None:
     }
     (args.out / "tune_on_identified.json").write_text(json.dumps(result, indent=1) + "\n")
     deployment_figure(table, args.out / "deployed.png")
-    fit = result["fit"]
     print(
         "fitted against true: plate mass {:+.2%}, viscous friction {:+.1%}, Coulomb friction "
         "{:+.1%}, servo lag {:+.1%}, bias {:+.1%}".format(
