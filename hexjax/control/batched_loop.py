@@ -69,7 +69,7 @@ def _filled(tree: Any, lanes: int) -> Any:
     return jax.tree.map(lambda x: jnp.broadcast_to(x, (*x.shape[:-1], lanes)), tree)
 
 
-def _of_runs(tree: Any, axis: int | None, fn, *args) -> Any:
+def _of_runs(axis: int | None, fn, *args) -> Any:
     """``fn(*args)`` of every run: vmapped over the batch if ``axis`` is 0."""
     return jax.vmap(fn)(*args) if axis == 0 else fn(*args)
 
@@ -134,97 +134,82 @@ def closed_loops(
     Returns:
       The `Rollout` of every run, batch-first: the trace (B, N, 6) a field.
     """
-    # A run's () and (6,) fields meet (B,) and (6, B) ones: NumPy's trailing alignment.
-    with jax.numpy_rank_promotion("allow"):
-        return _closed_loops(
-            plant,
-            controller,
-            params,
-            desired,
-            scenario,
-            key,
-            dt,
-            in_axes,
-            unroll_stages,
-            checkpoint_chunk,
-            kernel,
-        )
-
-
-def _closed_loops(
-    plant,
-    controller,
-    params,
-    desired,
-    scenario,
-    key,
-    dt,
-    in_axes,
-    unroll_stages,
-    checkpoint_chunk,
-    kernel,
-) -> Rollout:
     if any(jnp.ndim(x) for x in jax.tree.leaves(plant.geometry)):
         raise ValueError("closed_loops: a batch of plants shares one geometry")
-    lanes = _batch_size((inertial(plant), params, desired, scenario, key), in_axes)
+    # A run's () and (6,) fields meet (B,) and (6, B) ones: NumPy's trailing alignment.
+    with jax.numpy_rank_promotion("allow"):
+        lanes = _batch_size((inertial(plant), params, desired, scenario, key), in_axes)
+        args = _lane_arguments(plant, controller, params, desired, scenario, key, in_axes, lanes)
+        if kernel:
+            rollout = _kernel_loop(controller, args, dt, lanes)
+        else:
+            plant = analytic_plant(args.plant, unroll_stages, closed_form=True)
+            rollout = run(
+                plant,
+                controller,
+                args.params,
+                args.controller_state,
+                args.targets,
+                args.start,
+                args.scenario,
+                args.noise,
+                dt,
+                checkpoint_chunk,
+            )
+    return jax.tree.map(lambda x: jnp.moveaxis(x, -1, 0), rollout)
+
+
+class _LaneArguments(NamedTuple):
+    """`closed_loop.run`'s arguments for a batch, every leaf's last axis the lanes (B, or 1 to
+    broadcast); the plant as a `Model`."""
+
+    plant: Model
+    params: Any
+    controller_state: Any
+    targets: controllers.Target
+    start: integrate.State
+    scenario: Scenario
+    noise: jax.Array
+
+
+def _lane_arguments(plant, controller, params, desired, scenario, key, in_axes, lanes):
+    """The `_LaneArguments` of `closed_loops`' (per-run arguments batched by ``in_axes``)."""
     num_steps = desired.t.shape[-1]
-    noise = _of_runs(
-        key,
-        in_axes.key,
-        lambda k: jax.random.normal(k, (num_steps, 2, controllers.N_JOINTS), desired.q.dtype),
-        key,
-    )
-    start = _of_runs(
-        desired, in_axes.desired, lambda d: integrate.State(d.pose[0], d.pose_dot[0]), desired
-    )
+    draw = lambda k: jax.random.normal(k, (num_steps, 2, controllers.N_JOINTS), desired.q.dtype)
+    starting = lambda d: integrate.State(d.pose[0], d.pose_dot[0])
     batched = in_axes.plant == 0
     plant = plant.replace(
         viscous_friction=_per_servo(plant.viscous_friction, batched),
         coulomb_friction=_per_servo(plant.coulomb_friction, batched),
     )
-    plant = plant.replace(**_to_lanes(inertial(plant), in_axes.plant))
-    params_lanes = _to_lanes(params, in_axes.params)
-    controller_state = _to_lanes(
-        _of_runs(params, in_axes.params, controller.init, params), in_axes.params
+    state = _of_runs(in_axes.params, controller.init, params)
+    return _LaneArguments(
+        plant=plant.replace(**_to_lanes(inertial(plant), in_axes.plant)),
+        params=_to_lanes(params, in_axes.params),
+        controller_state=_filled(_to_lanes(state, in_axes.params), lanes),
+        targets=_to_lanes(_of_runs(in_axes.desired, controller.targets, desired), in_axes.desired),
+        start=_filled(
+            _to_lanes(_of_runs(in_axes.desired, starting, desired), in_axes.desired), lanes
+        ),
+        scenario=_to_lanes(scenario, in_axes.scenario),
+        noise=_to_lanes(_of_runs(in_axes.key, draw, key), in_axes.key),
     )
-    targets = _to_lanes(
-        _of_runs(desired, in_axes.desired, controller.targets, desired), in_axes.desired
-    )
-    start = _filled(_to_lanes(start, in_axes.desired), lanes)
-    scenario = _to_lanes(scenario, in_axes.scenario)
-    noise = _to_lanes(noise, in_axes.key)
-    if kernel:
 
-        def step(consts, carry, inputs):
-            plant, params, scenario = consts
-            # RK4's stages rolled: one stage's code in the kernel, a loop of four.
-            plant = analytic_plant(plant, unroll_stages=False, closed_form=True)
-            body = loop_step(plant, controller, params, scenario, dt)
-            return body(carry, inputs)
 
-        carry = initial_carry(
-            analytic_plant(plant, closed_form=True),
-            _filled(controller_state, lanes),
-            start,
-            num_steps,
-        )
-        carry = _filled(carry, lanes)
-        inputs = (targets, jnp.arange(num_steps), noise)
-        carry, trace = lane_scan.scan(
-            step, (plant, params_lanes, scenario), carry, inputs, lanes=lanes
-        )
-        rollout = Rollout(trace, carry.diverged, carry.diverged_step)
-    else:
-        rollout = run(
-            analytic_plant(plant, unroll_stages, closed_form=True),
-            controller,
-            params_lanes,
-            _filled(controller_state, lanes),
-            targets,
-            start,
-            scenario,
-            noise,
-            dt,
-            checkpoint_chunk,
-        )
-    return jax.tree.map(lambda x: jnp.moveaxis(x, -1, 0), rollout)
+def _kernel_loop(controller, args: _LaneArguments, dt: float, lanes: int) -> Rollout:
+    """`closed_loop.run` of the lanes as one Pallas kernel (`lane_scan.scan`)."""
+
+    def step(consts, carry, inputs):
+        model, params, scenario = consts
+        # RK4's stages rolled: one stage's code in the kernel, a loop of four.
+        plant = analytic_plant(model, unroll_stages=False, closed_form=True)
+        return loop_step(plant, controller, params, scenario, dt)(carry, inputs)
+
+    num_steps = args.noise.shape[0]
+    plant = analytic_plant(args.plant, closed_form=True)
+    carry = _filled(initial_carry(plant, args.controller_state, args.start, num_steps), lanes)
+    steps = jnp.arange(num_steps)[:, None]  # shared, a trailing 1 as every shared leaf's
+    inputs = (args.targets, steps, args.noise)
+    consts = (args.plant, args.params, args.scenario)
+    carry, trace = lane_scan.scan(step, consts, carry, inputs, lanes=lanes)
+    return Rollout(trace, carry.diverged, carry.diverged_step)
