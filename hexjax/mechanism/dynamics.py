@@ -71,9 +71,12 @@ __all__ = [
 
 # A servo's parameter: one value for all six, or one a servo.
 ServoValue = Float[ArrayLike, ""] | Float[ArrayLike, "6"]
-# A field of a batch of plants with the batch as its trailing (lane) axes
-# (`hexjax.control.batched_loop`): the field's own shape, then the lanes.
-Lanes = Float[ArrayLike, "..."]
+# Fields of a batch of plants: the batch first (as `jax.vmap` takes it), or last as lanes
+# (`hexjax.control.batched_loop`), about the field's own shape.
+LaneScalar = Float[ArrayLike, "lanes"]
+LaneServoValue = (
+    Float[ArrayLike, "lanes"] | Float[ArrayLike, "6 lanes"] | Float[ArrayLike, "batch 6"]
+)
 
 
 @register_dataclass
@@ -96,24 +99,26 @@ class Model:
       coulomb_friction: () F_c, servo Coulomb friction, N·m; or (6,), one a servo.
       coulomb_speed: () v_c, speed that smooths the Coulomb term, rad/s.
 
-    A batch of plants may hold each field (but the geometry) with the batch as its trailing
-    axes, the field's own shape first (`hexjax.control.batched_loop`: a (6,) friction as
-    (6, B)), for the functions written states-last.
+    A batch of plants holds each field (but the geometry) with the batch first, or last as
+    lanes for the functions written states-last (`hexjax.control.batched_loop`: a (6,)
+    friction as (6, B)).
     """
 
     geometry: Geometry
-    platform_mass: Scalar | Lanes
-    platform_inertia: Float[ArrayLike, "3 3"] | Lanes
-    platform_com: Float[ArrayLike, "3"] | Lanes
-    crank_mass: Scalar | Lanes
-    crank_com: Scalar | Lanes
-    crank_inertia: Scalar | Lanes
-    rotor_inertia: Scalar | Lanes
-    rod_mass: Scalar | Lanes
-    gravity: Scalar | Lanes
-    viscous_friction: ServoValue | Lanes
-    coulomb_friction: ServoValue | Lanes
-    coulomb_speed: Scalar | Lanes
+    platform_mass: Scalar | LaneScalar
+    platform_inertia: (
+        Float[ArrayLike, "3 3"] | Float[ArrayLike, "3 3 lanes"] | Float[ArrayLike, "batch 3 3"]
+    )
+    platform_com: Float[ArrayLike, "3"] | Float[ArrayLike, "3 lanes"] | Float[ArrayLike, "batch 3"]
+    crank_mass: Scalar | LaneScalar
+    crank_com: Scalar | LaneScalar
+    crank_inertia: Scalar | LaneScalar
+    rotor_inertia: Scalar | LaneScalar
+    rod_mass: Scalar | LaneScalar
+    gravity: Scalar | LaneScalar
+    viscous_friction: ServoValue | LaneServoValue
+    coulomb_friction: ServoValue | LaneServoValue
+    coulomb_speed: Scalar | LaneScalar
 
     def replace(self, **changes) -> "Model":
         """A copy with some fields changed (e.g. a heavier plate for a mismatched plant)."""
