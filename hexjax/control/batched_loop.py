@@ -201,6 +201,8 @@ def _kernel_loop(controller, args: _LaneArguments, dt: float, lanes: int) -> Rol
 
     def step(consts, carry, inputs):
         model, params, scenario = consts
+        target, k, noise = inputs
+        inputs = (target, k[0], noise)
         # RK4's stages rolled: one stage's code in the kernel, a loop of four.
         plant = analytic_plant(model, unroll_stages=False, closed_form=True)
         return loop_step(plant, controller, params, scenario, dt)(carry, inputs)
