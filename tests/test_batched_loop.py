@@ -54,7 +54,13 @@ def _reference(plant, controller, params, desired, scenario, key, dt, in_axes):
     def one(fields, params, desired, scenario, key):
         model = plant.replace(**fields)
         return closed_loop.closed_loop(
-            closed_loop.analytic_plant(model), controller, params, desired, scenario, key, dt
+            closed_loop.analytic_plant(model, closed_form=False),
+            controller,
+            params,
+            desired,
+            scenario,
+            key,
+            dt,
         )
 
     axes = (in_axes.plant, in_axes.params, in_axes.desired, in_axes.scenario, in_axes.key)

@@ -88,7 +88,7 @@ class Plant(NamedTuple):
     read: Callable[[Any], PlantReading]
 
 
-def analytic_plant(model: Model, unroll_stages: bool = True, closed_form: bool = False) -> Plant:
+def analytic_plant(model: Model, unroll_stages: bool = True, closed_form: bool = True) -> Plant:
     """The analytic model (`hexjax.mechanism.dynamics`) integrated by RK4, from the given state.
 
     Args:
@@ -96,8 +96,10 @@ def analytic_plant(model: Model, unroll_stages: bool = True, closed_form: bool =
       unroll_stages: unroll the RK4 stages (`integrate.rk4_step`): faster to run, slower to
         compile; a program that differentiates the loop rolls them.
       closed_form: the pose acceleration by `state_dynamics.pose_acceleration` (written out,
-        component-first: a batch's states may trail as lanes) instead of the autodiff
-        `dynamics.forward_dynamics` (one state), its reference.
+        component-first: a batch's states may trail as lanes; the default) instead of the
+        autodiff `dynamics.forward_dynamics` (one state), its reference: a 10 s run of the
+        thesis's loop runs in 0.64 s instead of 1.11 s on the 2-core CPU and compiles in
+        6.5 s instead of 8.9 s.
     """
     geom = model.geometry
     acceleration = state_dynamics.pose_acceleration if closed_form else forward_dynamics

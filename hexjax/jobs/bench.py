@@ -189,7 +189,7 @@ def _rollouts(config: Config, batch: int, plant_kind: str, loop: str):
         hexapod = mjx_plant.make_hexapod(plant_model, config.servo.torque_limit, timestep=dt)
         plant = mjx_plant.closed_loop_plant(hexapod)
     else:
-        plant = closed_loop.analytic_plant(plant_model)
+        plant = closed_loop.analytic_plant(plant_model, closed_form=False)  # the reference
     controller = convert.controller(config)
     scenario, key = convert.scenario(config), jax.random.key(0)
     params = convert.controller_params(config.control)
