@@ -21,6 +21,7 @@ from hexjax.control.closed_loop import servo_torque
 from hexjax.identification import parameters
 from hexjax.mechanism import integrate, kinematics
 from hexjax.mechanism.dynamics import Model
+from hexjax.mechanism.state_dynamics import pose_acceleration
 
 __all__ = [
     "Noise",
@@ -103,7 +104,7 @@ def predict(model: Model, state: integrate.State, applied: jax.Array, dt: float)
     """(L + 1, 6) the poses of one window: `state` and the L RK4 steps under `applied` (L, 6)."""
 
     def body(state, tau):
-        state = integrate.step(model, state, tau, dt, unroll=False)
+        state = integrate.step(model, state, tau, dt, unroll=False, acceleration=pose_acceleration)
         return state, state.pose
 
     return jnp.concatenate([state.pose[None], jax.lax.scan(body, state, applied)[1]])
