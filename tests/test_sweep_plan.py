@@ -97,6 +97,7 @@ def test_unreachable_targets_are_rows_not_a_crash(tiny_config, tmp_path):
     for row in rows:
         assert row["status"].startswith("unreachable") and "leg 1 (margin" in row["status"]
         assert row["feasible"] == "false" and row["time_s"] == ""
+        assert row["pick_intervals_at_lower"] == "", "no pick, no count"
     bounds = json.loads((out / "summary.json").read_text())["decision_bounds"]
     assert bounds["with_members_at_interval_lower"] == 0, "a padded front is on no bound"
     seconds = json.loads((out / "summary.json").read_text())["seconds"]
@@ -181,10 +182,13 @@ def test_sweep_rows_equal_lone_plans(sweep_run, tiny_config, tmp_path):
         out = tmp_path / f"plan-{row['seed']}-{row['x_mm']}"
         argv = ["plan", "--config", str(tiny_config), f"--target={target}", "--seed", row["seed"]]
         assert cli.main([*argv, "--out", str(out)]) in (0, 3)
-        pick = json.loads((out / "summary.json").read_text())["pick"]
+        summary = json.loads((out / "summary.json").read_text())
+        pick = summary["pick"]
         for name, value in pick["objectives"].items():
             assert_allclose(float(row[name]), value, rtol=PICK_RTOL, err_msg=name)
         assert row["feasible"] == str(pick["feasible"]).lower()
+        at_lower = summary["decision_bounds"]["pick"]["interval"]["lower"]
+        assert int(row["pick_intervals_at_lower"]) == len(at_lower), "the pick's Δt at the bound"
     with np.load(sweep_run / "fronts.npz") as fronts:
         assert fronts["F"].shape[0] == len(rows) and fronts["size"][2] == 0
     seconds = json.loads((sweep_run / "summary.json").read_text())["seconds"]

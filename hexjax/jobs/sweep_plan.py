@@ -12,7 +12,9 @@ error. The run directory holds:
 - ``sweep.csv``: one row a problem, inputs × seeds in input order: the target
   (``x_mm … yaw_deg``) or the varied values, ``seed``, the pick's ``time_s``, ``path_length``,
   ``mean_abs_torque_Nm`` (re-checked at 1 kHz), ``feasible``, the least margin of each
-  constraint (``margin_reach`` …), ``pareto_size``, ``hypervolume`` (of the feasible front,
+  constraint (``margin_reach`` …), ``pick_intervals_at_lower`` (the pick's knot intervals at
+  ``planner.interval_s``'s lower bound, 0 to 6: its time may be the box's where > 0),
+  ``pareto_size``, ``hypervolume`` (of the feasible front,
   normalised to its own box, `hexjax.moo.indicators.normalized_hypervolumes`) and ``status``;
 - ``fronts.npz``: every front, NaN-padded to the repository's capacity + 1 (``F``, ``X``, ``CV``,
   ``size``), with ``inputs`` and ``seeds``;
@@ -60,6 +62,7 @@ RESULT_COLUMNS = (
     *OBJECTIVE_NAMES,
     "feasible",
     *(f"margin_{name}" for name in Margins._fields),
+    "pick_intervals_at_lower",
     "pareto_size",
     "hypervolume",
     "status",
@@ -232,6 +235,7 @@ def run(
     n_inputs, seeds = len(spec["inputs"]), spec["seeds"]
     items = [(i, seed) for i in range(n_inputs) for seed in seeds]
     capacity = planner.n_repository + 1  # the polish may keep the unpolished pick beside it
+    lower, upper = trajectory.decision_bounds(planner.increment, planner.interval)
 
     def compute(indices):
         nonlocal computing
@@ -246,6 +250,7 @@ def run(
             "objectives": np.full((n, len(OBJECTIVE_NAMES)), np.nan),
             "feasible": np.zeros(n, bool),
             "margins": np.full((n, len(Margins._fields)), np.nan),
+            "pick_intervals_at_lower": np.zeros(n, int),
             "pareto_size": np.zeros(n, int),
             "hypervolume": np.full(n, np.nan),
             "status": np.full(n, "ok", dtype=object),
@@ -276,6 +281,8 @@ def run(
                 rows["objectives"][row] = pick.objectives
                 rows["margins"][row] = list(pick.min_margins.values())
                 rows["feasible"][row] = pick.feasible
+                contacts = bound_contacts(pick.decision, lower, upper)
+                rows["pick_intervals_at_lower"][row] = contacts.intervals_at_lower
                 rows["pareto_size"][row] = size
                 rows["hypervolume"][row] = volume
                 rows["F"][row, :size], rows["CV"][row, :size] = front.F, front.CV
@@ -291,6 +298,7 @@ def run(
             ok = rows["status"][i] == "ok"
             numbers = [*rows["objectives"][i]] if ok else [""] * len(OBJECTIVE_NAMES)
             margins = [*rows["margins"][i]] if ok else [""] * len(Margins._fields)
+            at_lower = rows["pick_intervals_at_lower"][i] if ok else ""
             tail = [rows["pareto_size"][i], rows["hypervolume"][i]] if ok else ["", ""]
             table.append(
                 [
@@ -299,6 +307,7 @@ def run(
                     *numbers,
                     rows["feasible"][i],
                     *margins,
+                    at_lower,
                     *tail,
                     rows["status"][i],
                 ]
@@ -324,7 +333,6 @@ def run(
     )
     labels = [f"{_label(spec, spec['inputs'][i])}, seed {seed}" for i, seed in items]
     sweep_plots.overlaid_fronts(rows["F"], labels, out / "fronts.png")
-    lower, upper = trajectory.decision_bounds(planner.increment, planner.interval)
     at_lower = bound_contacts(rows["X"], lower, upper).intervals_at_lower  # (problems, capacity)
     if spec["kind"] == "grid":
         axes = [sweep.parse_axis(text, "--grid") for text in spec["axes"]]
