@@ -28,8 +28,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
-from jax.experimental import pallas as pl
-from jax.experimental.pallas import triton as pl_triton
 from jax.extend import core as jex_core
 
 __all__ = ["DEFAULT_BLOCK", "UnrolledStep", "lanes_jaxpr", "scan"]
@@ -524,6 +522,10 @@ def scan(
       ``(carry, ys)`` as `lax.scan`'s: the final carry, and the outputs stacked (N, ...),
       every output leaf with the lanes last.
     """
+    # Imported here: Pallas takes ~0.7 s to import, which no other command should pay.
+    from jax.experimental import pallas as pl
+    from jax.experimental.pallas import triton as pl_triton
+
     if interpret is None:
         interpret = jax.default_backend() == "cpu"
     block = block or DEFAULT_BLOCK
