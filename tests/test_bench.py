@@ -106,3 +106,18 @@ def test_bench_sweep_times_the_batch_against_one_problem(tmp_path):
     assert summary["evaluations"] == batch["count"] > one["count"] > 0
     assert summary["batch_over_one"] == pytest.approx(batch["run_s_median"] / one["run_s_median"])
     assert len(summary["front_sizes"]) == 2 and min(summary["front_sizes"]) >= 1
+
+
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (["--loop", "kernel"], "--loop kernel"),
+        (["--plant", "mjx", "--loop", "lanes"], "--plant mjx"),
+    ],
+)
+def test_bench_simulate_refuses_a_loop_this_device_or_plant_cannot_run(
+    args, named, tmp_path, capsys
+):
+    argv = ["bench", "simulate", "--batch", "2", *args, "--out", str(tmp_path / "run")]
+    assert cli.main(argv) == 2
+    assert named in capsys.readouterr().out

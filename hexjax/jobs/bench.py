@@ -183,6 +183,8 @@ def _rollouts(config: Config, batch: int, plant_kind: str, loop: str):
     dt = config.simulation.time_step
     desired = simulate_job.build_reference(config)
     plant_model = convert.plant_model(config)
+    if loop == "kernel" and jax.default_backend() != "gpu":
+        raise InputError("--loop kernel: a GPU's (Pallas's interpreter on a CPU is for tests)")
     if plant_kind == "mjx":
         if loop != "vmap":
             raise InputError("--plant mjx: the MJX plant runs as a vmapped run (--loop vmap)")
