@@ -40,7 +40,7 @@ class BoundContacts(NamedTuple):
         """(...,) int: the member's knot intervals ``Δt_j`` at their lower bound. With one, its
         motion time may be the box's rather than the limits'; with all six, it is the least
         the box allows (six times the lower bound)."""
-        return np.sum(self.lower[..., GROUPS["interval"]], axis=-1)
+        return np.asarray(np.sum(self.lower[..., GROUPS["interval"]], axis=-1))
 
     def members(self) -> dict[str, dict[str, int]]:
         """Members with a variable of each group at each bound: ``{"interval": {"lower": n,
