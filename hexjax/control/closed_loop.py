@@ -7,7 +7,8 @@ servo's torque limit, and advance the plant by one step under it plus the distur
 the plant as the scenario's `plant_change` has shifted it by then (`hexjax.control.plant_change`:
 a payload picked up or put down, friction rising; `jnp.where` on the time, so changing and
 steady scenarios share one program). A `Plant` is three pure functions of its state:
-`analytic_plant` (RK4 on `hexjax.mechanism.dynamics`, `hexjax.mechanism.integrate`) here, the
+`analytic_plant` (RK4, `hexjax.mechanism.integrate`, on the closed-form
+`hexjax.mechanism.state_dynamics` or the autodiff `hexjax.mechanism.dynamics`) here, the
 MuJoCo one in `hexjax.mjx.plant.closed_loop_plant`.
 
 Divergence: the scan carries a flag. A step whose crank error exceeds the bound, whose torque
@@ -16,7 +17,8 @@ diverged at that time; from then on the plant and controller states are frozen (
 so a diverged run ends with the last healthy state, never with NaN, and reports the time.
 
 `closed_loop` is one pure function of one run: jit it, vmap it over parameter sets or keys,
-differentiate it in the controller's params.
+differentiate it in the controller's params. Its scan (`run`, `loop_step`) is written
+component-first, so that `hexjax.control.batched_loop` runs a batch through it as lanes.
 """
 
 import functools
@@ -318,8 +320,8 @@ def initial_carry(
     state = plant.init(start.pose, start.pose_dot)
     reading = plant.read(state)
     never = jnp.full(jnp.shape(reading.healthy), num_steps)
-    healthy = jnp.zeros_like(reading.healthy)
-    return LoopCarry(state, reading, controller_state, jnp.zeros_like(reading.q), healthy, never)
+    diverged = jnp.zeros_like(reading.healthy)  # False
+    return LoopCarry(state, reading, controller_state, jnp.zeros_like(reading.q), diverged, never)
 
 
 def loop_step(
