@@ -163,6 +163,14 @@ class _Unroller:
         ]
         return self.run(jaxpr.jaxpr, consts, args)
 
+    def handles(self, name: str) -> bool:
+        """Whether a primitive of this name can be interpreted."""
+        return (
+            name in _ELEMENTWISE
+            or name in _REDUCTIONS
+            or hasattr(self, "_" + name.replace("-", "_"))
+        )
+
     def equation(self, eqn, args) -> list[np.ndarray]:
         name, params = eqn.primitive.name, eqn.params
         if name in _ELEMENTWISE:
@@ -288,13 +296,6 @@ class _Unroller:
             raise NotImplementedError("lane_scan: a stack along the lanes")
         return [np.stack(args, axis=axis)]
 
-    def handles(self, name: str) -> bool:
-        return (
-            name in _ELEMENTWISE
-            or name in _REDUCTIONS
-            or hasattr(self, "_" + name.replace("-", "_"))
-        )
-
     def _unstack(self, eqn, args, axis, **params):
         (x,) = args
         if axis >= x.ndim:
@@ -324,10 +325,7 @@ class _Unroller:
     def _pjit(self, eqn, args, jaxpr, **params):
         return self.closed(jaxpr, args)
 
-    _closed_call = _pjit
-
-    def _jit(self, eqn, args, jaxpr, **params):
-        return self.closed(jaxpr, args)
+    _closed_call = _jit = _pjit
 
     def _custom_jvp_call(self, eqn, args, call_jaxpr, **params):
         return self.closed(call_jaxpr, args)
