@@ -458,15 +458,17 @@ def pose_errors(
 
 
 def figures(rollout: Rollout, desired: Motion, dt: float) -> Figures:
-    """The `Figures` of a rollout against its desired motion (any leading batch axes).
+    """The `Figures` of a rollout against its desired motion (any leading batch axes; a
+    desired motion without them is every run's).
 
     Angles' errors are wrapped to (−180°, 180°]; a diverged run is judged on the steps before
     it diverged (so its figures are finite), a run that diverges at once on its first step.
     """
     n_steps = desired.t.shape[-1]
     steps = jnp.maximum(rollout.diverged_step, 1)[..., None]
-    healthy = jnp.arange(n_steps) < steps  # (..., N)
-    error = jnp.abs(pose_errors(rollout.trace.pose, desired.pose))
+    healthy = jnp.arange(n_steps).reshape((1,) * (steps.ndim - 1) + (n_steps,)) < steps  # (..., N)
+    desired_pose = jnp.broadcast_to(desired.pose, rollout.trace.pose.shape)
+    error = jnp.abs(pose_errors(rollout.trace.pose, desired_pose))
     error = jnp.where(healthy[..., None], error, 0.0)
     tau = jnp.where(healthy[..., None], rollout.trace.tau, 0.0)
     steps = steps[..., 0]
