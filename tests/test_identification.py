@@ -5,7 +5,9 @@ fit is not told: a heavier plate, servo friction, lag and bias, encoder zero off
 recovers them tightly from a noise-free recording and within its reported 3 σ from a
 quantised, noisy one; its Jacobian matches finite differences; a payload at the plate's COM,
 which only adds to the plate's mass, is reported unidentifiable, named with the mass. The fits
-share one compiled program (same space, windows and shapes).
+share one compiled program (same space, windows and shapes). Instrumental variables remove the
+bias least squares has where the regressor answers the noise (a closed loop's torques), on a
+linear problem of blocks.
 """
 
 import jax
@@ -241,3 +243,47 @@ def test_correlation_time_of_white_and_of_correlated_residuals():
         ar[:, t] = phi * ar[:, t - 1] + white[:, t]
     expected = (1 + phi) / (1 - phi)
     np.testing.assert_allclose(fit.correlation_time(ar), expected, rtol=0.1)
+
+
+def blocks_with_a_regressor_answering_the_noise(blocks=20, samples=500, gain=2.0):
+    """A linear problem of blocks, `r_w = z u_w + s_w − y_w` with `y_w = gain u_w + c_w + e_w`,
+    whose regressor answers the noise, `u = u₀ + e` (as a closed loop's torques answer its
+    encoders' errors): the data (u, y), the instrument's (u₀, y) and the block offsets c."""
+    rng = np.random.default_rng(0)
+    u0, e = rng.normal(size=(2, blocks, samples))
+    offsets = rng.normal(size=(blocks, 1))
+    u = u0 + e
+    y = gain * u + offsets + e
+    residuals = lambda z, s, data: z[0] * data[0] + s - data[1]
+    return residuals, (jnp.asarray(u), jnp.asarray(y)), (jnp.asarray(u0), jnp.asarray(y)), offsets
+
+
+def test_instrumental_variables_remove_least_squares_bias_of_a_regressor_answering_the_noise():
+    """Least squares' gain is off by cov(u, e) / var(u) = ½; the instrument u₀'s is not."""
+    gain = 2.0
+    residuals, data, instrument, offsets = blocks_with_a_regressor_answering_the_noise(gain=gain)
+    z, s = jnp.zeros(1), jnp.zeros((offsets.shape[0], 1))
+    bounds = np.array([-10.0]), np.array([10.0])
+    ls = least_squares.levenberg_marquardt(residuals, z, s, *bounds, data)
+    iv, _ = least_squares.instrumental_variables(
+        residuals, jnp.asarray(ls.z), jnp.asarray(ls.s), *bounds, data, instrument
+    )
+    assert ls.z[0] - gain > 0.4, f"least squares' gain {ls.z[0]:.4f}, expected about {gain + 0.5}"
+    np.testing.assert_allclose(iv.z[0], gain, atol=0.05, err_msg="instrumental gain")
+    np.testing.assert_allclose(iv.s, offsets, atol=0.2, err_msg="instrumental block offsets")
+
+
+def test_information_of_the_jacobian_as_its_own_instrument_is_least_squares():
+    """With Z = J the instrumental covariance `R⁻¹ ẐᵀẐ R⁻ᵀ` is least squares' `R⁻¹`; with
+    another Z it is at least as large (Z's estimate is no more precise than J's)."""
+    rng = np.random.default_rng(1)
+    a, b, za, zb = (jnp.asarray(rng.normal(size=(4, 30, k))) for k in (3, 2, 3, 2))
+    r = jnp.asarray(rng.normal(size=(4, 30)))
+    lin = least_squares.Linearisation(r, a, b)
+    plain = least_squares.information(lin)
+    np.testing.assert_allclose(
+        least_squares.information(lin, lin), plain, rtol=1e-10, err_msg="Z = J"
+    )
+    other = least_squares.information(lin, least_squares.Linearisation(r, a + 0.5 * za, b + zb))
+    gap = np.linalg.eigvalsh(np.asarray(plain - other))
+    assert gap.min() > -1e-9 * np.abs(gap).max(), f"J's information less than Z's: {gap}"

@@ -39,6 +39,19 @@ def test_angles_torques_and_pose_are_read_in_si(tmp_path):
     np.testing.assert_allclose(rec.pose, data[:, 13:19], rtol=1e-11)
 
 
+def test_the_reference_pose_is_read_where_the_file_has_it(tmp_path):
+    """`x_des … yaw_des`, a simulate run's desired pose, as the recording's reference."""
+    desired = [f"{c}_des" for c in POSE]
+    header = ["t", *Q, *TAU, *desired, *POSE]
+    data = table(header)
+    rec, _ = read_recording(write(tmp_path, header, data))
+    np.testing.assert_allclose(rec.reference, data[:, 13:19], rtol=1e-11, err_msg="reference")
+    np.testing.assert_allclose(rec.pose, data[:, 19:25], rtol=1e-11, err_msg="pose")
+    assert (
+        read_recording(write(tmp_path, header[:13], data[:, :13], "bare.csv"))[0].reference is None
+    )
+
+
 def test_a_simulate_runs_encoder_columns_are_the_measured_angles(tmp_path):
     """`q_enc1…6` (the encoders' reading) over `q1…6` (the plant's true angles); no pose."""
     enc = [f"q_enc{i}" for i in range(1, 7)]
@@ -57,10 +70,11 @@ def test_angles_in_degrees(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("drop", "named"), [("tau3", "tau3"), ("t", "t"), ("q2", "q1 … q6"), ("yaw", "yaw")]
+    ("drop", "named"),
+    [("tau3", "tau3"), ("t", "t"), ("q2", "q1 … q6"), ("yaw", "yaw"), ("roll_des", "roll_des")],
 )
 def test_a_missing_column_is_named(tmp_path, drop, named):
-    header = [c for c in ["t", *Q, *TAU, *POSE] if c != drop]
+    header = [c for c in ["t", *Q, *TAU, *POSE, *(f"{c}_des" for c in POSE)] if c != drop]
     with pytest.raises(InputError, match=f"missing column {named}"):
         read_recording(write(tmp_path, header, table(header)))
 

@@ -290,6 +290,9 @@ class IdentifySpec(Section):
     window: float = quantity("time", 0.05, gt=0)  # each shooting window's length
     windows: int = Field(40, ge=1, le=10_000)  # windows per recording, spread evenly
     iterations: int = Field(20, ge=1, le=1000)  # most Levenberg–Marquardt linearisations
+    # most instrumental-variable steps after them, where every recording has its reference
+    # (x_des … yaw_des): the estimator for closed-loop recordings; 0 for least squares alone
+    instrumental_steps: int = Field(10, ge=0, le=1000)
     use_pose: bool = True  # fit the recorded pose too, where every recording has one
     # σ of the measurements, the residuals' divisors (the fit's σ̂ rescales the errors)
     angle_noise: float = quantity("angle", 2.5e-4, gt=0)

@@ -7,7 +7,9 @@ Columns (a header names them; others are ignored):
   `hexjax simulate` run's `trajectory.csv`, whose `q1 … q6` are the plant's true angles — else
   `q1 … q6` (rad) or `q1_deg … q6_deg`;
 - `tau1 … tau6`: the torque commanded to each servo over the step, N·m;
-- optionally a measured plate pose, all of `x, y, z, roll, pitch, yaw` (m, rad).
+- optionally a measured plate pose, all of `x, y, z, roll, pitch, yaw` (m, rad);
+- optionally the pose the controller was told to follow, all of `x_des … yaw_des` (m, rad),
+  as a `hexjax simulate` run writes it (the fit's instruments, `hexjax.identification.fit`).
 
 Read by the one CSV reader (`hexjax.files.csv_reader`); every cell must be a finite number
 (file, line and column named), the times must step evenly, and the rows are bounded
@@ -37,6 +39,7 @@ ANGLE_COLUMNS = (
     ([f"q{i}_deg" for i in JOINTS], np.pi / 180),
 )
 TORQUE_COLUMNS = [f"tau{i}" for i in JOINTS]
+REFERENCE_COLUMNS = [f"{c}_des" for c in POSE_COLUMNS]
 
 
 def read_recording(path: str | Path) -> tuple[Recording, float]:
@@ -44,8 +47,9 @@ def read_recording(path: str | Path) -> tuple[Recording, float]:
 
     Raises:
       InputError: the file is unreadable, a column is missing (named) or holds a cell that is
-        not a finite number (file, line, column named), the pose is partly recorded, there are
-        fewer than three rows or more than `MAX_ROWS`, or the times do not step evenly.
+        not a finite number (file, line, column named), the pose or the reference is partly
+        recorded, there are fewer than three rows or more than `MAX_ROWS`, or the times do not
+        step evenly.
     """
     header, rows = read_table(path, "recording")
     check_count(len(rows), MAX_ROWS, f"recording {path}: rows", "split the recording")
@@ -61,23 +65,35 @@ def read_recording(path: str | Path) -> tuple[Recording, float]:
             f"measured angles q1 … q6 (rad) and the torques tau1 … tau6 (N·m); the header has "
             f"{clipped(', '.join(header)) or 'nothing'}"
         )
-    pose = [c for c in POSE_COLUMNS if c in present]
-    if pose and len(pose) < len(POSE_COLUMNS):
-        absent = [c for c in POSE_COLUMNS if c not in present]
-        raise InputError(
-            f"recording {path}: a pose needs all of {', '.join(POSE_COLUMNS)} (m, rad); "
-            f"missing column {', '.join(absent)}"
-        )
+    pose = _all_or_none(path, present, list(POSE_COLUMNS), "a pose")
+    reference = _all_or_none(path, present, REFERENCE_COLUMNS, "a reference pose")
     if len(rows) < MIN_ROWS:
         raise InputError(f"recording {path}: {len(rows)} data row(s); it needs {MIN_ROWS} or more")
-    columns = ["t", *angles, *TORQUE_COLUMNS, *pose]
+    columns = ["t", *angles, *TORQUE_COLUMNS, *pose, *reference]
     table = np.array([[finite_number(str(path), n, c, row[c]) for c in columns] for n, row in rows])
     dt = _time_step(path, table[:, 0], [line for line, _ in rows])
     return Recording(
         q=table[:, 1:7] * factor,
         tau=table[:, 7:13],
         pose=table[:, 13:19] if pose else None,
+        reference=table[:, -6:] if reference else None,
     ), dt
+
+
+def _all_or_none(path, present: set, names: list[str], what: str) -> list[str]:
+    """`names` if the header has them all, [] if none.
+
+    Raises:
+      InputError: it has some of them only (the missing named).
+    """
+    found = [c for c in names if c in present]
+    if found and len(found) < len(names):
+        absent = [c for c in names if c not in present]
+        raise InputError(
+            f"recording {path}: {what} needs all of {', '.join(names)} (m, rad); "
+            f"missing column {', '.join(absent)}"
+        )
+    return found
 
 
 def _time_step(path, t: np.ndarray, lines: list[int]) -> float:

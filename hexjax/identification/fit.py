@@ -6,6 +6,13 @@ uncertainty off the Gauss–Newton matrix at the solution: the window states eli
 Schur complement, so each parameter's error includes what the states could absorb), scaled by
 each coordinate's allowed span, scaled by the residual variance `σ̂² = |r|² / (m − n − 12 W)`
 and by the residuals' correlation time (`correlation_time`).
+Where every recording has its reference (the pose the controller was told to follow), the
+least-squares fit is refined by instrumental variables (`least_squares.instrumental_variables`),
+the instruments the residuals' Jacobian with the reference's torques in place of the recorded
+ones (`shooting.reference_torques` under the fitted plant): a closed loop's recorded torques
+answer its encoders' errors, which biases least squares (the servo's lag most), and the
+reference's do not; the uncertainty is then the instrumental estimate's
+(`least_squares.information`).
 Directions whose singular value the data leave near zero, or whose σ passes
 `unidentified_spread` of the span, are the fit's unidentifiable directions, named by the
 parameters that make them up; a parameter along one is reported without a confident value.
@@ -41,6 +48,8 @@ class Settings(NamedTuple):
       iterations: most Levenberg–Marquardt linearisations.
       noise: the residuals' divisors.
       tolerance: stop when a step lowers the cost by less than this fraction.
+      instrumental_steps: most instrumental-variable steps after least squares, where every
+        recording has its reference (0: least squares alone).
       unidentified_spread: a direction (or parameter) whose σ passes this fraction of its
         bounds' span (in its coordinate, a logarithm's for a log one) is unidentifiable.
     """
@@ -50,6 +59,7 @@ class Settings(NamedTuple):
     iterations: int
     noise: shooting.Noise
     tolerance: float = 1e-9
+    instrumental_steps: int = 10
     unidentified_spread: float = 0.1
 
 
@@ -82,6 +92,7 @@ class Identification(NamedTuple):
       residual_scale: () σ̂, the whitened residuals' RMS (≈ 1 if `noise` is the noise).
       correlation_time: () the residuals' integrated autocorrelation time, samples, by which
         the errors' variances are scaled (`correlation_time`).
+      instrumental: whether the estimate is the instrumental-variable one.
       states: (W, 12) each window's fitted initial state.
       windows: each recording's `shooting.Windows`, in the order of `states`.
       predicted: (W, L + 1, 6) each window's predicted encoder reading, rad.
@@ -98,6 +109,7 @@ class Identification(NamedTuple):
     angle_rms: np.ndarray
     residual_scale: float
     correlation_time: float
+    instrumental: bool
     states: np.ndarray
     windows: tuple[shooting.Windows, ...]
     predicted: np.ndarray
@@ -161,8 +173,16 @@ def identify(
         residuals, z0, states, lower, upper, data,
         iterations=settings.iterations, tolerance=settings.tolerance, on_iteration=on_iteration,
     )  # fmt: skip
+    instrumental = settings.instrumental_steps > 0 and all(
+        r.reference is not None for r in recordings
+    )
+    instrument = None
+    if instrumental:
+        solution, instrument = _instrumental(
+            nominal, residuals, solution, space, start, data, settings, dt
+        )
     lin = solution.linearisation
-    reduced, _, _ = least_squares.reduced_normal(lin)
+    reduced = least_squares.information(lin, instrument)
     r = np.asarray(lin.residuals)
     dof = max(r.size - solution.z.size - solution.s.size, 1)
     scale = float(np.sqrt(np.sum(r**2) / dof))
@@ -188,11 +208,27 @@ def identify(
         angle_rms=np.sqrt(np.mean(angles**2, axis=(0, 1))),
         residual_scale=scale,
         correlation_time=correlation,
+        instrumental=instrumental,
         states=solution.s,
         windows=windows,
         predicted=_measured(recordings, windows) + angles,
         solution=solution,
     )
+
+
+def _instrumental(nominal, residuals, solution, space, start, data, settings, dt):
+    """The least-squares `solution` refined by instrumental variables, and the instrument's
+    linearisation there: the instruments are the residuals' Jacobian on the recordings with
+    their reference's torques under the fitted plant (`shooting.reference_torques`)."""
+    params = parameters.from_coordinates(space, jnp.asarray(solution.z), start)
+    model = parameters.plant_model(params, nominal)
+    torques = jax.jit(shooting.reference_torques, static_argnums=2)
+    instruments = tuple(r._replace(tau=torques(model, r.reference, dt)) for r in data)
+    lower, upper = parameters.bounds(space, start)
+    return least_squares.instrumental_variables(
+        residuals, jnp.asarray(solution.z), jnp.asarray(solution.s), lower, upper, data,
+        instruments, iterations=settings.instrumental_steps,
+    )  # fmt: skip
 
 
 def correlation_time(residuals: np.ndarray) -> float:

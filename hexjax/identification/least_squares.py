@@ -14,7 +14,9 @@ with `U_w = B_wᵀB_w`, `V = Σ A_wᵀA_w`, `W_w = A_wᵀB_w` (each plus Marquar
 `g = Jᵀr`. `z` is boxed: a coordinate at a bound whose gradient points out is held for the
 step, and steps are clipped to the box. λ falls by 3 after a step that lowers the cost and
 rises by a growing factor (2, 4, 8, …) until one does (Madsen, Nielsen & Tingleff, *Methods for
-non-linear least squares problems*, 2004, §3.2).
+non-linear least squares problems*, 2004, §3.2). `instrumental_variables` solves `Zᵀ r = 0`
+instead, Z the Jacobian on an instrument's data, by the same eliminated steps with Z in Jᵀ's
+place; `information` is either estimate's Gauss–Newton matrix, for its covariance.
 """
 
 from collections.abc import Callable
@@ -24,7 +26,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-__all__ = ["Linearisation", "Solution", "levenberg_marquardt", "linearise", "reduced_normal"]
+__all__ = [
+    "Linearisation",
+    "Solution",
+    "information",
+    "instrumental_variables",
+    "levenberg_marquardt",
+    "linearise",
+    "reduced_normal",
+]
 
 # (z (n,), s (W, k), data) -> residuals (W, m): block w depends on z and s[w] only; `data` a
 # pytree of arrays (the measurements), an argument of the compiled programs, not a constant.
@@ -56,30 +66,64 @@ def linearise(residuals: BlockResiduals, z: jax.Array, s: jax.Array, data: Any) 
     return Linearisation(r.reshape(r.shape[0], -1), flat(global_jacobian), flat(local_jacobian))
 
 
-def reduced_normal(lin: Linearisation, damping: jax.Array = 0.0):
+def reduced_normal(lin: Linearisation, damping: jax.Array = 0.0, instrument=None):
     """The block-eliminated normal equations of `lin`, damped by `damping` × their diagonals.
 
+    Args:
+      lin: the residuals r and their Jacobian J = [A | blockdiag(B_w)] at a point.
+      damping: Marquardt's λ, relative to the equations' diagonals.
+      instrument: a `Linearisation` whose Jacobian Z = [Z_A | blockdiag(Z_Bw)] takes Jᵀ's
+        place on the left, `Zᵀ J δ = −Zᵀ r` (instrumental variables); None for J itself.
+
     Returns:
-      (reduced matrix (n, n), reduced gradient (n,), a function δz -> δs (W, k)).
+      (reduced matrix (n, n), reduced gradient (n,), a function δz -> δs (W, k)); the matrix
+      is symmetric only without an instrument.
     """
     a, b, r = lin.global_jacobian, lin.local_jacobian, lin.residuals
-    u = jnp.einsum("wmi,wmj->wij", b, b)
+    za, zb = (
+        (a, b) if instrument is None else (instrument.global_jacobian, instrument.local_jacobian)
+    )
+    u = jnp.einsum("wmi,wmj->wij", zb, b)
     u = u + damping * jax.vmap(jnp.diag)(jnp.diagonal(u, axis1=1, axis2=2))
-    v = jnp.einsum("wmi,wmj->ij", a, a)
+    v = jnp.einsum("wmi,wmj->ij", za, a)
     v = v + damping * jnp.diag(jnp.diagonal(v))
-    w = jnp.einsum("wmi,wmj->wij", a, b)
-    g_z, g_s = jnp.einsum("wmi,wm->i", a, r), jnp.einsum("wmi,wm->wi", b, r)
-    u_inv_wt = jnp.linalg.solve(u, jnp.swapaxes(w, 1, 2))  # (W, k, n)
+    w = jnp.einsum("wmi,wmj->wij", za, b)  # (W, n, k) Z_Aᵀ B
+    w_local = jnp.einsum("wmi,wmj->wij", zb, a)  # (W, k, n) Z_Bᵀ A
+    g_z, g_s = jnp.einsum("wmi,wm->i", za, r), jnp.einsum("wmi,wm->wi", zb, r)
+    u_inv_w = jnp.linalg.solve(u, w_local)  # (W, k, n)
     u_inv_g = jnp.linalg.solve(u, g_s[..., None])[..., 0]  # (W, k)
-    reduced = v - jnp.einsum("wik,wkj->ij", w, u_inv_wt)
+    reduced = v - jnp.einsum("wik,wkj->ij", w, u_inv_w)
     gradient = g_z - jnp.einsum("wik,wk->i", w, u_inv_g)
-    local_step = lambda dz: -(u_inv_g + jnp.einsum("wkn,n->wk", u_inv_wt, dz))
+    local_step = lambda dz: -(u_inv_g + jnp.einsum("wkn,n->wk", u_inv_w, dz))
     return reduced, gradient, local_step
 
 
-def _step(lin: Linearisation, damping, z, lower, upper):
-    """The damped step (δz, δs) from `lin`, coordinates at a bound pushed outward held."""
-    reduced, gradient, local_step = reduced_normal(lin, damping)
+def information(lin: Linearisation, instrument: Linearisation | None = None) -> jax.Array:
+    """(n, n) the Gauss–Newton matrix of z, the blocks eliminated: z's covariance is the
+    residuals' variance times its inverse.
+
+    Least squares' is `reduced_normal`'s matrix R. Instrumental variables' (Z in place of J,
+    `reduced_normal`) is `Rᵀ (ẐᵀẐ)⁻¹ R`, where `Ẑ_w = Z_Aw − Z_Bw U_w⁻ᵀ W_wᵀ` are the
+    instruments with what the blocks' own parameters absorb taken out, as z's covariance is
+    `σ² R⁻¹ ẐᵀẐ R⁻ᵀ` (Söderström & Stoica 1989, §8.2); with Z = J it is R again.
+    """
+    reduced, _, _ = reduced_normal(lin, 0.0, instrument)
+    if instrument is None:
+        return reduced
+    za, zb = instrument.global_jacobian, instrument.local_jacobian
+    u = jnp.einsum("wmi,wmj->wij", zb, lin.local_jacobian)  # (W, k, k) Z_Bᵀ B
+    w = jnp.einsum("wmi,wmj->wij", za, lin.local_jacobian)  # (W, n, k) Z_Aᵀ B
+    absorbed = jnp.linalg.solve(jnp.swapaxes(u, 1, 2), jnp.swapaxes(w, 1, 2))  # (W, k, n)
+    projected = za - jnp.einsum("wmk,wkn->wmn", zb, absorbed)
+    gram = jnp.einsum("wmi,wmj->ij", projected, projected)
+    matrix = reduced.T @ jnp.linalg.solve(gram, reduced)
+    return 0.5 * (matrix + matrix.T)
+
+
+def _step(lin: Linearisation, damping, z, lower, upper, instrument=None):
+    """The damped step (δz, δs) from `lin` (and `instrument`, `reduced_normal`'s),
+    coordinates at a bound pushed outward held."""
+    reduced, gradient, local_step = reduced_normal(lin, damping, instrument)
     held = ((z <= lower) & (gradient > 0)) | ((z >= upper) & (gradient < 0))
     eye = jnp.eye(z.shape[0], dtype=z.dtype)
     reduced = jnp.where(held[:, None] | held[None, :], eye * jnp.max(jnp.diag(reduced)), reduced)
@@ -160,3 +204,54 @@ def levenberg_marquardt(
             break
     lin = linear(z, s, data)
     return Solution(np.asarray(z), np.asarray(s), cost, done, tuple(costs), lin)
+
+
+def instrumental_variables(
+    residuals: BlockResiduals,
+    z: jax.Array,
+    s: jax.Array,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    data: Any,
+    instrument_data: Any,
+    *,
+    iterations: int = 10,
+    tolerance: float = 1e-6,
+) -> tuple[Solution, Linearisation]:
+    """Solve `Zᵀ r(z, s, data) = 0` for z in [lower, upper] and s by Gauss–Newton steps
+    `Zᵀ J δ = −Zᵀ r` (the blocks eliminated, `reduced_normal`), Z the Jacobian of the same
+    residuals on `instrument_data`.
+
+    Least squares solves `Jᵀ r = 0`, biased where J depends on the data's errors (the
+    torques of a closed loop answer its encoders' errors); Z, of data free of those errors
+    but like them (the reference's torques), is not correlated with them (instrumental
+    variables: Söderström & Stoica, *System identification*, 1989, §8). Not a minimisation:
+    every step is taken, from a start near the solution (the least-squares fit).
+
+    Args:
+      residuals: the block residuals (traceable; jitted here).
+      z: (n,) start of the global parameters, inside the bounds; s: (W, k) of the local ones.
+      lower, upper: (n,) bounds of z.
+      data: the residuals' data argument; instrument_data: the instrument's, of its form.
+      iterations: most steps.
+      tolerance: stop when no coordinate moves by more than this fraction of its span.
+
+    Returns:
+      the `Solution` there (its `linearisation` of `data`, its `costs` ½|r|² before each step
+      and at the end) and the instrument's `Linearisation` there (for `information`).
+    """
+    lower, upper = jnp.asarray(lower, z.dtype), jnp.asarray(upper, z.dtype)
+    linear = jax.jit(lambda z, s, data: linearise(residuals, z, s, data))
+    step = jax.jit(lambda lin, instrument, z: _step(lin, 0.0, z, lower, upper, instrument))
+    z, span = jnp.clip(z, lower, upper), upper - lower
+    lin, costs = linear(z, s, data), []
+    for _ in range(iterations):
+        costs.append(0.5 * float(jnp.sum(lin.residuals**2)))
+        dz, ds = step(lin, linear(z, s, instrument_data), z)
+        z, s = z + dz, s + ds
+        lin = linear(z, s, data)
+        if not float(jnp.max(jnp.abs(dz) / span)) > tolerance:
+            break
+    cost = 0.5 * float(jnp.sum(lin.residuals**2))
+    solution = Solution(np.asarray(z), np.asarray(s), cost, len(costs), (*costs, cost), lin)
+    return solution, linear(z, s, instrument_data)

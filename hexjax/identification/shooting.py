@@ -20,7 +20,7 @@ import numpy as np
 from hexjax.control.closed_loop import servo_torque
 from hexjax.identification import parameters
 from hexjax.mechanism import integrate, kinematics
-from hexjax.mechanism.dynamics import Model
+from hexjax.mechanism.dynamics import Model, inverse_dynamics
 from hexjax.mechanism.state_dynamics import pose_acceleration
 
 __all__ = [
@@ -30,6 +30,7 @@ __all__ = [
     "applied_torques",
     "initial_states",
     "predict",
+    "reference_torques",
     "residual_function",
     "window_starts",
 ]
@@ -44,11 +45,13 @@ class Recording(NamedTuple):
       q: (N, 6) measured crank angles (what the encoders read), rad.
       tau: (N, 6) torque commanded over [t_k, t_k + dt), N·m.
       pose: (N, 6) measured plate pose, SI; None if not recorded.
+      reference: (N, 6) the pose the controller was told to follow, SI; None if not recorded.
     """
 
     q: jax.Array
     tau: jax.Array
     pose: jax.Array | None = None
+    reference: jax.Array | None = None
 
 
 class Noise(NamedTuple):
@@ -98,6 +101,15 @@ def applied_torques(params: parameters.PlantParameters, tau: jax.Array, dt: floa
         return lagged, applied
 
     return jax.lax.scan(body, jnp.zeros_like(tau[0]), tau)[1]
+
+
+def reference_torques(model: Model, reference: jax.Array, dt: float) -> jax.Array:
+    """(N, 6) the torques, N·m, that make `model` follow the poses `reference` (N, 6) sampled
+    every `dt` s exactly (their rates and accelerations by central differences): what a closed
+    loop commands, without its answer to the encoders' errors."""
+    rate = jnp.gradient(reference, dt, axis=0)
+    acceleration = jnp.gradient(rate, dt, axis=0)
+    return jax.vmap(lambda x, v, a: inverse_dynamics(model, x, v, a))(reference, rate, acceleration)
 
 
 def predict(model: Model, state: integrate.State, applied: jax.Array, dt: float) -> jax.Array:

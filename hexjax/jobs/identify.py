@@ -68,6 +68,7 @@ def problem(config: Config, dt: float):
         windows=spec.windows,
         iterations=spec.iterations,
         noise=noise,
+        instrumental_steps=spec.instrumental_steps,
         unidentified_spread=spec.unidentified_spread,
     )
     return space, start, settings
@@ -215,6 +216,11 @@ def _report(rows, out: fit.Identification, held_out: dict | None) -> str:
     lines += ["", f"Fit: angle residual RMS per joint {np.array2string(rms, precision=4)} deg, "]
     lines[-1] += f"whitened residual scale σ̂ {out.residual_scale:.3f}, correlation time "
     lines[-1] += f"{out.correlation_time:.3g} samples (σ scaled by its square root)."
+    lines[-1] += " Estimator: " + (
+        "instrumental variables (the reference's torques)."
+        if out.instrumental
+        else "least squares."
+    )
     if held_out is not None:
         lines += [
             "",
@@ -270,6 +276,7 @@ def run(
         "residual_scale": result.residual_scale,
         "correlation_time": result.correlation_time,
         "iterations": result.solution.iterations,
+        "instrumental": result.instrumental,
         "cost": result.solution.cost,
         "costs": list(result.solution.costs),
         "held_out": held,
