@@ -93,10 +93,12 @@ class Identification(NamedTuple):
       correlation_time: () the residuals' integrated autocorrelation time, samples, by which
         the errors' variances are scaled (`correlation_time`).
       instrumental: whether the estimate is the instrumental-variable one.
+      least_squares: the Levenberg–Marquardt `least_squares.Solution` it started from
+        (`solution` itself where not refined).
       states: (W, 12) each window's fitted initial state.
       windows: each recording's `shooting.Windows`, in the order of `states`.
       predicted: (W, L + 1, 6) each window's predicted encoder reading, rad.
-      solution: the `least_squares.Solution`.
+      solution: the estimate's `least_squares.Solution`.
     """
 
     params: parameters.PlantParameters
@@ -110,6 +112,7 @@ class Identification(NamedTuple):
     residual_scale: float
     correlation_time: float
     instrumental: bool
+    least_squares: least_squares.Solution
     states: np.ndarray
     windows: tuple[shooting.Windows, ...]
     predicted: np.ndarray
@@ -169,17 +172,17 @@ def identify(
     residuals, states, windows, data = _problem(nominal, recordings, space, start, settings, dt)
     lower, upper = parameters.bounds(space, start)
     z0 = parameters.to_coordinates(space, start)
-    solution = least_squares.levenberg_marquardt(
+    fitted = least_squares.levenberg_marquardt(
         residuals, z0, states, lower, upper, data,
         iterations=settings.iterations, tolerance=settings.tolerance, on_iteration=on_iteration,
     )  # fmt: skip
     instrumental = settings.instrumental_steps > 0 and all(
         r.reference is not None for r in recordings
     )
-    instrument = None
+    solution, instrument = fitted, None
     if instrumental:
         solution, instrument = _instrumental(
-            nominal, residuals, solution, space, start, data, settings, dt
+            nominal, residuals, fitted, space, start, data, settings, dt
         )
     lin = solution.linearisation
     reduced = least_squares.information(lin, instrument)
@@ -209,6 +212,7 @@ def identify(
         residual_scale=scale,
         correlation_time=correlation,
         instrumental=instrumental,
+        least_squares=fitted,
         states=solution.s,
         windows=windows,
         predicted=_measured(recordings, windows) + angles,

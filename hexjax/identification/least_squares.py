@@ -216,7 +216,7 @@ def instrumental_variables(
     instrument_data: Any,
     *,
     iterations: int = 10,
-    tolerance: float = 1e-6,
+    tolerance: float = 1e-4,
 ) -> tuple[Solution, Linearisation]:
     """Solve `Zᵀ r(z, s, data) = 0` for z in [lower, upper] and s by Gauss–Newton steps
     `Zᵀ J δ = −Zᵀ r` (the blocks eliminated, `reduced_normal`), Z the Jacobian of the same
