@@ -7,7 +7,7 @@ quantised, noisy one; its Jacobian matches finite differences; a payload at the 
 which only adds to the plate's mass, is reported unidentifiable, named with the mass. The fits
 share one compiled program (same space, windows and shapes). Instrumental variables remove the
 bias least squares has where the regressor answers the noise (a closed loop's torques), on a
-linear problem of blocks.
+linear problem of blocks; the reference's torques, their instruments, are its inverse dynamics.
 """
 
 import jax
@@ -18,6 +18,7 @@ import pytest
 from hexjax.config import convert
 from hexjax.control import closed_loop, reference
 from hexjax.identification import fit, least_squares, parameters, shooting
+from hexjax.mechanism.dynamics import inverse_dynamics
 
 DT = 1e-3  # s
 DURATION = 0.4  # s of recording
@@ -287,3 +288,18 @@ def test_information_of_the_jacobian_as_its_own_instrument_is_least_squares():
     other = least_squares.information(lin, least_squares.Linearisation(r, a + 0.5 * za, b + zb))
     gap = np.linalg.eigvalsh(np.asarray(plain - other))
     assert gap.min() > -1e-9 * np.abs(gap).max(), f"J's information less than Z's: {gap}"
+
+
+def test_reference_torques_are_the_inverse_dynamics_of_the_sampled_reference(nominal):
+    """On a pose quadratic in time from home the central differences are exact: away from the
+    ends, the torques are the inverse dynamics at the pose's own rate and acceleration."""
+    t = jnp.arange(12) * DT
+    rate, acceleration = jnp.array([0.02, -0.01, 0.03, 0.1, -0.05, 0.2]), jnp.full(6, 0.5)
+    poses = t[:, None] * rate[None] + 0.5 * t[:, None] ** 2 * acceleration[None]
+    torques = shooting.reference_torques(nominal, poses, DT)
+    exact = jax.vmap(lambda x, v: inverse_dynamics(nominal, x, v, acceleration))(
+        poses, rate[None] + t[:, None] * acceleration[None]
+    )
+    np.testing.assert_allclose(
+        torques[2:-2], exact[2:-2], rtol=1e-6, atol=1e-9, err_msg="interior reference torques"
+    )
