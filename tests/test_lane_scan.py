@@ -1,5 +1,5 @@
-"""`hexjax.runtime.lane_scan` against `lax.scan` of the same step: on a CPU in Pallas's
-interpreter, on a GPU as the Triton kernel."""
+"""`hexjax.runtime.lane_scan` (its step unrolled by `hexjax.runtime.component_unroll`) against
+`lax.scan` of the same step: on a CPU in Pallas's interpreter, on a GPU as the Triton kernel."""
 
 import jax
 import jax.numpy as jnp
