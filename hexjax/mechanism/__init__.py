@@ -7,8 +7,8 @@ type I and II singularity measures and the batched linear algebra they use (`sin
 Ch. 3.1); Lagrangian dynamics by autodiff, its joint-space form and RK4 (`dynamics`,
 `joint_space`, `integrate`, §3); a sampled motion (`motion`); the crank motion, torques
 and margins of a whole sampled path at once (`path_dynamics`, §2, §3, §5); and the task-space
-terms and forward dynamics of many states at once, in closed form (`state_dynamics`, §3, §7). Imports only
-`hexjax.runtime` and `hexjax.errors`.
+terms and forward dynamics of many states at once, in closed form (`state_dynamics`, §3,
+§7). Imports only `hexjax.runtime` and `hexjax.errors`.
 """
 
 from hexjax.mechanism.dynamics import Model as Model

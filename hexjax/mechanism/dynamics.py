@@ -44,6 +44,7 @@ from hexjax.mechanism.geometry import Geometry, Scalar, base_joints
 from hexjax.mechanism.kinematics import (
     crank_tips,
     inverse_kinematics,
+    pad_to_rank,
     platform_joints,
     platform_position,
 )
@@ -386,13 +387,7 @@ def friction_torque(model: Model, q_dot: Float[ArrayLike, "6 ..."]) -> Float[Arr
     (6, ...) rad/s; a per-servo (6,) b or F_c is servo i's at row i, whatever the trailing
     axes."""
     q_dot = jnp.asarray(q_dot)
-
-    def per_servo(value):
-        value = jnp.asarray(value)
-        return (
-            value.reshape(value.shape + (1,) * (q_dot.ndim - value.ndim)) if value.ndim else value
-        )
-
+    per_servo = lambda value: pad_to_rank(value, q_dot.ndim)
     coulomb = per_servo(model.coulomb_friction) * jnp.tanh(q_dot / model.coulomb_speed)
     return per_servo(model.viscous_friction) * q_dot + coulomb
 

@@ -61,6 +61,13 @@ def pad_axes(x: ArrayLike, count: int) -> ArrayLike:
     return x.reshape(x.shape + (1,) * count)
 
 
+def pad_to_rank(x: ArrayLike, rank: int) -> jax.Array:
+    """x with trailing axes of size 1 up to ``rank`` (a model's field, with its batch's lanes
+    or without, against arrays with sample axes)."""
+    x = jnp.asarray(x)
+    return pad_axes(x, rank - x.ndim)
+
+
 def platform_position(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Float[Array, "3 ..."]:
     """(3, ...) origin of the platform frame in the base frame, `[x, y, h0 + z]`, m, of poses
     (6, ...)."""

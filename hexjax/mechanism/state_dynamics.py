@@ -31,7 +31,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
 from hexjax.mechanism.dynamics import Model, end_masses, friction_torque, rod_momenta
-from hexjax.mechanism.kinematics import Legs, legs, pad_axes
+from hexjax.mechanism.kinematics import Legs, legs, pad_axes, pad_to_rank
 from hexjax.mechanism.linalg import spd_solve
 from hexjax.mechanism.rotations import angular_velocity, cross, dot, matvec
 
@@ -55,13 +55,6 @@ class StateTerms(NamedTuple):
     bias_forces: jax.Array
     crank_angles: jax.Array
     crank_speeds: jax.Array
-
-
-def _trailing(x: ArrayLike, rank: int) -> jax.Array:
-    """A model's field x (a component shape, then no state axes or the states' own) with
-    trailing axes of size 1 up to ``rank``, to broadcast against the states."""
-    x = jnp.asarray(x)
-    return x.reshape(x.shape + (1,) * (rank - x.ndim))
 
 
 def _unit_rates(pose: ArrayLike) -> tuple[jax.Array, jax.Array]:
@@ -138,8 +131,8 @@ def terms(
     a = geom.crank_length
     tip_rate = a * leg.crank_normal  # D' (3, 6, ...)
     rotation = leg.rotation[:, :, 0]  # R (3, 3, ...)
-    com = matvec(rotation, _trailing(model.platform_com, 1 + sample_ndim))  # R c (3, ...)
-    inertia = _trailing(model.platform_inertia, 2 + sample_ndim)
+    com = matvec(rotation, pad_to_rank(model.platform_com, 1 + sample_ndim))  # R c (3, ...)
+    inertia = pad_to_rank(model.platform_inertia, 2 + sample_ndim)
     velocity_of = lambda v, w: _body_velocities(leg, tip_rate, com, v, w)
     columns = jax.vmap(velocity_of)(*_unit_rates(pose))  # V: direction d first
     # The state's own velocities, and its drift accelerations (Ẍ = 0).

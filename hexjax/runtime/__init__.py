@@ -7,8 +7,9 @@ command line before the first computation; JAX's persistent compilation cache pe
 (`compilation_cache`) and compiled programs kept as executables (`program_cache`); timing of
 compiled programs, the kernels they launch (`hlo_kernels`) and the device's measured peaks
 (`measure`); a lanes-last step unrolled over its component axes (`component_unroll`) and
-a lanes-last scan as one Pallas kernel on it (`lane_scan`); a count or an estimated memory checked against its limit (`limits`); frozen
-dataclasses as pytrees rebuilt without their ``__init__`` (`pytree`).
+a lanes-last scan as one Pallas kernel on it (`lane_scan`); a count or an estimated memory
+checked against its limit (`limits`); frozen dataclasses as pytrees rebuilt without their
+``__init__`` (`pytree`).
 """
 
 from hexjax.runtime.compilation_cache import cache_compilations as cache_compilations
