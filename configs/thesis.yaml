@@ -108,6 +108,7 @@ simulation:  # closed loop: RK4 at 1 ms for 10 s (thesis: Simulink ode4)
   time_step_s: 0.001
   plant:
     kind: analytic
+    mjx_impl: jax  # the mjx plant's MJX: its JAX pipeline, or warp (MuJoCo Warp: a GPU's, float32)
     platform_mass_scale: 1
     payload_mass_kg: 0
   reference: thesis

@@ -158,6 +158,8 @@ class PlantSpec(Section):
     """The simulated plant; the controller keeps the nominal model of the config."""
 
     kind: Literal["analytic", "mjx"] = "analytic"
+    # MJX's implementation of the mjx plant: its JAX pipeline, or MuJoCo Warp (a GPU's, float32)
+    mjx_impl: Literal["jax", "warp"] = "jax"
     platform_mass_scale: float = Field(1.0, gt=0)  # plate mass × this in the plant only
     payload_mass: float = quantity("mass", 0.0, ge=0)  # unmodelled, at the plate COM
     # Servo effects the controller does not know: friction beyond the config's `friction`

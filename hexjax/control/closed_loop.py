@@ -75,6 +75,11 @@ class PlantReading(NamedTuple):
     healthy: jax.Array
 
 
+def _select(stop: jax.Array, new: Any, old: Any) -> Any:
+    """The pytree ``old`` where ``stop``, else ``new``, leaf by leaf."""
+    return jax.tree.map(lambda n, o: jnp.where(stop, o, n), new, old)
+
+
 class Plant(NamedTuple):
     """A plant as pure functions of its state (an `integrate.State` or an `mjx.Data`).
 
@@ -83,11 +88,14 @@ class Plant(NamedTuple):
       step: (state, tau (6,) N·m, tau_dist (6,) N·m, dt s, shift) -> state one step later,
         the plant shifted from its model by ``shift`` (a `plant_change.PlantShift`) over it.
       read: state -> `PlantReading`.
+      select: (stop, new state, old state) -> old where `stop` (a bool, scalar or per lane),
+        else new: how the loop freezes a diverged run's state; elementwise by default.
     """
 
     init: Callable[[jax.Array, jax.Array], Any]
     step: Callable[[Any, jax.Array, jax.Array, float, plant_change.PlantShift], Any]
     read: Callable[[Any], PlantReading]
+    select: Callable[[jax.Array, Any, Any], Any] = _select
 
 
 def analytic_plant(model: Model, unroll_stages: bool = True, closed_form: bool = True) -> Plant:
@@ -359,11 +367,11 @@ def loop_step(
             | ~reading_next.healthy
         )
         stop = diverged | failed
-        keep = functools.partial(jax.tree.map, lambda new, old: jnp.where(stop, old, new))
+        keep = functools.partial(_select, stop)
         kp, kd = controllers.gain_diagonals(ctrl_state, tau)
         out = Trace(reading.pose, reading.q, reading.q_dot, tau, command, kp, kd, measurement.q)
         carry = LoopCarry(
-            keep(state_next, state),
+            plant.select(stop, state_next, state),
             keep(reading_next, reading),
             keep(ctrl_next, ctrl_state),
             keep(servo_next, servo),

@@ -188,7 +188,10 @@ def _rollouts(config: Config, batch: int, plant_kind: str, loop: str):
     if plant_kind == "mjx":
         if loop != "vmap":
             raise InputError("--plant mjx: the MJX plant runs as a vmapped run (--loop vmap)")
-        hexapod = mjx_plant.make_hexapod(plant_model, config.servo.torque_limit, timestep=dt)
+        impl = config.simulation.plant.mjx_impl
+        hexapod = mjx_plant.make_hexapod(
+            plant_model, config.servo.torque_limit, timestep=dt, impl=impl
+        )
         plant = mjx_plant.closed_loop_plant(hexapod)
     else:
         plant = closed_loop.analytic_plant(plant_model, closed_form=False)  # the reference

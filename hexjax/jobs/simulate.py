@@ -240,7 +240,9 @@ def rollout_inputs(
     plant_model = convert.plant_model(config)
     if sim.plant.kind == "mjx":
         torque_limit = config.servo.torque_limit
-        plant_arg = mjx_plant.make_hexapod(plant_model, torque_limit, timestep=sim.time_step)
+        plant_arg = mjx_plant.make_hexapod(
+            plant_model, torque_limit, timestep=sim.time_step, impl=sim.plant.mjx_impl
+        )
         plant_of = mjx_plant.closed_loop_plant
     else:
         plant_arg, plant_of = plant_model, AnalyticPlant(unroll_stages)

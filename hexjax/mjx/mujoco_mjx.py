@@ -2,16 +2,20 @@
 
 `from mujoco import mjx` prints "Failed to import warp: No module named 'warp'" and "Failed
 to import mujoco_warp: …" (plain `print`s in `mujoco/mjx/warp/__init__.py`) wherever NVIDIA
-Warp is not installed. hexjax uses MJX's JAX backend only, so those two lines say nothing;
-every hexjax module takes `mjx` from here (`from hexjax.mjx.mujoco_mjx import mjx`), which drops
-exactly them and prints anything else the import prints.
+Warp is not installed. hexjax runs MJX's JAX pipeline unless a plant asks for Warp
+(`hexjax.mjx.plant.make_hexapod(impl="warp")`, which checks for it), so those two lines say
+nothing. Every hexjax module takes `mjx` from here (`from hexjax.mjx.mujoco_mjx import mjx`),
+which drops exactly them and prints anything else the import prints; `require_warp` is the
+check, and it quiets Warp's own notices of kernels loaded.
 """
 
 import contextlib
 import io
 import types
 
-__all__ = ["mjx", "without_warp_notices"]
+from hexjax.errors import InputError
+
+__all__ = ["mjx", "require_warp", "without_warp_notices"]
 
 _NOTICES = ("Failed to import warp:", "Failed to import mujoco_warp:")
 
@@ -32,3 +36,19 @@ def _import_mjx() -> types.ModuleType:
 
 
 mjx = _import_mjx()
+
+
+def require_warp() -> None:
+    """Check that MJX can run on MuJoCo Warp, and quiet Warp's log of kernels loaded.
+
+    Raises:
+      InputError: `warp-lang` is missing (MJX pins its version: `mujoco-mjx[warp]`).
+    """
+    from mujoco.mjx import warp as mjx_warp
+
+    if not mjx_warp.WARP_INSTALLED:
+        raise InputError(
+            'MJX on MuJoCo Warp needs NVIDIA Warp: pip install "mujoco-mjx[warp]" (the '
+            "warp-lang version MJX pins); or set simulation.plant.mjx_impl: jax"
+        )
+    mjx_warp.warp.config.quiet = True

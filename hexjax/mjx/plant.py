@@ -13,6 +13,11 @@ call). The plant defaults to the conjugate-gradient solver, which factors nothin
 `jax.grad` through `mjx.step` needs `iterations = 1` (the solver loop is a `while_loop`);
 forward-mode (`jax.jvp`, `jax.jacfwd`) works with any count.
 
+Implementations. `impl="jax"` (the default) is MJX's JAX pipeline, in the caller's precision;
+`impl="warp"` is MuJoCo Warp through MJX (NVIDIA Warp kernels, float32 only, a GPU's; it needs
+the `warp-lang` wheel MJX pins, `pip install "mujoco-mjx[warp]"`). Its state stays float32
+inside the loop; the readers return float32 arrays, which the loop promotes.
+
 The plant reads `qpos`/`qvel`, never `xpos`/`xmat`: after a step those still hold the
 kinematics of the state before it. MJX relies on NumPy rank promotion, so its calls here run
 with `jax.numpy_rank_promotion("allow")` whatever the caller's setting.
@@ -37,7 +42,7 @@ from hexjax.mechanism.kinematics import (
 )
 from hexjax.mechanism.rotations import matrix_to_euler_zyx
 from hexjax.mjx import mjcf
-from hexjax.mjx.mujoco_mjx import mjx
+from hexjax.mjx.mujoco_mjx import mjx, require_warp
 
 __all__ = [
     "MjxHexapod",
@@ -72,6 +77,7 @@ class MjxHexapod:
       crank_dof: (6,) qvel address of each hinge, static.
       tip_qpos: (6,) qpos address of each rod's ball-joint quaternion, static.
       plate_qpos: qpos address of the plate's free joint [position (3), quaternion (4)], static.
+      impl: MJX's implementation, "jax" or "warp" (module docstring), static.
     """
 
     model: mjx.Model
@@ -82,6 +88,11 @@ class MjxHexapod:
     crank_dof: tuple[int, ...] = dataclasses.field(metadata=_STATIC)
     tip_qpos: tuple[int, ...] = dataclasses.field(metadata=_STATIC)
     plate_qpos: int = dataclasses.field(metadata=_STATIC)
+    impl: str = dataclasses.field(default="jax", metadata=_STATIC)
+
+
+# The solver's tolerance by default: what float64 reaches, and float32 (MuJoCo Warp).
+_TOLERANCE = {"jax": 1e-10, "warp": 1e-6}
 
 
 def make_hexapod(
@@ -91,9 +102,10 @@ def make_hexapod(
     solver: mujoco.mjtSolver = mujoco.mjtSolver.mjSOL_CG,
     iterations: int = 100,
     ls_iterations: int = 50,
-    tolerance: float = 1e-10,
+    tolerance: float | None = None,
+    impl: str = "jax",
     **mjcf_options,
-) -> Plant:
+) -> MjxHexapod:
     """Compile `hexjax.mjx.mjcf.build(model, torque_limit)` and put it on the JAX device.
 
     Args:
@@ -102,17 +114,26 @@ def make_hexapod(
       solver: constraint solver (CG by default: see the module docstring).
       iterations: solver iteration cap.
       ls_iterations: line-search iteration cap.
-      tolerance: solver tolerance.
+      tolerance: solver tolerance (None: 1e-10 on the JAX pipeline, 1e-6 on Warp's float32).
+      impl: MJX's implementation, "jax" or "warp" (module docstring).
       **mjcf_options: passed to `hexjax.mjx.mjcf.build` (timestep, integrator).
 
     Returns:
       the `MjxHexapod`; its `mj_model` carries the same solver options, for CPU comparisons.
+
+    Raises:
+      ValueError: ``impl`` is neither.
+      InputError: ``impl`` is "warp" and NVIDIA Warp is not installed.
     """
+    if impl not in _TOLERANCE:
+        raise ValueError(f"impl = {impl!r}: MJX's implementation is one of {sorted(_TOLERANCE)}")
+    if impl == "warp":
+        require_warp()
     mj_model = mujoco.MjModel.from_xml_string(mjcf.build(model, torque_limit, **mjcf_options))
     mj_model.opt.solver = solver
     mj_model.opt.iterations = iterations
     mj_model.opt.ls_iterations = ls_iterations
-    mj_model.opt.tolerance = tolerance
+    mj_model.opt.tolerance = _TOLERANCE[impl] if tolerance is None else tolerance
 
     def addresses(prefix: str, table: np.ndarray) -> tuple[int, ...]:
         ids = [mj_model.joint(f"{prefix}{leg}").id for leg in range(1, N_LEGS + 1)]
@@ -124,7 +145,7 @@ def make_hexapod(
         [mj_data.body(f"rod{leg}").xmat.reshape(3, 3) for leg in range(1, N_LEGS + 1)]
     )
     return MjxHexapod(
-        model=mjx.put_model(mj_model),
+        model=mjx.put_model(mj_model, impl=impl),
         geometry=model.geometry,
         rod_home_frames=jnp.asarray(rod_frames),
         mj_model=mj_model,
@@ -132,6 +153,7 @@ def make_hexapod(
         crank_dof=addresses("crank", mj_model.jnt_dofadr),
         tip_qpos=addresses("tip", mj_model.jnt_qposadr),
         plate_qpos=int(mj_model.jnt_qposadr[mj_model.joint("plate").id]),
+        impl=impl,
     )
 
 
@@ -215,9 +237,11 @@ def init_data(hexapod: MjxHexapod, pose: jax.Array | None = None) -> mjx.Data:
     Returns:
       `mjx.Data`; vmap over `pose` for a batch.
     """
-    data = mjx.make_data(hexapod.model)
+    # Warp allocates its data from the MuJoCo model; the JAX pipeline from the MJX one.
+    source = hexapod.mj_model if hexapod.impl == "warp" else hexapod.model
+    data = mjx.make_data(source, impl=hexapod.impl)
     if pose is not None:
-        data = data.replace(qpos=qpos_at_pose(hexapod, jnp.asarray(pose, data.qpos.dtype)))
+        data = data.replace(qpos=qpos_at_pose(hexapod, jnp.asarray(pose)).astype(data.qpos.dtype))
     with jax.numpy_rank_promotion("allow"):
         return mjx.forward(hexapod.model, data)
 
@@ -229,7 +253,7 @@ def step(hexapod: MjxHexapod, data: mjx.Data, tau: jax.Array) -> mjx.Data:
     Pure, for `lax.scan`; vmap with `in_axes=(None, 0, 0)`.
     """
     with jax.numpy_rank_promotion("allow"):
-        return mjx.step(hexapod.model, data.replace(ctrl=tau))
+        return mjx.step(hexapod.model, data.replace(ctrl=tau.astype(data.ctrl.dtype)))
 
 
 def plate_pose(hexapod: MjxHexapod, data: mjx.Data) -> jax.Array:
@@ -311,7 +335,7 @@ def closed_loop_plant(hexapod: MjxHexapod) -> Plant:
 
     def step_disturbed(data, tau, tau_dist, dt, shift):
         del dt, shift  # the model's own time step; its own masses and friction
-        applied = data.qfrc_applied.at[dofs].set(tau_dist)
+        applied = data.qfrc_applied.at[dofs].set(tau_dist.astype(data.qfrc_applied.dtype))
         return step(hexapod, data.replace(qfrc_applied=applied), tau)
 
     def read(data):
@@ -319,6 +343,10 @@ def closed_loop_plant(hexapod: MjxHexapod) -> Plant:
         q, q_dot = crank_state(hexapod, data)
         finite = jnp.all(jnp.isfinite(data.qpos)) & jnp.all(jnp.isfinite(data.qvel))
         healthy = finite & jnp.all(ik_margin(hexapod.geometry, pose) > 0)
-        return PlantReading(pose, q, q_dot, healthy)
+        real = jnp.result_type(float)  # the loop's precision, whatever the state's (Warp: f32)
+        return PlantReading(pose.astype(real), q.astype(real), q_dot.astype(real), healthy)
 
-    return Plant(init=init, step=step_disturbed, read=read)
+    def select(stop, new, old):  # Warp's contacts are shared by the batch's worlds
+        return new.where(stop, old)
+
+    return Plant(init=init, step=step_disturbed, read=read, select=select)
