@@ -13,7 +13,7 @@
 # sweep and a lone plan, each cold then warm, in turn: issue 33's ratio), more (the plan at
 # full fidelity, and one candidate at a time as on a CPU, one tuning step, float32 against
 # float64, kinematics), scaling (200 -> 20 000 particles, 250 -> 4000 samples), mjx (256
-# rollouts on the MJX plant), variants (the 4096 rollouts as one CUDA graph), profiles (two
+# rollouts of 10 s on the MJX plant, both implementations where Warp is installed), variants (the 4096 rollouts as one CUDA graph), profiles (two
 # runs under the profiler, each with kernels.txt: benchmarks/trace_kernels.py's account of the
 # device's time), loops (the 4096 rollouts as lanes and vmapped, in turn). All of them need more than one call's 10 minutes: run `core sweep`, then `peaks jobs more`, then `peaks scaling mjx
 # variants profiles` (peaks again in each call, for the fractions of peak).
@@ -142,8 +142,24 @@ scaling() {
   bench plan-samples-250 60 plan --iterations 20 --samples 250 --evaluation-batch 200 "${FULL[@]}"
   bench plan-samples-4000 90 plan --iterations 20 --samples 4000 --evaluation-batch 200 "${FULL[@]}"
 }
+# The MJX plant's 256 rollouts of 10 s (`benchmarks/mjx_impls.py`: one compile, one run, each
+# implementation's pose against the analytic plant's): MJX's JAX pipeline, and MuJoCo Warp too
+# where warp-lang is installed (its 150 MB wheel does not travel with .whl: docs/BENCHMARKS.md).
 mjx() {
-  bench simulate-mjx-256 150 simulate --plant mjx --batch 256 --repeats 1 --loop vmap
+  local impls=jax left=$((BUDGET - ($(date +%s) - START)))
+  python3 -c "import warp" >/dev/null 2>&1 && impls=jax,warp
+  if ((left < 20)); then
+    echo "--- mjx-impls: skipped, budget spent" | tee -a "$RUNS/status.txt"
+    UNFINISHED=$((UNFINISHED + 1))
+    return
+  fi
+  mkdir -p "$RUNS/mjx-impls"
+  echo "--- mjx-impls (at most $((left < 400 ? left : 400)) s): $impls"
+  timeout -k 10 $((left < 400 ? left : 400)) python3 benchmarks/mjx_impls.py --impls $impls \
+    --batch 256 --json "$RUNS/mjx-impls/impls.json" 2>&1 | grep -v "^Module " | tail -n 6
+  local rc=${PIPESTATUS[0]}
+  ((rc == 0)) || UNFINISHED=$((UNFINISHED + 1))
+  echo "--- mjx-impls: exit $rc at $(($(date +%s) - START)) s" | tee -a "$RUNS/status.txt"
 }
 # The 4096 rollouts as lanes (the default) and as the vmapped reference, in turn: issue 32's
 # before and after on one card.
