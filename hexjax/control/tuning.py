@@ -49,7 +49,7 @@ import jax.numpy as jnp
 import optax
 from jaxtyping import ArrayLike
 
-from hexjax.control import closed_loop, controllers
+from hexjax.control import closed_loop, controllers, quasi_newton
 from hexjax.control.closed_loop import Rollout, Scenario
 from hexjax.control.controllers import ASMCParams
 from hexjax.mechanism.dynamics import Model
@@ -300,6 +300,9 @@ class TuneState(NamedTuple):
       initial: the training scenarios' `Metrics` under the initial parameters, (S,) each: the
         loss's reference (`start` measures it).
       multipliers: (S,) the chattering constraint's λ (zeros, and unused, without one).
+      best: the tuned log-parameters so far: the evaluated θ of the lowest loss (with a
+        constraint, whose multipliers change the loss from step to step, the last evaluated).
+      best_loss: () the loss at ``best`` (inf before the first step).
     """
 
     theta: jax.Array
@@ -307,19 +310,30 @@ class TuneState(NamedTuple):
     step: jax.Array
     initial: Metrics
     multipliers: jax.Array
+    best: jax.Array
+    best_loss: jax.Array
 
 
 def optimizer(
-    learning_rate: float, steps: int, clip_norm: float, fixed: tuple[str, ...] = ()
-) -> optax.GradientTransformation:
-    """adam on a cosine-decayed rate after `clip_by_global_norm`; non-finite steps skipped.
+    learning_rate: float,
+    steps: int,
+    clip_norm: float,
+    fixed: tuple[str, ...] = (),
+    method: str = "adam",
+    max_step: float = 1.0,
+) -> optax.GradientTransformationExtraArgs:
+    """The tuner's optimiser over θ, the rows of ``fixed`` parameters held.
 
     Args:
       learning_rate: adam's initial rate, on θ.
       steps: optimiser steps (the decay's length).
-      clip_norm: of the gradient's global norm.
+      clip_norm: of the gradient's global norm (adam).
       fixed: `TUNED` field names (e.g. ``"switching_gain"``) held at their start: their
-        gradient rows are zeroed before the clip, so they never move.
+        gradient rows are zeroed first, so they never move (nor weigh in adam's clip).
+      method: ``"adam"``: adam on a cosine-decayed rate after `clip_by_global_norm`,
+        non-finite steps skipped; ``"bfgs"``: `quasi_newton.bfgs`, one loss evaluation a
+        step, its first step and longest one ``max_step`` (natural-log units of θ).
+      max_step: see ``method``.
     """
     names = [name for _, name in TUNED]
     unknown = sorted(set(fixed) - set(names))
@@ -330,6 +344,10 @@ def optimizer(
     def hold(updates, params=None):
         return jnp.where(free.reshape(free.shape + (1,) * (updates.ndim - 1)), updates, 0.0)
 
+    if method == "bfgs":
+        return optax.chain(optax.stateless(hold), quasi_newton.bfgs(max_step, max_step))
+    if method != "adam":
+        raise ValueError(f"optimiser {method!r}: adam or bfgs")
     schedule = optax.cosine_decay_schedule(learning_rate, max(steps, 1), alpha=0.1)
     chain = optax.chain(
         optax.stateless(hold),
@@ -341,7 +359,10 @@ def optimizer(
 
 def init(theta: ArrayLike, opt: optax.GradientTransformation, initial: Metrics) -> TuneState:
     """The `TuneState` before the first step, against the reference `initial`."""
-    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial, jnp.zeros_like(initial.worst))
+    theta = jnp.asarray(theta)
+    multipliers = jnp.zeros_like(initial.worst)
+    worst = jnp.asarray(jnp.inf, theta.dtype)
+    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial, multipliers, theta, worst)
 
 
 def unit_metrics(scenarios: int, dtype: Any) -> Metrics:
@@ -402,17 +423,21 @@ def make_step(
     @jax.jit
     def step(state: TuneState) -> tuple[TuneState, dict]:
         grad, (value, losses, now) = value_and_grad(state.theta, state.initial, state.multipliers)
-        updates, opt_state = opt.update(grad, state.opt_state, state.theta)
+        updates, opt_state = opt.update(grad, state.opt_state, state.theta, value=value)
         theta = optax.apply_updates(state.theta, updates)
-        multipliers = state.multipliers
+        multipliers, better = state.multipliers, value < state.best_loss
         if constraint is not None:
             multipliers = updated_multipliers(multipliers, now, state.initial, constraint)
+            better = jnp.asarray(True)
+        best = jnp.where(better, state.theta, state.best)
         info = {
             "loss": value,
             "losses": losses,
             "metrics": now,
             "grad_norm": optax.tree.norm(grad),
         }
-        return TuneState(theta, opt_state, state.step + 1, state.initial, multipliers), info
+        best_loss = jnp.where(better, value, state.best_loss)
+        held = (state.initial, multipliers, best, best_loss)
+        return TuneState(theta, opt_state, state.step + 1, *held), info
 
     return step
