@@ -233,6 +233,15 @@ def test_encoders_quantise_and_add_noise(config):
         atol=1e-15,
         err_msg="an encoder reads from its own zero, then quantises",
     )
+    # The quantised angle's derivative is straight-through: that of the angle itself, in
+    # both modes, where the rounding's own is zero.
+    read = lambda q: (
+        CL.encoders(
+            scenario._replace(encoder_resolution=resolution), reading._replace(q=q), noise
+        ).q
+    )
+    np.testing.assert_array_equal(jax.jacfwd(read)(reading.q), np.eye(6), err_msg="forward")
+    np.testing.assert_array_equal(jax.jacrev(read)(reading.q), np.eye(6), err_msg="reverse")
     sigma = 1e-3
     noisy = jax.vmap(
         lambda z: CL.encoders(scenario._replace(encoder_noise=sigma), reading, z).q - reading.q

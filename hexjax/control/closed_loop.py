@@ -169,11 +169,32 @@ def disturbance(scenario: Scenario, t: Float[ArrayLike, ""]) -> Float[Array, "6 
     return jnp.broadcast_to(value, (controllers.N_JOINTS, *jnp.shape(value)))
 
 
+@jax.custom_jvp
+def quantised(q: ArrayLike, step: ArrayLike) -> jax.Array:
+    """``step · round(q / step)``: angles q (any shape, rad) read to a resolution ``step``
+    (broadcast with q, rad), its derivative straight-through.
+
+    The rounding's own derivative is zero almost everywhere: through it a gradient would see
+    the controller blind to the plant's response on that encoder, the loss's slope as if the
+    loop were open. Its tangent is instead that of the unquantised angle (the straight-
+    through estimator), so a tuning's gradient follows the closed loop the quantiser reads;
+    the values are the rounded ones.
+    """
+    return step * jnp.round(q / step)
+
+
+@quantised.defjvp
+def _quantised_jvp(primals, tangents):
+    q, step = primals
+    q_dot, _ = tangents
+    return quantised(q, step), jnp.broadcast_to(q_dot, jnp.broadcast_shapes(q.shape, step.shape))
+
+
 def encoders(
     scenario: Scenario, reading: PlantReading, noise: ArrayLike
 ) -> controllers.Measurement:
-    """The controller's measurement: angles offset by the encoders' zeros and quantised,
-    angles and speeds with noise.
+    """The controller's measurement: angles offset by the encoders' zeros and quantised
+    (`quantised`), angles and speeds with noise.
 
     Args:
       scenario: sensor resolution and noise levels.
@@ -183,7 +204,7 @@ def encoders(
     resolution = scenario.encoder_resolution
     step = jnp.where(resolution > 0, resolution, 1.0)
     q = reading.q + scenario.encoder_offset
-    q = jnp.where(resolution > 0, step * jnp.round(q / step), q)
+    q = jnp.where(resolution > 0, quantised(q, step), q)
     return controllers.Measurement(
         q=q + scenario.encoder_noise * noise[0],
         q_dot=reading.q_dot + scenario.speed_noise * noise[1],
