@@ -45,7 +45,7 @@ from hexjax.viz import robustness  # noqa: E402
 
 def gradient(problem, steps: int, spec) -> tuple[list[float], float]:
     """The loss after each of ``steps`` gradient steps (the start first), and the wall time."""
-    opt = tuning.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
+    opt = tune_job.optimizer(spec, steps)
     step = tuning.make_step(problem.loss_of, opt, spec.gradient)
     started = time.perf_counter()
     state = tuning.start(step, problem.theta, opt, len(problem.titles))

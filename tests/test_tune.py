@@ -188,3 +188,28 @@ def test_fixed_parameters_never_move_and_are_left_out_of_the_clip(shape):
 
 def test_the_configs_names_of_held_parameters_are_the_tuned_ones():
     assert typing.get_args(TunedName) == tuple(name for _, name in tune.TUNED)
+
+
+@pytest.mark.parametrize("constrained", [False, True])
+def test_the_tuned_theta_is_the_best_evaluated_one_unless_a_constraint_moves_the_loss(constrained):
+    # sgd at a rate of 2.5 on (θ − 1)² overshoots further each step: the losses rise from the
+    # start, so the best evaluated θ stays the start; with a constraint (whose multipliers
+    # change the loss between steps) the tuned θ is the last evaluated.
+    reference = tune.unit_metrics(1, jnp.float64)
+    constraint = tune.Constraint(jnp.asarray(1e3), jnp.asarray(1.0)) if constrained else None
+
+    def loss_of(theta, initial, multipliers=None):
+        value = jnp.sum((theta - 1.0) ** 2)
+        return value, (value[None], tune.Metrics(value[None], jnp.zeros(1), jnp.zeros(1)))
+
+    opt = optax.sgd(2.5)
+    step = tune.make_step(loss_of, opt, "reverse", constraint)
+    state, thetas, losses = tune.init(jnp.zeros(1), opt, reference), [], []
+    for _ in range(4):
+        thetas.append(state.theta)
+        state, info = step(state)
+        losses.append(float(info["loss"]))
+    assert np.all(np.diff(losses) > 0), f"the losses rise: {losses}"
+    expected = thetas[-1] if constrained else thetas[0]
+    np.testing.assert_array_equal(state.best, expected)
+    assert float(state.best_loss) == (losses[-1] if constrained else losses[0])

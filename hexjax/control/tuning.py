@@ -38,7 +38,9 @@ rolled in these programs (`closed_loop.analytic_plant`), which cuts their compil
 threefold. The optimiser is optax's adam on a cosine-decayed rate after
 `clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
 skipped instead of poisoning θ; parameters named ``fixed`` keep their start (e.g. the
-switching gain K, whose value sets the chattering of a deployment with sign switching).
+switching gain K, whose value sets the chattering of a deployment with sign switching). The
+loss along adam's path is not monotone (its steps overshoot the chattering hinge's wall), so
+the tuned θ is the evaluated one of the lowest loss (`TuneState.best`), not the last.
 """
 
 from collections.abc import Callable
@@ -49,7 +51,7 @@ import jax.numpy as jnp
 import optax
 from jaxtyping import ArrayLike
 
-from hexjax.control import closed_loop, controllers, quasi_newton
+from hexjax.control import closed_loop, controllers
 from hexjax.control.closed_loop import Rollout, Scenario
 from hexjax.control.controllers import ASMCParams
 from hexjax.mechanism.dynamics import Model
@@ -315,25 +317,16 @@ class TuneState(NamedTuple):
 
 
 def optimizer(
-    learning_rate: float,
-    steps: int,
-    clip_norm: float,
-    fixed: tuple[str, ...] = (),
-    method: str = "adam",
-    max_step: float = 1.0,
-) -> optax.GradientTransformationExtraArgs:
-    """The tuner's optimiser over θ, the rows of ``fixed`` parameters held.
+    learning_rate: float, steps: int, clip_norm: float, fixed: tuple[str, ...] = ()
+) -> optax.GradientTransformation:
+    """adam on a cosine-decayed rate after `clip_by_global_norm`; non-finite steps skipped.
 
     Args:
       learning_rate: adam's initial rate, on θ.
       steps: optimiser steps (the decay's length).
-      clip_norm: of the gradient's global norm (adam).
+      clip_norm: of the gradient's global norm.
       fixed: `TUNED` field names (e.g. ``"switching_gain"``) held at their start: their
-        gradient rows are zeroed first, so they never move (nor weigh in adam's clip).
-      method: ``"adam"``: adam on a cosine-decayed rate after `clip_by_global_norm`,
-        non-finite steps skipped; ``"bfgs"``: `quasi_newton.bfgs`, one loss evaluation a
-        step, its first step and longest one ``max_step`` (natural-log units of θ).
-      max_step: see ``method``.
+        gradient rows are zeroed before the clip, so they never move.
     """
     names = [name for _, name in TUNED]
     unknown = sorted(set(fixed) - set(names))
@@ -344,10 +337,6 @@ def optimizer(
     def hold(updates, params=None):
         return jnp.where(free.reshape(free.shape + (1,) * (updates.ndim - 1)), updates, 0.0)
 
-    if method == "bfgs":
-        return optax.chain(optax.stateless(hold), quasi_newton.bfgs(max_step, max_step))
-    if method != "adam":
-        raise ValueError(f"optimiser {method!r}: adam or bfgs")
     schedule = optax.cosine_decay_schedule(learning_rate, max(steps, 1), alpha=0.1)
     chain = optax.chain(
         optax.stateless(hold),
@@ -361,8 +350,8 @@ def init(theta: ArrayLike, opt: optax.GradientTransformation, initial: Metrics) 
     """The `TuneState` before the first step, against the reference `initial`."""
     theta = jnp.asarray(theta)
     multipliers = jnp.zeros_like(initial.worst)
-    worst = jnp.asarray(jnp.inf, theta.dtype)
-    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial, multipliers, theta, worst)
+    unseen = jnp.asarray(jnp.inf, theta.dtype)
+    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial, multipliers, theta, unseen)
 
 
 def unit_metrics(scenarios: int, dtype: Any) -> Metrics:
@@ -423,7 +412,7 @@ def make_step(
     @jax.jit
     def step(state: TuneState) -> tuple[TuneState, dict]:
         grad, (value, losses, now) = value_and_grad(state.theta, state.initial, state.multipliers)
-        updates, opt_state = opt.update(grad, state.opt_state, state.theta, value=value)
+        updates, opt_state = opt.update(grad, state.opt_state, state.theta)
         theta = optax.apply_updates(state.theta, updates)
         multipliers, better = state.multipliers, value < state.best_loss
         if constraint is not None:

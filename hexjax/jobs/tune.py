@@ -30,7 +30,7 @@ import jax.numpy as jnp
 import numpy as np
 import yaml
 
-from hexjax.config import Config, ControlSpec, case_on, convert, with_overlay
+from hexjax.config import Config, ControlSpec, TuneSpec, case_on, convert, with_overlay
 from hexjax.config.fields import UNITS
 from hexjax.control import controllers
 from hexjax.control import tuning as tune
@@ -49,6 +49,7 @@ __all__ = [
     "check_sizes",
     "held_out_table",
     "noise_seeds",
+    "optimizer",
     "run",
     "training_batch",
     "tuned_overlay",
@@ -212,6 +213,13 @@ def problem(config: Config, seed: int = 0) -> Tuning:
     return Tuning(titles, batch, base, theta, loss_of, evaluate)
 
 
+def optimizer(spec: TuneSpec, steps: int, fixed: tuple[str, ...] | None = None):
+    """`tune.optimizer` of a config's `tune` section for ``steps`` steps, the parameters
+    ``fixed`` held (default the section's)."""
+    fixed = spec.fixed if fixed is None else fixed
+    return tune.optimizer(spec.learning_rate, steps, spec.clip_norm, fixed)
+
+
 def noise_seeds(config: Config) -> int:
     """How many consecutive seeds from ``--seed`` a tuning's sensor noises take: one a
     training case and drawn plant, and one a held-out case or held-out plant after those."""
@@ -294,7 +302,7 @@ def run(
     arrays = saved.load(out / CHECKPOINT, mark) if resume and (out / CHECKPOINT).exists() else None
     _, held_out = cases(config)  # every case checked before the tuning
     tuning = problem(config, seed)
-    opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, spec.fixed)
+    opt = optimizer(spec, steps)
     step = tune.make_step(tuning.loss_of, opt, spec.gradient, convert.tuning_constraint(config))
     if arrays is not None:
         unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
@@ -311,7 +319,7 @@ def run(
             progress(done, total, float(info["loss"]), float(info["grad_norm"]))
 
     state, losses = _optimise(step, state, history, steps, after_step)
-    tuned = tune.to_params(state.theta, tuning.base)
+    tuned = tune.to_params(state.best, tuning.base)
     overlay = tuned_overlay(config, tuned)
     (out / "tuned.yaml").write_text(yaml.safe_dump(overlay, sort_keys=False))
     plots.tuning_loss(losses, tuning.titles, out / "loss.png")
@@ -330,14 +338,14 @@ def run(
     if plants is not None:
         sections.append(tune_plants.held_out_table(plants))
     if ablation is not None:
-        rates = {"rates tuned": (tuned, float(losses[-1, 0])), "rates held": ablation}
+        rates = {"rates tuned": (tuned, float(state.best_loss)), "rates held": ablation}
         for name, (params, loss) in rates.items():
             plants["rates_ablation"][name] |= _rates(params) | {"loss": loss}
         sections.append(tune_plants.rates_ablation_table(plants["rates_ablation"]))
     summary = {
         "steps": steps,
         "gradient": spec.gradient,
-        "loss": float(losses[-1, 0]),
+        "loss": float(state.best_loss),
         "loss_history": losses[:, 0].tolist(),
         "training": tuning.titles,
         "tuned": overlay["control"],
@@ -354,14 +362,15 @@ def _optimise(
     step: Callable, state: tune.TuneState, history: list, steps: int, after_step: Callable
 ) -> tuple[tune.TuneState, np.ndarray]:
     """`step` from ``state`` until ``steps`` are taken, `after_step(state, history, info)`
-    after each: the final state, and the loss history (`_losses` rows) with the loss at its θ
-    last. A step's info holds the loss at the θ it starts from; that of the final θ is one
-    more call of the step, its update dropped (so no other program compiles)."""
+    after each: the final state, its ``best`` the tuned θ, and the loss history (`_losses`
+    rows) with the loss at the last θ last. A step's info holds the loss at the θ it starts
+    from; that of the last θ is one more call of the step, which counts it in ``best`` (its
+    update unused; so no other program compiles)."""
     while int(state.step) < steps:
         state, info = step(state)
         history.append(_losses(info))
         after_step(state, history, info)
-    _, info = step(state)
+    state, info = step(state)
     return state, np.asarray([*history, _losses(info)])
 
 
@@ -372,7 +381,7 @@ def _rates_held(
     (from the start, not checkpointed): its params and its loss at them."""
     spec = config.tune
     fixed = tuple(dict.fromkeys((*spec.fixed, "kp_rate", "kd_rate")))
-    opt = tune.optimizer(spec.learning_rate, steps, spec.clip_norm, fixed)
+    opt = optimizer(spec, steps, fixed)
     step = tune.make_step(tuning.loss_of, opt, spec.gradient, convert.tuning_constraint(config))
 
     def after_step(state, history, info):
@@ -381,8 +390,8 @@ def _rates_held(
             progress(steps + int(state.step), 2 * steps, loss, grad_norm)
 
     start = tune.start(step, tuning.theta, opt, len(tuning.titles))
-    state, losses = _optimise(step, start, [], steps, after_step)
-    return tune.to_params(state.theta, tuning.base), float(losses[-1, 0])
+    state, _ = _optimise(step, start, [], steps, after_step)
+    return tune.to_params(state.best, tuning.base), float(state.best_loss)
 
 
 def _rates(params: controllers.ASMCParams) -> dict[str, float]:
