@@ -14,9 +14,12 @@ parameters, in one process on one machine:
 
 A closed-loop rollout is one training scenario run once: a loss costs S of them, a gradient step
 S too (its wall time carries the derivative); every wall time includes that method's
-compilation. Prints a table — best loss reached, rollouts,
-wall seconds, and the rollouts each peer needed to reach the gradient's final loss (and the
-gradient to reach each peer's final loss) — and writes it with the loss curves to `--out`.
+compilation. Prints a table — best loss reached, rollouts, wall seconds, and the rollouts
+each peer needed to reach the gradient's final loss (and the gradient to reach each peer's
+final loss) — and the loss along the segment of θ from the gradient's tuned θ to the best
+peer's (`--population` points, CMA-ES's batch program; not counted): a rise above both ends
+says that they are minima of different basins. Writes them with the loss curves and each
+method's best θ to `--out`.
 
     python benchmarks/bench_tune_peers.py [--config configs/thesis.yaml] [--steps 20]
         [--budget 5] [--population 8] [--span 2] [--out runs/bench-tune-peers]
@@ -43,22 +46,22 @@ from hexjax.jobs import tune as tune_job  # noqa: E402
 from hexjax.viz import robustness  # noqa: E402
 
 
-def gradient(problem, steps: int, spec) -> tuple[list[float], float]:
-    """The loss after each of ``steps`` gradient steps (the start first), and the wall time."""
+def gradient(problem, steps: int, spec) -> tuple[list[float], float, np.ndarray]:
+    """The loss after each of ``steps`` gradient steps (the start first), the wall time and
+    the tuned θ (7,) (the best evaluated)."""
     opt = tune_job.optimizer(spec, steps)
     step = tuning.make_step(problem.loss_of, opt, spec.gradient)
     started = time.perf_counter()
     state = tuning.start(step, problem.theta, opt, len(problem.titles))
     losses = []
-    for _ in range(steps + 1):  # the last call measures the tuned θ, its update dropped
-        next_state, info = step(state)
+    for _ in range(steps + 1):  # the last call measures the last θ, its update unused
+        state, info = step(state)
         losses.append(float(info["loss"]))
-        state = next_state
-    return losses, time.perf_counter() - started
+    return losses, time.perf_counter() - started, np.asarray(state.best)
 
 
 def cma_es(loss_batch, theta0: np.ndarray, evaluations: int, population: int, seed: int):
-    """Every evaluated loss in order, and the wall time; CMA-ES from θ0, σ0 = 0.5."""
+    """Every evaluated loss in order, the wall time and the best θ; CMA-ES from θ0, σ0 = 0.5."""
     options = {"popsize": population, "seed": seed + 1, "verbose": -9}
     strategy = cma.CMAEvolutionStrategy(theta0, 0.5, options)
     started, losses = time.perf_counter(), []
@@ -68,11 +71,12 @@ def cma_es(loss_batch, theta0: np.ndarray, evaluations: int, population: int, se
         values = np.where(np.isfinite(values), values, 1e6)
         strategy.tell(candidates, values.tolist())
         losses += values.tolist()
-    return losses, time.perf_counter() - started
+    return losses, time.perf_counter() - started, np.asarray(strategy.result.xbest)
 
 
 def tpe(loss_one, theta0: np.ndarray, evaluations: int, span: float, seed: int):
-    """Every evaluated loss in order, and the wall time; optuna's TPE, the start enqueued first."""
+    """Every evaluated loss in order, the wall time and the best θ; optuna's TPE, the start
+    enqueued first."""
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     names = [name for _, name in tuning.TUNED]
     study = optuna.create_study(sampler=optuna.samplers.TPESampler(seed=seed))
@@ -87,7 +91,15 @@ def tpe(loss_one, theta0: np.ndarray, evaluations: int, span: float, seed: int):
 
     started = time.perf_counter()
     study.optimize(objective, n_trials=evaluations)
-    return [trial.value for trial in study.trials], time.perf_counter() - started
+    wall, best = time.perf_counter() - started, [study.best_params[n] for n in names]
+    return [trial.value for trial in study.trials], wall, np.asarray(best)
+
+
+def segment(loss_batch, start: np.ndarray, end: np.ndarray, points: int) -> np.ndarray:
+    """(points,) the loss along the straight segment of θ from ``start`` to ``end`` (7,) each:
+    where it rises above both ends, the two lie in different basins."""
+    fractions = np.linspace(0.0, 1.0, points)[:, None]
+    return np.asarray(loss_batch(jnp.asarray(start + fractions * (end - start))))
 
 
 def rollouts_to_reach(best_so_far: np.ndarray, target: float, per_evaluation: int) -> int | None:
@@ -121,9 +133,11 @@ def main() -> None:
     runs = {"gradient": gradient(problem, args.steps, config.tune)}
     runs["CMA-ES"] = cma_es(loss_batch, theta0, evaluations, args.population, args.seed)
     runs["TPE"] = tpe(loss_one, theta0, evaluations, args.span, args.seed)
-    curves = {name: np.minimum.accumulate(np.asarray(losses)) for name, (losses, _) in runs.items()}
+    curves = {
+        name: np.minimum.accumulate(np.asarray(losses)) for name, (losses, *_) in runs.items()
+    }
     rows = []
-    for name, (losses, wall) in runs.items():
+    for name, (losses, wall, _) in runs.items():
         best = float(curves[name][-1])
         row = {
             "method": name,
@@ -140,6 +154,10 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     summary = {"config": args.config, "scenarios": scenarios, "steps": args.steps, "rows": rows}
     summary["curves"] = {name: curve.tolist() for name, curve in curves.items()}
+    summary["best_theta"] = {name: theta.tolist() for name, (*_, theta) in runs.items()}
+    peer = min(("CMA-ES", "TPE"), key=lambda name: curves[name][-1])
+    line = segment(loss_batch, runs["gradient"][2], runs[peer][2], args.population)
+    summary["segment"] = {"to": peer, "losses": line.tolist()}
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     robustness.loss_against_rollouts(curves, scenarios, out / "loss_against_rollouts.png")
     table = Table(title=f"Tuning the ASMC, {scenarios} training scenarios, one loss")
@@ -155,6 +173,10 @@ def main() -> None:
             "never" if reach is None else str(reach),
         )
     Console().print(table)
+    print(
+        f"from the gradient's θ ({line[0]:.4f}) to {peer}'s ({line[-1]:.4f}) the loss peaks at "
+        f"{line.max():.4f} ({args.population} points)"
+    )
     print(f"wrote {out}/summary.json, {out}/loss_against_rollouts.png")
 
 
