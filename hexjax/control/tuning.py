@@ -39,8 +39,8 @@ threefold. The optimiser is optax's adam on a cosine-decayed rate after
 `clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
 skipped instead of poisoning θ; parameters named ``fixed`` keep their start (e.g. the
 switching gain K, whose value sets the chattering of a deployment with sign switching). The
-loss along adam's path is not monotone (its steps overshoot the chattering hinge's wall), so
-the tuned θ is the evaluated one of the lowest loss (`TuneState.best`), not the last.
+loss along adam's path is not monotone (on the default batch, 20 steps: the last 0.8978, the
+best 0.8925), so the tuned θ is the evaluated one of the lowest loss (`TuneState.best`).
 """
 
 from collections.abc import Callable
