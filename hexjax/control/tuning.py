@@ -38,7 +38,9 @@ rolled in these programs (`closed_loop.analytic_plant`), which cuts their compil
 threefold. The optimiser is optax's adam on a cosine-decayed rate after
 `clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
 skipped instead of poisoning θ; parameters named ``fixed`` keep their start (e.g. the
-switching gain K, whose value sets the chattering of a deployment with sign switching).
+switching gain K, whose value sets the chattering of a deployment with sign switching). The
+loss along adam's path is not monotone (on the default batch, 20 steps: the last 0.8978, the
+best 0.8925), so the tuned θ is the evaluated one of the lowest loss (`TuneState.best`).
 """
 
 from collections.abc import Callable
@@ -300,6 +302,9 @@ class TuneState(NamedTuple):
       initial: the training scenarios' `Metrics` under the initial parameters, (S,) each: the
         loss's reference (`start` measures it).
       multipliers: (S,) the chattering constraint's λ (zeros, and unused, without one).
+      best: the tuned log-parameters so far: the evaluated θ of the lowest loss (with a
+        constraint, whose multipliers change the loss from step to step, the last evaluated).
+      best_loss: () the loss at ``best`` (inf before the first step).
     """
 
     theta: jax.Array
@@ -307,6 +312,8 @@ class TuneState(NamedTuple):
     step: jax.Array
     initial: Metrics
     multipliers: jax.Array
+    best: jax.Array
+    best_loss: jax.Array
 
 
 def optimizer(
@@ -341,7 +348,10 @@ def optimizer(
 
 def init(theta: ArrayLike, opt: optax.GradientTransformation, initial: Metrics) -> TuneState:
     """The `TuneState` before the first step, against the reference `initial`."""
-    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial, jnp.zeros_like(initial.worst))
+    theta = jnp.asarray(theta)
+    multipliers = jnp.zeros_like(initial.worst)
+    unseen = jnp.asarray(jnp.inf, theta.dtype)
+    return TuneState(theta, opt.init(theta), jnp.asarray(0), initial, multipliers, theta, unseen)
 
 
 def unit_metrics(scenarios: int, dtype: Any) -> Metrics:
@@ -404,15 +414,19 @@ def make_step(
         grad, (value, losses, now) = value_and_grad(state.theta, state.initial, state.multipliers)
         updates, opt_state = opt.update(grad, state.opt_state, state.theta)
         theta = optax.apply_updates(state.theta, updates)
-        multipliers = state.multipliers
+        multipliers, better = state.multipliers, value < state.best_loss
         if constraint is not None:
             multipliers = updated_multipliers(multipliers, now, state.initial, constraint)
+            better = jnp.asarray(True)
+        best = jnp.where(better, state.theta, state.best)
         info = {
             "loss": value,
             "losses": losses,
             "metrics": now,
             "grad_norm": optax.tree.norm(grad),
         }
-        return TuneState(theta, opt_state, state.step + 1, state.initial, multipliers), info
+        best_loss = jnp.where(better, value, state.best_loss)
+        held = (state.initial, multipliers, best, best_loss)
+        return TuneState(theta, opt_state, state.step + 1, *held), info
 
     return step
