@@ -14,6 +14,7 @@ from hexjax import cli
 from hexjax.config import convert, with_overlay
 from hexjax.control import tuning
 from hexjax.errors import ConfigError, InputError
+from hexjax.files import saved
 from hexjax.jobs import tune as job
 from tests.helpers import DEFAULT_CONFIG, printed
 
@@ -198,3 +199,17 @@ def test_a_checkpoint_of_another_tuning_is_refused_before_any_step(
     monkeypatch.setattr(tuning, "make_step", lambda *a: pytest.fail("a step was made"))
     with pytest.raises(InputError, match=f"checkpoint.npz was saved by another run: .*{named}"):
         job.run(other, tmp_path, resume=True, **options)
+
+
+def test_a_checkpoint_of_another_tuner_state_is_refused(config, tmp_path, toy):
+    """A checkpoint whose state has other arrays than this version's (an older tuner's) is
+    refused by name, not unflattened into the wrong leaves."""
+    cfg = with_overlay(config, {"tune": {"held_out": []}})
+    job.run(cfg, tmp_path, steps=1)
+    path = tmp_path / job.CHECKPOINT
+    mark = saved.fingerprint("tune", cfg, steps=1, seed=0)
+    arrays = saved.load(path, mark)
+    last = max(int(name[4:]) for name in arrays if name.startswith("leaf"))
+    saved.save(path, {k: v for k, v in arrays.items() if k != f"leaf{last}"}, mark)
+    with pytest.raises(saved.SavedFileError, match=r"checkpoint.npz: its tuner state .* not this"):
+        job.run(cfg, tmp_path, resume=True, steps=1)

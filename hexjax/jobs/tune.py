@@ -256,10 +256,23 @@ def _checkpoint(state: tune.TuneState, history: list[list[float]]) -> dict[str, 
 
 
 def _restored(
-    arrays: dict[str, np.ndarray], like: tune.TuneState
+    arrays: dict[str, np.ndarray], like: tune.TuneState, path: Path
 ) -> tuple[tune.TuneState, list[list[float]]]:
-    """`_checkpoint`'s state (laid out as ``like``) and loss history."""
-    leaves = [jnp.asarray(arrays[f"leaf{i}"]) for i in range(len(jax.tree.leaves(like)))]
+    """`_checkpoint`'s state (laid out as ``like``) and loss history.
+
+    Raises:
+      SavedFileError: the checkpoint ``path``'s state is not laid out as ``like`` (another
+        version of the tuner wrote it).
+    """
+    expected = jax.tree.leaves(like)
+    saved_leaves = sorted(name for name in arrays if name.startswith("leaf"))
+    shapes = [arrays.get(f"leaf{i}", np.empty(0)).shape for i in range(len(expected))]
+    if len(saved_leaves) != len(expected) or shapes != [np.shape(x) for x in expected]:
+        raise saved.SavedFileError(
+            f"{path}: its tuner state ({len(saved_leaves)} arrays) is not this version's "
+            f"({len(expected)} arrays): start again without --resume, or in another --out"
+        )
+    leaves = [jnp.asarray(arrays[f"leaf{i}"]) for i in range(len(expected))]
     return jax.tree.unflatten(jax.tree.structure(like), leaves), arrays["history"].tolist()
 
 
@@ -306,7 +319,7 @@ def run(
     step = tune.make_step(tuning.loss_of, opt, spec.gradient, convert.tuning_constraint(config))
     if arrays is not None:
         unit = tune.unit_metrics(len(tuning.titles), tuning.theta.dtype)
-        state, history = _restored(arrays, tune.init(tuning.theta, opt, unit))
+        state, history = _restored(arrays, tune.init(tuning.theta, opt, unit), out / CHECKPOINT)
     else:
         state, history = tune.start(step, tuning.theta, opt, len(tuning.titles)), []
     total = 2 * steps if spec.rates_ablation else steps  # the steps `progress` counts
