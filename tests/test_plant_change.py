@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from hexjax.config import convert, with_overlay
-from hexjax.control import closed_loop as CL
 from hexjax.control import controllers as C
+from hexjax.control import tracking
 from hexjax.control import tuning as tune
 from hexjax.control.plant_change import PlantChange, PlantShift, shift_at, shifted
 from hexjax.control.rollout import AnalyticPlant, rollout
@@ -96,13 +96,13 @@ def test_the_plant_is_the_steady_one_before_the_change_and_the_changed_one_after
         changing.pose[: k_c + 1], steady.pose[: k_c + 1], err_msg="before t_c, the steady plant"
     )
     np.testing.assert_array_equal(changing.tau[: k_c + 1], steady.tau[: k_c + 1])
-    moved = np.max(np.abs(CL.pose_errors(changing.pose[k_c + 1 :], steady.pose[k_c + 1 :])))
+    moved = np.max(np.abs(tracking.pose_errors(changing.pose[k_c + 1 :], steady.pose[k_c + 1 :])))
     assert moved > MOVED_MM, f"after t_c the changed plant moves otherwise: {moved:.3g} mm"
     assert np.max(np.abs(changing.kp[-1] - steady.kp[-1])) > 0, "the gains adapt otherwise"
     # a change at t = 0 is the plant with the changed payload and friction all along
     np.testing.assert_allclose(from_start.pose, after.pose, rtol=0, atol=1e-12)
     np.testing.assert_allclose(from_start.tau, after.tau, rtol=0, atol=1e-9)
-    moved = np.max(np.abs(CL.pose_errors(after.pose, steady.pose)))
+    moved = np.max(np.abs(tracking.pose_errors(after.pose, steady.pose)))
     assert moved > MOVED_MM, f"the changed plant differs from the steady one: {moved:.3g} mm"
 
 

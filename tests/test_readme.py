@@ -49,9 +49,9 @@ def test_the_readme_example_runs_and_does_what_it_says(tmp_path, monkeypatch):
     assert np.all(np.isfinite(plan.pick.objectives)), "the pick's objectives"
     assert plan.pick.motion.t[-1] == pytest.approx(plan.pick.objectives[0], rel=1e-12)
     assert (tmp_path / "front.png").read_bytes()[:4] == b"\x89PNG", "the front plotted"
-    rmse = np.asarray(names["closed_loop"].figures(names["run"], names["desired"], 1e-3).rmse)
+    rmse = np.asarray(names["tracking"].figures(names["run"], names["desired"], 1e-3).rmse)
     assert rmse.shape == (6,) and np.all(np.isfinite(rmse)) and not bool(names["run"].diverged)
-    runs = names["closed_loop"].figures(names["runs"], names["desired"], 1e-3)
+    runs = names["tracking"].figures(names["runs"], names["desired"], 1e-3)
     assert runs.rmse.shape == (8, 6) and np.all(np.isfinite(runs.rmse)), "eight runs' figures"
     assert np.ptp(np.asarray(runs.chattering)) > 0, "the switching gains matter"
     assert int(names["state"].step) == 2 and np.isfinite(float(names["info"]["loss"]))

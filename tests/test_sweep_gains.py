@@ -15,7 +15,7 @@ import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
 from hexjax import cli
-from hexjax.control import closed_loop
+from hexjax.control import closed_loop, tracking
 from hexjax.errors import InputError
 from hexjax.jobs import sweep, sweep_gains
 from hexjax.mechanism.motion import Motion
@@ -96,10 +96,10 @@ def test_figures_cover_the_healthy_steps():
     )
     rollout = closed_loop.Rollout(trace, jnp.asarray(True), jnp.asarray(diverged_at))
     desired = Motion(jnp.arange(n) * dt, jnp.asarray(desired_pose), *(None,) * 6)
-    got = closed_loop.figures(rollout, desired, dt)
+    got = tracking.figures(rollout, desired, dt)
     error = (pose - desired_pose)[:diverged_at]
     error[:, 3:] = np.angle(np.exp(1j * error[:, 3:]))
-    error *= np.asarray(closed_loop.DISPLAY)
+    error *= np.asarray(tracking.DISPLAY)
     assert_allclose(got.rmse, np.sqrt(np.mean(error**2, axis=0)), rtol=1e-12, err_msg="rmse")
     assert_allclose(got.max_error, np.max(np.abs(error), axis=0), rtol=1e-12)
     healthy_tau = tau[:diverged_at]

@@ -4,7 +4,8 @@ Desired joint motion by inverse kinematics and autodiff (`reference`); sliding-m
 sliding-mode and adaptive PD controllers as `init`/`update` pairs (`controllers`); the closed
 loop as one `lax.scan` over a plant, the analytic one included (`closed_loop`), which may change
 during the run (`plant_change`: a payload picked up or put down, friction rising), and a batch
-of them with the batch as every array's last axis (`batched_loop`); one run as a
+of them with the batch as every array's last axis (`batched_loop`); a run's tracking figures
+(`tracking`: RMSE, largest error, chattering); one run as a
 jitted program over its models, the plant chosen by a static argument (`rollout.rollout`);
 and the tuning loss over a vmapped batch of scenarios, its gradient and the optax step
 (`tuning`). Imports `hexjax.mechanism`, never a config or a file.

@@ -51,7 +51,7 @@ import jax.numpy as jnp
 import optax
 from jaxtyping import ArrayLike
 
-from hexjax.control import closed_loop, controllers
+from hexjax.control import closed_loop, controllers, tracking
 from hexjax.control.closed_loop import Rollout, Scenario
 from hexjax.control.controllers import ASMCParams
 from hexjax.mechanism.dynamics import Model
@@ -176,7 +176,7 @@ def metrics(
       temperature: of the worst-axis soft maximum, mm or deg.
       torque_limit: the servo's, N·m.
     """
-    error = closed_loop.pose_errors(rollout.trace.pose, desired.pose)
+    error = tracking.pose_errors(rollout.trace.pose, desired.pose)
     rmse = jnp.sqrt(jnp.mean(error**2, axis=0) + 1e-30)
     worst = temperature * jax.nn.logsumexp(rmse / temperature)
     tau, command = rollout.trace.tau, rollout.trace.tau_command

@@ -11,7 +11,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
-from hexjax.control import closed_loop, reference
+from hexjax.control import reference, tracking
 from hexjax.control.closed_loop import Rollout
 from hexjax.files.json_file import write_json
 from hexjax.jobs import report_page
@@ -45,14 +45,14 @@ AXIS_KEYS = ("x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg")
 
 def summarize(desired: Motion, rollout: Rollout, dt: float) -> dict:
     """Figures of a run over its healthy steps (those before divergence), as
-    `hexjax.control.closed_loop.figures` computes them.
+    `hexjax.control.tracking.figures` computes them.
 
     Returns:
       dict with `rmse` and `max_error` (each `{x_mm, …, yaw_deg}`, plate pose against the
       desired pose), `chattering` (total variation of τ per second summed over servos, N·m/s),
       `max_abs_torque_Nm`, `diverged`, `diverged_at_s` (None if not), `duration_s`.
     """
-    figures = jax.tree.map(np.asarray, closed_loop.figures(rollout, desired, dt))
+    figures = jax.tree.map(np.asarray, tracking.figures(rollout, desired, dt))
     return {
         "rmse": dict(zip(AXIS_KEYS, figures.rmse.tolist(), strict=True)),
         "max_error": dict(zip(AXIS_KEYS, figures.max_error.tolist(), strict=True)),

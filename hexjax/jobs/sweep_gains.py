@@ -9,7 +9,7 @@ the lanes of one batch (`hexjax.control.batched_loop`). It writes the run direct
 - ``gains.csv``: one row a cell (the first parameter slowest), one column per ``--param`` as
   typed (values in the unit its name carries), then ``worst_rmse_mm`` and ``max_error_mm``
   (worst of x, y, z), ``chattering`` (N·m/s), ``max_abs_torque_Nm`` and ``diverged``; a
-  diverged run's figures cover its steps before divergence (`hexjax.control.closed_loop.figures`);
+  diverged run's figures cover its steps before divergence (`hexjax.control.tracking.figures`);
 - ``gains.png``: heat maps of RMSE and chattering over the first two parameters (a line plot
   for one), diverged cells hatched, the config's point ("thesis") and the ``--tuned`` one
   marked; a figure constant up to round-off over the grid (on the nominal path the gains
@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import Config, ControlSpec, convert, with_overlay
-from hexjax.control import batched_loop, closed_loop, controllers
+from hexjax.control import batched_loop, controllers, tracking
 from hexjax.errors import ConfigError, InputError
 from hexjax.files import saved
 from hexjax.files.yaml_loader import read_yaml
@@ -124,7 +124,7 @@ def _replace(params: Any, path: tuple[str, ...], value: jax.Array) -> Any:
 
 @functools.partial(jax.jit, static_argnames=("paths", "grid", "static"))
 def _chunk_figures(values, args, *, paths, grid, static):
-    """`closed_loop.Figures` of every cell ``values (C, n)`` (SI), C a multiple of the devices."""
+    """`tracking.Figures` of every cell ``values (C, n)`` (SI), C a multiple of the devices."""
     plant, nominal, params, desired, scenario, key = args
 
     static = dict(static)
@@ -135,7 +135,7 @@ def _chunk_figures(values, args, *, paths, grid, static):
         kind, switching = static["controller_kind"], static["switching"]
         controller = controllers.make_controller(nominal, kind, switching)
         runs = batched_loop.closed_loops(plant, controller, cells, desired, scenario, key, dt)
-        return closed_loop.figures(runs, desired, dt)
+        return tracking.figures(runs, desired, dt)
 
     mapped = sharding.map_blocks(block, grid, n_batched=1)
     return mapped(values, plant, nominal, params, desired, scenario, key)

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hexjax.config import Config, convert, with_overlay
-from hexjax.control import closed_loop, controllers
+from hexjax.control import closed_loop, controllers, tracking
 from hexjax.control import plant_distribution as distribution
 from hexjax.control import tuning as tune
 from hexjax.jobs import simulate as simulate_job
@@ -90,7 +90,7 @@ def _judge(config: Config):
         rollout = closed_loop.closed_loop(
             closed_loop.analytic_plant(plant), controller, params, desired, scenario, key, dt
         )
-        figures = closed_loop.figures(rollout, desired, dt)
+        figures = tracking.figures(rollout, desired, dt)
         return jnp.max(figures.rmse), figures.chattering, figures.diverged
 
     return jax.jit(lambda params, batch: jax.vmap(one, (None, 0, 0, 0, 0))(params, *batch))
