@@ -30,6 +30,7 @@ UNITS: dict[str, dict[str, float]] = {
     "acceleration": {"m_s2": 1.0},
     "damping": {"N_m_s_rad": 1.0},
     "time": {"s": 1.0, "ms": 1e-3},
+    "frequency": {"Hz": 1.0},
     "rate": {"rad_s": 1.0},  # rad/s or 1/s, written as given (frequencies, sliding variable)
     "stiffness": {"N_m_rad": 1.0},
 }

@@ -181,12 +181,25 @@ class SimulationSpec(Section):
     reference: str = "thesis"
     reference_scale: float = Field(1.0, gt=0)  # amplitude factor of the thesis or multi-sine
     multisine_seed: int = Field(0, ge=0)  # draws the multi-sine's frequencies and phases
+    # the band of the multi-sine's frequencies: k times the default runs the same path k× faster
+    multisine_band: Interval = quantity("frequency", (0.1, 0.5))  # reference.MULTISINE_BAND
     disturbance_amplitude: float = quantity("torque", 0.0, ge=0)  # τ_d on every servo
     disturbance_period: float = quantity("time", 1.0, gt=0)
     encoder_resolution: float = quantity("angle", 0.0, ge=0)  # quantisation step; 0: ideal
     encoder_noise: float = quantity("angle", 0.0, ge=0)  # Gaussian σ on the angle
     speed_noise: float = quantity("angular_speed", 0.0, ge=0)  # Gaussian σ on the speed
     divergence_error: float = quantity("angle", math.radians(30), gt=0)  # |q_e| that ends a run
+
+    @model_validator(mode="after")
+    def _check(self) -> "SimulationSpec":
+        lo, hi = self.multisine_band
+        nyquist = 0.5 / self.time_step
+        if not 0 < lo < hi < nyquist:
+            raise ValueError(
+                f"multisine_band_Hz = [{lo:g}, {hi:g}]: must be 0 < lo < hi < {nyquist:g}, "
+                "half the control rate"
+            )
+        return self
 
 
 class PoseSpec(Section):

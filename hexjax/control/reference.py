@@ -54,17 +54,24 @@ MULTISINE_BAND = (0.1, 0.5)  # Hz
 MULTISINE_TONES = 3
 
 
-def multisine_path(t: Float[ArrayLike, ""], seed: int = 0, scale: float = 1.0) -> Float[Array, "6"]:
+def multisine_path(
+    t: Float[ArrayLike, ""],
+    seed: int = 0,
+    scale: float = 1.0,
+    band: tuple[float, float] = MULTISINE_BAND,
+) -> Float[Array, "6"]:
     """(6,) pose of a six-axis multi-sine at time `t` () s, at home at t = 0.
 
     `X_j(t) = scale · A_j Σ_k w_jk (sin(2π f_jk t + φ_jk) − sin φ_jk) / 2`, with
-    `MULTISINE_TONES` frequencies f_jk in `MULTISINE_BAND`, phases φ_jk and weights
+    `MULTISINE_TONES` frequencies f_jk in `band` (Hz), phases φ_jk and weights
     w_jk (Σ_k w_jk = 1) drawn from `seed`; so |X_j| ≤ scale · A_j (`MULTISINE_AMPLITUDES`). Every
-    axis moves at once, unlike the thesis path; another seed is another path.
+    axis moves at once, unlike the thesis path; another seed is another path. The draws do not
+    depend on `band`: a band k times `MULTISINE_BAND` runs the same path k times faster.
     """
     rng = np.random.default_rng(seed)
     shape = (6, MULTISINE_TONES)
-    frequency = rng.uniform(*MULTISINE_BAND, shape)
+    lo, hi = band
+    frequency = lo + (hi - lo) * rng.uniform(0.0, 1.0, shape)
     phase = rng.uniform(0.0, 2 * np.pi, shape)
     weight = rng.uniform(0.5, 1.0, shape)
     weight = 0.5 * scale * MULTISINE_AMPLITUDES[:, None] * weight / weight.sum(1, keepdims=True)

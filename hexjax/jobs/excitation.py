@@ -8,10 +8,11 @@ run directory:
 - `trajectory.csv`: the motion at the control step, with the columns of `hexjax plan`'s
   (`plan_outputs.write_trajectory`): a robot runs it, `hexjax simulate --reference` tracks it;
 - `summary.json`: the information (log det, nats) of the designed motion and of the default
-  excitation, the multi-sine of `simulation.multisine_seed` × `reference_scale` over the same
-  duration (how the project's recordings are made, `configs/cases/identify/`), each with its
-  weakest directions named by parameter, each parameter's σ a recording of it predicts
-  (noise as the `identify:` section's) and its least margins;
+  excitation, the multi-sine of `simulation.multisine_seed` × `reference_scale` in
+  `multisine_band_Hz` over the same duration (how the project's recordings are made,
+  `configs/cases/identify/`), each with its weakest directions named by parameter, each
+  parameter's σ a recording of it predicts (noise as the `identify:` section's) and its least
+  margins;
 - `joint_space.png`: the design's crank angles, speeds, accelerations and torques against
   the limits.
 """
@@ -31,7 +32,7 @@ from hexjax.control import reference
 from hexjax.errors import InputError
 from hexjax.files.json_file import write_json
 from hexjax.identification import excitation, fit, parameters
-from hexjax.jobs import identify, plan_outputs
+from hexjax.jobs import identify, plan_outputs, simulate
 from hexjax.moo import mopso
 from hexjax.planning.trajectory import Margins, least_margins, margins, sampled_motion
 from hexjax.viz import plots
@@ -85,10 +86,7 @@ def design_problem(config: Config) -> Design:
 
 def _default_motion(config: Config, model, dt: float, n_samples: int):
     """The default excitation's motion: the config's multi-sine at the control steps."""
-    sim = config.simulation
-    path = functools.partial(
-        reference.multisine_path, seed=sim.multisine_seed, scale=sim.reference_scale
-    )
+    path = functools.partial(simulate.NAMED_PATHS["multisine"], sim=config.simulation)
     t = jnp.arange(n_samples) * dt
     return sampled_motion(model, t, *reference.sample_path(path, t))
 

@@ -64,7 +64,7 @@ __all__ = [
 NAMED_PATHS = {
     "thesis": lambda t, sim: reference.thesis_test_path(t, sim.reference_scale),
     "multisine": lambda t, sim: reference.multisine_path(
-        t, sim.multisine_seed, sim.reference_scale
+        t, sim.multisine_seed, sim.reference_scale, sim.multisine_band
     ),
 }
 
@@ -145,9 +145,9 @@ def build_reference(config: Config) -> Motion:
     """The desired motion of a run, checked for reach: the config's `simulation.reference`.
 
     "thesis" is the Chapter 5.2 test path (amplitudes × `reference_scale`), "multisine" the
-    multi-sine of `multisine_seed` (× `reference_scale`); anything else a CSV of poses,
-    interpolated and held at its last pose; the run lasts the config's duration or the CSV's,
-    whichever is longer.
+    multi-sine of `multisine_seed` (× `reference_scale`, in `multisine_band`); anything else a
+    CSV of poses, interpolated and held at its last pose; the run lasts the config's duration
+    or the CSV's, whichever is longer.
 
     Raises:
       InputError: the CSV is missing (for case 4: it needs `hexjax plan` output).
