@@ -103,6 +103,13 @@ def test_geometry_is_a_pytree_with_array_leaves():
         ("workspace", "z_mm", [10, 140], r"z_mm = \[10, 140\]: must contain home"),
         ("singularity", "type2_threshold", 1.5, r"type2_threshold = 1\.5: must be >= 0 and < 1"),
         ("inertia", "platform_inertia_kg_m2", [0.01, -1, 0.02], r"platform_inertia_kg_m2\.1 = -1"),
+        (
+            "simulation",
+            "multisine_band_Hz",
+            [0.5, 0.1],
+            r"simulation: multisine_band_Hz = \[0\.5, 0\.1\]: must be 0 < lo < hi < 500",
+        ),
+        ("simulation", "multisine_band_Hz", [1, 600], r"multisine_band_Hz = \[1, 600\]: must be"),
     ],
 )
 def test_bad_values_name_field_value_and_range(raw, section, key, value, expected):

@@ -23,6 +23,7 @@ from hexjax.config import convert, load_config
 from hexjax.identification import excitation
 from hexjax.identification.shooting import Recording
 from hexjax.jobs import excitation as excitation_job
+from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs.plan_outputs import TRAJECTORY_COLUMNS
 from hexjax.planning.bspline import sample
 from hexjax.planning.trajectory import Margins
@@ -116,6 +117,19 @@ def test_the_information_is_the_dense_normal_matrix_eliminated(tiny):
 
 @pytest.mark.expensive  # compiles the swarm's evaluation of the information: minutes
 @pytest.mark.timeout(1800)
+def test_the_default_excitation_is_the_multisine_simulate_records(config):
+    """summary.json's default excitation is the path `hexjax simulate` records, band and all."""
+    band = tuple(4 * f for f in config.simulation.multisine_band)
+    update = dict(reference="multisine", multisine_seed=3, multisine_band=band, duration=0.2)
+    case = config.model_copy(update={"simulation": config.simulation.model_copy(update=update)})
+    recorded = simulate_job.build_reference(case)
+    n = recorded.t.shape[0]
+    dt = case.simulation.time_step
+    default = excitation_job._default_motion(case, convert.model(case), dt, n)
+    np.testing.assert_allclose(default.pose, recorded.pose, atol=1e-12, err_msg="pose")
+    np.testing.assert_allclose(default.q_dot, recorded.q_dot, atol=1e-9, err_msg="crank speed")
+
+
 def test_design_excitation_writes_a_motion_within_the_limits(tmp_path, tiny, capsys):
     out = tmp_path / "run"
     status = cli.main(["identify", "--design-excitation", "--config", tiny, "--out", str(out)])

@@ -6,6 +6,7 @@ import os
 import numpy as np
 import pytest
 
+from hexjax.control.reference import MULTISINE_BAND
 from hexjax.errors import ConfigError, InputError, UnreachablePoseError
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import simulate_report as report
@@ -50,6 +51,23 @@ def test_reference_csv_round_trip(config, tmp_path):
     again = simulate_job.build_reference(cfg)
     np.testing.assert_allclose(again.q, desired.q, atol=1e-9, err_msg="q_d from CSV")
     np.testing.assert_allclose(again.q_dot, desired.q_dot, atol=1e-5, err_msg="q̇_d from CSV")
+
+
+def multisine(config, duration, **simulation):
+    """The desired motion of the config's multi-sine (seed 3) over duration s, `simulation` set."""
+    update = dict(reference="multisine", multisine_seed=3, duration=duration, **simulation)
+    sim = config.simulation.model_copy(update=update)
+    return simulate_job.build_reference(config.model_copy(update={"simulation": sim}))
+
+
+def test_a_k_times_wider_multisine_band_runs_the_path_k_times_faster(config):
+    assert config.simulation.multisine_band == MULTISINE_BAND, "the default band"
+    k = 4
+    slow = multisine(config, duration=2.0)
+    fast = multisine(config, duration=0.5, multisine_band=tuple(k * f for f in MULTISINE_BAND))
+    n = fast.t.shape[0]
+    np.testing.assert_allclose(fast.pose, slow.pose[::k][:n], atol=1e-12, err_msg="X(k t)")
+    np.testing.assert_allclose(fast.pose_dot, k * slow.pose_dot[::k][:n], atol=1e-10, err_msg="k Ẋ")
 
 
 @pytest.mark.timeout(240)
