@@ -4,7 +4,8 @@ The recording is the closed loop's (ASMC along a multi-sine) on a plant whose pa
 fit is not told: a heavier plate, servo friction, lag and bias, encoder zero offsets. The fit
 recovers them tightly from a noise-free recording and within its reported 3 σ from a
 quantised, noisy one; its Jacobian matches finite differences; a payload at the plate's COM,
-which only adds to the plate's mass, is reported unidentifiable, named with the mass. The fits
+which only adds to the plate's mass, is reported unidentifiable, named with the mass, and so
+is a friction whose σ passes its value (`fit.determined`). The fits
 share one compiled program (same space, windows and shapes). Instrumental variables remove the
 bias least squares has where the regressor answers the noise (a closed loop's torques), on a
 linear problem of blocks; the reference's torques, their instruments, are its inverse dynamics.
@@ -154,13 +155,29 @@ def test_a_payload_at_the_plate_com_is_reported_unidentifiable(noise_free):
     assert np.isinf(out.errors[out.names.index("payload_mass")])
 
 
+def test_a_non_negative_parameter_of_sigma_above_its_value_is_not_determined():
+    """Within its span, a friction of σ ten times its value is no value; a signed bias near 0
+    and a lag (a log coordinate: its σ already relative) are judged by the span alone."""
+    names = ["viscous_friction", "viscous_friction", "torque_bias", "torque_lag"]
+    values = np.array([0.006, 0.05, 0.001, 0.004])
+    errors = np.array([0.062, 0.003, 0.03, 0.0004])
+    errors_z = np.array([0.062, 0.003, 0.03, 0.1])
+    lower, span = np.array([0.0, 0.0, -2.0, np.log(1e-4)]), np.array([2.0, 2.0, 4.0, 7.6])
+    ok = fit.determined(values, errors, errors_z, lower, span, names, spread=0.1)
+    assert ok.tolist() == [False, True, True, True]
+    assert not fit.determined(values, errors, 10 * span, lower, span, names, spread=0.1).any()
+
+
 def test_noisy_quantised_recording_lies_within_three_sigma(nominal, start, run, truth):
     rec = recording(run, truth, noisy=True)
     out = fit.identify(nominal, (rec,), SPACE, start, settings(True), DT)
     expected = true_values(truth, out.names)
     ok = out.identified
-    for must in ("torque_lag", "coulomb_friction", "encoder_offset.1"):
+    for must in ("torque_lag", "encoder_offset.1"):
         assert ok[out.names.index(must)], f"{must} not identified"
+    # 0.4 s determine no friction: σ above the value (0.069 ± 0.098 N·m) is reported so
+    coulomb = out.names.index("coulomb_friction")
+    assert out.errors[coulomb] > out.values[coulomb] and not ok[coulomb], "Coulomb unknown"
     z = np.abs(out.values - expected) / out.errors
     outside = {
         n: (v, e, s)

@@ -299,6 +299,7 @@ class IdentifySpec(Section):
     position_noise: float = quantity("length", 1e-4, gt=0)
     orientation_noise: float = quantity("angle", 2.5e-4, gt=0)
     torque_lag_guess: float = quantity("time", 0.01, gt=0)  # the lag to start from
-    # a parameter whose σ passes this fraction of its bounds' span is reported unidentified
+    # a parameter whose σ passes this fraction of its bounds' span, or a non-negative one's
+    # (friction, payload mass) of its value, is reported unidentified (`fit.determined`)
     unidentified_spread: float = Field(0.1, gt=0, le=1)
     excitation: ExcitationSpec = ExcitationSpec()  # `hexjax identify --design-excitation`

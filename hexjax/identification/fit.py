@@ -15,7 +15,9 @@ reference's do not; the uncertainty is then the instrumental estimate's
 (`least_squares.information`).
 Directions whose singular value the data leave near zero, or whose σ passes
 `unidentified_spread` of the span, are the fit's unidentifiable directions, named by the
-parameters that make them up; a parameter along one is reported without a confident value.
+parameters that make them up; a parameter along one is reported without a confident value,
+and so is a non-negative one (a friction) whose σ passes that fraction of its value
+(`determined`).
 """
 
 from collections.abc import Callable
@@ -33,6 +35,7 @@ __all__ = [
     "Identification",
     "Settings",
     "correlation_time",
+    "determined",
     "identify",
     "prediction_error",
     "uncertainty",
@@ -85,7 +88,7 @@ class Identification(NamedTuple):
       names: (n,) a name per free coordinate (`parameters.coordinate_names`).
       values: (n,) each coordinate's fitted value, SI (a log coordinate's value, not its log).
       errors: (n,) its standard error, SI; inf where the data do not fix it.
-      identified: (n,) bool, whether its σ is within `unidentified_spread` of its span.
+      identified: (n,) bool, whether the data determine it (`determined`).
       directions: the scaled space's directions, weakest first.
       unidentified: the directions the data could not determine.
       angle_rms: (6,) RMS of each joint's angle residual, rad.
@@ -205,7 +208,9 @@ def identify(
         names=names,
         values=values,
         errors=errors,
-        identified=errors_z <= settings.unidentified_spread * span,
+        identified=determined(
+            values, errors, errors_z, lower, span, names, settings.unidentified_spread
+        ),
         directions=directions,
         unidentified=tuple(d for d in directions if d.sigma > settings.unidentified_spread),
         angle_rms=np.sqrt(np.mean(angles**2, axis=(0, 1))),
@@ -255,6 +260,35 @@ def correlation_time(residuals: np.ndarray) -> float:
 
 
 NULL = 1e-10  # an eigenvalue below this fraction of the largest counts as zero
+
+
+def determined(
+    values: np.ndarray,
+    errors: np.ndarray,
+    errors_z: np.ndarray,
+    lower: np.ndarray,
+    span: np.ndarray,
+    names: list[str],
+    spread: float,
+) -> np.ndarray:
+    """(n,) bool: whether the data determine each coordinate.
+
+    Its σ must be within `spread` of its bounds' span (in its coordinate); and a quantity that
+    cannot be negative, fitted as it is (a linear coordinate bounded below at 0 or above: a
+    friction, a payload's mass), within `spread` of its value too: else a friction of 0.006 ±
+    0.062 N·m·s/rad, σ 3 % of a 2 N·m·s/rad span but ten times the value, would count as known.
+
+    Args:
+      values, errors: (n,) each coordinate's value and σ in its field's units
+        (`parameters.in_units`).
+      errors_z: (n,) its σ in its coordinate.
+      lower, span: (n,) its coordinate's lower bound and bounds' span.
+      names: (n,) the coordinates' names (`parameters.coordinate_names`).
+      spread: the largest σ, as a fraction of the span (and of a non-negative one's value).
+    """
+    non_negative = (lower >= 0) & ~parameters.logarithmic(names)
+    within_span = errors_z <= spread * span
+    return within_span & (~non_negative | (errors <= spread * np.abs(values)))
 
 
 def uncertainty(

@@ -32,6 +32,7 @@ __all__ = [
     "coordinate_names",
     "from_coordinates",
     "in_units",
+    "logarithmic",
     "nominal_parameters",
     "plant_model",
     "second_moments",
@@ -249,10 +250,16 @@ def coordinate_names(space: Space, base: PlantParameters) -> list[str]:
     return names
 
 
+def logarithmic(names: list[str]) -> np.ndarray:
+    """(n,) bool: whether each coordinate (named as `coordinate_names` names it) is the
+    logarithm of its field's value."""
+    return np.array([FIELDS[name.split(".")[0]] == "log" for name in names], bool)
+
+
 def in_units(names: list[str], z: np.ndarray, errors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(n,) each coordinate's value and standard error in its field's units, SI, from the
     coordinates ``z`` (n,) and their errors (n,): a log coordinate's value, not its log, and
     its error to first order (value × the log's error)."""
-    log = np.array([FIELDS[name.split(".")[0]] == "log" for name in names], bool)
+    log = logarithmic(names)
     values = np.where(log, np.exp(z), z)
     return values, np.where(log, values, 1.0) * errors
