@@ -286,11 +286,11 @@ def test_a_lone_plan_is_a_batch_of_batch_problems_lanes_one_by_default_on_a_cpu(
     assert lanes == [(1, 1), (3, 1)]
 
 
-def test_on_a_cpu_the_search_takes_4_full_fidelity_1_the_polish_25_unless_set(tiny_config):
+def test_on_a_cpu_the_search_takes_4_full_fidelity_1_the_polish_8_unless_set(tiny_config):
     config = load_config(tiny_config)
     planning = planning_problem(config)
     assert (planning.problem.batch_size, planning.exact.batch_size) == (4, 1)
-    assert polish_batch(convert.planner_settings(config.planner)) == 25
+    assert polish_batch(convert.planner_settings(config.planner)) == 8
     chosen = with_overlay(config, {"planner": {"evaluation_batch": 2, "polish_batch": 7}})
     planning = planning_problem(chosen)
     assert (planning.problem.batch_size, planning.exact.batch_size) == (2, 2)

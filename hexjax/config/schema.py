@@ -264,9 +264,11 @@ class PlannerSpec(Section):
     polish_hypervolume_learning_rate: float = Field(0.003, gt=0)  # in decision units
     polish_gap_fill: bool = True  # last, polish rays the front leaves uncovered, to capacity
     # Members a device polishes together (one vmap), batch after batch, so that a polish of
-    # a few members (a gap fill of a few rays) costs a batch, not the repository. null: 25 on
-    # a CPU (on two devices, 98 members in 0.96-1.01 s and 29 rays in 0.47-0.49 s; batches
-    # of 16: 1.10-1.20 s and 0.29-0.31 s); on a GPU each device's whole share at once.
+    # a few members (a gap fill of a few rays) costs a batch, not the repository. null: 8 on
+    # a CPU, where a gradient costs a row the same from 4 rows a batch up (550-580 us) and a
+    # device's last batch is padded to the full size: 67 rows on two devices in 2.30-2.41 s
+    # (batches of 25: 2.86-3.00 s, 100 rows computed instead of 80); on a GPU each device's
+    # whole share at once.
     polish_batch: int | None = Field(None, ge=1)
     # Candidates evaluated together (mopso.Problem.batch_size). null: on a CPU one at a time
     # at full fidelity (its intermediates stay in cache) and 4 by quadrature (a thesis-size

@@ -76,9 +76,9 @@ def batch_problems(settings: PlannerSettings) -> int:
 
 
 def polish_batch(settings: PlannerSettings) -> int | None:
-    """Members a device polishes together: ``settings.polish_batch``, or its default (25 on a
+    """Members a device polishes together: ``settings.polish_batch``, or its default (8 on a
     CPU; on a GPU None, each device's whole share at once)."""
-    return _chosen_or_default(settings.polish_batch, 25, None)
+    return _chosen_or_default(settings.polish_batch, 8, None)
 
 
 def check_samples(duration: float, step: float) -> int:
