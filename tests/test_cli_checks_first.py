@@ -217,6 +217,9 @@ def test_ctrl_c_while_the_command_line_imports_exits_130_without_a_traceback():
         """
         import os, signal, sys, time
 
+        # as in a terminal, whatever this test runs under (a background job ignores SIGINT)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
         class Interrupt:  # Ctrl-C as the import of jax starts
             def find_spec(self, name, path=None, target=None):
                 if name == "jax":

@@ -107,14 +107,21 @@ def test_geometry_is_a_pytree_with_array_leaves():
             "simulation",
             "multisine_band_Hz",
             [0.5, 0.1],
-            r"simulation: multisine_band_Hz = \[0\.5, 0\.1\]: must be 0 < lo < hi < 500",
+            r"simulation: multisine_band_Hz = \[0\.5, 0\.1\]: must be 0 < lo < hi$",
         ),
-        ("simulation", "multisine_band_Hz", [1, 600], r"multisine_band_Hz = \[1, 600\]: must be"),
     ],
 )
 def test_bad_values_name_field_value_and_range(raw, section, key, value, expected):
     with pytest.raises(ConfigError, match=expected):
         parse_config(with_value(raw, section, key, value))
+
+
+def test_a_multisine_band_above_half_the_control_rate_is_refused_for_a_multisine_only(raw):
+    band = with_value(raw, "simulation", "multisine_band_Hz", [1, 600])  # 1 kHz control rate
+    assert parse_config(band).simulation.multisine_band == (1, 600), "the thesis path ignores it"
+    multisine = with_value(band, "simulation", "reference", "multisine")
+    with pytest.raises(ConfigError, match=r"\[1, 600\] with reference multisine: .* < 500, half"):
+        parse_config(multisine)
 
 
 def geometry_of(data):

@@ -195,11 +195,13 @@ class SimulationSpec(Section):
     @model_validator(mode="after")
     def _check(self) -> "SimulationSpec":
         lo, hi = self.multisine_band
-        nyquist = 0.5 / self.time_step
-        if not 0 < lo < hi < nyquist:
+        if not 0 < lo < hi:
+            raise ValueError(f"multisine_band_Hz = [{lo:g}, {hi:g}]: must be 0 < lo < hi")
+        nyquist = 0.5 / self.time_step  # the band binds only a multi-sine run
+        if self.reference == "multisine" and hi >= nyquist:
             raise ValueError(
-                f"multisine_band_Hz = [{lo:g}, {hi:g}]: must be 0 < lo < hi < {nyquist:g}, "
-                "half the control rate"
+                f"multisine_band_Hz = [{lo:g}, {hi:g}] with reference multisine: must be "
+                f"0 < lo < hi < {nyquist:g}, half the control rate"
             )
         return self
 
