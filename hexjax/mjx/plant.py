@@ -16,7 +16,8 @@ forward-mode (`jax.jvp`, `jax.jacfwd`) works with any count.
 Implementations. `impl="jax"` (the default) is MJX's JAX pipeline, in the caller's precision;
 `impl="warp"` is MuJoCo Warp through MJX (NVIDIA Warp kernels, float32 only, a GPU's; it needs
 the `warp-lang` wheel MJX pins, `pip install "mujoco-mjx[warp]"`). Its state stays float32
-inside the loop; the readers return float32 arrays, which the loop promotes.
+inside the loop; `plate_pose` and `crank_state` read it as float32, and `closed_loop_plant`'s
+readings are cast to the loop's precision.
 
 The plant reads `qpos`/`qvel`, never `xpos`/`xmat`: after a step those still hold the
 kinematics of the state before it. MJX relies on NumPy rank promotion, so its calls here run
