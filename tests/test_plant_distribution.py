@@ -206,10 +206,23 @@ def test_training_takes_the_cases_then_the_drawn_plants(drawn_config):
 @pytest.mark.expensive  # compiles two batched closed loops
 def test_held_out_plants_judge_the_same_parameters_even(drawn_config):
     same = convert.controller_params(drawn_config.control)
-    summary, ratios = tune_plants.held_out_plants(drawn_config, same, first_key=7, rates_held=same)
-    assert summary["plants"] == 2 + 2 + 2 * FIELDS == ratios.shape[0]
-    np.testing.assert_allclose(ratios, 1.0, rtol=1e-12)
-    assert summary["dominated_fraction"] == 0.0  # no better tracking, so nowhere dominated
+    summary, table = tune_plants.held_out_plants(drawn_config, same, first_key=7, rates_held=same)
+    assert summary["plants"] == 2 + 2 + 2 * FIELDS == table["plant"].size
+    np.testing.assert_allclose(table["rmse_ratio"], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(table["chattering_ratio"], 1.0, rtol=1e-12)
+    np.testing.assert_array_equal(table["worst_axis_rmse_after"], table["worst_axis_rmse_before"])
+    assert not np.any(table["dominated"])  # no better tracking, so nowhere dominated
+    assert summary["dominated_fraction"] == 0.0
+    spec = drawn_config.tune.distribution
+    assert list(table["corner"]).count(True) == 2 + 2 * FIELDS  # after the drawn plants
+    assert set(table["multisine_seed"]) <= set(spec.held_out_paths)
+    _, draws = tune_plants.plant_batch(drawn_config, held_out=True, first_key=7)
+    np.testing.assert_allclose(
+        table["torque_lag_s"], draws[:, Mismatch._fields.index("torque_lag")]
+    )
+    np.testing.assert_allclose(  # the display unit: degrees
+        np.radians(table["encoder_noise_deg"]), draws[:, Mismatch._fields.index("encoder_noise")]
+    )
     report = tune_plants.held_out_table(summary)
     assert f"on {summary['plants']} held-out plants" in report and "1×" in report
     batch, _ = tune_plants.plant_batch(drawn_config, held_out=True, first_key=7)

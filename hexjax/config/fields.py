@@ -58,6 +58,16 @@ class Section(BaseModel):
         extra = field.json_schema_extra if field is not None else None
         return extra.get("unit") if isinstance(extra, dict) else None
 
+    @classmethod
+    def display_key(cls, name: str) -> tuple[str, float]:
+        """(the key of field `name` in its display unit, e.g. ``torque_lag_s``; the SI value of
+        one such unit): a value is written as ``si / factor``."""
+        unit = cls.unit_of(name)
+        if unit is None:
+            return name, 1.0
+        suffix, factor = next(iter(UNITS[unit].items()))
+        return f"{name}_{suffix}", factor
+
     @model_validator(mode="before")
     @classmethod
     def _to_si(cls, data: Any) -> Any:

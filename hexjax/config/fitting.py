@@ -10,7 +10,7 @@ from typing import ClassVar, Literal, get_args
 
 from pydantic import Field, model_validator
 
-from hexjax.config.fields import UNITS, Interval, Section, quantity
+from hexjax.config.fields import Interval, Section, quantity
 
 TunedName = Literal[
     "kp_rate",
@@ -105,9 +105,7 @@ class PlantDistributionSpec(Section):
         for name in self.RANGES:
             lo, hi = getattr(self, name)
             least, most = self.BOUNDS[name]
-            unit = self.unit_of(name)
-            suffix, factor = next(iter(UNITS[unit].items())) if unit else ("", 1.0)
-            key = f"{name}_{suffix}" if suffix else name
+            key, factor = self.display_key(name)
             shown = f"{key} = [{lo / factor:g}, {hi / factor:g}]"
             if lo > hi:
                 raise ValueError(f"{shown}: low must not exceed high")
@@ -246,9 +244,7 @@ class IdentifyBoundsSpec(Section):
             positive = name in self.LOGARITHMIC  # fitted as a logarithm
             if not lo < hi or (positive and not lo > 0):
                 rule = "0 < lo < hi" if positive else "lo < hi"
-                unit = self.unit_of(name)
-                suffix, factor = next(iter(UNITS[unit].items())) if unit else ("", 1.0)
-                key = f"{name}_{suffix}" if suffix else name
+                key, factor = self.display_key(name)
                 raise ValueError(f"{key} = [{lo / factor:g}, {hi / factor:g}]: must be {rule}")
         return self
 

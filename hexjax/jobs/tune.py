@@ -31,7 +31,6 @@ import numpy as np
 import yaml
 
 from hexjax.config import Config, ControlSpec, TuneSpec, case_on, convert, with_overlay
-from hexjax.config.fields import UNITS
 from hexjax.control import controllers
 from hexjax.control import tuning as tune
 from hexjax.control.plant_distribution import N_CORNERS
@@ -40,6 +39,7 @@ from hexjax.files import saved
 from hexjax.files.json_file import write_json
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import tune_plants
+from hexjax.jobs.sweep import write_csv
 from hexjax.viz import plots, robustness
 
 __all__ = [
@@ -245,8 +245,7 @@ def tuned_overlay(config: Config, params: controllers.ASMCParams) -> dict:
 
 def _yaml_key(section, name: str) -> str:
     """The key under which `Section.to_yaml_dict` writes field `name` (its display unit)."""
-    unit = section.unit_of(name)
-    return name if unit is None else f"{name}_{next(iter(UNITS[unit]))}"
+    return section.display_key(name)[0]
 
 
 def _checkpoint(state: tune.TuneState, history: list[list[float]]) -> dict[str, np.ndarray]:
@@ -345,7 +344,9 @@ def run(
     if spec.distribution is not None and spec.distribution.held_out_scenarios > 0:
         first_key = seed + len(tuning.titles)
         held = None if ablation is None else ablation[0]
-        plants, ratios = tune_plants.held_out_plants(config, tuned, first_key, held)
+        plants, table = tune_plants.held_out_plants(config, tuned, first_key, held)
+        write_csv(out / "held_out_plants.csv", list(table), zip(*table.values(), strict=True))
+        ratios = np.stack([table["rmse_ratio"], table["chattering_ratio"]], axis=1)
         robustness.ratio_scatter(ratios, tune_plants.CHATTER_MARGIN, out / "held_out_plants.png")
     sections = [held_out_table(rows)] if rows else []
     if plants is not None:

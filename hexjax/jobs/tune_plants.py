@@ -7,8 +7,9 @@ ranges' corners, on multi-sine paths the tuning never ran: before (the config's 
 and after, as `hexjax simulate` would run them (the config's switching) for `tune.duration`.
 Per plant, the RMSE ratio is the worst-axis RMSE before over after (above 1: the tuned track
 better) and the chattering ratio after over before (at most 1 + `CHATTER_MARGIN`: the tuned
-chatter no more than that); the tuned parameters dominate on a plant where both hold. With
-`tune.rates_ablation`, a second tuning with α1, α2 held is judged beside the first on the
+chatter no more than that); the tuned parameters dominate on a plant where both hold
+(`held_out_plants.csv` has every plant's draws and figures). With `tune.rates_ablation`, a
+second tuning with α1, α2 held is judged beside the first on the
 held-out plants whose plant changes during the run (`rates_ablation_table`).
 """
 
@@ -123,12 +124,53 @@ def _ratios(before: tuple, after: tuple) -> tuple[dict, np.ndarray]:
     return summary, np.stack([rmse_ratio, chatter_ratio], axis=1)
 
 
+def _plant_table(
+    config: Config, draws: np.ndarray, before: tuple, after: tuple, ratios: np.ndarray
+) -> dict[str, np.ndarray]:
+    """Every held-out plant as a row: its index, path, whether it is a corner of the ranges,
+    its draws (in the config's display units, keyed as `tune.distribution` writes them), its
+    worst-axis RMSE and chattering before and after, their ratios and whether it is dominated.
+
+    Args:
+      config: a config with a `tune.distribution` section.
+      draws: (S, F) the plants' draws, SI, in `Mismatch._fields` order (`plant_batch`'s).
+      before, after: `_judge`'s (RMSE, chattering, diverged) of the plants.
+      ratios: (S, 2) `_ratios`'s RMSE and chattering ratios.
+
+    Returns:
+      column name -> (S,) values.
+    """
+    spec = config.tune.distribution
+    total = draws.shape[0]
+    table = {
+        "plant": np.arange(total),
+        "multisine_seed": np.asarray(spec.held_out_paths)[
+            np.arange(total) % len(spec.held_out_paths)
+        ],
+        "corner": np.arange(total) >= spec.held_out_scenarios,
+    }
+    for name, column in zip(distribution.Mismatch._fields, draws.T, strict=True):
+        key, factor = spec.display_key(name)
+        table[key] = column / factor
+    for when, (rmse, chatter, diverged) in (("before", before), ("after", after)):
+        table[f"worst_axis_rmse_{when}"] = np.asarray(rmse)
+        table[f"chattering_{when}"] = np.asarray(chatter)
+        table[f"diverged_{when}"] = np.asarray(diverged)
+    rmse_ratio, chatter_ratio = ratios.T
+    table |= {
+        "rmse_ratio": rmse_ratio,
+        "chattering_ratio": chatter_ratio,
+        "dominated": (rmse_ratio > 1) & (chatter_ratio <= 1 + CHATTER_MARGIN),
+    }
+    return table
+
+
 def held_out_plants(
     config: Config,
     tuned: controllers.ASMCParams,
     first_key: int,
     rates_held: controllers.ASMCParams | None = None,
-) -> tuple[dict, np.ndarray]:
+) -> tuple[dict, dict[str, np.ndarray]]:
     """The config's parameters against the tuned ones on the held-out plants (module docstring).
 
     Args:
@@ -140,14 +182,14 @@ def held_out_plants(
     Returns:
       (the summary: plants, the ratios' median, 10th percentile and worst, the fraction
       dominated, diverged counts; with ``rates_held``, under ``rates_ablation`` the same of the
-      two tunings on the plants that change during the run; (S, 2) the RMSE and chattering
-      ratios of every plant).
+      two tunings on the plants that change during the run; every plant's row, `_plant_table`).
     """
-    batch, _ = plant_batch(config, held_out=True, first_key=first_key)
+    batch, draws = plant_batch(config, held_out=True, first_key=first_key)
     judge = _judge(config)
     before = judge(convert.controller_params(config.control), batch)
     after = judge(tuned, batch)
     summary, ratios = _ratios(before, after)
+    table = _plant_table(config, draws, before, after, ratios)
     if rates_held is not None:
         shift = np.stack(batch.scenario.plant_change.shift)  # (3, S)
         changing = np.any(shift != 0, axis=0)
@@ -157,7 +199,7 @@ def held_out_plants(
             "rates tuned": _ratios(on_changing(before), on_changing(after))[0],
             "rates held": _ratios(on_changing(before), on_changing(held))[0],
         }
-    return summary, ratios
+    return summary, table
 
 
 def held_out_table(summary: dict) -> str:
