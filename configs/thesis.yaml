@@ -109,6 +109,7 @@ simulation:  # closed loop: RK4 at 1 ms for 10 s (thesis: Simulink ode4)
   plant:
     kind: analytic
     mjx_impl: jax  # the mjx plant's MJX: its JAX pipeline, or warp (MuJoCo Warp: a GPU's, float32)
+    mjx_integrator: implicitfast  # or RK4 (no half-step lead, 4× the work) or Euler
     platform_mass_scale: 1
     payload_mass_kg: 0
   reference: thesis

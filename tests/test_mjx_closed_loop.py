@@ -1,13 +1,15 @@
 """ASMC on the MuJoCo (MJX) plant: a short run of the closed loop."""
 
 import jax
+import mujoco
 import numpy as np
 import pytest
 
-from hexjax.config import convert
+from hexjax.config import convert, with_overlay
 from hexjax.control import closed_loop as CL
 from hexjax.control import controllers as C
-from hexjax.errors import InputError
+from hexjax.errors import ConfigError, InputError
+from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import simulate_report as report
 from hexjax.mjx import plant as mjx_plant
 
@@ -84,3 +86,19 @@ def test_the_warp_plant_tracks_as_the_jax_plant(config, model):
     assert not np.any(warp_diverged)
     np.testing.assert_allclose(warp[..., :3], reference[..., :3], atol=2e-6)  # m
     np.testing.assert_allclose(warp[..., 3:], reference[..., 3:], atol=2e-5)  # rad
+
+
+@pytest.mark.parametrize("integrator", ["RK4", "Euler"])
+def test_the_configs_mjx_integrator_reaches_the_plant(config, integrator):
+    plant = {"kind": "mjx", "mjx_integrator": integrator}
+    mjx_config = with_overlay(config, {"simulation": {"plant": plant, "duration_s": 0.01}})
+    (hexapod, *_), static = simulate_job.rollout_inputs(mjx_config)
+    expected = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+    assert hexapod.mj_model.opt.integrator == expected
+    assert int(hexapod.model.opt.integrator) == int(expected)
+    assert static["plant_of"] is mjx_plant.closed_loop_plant
+
+
+def test_a_bad_mjx_integrator_names_the_field(config):
+    with pytest.raises(ConfigError, match=r"simulation.plant.mjx_integrator.*implicitfast"):
+        with_overlay(config, {"simulation": {"plant": {"mjx_integrator": "rk45"}}})

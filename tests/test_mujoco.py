@@ -25,8 +25,9 @@ DT = 1e-3  # s, MuJoCo and RK4 step
 
 HOLD_TOL = 0.01  # holding torques, relative to the largest of the pose
 HOLD_RESIDUAL_TOL = 1e-9  # N·m, least-squares residual of [B Jᵀ_eq][τ; λ] = qfrc_inverse
-TRACK_POSITION_TOL = 0.5e-3  # m, plate position, MuJoCo against the analytic model, 0.2 s
-TRACK_ANGLE_TOL = np.radians(0.1)  # rad, plate angles, same
+# plate position m and angles rad, MuJoCo against the analytic model over 0.2 s, by MuJoCo's
+# integrator: semi-implicit Euler leads the motion by about half a step; RK4 is the model's own
+TRACK_TOL = {"implicitfast": (0.5e-3, np.radians(0.1)), "RK4": (1e-6, np.radians(2e-5))}
 LOOP_VIOLATION_TOL = 20e-6  # m, over 1 s of PD-held motion
 FK_PER_VIOLATION = 20.0  # |FK(q) − plate pose| per m of loop violation (m/m and rad/m·r_p)
 MJX_TOL = 1e-7  # m and rad, MJX against MuJoCo CPU after MJX_STEPS
@@ -162,14 +163,18 @@ def _torque_history(model, pose, steps, seed):
 
 
 @pytest.mark.timeout(120)
-def test_open_loop_motion_matches_analytic(model, plant, mj_model, poses):
+@pytest.mark.parametrize("integrator", sorted(TRACK_TOL))
+def test_open_loop_motion_matches_analytic(config, model, plant, poses, integrator):
     """(b) Same start at rest, same torques for 0.2 s: MuJoCo's plate follows the RK4 model."""
     steps, pose = 200, poses[0]
     torques = _torque_history(model, pose, steps, seed=12)
     analytic = jax.jit(lambda u: integrate.rollout(model, integrate.State(pose, 0 * pose), u, DT))(
         jnp.asarray(torques)
     )
-    m, d = mj_model, mujoco.MjData(mj_model)
+    xml = mjcf.build(model, config.servo.torque_limit, integrator=integrator)
+    m = mujoco.MjModel.from_xml_string(xml)
+    m.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+    d = mujoco.MjData(m)
     d.qpos[:] = np.asarray(_qpos(plant, poses))[0]
     qpos = []
     for tau in torques:
@@ -180,13 +185,14 @@ def test_open_loop_motion_matches_analytic(model, plant, mj_model, poses):
     motion = np.max(np.abs(np.asarray(analytic.pose) - np.asarray(pose)), axis=0)
     position_error, angle_error = np.max(error[:, :3]), np.max(error[:, 3:])
     print(
-        f"open loop 0.2 s: plate moved {motion[:3].max() * 1e3:.2f} mm, "
-        f"{np.degrees(motion[3:].max()):.2f} deg; MuJoCo − analytic {position_error * 1e3:.4f} mm, "
-        f"{np.degrees(angle_error):.4f} deg"
+        f"open loop 0.2 s, {integrator}: plate moved {motion[:3].max() * 1e3:.2f} mm, "
+        f"{np.degrees(motion[3:].max()):.2f} deg; MuJoCo − analytic {position_error:.3e} m, "
+        f"{np.degrees(angle_error):.3e} deg"
     )
+    position_tol, angle_tol = TRACK_TOL[integrator]
     assert motion[:3].max() > 1e-3 or motion[3:].max() > np.radians(1), "the plate moves"
-    assert position_error < TRACK_POSITION_TOL, f"plate position error {position_error:.2e} m"
-    assert angle_error < TRACK_ANGLE_TOL, f"plate angle error {np.degrees(angle_error):.3f} deg"
+    assert position_error < position_tol, f"plate position error {position_error:.2e} m"
+    assert angle_error < angle_tol, f"plate angle error {np.degrees(angle_error):.3e} deg"
 
 
 @pytest.mark.timeout(120)

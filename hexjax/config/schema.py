@@ -160,6 +160,9 @@ class PlantSpec(Section):
     kind: Literal["analytic", "mjx"] = "analytic"
     # MJX's implementation of the mjx plant: its JAX pipeline, or MuJoCo Warp (a GPU's, float32)
     mjx_impl: Literal["jax", "warp"] = "jax"
+    # MuJoCo's integrator of the mjx plant (`hexjax.mjx.mjcf`): implicitfast leads the
+    # continuous-time motion by about half a time step; RK4 does not, at 4× the work a step
+    mjx_integrator: Literal["implicitfast", "RK4", "Euler"] = "implicitfast"
     platform_mass_scale: float = Field(1.0, gt=0)  # plate mass × this in the plant only
     payload_mass: float = quantity("mass", 0.0, ge=0)  # unmodelled, at the plate COM
     # Servo effects the controller does not know: friction beyond the config's `friction`

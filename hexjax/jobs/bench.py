@@ -188,9 +188,13 @@ def _rollouts(config: Config, batch: int, plant_kind: str, loop: str):
     if plant_kind == "mjx":
         if loop != "vmap":
             raise InputError("--plant mjx: the MJX plant runs as a vmapped run (--loop vmap)")
-        impl = config.simulation.plant.mjx_impl
+        spec = config.simulation.plant
         hexapod = mjx_plant.make_hexapod(
-            plant_model, config.servo.torque_limit, timestep=dt, impl=impl
+            plant_model,
+            config.servo.torque_limit,
+            timestep=dt,
+            integrator=spec.mjx_integrator,
+            impl=spec.mjx_impl,
         )
         plant = mjx_plant.closed_loop_plant(hexapod)
     else:

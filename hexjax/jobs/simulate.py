@@ -241,7 +241,11 @@ def rollout_inputs(
     if sim.plant.kind == "mjx":
         torque_limit = config.servo.torque_limit
         plant_arg = mjx_plant.make_hexapod(
-            plant_model, torque_limit, timestep=sim.time_step, impl=sim.plant.mjx_impl
+            plant_model,
+            torque_limit,
+            timestep=sim.time_step,
+            integrator=sim.plant.mjx_integrator,
+            impl=sim.plant.mjx_impl,
         )
         plant_of = mjx_plant.closed_loop_plant
     else:

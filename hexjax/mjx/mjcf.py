@@ -23,7 +23,12 @@ Inertias match `hexjax.mechanism.dynamics` exactly:
   forces through the axis), so its momentum stays zero from rest and it has no effect on the
   mechanism beyond conditioning.
 - friction: viscous `b` as hinge `damping`; Coulomb `F_c` as hinge `frictionloss`, MuJoCo's
-  dry friction (a constraint, not the analytic model's tanh smoothing).
+  dry friction (a constraint, not the analytic model's tanh smoothing), as stiff as the loop
+  closure (`FRICTION_SOLREF`; MuJoCo's default of 20 ms lets a crank creep under its friction).
+
+Integrator: `implicitfast` by default (MuJoCo's semi-implicit Euler with implicit damping); at
+1 ms it leads the continuous-time motion by about half a step. `RK4` matches the analytic
+plant's own RK4 to round-off where no dry friction acts, at four dynamics evaluations a step.
 """
 
 import xml.etree.ElementTree as ET
@@ -37,6 +42,7 @@ from hexjax.mechanism.geometry import N_LEGS, base_joints, crank_axes, platform_
 from hexjax.mechanism.kinematics import crank_tips, inverse_kinematics, platform_joints
 
 __all__ = [
+    "FRICTION_SOLREF",
     "LOOP_SOLIMP",
     "LOOP_SOLREF",
     "MODEL_NAME",
@@ -53,6 +59,10 @@ ROD_AXIAL_INERTIA_RATIO = 1e-3
 # holding at home, ≤ 8 µm in a 1 Hz sway of 10 mm and 3°; impedance 0.99 leaves 10× more.
 LOOP_SOLREF = (0.002, 1.0)
 LOOP_SOLIMP = (0.999, 0.9999, 0.001)
+# Dry friction's constraint (the hinges' `solreffriction`): the loop closure's time constant.
+# A crank driven by 5 and 13 Hz torques for 0.1 s from home, RK4 at 1 ms: 0.0058° RMS from the
+# analytic plant (tanh friction, v_c = 0.01 rad/s) against 0.0248° at MuJoCo's default 20 ms.
+FRICTION_SOLREF = (0.002, 1.0)
 # Size of the visual geoms, relative to the crank length.
 _VISUAL_RADIUS = 0.06
 
@@ -116,6 +126,7 @@ def _options(root: ET.Element, model: Model, timestep: float, integrator: str, s
     )
     default = _sub(root, "default")
     _sub(default, "geom", contype=0, conaffinity=0, group=1, rgba="0.7 0.7 0.75 1")
+    _sub(default, "joint", solreffriction=_fmt(*FRICTION_SOLREF))
     _sub(default, "equality", solref=_fmt(*LOOP_SOLREF), solimp=_fmt(*LOOP_SOLIMP))
 
 
