@@ -53,6 +53,26 @@ def test_identify_writes_an_overlay_that_simulate_takes(tmp_path, tiny_config, c
     assert "torque_lag" in printed(capsys)
 
 
+def test_a_held_out_recording_is_predicted_over_its_own_horizon(tmp_path, capsys):
+    data = yaml.safe_load(DEFAULT_CONFIG.read_text())
+    data["identify"] = TINY | {"held_out_window_s": 0.02}
+    config = tmp_path / "tiny-held.yaml"
+    config.write_text(yaml.safe_dump(data))
+    short = tmp_path / "short.csv"  # 16 rows: two fit windows of 10 steps, no 20-step one
+    short.write_text("\n".join(GOLDEN_RUN.read_text().splitlines()[:17]) + "\n")
+    args = ["identify", str(GOLDEN_RUN), "--config", str(config), "--held-out"]
+    assert cli.main([*args, str(short), "--out", str(tmp_path / "refused")]) == 2
+    message = printed(capsys)
+    assert f"recording {short}: 16 rows" in message, message
+    assert "identify.held_out_window_s (20 steps + 1)" in message, message
+    out = tmp_path / "run"
+    assert cli.main([*args, str(GOLDEN_RUN), "--out", str(out)]) == 0, printed(capsys)
+    held = json.loads((out / "summary.json").read_text())["held_out"]
+    assert held["window_s"] == pytest.approx(0.02)
+    assert 0 < held["identified_rms_deg"] and 0 < held["nominal_rms_deg"]
+    assert "windows of 0.02 s" in (out / "report.md").read_text()
+
+
 def test_a_recording_without_torques_is_refused_naming_the_column(tmp_path, capsys):
     bad = tmp_path / "bad.csv"
     lines = GOLDEN_RUN.read_text().splitlines()

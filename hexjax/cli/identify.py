@@ -68,8 +68,8 @@ def run(args) -> int:
         return design_excitation(args, config)
     paths = [*args.recordings, *([args.held_out] if args.held_out else [])]
     recordings, dt = identify.read_recordings(paths)  # a bad file fails here, before the folder
+    identify.check_lengths(config, paths, recordings, dt, held_out=bool(args.held_out))
     _, _, settings = identify.problem(config, dt)
-    identify.check_lengths(paths, recordings, settings.window_steps)
     with run_directory(args, args.out, config, seed=args.seed) as out, progress_bar() as bar:
         task = bar.add_task("identifying (compiling)", total=settings.iterations)
 
@@ -95,8 +95,9 @@ def run(args) -> int:
     if summary["held_out"] is not None:
         held = summary["held_out"]
         console.print(
-            f"held-out prediction RMS: {held['identified_rms_deg']:.4g} deg identified, "
-            f"{held['nominal_rms_deg']:.4g} deg nominal"
+            f"held-out prediction RMS ({held['window_s']:g} s windows): "
+            f"{held['identified_rms_deg']:.4g} deg identified, {held['nominal_rms_deg']:.4g} deg "
+            "nominal"
         )
     console.print(f"wrote {out} (identified config: {out / 'identified.yaml'})")
     return 0

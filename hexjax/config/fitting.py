@@ -284,6 +284,10 @@ class IdentifySpec(Section):
     per_joint_friction: bool = False  # a friction per servo, or one shared by the six
     bounds: IdentifyBoundsSpec = IdentifyBoundsSpec()
     window: float = quantity("time", 0.05, gt=0)  # each shooting window's length
+    # the held-out check's horizon: a held-out recording predicted in `windows` windows of this
+    # length, each from its own fitted start, the parameters held (longer than `window`: what a
+    # model mispredicts grows with the horizon, so that a start cannot absorb it)
+    held_out_window: float = quantity("time", 0.1, gt=0)
     windows: int = Field(40, ge=1, le=10_000)  # windows per recording, spread evenly
     iterations: int = Field(20, ge=1, le=1000)  # most Levenberg–Marquardt linearisations
     # most instrumental-variable steps after them, where every recording has its reference

@@ -31,6 +31,7 @@ from hexjax.viz import plots
 
 __all__ = [
     "check_lengths",
+    "held_out_settings",
     "display_unit",
     "estimates_table",
     "identified_overlay",
@@ -94,18 +95,31 @@ def read_recordings(paths) -> tuple[tuple[shooting.Recording, ...], float]:
     return tuple(recordings), dt
 
 
-def check_lengths(paths, recordings, window_steps: int) -> None:
-    """Refuse a recording shorter than one window (`window_steps` + 1 samples).
+def held_out_settings(config: Config, settings: fit.Settings, dt: float) -> fit.Settings:
+    """The held-out check's settings: the fit's, its windows `identify.held_out_window` long."""
+    return settings._replace(window_steps=max(1, round(config.identify.held_out_window / dt)))
+
+
+def check_lengths(config: Config, paths, recordings, dt: float, held_out: bool) -> None:
+    """Refuse a recording shorter than one window: the fit's (`identify.window`), or for the
+    held-out one (the last, with ``held_out``) the check's (`identify.held_out_window`).
 
     Raises:
-      InputError: naming the recording, its rows and the window.
+      InputError: naming the recording, its rows, the window and its field.
     """
-    for path, recording in zip(paths, recordings, strict=True):
-        if recording.q.shape[0] < window_steps + 1:
+    _, _, settings = problem(config, dt)
+    held = held_out_settings(config, settings, dt)
+    for index, (path, recording) in enumerate(zip(paths, recordings, strict=True)):
+        last = held_out and index == len(paths) - 1
+        steps, key = (
+            (held.window_steps, "held_out_window_s")
+            if last
+            else (settings.window_steps, "window_s")
+        )
+        if recording.q.shape[0] < steps + 1:
             raise InputError(
                 f"recording {path}: {recording.q.shape[0]} rows, fewer than one window of "
-                f"identify.window_s ({window_steps} steps + 1); a shorter window or a longer "
-                "recording"
+                f"identify.{key} ({steps} steps + 1); a shorter window or a longer recording"
             )
 
 
@@ -224,8 +238,9 @@ def _report(rows, out: fit.Identification, held_out: dict | None) -> str:
     if held_out is not None:
         lines += [
             "",
-            f"Held-out recording: prediction RMS {held_out['identified_rms_deg']:.4g} deg under "
-            f"the identified model, {held_out['nominal_rms_deg']:.4g} deg under the nominal.",
+            f"Held-out recording, predicted in windows of {held_out['window_s']:g} s "
+            f"(`identify.held_out_window_s`): angle RMS {held_out['identified_rms_deg']:.4g} deg "
+            f"under the identified model, {held_out['nominal_rms_deg']:.4g} deg under the nominal.",
         ]
     return "\n".join(lines) + "\n"
 
@@ -249,7 +264,7 @@ def run(
     paths = [*recordings, *([held_out] if held_out else [])]
     data, dt = read_recordings(paths)
     space, start, settings = problem(config, dt)
-    check_lengths(paths, data, settings.window_steps)
+    check_lengths(config, paths, data, dt, held_out=bool(held_out))
     train, test = (data[:-1], data[-1]) if held_out else (data, None)
     if not config.identify.use_pose:
         train = tuple(r._replace(pose=None) for r in train)
@@ -257,9 +272,11 @@ def run(
     result = fit.identify(nominal, train, space, start, settings, dt, progress)
     held = None
     if test is not None:
-        fitted_rms, _ = fit.prediction_error(nominal, test, result.params, settings, dt)
-        nominal_rms, _ = fit.prediction_error(nominal, test, start, settings, dt)
+        held_settings = held_out_settings(config, settings, dt)
+        fitted_rms, _ = fit.prediction_error(nominal, test, result.params, held_settings, dt)
+        nominal_rms, _ = fit.prediction_error(nominal, test, start, held_settings, dt)
         held = {
+            "window_s": held_settings.window_steps * dt,
             "identified_rms_deg": float(np.degrees(np.sqrt(np.mean(fitted_rms**2)))),
             "nominal_rms_deg": float(np.degrees(np.sqrt(np.mean(nominal_rms**2)))),
         }
