@@ -14,6 +14,7 @@ import yaml
 
 from hexjax.config import TunedName, convert, with_overlay
 from hexjax.control import tuning as tune
+from hexjax.errors import ConfigError
 from hexjax.jobs import simulate as simulate_job
 from hexjax.jobs import tune as job
 
@@ -213,3 +214,55 @@ def test_the_tuned_theta_is_the_best_evaluated_one_unless_a_constraint_moves_the
     expected = thetas[-1] if constrained else thetas[0]
     np.testing.assert_array_equal(state.best, expected)
     assert float(state.best_loss) == (losses[-1] if constrained else losses[0])
+
+
+def test_the_rate_rises_from_a_tenth_of_its_peak_over_the_warmup_and_decays_back():
+    rates = np.array([float(tune.schedule(0.8, 20, 3)(i)) for i in range(21)])
+    np.testing.assert_allclose(rates[:4], [0.08, 0.32, 0.56, 0.8], rtol=1e-12)
+    assert np.all(np.diff(rates[3:]) < 0) and rates[-1] == pytest.approx(0.08, rel=1e-12)
+    cosine = optax.cosine_decay_schedule(0.8, 20, alpha=0.1)  # no warmup: the plain cosine
+    np.testing.assert_allclose(
+        [float(tune.schedule(0.8, 20)(i)) for i in range(21)],
+        [float(cosine(i)) for i in range(21)],
+        rtol=1e-12,
+    )
+    with pytest.raises(ValueError, match="warmup_steps = 20: must be ≥ 0 and < steps = 20"):
+        tune.schedule(0.8, 20, 20)
+
+
+@pytest.mark.parametrize("momentum, kept", [(0.0, 1.0), (0.9, 1 / 19)])
+def test_momentum_sets_how_much_of_the_last_gradients_direction_a_step_keeps(momentum, kept):
+    # adam after a gradient g and then −g: m̂ = (β1 (1 − β1) − (1 − β1)) g / (1 − β1²), so
+    # the second step is rate · (1 − β1) / (1 + β1) against g's sign: all of it without
+    # momentum, 1/19 of it at β1 = 0.9 (v̂ = g², the clip scaling both gradients alike).
+    opt = tune.optimizer(0.5, 10, 1.0, momentum=momentum)
+    grad = jnp.linspace(-1.0, 1.0, len(tune.TUNED)).at[3].set(0.5)
+    state = opt.init(jnp.zeros_like(grad))
+    _, state = opt.update(grad, state)
+    second, _ = opt.update(-grad, state)
+    rate = float(tune.schedule(0.5, 10)(1))
+    np.testing.assert_allclose(second, rate * kept * jnp.sign(grad), rtol=1e-6)
+
+
+def test_the_jobs_optimizer_takes_the_warmup_and_momentum_of_the_config(config):
+    """The first step of `hexjax tune`'s optimizer is adam's: the rate times the gradient's
+    sign in every coordinate, at a tenth of the peak after a warmup, at the peak without."""
+    grad = jnp.linspace(-1.0, 1.0, len(tune.TUNED)).at[3].set(0.5)
+    for warmup, first in ((0.0, 0.6), (0.15, 0.06)):
+        section = {"learning_rate": 0.6, "warmup_fraction": warmup, "momentum": 0.5}
+        opt = job.optimizer(with_overlay(config, {"tune": section}).tune, 20)
+        update, _ = opt.update(grad, opt.init(jnp.zeros_like(grad)))
+        np.testing.assert_allclose(update, -first * jnp.sign(grad), rtol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "section, named",
+    [
+        ({"warmup_fraction": 1.0}, "tune.warmup_fraction = 1.0: must be >= 0 and < 1"),
+        ({"warmup_fraction": -0.1}, "tune.warmup_fraction = -0.1: must be >= 0 and < 1"),
+        ({"momentum": 1.0}, "tune.momentum = 1.0: must be >= 0 and < 1"),
+    ],
+)
+def test_a_schedule_setting_out_of_its_range_is_refused_by_name(config, section, named):
+    with pytest.raises(ConfigError, match=named):
+        with_overlay(config, {"tune": section})

@@ -35,7 +35,8 @@ O(N / chunk + chunk) steps) or forward mode (`jax.jacfwd`, one tangent a paramet
 one rollout). On the default batch (five 3 s scenarios, 2-core CPU) the reverse gradient cost
 4.0× the loss and the forward one 6.2×, measured in one process. The plant's RK4 stages are
 rolled in these programs (`closed_loop.analytic_plant`), which cuts their compile time
-threefold. The optimiser is optax's adam on a cosine-decayed rate after
+threefold. The optimiser is optax's adam (its β1 ``momentum``) on a rate that rises linearly from
+a tenth of its peak over a warmup and then cosine-decays back to a tenth (`schedule`), after
 `clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
 skipped instead of poisoning θ; parameters named ``fixed`` keep their start (e.g. the
 switching gain K, whose value sets the chattering of a deployment with sign switching). The
@@ -74,6 +75,7 @@ __all__ = [
     "make_step",
     "metrics",
     "optimizer",
+    "schedule",
     "start",
     "tail_mean",
     "to_params",
@@ -316,17 +318,40 @@ class TuneState(NamedTuple):
     best_loss: jax.Array
 
 
+def schedule(peak: float, steps: int, warmup_steps: int = 0) -> optax.Schedule:
+    """adam's rate on θ (natural-log units per step) by step: from a tenth of ``peak`` linearly
+    up to it over ``warmup_steps``, then cosine-decayed back to a tenth at ``steps``
+    (``warmup_steps`` 0: the cosine from the peak at the first step).
+
+    Raises:
+      ValueError: ``warmup_steps`` not below ``steps`` (no step would decay).
+    """
+    if not 0 <= warmup_steps < max(steps, 1):
+        raise ValueError(f"warmup_steps = {warmup_steps}: must be ≥ 0 and < steps = {steps}")
+    return optax.warmup_cosine_decay_schedule(
+        0.1 * peak, peak, warmup_steps, max(steps, 1), end_value=0.1 * peak
+    )
+
+
 def optimizer(
-    learning_rate: float, steps: int, clip_norm: float, fixed: tuple[str, ...] = ()
+    learning_rate: float,
+    steps: int,
+    clip_norm: float,
+    fixed: tuple[str, ...] = (),
+    warmup_steps: int = 0,
+    momentum: float = 0.9,
 ) -> optax.GradientTransformation:
-    """adam on a cosine-decayed rate after `clip_by_global_norm`; non-finite steps skipped.
+    """adam on the rate of `schedule` after `clip_by_global_norm`; non-finite steps skipped.
 
     Args:
-      learning_rate: adam's initial rate, on θ.
-      steps: optimiser steps (the decay's length).
+      learning_rate: adam's peak rate, on θ.
+      steps: optimiser steps (the schedule's length).
       clip_norm: of the gradient's global norm.
       fixed: `TUNED` field names (e.g. ``"switching_gain"``) held at their start: their
         gradient rows are zeroed before the clip, so they never move.
+      warmup_steps: of the schedule's linear rise to the peak.
+      momentum: adam's β1, the decay of its average of gradients (it averages over about
+        1 / (1 − β1) steps).
     """
     names = [name for _, name in TUNED]
     unknown = sorted(set(fixed) - set(names))
@@ -337,11 +362,10 @@ def optimizer(
     def hold(updates, params=None):
         return jnp.where(free.reshape(free.shape + (1,) * (updates.ndim - 1)), updates, 0.0)
 
-    schedule = optax.cosine_decay_schedule(learning_rate, max(steps, 1), alpha=0.1)
     chain = optax.chain(
         optax.stateless(hold),
         optax.clip_by_global_norm(clip_norm),
-        optax.adam(schedule),
+        optax.adam(schedule(learning_rate, steps, warmup_steps), b1=momentum),
     )
     return optax.apply_if_finite(chain, max_consecutive_errors=steps + 1)
 

@@ -214,10 +214,12 @@ def problem(config: Config, seed: int = 0) -> Tuning:
 
 
 def optimizer(spec: TuneSpec, steps: int, fixed: tuple[str, ...] | None = None):
-    """`tune.optimizer` of a config's `tune` section for ``steps`` steps, the parameters
-    ``fixed`` held (default the section's)."""
+    """`tune.optimizer` of a config's `tune` section for ``steps`` steps (the first
+    ⌊`warmup_fraction` · steps⌋ of them the rate's warmup), the parameters ``fixed`` held
+    (default the section's)."""
     fixed = spec.fixed if fixed is None else fixed
-    return tune.optimizer(spec.learning_rate, steps, spec.clip_norm, fixed)
+    warmup = math.floor(spec.warmup_fraction * steps)
+    return tune.optimizer(spec.learning_rate, steps, spec.clip_norm, fixed, warmup, spec.momentum)
 
 
 def noise_seeds(config: Config) -> int:
