@@ -35,7 +35,7 @@ O(N / chunk + chunk) steps) or forward mode (`jax.jacfwd`, one tangent a paramet
 one rollout). On the default batch (five 3 s scenarios, 2-core CPU) the reverse gradient cost
 4.0× the loss and the forward one 6.2×, measured in one process. The plant's RK4 stages are
 rolled in these programs (`closed_loop.analytic_plant`), which cuts their compile time
-threefold. The optimiser is optax's adam (its β1 ``momentum``) on a rate that rises linearly from
+threefold. The optimiser is optax's adam (β1 ``momentum``, ε ``epsilon``) on a rate that rises from
 a tenth of its peak over a warmup and then cosine-decays back to a tenth (`schedule`), after
 `clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
 skipped instead of poisoning θ; parameters named ``fixed`` keep their start (e.g. the
@@ -340,6 +340,7 @@ def optimizer(
     fixed: tuple[str, ...] = (),
     warmup_steps: int = 0,
     momentum: float = 0.9,
+    epsilon: float = 1e-8,
 ) -> optax.GradientTransformation:
     """adam on the rate of `schedule` after `clip_by_global_norm`; non-finite steps skipped.
 
@@ -352,6 +353,8 @@ def optimizer(
       warmup_steps: of the schedule's linear rise to the peak.
       momentum: adam's β1, the decay of its average of gradients (it averages over about
         1 / (1 − β1) steps).
+      epsilon: adam's ε, added to the gradient's root mean square: a parameter whose gradient
+        is well below it moves in proportion to the gradient instead of by the rate.
     """
     names = [name for _, name in TUNED]
     unknown = sorted(set(fixed) - set(names))
@@ -365,7 +368,7 @@ def optimizer(
     chain = optax.chain(
         optax.stateless(hold),
         optax.clip_by_global_norm(clip_norm),
-        optax.adam(schedule(learning_rate, steps, warmup_steps), b1=momentum),
+        optax.adam(schedule(learning_rate, steps, warmup_steps), b1=momentum, eps=epsilon),
     )
     return optax.apply_if_finite(chain, max_consecutive_errors=steps + 1)
 

@@ -219,7 +219,8 @@ def optimizer(spec: TuneSpec, steps: int, fixed: tuple[str, ...] | None = None):
     (default the section's)."""
     fixed = spec.fixed if fixed is None else fixed
     warmup = math.floor(spec.warmup_fraction * steps)
-    return tune.optimizer(spec.learning_rate, steps, spec.clip_norm, fixed, warmup, spec.momentum)
+    settings = (spec.learning_rate, steps, spec.clip_norm, fixed, warmup, spec.momentum)
+    return tune.optimizer(*settings, spec.epsilon)
 
 
 def noise_seeds(config: Config) -> int:
