@@ -244,15 +244,29 @@ def test_momentum_sets_how_much_of_the_last_gradients_direction_a_step_keeps(mom
     np.testing.assert_allclose(second, rate * kept * jnp.sign(grad), rtol=1e-6)
 
 
-def test_the_jobs_optimizer_takes_the_warmup_and_momentum_of_the_config(config):
-    """The first step of `hexjax tune`'s optimizer is adam's: the rate times the gradient's
-    sign in every coordinate, at a tenth of the peak after a warmup, at the peak without."""
+def test_the_jobs_optimizer_takes_the_warmup_and_epsilon_of_the_config(config):
+    """The first step of `hexjax tune`'s optimizer is adam's: the rate times g / (|g| + ε) in
+    every coordinate, at a tenth of the peak after a warmup, at the peak without."""
     grad = jnp.linspace(-1.0, 1.0, len(tune.TUNED)).at[3].set(0.5)
+    clipped = grad / jnp.linalg.norm(grad)  # clip_by_global_norm at 1
     for warmup, first in ((0.0, 0.6), (0.15, 0.06)):
-        section = {"learning_rate": 0.6, "warmup_fraction": warmup, "momentum": 0.5}
-        opt = job.optimizer(with_overlay(config, {"tune": section}).tune, 20)
+        for epsilon in (1e-12, 0.1):
+            section = {"learning_rate": 0.6, "warmup_fraction": warmup, "epsilon": epsilon}
+            opt = job.optimizer(with_overlay(config, {"tune": section}).tune, 20)
+            update, _ = opt.update(grad, opt.init(jnp.zeros_like(grad)))
+            expected = -first * clipped / (jnp.abs(clipped) + epsilon)
+            np.testing.assert_allclose(update, expected, rtol=1e-6)  # the schedule in float32
+
+
+def test_a_parameter_whose_gradient_is_below_epsilon_barely_moves():
+    """Adam's step is the rate whatever the gradient's size: ε below it makes a parameter the
+    loss barely sees (the adaptive rates' ∂L/∂log α ~ 1e-6) move by ~ rate · g / ε instead."""
+    grad = jnp.full(len(tune.TUNED), 0.3).at[0].set(1e-6)
+    for epsilon, moved in ((1e-8, 0.99), (1e-3, 1e-3)):
+        opt = tune.optimizer(1.0, 20, 1.0, epsilon=epsilon)
         update, _ = opt.update(grad, opt.init(jnp.zeros_like(grad)))
-        np.testing.assert_allclose(update, -first * jnp.sign(grad), rtol=1e-6)
+        assert abs(float(update[0])) == pytest.approx(moved, rel=0.01), epsilon
+        np.testing.assert_allclose(update[1:], -1.0 / (1 + epsilon / 0.3), rtol=1e-9)
 
 
 @pytest.mark.parametrize(
