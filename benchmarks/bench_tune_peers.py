@@ -21,8 +21,12 @@ the best peer's (`--population` points, CMA-ES's batch program; not counted): a 
 says that they are minima of different basins. Writes them with the loss curves and each
 method's best θ to `--out`.
 
+The gradient's adam settings are the config's `tune` section's, or those given here
+(`--learning-rate`, `--warmup-fraction`, `--momentum`, `--epsilon`, each that field of `tune:`).
+
     python benchmarks/bench_tune_peers.py [--config configs/thesis.yaml] [--steps 20]
-        [--budget 5] [--population 8] [--span 2] [--out runs/bench-tune-peers]
+        [--budget 5] [--population 8] [--span 2] [--learning-rate R] [--warmup-fraction W]
+        [--momentum B1] [--epsilon E] [--out runs/bench-tune-peers]
 """
 
 import argparse
@@ -41,6 +45,7 @@ from rich.table import Table
 
 jax.config.update("jax_enable_x64", True)
 
+from hexjax.config import with_overlay  # noqa: E402
 from hexjax.config.schema import load_config  # noqa: E402
 from hexjax.control import tuning  # noqa: E402
 from hexjax.jobs import tune as tune_job  # noqa: E402
@@ -137,6 +142,9 @@ def reaching(search: Search, curve: np.ndarray, target: float, scenarios: int) -
     return {"rollouts": (index + 1) * scenarios, "seconds": float(search.seconds[index])}
 
 
+ADAM_FIELDS = ("learning_rate", "warmup_fraction", "momentum", "epsilon")  # of `tune:`
+
+
 def cell(reach: dict, seconds: bool) -> str:
     """A table cell of `reaching`'s figures: "never", the rollouts, or the rollouts and s."""
     if reach["rollouts"] is None:
@@ -153,8 +161,13 @@ def main() -> None:
     parser.add_argument("--span", type=float, default=2.0)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="runs/bench-tune-peers")
+    for field in ADAM_FIELDS:
+        parser.add_argument(f"--{field.replace('_', '-')}", type=float, help=f"tune.{field}")
     args = parser.parse_args()
-    config = load_config(args.config)
+    given = {
+        field: getattr(args, field) for field in ADAM_FIELDS if getattr(args, field) is not None
+    }
+    config = with_overlay(load_config(args.config), {"tune": given})
     if config.tune.per_joint or config.tune.chattering_limit is not None:
         raise SystemExit(
             "peers tune shared parameters on the hinge: no per_joint, no chattering_limit"
@@ -185,7 +198,9 @@ def main() -> None:
         rows.append(row)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    summary = {"config": args.config, "scenarios": scenarios, "steps": args.steps, "rows": rows}
+    adam = {field: getattr(config.tune, field) for field in ADAM_FIELDS}
+    summary = {"config": args.config, "adam": adam, "scenarios": scenarios, "steps": args.steps}
+    summary["rows"] = rows
     summary["curves"] = {name: curve.tolist() for name, curve in curves.items()}
     summary["best_theta"] = {name: search.theta.tolist() for name, search in runs.items()}
     line = segment(loss_batch, runs["gradient"].theta, runs[peer].theta, args.population)

@@ -134,13 +134,15 @@ class TuneSpec(Section):
     steps: int = Field(20, ge=1)  # optimiser steps
     # adam's peak rate on the log-parameters (it moves each by at most about the rate a step);
     # the rate rises linearly from a tenth of the peak over the first `warmup_fraction` of the
-    # steps, then cosine-decays back to a tenth (hexjax.control.tuning.schedule)
-    learning_rate: float = Field(1.0, gt=0)
-    warmup_fraction: float = Field(0.15, ge=0, lt=1)
-    momentum: float = Field(0.5, ge=0, lt=1)  # adam's β1: it averages ~1 / (1 − β1) gradients
+    # steps, then cosine-decays back to a tenth (hexjax.control.tuning.schedule). The defaults
+    # stop early, which holds better off the training set; 1.0, 0.15, 0.5 and 1e-3 reach a
+    # lower training loss sooner (README, "peers") and chatter more on held-out plants
+    learning_rate: float = Field(0.1, gt=0)
+    warmup_fraction: float = Field(0.0, ge=0, lt=1)
+    momentum: float = Field(0.9, ge=0, lt=1)  # adam's β1: it averages ~1 / (1 − β1) gradients
     # adam's ε: a parameter whose gradient is below it moves in proportion to the gradient, not
     # by the rate (so parameters the loss barely sees, as α1 and α2, stay put)
-    epsilon: float = Field(1e-3, gt=0)
+    epsilon: float = Field(1e-8, gt=0)
     clip_norm: float = Field(1.0, gt=0)  # clip_by_global_norm of the gradient
     duration: float = quantity("time", 2.0, gt=0)  # training horizon of every scenario
     smooth_max: float = Field(0.02, gt=0)  # temperature of the worst-axis RMSE's soft max

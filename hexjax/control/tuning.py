@@ -40,9 +40,10 @@ a tenth of its peak over a warmup and then cosine-decays back to a tenth (`sched
 `clip_by_global_norm`, inside `apply_if_finite`, so a step whose gradient is not finite is
 skipped instead of poisoning θ; parameters named ``fixed`` keep their start (e.g. the
 switching gain K, whose value sets the chattering of a deployment with sign switching). The
-loss along adam's path is not monotone (on the default batch, 20 steps: 1.376 after the
-fourth, 0.7859 after the 14th, 0.8133 after the 17th), so the tuned θ is the evaluated one of
-the lowest loss (`TuneState.best`).
+loss along adam's path is not monotone (on the default batch, 20 steps: the last 0.8978, the
+best 0.8925; at a peak rate of 1 after a warmup, β1 0.5: 1.376 after the fourth, 0.7859 after
+the 14th, 0.8133 after the 17th), so the tuned θ is the evaluated one of the lowest loss
+(`TuneState.best`).
 """
 
 from collections.abc import Callable
