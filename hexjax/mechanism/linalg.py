@@ -144,11 +144,23 @@ def _batch_last(decompose):
     return one
 
 
-def _extremes(a: ArrayLike) -> tuple[jax.Array, jax.Array]:
-    """σ_min and σ_max (...) of a (n, n, ...), batch last, without sorting the others."""
+def _extremes(a: ArrayLike) -> tuple[jax.Array, ...]:
+    """σ_min and σ_max (...) of a (n, n, ...), batch last, without sorting the others, and
+    their left singular vectors u_min and u_max (n, ...)."""
     w, _ = _jacobi(a, with_vectors=False)
     sigma = jnp.sqrt(jnp.sum(w * w, axis=0))
-    return jnp.min(sigma, axis=0), jnp.max(sigma, axis=0)
+    smallest, largest = jnp.min(sigma, axis=0), jnp.max(sigma, axis=0)
+    columns = jnp.arange(sigma.shape[0]).reshape((-1,) + (1,) * (sigma.ndim - 1))
+
+    def vector(value, index):  # w's column of σ = value, by a one-hot sum: no gather
+        one_hot = columns == index[None]
+        return jnp.sum(jnp.where(one_hot[None], w, 0.0), axis=1) / value[None]
+
+    u_small, u_large = (
+        vector(value, index)
+        for value, index in ((smallest, jnp.argmin(sigma, 0)), (largest, jnp.argmax(sigma, 0)))
+    )
+    return smallest, largest, u_small, u_large
 
 
 _values = _batch_last(lambda a: _decompose(a, with_vectors=False))
@@ -234,14 +246,25 @@ def inverse_condition(a: Float[ArrayLike, "n n ..."]) -> Float[Array, "..."]:
     Cheaper than `singular_values`, which sorts all n (a sort is ~15% of the planner's type II
     measure on CPU). Batch axes last, or batch with `jax.vmap`.
     """
-    smallest, largest = _extreme_values(a)
+    smallest, largest, _, _ = _extreme_values(a)
     return smallest / largest
+
+
+def _singular_value_jvp(a: ArrayLike, a_dot: ArrayLike, sigma: ArrayLike, u: ArrayLike):
+    """(...) `σ̇ = uᵀ ȧ v` of the singular value σ (...) of a (n, n, ...) with left singular
+    vector u (n, ...), its right one `v = aᵀ u / σ`: the derivative of `σ² = eig(a aᵀ)`,
+    from u alone (a Jacobi sweep without V)."""
+    v = jnp.einsum("ij...,i...->j...", a, u) / sigma[None]
+    return jnp.einsum("i...,ij...,j...->...", u, a_dot, v)
 
 
 @inverse_condition.defjvp
 def _inverse_condition_jvp(primals, tangents):
     (a,), (a_dot,) = primals, tangents
-    sigma, u, v = _decomposition(a)
-    sigma_dot = jnp.einsum("ij...,ik...,kj...->j...", u, a_dot, v)
-    ratio = sigma[-1] / sigma[0]
-    return ratio, (sigma_dot[-1] - ratio * sigma_dot[0]) / sigma[0]
+    smallest, largest, u_small, u_large = _extreme_values(a)
+    ratio = smallest / largest
+    small_dot, large_dot = (
+        _singular_value_jvp(a, a_dot, sigma, u)
+        for sigma, u in ((smallest, u_small), (largest, u_large))
+    )
+    return ratio, (small_dot - ratio * large_dot) / largest
