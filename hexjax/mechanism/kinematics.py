@@ -12,6 +12,7 @@ per-pose functions below (`inverse_kinematics`, `platform_joints`, `joint_cone_a
 case, and `jax.vmap` batches them as before.
 """
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -139,18 +140,47 @@ def legs(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Legs:
     delta = dot(leg, leg) + a**2 - geom.rod_length**2
     m = 2 * a * leg[2]
     n = 2 * a * (leg[0] * jnp.cos(beta) + leg[1] * jnp.sin(beta))
+    ratio, angle, cos_q, sin_q = _crank_solution(geom.branch, m, n, delta)
+    crank_arm, crank_normal = _crank_frame(geom, cos_q, sin_q)
+    rods = leg - a * crank_arm
+    return Legs(rotation, arms, rods, angle, ratio, crank_arm, crank_normal)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(0,))
+def _crank_solution(branch: int, m: ArrayLike, n: ArrayLike, delta: ArrayLike):
+    """``(Δ/ρ, λ, cos λ, sin λ)`` (each (6, ...)) of `n cos λ + m sin λ = Δ` on ``branch``
+    (±1), for m, n, Δ (6, ...), m²: `legs`'s closed form.
+
+    Its derivative is written out (`_crank_solution_jvp`): `λ̇ = ψ̇ − φ̇` with
+    `ψ̇ = (Δ/ρ)˙ / cos ψ` (0 where the ratio is clipped, as the closed form's) and
+    `φ̇ = (m ṅ − n ṁ)/ρ²`, a few operations a leg where autodiff of the closed form chains
+    through the square root, the clip, the difference formulas and the atan2.
+    """
     inv_rho = jax.lax.rsqrt(m**2 + n**2)
     ratio = delta * inv_rho
     sin_psi = jnp.clip(ratio, -1.0, 1.0)
-    cos_psi = geom.branch * jnp.sqrt(1.0 - sin_psi**2)
+    cos_psi = branch * jnp.sqrt(1.0 - sin_psi**2)
     cos_phi, sin_phi = m * inv_rho, n * inv_rho
     cos_q = cos_psi * cos_phi + sin_psi * sin_phi
     sin_q = sin_psi * cos_phi - cos_psi * sin_phi
     angle = jnp.arctan2(sin_q, cos_q)
     angle = jnp.where(angle <= -np.pi, angle + 2 * np.pi, angle)  # −π (a signed zero) is π
-    crank_arm, crank_normal = _crank_frame(geom, cos_q, sin_q)
-    rods = leg - a * crank_arm
-    return Legs(rotation, arms, rods, angle, ratio, crank_arm, crank_normal)
+    return ratio, angle, cos_q, sin_q
+
+
+@_crank_solution.defjvp
+def _crank_solution_jvp(branch, primals, tangents):
+    m, n, delta = primals
+    m_dot, n_dot, delta_dot = tangents
+    ratio, angle, cos_q, sin_q = _crank_solution(branch, m, n, delta)
+    rho_squared = m**2 + n**2
+    ratio_dot = (delta_dot - ratio * (m * m_dot + n * n_dot) * jax.lax.rsqrt(rho_squared)) * (
+        jax.lax.rsqrt(rho_squared)
+    )
+    reaches = jnp.abs(ratio) < 1.0
+    cos_psi = branch * jnp.sqrt(jnp.where(reaches, 1.0 - ratio**2, 1.0))
+    angle_dot = jnp.where(reaches, ratio_dot / cos_psi, 0.0) - (m * n_dot - n * m_dot) / rho_squared
+    return (ratio, angle, cos_q, sin_q), (ratio_dot, angle_dot, -sin_q * angle_dot, cos_q * angle_dot)
 
 
 def _platform_joints(geom: Geometry, pose: ArrayLike) -> jax.Array:
