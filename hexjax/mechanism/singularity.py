@@ -65,4 +65,10 @@ def type2_measure(
       pose: (6,) pose (or (6, ...), sample axes trailing: the measure is then (...)).
       length: () characteristic length L, m.
     """
-    return inverse_condition(plucker_lines(legs(geom, pose), length))
+    return legs_type2_measure(legs(geom, pose), length)
+
+
+def legs_type2_measure(legs: Legs, length: Float[ArrayLike, ""]) -> Float[Array, "..."]:
+    """(...) `type2_measure` from the leg terms of poses (6, ...) (`kinematics.legs`), for a
+    caller that has them already; L in m."""
+    return inverse_condition(plucker_lines(legs, length))

@@ -17,7 +17,7 @@ from jaxtyping import Array, ArrayLike, Bool, Float, Int
 from hexjax.mechanism.geometry import Geometry
 from hexjax.mechanism.kinematics import angle_between, legs, rod_in_joint_frames
 from hexjax.mechanism.rotations import dot
-from hexjax.mechanism.singularity import type1_measure, type2_measure
+from hexjax.mechanism.singularity import legs_type2_measure, type1_measure, type2_measure
 
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 
@@ -94,7 +94,7 @@ def pose_margins(
         reach=1.0 - jnp.max(jnp.abs(state.reach_ratio), axis=0),
         servo_angle=limits.angle_limit - jnp.max(jnp.abs(state.crank_angles), axis=0),
         joint_cone=jnp.minimum(*cones),
-        type2=type2_measure(geom, pose, limits.characteristic_length) - limits.type2_threshold,
+        type2=legs_type2_measure(state, limits.characteristic_length) - limits.type2_threshold,
     )
 
 
