@@ -188,7 +188,12 @@ def _crank_solution_jvp(branch, primals, tangents):
     reaches = jnp.abs(ratio) < 1.0
     cos_psi = branch * jnp.sqrt(jnp.where(reaches, 1.0 - ratio**2, 1.0))
     angle_dot = jnp.where(reaches, ratio_dot / cos_psi, 0.0) - (m * n_dot - n * m_dot) / rho_squared
-    return (ratio, angle, cos_q, sin_q), (ratio_dot, angle_dot, -sin_q * angle_dot, cos_q * angle_dot)
+    return (ratio, angle, cos_q, sin_q), (
+        ratio_dot,
+        angle_dot,
+        -sin_q * angle_dot,
+        cos_q * angle_dot,
+    )
 
 
 def _platform_joints(geom: Geometry, pose: ArrayLike) -> jax.Array:

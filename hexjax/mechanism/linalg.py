@@ -186,6 +186,7 @@ def _singular_values_jvp(primals, tangents):
     return sigma, jnp.einsum("ij...,ik...,kj...->j...", u, a_dot, v)
 
 
+@jax.custom_jvp
 def solve(a: Float[ArrayLike, "n n ..."], b: Float[ArrayLike, "n ..."]) -> Float[Array, "n ..."]:
     """x (n, ...) with `a x = b`, for matrices a (n, n, ...) and vectors b (n, ...), batch last.
 
@@ -195,12 +196,35 @@ def solve(a: Float[ArrayLike, "n n ..."], b: Float[ArrayLike, "n ..."]) -> Float
     error grows as `cond(a)² ε`, for the well-conditioned systems it is meant for (the
     Plücker matrix of a pose away from a type II singularity). A singular `a` gives finite,
     meaningless values: the pivots are floored at `ε` times their diagonal entry.
+
+    Differentiated as `ẋ = a⁻¹ (ḃ − ȧ x)` with the same factor (`_solve_jvp`), not through
+    the factorisation.
     """
-    n = a.shape[0]
-    columns = [a[:, j] for j in range(n)]
-    gram = [[jnp.sum(columns[i] * columns[j], axis=0) for j in range(i + 1)] for i in range(n)]
-    rhs = [jnp.sum(column * b, axis=0) for column in columns]
-    return jnp.stack(_cholesky_solve(gram, rhs))
+    return _normal_solve(a, _normal_factor(a), b)
+
+
+def _normal_factor(a: ArrayLike) -> list[list[jax.Array]]:
+    """The lower triangle (n lists, entries (...)) of the Cholesky factor of `aᵀa`, a (n, n,
+    ...) batch last."""
+    columns = [a[:, j] for j in range(a.shape[0])]
+    return _cholesky(
+        [[jnp.sum(c * columns[j], axis=0) for j in range(i + 1)] for i, c in enumerate(columns)]
+    )
+
+
+def _normal_solve(a: ArrayLike, lower: list[list[jax.Array]], b: ArrayLike) -> jax.Array:
+    """x (n, ...) with `a x = b`, from `_normal_factor`'s ``lower`` of a (n, n, ...); linear
+    in b (n, ...)."""
+    return jnp.stack(_substitute(lower, [jnp.sum(a[:, j] * b, axis=0) for j in range(a.shape[0])]))
+
+
+@solve.defjvp
+def _solve_jvp(primals, tangents):
+    (a, b), (a_dot, b_dot) = primals, tangents
+    lower = _normal_factor(a)
+    x = _normal_solve(a, lower, b)
+    residual = b_dot - jnp.sum(a_dot * x[None], axis=1)
+    return x, _normal_solve(a, lower, residual)
 
 
 def spd_solve(
@@ -215,21 +239,30 @@ def spd_solve(
     `solve`.
     """
     n = a.shape[0]
-    return jnp.stack(_cholesky_solve([[a[i, j] for j in range(i + 1)] for i in range(n)], list(b)))
+    return jnp.stack(
+        _substitute(_cholesky([[a[i, j] for j in range(i + 1)] for i in range(n)]), list(b))
+    )
 
 
-def _cholesky_solve(gram: list[list[jax.Array]], rhs: list[jax.Array]) -> list[jax.Array]:
-    """The n entries of x with `G x = r`, G given by its lower triangle `gram[i][j]`, j ≤ i,
-    and r by its entries (arrays of one batch shape), by `G = L Lᵀ` and two triangular solves."""
-    n = len(rhs)
-    eps = jnp.finfo(rhs[0].dtype).eps
-    lower = [[None] * n for _ in range(n)]  # gram = L Lᵀ
+def _cholesky(gram: list[list[jax.Array]]) -> list[list[jax.Array]]:
+    """The lower triangle ``lower[i][j]``, j ≤ i, of `G = L Lᵀ`, G given by its lower triangle
+    `gram[i][j]` (arrays of one batch shape); pivots floored at `ε` times their diagonal entry."""
+    n = len(gram)
+    eps = jnp.finfo(gram[0][0].dtype).eps
+    lower = [[None] * n for _ in range(n)]
     for j in range(n):
         pivot = gram[j][j] - sum(lower[j][k] ** 2 for k in range(j))
         lower[j][j] = jnp.sqrt(jnp.maximum(pivot, eps * gram[j][j]))
         for i in range(j + 1, n):
             dot = sum(lower[i][k] * lower[j][k] for k in range(j))
             lower[i][j] = (gram[i][j] - dot) / lower[j][j]
+    return lower
+
+
+def _substitute(lower: list[list[jax.Array]], rhs: list[jax.Array]) -> list[jax.Array]:
+    """The n entries of x with `L Lᵀ x = r`, L given by `lower` (`_cholesky`) and r by its
+    entries, by two triangular solves."""
+    n = len(rhs)
     z = [None] * n  # L z = r
     for i in range(n):
         z[i] = (rhs[i] - sum(lower[i][k] * z[k] for k in range(i))) / lower[i][i]
