@@ -67,9 +67,10 @@ def measure(name: str, function, args, rows: int, rounds: int, calls: int) -> No
         jax.block_until_ready(out)
         wall.append((time.perf_counter() - started) / calls / rows * 1e6)
         cpu.append((time.process_time() - cpu_started) / calls / rows * 1e6)
+    flops, bytes_accessed = (cost[key] / rows for key in ("flops", "bytes accessed"))
     print(
-        f"{name}: {cost['flops'] / rows / 1e6:.3f} MFLOP and {cost['bytes accessed'] / rows / 1e6:.2f}"
-        f" MB a row; µs a row: wall {min(wall):.0f} (median {np.median(wall):.0f}), CPU "
+        f"{name}: {flops / 1e6:.3f} MFLOP and {bytes_accessed / 1e6:.2f} MB a row; µs a row: "
+        f"wall {min(wall):.0f} (median {np.median(wall):.0f}), CPU "
         f"{min(cpu):.0f} (median {np.median(cpu):.0f})"
     )
 
@@ -82,7 +83,9 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=200)
     args = parser.parse_args()
     xla_cpu.older_fusion_emitters()  # before the first computation, as `hexjax plan`
-    gradient, evaluation, (x, weights) = gradient_and_evaluation(load_config(args.config), args.rows)
+    gradient, evaluation, (x, weights) = gradient_and_evaluation(
+        load_config(args.config), args.rows
+    )
     timing = (args.rows, args.rounds, args.calls)
     measure(f"polish gradient, {args.rows} rows", gradient, (x, weights), *timing)
     measure(f"evaluation, {args.rows} rows", evaluation, (x,), *timing)

@@ -1,5 +1,7 @@
 """Kinematics against identities: loop lengths, FK∘IK, finite differences, symmetry."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -123,6 +125,38 @@ def test_implicit_ik_derivatives_equal_the_closed_forms(geom, poses):
     np.testing.assert_allclose(
         second(geom, batch), second_ref(geom, batch), rtol=1e-9, atol=1e-10, err_msg="∂²q/∂X²"
     )
+
+
+@pytest.mark.parametrize("branch", [1, -1])
+def test_crank_solution_derivatives_equal_the_closed_forms(branch):
+    """`legs`'s written-out derivative of the crank angle (`_crank_solution`) against
+    differentiating its closed form, forward, reverse and to second order, where the legs
+    reach; where they do not (the ratio clipped) the closed form's is NaN, the written one
+    holds ψ at ±π/2: `λ̇ = −φ̇`."""
+    rng = np.random.default_rng(0)
+    m, n = rng.normal(size=(2, N_LEGS, 50))
+    ratio = rng.uniform(-1.5, 1.5, size=m.shape)  # a third of the legs out of reach
+    primals = (m, n, ratio * np.hypot(m, n))
+    written = functools.partial(K._crank_solution, branch)
+    closed_form = functools.partial(K._crank_solution.fun, branch)
+    reaches = np.abs(ratio) < 1
+    tangents = tuple(rng.normal(size=(3, *m.shape)))
+    cotangents = tuple(rng.normal(size=(4, *m.shape)))
+
+    def second(f):
+        return jax.jvp(lambda *p: jax.jvp(f, p, tangents)[1], primals, tangents)[1]
+
+    derivatives = {
+        "forward": lambda f: jax.jvp(f, primals, tangents)[1],
+        "reverse": lambda f: jax.vjp(f, *primals)[1](cotangents),
+        "second order": second,
+    }
+    for name, derivative in derivatives.items():
+        for got, want in zip(derivative(written), derivative(closed_form), strict=True):
+            np.testing.assert_allclose(got[reaches], want[reaches], atol=1e-12, err_msg=name)
+    _, (_, angle_dot, _, _) = jax.jvp(written, primals, tangents)
+    phi_dot = (m * tangents[1] - n * tangents[0]) / (m**2 + n**2)
+    np.testing.assert_allclose(angle_dot[~reaches], -phi_dot[~reaches], atol=1e-12)
 
 
 def test_gradients_through_fk_match_finite_differences(geom, poses):

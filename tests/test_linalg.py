@@ -95,6 +95,25 @@ def test_solve_batch_last_matches_lapack(n):
     assert np.all(error < 1e2 * cond**2 * np.finfo(float).eps), np.max(error / cond**2)
 
 
+def test_solve_derivatives_match_lapacks():
+    """`solve`'s written-out derivative `ẋ = a⁻¹ (ḃ − ȧ x)`, forward and reverse, against
+    differentiating LAPACK's solve, for well-conditioned systems batch last."""
+    rng = np.random.default_rng(20)
+    a = np.eye(6)[None] + 0.3 * rng.normal(size=(30, 6, 6)) / np.sqrt(6)
+    b, b_dot, x_bar = rng.normal(size=(3, 30, 6))
+    a_dot = rng.normal(size=a.shape)
+    batch_last = (jnp.asarray(np.moveaxis(a, 0, -1)), jnp.asarray(b.T))
+    tangents = (jnp.asarray(np.moveaxis(a_dot, 0, -1)), jnp.asarray(b_dot.T))
+    lapack = jax.vmap(jnp.linalg.solve)
+    _, tangent = jax.jvp(solve, batch_last, tangents)
+    _, want = jax.jvp(lapack, (a, b), (a_dot, b_dot))
+    np.testing.assert_allclose(np.asarray(tangent).T, want, atol=1e-12, err_msg="forward")
+    a_bar, b_bar = jax.vjp(solve, *batch_last)[1](jnp.asarray(x_bar.T))
+    a_want, b_want = jax.vjp(lapack, a, b)[1](x_bar)
+    np.testing.assert_allclose(np.moveaxis(np.asarray(a_bar), -1, 0), a_want, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(b_bar).T, b_want, atol=1e-12, err_msg="reverse, b")
+
+
 @pytest.mark.parametrize("n", [1, 6])
 def test_spd_solve_matches_lapack_batched_single_and_in_its_tangents(n):
     """SPD systems `B Bᵀ + δ I` of condition up to ~1e4: batch last, one system under vmap,

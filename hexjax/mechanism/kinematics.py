@@ -138,7 +138,7 @@ def legs(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Legs:
     `sin ψ_i = Δ_i/ρ_i` (clipped to ±1 where the leg does not reach; `cos ψ_i` of the sign of
     `geom.branch`), `ρ_i = sqrt(m_i² + n_i²)` and `φ_i = atan2(n_i, m_i)`. Its cosine and sine
     follow by the difference formulas, then one atan2 a leg (an XLA:CPU atan2 or asin costs
-    ~50 multiply-adds).
+    ~50 multiply-adds). Differentiated through `_crank_solution`'s derivative, written out.
     """
     sample_ndim = pose.ndim - 1
     rotation, arms = _plate(geom, pose)
@@ -160,9 +160,10 @@ def _crank_solution(branch: int, m: ArrayLike, n: ArrayLike, delta: ArrayLike):
     (±1), for m, n, Δ (6, ...), m²: `legs`'s closed form.
 
     Its derivative is written out (`_crank_solution_jvp`): `λ̇ = ψ̇ − φ̇` with
-    `ψ̇ = (Δ/ρ)˙ / cos ψ` (0 where the ratio is clipped, as the closed form's) and
-    `φ̇ = (m ṅ − n ṁ)/ρ²`, a few operations a leg where autodiff of the closed form chains
-    through the square root, the clip, the difference formulas and the atan2.
+    `ψ̇ = (Δ/ρ)˙ / cos ψ` and `φ̇ = (m ṅ − n ṁ)/ρ²`, a few operations a leg where autodiff of
+    the closed form chains through the square root, the clip, the difference formulas and the
+    atan2 (the same values where the leg reaches). Where the ratio is clipped, ψ stays at ±π/2
+    (ψ̇ = 0), where the closed form's derivative is NaN (0 · ∞ at the square root of 0).
     """
     inv_rho = jax.lax.rsqrt(m**2 + n**2)
     ratio = delta * inv_rho
@@ -178,22 +179,15 @@ def _crank_solution(branch: int, m: ArrayLike, n: ArrayLike, delta: ArrayLike):
 
 @_crank_solution.defjvp
 def _crank_solution_jvp(branch, primals, tangents):
-    m, n, delta = primals
-    m_dot, n_dot, delta_dot = tangents
-    ratio, angle, cos_q, sin_q = _crank_solution(branch, m, n, delta)
+    (m, n, delta), (m_dot, n_dot, delta_dot) = primals, tangents
+    ratio, angle, cos_q, sin_q = solution = _crank_solution(branch, m, n, delta)
     rho_squared = m**2 + n**2
-    ratio_dot = (delta_dot - ratio * (m * m_dot + n * n_dot) * jax.lax.rsqrt(rho_squared)) * (
-        jax.lax.rsqrt(rho_squared)
-    )
-    reaches = jnp.abs(ratio) < 1.0
+    inv_rho = jax.lax.rsqrt(rho_squared)
+    ratio_dot = (delta_dot - ratio * (m * m_dot + n * n_dot) * inv_rho) * inv_rho
+    reaches = jnp.abs(ratio) < 1.0  # elsewhere sin ψ is clipped to ±1: ψ̇ = 0
     cos_psi = branch * jnp.sqrt(jnp.where(reaches, 1.0 - ratio**2, 1.0))
     angle_dot = jnp.where(reaches, ratio_dot / cos_psi, 0.0) - (m * n_dot - n * m_dot) / rho_squared
-    return (ratio, angle, cos_q, sin_q), (
-        ratio_dot,
-        angle_dot,
-        -sin_q * angle_dot,
-        cos_q * angle_dot,
-    )
+    return solution, (ratio_dot, angle_dot, -sin_q * angle_dot, cos_q * angle_dot)
 
 
 def _platform_joints(geom: Geometry, pose: ArrayLike) -> jax.Array:

@@ -15,7 +15,7 @@ matrices of the planner's poses need all six);
 
 `solve` and `spd_solve` work the same way, unrolled over the (static) matrix size for
 matrices whose batch axes come last: every step is elementwise over the batch (a batched
-`jnp.linalg.solve` runs LAPACK once per matrix).
+`jnp.linalg.solve` runs LAPACK once per matrix); `solve`'s derivative reuses its factor.
 """
 
 import jax
@@ -277,7 +277,8 @@ def inverse_condition(a: Float[ArrayLike, "n n ..."]) -> Float[Array, "..."]:
     """(...) `σ_min/σ_max` of square matrices a (n, n, ...): 1 for orthogonal, 0 for singular.
 
     Cheaper than `singular_values`, which sorts all n (a sort is ~15% of the planner's type II
-    measure on CPU). Batch axes last, or batch with `jax.vmap`.
+    measure on CPU). Batch axes last, or batch with `jax.vmap`. Its derivative takes the two
+    singular vectors from the same sweeps (`_singular_value_jvp`), without accumulating V.
     """
     smallest, largest, _, _ = _extreme_values(a)
     return smallest / largest
