@@ -76,17 +76,9 @@ def platform_position(geom: Geometry, pose: Float[ArrayLike, "6 ..."]) -> Float[
 
 
 def _plate(geom: Geometry, pose: ArrayLike) -> tuple[jax.Array, jax.Array]:
-    """Plate rotation R (3, 3, 1, ...) and arms `r_i = R b_i` (3, 6, ...), m, of poses (6, ...).
-
-    The arms are one contraction (a dot) over the local joints' components, not `matvec`'s
-    elementwise products and sum: reversed, R's cotangent is then a product of the arms'
-    cotangents, which XLA computes once, where a sum over the legs is a reduction that it fuses
-    with their whole producer and recomputes it for each of R's nine entries.
-    """
-    rotation = euler_zyx_to_matrix(pose[3:])
-    local = platform_joints_local(geom).T  # (3, 6)
-    arms = jnp.einsum("ij...,jk->ik...", rotation, local, precision=jax.lax.Precision.HIGHEST)
-    return rotation[:, :, None], arms
+    """Plate rotation R (3, 3, 1, ...) and arms `r_i = R b_i` (3, 6, ...), m, of poses (6, ...)."""
+    rotation = euler_zyx_to_matrix(pose[3:])[:, :, None]
+    return rotation, matvec(rotation, pad_axes(platform_joints_local(geom).T, pose.ndim - 1))
 
 
 def _crank_frame(geom: Geometry, cos_q: ArrayLike, sin_q: ArrayLike) -> tuple[jax.Array, ...]:

@@ -288,8 +288,9 @@ def _singular_value_jvp(a: ArrayLike, a_dot: ArrayLike, sigma: ArrayLike, u: Arr
     """(...) `σ̇ = uᵀ ȧ v` of the singular value σ (...) of a (n, n, ...) with left singular
     vector u (n, ...), its right one `v = aᵀ u / σ`: the derivative of `σ² = eig(a aᵀ)`,
     from u alone (a Jacobi sweep without V)."""
-    v = jnp.einsum("ij...,i...->j...", a, u) / sigma[None]
-    return jnp.einsum("i...,ij...,j...->...", u, a_dot, v)
+    n = a.shape[0]
+    v = [_column_dot(a[:, j], u) / sigma for j in range(n)]  # elementwise over the batch
+    return sum(_column_dot(u, a_dot[:, j]) * v[j] for j in range(n))
 
 
 @inverse_condition.defjvp
