@@ -15,7 +15,7 @@ matrices of the planner's poses need all six);
 
 `solve` and `spd_solve` work the same way, unrolled over the (static) matrix size for
 matrices whose batch axes come last: every step is elementwise over the batch (a batched
-`jnp.linalg.solve` runs LAPACK once per matrix).
+`jnp.linalg.solve` runs LAPACK once per matrix); `solve`'s derivative reuses its factor.
 """
 
 import jax
@@ -144,11 +144,23 @@ def _batch_last(decompose):
     return one
 
 
-def _extremes(a: ArrayLike) -> tuple[jax.Array, jax.Array]:
-    """σ_min and σ_max (...) of a (n, n, ...), batch last, without sorting the others."""
+def _extremes(a: ArrayLike) -> tuple[jax.Array, ...]:
+    """σ_min and σ_max (...) of a (n, n, ...), batch last, without sorting the others, and
+    their left singular vectors u_min and u_max (n, ...)."""
     w, _ = _jacobi(a, with_vectors=False)
     sigma = jnp.sqrt(jnp.sum(w * w, axis=0))
-    return jnp.min(sigma, axis=0), jnp.max(sigma, axis=0)
+    smallest, largest = jnp.min(sigma, axis=0), jnp.max(sigma, axis=0)
+    columns = jnp.arange(sigma.shape[0]).reshape((-1,) + (1,) * (sigma.ndim - 1))
+
+    def vector(value, index):  # w's column of σ = value, by a one-hot sum: no gather
+        one_hot = columns == index[None]
+        return jnp.sum(jnp.where(one_hot[None], w, 0.0), axis=1) / value[None]
+
+    u_small, u_large = (
+        vector(value, index)
+        for value, index in ((smallest, jnp.argmin(sigma, 0)), (largest, jnp.argmax(sigma, 0)))
+    )
+    return smallest, largest, u_small, u_large
 
 
 _values = _batch_last(lambda a: _decompose(a, with_vectors=False))
@@ -174,6 +186,7 @@ def _singular_values_jvp(primals, tangents):
     return sigma, jnp.einsum("ij...,ik...,kj...->j...", u, a_dot, v)
 
 
+@jax.custom_jvp
 def solve(a: Float[ArrayLike, "n n ..."], b: Float[ArrayLike, "n ..."]) -> Float[Array, "n ..."]:
     """x (n, ...) with `a x = b`, for matrices a (n, n, ...) and vectors b (n, ...), batch last.
 
@@ -183,12 +196,35 @@ def solve(a: Float[ArrayLike, "n n ..."], b: Float[ArrayLike, "n ..."]) -> Float
     error grows as `cond(a)² ε`, for the well-conditioned systems it is meant for (the
     Plücker matrix of a pose away from a type II singularity). A singular `a` gives finite,
     meaningless values: the pivots are floored at `ε` times their diagonal entry.
+
+    Differentiated as `ẋ = a⁻¹ (ḃ − ȧ x)` with the same factor (`_solve_jvp`), not through
+    the factorisation.
     """
-    n = a.shape[0]
-    columns = [a[:, j] for j in range(n)]
-    gram = [[jnp.sum(columns[i] * columns[j], axis=0) for j in range(i + 1)] for i in range(n)]
-    rhs = [jnp.sum(column * b, axis=0) for column in columns]
-    return jnp.stack(_cholesky_solve(gram, rhs))
+    return _normal_solve(a, _normal_factor(a), b)
+
+
+def _normal_factor(a: ArrayLike) -> list[list[jax.Array]]:
+    """The lower triangle (n lists, entries (...)) of the Cholesky factor of `aᵀa`, a (n, n,
+    ...) batch last."""
+    columns = [a[:, j] for j in range(a.shape[0])]
+    return _cholesky(
+        [[jnp.sum(c * columns[j], axis=0) for j in range(i + 1)] for i, c in enumerate(columns)]
+    )
+
+
+def _normal_solve(a: ArrayLike, lower: list[list[jax.Array]], b: ArrayLike) -> jax.Array:
+    """x (n, ...) with `a x = b`, from `_normal_factor`'s ``lower`` of a (n, n, ...); linear
+    in b (n, ...)."""
+    return jnp.stack(_substitute(lower, [jnp.sum(a[:, j] * b, axis=0) for j in range(a.shape[0])]))
+
+
+@solve.defjvp
+def _solve_jvp(primals, tangents):
+    (a, b), (a_dot, b_dot) = primals, tangents
+    lower = _normal_factor(a)
+    x = _normal_solve(a, lower, b)
+    residual = b_dot - jnp.sum(a_dot * x[None], axis=1)
+    return x, _normal_solve(a, lower, residual)
 
 
 def spd_solve(
@@ -203,21 +239,30 @@ def spd_solve(
     `solve`.
     """
     n = a.shape[0]
-    return jnp.stack(_cholesky_solve([[a[i, j] for j in range(i + 1)] for i in range(n)], list(b)))
+    return jnp.stack(
+        _substitute(_cholesky([[a[i, j] for j in range(i + 1)] for i in range(n)]), list(b))
+    )
 
 
-def _cholesky_solve(gram: list[list[jax.Array]], rhs: list[jax.Array]) -> list[jax.Array]:
-    """The n entries of x with `G x = r`, G given by its lower triangle `gram[i][j]`, j ≤ i,
-    and r by its entries (arrays of one batch shape), by `G = L Lᵀ` and two triangular solves."""
-    n = len(rhs)
-    eps = jnp.finfo(rhs[0].dtype).eps
-    lower = [[None] * n for _ in range(n)]  # gram = L Lᵀ
+def _cholesky(gram: list[list[jax.Array]]) -> list[list[jax.Array]]:
+    """The lower triangle ``lower[i][j]``, j ≤ i, of `G = L Lᵀ`, G given by its lower triangle
+    `gram[i][j]` (arrays of one batch shape); pivots floored at `ε` times their diagonal entry."""
+    n = len(gram)
+    eps = jnp.finfo(gram[0][0].dtype).eps
+    lower = [[None] * n for _ in range(n)]
     for j in range(n):
         pivot = gram[j][j] - sum(lower[j][k] ** 2 for k in range(j))
         lower[j][j] = jnp.sqrt(jnp.maximum(pivot, eps * gram[j][j]))
         for i in range(j + 1, n):
             dot = sum(lower[i][k] * lower[j][k] for k in range(j))
             lower[i][j] = (gram[i][j] - dot) / lower[j][j]
+    return lower
+
+
+def _substitute(lower: list[list[jax.Array]], rhs: list[jax.Array]) -> list[jax.Array]:
+    """The n entries of x with `L Lᵀ x = r`, L given by `lower` (`_cholesky`) and r by its
+    entries, by two triangular solves."""
+    n = len(rhs)
     z = [None] * n  # L z = r
     for i in range(n):
         z[i] = (rhs[i] - sum(lower[i][k] * z[k] for k in range(i))) / lower[i][i]
@@ -232,16 +277,29 @@ def inverse_condition(a: Float[ArrayLike, "n n ..."]) -> Float[Array, "..."]:
     """(...) `σ_min/σ_max` of square matrices a (n, n, ...): 1 for orthogonal, 0 for singular.
 
     Cheaper than `singular_values`, which sorts all n (a sort is ~15% of the planner's type II
-    measure on CPU). Batch axes last, or batch with `jax.vmap`.
+    measure on CPU). Batch axes last, or batch with `jax.vmap`. Its derivative takes the two
+    singular vectors from the same sweeps (`_singular_value_jvp`), without accumulating V.
     """
-    smallest, largest = _extreme_values(a)
+    smallest, largest, _, _ = _extreme_values(a)
     return smallest / largest
+
+
+def _singular_value_jvp(a: ArrayLike, a_dot: ArrayLike, sigma: ArrayLike, u: ArrayLike):
+    """(...) `σ̇ = uᵀ ȧ v` of the singular value σ (...) of a (n, n, ...) with left singular
+    vector u (n, ...), its right one `v = aᵀ u / σ`: the derivative of `σ² = eig(a aᵀ)`,
+    from u alone (a Jacobi sweep without V)."""
+    n = a.shape[0]
+    v = [_column_dot(a[:, j], u) / sigma for j in range(n)]  # elementwise over the batch
+    return sum(_column_dot(u, a_dot[:, j]) * v[j] for j in range(n))
 
 
 @inverse_condition.defjvp
 def _inverse_condition_jvp(primals, tangents):
     (a,), (a_dot,) = primals, tangents
-    sigma, u, v = _decomposition(a)
-    sigma_dot = jnp.einsum("ij...,ik...,kj...->j...", u, a_dot, v)
-    ratio = sigma[-1] / sigma[0]
-    return ratio, (sigma_dot[-1] - ratio * sigma_dot[0]) / sigma[0]
+    smallest, largest, u_small, u_large = _extreme_values(a)
+    ratio = smallest / largest
+    small_dot, large_dot = (
+        _singular_value_jvp(a, a_dot, sigma, u)
+        for sigma, u in ((smallest, u_small), (largest, u_large))
+    )
+    return ratio, (small_dot - ratio * large_dot) / largest
