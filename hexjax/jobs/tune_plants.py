@@ -35,6 +35,12 @@ __all__ = [
 CHATTER_MARGIN = 0.05  # the chattering ratio a dominating tuning may reach, 1.05×
 
 
+def _dominated(rmse_ratio: np.ndarray, chatter_ratio: np.ndarray) -> np.ndarray:
+    """(S,) where the tuned parameters dominate: they track better and chatter at most
+    1 + `CHATTER_MARGIN` times as much."""
+    return (rmse_ratio > 1) & (chatter_ratio <= 1 + CHATTER_MARGIN)
+
+
 def _paths(config: Config, seeds: tuple[int, ...]) -> Motion:
     """The multi-sine paths of ``seeds``, `tune.duration` long, stacked (K, N, …)."""
     motions = []
@@ -104,7 +110,7 @@ def _ratios(before: tuple, after: tuple) -> tuple[dict, np.ndarray]:
     rmse_after, chatter_after, diverged_after = after
     rmse_ratio = np.asarray(rmse_before / rmse_after)
     chatter_ratio = np.asarray(chatter_after / chatter_before)
-    dominates = (rmse_ratio > 1) & (chatter_ratio <= 1 + CHATTER_MARGIN)
+    dominates = _dominated(rmse_ratio, chatter_ratio)
     summary = {
         "plants": int(rmse_ratio.size),
         "rmse_ratio": {
@@ -160,7 +166,7 @@ def _plant_table(
     table |= {
         "rmse_ratio": rmse_ratio,
         "chattering_ratio": chatter_ratio,
-        "dominated": (rmse_ratio > 1) & (chatter_ratio <= 1 + CHATTER_MARGIN),
+        "dominated": _dominated(rmse_ratio, chatter_ratio),
     }
     return table
 
