@@ -68,8 +68,8 @@ def run(args) -> int:
         return design_excitation(args, config)
     paths = [*args.recordings, *([args.held_out] if args.held_out else [])]
     recordings, dt = identify.read_recordings(paths)  # a bad file fails here, before the folder
-    identify.check_lengths(config, paths, recordings, dt, held_out=bool(args.held_out))
     _, _, settings = identify.problem(config, dt)
+    identify.check_lengths(config, paths, recordings, settings, dt, held_out=bool(args.held_out))
     with run_directory(args, args.out, config, seed=args.seed) as out, progress_bar() as bar:
         task = bar.add_task("identifying (compiling)", total=settings.iterations)
 

@@ -100,14 +100,18 @@ def held_out_settings(config: Config, settings: fit.Settings, dt: float) -> fit.
     return settings._replace(window_steps=max(1, round(config.identify.held_out_window / dt)))
 
 
-def check_lengths(config: Config, paths, recordings, dt: float, held_out: bool) -> None:
+def check_lengths(
+    config: Config, paths, recordings, settings: fit.Settings, dt: float, held_out: bool
+) -> None:
     """Refuse a recording shorter than one window: the fit's (`identify.window`), or for the
     held-out one (the last, with ``held_out``) the check's (`identify.held_out_window`).
+
+    Args:
+      settings: the fit's (`problem`'s).
 
     Raises:
       InputError: naming the recording, its rows, the window and its field.
     """
-    _, _, settings = problem(config, dt)
     held = held_out_settings(config, settings, dt)
     for index, (path, recording) in enumerate(zip(paths, recordings, strict=True)):
         last = held_out and index == len(paths) - 1
@@ -264,7 +268,7 @@ def run(
     paths = [*recordings, *([held_out] if held_out else [])]
     data, dt = read_recordings(paths)
     space, start, settings = problem(config, dt)
-    check_lengths(config, paths, data, dt, held_out=bool(held_out))
+    check_lengths(config, paths, data, settings, dt, held_out=bool(held_out))
     train, test = (data[:-1], data[-1]) if held_out else (data, None)
     if not config.identify.use_pose:
         train = tuple(r._replace(pose=None) for r in train)

@@ -51,6 +51,12 @@ def _paths(config: Config, seeds: tuple[int, ...]) -> Motion:
     return jax.tree.map(lambda *leaves: jnp.stack(leaves), *motions)
 
 
+def _path_of(seeds: tuple[int, ...], total: int) -> np.ndarray:
+    """(total,) the index into ``seeds`` of each plant's path: plant i runs path i modulo
+    their number."""
+    return np.arange(total) % len(seeds)
+
+
 def plant_batch(config: Config, held_out: bool, first_key: int) -> tuple[tune.Batch, np.ndarray]:
     """The drawn plants of `tune.distribution` as a `tune.Batch`, and their `Mismatch` draws.
 
@@ -81,7 +87,7 @@ def plant_batch(config: Config, held_out: bool, first_key: int) -> tuple[tune.Ba
     plants, scenarios = distribution.plants(nominal, base, draws, config.tune.duration)
     seeds = spec.held_out_paths if held_out else spec.training_paths
     paths = _paths(config, seeds)
-    which = jnp.arange(total) % len(seeds)
+    which = _path_of(seeds, total)
     desired = jax.tree.map(lambda leaf: leaf[which], paths)
     keys = jax.vmap(jax.random.PRNGKey)(first_key + jnp.arange(total))
     return tune.Batch(plants, scenarios, desired, keys), np.stack(draws, axis=1)
@@ -150,9 +156,7 @@ def _plant_table(
     total = draws.shape[0]
     table = {
         "plant": np.arange(total),
-        "multisine_seed": np.asarray(spec.held_out_paths)[
-            np.arange(total) % len(spec.held_out_paths)
-        ],
+        "multisine_seed": np.asarray(spec.held_out_paths)[_path_of(spec.held_out_paths, total)],
         "corner": np.arange(total) >= spec.held_out_scenarios,
     }
     for name, column in zip(distribution.Mismatch._fields, draws.T, strict=True):
